@@ -1,0 +1,64 @@
+cmake_minimum_required(VERSION 3.18)
+project(hsure VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release)
+endif()
+find_program(CCACHE_PROGRAM ccache)
+if(CCACHE_PROGRAM)
+  set(CMAKE_CXX_COMPILER_LAUNCHER ${CCACHE_PROGRAM})
+endif()
+
+option(HSURE_BUILD_TESTS "Build the GoogleTest suite" ON)
+option(HSURE_WITH_TORCH "Build the LibTorch targets (networks, training, inference)" ON)
+
+find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs calib3d)
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(HDF5 REQUIRED COMPONENTS CXX)
+find_package(spdlog REQUIRED)
+find_package(yaml-cpp REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+if(HSURE_WITH_TORCH)
+  # LibTorch's config is found from CMAKE_PREFIX_PATH (a CUDA wheel's
+  # torch.utils.cmake_prefix_path) or from Debian's libtorch-dev.
+  find_package(Torch REQUIRED)
+endif()
+
+set(HSURE_WARNINGS -Wall -Wextra)
+
+# Torch-free library: the physics core and everything that must build without LibTorch.
+function(hsure_library name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;PUBLIC;PRIVATE" ${ARGN})
+  add_library(${name} STATIC ${ARG_SOURCES})
+  target_include_directories(${name} PUBLIC ${PROJECT_SOURCE_DIR}/src)
+  target_compile_options(${name} PRIVATE ${HSURE_WARNINGS})
+  target_link_libraries(${name} PUBLIC ${ARG_PUBLIC} PRIVATE ${ARG_PRIVATE})
+endfunction()
+
+# Each translation unit that includes <torch/torch.h> costs ~25 s; one shared
+# precompiled header brings that down to a few seconds per unit.
+function(hsure_use_torch target)
+  target_link_libraries(${target} PUBLIC ${TORCH_LIBRARIES})
+  target_compile_options(${target} PRIVATE -Wno-unused-parameter)
+  if(TARGET hsure_torch_pch)
+    target_precompile_headers(${target} REUSE_FROM hsure_torch_pch)
+  else()
+    target_precompile_headers(${target} PRIVATE <torch/torch.h>)
+  endif()
+endfunction()
+
+add_subdirectory(src/util)
+add_subdirectory(src/fpp)
+add_subdirectory(src/data)
+add_subdirectory(src/infer)
+
+if(HSURE_BUILD_TESTS)
+  enable_testing()
+  find_package(GTest REQUIRED)
+  find_package(benchmark REQUIRED)
+  add_subdirectory(tests)
+endif()

@@ -1,0 +1,10 @@
+hsure_library(hsure_data
+  SOURCES rig.cpp pattern_export.cpp h5_io.cpp
+  PUBLIC hsure_fpp hsure_util ${HDF5_CXX_LIBRARIES}
+  PRIVATE CLI11::CLI11)
+target_include_directories(hsure_data SYSTEM PUBLIC ${HDF5_INCLUDE_DIRS})
+target_compile_definitions(hsure_data PUBLIC ${HDF5_CXX_DEFINITIONS})
+
+add_executable(hsure-data hsure_data_main.cpp)
+target_compile_options(hsure-data PRIVATE ${HSURE_WARNINGS})
+target_link_libraries(hsure-data PRIVATE hsure_data CLI11::CLI11)

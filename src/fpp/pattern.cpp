@@ -1,0 +1,118 @@
+#include "fpp/pattern.h"
+
+#include <cmath>
+#include <limits>
+
+#include "util/error.h"
+
+namespace hsure::fpp {
+
+PhaseAxis parse_phase_axis(const std::string& s) {
+  if (s == "rows") return PhaseAxis::Rows;
+  if (s == "cols") return PhaseAxis::Cols;
+  throw Error("phase axis '" + s + "' is not one of: rows, cols");
+}
+
+std::string to_string(PhaseAxis axis) { return axis == PhaseAxis::Rows ? "rows" : "cols"; }
+
+std::string FringeSet::frequency_name(std::size_t i, std::size_t count) {
+  if (count == 3) return i == 0 ? "high" : i == 1 ? "mid" : "low";
+  return "f" + std::to_string(i + 1);
+}
+
+void FringeSet::Check() const {
+  check(projector_width > 0 && projector_height > 0,
+        "projector size " + std::to_string(projector_width) + "x" + std::to_string(projector_height) +
+            " must be positive");
+  check(!fringe_counts.empty(), "fringe_counts is empty: give at least one frequency (e.g. [64, 8, 1])");
+  check(carrier_periods_px.size() == fringe_counts.size(),
+        "carrier_periods_px has " + std::to_string(carrier_periods_px.size()) +
+            " entries but fringe_counts has " + std::to_string(fringe_counts.size()) + ": give one carrier per frequency");
+  check(psp_steps.size() == fringe_counts.size(),
+        "psp_steps has " + std::to_string(psp_steps.size()) + " entries but fringe_counts has " +
+            std::to_string(fringe_counts.size()));
+  for (std::size_t i = 0; i < fringe_counts.size(); ++i) {
+    check(std::isfinite(fringe_counts[i]) && fringe_counts[i] > 0, "fringe_counts must be positive");
+    check(std::isfinite(carrier_periods_px[i]) && carrier_periods_px[i] > 0,
+          "carrier_periods_px must be positive");
+    check(psp_steps[i] >= 3, "psp_steps[" + std::to_string(i) + "] = " + std::to_string(psp_steps[i]) +
+                                 ": phase shifting needs at least 3 steps");
+    if (i > 0) {
+      check(fringe_counts[i] < fringe_counts[i - 1],
+            "fringe_counts must decrease from high to low frequency (got " + std::to_string(fringe_counts[i - 1]) +
+                " then " + std::to_string(fringe_counts[i]) + ")");
+      check(carrier_periods_px[i] > carrier_periods_px[i - 1],
+            "carrier periods must grow from the high to the low frequency (f_car,1 > f_car,2 > ...)");
+    }
+  }
+  check(fringe_counts.back() == 1.0,
+        "the lowest frequency must have exactly one period over the phase axis (fringe_counts last = 1, got " +
+            std::to_string(fringe_counts.back()) + ") so that it is absolute without unwrapping");
+  check(a >= b && b > 0 && a + b <= 1.0 + 1e-12,
+        "fringe offset a and amplitude b must satisfy 0 < b <= a and a + b <= 1");
+}
+
+double FringeSet::phase_at(std::size_t i, double c) const {
+  return 2.0 * M_PI * fringe_counts[i] * c / phase_length();
+}
+
+Hfcf::Hfcf(const FringeSet& set) : set_(set) {
+  set_.Check();
+  double lo = std::numeric_limits<double>::infinity(), hi = -lo;
+  for (int y = 0; y < set_.projector_height; ++y)
+    for (int x = 0; x < set_.projector_width; ++x) {
+      const double v = raw(x, y);
+      lo = std::min(lo, v);
+      hi = std::max(hi, v);
+    }
+  check(hi > lo, "the HFCF is constant for this fringe set: check the carriers and counts");
+  scale_ = 255.0 / (hi - lo);
+  offset_ = -lo * scale_;
+}
+
+double Hfcf::unscaled_term(std::size_t i, double x, double y) const {
+  const bool rows = set_.axis == PhaseAxis::Rows;
+  const double c_phase = rows ? y : x, c_carrier = rows ? x : y;
+  return (set_.a + set_.b * std::cos(set_.phase_at(i, c_phase))) *
+         std::cos(2.0 * M_PI * c_carrier / set_.carrier_periods_px[i]);
+}
+
+double Hfcf::term(std::size_t i, double x, double y) const { return scale_ * unscaled_term(i, x, y); }
+
+double Hfcf::raw(double x, double y) const {
+  double s = 0.0;
+  for (std::size_t i = 0; i < set_.num_frequencies(); ++i) s += unscaled_term(i, x, y);
+  return s;
+}
+
+double Hfcf::at(double x, double y) const {
+  double s = offset_;
+  for (std::size_t i = 0; i < set_.num_frequencies(); ++i) s += term(i, x, y);
+  return s;
+}
+
+cv::Mat Hfcf::render() const {
+  cv::Mat img(set_.projector_height, set_.projector_width, CV_32F);
+  img.forEach<float>([&](float& v, const int* p) { v = static_cast<float>(at(p[1], p[0])); });
+  return img;
+}
+
+double psp_value(const FringeSet& set, std::size_t i, int m, double x, double y) {
+  const double c = set.axis == PhaseAxis::Rows ? y : x;
+  const double delta = 2.0 * M_PI * m / set.psp_steps[i];
+  return 255.0 * (set.a + set.b * std::cos(set.phase_at(i, c) - delta));
+}
+
+std::vector<cv::Mat> render_psp(const FringeSet& set, std::size_t i) {
+  set.Check();
+  check(i < set.num_frequencies(), "frequency index out of range");
+  std::vector<cv::Mat> frames;
+  for (int m = 0; m < set.psp_steps[i]; ++m) {
+    cv::Mat img(set.projector_height, set.projector_width, CV_32F);
+    img.forEach<float>([&](float& v, const int* p) { v = static_cast<float>(psp_value(set, i, m, p[1], p[0])); });
+    frames.push_back(img);
+  }
+  return frames;
+}
+
+}  // namespace hsure::fpp

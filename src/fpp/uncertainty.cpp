@@ -1,0 +1,61 @@
+#include "fpp/uncertainty.h"
+
+#include "util/error.h"
+
+namespace hsure::fpp {
+
+namespace {
+bool same_layout(const cv::Mat& a, const cv::Mat& b) {
+  return a.type() == b.type() && a.dims == b.dims &&
+         std::equal(a.size.p, a.size.p + a.dims, b.size.p);
+}
+}  // namespace
+
+EnsembleStats ensemble(const std::vector<cv::Mat>& mu, const std::vector<cv::Mat>& log_s2) {
+  check(!mu.empty(), "the ensemble needs at least one snapshot");
+  check(mu.size() == log_s2.size(), "the ensemble got " + std::to_string(mu.size()) + " means but " +
+                                        std::to_string(log_s2.size()) + " log-variances");
+  for (std::size_t t = 0; t < mu.size(); ++t)
+    check(same_layout(mu[t], mu[0]) && same_layout(log_s2[t], mu[0]) &&
+              (mu[0].depth() == CV_32F || mu[0].depth() == CV_64F),
+          "snapshot " + std::to_string(t) + " outputs differ in shape or type from snapshot 0 (float32/64 required)");
+  const double inv_t = 1.0 / static_cast<double>(mu.size());
+  EnsembleStats s;
+  s.mean = cv::Mat::zeros(mu[0].dims, mu[0].size.p, mu[0].type());
+  s.s2_data = s.mean.clone();
+  s.s2_model = s.mean.clone();
+  cv::Mat tmp;
+  for (std::size_t t = 0; t < mu.size(); ++t) {
+    cv::scaleAdd(mu[t], inv_t, s.mean, s.mean);
+    cv::exp(log_s2[t], tmp);
+    cv::scaleAdd(tmp, inv_t, s.s2_data, s.s2_data);
+  }
+  for (const auto& m : mu) {
+    cv::subtract(m, s.mean, tmp);
+    cv::multiply(tmp, tmp, tmp);
+    cv::scaleAdd(tmp, inv_t, s.s2_model, s.s2_model);
+  }
+  cv::add(s.s2_data, s.s2_model, s.s2_total);
+  return s;
+}
+
+cv::Mat phase_variance(const cv::Mat& N, const cv::Mat& D, const cv::Mat& s2_N, const cv::Mat& s2_D, double eps) {
+  check(same_layout(N, D) && same_layout(N, s2_N) && same_layout(N, s2_D) &&
+            (N.depth() == CV_32F || N.depth() == CV_64F),
+        "phase_variance inputs must share one shape and a float type");
+  check(eps > 0, "phase_variance eps must be a small positive number");
+  cv::Mat N2, D2, num, tmp, den;
+  cv::multiply(N, N, N2);
+  cv::multiply(D, D, D2);
+  cv::multiply(D2, s2_N, num);
+  cv::multiply(N2, s2_D, tmp);
+  num += tmp;
+  cv::add(N2, D2, den);
+  den += eps;
+  cv::multiply(den, den, den);
+  cv::Mat out;
+  cv::divide(num, den, out);
+  return out;
+}
+
+}  // namespace hsure::fpp

@@ -1,0 +1,68 @@
+#pragma once
+// Typed configuration from YAML. Every reader records which keys it consumed,
+// and finish() rejects the ones nobody asked for, so a misspelt key is an
+// error instead of a silently ignored setting. Command-line overrides are
+// "dotted.key=value" assignments applied to the YAML tree before it is read,
+// so every value in a file can be overridden without a flag per value.
+#include <yaml-cpp/yaml.h>
+
+#include <set>
+#include <string>
+#include <vector>
+
+#include "util/error.h"
+
+namespace hsure {
+
+class YamlMap {
+ public:
+  YamlMap(YAML::Node node, std::string where);
+
+  bool has(const std::string& key) const;
+
+  // Reads key into value if present; leaves the default otherwise.
+  template <class T>
+  void get(const std::string& key, T& value) {
+    if (has(key)) value = convert<T>(key);
+  }
+  template <class T>
+  void require(const std::string& key, T& value) {
+    check(has(key), "missing key '" + qualified(key) + "': add it to the configuration");
+    value = convert<T>(key);
+  }
+  YamlMap child(const std::string& key);
+  bool has_child(const std::string& key) const;
+
+  // Throws for every key present in the node but never read.
+  void finish() const;
+  const std::string& where() const { return where_; }
+  std::string qualified(const std::string& key) const;
+
+ private:
+  template <class T>
+  T convert(const std::string& key) {
+    read_.insert(key);
+    try {
+      return node_[key].as<T>();
+    } catch (const YAML::Exception&) {
+      throw Error("key '" + qualified(key) + "' has the wrong type or shape (value: " +
+                  YAML::Dump(node_[key]) + "): see docs/configs.md");
+    }
+  }
+
+  YAML::Node node_;
+  std::string where_;
+  std::set<std::string> read_;
+};
+
+// Loads a YAML file (clear errors for a missing file or a syntax error).
+YAML::Node load_yaml(const std::string& path);
+
+// Applies "a.b.c=value" (value parsed as YAML, e.g. 3, true, [1, 2]) to root,
+// creating intermediate maps as needed.
+void apply_override(YAML::Node& root, const std::string& assignment);
+
+YAML::Node load_yaml_with_overrides(const std::string& path,
+                                    const std::vector<std::string>& overrides);
+
+}  // namespace hsure

@@ -1,0 +1,23 @@
+include(GoogleTest)
+
+function(hsure_test name)
+  add_executable(${name} ${name}.cpp)
+  target_compile_options(${name} PRIVATE ${HSURE_WARNINGS})
+  target_link_libraries(${name} PRIVATE ${ARGN} GTest::gtest_main)
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+endfunction()
+
+add_compile_definitions(HSURE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+hsure_test(test_pattern hsure_fpp)
+hsure_test(test_design hsure_fpp hsure_data)
+hsure_test(test_psp hsure_fpp)
+hsure_test(test_tpu hsure_fpp)
+hsure_test(test_uncertainty hsure_fpp)
+hsure_test(test_ftp hsure_fpp hsure_data)
+hsure_test(test_calibration hsure_fpp)
+hsure_test(test_triangulation hsure_fpp)
+hsure_test(test_io hsure_fpp hsure_data)
+hsure_test(test_cli hsure_fpp hsure_data)
+target_compile_definitions(test_cli PRIVATE HSURE_DATA_EXE="$<TARGET_FILE:hsure-data>"
+                                            HSURE_INFER_EXE="$<TARGET_FILE:hsure-infer>")
+add_dependencies(test_cli hsure-data hsure-infer)

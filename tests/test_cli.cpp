@@ -1,0 +1,174 @@
+// End-to-end tests of the executables, run as a user would.
+#include <gtest/gtest.h>
+
+#include <unistd.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+
+#include "data/h5_io.h"
+#include "fpp/image_io.h"
+#include "fpp/ply.h"
+#include "synthetic_rig.h"
+
+using namespace hsure;
+namespace fs = std::filesystem;
+
+namespace {
+struct CommandResult {
+  int code;
+  std::string output;
+};
+CommandResult run(const std::string& args) {
+  const fs::path log = fs::temp_directory_path() / ("hsure_cli_log_" + std::to_string(::getpid()) + ".txt");
+  const int status = std::system((args + " > " + log.string() + " 2>&1").c_str());
+  std::ifstream in(log);
+  return {WEXITSTATUS(status), std::string((std::istreambuf_iterator<char>(in)), {})};
+}
+// ctest runs tests as parallel processes: each gets its own folder.
+fs::path fresh_dir(const std::string& name) {
+  const fs::path d = fs::temp_directory_path() / ("hsure_cli_" + std::to_string(::getpid())) / name;
+  fs::remove_all(d);
+  fs::create_directories(d);
+  return d;
+}
+bool has_temporary_files(const fs::path& dir) {
+  for (const auto& e : fs::recursive_directory_iterator(dir))
+    if (e.path().filename().string().find(".tmp") != std::string::npos) return true;
+  return false;
+}
+const std::string kData = HSURE_DATA_EXE, kInfer = HSURE_INFER_EXE;
+const std::string kRig = HSURE_SOURCE_DIR "/configs/rigs/cpu-128.yaml";
+}  // namespace
+
+TEST(Cli, PatternWritesTheProjectorImagesAndReport) {
+  const fs::path out = fresh_dir("pattern");
+  const CommandResult r = run(kData + " pattern --rig " + kRig + " --out " + out.string());
+  ASSERT_EQ(r.code, 0) << r.output;
+  const cv::Mat hfcf = fpp::read_image((out / "hfcf.png").string());
+  EXPECT_EQ(hfcf.type(), CV_8U);
+  EXPECT_EQ(hfcf.size(), cv::Size(160, 200));
+  int frames = 0;
+  for (const auto& e : fs::directory_iterator(out / "psp")) frames += e.path().extension() == ".png";
+  EXPECT_EQ(frames, 9 + 6 + 6);
+  EXPECT_TRUE(fs::exists(out / "spectrum.png"));
+  const auto j = nlohmann::json::parse(std::ifstream(out / "design.json"));
+  EXPECT_TRUE(j["ok"].get<bool>());
+  EXPECT_EQ(j["groups"].size(), 3u);
+  EXPECT_FALSE(has_temporary_files(out));
+}
+
+TEST(Cli, PatternRejectsAnAliasingDesignAndBadKeys) {
+  const fs::path out = fresh_dir("aliased");
+  const CommandResult r = run(kData + " pattern --rig " + kRig + " --out " + out.string() +
+                    " --set 'fringes.carrier_periods_px=[1.25, 5, 10]'");
+  EXPECT_NE(r.code, 0);
+  EXPECT_NE(r.output.find("lobe separation bound"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(out / "hfcf.png"));
+  const auto j = nlohmann::json::parse(std::ifstream(out / "design.json"));
+  EXPECT_FALSE(j["ok"].get<bool>());
+
+  const CommandResult bad = run(kData + " pattern --rig " + kRig + " --out " + out.string() + " --set optics.mtf=3");
+  EXPECT_NE(bad.code, 0);
+  EXPECT_NE(bad.output.find("unknown configuration key: 'optics.mtf'"), std::string::npos) << bad.output;
+}
+
+class Reconstruct : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir = fresh_dir("reconstruct");
+    calib = test::make_rig();
+    fpp::save_calibration(calib, (dir / "calib.yaml").string());
+    // A 2 mm step on a plane: heights 0 (left half) and 2 mm (right half).
+    phase = cv::Mat(128, 128, CV_32F);
+    truth = cv::Mat(128, 128, CV_32F);
+    for (int v = 0; v < 128; ++v)
+      for (int u = 0; u < 128; ++u) {
+        const double h = u < 64 ? 0.0 : 2.0;
+        const cv::Vec3d X = test::ray_plane(calib, u, v, 0, 0, h);
+        phase.at<float>(v, u) = static_cast<float>(calib.absolute_phase(calib.projector.project(X).y));
+        truth.at<float>(v, u) = static_cast<float>(h);
+      }
+  }
+  fs::path dir;
+  fpp::Calibration calib;
+  cv::Mat phase, truth;
+};
+
+TEST_F(Reconstruct, TiffPhaseGivesPointsHeightsAndXyz) {
+  phase.at<float>(0, 0) = NAN;
+  fpp::write_tiff_f32((dir / "phase.tiff").string(), phase);
+  const fs::path out = dir / "out";
+  const CommandResult r = run(kInfer + " reconstruct --phase " + (dir / "phase.tiff").string() + " --calib " +
+                    (dir / "calib.yaml").string() + " --out " + out.string());
+  ASSERT_EQ(r.code, 0) << r.output;
+  const cv::Mat h = fpp::read_gray_float((out / "height_mm.tiff").string());
+  ASSERT_EQ(h.size(), cv::Size(128, 128));
+  EXPECT_TRUE(std::isnan(h.at<float>(0, 0)));
+  double worst = 0;
+  for (int i = 1; i < 128 * 128; ++i) worst = std::max(worst, double(std::abs(h.at<float>(i) - truth.at<float>(i))));
+  EXPECT_LT(worst, 1e-3);
+  const fpp::PlyCloud cloud = fpp::read_ply((out / "points.ply").string());
+  EXPECT_EQ(cloud.vertices.size(), 128u * 128u - 1);
+  EXPECT_EQ(cloud.properties, (std::vector<std::string>{"x", "y", "z", "height_mm", "phase"}));
+  // numpy, an independent reader of the PLY layout and of the XYZ TIFF.
+  const std::string py = (dir / "check.py").string();
+  std::ofstream(py) << "import numpy as np, tifffile, sys\n"
+                       "d = open(sys.argv[1] + '/points.ply', 'rb').read()\n"
+                       "head, body = d.split(b'end_header\\n', 1)\n"
+                       "assert b'binary_little_endian' in head\n"
+                       "v = np.frombuffer(body, dtype='<f4').reshape(-1, 5)\n"
+                       "xyz = tifffile.imread(sys.argv[1] + '/xyz.tiff')\n"
+                       "ok = np.isfinite(xyz[..., 2])\n"
+                       "assert v.shape[0] == ok.sum() == 128 * 128 - 1\n"
+                       "assert np.allclose(v[:, :3], xyz[ok]) and np.allclose(v[:, 2], v[:, 3])\n";
+  EXPECT_EQ(std::system(("/usr/bin/python3 " + py + " " + out.string()).c_str()), 0);
+  EXPECT_FALSE(has_temporary_files(out));
+}
+
+TEST_F(Reconstruct, Hdf5PhaseWithMaskAndPeriodsOverride) {
+  // Phase of a 16-period fringe: the same geometry with --periods 16.
+  cv::Mat half = phase * 0.5;
+  data::write_h5_map((dir / "pred.h5").string(), "/absolute_phase/high", half);
+  cv::Mat mask(128, 128, CV_8U, cv::Scalar(255));
+  mask(cv::Rect(0, 0, 10, 128)).setTo(0);
+  fpp::write_png8((dir / "mask.png").string(), mask);
+  const fs::path out = dir / "out_h5";
+  const CommandResult r = run(kInfer + " reconstruct --phase " + (dir / "pred.h5").string() + ":/absolute_phase/high --calib " +
+                    (dir / "calib.yaml").string() + " --out " + out.string() + " --periods 16 --axis rows --mask " +
+                    (dir / "mask.png").string());
+  ASSERT_EQ(r.code, 0) << r.output;
+  const auto s = nlohmann::json::parse(std::ifstream(out / "summary.json"));
+  EXPECT_EQ(s["num_points"].get<int>(), 118 * 128);
+  EXPECT_NEAR(s["height_mm"]["max"].get<double>(), 2.0, 1e-3);
+  EXPECT_NEAR(s["height_mm"]["min"].get<double>(), 0.0, 1e-3);
+}
+
+TEST_F(Reconstruct, BadInputFailsWithAMessageAndWritesNothing) {
+  fpp::write_tiff_f32((dir / "small.tiff").string(), cv::Mat::zeros(64, 64, CV_32F));
+  CommandResult r = run(kInfer + " reconstruct --phase " + (dir / "small.tiff").string() + " --calib " +
+              (dir / "calib.yaml").string() + " --out " + (dir / "bad1").string());
+  EXPECT_NE(r.code, 0);
+  EXPECT_NE(r.output.find("64x64 but the calibrated camera is 128x128"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(dir / "bad1" / "points.ply"));
+
+  fpp::write_tiff_f32((dir / "nan.tiff").string(), cv::Mat(128, 128, CV_32F, cv::Scalar(NAN)));
+  r = run(kInfer + " reconstruct --phase " + (dir / "nan.tiff").string() + " --calib " + (dir / "calib.yaml").string() +
+          " --out " + (dir / "bad2").string());
+  EXPECT_NE(r.code, 0);
+  EXPECT_NE(r.output.find("no valid pixel"), std::string::npos) << r.output;
+
+  std::ofstream(dir / "broken.yaml") << "%YAML:1.0\ncamera: {K: [1, 2, 3]}\n";
+  r = run(kInfer + " reconstruct --phase " + (dir / "nan.tiff").string() + " --calib " +
+          (dir / "broken.yaml").string() + " --out " + (dir / "bad3").string());
+  EXPECT_NE(r.code, 0);
+  EXPECT_NE(r.output.find("calibration"), std::string::npos) << r.output;
+
+  r = run(kInfer + " reconstruct --phase " + (dir / "missing.h5").string() + ":/x --calib " +
+          (dir / "calib.yaml").string() + " --out " + (dir / "bad4").string());
+  EXPECT_NE(r.code, 0);
+  EXPECT_NE(r.output.find("does not exist"), std::string::npos) << r.output;
+}

@@ -1,0 +1,135 @@
+// Image, HDF5 and configuration I/O.
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+
+#include "data/h5_io.h"
+#include "data/rig.h"
+#include "fpp/image_io.h"
+#include "util/config.h"
+#include "util/error.h"
+#include <opencv2/imgproc.hpp>
+
+using namespace hsure;
+namespace fs = std::filesystem;
+
+namespace {
+std::string tmp(const std::string& name) {
+  const auto dir = fs::temp_directory_path() / ("hsure_test_io_" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  return (dir / name).string();
+}
+int python(const std::string& code) {
+  const std::string path = tmp("check.py");
+  std::ofstream(path) << code;
+  return std::system(("/usr/bin/python3 " + path).c_str());
+}
+}  // namespace
+
+TEST(ImageIo, PngAndTiffRoundTrips) {
+  cv::Mat f(5, 7, CV_32F);
+  for (int i = 0; i < 35; ++i) f.at<float>(i) = 9.7f * i - 3.0f;
+  fpp::write_png8(tmp("a.png"), f);
+  const cv::Mat a = fpp::read_image(tmp("a.png"));
+  ASSERT_EQ(a.type(), CV_8U);
+  EXPECT_EQ(a.at<uchar>(0), 0);      // clamped
+  EXPECT_EQ(a.at<uchar>(2), 16);     // 16.4 rounded
+  EXPECT_EQ(a.at<uchar>(34), 255);   // clamped
+  cv::Mat w(3, 3, CV_16U, cv::Scalar(60000));
+  fpp::write_png16(tmp("b.png"), w);
+  EXPECT_EQ(fpp::read_gray_float(tmp("b.png")).at<float>(1, 1), 60000.0f);
+  f.at<float>(3) = NAN;
+  fpp::write_tiff_f32(tmp("c.tiff"), f);
+  cv::Mat c = fpp::read_gray_float(tmp("c.tiff"));
+  EXPECT_TRUE(std::isnan(c.at<float>(3)));
+  c.at<float>(3) = f.at<float>(3) = 0;
+  EXPECT_EQ(cv::norm(c, f, cv::NORM_INF), 0.0);
+}
+
+TEST(ImageIo, ThreeChannelTiffIsLosslessAndInChannelOrderForOtherReaders) {
+  cv::Mat xyz(4, 6, CV_32FC3);
+  for (int i = 0; i < 24; ++i) xyz.at<cv::Vec3f>(i) = cv::Vec3f(0.001f * i, -12.5f + i, 400.25f + i);
+  fpp::write_tiff_f32(tmp("xyz.tiff"), xyz);
+  // tifffile, an independent reader: samples must be X, Y, Z exactly.
+  EXPECT_EQ(python("import tifffile, numpy as np\n"
+                   "a = tifffile.imread('" + tmp("xyz.tiff") + "')\n"
+                   "i = np.arange(24, dtype=np.float32).reshape(4, 6)\n"
+                   "ok = a.shape == (4, 6, 3) and a.dtype == np.float32\n"
+                   "ok = ok and np.array_equal(a[..., 0], np.float32(0.001) * i)\n"
+                   "ok = ok and np.array_equal(a[..., 1], np.float32(-12.5) + i)\n"
+                   "ok = ok and np.array_equal(a[..., 2], np.float32(400.25) + i)\n"
+                   "raise SystemExit(0 if ok else 1)\n"),
+            0);
+}
+
+TEST(ImageIo, MissingAndCorruptFilesGetClearErrors) {
+  EXPECT_THROW(fpp::read_image(tmp("nope.png")), Error);
+  std::ofstream(tmp("bad.png")) << "not a png";
+  try {
+    fpp::read_image(tmp("bad.png"));
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("corrupt"), std::string::npos);
+  }
+  fpp::write_png8(tmp("rgb.png"), cv::Mat(2, 2, CV_8UC3, cv::Scalar(1, 2, 3)));
+  EXPECT_THROW(fpp::read_gray_float(tmp("rgb.png")), Error);
+}
+
+TEST(ImageIo, ColormapPngHasLegendAndHandlesNan) {
+  cv::Mat v(50, 60, CV_32F);
+  for (int i = 0; i < 3000; ++i) v.at<float>(i) = static_cast<float>(i);
+  v.at<float>(7) = NAN;
+  const auto range = fpp::write_colormap_png(tmp("map.png"), v, {0, 0, "mm", cv::COLORMAP_TURBO});
+  EXPECT_DOUBLE_EQ(range.first, 0.0);
+  EXPECT_DOUBLE_EQ(range.second, 2999.0);
+  const cv::Mat img = fpp::read_image(tmp("map.png"));
+  EXPECT_EQ(img.type(), CV_8UC3);
+  EXPECT_GT(img.rows, 50);   // legend below
+  EXPECT_GE(img.cols, 60);
+  EXPECT_EQ(img.at<cv::Vec3b>(0, 7), cv::Vec3b(128, 128, 128));
+}
+
+TEST(H5Io, MapRoundTripAndErrors) {
+  cv::Mat m(3, 4, CV_32F);
+  for (int i = 0; i < 12; ++i) m.at<float>(i) = 0.25f * i;
+  data::write_h5_map(tmp("m.h5"), "/pred/phase", m);
+  EXPECT_EQ(cv::norm(data::read_h5_map(tmp("m.h5"), "/pred/phase"), m, cv::NORM_INF), 0.0);
+  EXPECT_EQ(python("import h5py, numpy as np\n"
+                   "a = h5py.File('" + tmp("m.h5") + "', 'r')['/pred/phase'][()]\n"
+                   "raise SystemExit(0 if a.shape == (3, 4) and a[2, 3] == 2.75 else 1)\n"),
+            0);
+  EXPECT_THROW(data::read_h5_map(tmp("m.h5"), "/nope"), Error);
+  EXPECT_THROW(data::read_h5_map(tmp("nope.h5"), "/pred/phase"), Error);
+  std::ofstream(tmp("fake.h5")) << "garbage";
+  EXPECT_THROW(data::read_h5_map(tmp("fake.h5"), "/x"), Error);
+  const auto p = data::parse_h5_path("runs/a.h5:/x/y");
+  EXPECT_EQ(p.file, "runs/a.h5");
+  EXPECT_EQ(p.dataset, "/x/y");
+}
+
+TEST(Config, UnknownKeysAreRejectedAndOverridesApply) {
+  const std::string rig = HSURE_SOURCE_DIR "/configs/rigs/cpu-128.yaml";
+  const auto r = data::RigConfig::Load(rig, {"fringes.carrier_periods_px=[5, 7, 11]", "camera.width=96"});
+  EXPECT_EQ(r.fringes.carrier_periods_px, (std::vector<double>{5, 7, 11}));
+  EXPECT_EQ(r.sampling.camera_width, 96);
+  // The effective configuration reloads to the same values.
+  std::ofstream(tmp("eff.yaml")) << r.ToYaml();
+  const auto e = data::RigConfig::Load(tmp("eff.yaml"));
+  EXPECT_EQ(e.fringes.carrier_periods_px, r.fringes.carrier_periods_px);
+  EXPECT_EQ(e.sampling.camera_width, 96);
+
+  try {
+    data::RigConfig::Load(rig, {"fringes.carier_periods=[1]"});
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("'fringes.carier_periods'"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(data::RigConfig::Load(rig, {"camera.width=wide"}), Error);
+  EXPECT_THROW(data::RigConfig::Load(rig, {"nokey"}), Error);
+  EXPECT_THROW(data::RigConfig::Load(rig, {"fringes.fringe_counts=[32, 8, 2]"}), Error);
+  EXPECT_THROW(data::RigConfig::Load(tmp("missing.yaml")), Error);
+}

@@ -1,0 +1,87 @@
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+
+#include "fpp/uncertainty.h"
+#include "util/error.h"
+
+using namespace hsure;
+using namespace hsure::fpp;
+
+TEST(Uncertainty, EnsembleStatisticsMatchAFloat64Reference) {
+  std::mt19937 rng(3);
+  std::normal_distribution<double> g(0.0, 1.0);
+  const int T = 4, H = 6, W = 5;
+  std::vector<cv::Mat> mu, ls;
+  for (int t = 0; t < T; ++t) {
+    cv::Mat m(H, W, CV_32F), l(H, W, CV_32F);
+    for (int i = 0; i < H * W; ++i) {
+      m.at<float>(i) = static_cast<float>(0.3 + 0.1 * g(rng));
+      l.at<float>(i) = static_cast<float>(-6.0 + g(rng));
+    }
+    mu.push_back(m);
+    ls.push_back(l);
+  }
+  const EnsembleStats s = ensemble(mu, ls);
+  for (int i = 0; i < H * W; ++i) {
+    double mean = 0, data = 0, model = 0;
+    for (int t = 0; t < T; ++t) {
+      mean += double(mu[t].at<float>(i)) / T;
+      data += std::exp(double(ls[t].at<float>(i))) / T;
+    }
+    for (int t = 0; t < T; ++t) model += std::pow(double(mu[t].at<float>(i)) - mean, 2) / T;
+    EXPECT_NEAR(s.mean.at<float>(i), mean, 1e-6);
+    EXPECT_NEAR(s.s2_data.at<float>(i) / data, 1.0, 1e-5);
+    EXPECT_NEAR(s.s2_model.at<float>(i) / model, 1.0, 1e-4);
+    EXPECT_NEAR(s.s2_total.at<float>(i) / (data + model), 1.0, 1e-4);
+  }
+}
+
+TEST(Uncertainty, EnsembleWorksOnImageStacks) {
+  const int sizes[3] = {2, 3, 4};
+  std::vector<cv::Mat> mu = {cv::Mat(3, sizes, CV_64F, cv::Scalar(1.0)), cv::Mat(3, sizes, CV_64F, cv::Scalar(3.0))};
+  std::vector<cv::Mat> ls = {cv::Mat(3, sizes, CV_64F, cv::Scalar(0.0)), cv::Mat(3, sizes, CV_64F, cv::Scalar(0.0))};
+  const EnsembleStats s = ensemble(mu, ls);
+  ASSERT_EQ(s.mean.dims, 3);
+  EXPECT_DOUBLE_EQ(s.mean.at<double>(1, 2, 3), 2.0);
+  EXPECT_DOUBLE_EQ(s.s2_model.at<double>(1, 2, 3), 1.0);
+  EXPECT_DOUBLE_EQ(s.s2_total.at<double>(0, 0, 0), 2.0);
+  EXPECT_THROW(ensemble({mu[0]}, ls), Error);
+}
+
+TEST(Uncertainty, PropagatedPhaseVarianceMatchesMonteCarloWithin5Percent) {
+  // Several operating points: different angles, radii and anisotropic variances.
+  struct Case { double N, D, sN, sD; };
+  const std::vector<Case> cases = {{0.3, 0.1, 0.01, 0.02}, {-0.2, -0.25, 0.015, 0.005}, {0.05, -0.4, 0.02, 0.02},
+                                   {0.4, 0.0, 0.005, 0.03}};
+  cv::Mat N(1, 4, CV_64F), D(1, 4, CV_64F), s2N(1, 4, CV_64F), s2D(1, 4, CV_64F);
+  for (int i = 0; i < 4; ++i) {
+    N.at<double>(i) = cases[i].N;
+    D.at<double>(i) = cases[i].D;
+    s2N.at<double>(i) = cases[i].sN * cases[i].sN;
+    s2D.at<double>(i) = cases[i].sD * cases[i].sD;
+  }
+  const cv::Mat s2_phi = phase_variance(N, D, s2N, s2D);
+  std::mt19937_64 rng(11);
+  std::normal_distribution<double> g(0.0, 1.0);
+  for (int i = 0; i < 4; ++i) {
+    const Case& c = cases[i];
+    const double phi0 = std::atan2(c.N, c.D);
+    const int n = 400000;
+    double sum = 0, sum2 = 0;
+    for (int k = 0; k < n; ++k) {
+      const double d = std::remainder(std::atan2(c.N + c.sN * g(rng), c.D + c.sD * g(rng)) - phi0, 2 * M_PI);
+      sum += d;
+      sum2 += d * d;
+    }
+    const double var = sum2 / n - (sum / n) * (sum / n);
+    EXPECT_NEAR(s2_phi.at<double>(i) / var, 1.0, 0.05) << "case " << i;
+  }
+}
+
+TEST(Uncertainty, PhaseVarianceIsFiniteAtTheOrigin) {
+  const cv::Mat z = cv::Mat::zeros(1, 1, CV_32F), v = cv::Mat::ones(1, 1, CV_32F);
+  const cv::Mat s = phase_variance(z, z, v, v);
+  EXPECT_TRUE(std::isfinite(s.at<float>(0)));
+}
