@@ -20,3 +20,17 @@ fringes:
 optics:
   mtf_cycles_per_mm: 0
   max_phase_gradient: 0
+geometry:
+  working_distance_mm: 300
+  projector_distance_mm: 300
+  triangulation_angle_deg: 20
+radiometry:
+  supersample: 2
+  projector_gamma: 1.0
+  projector_defocus_px: 0.5
+  camera_defocus_px: 0.4
+  background: 0.02
+  ambient: 0.03
+  exposure: 0.8
+  full_well_e: 8000
+  read_noise_dn: 0.6

@@ -21,3 +21,17 @@ fringes:
 optics:
   mtf_cycles_per_mm: 0     # unknown for the article's lens: term left out of p_min
   max_phase_gradient: 0    # the article's |grad phi|_max; 0 leaves its term out
+geometry:
+  working_distance_mm: 300
+  projector_distance_mm: 300
+  triangulation_angle_deg: 20
+radiometry:
+  supersample: 4             # the article: 3648 x 3648 crop area-downsampled to 912 x 912
+  projector_gamma: 1.0       # a gamma-compensated projector
+  projector_defocus_px: 0.7
+  camera_defocus_px: 0.4
+  background: 0.02
+  ambient: 0.03
+  exposure: 0.8
+  full_well_e: 8000
+  read_noise_dn: 0.6

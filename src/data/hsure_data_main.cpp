@@ -1,30 +1,81 @@
-// hsure-data: patterns now; simulation, import and inspection join here.
+// hsure-data: projector patterns, simulated datasets, imported captures, inspection.
 #include <CLI/CLI.hpp>
+#include <opencv2/core.hpp>
 #include <spdlog/spdlog.h>
 
+#include <thread>
+
+#include "data/import.h"
+#include "data/inspect.h"
 #include "data/pattern_export.h"
+#include "data/simulate.h"
 #include "util/error.h"
 
 int main(int argc, char** argv) {
-  CLI::App app{"HSURE data tool: projector patterns and their design check"};
+  CLI::App app{"HSURE data tool: patterns, simulation, capture import, inspection"};
   app.require_subcommand(1);
-  std::string rig_path, out_dir;
-  std::vector<std::string> overrides;
+  int threads = 0;
+  app.add_option("--threads", threads, "worker threads (default: all cores)")->check(CLI::NonNegativeNumber);
+
+  std::string rig_path, scenes_path, out, manifest, dump_frames, dataset;
+  std::vector<std::string> rig_overrides, scene_overrides;
+  int sequence = 0;
+  bool quiet = false, as_json = false;
+
   auto* pattern = app.add_subcommand("pattern", "write the HFCF, PSP sequences, spectrum and design report of a rig");
   pattern->add_option("--rig", rig_path, "rig configuration (configs/rigs/*.yaml)")->required()->check(CLI::ExistingFile);
-  pattern->add_option("--out", out_dir, "output folder")->required();
-  pattern->add_option("--set", overrides, "override a rig value, e.g. --set fringes.carrier_periods_px=[4,6,9]");
+  pattern->add_option("--out", out, "output folder")->required();
+  pattern->add_option("--set", rig_overrides, "override a rig value, e.g. --set fringes.carrier_periods_px=[4,6,9]");
+
+  auto* sim = app.add_subcommand("simulate", "render scenes with the virtual rig into an HDF5 dataset");
+  sim->add_option("--rig", rig_path, "rig configuration")->required()->check(CLI::ExistingFile);
+  sim->add_option("--scenes", scenes_path, "scene configuration (configs/scenes/*.yaml)")->required()->check(CLI::ExistingFile);
+  sim->add_option("--out", out, "dataset file (.h5)")->required();
+  sim->add_option("--sequence", sequence, "render one dynamic sequence of K frames instead")->check(CLI::PositiveNumber);
+  sim->add_option("--set", rig_overrides, "override a rig value (rig.key=value)");
+  sim->add_option("--scene-set", scene_overrides, "override a scene value, e.g. --scene-set count=20");
+  sim->add_option("--dump-frames", dump_frames, "also write the sensor frames and an import manifest here");
+  sim->add_flag("--quiet", quiet, "no progress bar");
+
+  auto* imp = app.add_subcommand("import", "build a dataset from real captures listed in a manifest");
+  imp->add_option("--manifest", manifest, "capture manifest (docs/dataset.md)")->required()->check(CLI::ExistingFile);
+  imp->add_option("--out", out, "dataset file (.h5)")->required();
+  imp->add_flag("--quiet", quiet, "no progress bar");
+
+  auto* ins = app.add_subcommand("inspect", "summarise a dataset and the quality of its labels");
+  ins->add_option("dataset", dataset, "dataset file")->required();
+  ins->add_flag("--json", as_json, "print the full report as JSON");
+
   CLI11_PARSE(app, argc, argv);
+  cv::setNumThreads(threads > 0 ? threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency())));
   try {
     if (*pattern) {
-      const auto rig = hsure::data::RigConfig::Load(rig_path, overrides);
-      const auto report = hsure::data::export_patterns(rig, out_dir);
+      const auto rig = hsure::data::RigConfig::Load(rig_path, rig_overrides);
+      const auto report = hsure::data::export_patterns(rig, out);
       spdlog::info("design ok: p_min {:.3g} projector px, finest camera period {:.3g} px", report.p_min_projector_px,
                    report.finest_period_camera_px);
       for (const auto& g : report.groups)
         spdlog::info("  {:>4}: carrier {:.4f} cyc/px, gap {:.1f} bins, crosstalk {:.1f} dB", g.name,
                      g.carrier_cycles_per_px, g.gap_to_other_groups_bins, g.crosstalk_db);
-      spdlog::info("wrote {}/hfcf.png, psp/, spectrum.png, design.json", out_dir);
+      spdlog::info("wrote {}/hfcf.png, psp/, spectrum.png, design.json", out);
+    } else if (*sim) {
+      const auto rig = hsure::data::RigConfig::Load(rig_path, rig_overrides);
+      const auto scenes = hsure::data::SceneConfig::Load(scenes_path, scene_overrides);
+      hsure::fpp::require_valid_design(hsure::fpp::analyse_design(rig.fringes, rig.sampling));
+      hsure::data::SimulateOptions o;
+      o.out = out;
+      o.sequence = sequence;
+      o.dump_frames = dump_frames;
+      o.progress = !quiet;
+      const auto s = hsure::data::simulate(rig, scenes, o);
+      spdlog::info("{} scenes in {:.1f} s ({:.1f} scenes/min), composite mask {:.1f}% of pixels; wrote {}", s.scenes,
+                   s.seconds, s.scenes_per_minute, 100.0 * s.mask_fraction, out);
+    } else if (*imp) {
+      const auto s = hsure::data::import_captures(manifest, out, !quiet);
+      spdlog::info("imported {} scenes into {}", s.scenes, out);
+    } else if (*ins) {
+      const auto report = hsure::data::inspect_dataset(dataset);
+      std::printf("%s", as_json ? (report.dump(2) + "\n").c_str() : hsure::data::format_inspection(report).c_str());
     }
   } catch (const std::exception& e) {
     spdlog::error("{}", e.what());

@@ -2,13 +2,31 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include <cmath>
+
 #include "util/config.h"
 
 namespace hsure::data {
 
+void VirtualGeometry::Check() const {
+  check(working_distance_mm > 0 && projector_distance_mm > 0, "geometry distances must be positive");
+  check(triangulation_angle_deg > 1 && triangulation_angle_deg < 80,
+        "geometry.triangulation_angle_deg must be between 1 and 80 degrees");
+}
+
+void Radiometry::Check() const {
+  check(supersample >= 1 && supersample <= 8, "radiometry.supersample must be 1..8");
+  check(projector_gamma > 0, "radiometry.projector_gamma must be positive");
+  check(projector_defocus_px >= 0 && camera_defocus_px >= 0, "defocus sigmas must be >= 0");
+  check(background >= 0 && ambient >= 0 && exposure > 0, "background, ambient must be >= 0 and exposure > 0");
+  check(full_well_e > 0 && read_noise_dn >= 0, "full_well_e must be > 0 and read_noise_dn >= 0");
+}
+
 void RigConfig::Check() const {
   fringes.Check();
   sampling.Check();
+  geometry.Check();
+  radiometry.Check();
 }
 
 RigConfig RigConfig::Load(const std::string& path, const std::vector<std::string>& overrides) {
@@ -46,6 +64,27 @@ RigConfig RigConfig::Load(const std::string& path, const std::vector<std::string
     o.get("max_phase_gradient", r.sampling.max_phase_gradient);
     o.finish();
   }
+  {
+    YamlMap g = root.child("geometry");
+    g.get("working_distance_mm", r.geometry.working_distance_mm);
+    g.get("projector_distance_mm", r.geometry.projector_distance_mm);
+    g.get("triangulation_angle_deg", r.geometry.triangulation_angle_deg);
+    g.finish();
+  }
+  {
+    YamlMap m = root.child("radiometry");
+    Radiometry& q = r.radiometry;
+    m.get("supersample", q.supersample);
+    m.get("projector_gamma", q.projector_gamma);
+    m.get("projector_defocus_px", q.projector_defocus_px);
+    m.get("camera_defocus_px", q.camera_defocus_px);
+    m.get("background", q.background);
+    m.get("ambient", q.ambient);
+    m.get("exposure", q.exposure);
+    m.get("full_well_e", q.full_well_e);
+    m.get("read_noise_dn", q.read_noise_dn);
+    m.finish();
+  }
   root.finish();
   try {
     r.Check();
@@ -55,27 +94,83 @@ RigConfig RigConfig::Load(const std::string& path, const std::vector<std::string
   return r;
 }
 
+namespace {
+template <class T>
+YAML::Node flow(const std::vector<T>& v) {
+  YAML::Node n(v);
+  n.SetStyle(YAML::EmitterStyle::Flow);
+  return n;
+}
+}  // namespace
+
 std::string RigConfig::ToYaml() const {
+  YAML::Node n;
+  n["projector"]["width"] = fringes.projector_width;
+  n["projector"]["height"] = fringes.projector_height;
+  n["projector"]["pitch_mm"] = sampling.projector_pitch_mm;
+  n["camera"]["width"] = sampling.camera_width;
+  n["camera"]["height"] = sampling.camera_height;
+  n["camera"]["pitch_mm"] = sampling.camera_pitch_mm;
+  n["fringes"]["axis"] = fpp::to_string(fringes.axis);
+  n["fringes"]["fringe_counts"] = flow(fringes.fringe_counts);
+  n["fringes"]["carrier_periods_px"] = flow(fringes.carrier_periods_px);
+  n["fringes"]["psp_steps"] = flow(fringes.psp_steps);
+  n["fringes"]["a"] = fringes.a;
+  n["fringes"]["b"] = fringes.b;
+  n["optics"]["mtf_cycles_per_mm"] = sampling.mtf_cycles_per_mm;
+  n["optics"]["max_phase_gradient"] = sampling.max_phase_gradient;
+  n["geometry"]["working_distance_mm"] = geometry.working_distance_mm;
+  n["geometry"]["projector_distance_mm"] = geometry.projector_distance_mm;
+  n["geometry"]["triangulation_angle_deg"] = geometry.triangulation_angle_deg;
+  const Radiometry& q = radiometry;
+  n["radiometry"]["supersample"] = q.supersample;
+  n["radiometry"]["projector_gamma"] = q.projector_gamma;
+  n["radiometry"]["projector_defocus_px"] = q.projector_defocus_px;
+  n["radiometry"]["camera_defocus_px"] = q.camera_defocus_px;
+  n["radiometry"]["background"] = q.background;
+  n["radiometry"]["ambient"] = q.ambient;
+  n["radiometry"]["exposure"] = q.exposure;
+  n["radiometry"]["full_well_e"] = q.full_well_e;
+  n["radiometry"]["read_noise_dn"] = q.read_noise_dn;
   YAML::Emitter e;
-  e << YAML::BeginMap;
-  e << YAML::Key << "projector" << YAML::Value << YAML::BeginMap << YAML::Key << "width" << YAML::Value
-    << fringes.projector_width << YAML::Key << "height" << YAML::Value << fringes.projector_height << YAML::Key
-    << "pitch_mm" << YAML::Value << sampling.projector_pitch_mm << YAML::EndMap;
-  e << YAML::Key << "camera" << YAML::Value << YAML::BeginMap << YAML::Key << "width" << YAML::Value
-    << sampling.camera_width << YAML::Key << "height" << YAML::Value << sampling.camera_height << YAML::Key
-    << "pitch_mm" << YAML::Value << sampling.camera_pitch_mm << YAML::EndMap;
-  e << YAML::Key << "fringes" << YAML::Value << YAML::BeginMap;
-  e << YAML::Key << "axis" << YAML::Value << fpp::to_string(fringes.axis);
-  e << YAML::Key << "fringe_counts" << YAML::Value << YAML::Flow << fringes.fringe_counts;
-  e << YAML::Key << "carrier_periods_px" << YAML::Value << YAML::Flow << fringes.carrier_periods_px;
-  e << YAML::Key << "psp_steps" << YAML::Value << YAML::Flow << fringes.psp_steps;
-  e << YAML::Key << "a" << YAML::Value << fringes.a << YAML::Key << "b" << YAML::Value << fringes.b;
-  e << YAML::EndMap;
-  e << YAML::Key << "optics" << YAML::Value << YAML::BeginMap << YAML::Key << "mtf_cycles_per_mm" << YAML::Value
-    << sampling.mtf_cycles_per_mm << YAML::Key << "max_phase_gradient" << YAML::Value << sampling.max_phase_gradient
-    << YAML::EndMap;
-  e << YAML::EndMap;
+  e << n;
   return std::string(e.c_str()) + "\n";
+}
+
+namespace {
+cv::Matx33d look_at(const cv::Vec3d& eye, const cv::Vec3d& target, const cv::Vec3d& x_hint) {
+  const cv::Vec3d z = cv::normalize(target - eye);
+  const cv::Vec3d x = cv::normalize(x_hint - z * z.dot(x_hint));
+  const cv::Vec3d y = z.cross(x);
+  return cv::Matx33d(x[0], x[1], x[2], y[0], y[1], y[2], z[0], z[1], z[2]);
+}
+}  // namespace
+
+fpp::Calibration RigConfig::calibration() const {
+  Check();
+  fpp::Calibration c;
+  const double wd = geometry.working_distance_mm, pd = geometry.projector_distance_mm;
+  const double th = geometry.triangulation_angle_deg * M_PI / 180.0;
+  const bool rows = fringes.axis == fpp::PhaseAxis::Rows;
+  c.camera.size = {sampling.camera_width, sampling.camera_height};
+  const double fc = wd / sampling.camera_pitch_mm;
+  c.camera.K = cv::Matx33d(fc, 0, 0.5 * (c.camera.size.width - 1), 0, fc, 0.5 * (c.camera.size.height - 1), 0, 0, 1);
+  // Camera x = world x, camera y = -world y, looking down -z.
+  c.camera.R = cv::Matx33d(1, 0, 0, 0, -1, 0, 0, 0, -1);
+  c.camera.t = -(c.camera.R * cv::Vec3d(0, 0, wd));
+  // The baseline lies along the world axis the phase varies along in the camera.
+  const cv::Vec3d eye = rows ? cv::Vec3d(0, -pd * std::sin(th), pd * std::cos(th))
+                             : cv::Vec3d(pd * std::sin(th), 0, pd * std::cos(th));
+  c.projector.size = {fringes.projector_width, fringes.projector_height};
+  const double fp = pd / sampling.projector_pitch_mm;
+  c.projector.K = cv::Matx33d(fp, 0, 0.5 * (c.projector.size.width - 1), 0, fp, 0.5 * (c.projector.size.height - 1),
+                              0, 0, 1);
+  c.projector.R = look_at(eye, {0, 0, 0}, cv::Vec3d(1, 0, 0));
+  c.projector.t = -(c.projector.R * eye);
+  c.axis = fringes.axis;
+  c.fringe_count = fringes.fringe_counts.front();
+  c.Check();
+  return c;
 }
 
 }  // namespace hsure::data

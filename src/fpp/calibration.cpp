@@ -152,15 +152,9 @@ double Calibration::height(const cv::Vec3d& X) const {
   return reference_plane[0] * X[0] + reference_plane[1] * X[1] + reference_plane[2] * X[2] + reference_plane[3];
 }
 
-Calibration load_calibration(const std::string& path, const CalibrationOverrides& overrides) {
-  check(std::filesystem::is_regular_file(path), "calibration file '" + path + "' does not exist");
-  cv::FileStorage fs;
-  try {
-    fs.open(path, cv::FileStorage::READ);
-  } catch (const cv::Exception& e) {
-    throw Error("cannot parse calibration '" + path + "' as OpenCV YAML: " + std::string(e.what()));
-  }
-  check(fs.isOpened(), "cannot open calibration '" + path + "' as OpenCV YAML/XML");
+namespace {
+
+Calibration parse_calibration(cv::FileStorage& fs, const std::string& path, const CalibrationOverrides& overrides) {
   const cv::FileNode root = fs.root();
   check(root.isMap(), "calibration '" + path + "' must be a mapping");
   Calibration c;
@@ -207,19 +201,43 @@ Calibration load_calibration(const std::string& path, const CalibrationOverrides
   return c;
 }
 
-void save_calibration(const Calibration& c, const std::string& path) {
-  c.Check();
-  write_atomic_with(path, [&](const std::string& tmp) {
-    cv::FileStorage fs(tmp, cv::FileStorage::WRITE | cv::FileStorage::FORMAT_YAML);
-    check(fs.isOpened(), "cannot write calibration '" + path + "'");
-    write_device(fs, "camera", c.camera);
-    write_device(fs, "projector", c.projector);
-    fs << "phase_axis" << to_string(c.axis);
-    fs << "fringe_count" << c.fringe_count;
-    fs << "reference_plane" << std::vector<double>{c.reference_plane[0], c.reference_plane[1], c.reference_plane[2],
-                                                   c.reference_plane[3]};
-    fs.release();
-  });
+}  // namespace
+
+Calibration load_calibration(const std::string& path, const CalibrationOverrides& overrides) {
+  check(std::filesystem::is_regular_file(path), "calibration file '" + path + "' does not exist");
+  cv::FileStorage fs;
+  try {
+    fs.open(path, cv::FileStorage::READ);
+  } catch (const cv::Exception& e) {
+    throw Error("cannot parse calibration '" + path + "' as OpenCV YAML: " + std::string(e.what()));
+  }
+  check(fs.isOpened(), "cannot open calibration '" + path + "' as OpenCV YAML/XML");
+  return parse_calibration(fs, path, overrides);
 }
+
+Calibration calibration_from_yaml(const std::string& text, const std::string& name) {
+  cv::FileStorage fs;
+  try {
+    fs.open(text, cv::FileStorage::READ | cv::FileStorage::MEMORY | cv::FileStorage::FORMAT_YAML);
+  } catch (const cv::Exception& e) {
+    throw Error("cannot parse calibration '" + name + "': " + std::string(e.what()));
+  }
+  check(fs.isOpened(), "cannot parse calibration '" + name + "'");
+  return parse_calibration(fs, name, {});
+}
+
+std::string calibration_to_yaml(const Calibration& c) {
+  c.Check();
+  cv::FileStorage fs(".yaml", cv::FileStorage::WRITE | cv::FileStorage::MEMORY | cv::FileStorage::FORMAT_YAML);
+  write_device(fs, "camera", c.camera);
+  write_device(fs, "projector", c.projector);
+  fs << "phase_axis" << to_string(c.axis);
+  fs << "fringe_count" << c.fringe_count;
+  fs << "reference_plane" << std::vector<double>{c.reference_plane[0], c.reference_plane[1], c.reference_plane[2],
+                                                 c.reference_plane[3]};
+  return fs.releaseAndGetString();
+}
+
+void save_calibration(const Calibration& c, const std::string& path) { write_file_atomic(path, calibration_to_yaml(c)); }
 
 }  // namespace hsure::fpp

@@ -58,5 +58,8 @@ struct CalibrationOverrides {
 Calibration load_calibration(const std::string& path, const CalibrationOverrides& overrides = {});
 // Writes our schema with cv::FileStorage, atomically.
 void save_calibration(const Calibration& calib, const std::string& path);
+// The same YAML as a string (stored in dataset attributes), and back.
+std::string calibration_to_yaml(const Calibration& calib);
+Calibration calibration_from_yaml(const std::string& text, const std::string& name);
 
 }  // namespace hsure::fpp

@@ -1,0 +1,394 @@
+#include "data/dataset.h"
+
+#include <H5Cpp.h>
+
+#include <algorithm>
+#include <filesystem>
+#include <mutex>
+#include <numeric>
+#include <random>
+#include <sstream>
+
+#include "util/error.h"
+
+namespace hsure::data {
+
+namespace {
+
+std::recursive_mutex& h5_lock() {
+  static std::recursive_mutex m;
+  return m;
+}
+
+const std::vector<std::string> kFreqMaps = {"n_star", "d_star", "modulation", "phase_psp"};
+
+H5::DSetCreatPropList chunked(const std::vector<hsize_t>& dims) {
+  H5::DSetCreatPropList p;
+  std::vector<hsize_t> chunk = dims;
+  chunk[0] = 1;
+  p.setChunk(static_cast<int>(chunk.size()), chunk.data());
+  p.setShuffle();
+  p.setDeflate(4);
+  H5Pset_obj_track_times(p.getId(), false);
+  return p;
+}
+
+void write_string_attr(H5::H5Object& obj, const std::string& name, const std::string& value) {
+  H5::StrType t(H5::PredType::C_S1, H5T_VARIABLE);
+  H5::Attribute a = obj.createAttribute(name, t, H5::DataSpace(H5S_SCALAR));
+  const char* p = value.c_str();
+  a.write(t, &p);
+}
+
+template <class T>
+void write_array_attr(H5::H5Object& obj, const std::string& name, const std::vector<T>& v, const H5::PredType& type) {
+  const hsize_t n = v.size();
+  H5::Attribute a = obj.createAttribute(name, type, H5::DataSpace(1, &n));
+  a.write(type, v.data());
+}
+
+void write_scalar_attr(H5::H5Object& obj, const std::string& name, double v) {
+  write_array_attr(obj, name, std::vector<double>{v}, H5::PredType::NATIVE_DOUBLE);
+}
+
+std::string read_string_attr(const H5::H5Object& obj, const std::string& name) {
+  H5::Attribute a = obj.openAttribute(name);
+  H5::StrType t = a.getStrType();
+  std::string s;
+  a.read(t, s);
+  return s;
+}
+
+template <class T>
+std::vector<T> read_array_attr(const H5::H5Object& obj, const std::string& name, const H5::PredType& type) {
+  H5::Attribute a = obj.openAttribute(name);
+  const hssize_t n = a.getSpace().getSimpleExtentNpoints();
+  std::vector<T> v(static_cast<std::size_t>(n));
+  a.read(type, v.data());
+  return v;
+}
+
+}  // namespace
+
+std::vector<std::uint8_t> make_split(int n, std::uint64_t seed) {
+  std::vector<int> order(n);
+  std::iota(order.begin(), order.end(), 0);
+  std::mt19937_64 rng(seed ^ 0x5b117ULL);
+  for (int i = n - 1; i > 0; --i) std::swap(order[i], order[std::uniform_int_distribution<int>(0, i)(rng)]);
+  const int n_train = static_cast<int>(std::lround(0.8 * n)), n_val = static_cast<int>(std::lround(0.1 * n));
+  std::vector<std::uint8_t> split(n, kTest);
+  for (int k = 0; k < n; ++k) split[order[k]] = k < n_train ? kTrain : k < n_train + n_val ? kVal : kTest;
+  return split;
+}
+
+struct DatasetWriter::Impl {
+  std::string path, tmp;
+  DatasetInfo info;
+  H5::H5File file;
+  bool open = false;
+};
+
+DatasetWriter::DatasetWriter(const std::string& path, const DatasetInfo& info) : impl_(new Impl) {
+  std::lock_guard<std::recursive_mutex> lock(h5_lock());
+  check(info.num_scenes > 0 && info.size.area() > 0, "a dataset needs at least one scene of a positive size");
+  impl_->path = path;
+  impl_->info = info;
+  const std::filesystem::path p(path);
+  if (!p.parent_path().empty()) std::filesystem::create_directories(p.parent_path());
+  impl_->tmp = (p.parent_path() / ("." + p.filename().string() + ".partial")).string();
+  H5::Exception::dontPrint();
+  try {
+    H5::FileCreatPropList fcpl;
+    impl_->file = H5::H5File(impl_->tmp, H5F_ACC_TRUNC, fcpl);
+    impl_->open = true;
+    H5::H5File& f = impl_->file;
+    const hsize_t S = info.num_scenes, F = info.fringes.num_frequencies(), H = info.size.height, W = info.size.width;
+    auto create = [&](const std::string& name, const H5::PredType& type, std::vector<hsize_t> dims) {
+      H5::LinkCreatPropList lcpl;
+      lcpl.setCreateIntermediateGroup(true);
+      H5::DataSpace space(static_cast<int>(dims.size()), dims.data());
+      f.createDataSet(name, type, space, chunked(dims), H5::DSetAccPropList::DEFAULT, lcpl);
+    };
+    create("/hfcf", H5::PredType::STD_U8LE, {S, H, W});
+    create("/mask", H5::PredType::STD_U8LE, {S, H, W});
+    for (const auto& m : kFreqMaps) create("/" + m, H5::PredType::IEEE_F32LE, {S, F, H, W});
+    create("/height_psp_mm", H5::PredType::IEEE_F32LE, {S, H, W});
+    if (info.has_truth) {
+      const hid_t gcpl = H5Pcreate(H5P_GROUP_CREATE);
+      H5Pset_obj_track_times(gcpl, false);
+      H5Gclose(H5Gcreate2(f.getId(), "/truth", H5P_DEFAULT, gcpl, H5P_DEFAULT));
+      H5Pclose(gcpl);
+      create("/truth/phase", H5::PredType::IEEE_F32LE, {S, F, H, W});
+      create("/truth/projector_coord", H5::PredType::IEEE_F32LE, {S, H, W});
+      create("/truth/height_mm", H5::PredType::IEEE_F32LE, {S, H, W});
+      create("/truth/object_id", H5::PredType::STD_U8LE, {S, H, W});
+      create("/truth/shadow", H5::PredType::STD_U8LE, {S, H, W});
+    }
+    H5::DSetCreatPropList plain;
+    H5Pset_obj_track_times(plain.getId(), false);
+    f.createDataSet("/split", H5::PredType::STD_U8LE, H5::DataSpace(1, &S), plain);
+    f.createDataSet("/seed", H5::PredType::STD_U64LE, H5::DataSpace(1, &S), plain);
+    f.createDataSet("/scene_json", H5::StrType(H5::PredType::C_S1, H5T_VARIABLE), H5::DataSpace(1, &S), plain);
+
+    H5::Group root = f.openGroup("/");
+    write_string_attr(root, "kind", info.kind);
+    write_string_attr(root, "generator_version", info.generator_version);
+    write_string_attr(root, "rig_yaml", info.rig_yaml);
+    write_string_attr(root, "calibration_yaml", info.calibration_yaml);
+    write_string_attr(root, "scene_config_yaml", info.scene_config_yaml);
+    std::string names;
+    for (std::size_t i = 0; i < F; ++i) names += (i ? "," : "") + fpp::FringeSet::frequency_name(i, F);
+    write_string_attr(root, "frequency_names", names);
+    write_string_attr(root, "phase_axis", fpp::to_string(info.fringes.axis));
+    write_array_attr(root, "fringe_counts", info.fringes.fringe_counts, H5::PredType::NATIVE_DOUBLE);
+    write_array_attr(root, "carrier_periods_px", info.fringes.carrier_periods_px, H5::PredType::NATIVE_DOUBLE);
+    write_array_attr(root, "psp_steps", info.fringes.psp_steps, H5::PredType::NATIVE_INT);
+    write_array_attr(root, "projector_size", std::vector<int>{info.fringes.projector_width, info.fringes.projector_height},
+                     H5::PredType::NATIVE_INT);
+    write_scalar_attr(root, "fringe_a", info.fringes.a);
+    write_scalar_attr(root, "fringe_b", info.fringes.b);
+    write_string_attr(root, "normalisation",
+                      "n_star = 2 N / (M full_scale), d_star = 2 D / (M full_scale), modulation = B / full_scale, "
+                      "hfcf = 8-bit input (divide by 255 for the network)");
+    write_scalar_attr(root, "full_scale", info.labels.full_scale);
+    write_scalar_attr(root, "amplitude_threshold", info.labels.amplitude_threshold);
+    write_array_attr(root, "valid_height_mm", std::vector<double>{info.labels.min_height_mm, info.labels.max_height_mm},
+                     H5::PredType::NATIVE_DOUBLE);
+    write_array_attr(root, "sequence_frames", std::vector<int>{info.sequence_frames}, H5::PredType::NATIVE_INT);
+    write_array_attr(root, "seed", std::vector<std::uint64_t>{info.seed}, H5::PredType::NATIVE_UINT64);
+    write_string_attr(root, "split_codes", "0 = train, 1 = val, 2 = test");
+  } catch (const H5::Exception& e) {
+    throw Error("cannot create dataset '" + path + "': " + e.getDetailMsg());
+  }
+}
+
+DatasetWriter::~DatasetWriter() {
+  std::lock_guard<std::recursive_mutex> lock(h5_lock());
+  if (impl_->open) {
+    impl_->file.close();
+    std::error_code ec;
+    std::filesystem::remove(impl_->tmp, ec);
+  }
+}
+
+namespace {
+void write_slab(H5::DataSet ds, int index, int freq, const cv::Mat& m, const H5::PredType& mem) {
+  check(m.isContinuous(), "internal: a map to write is not continuous");
+  H5::DataSpace file_space = ds.getSpace();
+  const int rank = file_space.getSimpleExtentNdims();
+  std::vector<hsize_t> dims(rank), start(rank, 0), count(rank, 1);
+  file_space.getSimpleExtentDims(dims.data());
+  start[0] = index;
+  if (rank == 4) start[1] = freq;
+  count[rank - 2] = dims[rank - 2];
+  count[rank - 1] = dims[rank - 1];
+  check(static_cast<hsize_t>(m.rows) == dims[rank - 2] && static_cast<hsize_t>(m.cols) == dims[rank - 1],
+        "a map of " + std::to_string(m.cols) + "x" + std::to_string(m.rows) + " does not match the dataset's size");
+  file_space.selectHyperslab(H5S_SELECT_SET, count.data(), start.data());
+  H5::DataSpace mem_space(rank, count.data());
+  ds.write(m.data, mem, mem_space, file_space);
+}
+
+template <class T>
+void write_element(H5::DataSet ds, int index, const T& value, const H5::DataType& type) {
+  H5::DataSpace fs = ds.getSpace();
+  const hsize_t start = index, one = 1;
+  fs.selectHyperslab(H5S_SELECT_SET, &one, &start);
+  H5::DataSpace ms(1, &one);
+  ds.write(&value, type, ms, fs);
+}
+}  // namespace
+
+void DatasetWriter::write(int index, const SceneLabels& L, const GroundTruth* truth, std::uint64_t seed,
+                          std::uint8_t split, const std::string& scene_json) {
+  std::lock_guard<std::recursive_mutex> lock(h5_lock());
+  check(index >= 0 && index < impl_->info.num_scenes, "scene index out of range");
+  H5::H5File& f = impl_->file;
+  try {
+    const auto f32 = H5::PredType::NATIVE_FLOAT, u8 = H5::PredType::NATIVE_UINT8;
+    write_slab(f.openDataSet("/hfcf"), index, 0, L.hfcf, u8);
+    write_slab(f.openDataSet("/mask"), index, 0, L.mask, u8);
+    const std::vector<const std::vector<cv::Mat>*> per_freq = {&L.n_star, &L.d_star, &L.modulation, &L.phase_psp};
+    for (std::size_t k = 0; k < kFreqMaps.size(); ++k)
+      for (std::size_t i = 0; i < per_freq[k]->size(); ++i)
+        write_slab(f.openDataSet("/" + kFreqMaps[k]), index, static_cast<int>(i), (*per_freq[k])[i], f32);
+    write_slab(f.openDataSet("/height_psp_mm"), index, 0, L.height_psp_mm, f32);
+    if (impl_->info.has_truth) {
+      check(truth != nullptr, "internal: a simulated dataset needs the ground truth");
+      for (std::size_t i = 0; i < truth->phase.size(); ++i)
+        write_slab(f.openDataSet("/truth/phase"), index, static_cast<int>(i), truth->phase[i], f32);
+      write_slab(f.openDataSet("/truth/projector_coord"), index, 0, truth->projector_coord, f32);
+      write_slab(f.openDataSet("/truth/height_mm"), index, 0, truth->height_mm, f32);
+      write_slab(f.openDataSet("/truth/object_id"), index, 0, truth->object_id, u8);
+      write_slab(f.openDataSet("/truth/shadow"), index, 0, truth->shadow, u8);
+    }
+    write_element(f.openDataSet("/split"), index, split, H5::PredType::NATIVE_UINT8);
+    write_element(f.openDataSet("/seed"), index, seed, H5::PredType::NATIVE_UINT64);
+    const char* js = scene_json.c_str();
+    write_element(f.openDataSet("/scene_json"), index, js, H5::StrType(H5::PredType::C_S1, H5T_VARIABLE));
+  } catch (const H5::Exception& e) {
+    throw Error("cannot write scene " + std::to_string(index) + " to '" + impl_->path + "': " + e.getDetailMsg());
+  }
+}
+
+void DatasetWriter::commit() {
+  std::lock_guard<std::recursive_mutex> lock(h5_lock());
+  check(impl_->open, "dataset already committed");
+  impl_->file.close();
+  impl_->open = false;
+  std::filesystem::rename(impl_->tmp, impl_->path);
+}
+
+struct DatasetReader::Impl {
+  std::string path;
+  H5::H5File file;
+  DatasetInfo info;
+  std::vector<std::uint8_t> split;
+};
+
+DatasetReader::DatasetReader(const std::string& path) : impl_(new Impl) {
+  std::lock_guard<std::recursive_mutex> lock(h5_lock());
+  impl_->path = path;
+  check(std::filesystem::is_regular_file(path), "dataset '" + path + "' does not exist");
+  H5::Exception::dontPrint();
+  try {
+    check(H5::H5File::isHdf5(path), "'" + path + "' is not an HDF5 file");
+    impl_->file = H5::H5File(path, H5F_ACC_RDONLY);
+    const H5::Group root = impl_->file.openGroup("/");
+    for (const char* key : {"hfcf", "mask", "n_star", "d_star", "split"})
+      check(impl_->file.nameExists(key), "'" + path + "' is not an HSURE dataset (no /" + key + "): see docs/dataset.md");
+    DatasetInfo& i = impl_->info;
+    i.kind = read_string_attr(root, "kind");
+    i.generator_version = read_string_attr(root, "generator_version");
+    i.rig_yaml = read_string_attr(root, "rig_yaml");
+    i.calibration_yaml = read_string_attr(root, "calibration_yaml");
+    i.scene_config_yaml = read_string_attr(root, "scene_config_yaml");
+    i.fringes.fringe_counts = read_array_attr<double>(root, "fringe_counts", H5::PredType::NATIVE_DOUBLE);
+    i.fringes.carrier_periods_px = read_array_attr<double>(root, "carrier_periods_px", H5::PredType::NATIVE_DOUBLE);
+    i.fringes.psp_steps = read_array_attr<int>(root, "psp_steps", H5::PredType::NATIVE_INT);
+    const auto ps = read_array_attr<int>(root, "projector_size", H5::PredType::NATIVE_INT);
+    i.fringes.projector_width = ps.at(0);
+    i.fringes.projector_height = ps.at(1);
+    i.fringes.axis = fpp::parse_phase_axis(read_string_attr(root, "phase_axis"));
+    i.fringes.a = read_array_attr<double>(root, "fringe_a", H5::PredType::NATIVE_DOUBLE).at(0);
+    i.fringes.b = read_array_attr<double>(root, "fringe_b", H5::PredType::NATIVE_DOUBLE).at(0);
+    i.labels.full_scale = read_array_attr<double>(root, "full_scale", H5::PredType::NATIVE_DOUBLE).at(0);
+    i.labels.amplitude_threshold = read_array_attr<double>(root, "amplitude_threshold", H5::PredType::NATIVE_DOUBLE).at(0);
+    const auto vh = read_array_attr<double>(root, "valid_height_mm", H5::PredType::NATIVE_DOUBLE);
+    i.labels.min_height_mm = vh.at(0);
+    i.labels.max_height_mm = vh.at(1);
+    i.sequence_frames = read_array_attr<int>(root, "sequence_frames", H5::PredType::NATIVE_INT).at(0);
+    i.seed = read_array_attr<std::uint64_t>(root, "seed", H5::PredType::NATIVE_UINT64).at(0);
+    i.has_truth = impl_->file.nameExists("truth");
+    H5::DataSpace s = impl_->file.openDataSet("/hfcf").getSpace();
+    check(s.getSimpleExtentNdims() == 3, "'" + path + "': /hfcf must be [scenes, height, width]");
+    hsize_t d[3];
+    s.getSimpleExtentDims(d);
+    i.num_scenes = static_cast<int>(d[0]);
+    i.size = {static_cast<int>(d[2]), static_cast<int>(d[1])};
+    impl_->split.resize(i.num_scenes);
+    impl_->file.openDataSet("/split").read(impl_->split.data(), H5::PredType::NATIVE_UINT8);
+  } catch (const H5::Exception& e) {
+    throw Error("cannot read dataset '" + path + "': " + e.getDetailMsg() + " (corrupt or not an HSURE dataset?)");
+  } catch (const std::out_of_range&) {
+    throw Error("dataset '" + path + "' has malformed attributes");
+  }
+}
+
+DatasetReader::~DatasetReader() {
+  std::lock_guard<std::recursive_mutex> lock(h5_lock());
+  impl_.reset();
+}
+
+const DatasetInfo& DatasetReader::info() const { return impl_->info; }
+int DatasetReader::size() const { return impl_->info.num_scenes; }
+const std::vector<std::uint8_t>& DatasetReader::split() const { return impl_->split; }
+
+int DatasetReader::frequency_index(const std::string& name) const {
+  const std::size_t n = impl_->info.fringes.num_frequencies();
+  std::string known;
+  for (std::size_t i = 0; i < n; ++i) {
+    if (fpp::FringeSet::frequency_name(i, n) == name) return static_cast<int>(i);
+    known += (i ? ", " : "") + fpp::FringeSet::frequency_name(i, n);
+  }
+  throw Error("dataset '" + impl_->path + "' has no frequency '" + name + "' (it has: " + known + ")");
+}
+
+bool DatasetReader::has(const std::string& name) const {
+  std::lock_guard<std::recursive_mutex> lock(h5_lock());
+  return impl_->file.nameExists(name);
+}
+
+namespace {
+cv::Mat read_slab(const H5::H5File& f, const std::string& path, const std::string& name, int index, int freq, int type,
+                  const H5::PredType& mem, int scenes) {
+  check(index >= 0 && index < scenes, "scene " + std::to_string(index) + " is out of range (the dataset has " +
+                                          std::to_string(scenes) + ")");
+  check(f.nameExists(name), "dataset '" + path + "' has no '" + name + "'");
+  H5::DataSet ds = f.openDataSet(name);
+  H5::DataSpace fs = ds.getSpace();
+  const int rank = fs.getSimpleExtentNdims();
+  std::vector<hsize_t> dims(rank), start(rank, 0), count(rank, 1);
+  fs.getSimpleExtentDims(dims.data());
+  check((rank == 4) == (freq >= 0), "'" + name + "' " + (rank == 4 ? "needs a frequency" : "has no frequency axis"));
+  if (rank == 4) check(static_cast<hsize_t>(freq) < dims[1], "frequency index out of range for '" + name + "'");
+  start[0] = index;
+  if (rank == 4) start[1] = freq;
+  count[rank - 2] = dims[rank - 2];
+  count[rank - 1] = dims[rank - 1];
+  fs.selectHyperslab(H5S_SELECT_SET, count.data(), start.data());
+  H5::DataSpace ms(rank, count.data());
+  cv::Mat m(static_cast<int>(dims[rank - 2]), static_cast<int>(dims[rank - 1]), type);
+  ds.read(m.data, mem, ms, fs);
+  return m;
+}
+}  // namespace
+
+cv::Mat DatasetReader::map(const std::string& name, int scene, int freq) const {
+  std::lock_guard<std::recursive_mutex> lock(h5_lock());
+  try {
+    return read_slab(impl_->file, impl_->path, name, scene, freq, CV_32F, H5::PredType::NATIVE_FLOAT, size());
+  } catch (const H5::Exception& e) {
+    throw Error("cannot read '" + name + "' of scene " + std::to_string(scene) + " from '" + impl_->path +
+                "': " + e.getDetailMsg());
+  }
+}
+
+cv::Mat DatasetReader::map_u8(const std::string& name, int scene) const {
+  std::lock_guard<std::recursive_mutex> lock(h5_lock());
+  try {
+    return read_slab(impl_->file, impl_->path, name, scene, -1, CV_8U, H5::PredType::NATIVE_UINT8, size());
+  } catch (const H5::Exception& e) {
+    throw Error("cannot read '" + name + "' of scene " + std::to_string(scene) + " from '" + impl_->path +
+                "': " + e.getDetailMsg());
+  }
+}
+
+cv::Mat DatasetReader::hfcf(int scene) const { return map_u8("/hfcf", scene); }
+cv::Mat DatasetReader::mask(int scene) const { return map_u8("/mask", scene); }
+
+std::uint64_t DatasetReader::seed(int scene) const {
+  std::lock_guard<std::recursive_mutex> lock(h5_lock());
+  check(scene >= 0 && scene < size(), "scene index out of range");
+  std::vector<std::uint64_t> all(size());
+  impl_->file.openDataSet("/seed").read(all.data(), H5::PredType::NATIVE_UINT64);
+  return all[scene];
+}
+
+std::string DatasetReader::scene_json(int scene) const {
+  std::lock_guard<std::recursive_mutex> lock(h5_lock());
+  check(scene >= 0 && scene < size(), "scene index out of range");
+  H5::DataSet ds = impl_->file.openDataSet("/scene_json");
+  H5::DataSpace fs = ds.getSpace();
+  const hsize_t start = scene, one = 1;
+  fs.selectHyperslab(H5S_SELECT_SET, &one, &start);
+  H5::DataSpace ms(1, &one);
+  H5::StrType t(H5::PredType::C_S1, H5T_VARIABLE);
+  char* p = nullptr;
+  ds.read(&p, t, ms, fs);
+  std::string s = p ? p : "";
+  H5Dvlen_reclaim(t.getId(), ms.getId(), H5P_DEFAULT, &p);
+  return s;
+}
+
+}  // namespace hsure::data

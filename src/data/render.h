@@ -1,0 +1,47 @@
+#pragma once
+// The virtual rig's renderer: ray casting from the camera at the sensor
+// resolution (supersample x the output), projector visibility by shadow
+// rays, Lambertian reflectance, the image formation of method.md section 3,
+// camera defocus, Poisson-Gaussian noise, saturation and 8-bit quantisation.
+// Noise comes from a counter-based generator keyed by (scene seed, frame,
+// pixel), so the frames do not depend on the thread count.
+#include <opencv2/core.hpp>
+#include <vector>
+
+#include "data/rig.h"
+#include "data/scene.h"
+
+namespace hsure::data {
+
+// Projector radiance images in [0, 1] after gamma and defocus: the HFCF, then
+// the PSP frames of each frequency.
+struct ProjectorImages {
+  cv::Mat hfcf;
+  std::vector<std::vector<cv::Mat>> psp;
+};
+ProjectorImages make_projector_images(const RigConfig& rig);
+
+// Frames as the sensor records them (CV_8U, output size x supersample).
+struct SensorFrames {
+  cv::Mat hfcf;
+  std::vector<std::vector<cv::Mat>> psp;  // [frequency][step]
+};
+
+// Exact maps from the geometry at the output pixel centres.
+struct GroundTruth {
+  std::vector<cv::Mat> phase;  // absolute phase per frequency, CV_32F, NaN where no projector light
+  cv::Mat projector_coord;     // along the phase axis, CV_32F, NaN where no projector light
+  cv::Mat height_mm;           // CV_32F, distance to the calibration's reference plane
+  cv::Mat object_id;           // CV_8U object label (0 = reference plane), 255 = nothing hit
+  cv::Mat shadow;              // CV_8U 1 where the projector cannot light the point
+};
+
+struct RenderOutput {
+  SensorFrames frames;
+  GroundTruth truth;
+};
+
+RenderOutput render_scene(const Scene& scene, const SceneLighting& lighting, const RigConfig& rig,
+                          const fpp::Calibration& calib, const ProjectorImages& projector);
+
+}  // namespace hsure::data

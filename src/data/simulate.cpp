@@ -1,0 +1,145 @@
+#include "data/simulate.h"
+
+#include <nlohmann/json.hpp>
+#include <yaml-cpp/yaml.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+
+#include "data/dataset.h"
+#include "data/labels.h"
+#include "data/render.h"
+#include "fpp/image_io.h"
+#include "util/atomic_file.h"
+#include "util/error.h"
+#include "util/progress.h"
+
+namespace hsure::data {
+
+namespace {
+
+// Writes the sensor frames of one scene and returns its manifest entry.
+YAML::Node dump_scene(const std::string& dir, const std::string& name, const SensorFrames& f,
+                      const fpp::FringeSet& fringes) {
+  YAML::Node entry;
+  entry["name"] = name;
+  fpp::write_png8(dir + "/" + name + "/hfcf.png", f.hfcf);
+  entry["hfcf"] = name + "/hfcf.png";
+  for (std::size_t i = 0; i < f.psp.size(); ++i) {
+    const std::string freq = fpp::FringeSet::frequency_name(i, fringes.num_frequencies());
+    YAML::Node frames;
+    for (std::size_t m = 0; m < f.psp[i].size(); ++m) {
+      char file[64];
+      std::snprintf(file, sizeof file, "%s/%s_%02zu.png", name.c_str(), freq.c_str(), m);
+      fpp::write_png8(dir + "/" + file, f.psp[i][m]);
+      frames.push_back(file);
+    }
+    entry["psp"][freq]["frames"] = frames;
+    entry["psp"][freq]["shift_sign"] = 1;
+  }
+  return entry;
+}
+
+}  // namespace
+
+SimulateSummary simulate(const RigConfig& rig, const SceneConfig& sc, const SimulateOptions& o) {
+  rig.Check();
+  sc.Check();
+  check(!o.out.empty(), "simulate needs an output path");
+  const fpp::Calibration calib = rig.calibration();
+  const ProjectorImages projector = make_projector_images(rig);
+  const double field_mm = rig.sampling.camera_width * rig.sampling.camera_pitch_mm;
+  const int n = o.sequence > 0 ? o.sequence : sc.count;
+
+  DatasetInfo info;
+  info.kind = "simulated";
+  info.num_scenes = n;
+  info.size = calib.camera.size;
+  info.fringes = rig.fringes;
+  info.rig_yaml = o.rig_yaml.empty() ? rig.ToYaml() : o.rig_yaml;
+  info.scene_config_yaml = o.scene_yaml.empty() ? sc.ToYaml() : o.scene_yaml;
+  info.calibration_yaml = fpp::calibration_to_yaml(calib);
+  info.labels.amplitude_threshold = sc.amplitude_threshold;
+  info.labels.min_height_mm = sc.min_valid_height_mm;
+  info.labels.max_height_mm = sc.max_valid_height_mm;
+  info.sequence_frames = o.sequence;
+  info.seed = sc.seed;
+  info.has_truth = true;
+  const std::vector<std::uint8_t> split = o.sequence > 0 ? std::vector<std::uint8_t>(n, kTest) : make_split(n, sc.seed);
+
+  std::vector<Scene> sequence;
+  SceneLighting sequence_lighting;
+  if (o.sequence > 0) sequence = generate_sequence(sc, field_mm, scene_seed(sc.seed, 0), o.sequence, sequence_lighting);
+
+  DatasetWriter writer(o.out, info);
+  const Preprocess pre{cv::Rect(), calib.camera.size};
+  YAML::Node manifest;
+  if (!o.dump_frames.empty()) {
+    std::filesystem::create_directories(o.dump_frames);
+    save_calibration(calib, o.dump_frames + "/calibration.yaml");
+    write_file_atomic(o.dump_frames + "/rig.yaml", info.rig_yaml);
+    manifest["calibration"] = "calibration.yaml";
+    manifest["rig"] = "rig.yaml";
+    manifest["preprocess"]["crop"] = "none";
+    manifest["preprocess"]["output"].push_back(calib.camera.size.width);
+    manifest["preprocess"]["output"].push_back(calib.camera.size.height);
+    manifest["full_scale"] = 255;
+    manifest["amplitude_threshold"] = sc.amplitude_threshold;
+    manifest["valid_height_mm"].push_back(sc.min_valid_height_mm);
+    manifest["valid_height_mm"].push_back(sc.max_valid_height_mm);
+  }
+  const std::string log_path = o.out + ".jsonl";
+  std::ofstream log(log_path + ".partial");
+  Progress progress("simulate", n, o.progress);
+  const auto t0 = std::chrono::steady_clock::now();
+  double mask_sum = 0;
+  for (int i = 0; i < n; ++i) {
+    const auto ts = std::chrono::steady_clock::now();
+    SceneLighting lighting;
+    Scene scene;
+    if (o.sequence > 0) {
+      scene = sequence[i];
+      lighting = sequence_lighting;
+    } else {
+      scene = generate_scene(sc, field_mm, scene_seed(sc.seed, i), lighting);
+    }
+    const RenderOutput r = render_scene(scene, lighting, rig, calib, projector);
+    const SceneLabels labels = make_labels(r.frames.hfcf, r.frames.psp, pre, rig.fringes, calib, info.labels);
+    nlohmann::json js = scene.to_json();
+    js["lighting"] = {{"ambient_scale", lighting.ambient_scale}, {"exposure_scale", lighting.exposure_scale}};
+    writer.write(i, labels, &r.truth, scene.seed, split[i], js.dump());
+    if (!o.dump_frames.empty()) {
+      char name[32];
+      std::snprintf(name, sizeof name, "scene_%05d", i);
+      manifest["scenes"].push_back(dump_scene(o.dump_frames, name, r.frames, rig.fringes));
+    }
+    const double mask_fraction = cv::countNonZero(labels.mask) / static_cast<double>(labels.mask.total());
+    mask_sum += mask_fraction;
+    const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - ts).count();
+    log << nlohmann::json{{"scene", i}, {"seed", scene.seed}, {"split", split[i]}, {"objects", scene.num_labels() - 1},
+                          {"mask_fraction", mask_fraction}, {"seconds", secs}}
+               .dump()
+        << "\n";
+    progress.step();
+  }
+  progress.finish();
+  writer.commit();
+  log.close();
+  std::filesystem::rename(log_path + ".partial", log_path);
+  if (!o.dump_frames.empty()) {
+    YAML::Emitter e;
+    e << manifest;
+    write_file_atomic(o.dump_frames + "/manifest.yaml", std::string(e.c_str()) + "\n");
+  }
+  SimulateSummary s;
+  s.scenes = n;
+  s.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  s.scenes_per_minute = 60.0 * n / s.seconds;
+  s.mask_fraction = mask_sum / n;
+  return s;
+}
+
+}  // namespace hsure::data

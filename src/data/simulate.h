@@ -1,0 +1,28 @@
+#pragma once
+// `hsure-data simulate`: scenes -> rendered frames -> labels -> one HDF5 file.
+#include <string>
+
+#include "data/rig.h"
+#include "data/scene.h"
+
+namespace hsure::data {
+
+struct SimulateOptions {
+  std::string out;             // dataset path (.h5)
+  int sequence = 0;            // > 0: one dynamic sequence of this many frames
+  std::string dump_frames;     // optional folder: sensor frames as PNG plus an import manifest
+  bool progress = true;        // progress bar on stderr
+  std::string rig_yaml;        // effective configurations, stored in the file
+  std::string scene_yaml;
+};
+
+struct SimulateSummary {
+  int scenes = 0;
+  double seconds = 0;
+  double scenes_per_minute = 0;
+  double mask_fraction = 0;  // mean over scenes
+};
+
+SimulateSummary simulate(const RigConfig& rig, const SceneConfig& scenes, const SimulateOptions& options);
+
+}  // namespace hsure::data
