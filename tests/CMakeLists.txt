@@ -21,3 +21,5 @@ hsure_test(test_cli hsure_fpp hsure_data)
 target_compile_definitions(test_cli PRIVATE HSURE_DATA_EXE="$<TARGET_FILE:hsure-data>"
                                             HSURE_INFER_EXE="$<TARGET_FILE:hsure-infer>")
 add_dependencies(test_cli hsure-data hsure-infer)
+hsure_test(test_simulator hsure_data)
+hsure_test(test_dataset hsure_data)

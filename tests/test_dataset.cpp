@@ -1,0 +1,194 @@
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <opencv2/core.hpp>
+#include <yaml-cpp/yaml.h>
+
+#include "data/dataset.h"
+#include "data/import.h"
+#include "data/inspect.h"
+#include "data/simulate.h"
+#include "fpp/image_io.h"
+#include "util/atomic_file.h"
+#include "util/error.h"
+
+using namespace hsure;
+using namespace hsure::data;
+namespace fs = std::filesystem;
+
+namespace {
+const std::string kRig = HSURE_SOURCE_DIR "/configs/rigs/cpu-128.yaml";
+const std::string kScenes = HSURE_SOURCE_DIR "/configs/scenes/demo.yaml";
+
+fs::path tmp_dir(const std::string& name) {
+  const fs::path d = fs::temp_directory_path() / ("hsure_test_dataset_" + std::to_string(::getpid())) / name;
+  fs::remove_all(d);
+  fs::create_directories(d);
+  return d;
+}
+
+SimulateSummary simulate_to(const fs::path& out, int count, const std::string& dump = "") {
+  SimulateOptions o;
+  o.out = out.string();
+  o.progress = false;
+  o.dump_frames = dump;
+  return simulate(RigConfig::Load(kRig), SceneConfig::Load(kScenes, {"count=" + std::to_string(count)}), o);
+}
+
+bool equal_maps(cv::Mat a, cv::Mat b) {
+  if (a.size() != b.size() || a.type() != b.type()) return false;
+  if (a.depth() == CV_32F) {
+    // NaN == NaN here: compare the bit patterns.
+    a = a.reshape(1);
+    b = b.reshape(1);
+    return std::memcmp(a.data, b.data, a.total() * a.elemSize()) == 0;
+  }
+  return cv::norm(a, b, cv::NORM_INF) == 0;
+}
+
+std::string error_of(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const Error& e) {
+    return e.what();
+  }
+  return "";
+}
+}  // namespace
+
+TEST(Dataset, BitwiseIdenticalWhateverTheThreadCount) {
+  const fs::path d = tmp_dir("threads");
+  const int saved = cv::getNumThreads();
+  cv::setNumThreads(1);
+  simulate_to(d / "one.h5", 3);
+  cv::setNumThreads(2);
+  simulate_to(d / "two.h5", 3);
+  cv::setNumThreads(saved);
+  EXPECT_EQ(read_file_bytes((d / "one.h5").string()), read_file_bytes((d / "two.h5").string()));
+}
+
+TEST(Dataset, SchemaRoundTripAndReadableWithH5py) {
+  const fs::path d = tmp_dir("schema");
+  simulate_to(d / "ds.h5", 10);
+  const DatasetReader r((d / "ds.h5").string());
+  EXPECT_EQ(r.size(), 10);
+  EXPECT_EQ(r.info().kind, "simulated");
+  EXPECT_EQ(r.info().size, cv::Size(128, 128));
+  EXPECT_EQ(r.info().fringes.fringe_counts, (std::vector<double>{32, 8, 1}));
+  EXPECT_EQ(r.info().fringes.psp_steps, (std::vector<int>{9, 6, 6}));
+  int counts[3] = {0, 0, 0};
+  for (auto s : r.split()) counts[s]++;
+  EXPECT_EQ(counts[0], 8);
+  EXPECT_EQ(counts[1], 1);
+  EXPECT_EQ(counts[2], 1);
+  EXPECT_EQ(r.frequency_index("mid"), 1);
+  EXPECT_NE(error_of([&] { r.frequency_index("ultra"); }).find("has no frequency 'ultra'"), std::string::npos);
+  // Stored labels are the definitions: N*^2 + D*^2 = modulation^2.
+  const cv::Mat n = r.map("/n_star", 4, 0), dd = r.map("/d_star", 4, 0), m = r.map("/modulation", 4, 0);
+  cv::Mat r2 = n.mul(n) + dd.mul(dd) - m.mul(m);
+  EXPECT_LT(cv::norm(r2, cv::NORM_INF), 1e-5);
+  const fpp::Calibration calib = fpp::calibration_from_yaml(r.info().calibration_yaml, "dataset");
+  EXPECT_EQ(calib.camera.size, cv::Size(128, 128));
+  EXPECT_NE(r.scene_json(3).find("\"objects\""), std::string::npos);
+  EXPECT_EQ(r.seed(3), scene_seed(1, 3));
+
+  const std::string py = (d / "check.py").string();
+  std::ofstream(py) << "import h5py, numpy as np, sys, json\n"
+                       "f = h5py.File(sys.argv[1], 'r')\n"
+                       "assert f['hfcf'].dtype == np.uint8 and f['hfcf'].shape == (10, 128, 128)\n"
+                       "assert f['n_star'].dtype == np.float32 and f['n_star'].shape == (10, 3, 128, 128)\n"
+                       "assert f['n_star'].chunks == (1, 3, 128, 128) and f['n_star'].compression == 'gzip'\n"
+                       "assert f['truth/height_mm'].shape == (10, 128, 128)\n"
+                       "assert sorted(np.bincount(f['split'][()])) == [1, 1, 8]\n"
+                       "assert list(f.attrs['fringe_counts']) == [32, 8, 1]\n"
+                       "assert f.attrs['frequency_names'] == 'high,mid,low'\n"
+                       "json.loads(f['scene_json'][0])\n";
+  EXPECT_EQ(std::system(("/usr/bin/python3 " + py + " " + (d / "ds.h5").string()).c_str()), 0);
+  const auto report = inspect_dataset((d / "ds.h5").string());
+  EXPECT_EQ(report["scenes"], 10);
+  EXPECT_LT(report["frequencies"][0]["psp_wrapped_mae_rad"].get<double>(), 0.05);
+}
+
+TEST(Dataset, ImportOfDumpedCapturesEqualsTheSimulation) {
+  const fs::path d = tmp_dir("import");
+  simulate_to(d / "sim.h5", 3, (d / "frames").string());
+  ASSERT_TRUE(fs::exists(d / "frames" / "manifest.yaml"));
+  import_captures((d / "frames" / "manifest.yaml").string(), (d / "imported.h5").string(), false);
+  const DatasetReader a((d / "sim.h5").string()), b((d / "imported.h5").string());
+  ASSERT_EQ(b.size(), 3);
+  EXPECT_EQ(b.info().kind, "imported");
+  EXPECT_FALSE(b.info().has_truth);
+  for (int s = 0; s < 3; ++s) {
+    EXPECT_TRUE(equal_maps(a.hfcf(s), b.hfcf(s))) << s;
+    EXPECT_TRUE(equal_maps(a.mask(s), b.mask(s))) << s;
+    EXPECT_TRUE(equal_maps(a.map("/height_psp_mm", s), b.map("/height_psp_mm", s))) << s;
+    for (int f = 0; f < 3; ++f)
+      for (const char* name : {"/n_star", "/d_star", "/modulation", "/phase_psp"})
+        EXPECT_TRUE(equal_maps(a.map(name, s, f), b.map(name, s, f))) << name << " scene " << s << " freq " << f;
+  }
+}
+
+TEST(Dataset, ImportRejectsBadCapturesAndWritesNothing) {
+  const fs::path d = tmp_dir("import_bad");
+  simulate_to(d / "sim.h5", 1, (d / "frames").string());
+  const std::string manifest = (d / "frames" / "manifest.yaml").string();
+  const YAML::Node good = YAML::LoadFile(manifest);
+  auto try_import = [&](const YAML::Node& m) {
+    const std::string path = (d / "frames" / "variant.yaml").string();
+    std::ofstream(path) << YAML::Dump(m);
+    const std::string out = (d / "out.h5").string();
+    const std::string err = error_of([&] { import_captures(path, out, false); });
+    EXPECT_FALSE(fs::exists(out));
+    for (const auto& e : fs::directory_iterator(d)) EXPECT_EQ(e.path().string().find("partial"), std::string::npos);
+    return err;
+  };
+  YAML::Node m = YAML::Clone(good);
+  m["scenes"][0]["psp"]["high"]["frames"][4] = "scene_00000/missing.png";
+  EXPECT_NE(try_import(m).find("missing.png"), std::string::npos);
+
+  m = YAML::Clone(good);
+  m["scenes"][0]["psp"]["mid"]["frames"].remove(5);
+  EXPECT_NE(try_import(m).find("has 5 mid frames but the rig's fringe set has 6 steps"), std::string::npos);
+
+  fpp::write_png8((d / "frames" / "small.png").string(), cv::Mat::zeros(64, 64, CV_8U));
+  m = YAML::Clone(good);
+  m["scenes"][0]["psp"]["low"]["frames"][0] = "small.png";
+  const std::string size_err = try_import(m);
+  EXPECT_NE(size_err.find("small.png' is 64x64"), std::string::npos) << size_err;
+
+  std::ofstream(d / "frames" / "corrupt.png") << "not an image";
+  m = YAML::Clone(good);
+  m["scenes"][0]["hfcf"] = "corrupt.png";
+  EXPECT_NE(try_import(m).find("corrupt.png"), std::string::npos);
+
+  m = YAML::Clone(good);
+  m["scenes"][0]["psp"].remove("low");
+  EXPECT_NE(try_import(m).find("no PSP frames for the low frequency"), std::string::npos);
+}
+
+TEST(Dataset, CorruptOrForeignFilesGetClearErrors) {
+  const fs::path d = tmp_dir("corrupt");
+  std::ofstream(d / "junk.h5") << "junk";
+  EXPECT_NE(error_of([&] { DatasetReader((d / "junk.h5").string()); }).find("not an HDF5 file"), std::string::npos);
+  EXPECT_NE(error_of([&] { DatasetReader((d / "none.h5").string()); }).find("does not exist"), std::string::npos);
+}
+
+TEST(Dataset, SequenceFramesAreAllTestWithObjectLabels) {
+  const fs::path d = tmp_dir("sequence");
+  SimulateOptions o;
+  o.out = (d / "seq.h5").string();
+  o.progress = false;
+  o.sequence = 3;
+  simulate(RigConfig::Load(kRig), SceneConfig::Load(kScenes), o);
+  const DatasetReader r(o.out);
+  EXPECT_EQ(r.size(), 3);
+  EXPECT_EQ(r.info().sequence_frames, 3);
+  for (auto s : r.split()) EXPECT_EQ(s, kTest);
+  double max_label = 0;
+  cv::minMaxLoc(r.map_u8("/truth/object_id", 0) & (r.map_u8("/truth/object_id", 0) != 255), nullptr, &max_label);
+  EXPECT_EQ(max_label, 2);
+}

@@ -1,0 +1,214 @@
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include <opencv2/imgproc.hpp>
+
+#include "data/labels.h"
+#include "data/render.h"
+#include "data/rig.h"
+#include "data/scene.h"
+
+using namespace hsure;
+using namespace hsure::data;
+
+namespace {
+
+const std::string kRig = HSURE_SOURCE_DIR "/configs/rigs/cpu-128.yaml";
+
+Primitive plane_at(double h0) {
+  Primitive p;
+  p.shape = Shape::Plane;
+  p.t = {0, 0, h0};
+  p.albedo = 0.8;
+  return p;
+}
+
+struct Rendered {
+  RenderOutput r;
+  SceneLabels labels;
+};
+
+Rendered render(const Scene& scene, const RigConfig& rig) {
+  const fpp::Calibration calib = rig.calibration();
+  Rendered out;
+  out.r = render_scene(scene, SceneLighting{}, rig, calib, make_projector_images(rig));
+  LabelOptions lo;
+  out.labels = make_labels(out.r.frames.hfcf, out.r.frames.psp, {cv::Rect(), calib.camera.size}, rig.fringes, calib, lo);
+  return out;
+}
+
+double wrapped_mae(const cv::Mat& n, const cv::Mat& d, const cv::Mat& truth, const cv::Mat& mask) {
+  double sum = 0;
+  int count = 0;
+  for (int y = 0; y < truth.rows; ++y)
+    for (int x = 0; x < truth.cols; ++x) {
+      if (!mask.at<uchar>(y, x) || !std::isfinite(truth.at<float>(y, x))) continue;
+      sum += std::abs(std::remainder(std::atan2(n.at<float>(y, x), d.at<float>(y, x)) - truth.at<float>(y, x), 2 * M_PI));
+      ++count;
+    }
+  return sum / std::max(count, 1);
+}
+
+// Independent check of a segment against an axis-aligned box.
+bool segment_hits_box(const cv::Vec3d& a, const cv::Vec3d& b, const cv::Vec3d& lo, const cv::Vec3d& hi) {
+  double t0 = 1e-9, t1 = 1.0;
+  for (int k = 0; k < 3; ++k) {
+    const double d = b[k] - a[k];
+    if (std::abs(d) < 1e-15) {
+      if (a[k] < lo[k] || a[k] > hi[k]) return false;
+      continue;
+    }
+    double u = (lo[k] - a[k]) / d, v = (hi[k] - a[k]) / d;
+    if (u > v) std::swap(u, v);
+    t0 = std::max(t0, u);
+    t1 = std::min(t1, v);
+    if (t0 > t1) return false;
+  }
+  return true;
+}
+
+}  // namespace
+
+TEST(Simulator, FlatPlaneGivesTheAnalyticPhaseAndHeight) {
+  const RigConfig rig = RigConfig::Load(kRig);
+  const fpp::Calibration calib = rig.calibration();
+  const double h0 = 2.5;
+  Scene scene;
+  scene.seed = 3;
+  scene.objects.push_back(plane_at(h0));
+  const Rendered out = render(scene, rig);
+  const GroundTruth& g = out.r.truth;
+  double worst_h = 0, worst_phase = 0;
+  const cv::Vec3d C = calib.camera.centre();
+  for (int v = 0; v < 128; ++v)
+    for (int u = 0; u < 128; ++u) {
+      // The camera ray through the pixel centre meets z = h0 at C + s dir.
+      const cv::Vec3d dir = calib.camera.R.t() * (calib.camera.K.inv() * cv::Vec3d(u, v, 1));
+      const cv::Vec3d X = C + ((h0 - C[2]) / dir[2]) * dir;
+      const double phase = 2 * M_PI * 32 * calib.projector.project(X).y / 200.0;
+      worst_h = std::max(worst_h, std::abs(g.height_mm.at<float>(v, u) - h0));
+      worst_phase = std::max(worst_phase, std::abs(g.phase[0].at<float>(v, u) - phase));
+    }
+  EXPECT_LT(worst_h, 1e-5);
+  EXPECT_LT(worst_phase, 1e-4);  // float32 storage of phases up to ~200 rad
+  EXPECT_EQ(cv::countNonZero(g.shadow), 0);
+  // Labels measured from the rendered, noisy PSP frames agree with the geometry.
+  EXPECT_LT(wrapped_mae(out.labels.n_star[0], out.labels.d_star[0], g.phase[0], out.labels.mask), 0.03);
+  double sum = 0;
+  int n = 0;
+  for (int i = 0; i < 128 * 128; ++i)
+    if (out.labels.mask.at<uchar>(i)) sum += std::abs(out.labels.height_psp_mm.at<float>(i) - h0), ++n;
+  EXPECT_GT(n, 128 * 128 * 0.99);
+  EXPECT_LT(sum / n, 0.03);
+}
+
+TEST(Simulator, StepObjectHasTheHeightJumpAndTheGeometricShadow) {
+  const RigConfig rig = RigConfig::Load(kRig);
+  const fpp::Calibration calib = rig.calibration();
+  Scene scene;
+  scene.seed = 4;
+  scene.objects.push_back(plane_at(0.0));
+  Primitive box;
+  box.shape = Shape::Box;
+  box.label = 1;
+  box.size = {4, 4, 2};  // top at z = 4 mm
+  box.t = {0, 0, 2};
+  box.albedo = 0.7;
+  scene.objects.push_back(box);
+  const Rendered out = render(scene, rig);
+  const GroundTruth& g = out.r.truth;
+
+  // Defocus and pixel integration spread fringes about a pixel into the
+  // shadow; one pixel in from its edge only ambient light remains.
+  cv::Mat shadow_core, top_core;
+  cv::erode(g.shadow, shadow_core, cv::Mat::ones(3, 3, CV_8U));
+  // Pixels that straddle the box edge mix two heights (and may get a wrong
+  // fringe order); the jump is measured two pixels inside the top face.
+  cv::erode((g.object_id == 1) & (cv::abs(g.height_mm - 4.0) < 1e-6), top_core, cv::Mat::ones(5, 5, CV_8U));
+  double max_h = 0;
+  int top = 0, agree = 0, plane_px = 0, shadow_px = 0, shadow_masked = 0;
+  double top_err = 0, plane_err = 0;
+  for (int v = 0; v < 128; ++v)
+    for (int u = 0; u < 128; ++u) {
+      const float h = g.height_mm.at<float>(v, u);
+      max_h = std::max(max_h, double(h));
+      const bool valid = out.labels.mask.at<uchar>(v, u);
+      if (top_core.at<uchar>(v, u) && valid) {
+        ++top;
+        top_err += std::abs(out.labels.height_psp_mm.at<float>(v, u) - 4.0);
+      }
+      if (g.object_id.at<uchar>(v, u) != 0) continue;
+      ++plane_px;
+      const cv::Vec3d dir = calib.camera.R.t() * (calib.camera.K.inv() * cv::Vec3d(u, v, 1));
+      const cv::Vec3d C = calib.camera.centre(), X = C + (-C[2] / dir[2]) * dir;
+      const bool expected = segment_hits_box(X, calib.projector.centre(), {-4, -4, 0}, {4, 4, 4});
+      const bool shadow = g.shadow.at<uchar>(v, u) != 0;
+      agree += expected == shadow;
+      if (shadow_core.at<uchar>(v, u)) {
+        ++shadow_px;
+        shadow_masked += !valid;
+      } else if (!shadow && valid) {
+        plane_err += std::abs(out.labels.height_psp_mm.at<float>(v, u));
+      }
+    }
+  EXPECT_NEAR(max_h, 4.0, 1e-5);
+  ASSERT_GT(top, 500);
+  EXPECT_LT(top_err / top, 0.05);
+  EXPECT_LT(plane_err / plane_px, 0.05);
+  // The projector sits on the -y side: a strip behind the box (+y) is dark.
+  EXPECT_GT(shadow_px, 100);
+  EXPECT_EQ(agree, plane_px);
+  EXPECT_GE(shadow_masked, 0.95 * shadow_px);
+}
+
+TEST(Simulator, PspLabelErrorFallsWithMoreStepsAndLessNoise) {
+  Scene scene;
+  scene.seed = 5;
+  scene.objects.push_back(plane_at(1.0));
+  auto mae = [&](const std::vector<std::string>& overrides) {
+    const RigConfig rig = RigConfig::Load(kRig, overrides);
+    const Rendered out = render(scene, rig);
+    return wrapped_mae(out.labels.n_star[0], out.labels.d_star[0], out.r.truth.phase[0], out.labels.mask);
+  };
+  const double m3 = mae({"fringes.psp_steps=[3, 3, 3]"}), m6 = mae({"fringes.psp_steps=[6, 6, 6]"}),
+               m12 = mae({"fringes.psp_steps=[12, 12, 12]"});
+  std::printf("PSP high wrapped MAE vs steps: M=3 %.4f  M=6 %.4f  M=12 %.4f rad\n", m3, m6, m12);
+  EXPECT_GT(m3, 1.1 * m6);
+  EXPECT_GT(m6, 1.1 * m12);
+  const double quiet = mae({"radiometry.full_well_e=32000", "radiometry.read_noise_dn=0.2"}),
+               noisy = mae({"radiometry.full_well_e=2000", "radiometry.read_noise_dn=2.0"});
+  std::printf("PSP high wrapped MAE vs noise: quiet %.4f noisy %.4f rad\n", quiet, noisy);
+  EXPECT_GT(noisy, 1.5 * quiet);
+}
+
+TEST(Simulator, RandomScenesAreReproducibleFromTheirSeed) {
+  SceneConfig c;
+  SceneLighting l1, l2;
+  const Scene a = generate_scene(c, 23.0, scene_seed(1, 7), l1), b = generate_scene(c, 23.0, scene_seed(1, 7), l2);
+  EXPECT_EQ(a.to_json().dump(), b.to_json().dump());
+  EXPECT_NE(a.to_json().dump(), generate_scene(c, 23.0, scene_seed(1, 8), l1).to_json().dump());
+  EXPECT_GE(a.num_labels(), 2);
+}
+
+TEST(Simulator, SequenceKeepsOneObjectStillAndMovesTheOther) {
+  const RigConfig rig = RigConfig::Load(kRig);
+  SceneConfig c;
+  c.weight_sphere = c.weight_cylinder = c.weight_box_steps = 0;  // two free-form objects
+  SceneLighting l;
+  const auto frames = generate_sequence(c, 23.0, 11, 3, l);
+  ASSERT_EQ(frames.size(), 3u);
+  const fpp::Calibration calib = rig.calibration();
+  const auto proj = make_projector_images(rig);
+  const GroundTruth g0 = render_scene(frames[0], l, rig, calib, proj).truth;
+  const GroundTruth g2 = render_scene(frames[2], l, rig, calib, proj).truth;
+  cv::Mat still0 = g0.object_id == 1, still2 = g2.object_id == 1, moving0 = g0.object_id == 2, moving2 = g2.object_id == 2;
+  ASSERT_GT(cv::countNonZero(still0), 50);
+  ASSERT_GT(cv::countNonZero(moving0), 50);
+  // Occlusion by the moving object may hide part of the still one, never move it.
+  cv::Mat still_both = still0 & still2, moved = moving0 ^ moving2;
+  EXPECT_GT(cv::countNonZero(still_both), 0.9 * cv::countNonZero(still0));
+  EXPECT_GT(cv::countNonZero(moved), 20);
+  for (int i = 0; i < 128 * 128; ++i)
+    if (still_both.at<uchar>(i)) ASSERT_EQ(g0.height_mm.at<float>(i), g2.height_mm.at<float>(i));
+}
