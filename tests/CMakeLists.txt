@@ -23,3 +23,7 @@ target_compile_definitions(test_cli PRIVATE HSURE_DATA_EXE="$<TARGET_FILE:hsure-
 add_dependencies(test_cli hsure-data hsure-infer)
 hsure_test(test_simulator hsure_data)
 hsure_test(test_dataset hsure_data)
+if(HSURE_WITH_TORCH)
+  hsure_test(test_torch_dataset hsure_data_torch hsure_data)
+  hsure_use_torch(test_torch_dataset)
+endif()

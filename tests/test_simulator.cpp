@@ -210,5 +210,7 @@ TEST(Simulator, SequenceKeepsOneObjectStillAndMovesTheOther) {
   EXPECT_GT(cv::countNonZero(still_both), 0.9 * cv::countNonZero(still0));
   EXPECT_GT(cv::countNonZero(moved), 20);
   for (int i = 0; i < 128 * 128; ++i)
-    if (still_both.at<uchar>(i)) ASSERT_EQ(g0.height_mm.at<float>(i), g2.height_mm.at<float>(i));
+    if (still_both.at<uchar>(i)) {
+      ASSERT_EQ(g0.height_mm.at<float>(i), g2.height_mm.at<float>(i));
+    }
 }

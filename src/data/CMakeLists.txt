@@ -8,3 +8,10 @@ target_compile_definitions(hsure_data PUBLIC ${HDF5_CXX_DEFINITIONS})
 add_executable(hsure-data hsure_data_main.cpp)
 target_compile_options(hsure-data PRIVATE ${HSURE_WARNINGS})
 target_link_libraries(hsure-data PRIVATE hsure_data CLI11::CLI11)
+
+# The LibTorch adapter is a target of its own so that hsure-data and the
+# torch-free users of hsure_data do not link LibTorch.
+if(HSURE_WITH_TORCH)
+  hsure_library(hsure_data_torch SOURCES torch_dataset.cpp PUBLIC hsure_data)
+  hsure_use_torch(hsure_data_torch)
+endif()
