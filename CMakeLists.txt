@@ -55,6 +55,7 @@ endfunction()
 add_subdirectory(src/util)
 add_subdirectory(src/fpp)
 add_subdirectory(src/data)
+add_subdirectory(src/model)
 add_subdirectory(src/infer)
 
 if(HSURE_BUILD_TESTS)

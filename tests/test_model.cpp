@@ -1,0 +1,123 @@
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+
+#include "model/unet.h"
+
+using namespace hsure::model;
+namespace fs = std::filesystem;
+
+namespace {
+fs::path tmp(const std::string& name) {
+  const fs::path d = fs::temp_directory_path() / ("hsure_test_model_" + std::to_string(::getpid()));
+  fs::create_directories(d);
+  return d / name;
+}
+
+void save_case(const fs::path& path, const c10::impl::GenericDict& d) {
+  const auto bytes = torch::pickle_save(d);
+  std::ofstream(path, std::ios::binary).write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+}
+}  // namespace
+
+TEST(Model, ArticleNetworkHas31MParameters) {
+  UNet net(UNetOptions().width(64).depth(4).out_channels(4));
+  EXPECT_NEAR(static_cast<double>(net->num_parameters()), 31.0e6, 0.1e6);
+  // The enhanced U-Net differs only in its head: 64 * 2 weights + 2 biases fewer.
+  UNet base = make_network("unet", 64, 4, 0.1);
+  EXPECT_EQ(net->num_parameters() - base->num_parameters(), 2 * 64 + 2);
+  EXPECT_THROW(make_network("resnet", 8, 2, 0.1), std::invalid_argument);
+}
+
+TEST(Model, PixelShuffleUpsamplingEqualsTheTransposedConvolution) {
+  torch::manual_seed(1);
+  UNet net(UNetOptions().width(4).depth(3));
+  net->to(torch::kFloat64);
+  net->eval();
+  const auto x = torch::rand({2, 1, 24, 40}, torch::kFloat64);
+  const auto a = net->forward(x);
+  net->set_upsample(UpsampleMode::Transposed);
+  const auto b = net->forward(x);
+  EXPECT_LT((a - b).abs().max().item<double>(), 1e-12);
+}
+
+TEST(Model, AnyInputSizeIsPaddedAndCroppedBack) {
+  UNet net(UNetOptions().width(2).depth(4));
+  net->eval();
+  for (auto hw : {std::pair<int, int>{17, 33}, {16, 16}, {5, 7}}) {
+    const auto y = net->forward(torch::rand({1, 1, hw.first, hw.second}));
+    EXPECT_EQ(y.sizes(), (std::vector<int64_t>{1, 4, hw.first, hw.second}));
+  }
+  EXPECT_THROW(net->forward(torch::rand({1, 2, 16, 16})), std::invalid_argument);
+}
+
+TEST(Model, ParityWithThePyTorchReferenceInTrainAndEvalMode) {
+  for (auto mode : {UpsampleMode::PixelShuffle, UpsampleMode::Transposed}) {
+    torch::manual_seed(7);
+    UNet net(UNetOptions().width(4).depth(4).dropout(0.1).upsample(mode));
+    // Non-trivial running statistics for eval mode.
+    net->train();
+    {
+      torch::NoGradGuard ng;
+      for (int i = 0; i < 3; ++i) net->forward(torch::rand({2, 1, 37, 45}));
+    }
+    const auto x = torch::rand({2, 1, 37, 45});
+    const int64_t seed = 1234;
+    // Saved before the train-mode pass below updates the running statistics.
+    const fs::path weights = tmp("weights.pt"), case_file = tmp("case.pkl");
+    torch::save(net, weights.string());
+    net->eval();
+    torch::Tensor eval_out, train_out;
+    {
+      torch::NoGradGuard ng;
+      torch::manual_seed(seed);
+      eval_out = net->forward(x);
+      net->train();
+      torch::manual_seed(seed);
+      train_out = net->forward(x);
+    }
+    c10::impl::GenericDict d(c10::StringType::get(), c10::AnyType::get());
+    d.insert("input", x);
+    d.insert("eval", eval_out);
+    d.insert("train", train_out);
+    d.insert("width", int64_t(4));
+    d.insert("depth", int64_t(4));
+    d.insert("out_channels", int64_t(4));
+    d.insert("dropout", 0.1);
+    d.insert("seed", seed);
+    d.insert("params64", UNet(UNetOptions().width(64))->num_parameters());
+    save_case(case_file, d);
+    const std::string cmd = "/usr/bin/python3 " HSURE_SOURCE_DIR "/bench/reference/check_parity.py " +
+                            weights.string() + " " + case_file.string();
+    EXPECT_EQ(std::system(cmd.c_str()), 0) << cmd;
+  }
+}
+
+TEST(Model, McDropoutVariesOnlyDropoutAndRestoresTheMode) {
+  torch::manual_seed(3);
+  UNet net(UNetOptions().width(4).depth(2).dropout(0.3));
+  net->train();
+  const auto bn_before = net->enc[0]->as<ConvBlockImpl>()->bn1->running_mean.clone();
+  const auto r = mc_dropout_predict(net, torch::rand({1, 1, 16, 16}), 8);
+  EXPECT_EQ(r.mean.sizes(), (std::vector<int64_t>{1, 4, 16, 16}));
+  EXPECT_GT(r.variance.mean().item<double>(), 0.0);
+  EXPECT_TRUE(torch::equal(bn_before, net->enc[0]->as<ConvBlockImpl>()->bn1->running_mean));
+  EXPECT_TRUE(net->is_training());
+  net->eval();
+  UNet no_dropout(UNetOptions().width(4).depth(2).dropout(0.0));
+  EXPECT_LT(mc_dropout_predict(no_dropout, torch::rand({1, 1, 16, 16}), 3).variance.max().item<double>(), 1e-12);
+}
+
+TEST(Model, LogVarianceBoundIsSmoothAndNearIdentityInside) {
+  auto raw = torch::linspace(-40, 20, 601, torch::kFloat64).requires_grad_(true);
+  const auto b = bound_log_variance(raw, -16.0, 2.0);
+  EXPECT_GE(b.min().item<double>(), -16.0);
+  EXPECT_LE(b.max().item<double>(), 2.0);
+  const auto mid = bound_log_variance(torch::tensor({-7.0}, torch::kFloat64), -16.0, 2.0);
+  EXPECT_NEAR(mid.item<double>(), -7.0, 1e-3);
+  b.sum().backward();
+  EXPECT_GT(raw.grad().min().item<double>(), 0.0);
+}
