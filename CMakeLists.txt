@@ -56,6 +56,7 @@ add_subdirectory(src/util)
 add_subdirectory(src/fpp)
 add_subdirectory(src/data)
 add_subdirectory(src/model)
+add_subdirectory(src/train)
 add_subdirectory(src/infer)
 
 if(HSURE_BUILD_TESTS)

@@ -1,0 +1,13 @@
+# The training core: LibTorch and header-only libraries only (no OpenCV,
+# HDF5 or yaml-cpp), so it builds against a CUDA LibTorch alone.
+hsure_library(hsure_train_core SOURCES loss.cpp scheduler.cpp amp.cpp trainer.cpp
+  PUBLIC hsure_model nlohmann_json::nlohmann_json)
+hsure_use_torch(hsure_train_core)
+
+# Configuration reading (yaml-cpp) and the executable (spdlog, the HDF5 data).
+hsure_library(hsure_train SOURCES train_config.cpp PUBLIC hsure_train_core hsure_util)
+hsure_use_torch(hsure_train)
+add_executable(hsure-train hsure_train_main.cpp)
+target_compile_options(hsure-train PRIVATE ${HSURE_WARNINGS})
+target_link_libraries(hsure-train PRIVATE hsure_train hsure_data_torch CLI11::CLI11)
+hsure_use_torch(hsure-train)

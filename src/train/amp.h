@@ -1,0 +1,52 @@
+#pragma once
+// Mixed precision. LibTorch has no GradScaler in C++; this one follows
+// torch.cuda.amp.GradScaler: scale the loss, unscale the gradients before
+// clipping, skip the optimiser step when any gradient is inf/NaN (and halve
+// the scale), double the scale after `growth_interval` clean steps.
+#include <torch/torch.h>
+
+namespace hsure::train {
+
+class GradScaler {
+ public:
+  explicit GradScaler(bool enabled, double init_scale = 65536.0, double growth_factor = 2.0,
+                      double backoff_factor = 0.5, int64_t growth_interval = 2000);
+  bool enabled() const { return enabled_; }
+  double scale() const { return scale_; }
+  torch::Tensor scale(const torch::Tensor& loss) const;
+  // Divides the gradients by the scale; records whether all are finite.
+  void unscale(torch::optim::Optimizer& optimizer);
+  // Steps unless a gradient was inf/NaN; returns whether it stepped.
+  bool step(torch::optim::Optimizer& optimizer);
+  void update();
+  bool found_inf() const { return found_inf_; }
+
+  void save(torch::serialize::OutputArchive& archive) const;
+  void load(torch::serialize::InputArchive& archive);
+
+ private:
+  bool enabled_;
+  double scale_, growth_, backoff_;
+  int64_t interval_, tracker_ = 0;
+  bool found_inf_ = false, unscaled_ = false;
+};
+
+enum class Precision { Fp32, Bf16, Fp16 };
+Precision parse_precision(const std::string& s);  // fp32 | bf16 | fp16
+std::string to_string(Precision p);
+
+// Enables autocast to `precision` on the device type for its lifetime
+// (nothing for fp32). Compiles against LibTorch 1.13 and 2.x.
+class AutocastGuard {
+ public:
+  AutocastGuard(torch::DeviceType device, Precision precision);
+  ~AutocastGuard();
+  AutocastGuard(const AutocastGuard&) = delete;
+  AutocastGuard& operator=(const AutocastGuard&) = delete;
+
+ private:
+  torch::DeviceType device_;
+  bool active_ = false, was_enabled_ = false;
+};
+
+}  // namespace hsure::train

@@ -1,0 +1,95 @@
+// hsure-train: one network for one fringe frequency.
+#include <CLI/CLI.hpp>
+#include <spdlog/sinks/basic_file_sink.h>
+#include <spdlog/sinks/stdout_color_sinks.h>
+#include <spdlog/spdlog.h>
+
+#include <filesystem>
+#include <thread>
+
+#include "data/torch_dataset.h"
+#include "train/train_config.h"
+#include "util/error.h"
+
+namespace {
+
+// The HDF5 dataset seen through the trainer's data interface.
+class H5Data : public hsure::train::TrainData {
+ public:
+  H5Data(const std::string& path, const std::string& freq, hsure::data::Split split) : ds_(path, freq, split) {}
+  int64_t size() const override { return static_cast<int64_t>(*ds_.size()); }
+  std::vector<int64_t> image_size() const override { return {ds_.info().size.height, ds_.info().size.width}; }
+  hsure::train::Batch get(const std::vector<int64_t>& indices) override {
+    std::vector<hsure::data::FringeExample> ex;
+    for (auto i : indices) ex.push_back(ds_.get(static_cast<std::size_t>(i)));
+    const auto b = hsure::data::collate(ex);
+    return {b.input, b.target, b.mask};
+  }
+
+ private:
+  hsure::data::FringeDataset ds_;
+};
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"HSURE training: one HSU-Net (or baseline) per fringe frequency"};
+  std::string config_path, data, freq, out, device = "auto";
+  std::vector<std::string> overrides;
+  int threads = 0;
+  bool resume = false, quiet = false;
+  app.add_option("--config", config_path, "training configuration (configs/*.yaml)")->check(CLI::ExistingFile);
+  app.add_option("--data", data, "dataset (.h5)")->required()->check(CLI::ExistingFile);
+  app.add_option("--freq", freq, "fringe frequency to learn: high, mid or low")->required();
+  app.add_option("--out", out, "run directory")->required();
+  app.add_option("--device", device, "auto, cpu or cuda")->check(CLI::IsMember({"auto", "cpu", "cuda"}));
+  app.add_option("--threads", threads, "CPU threads (default: all cores)")->check(CLI::NonNegativeNumber);
+  app.add_option("--set", overrides, "override a configuration value, e.g. --set train.epochs=10");
+  app.add_flag("--resume", resume, "continue the run in --out from checkpoints/last.pt");
+  app.add_flag("--quiet", quiet, "no progress bar");
+  CLI11_PARSE(app, argc, argv);
+
+  try {
+    std::filesystem::create_directories(out);
+    auto file_sink = std::make_shared<spdlog::sinks::basic_file_sink_mt>(out + "/train.log", !resume);
+    auto console = std::make_shared<spdlog::sinks::stderr_color_sink_mt>();
+    auto logger = std::make_shared<spdlog::logger>("train", spdlog::sinks_init_list{console, file_sink});
+    spdlog::set_default_logger(logger);
+    torch::set_num_threads(threads > 0 ? threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency())));
+
+    hsure::train::TrainConfig config;
+    if (resume) {
+      // The run's own configuration; --set may still change e.g. train.epochs.
+      config = hsure::train::parse_train_config(hsure::train::checkpoint_config(out + "/checkpoints/last.pt"),
+                                                out + "/checkpoints/last.pt", overrides);
+    } else {
+      hsure::check(!config_path.empty(), "--config is required unless --resume is given");
+      config = hsure::train::load_train_config(config_path, overrides);
+    }
+    torch::Device dev = torch::kCPU;
+    if (device == "cuda" || (device == "auto" && torch::cuda::is_available())) {
+      hsure::check(torch::cuda::is_available(), "--device cuda: this LibTorch build sees no CUDA device");
+      dev = torch::Device(torch::kCUDA);
+    }
+    H5Data train_data(data, freq, hsure::data::kTrain), val_data(data, freq, hsure::data::kVal);
+    hsure::train::TrainOptions o;
+    o.out_dir = out;
+    o.device = dev;
+    o.config_yaml = hsure::train::to_yaml(config);
+    o.run_meta = {{"frequency", freq}, {"dataset", std::filesystem::absolute(data).string()},
+                  {"device", dev.str()}, {"threads", torch::get_num_threads()}};
+    o.resume = resume;
+    o.progress = !quiet;
+    o.log = [](const std::string& s) { spdlog::info("{}", s); };
+    spdlog::info("training {} ({} x {}, depth {}) on the {} frequency of {}: {} train / {} val images, device {}",
+                 config.kind, config.width, config.input_size[1], config.depth, freq, data, train_data.size(),
+                 val_data.size(), dev.str());
+    const auto r = hsure::train::train(config, train_data, val_data, o);
+    spdlog::info("{} after {} epochs; best validation loss {:.6g} at epoch {}; {} snapshots in {}/snapshots", r.status,
+                 r.epochs_run, r.best_val, r.best_epoch, r.snapshots.size(), out);
+  } catch (const std::exception& e) {
+    spdlog::error("{}", e.what());
+    return 1;
+  }
+  return 0;
+}

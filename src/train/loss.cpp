@@ -1,0 +1,45 @@
+#include "train/loss.h"
+
+#include <stdexcept>
+
+#include "model/unet.h"
+
+namespace hsure::train {
+
+void LossOptions::Check() const {
+  if (alpha < 0 || beta_max < 0 || beta_warmup_epochs < 0)
+    throw std::runtime_error("loss.alpha, loss.beta_max and loss.beta_warmup_epochs must be >= 0");
+  if (!(logvar_max > logvar_min)) throw std::runtime_error("loss.logvar_min must be below loss.logvar_max");
+}
+
+double beta_at_epoch(const LossOptions& o, int epoch) {
+  if (o.beta_warmup_epochs == 0) return o.beta_max;
+  return o.beta_max * std::min(1.0, static_cast<double>(epoch) / o.beta_warmup_epochs);
+}
+
+LossTerms hsu_loss(const torch::Tensor& pred_in, const torch::Tensor& target_in, const torch::Tensor& mask_in,
+                   const LossOptions& o, double beta) {
+  const auto pred = pred_in.to(torch::kFloat32), target = target_in.to(torch::kFloat32),
+             mask = mask_in.to(torch::kFloat32);
+  if (pred.dim() != 4 || (pred.size(1) != 4 && pred.size(1) != 2) || target.size(1) != 2 || mask.size(1) != 1)
+    throw std::runtime_error("hsu_loss: expected pred [B, 4|2, H, W], target [B, 2, H, W], mask [B, 1, H, W]");
+  const auto count = mask.sum({1, 2, 3});
+  if (count.min().item<float>() < 0.5)
+    throw std::runtime_error("a training image has no valid pixel in its composite mask: check the dataset "
+                             "(hsure-data inspect) or the amplitude and height thresholds");
+  const auto mu = pred.slice(1, 0, 2);
+  const auto r2 = (mu - target).pow(2);
+  LossTerms t;
+  t.mse = ((r2.sum(1, true) * mask).sum({1, 2, 3}) / count).mean();
+  if (pred.size(1) == 4) {
+    const auto log_s2 = model::bound_log_variance(pred.slice(1, 2, 4), o.logvar_min, o.logvar_max);
+    const auto nll_px = (r2 * torch::exp(-log_s2) * 0.5 + 0.5 * log_s2).sum(1, true);
+    t.nll = ((nll_px * mask).sum({1, 2, 3}) / count).mean();
+  } else {
+    t.nll = torch::zeros({}, pred.options());
+  }
+  t.loss = o.alpha * t.mse + beta * t.nll;
+  return t;
+}
+
+}  // namespace hsure::train

@@ -1,0 +1,56 @@
+#include "train/scheduler.h"
+
+#include <cmath>
+#include <stdexcept>
+
+namespace hsure::train {
+
+CosineAnnealingWarmRestarts::CosineAnnealingWarmRestarts(torch::optim::Optimizer& optimizer, int64_t T_0,
+                                                         int64_t T_mult, double eta_min, int64_t iters_per_epoch)
+    : LRScheduler(optimizer), opt_(optimizer), T_0_(T_0), T_mult_(T_mult), iters_(iters_per_epoch), eta_min_(eta_min) {
+  if (T_0 < 1 || T_mult < 1 || iters_per_epoch < 1)
+    throw std::invalid_argument("schedule.T_0, schedule.T_mult and the iterations per epoch must be >= 1");
+  for (const auto& g : optimizer.param_groups()) base_lrs_.push_back(g.options().get_lr());
+}
+
+namespace {
+double cosine(double base, double eta_min, double epoch, int64_t T_0, int64_t T_mult) {
+  double T_cur, T_i;
+  if (T_mult == 1) {
+    T_cur = std::fmod(epoch, static_cast<double>(T_0));
+    T_i = static_cast<double>(T_0);
+  } else if (epoch >= T_0) {
+    const int n = static_cast<int>(std::log(epoch / T_0 * (T_mult - 1) + 1) / std::log(static_cast<double>(T_mult)));
+    T_cur = epoch - T_0 * (std::pow(T_mult, n) - 1) / (T_mult - 1);
+    T_i = T_0 * std::pow(T_mult, n);
+  } else {
+    T_cur = epoch;
+    T_i = static_cast<double>(T_0);
+  }
+  return eta_min + (base - eta_min) * (1 + std::cos(M_PI * T_cur / T_i)) / 2;
+}
+}  // namespace
+
+double CosineAnnealingWarmRestarts::lr_at(double epoch) const {
+  return cosine(base_lrs_.at(0), eta_min_, epoch, T_0_, T_mult_);
+}
+
+std::vector<double> CosineAnnealingWarmRestarts::get_lrs() {
+  const double epoch = static_cast<double>(step_count_) / iters_;
+  std::vector<double> lrs;
+  for (double b : base_lrs_) lrs.push_back(cosine(b, eta_min_, epoch, T_0_, T_mult_));
+  return lrs;
+}
+
+void CosineAnnealingWarmRestarts::restore(unsigned steps) {
+  step_count_ = steps;
+  if (steps == 0) {
+    for (std::size_t i = 0; i < base_lrs_.size(); ++i) opt_.param_groups()[i].options().set_lr(base_lrs_[i]);
+    return;
+  }
+  // The last step() call saw step_count_ = steps - 1.
+  step_count_ = steps - 1;
+  step();
+}
+
+}  // namespace hsure::train

@@ -1,0 +1,31 @@
+#pragma once
+// Cosine annealing with warm restarts, PyTorch's CosineAnnealingWarmRestarts
+// stepped per iteration as its documentation shows
+// (`scheduler.step(epoch + i / iters)` after each optimiser step): after the
+// j-th step the learning rate becomes f(j / iters) with
+//   f(e) = eta_min + (base_lr - eta_min) (1 + cos(pi T_cur / T_i)) / 2.
+#include <torch/torch.h>
+
+namespace hsure::train {
+
+class CosineAnnealingWarmRestarts : public torch::optim::LRScheduler {
+ public:
+  CosineAnnealingWarmRestarts(torch::optim::Optimizer& optimizer, int64_t T_0, int64_t T_mult, double eta_min,
+                              int64_t iters_per_epoch);
+  unsigned steps() const { return step_count_; }
+  // For resuming: the learning rates are set as if `steps` steps had been taken.
+  void restore(unsigned steps);
+  // f(e) for the first parameter group.
+  double lr_at(double epoch) const;
+
+ protected:
+  std::vector<double> get_lrs() override;
+
+ private:
+  torch::optim::Optimizer& opt_;
+  int64_t T_0_, T_mult_, iters_;
+  double eta_min_;
+  std::vector<double> base_lrs_;
+};
+
+}  // namespace hsure::train

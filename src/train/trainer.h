@@ -1,0 +1,105 @@
+#pragma once
+// The trainer: one network for one fringe frequency (method.md section 8).
+// Depends on LibTorch and header-only libraries only, so it builds against a
+// CUDA LibTorch with nothing else; data arrive through TrainData.
+//
+// Run directory (read by hsure-infer; docs/training.md):
+//   config.yaml            the effective configuration
+//   run.json               frequency, network, input size, snapshots, status
+//   metrics.jsonl, .csv    one record per epoch
+//   checkpoints/last.pt    model + optimiser + scheduler + scaler + RNG + epoch + config
+//   checkpoints/best.pt    the same at the best validation epoch
+//   snapshots/epoch_NNNN.pt  network weights and metadata for the ensemble
+#include <torch/torch.h>
+
+#include <functional>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "model/unet.h"
+#include "train/amp.h"
+#include "train/loss.h"
+
+namespace hsure::train {
+
+struct TrainConfig {
+  // model
+  std::string kind = "hsunet";  // hsunet | unet (the enhanced U-Net baseline)
+  int64_t width = 64, depth = 4;
+  double dropout = 0.1;
+  LossOptions loss;
+  // optimiser (AdamW)
+  double lr = 5e-4, weight_decay = 1e-4, grad_clip_norm = 1.0;
+  // schedule (cosine annealing with warm restarts, per iteration)
+  int64_t T_0 = 20, T_mult = 1;
+  double eta_min = 0.0;
+  // loop
+  int epochs = 80, batch_size = 4, early_stopping_patience = 25;
+  std::vector<int> snapshots = {20, 40, 60, 80};
+  std::uint64_t seed = 0;
+  // precision: autocast dtype per device type; fp16 on CUDA uses the GradScaler
+  std::string precision_cpu = "fp32", precision_cuda = "fp16";
+  bool channels_last = true;
+  // data
+  std::vector<int> input_size = {912, 912};  // [height, width] the dataset must have
+
+  void Check() const;
+};
+
+struct Batch {
+  torch::Tensor input, target, mask;  // [B,1,H,W], [B,2,H,W], [B,1,H,W]
+};
+
+class TrainData {
+ public:
+  virtual ~TrainData() = default;
+  virtual int64_t size() const = 0;
+  virtual Batch get(const std::vector<int64_t>& indices) = 0;
+  virtual std::vector<int64_t> image_size() const = 0;  // [H, W]
+};
+
+struct EpochRecord {
+  int epoch = 0;  // 1-based
+  double lr = 0, beta = 0, loss = 0, mse = 0, nll = 0, val_loss = 0, val_mse = 0, val_nll = 0, seconds = 0,
+         images_per_second = 0;
+  int skipped_steps = 0;
+  nlohmann::json to_json() const;
+};
+
+struct TrainResult {
+  std::string status;  // completed | early_stopped
+  int epochs_run = 0, best_epoch = 0;
+  double best_val = 0;
+  std::vector<std::string> snapshots;
+  std::vector<EpochRecord> history;
+};
+
+struct TrainOptions {
+  std::string out_dir;
+  torch::Device device = torch::kCPU;
+  std::string config_yaml;  // stored with every checkpoint and as config.yaml
+  nlohmann::json run_meta;  // frequency, dataset, ... written into run.json
+  bool resume = false;
+  bool progress = true;
+  std::function<void(const std::string&)> log = [](const std::string&) {};
+};
+
+// Iteration-order permutation of the training set for an epoch: derived from
+// (seed, epoch) alone, so a resumed run sees the same order.
+std::vector<int64_t> epoch_order(int64_t n, std::uint64_t seed, int epoch);
+
+TrainResult train(const TrainConfig& config, TrainData& train_data, TrainData& val_data, const TrainOptions& options);
+
+// Snapshot files (snapshots/epoch_NNNN.pt and the model part of checkpoints).
+struct Snapshot {
+  model::UNet net{nullptr};
+  nlohmann::json meta;  // kind, width, depth, dropout, epoch, frequency, logvar bounds, input_size
+};
+void save_snapshot(const std::string& path, model::UNet& net, const nlohmann::json& meta);
+Snapshot load_snapshot(const std::string& path, torch::Device device = torch::kCPU);
+
+// Reads the configuration stored in a checkpoint (for --resume).
+std::string checkpoint_config(const std::string& path);
+
+}  // namespace hsure::train
