@@ -1,0 +1,359 @@
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+
+#include "model/unet.h"
+#include "train/amp.h"
+#include "train/loss.h"
+#include "train/scheduler.h"
+#include "train/train_config.h"
+#include "train/trainer.h"
+#include "util/error.h"
+
+using namespace hsure;
+using namespace hsure::train;
+namespace fs = std::filesystem;
+
+namespace {
+
+fs::path tmp(const std::string& name) {
+  const fs::path d = fs::temp_directory_path() / ("hsure_test_train_" + std::to_string(::getpid())) / name;
+  fs::remove_all(d);
+  fs::create_directories(d);
+  return d;
+}
+
+double softplus(double x) { return x > 30 ? x : std::log1p(std::exp(x)); }
+double bound(double r, double lo, double hi) { return lo + softplus((hi - softplus(hi - r)) - lo); }
+
+// Synthetic fringe images held in memory: input cos(kx y + ...), targets B sin, B cos.
+class MemoryData : public TrainData {
+ public:
+  MemoryData(int n, int size, std::uint64_t seed) : size_(size) {
+    torch::manual_seed(seed);
+    const auto y = torch::arange(size, torch::kFloat32).view({1, 1, size, 1}).expand({n, 1, size, size});
+    const auto x = torch::arange(size, torch::kFloat32).view({1, 1, 1, size}).expand({n, 1, size, size});
+    const auto k = torch::rand({n, 1, 1, 1}) * 0.3 + 0.3, c = torch::rand({n, 1, 1, 1}) * 0.6 + 0.6;
+    const auto phi = k * y + 0.05 * x;
+    const auto B = 0.3 + 0.1 * torch::rand({n, 1, 1, 1});
+    input_ = 0.5 + 0.4 * torch::cos(phi) * torch::cos(c * x);
+    target_ = torch::cat({B * torch::sin(phi), B * torch::cos(phi)}, 1);
+    mask_ = torch::ones({n, 1, size, size});
+  }
+  int64_t size() const override { return input_.size(0); }
+  std::vector<int64_t> image_size() const override { return {size_, size_}; }
+  Batch get(const std::vector<int64_t>& idx) override {
+    ++calls;
+    const auto i = torch::tensor(idx, torch::kLong);
+    Batch b{input_.index_select(0, i), target_.index_select(0, i), mask_.index_select(0, i)};
+    if (poison_after >= 0 && calls > poison_after) b.input = b.input * std::nan("");
+    if (drift) b.target = b.target + 10.0 * calls;
+    return b;
+  }
+  torch::Tensor input_, target_, mask_;
+  int64_t size_;
+  int calls = 0, poison_after = -1;
+  bool drift = false;
+};
+
+TrainConfig tiny_config() {
+  TrainConfig c;
+  c.width = 4;
+  c.depth = 2;
+  c.epochs = 4;
+  c.T_0 = 2;
+  c.snapshots = {2, 4};
+  c.loss.beta_warmup_epochs = 2;
+  c.input_size = {16, 16};
+  c.batch_size = 4;
+  c.seed = 5;
+  return c;
+}
+
+TrainOptions options(const fs::path& out) {
+  TrainOptions o;
+  o.out_dir = out.string();
+  o.progress = false;
+  o.config_yaml = "tiny";
+  return o;
+}
+
+std::vector<torch::Tensor> weights_of(const std::string& snapshot) {
+  std::vector<torch::Tensor> w;
+  for (const auto& p : load_snapshot(snapshot).net->parameters()) w.push_back(p.detach().clone());
+  return w;
+}
+
+bool same(const std::vector<torch::Tensor>& a, const std::vector<torch::Tensor>& b) {
+  if (a.size() != b.size()) return false;
+  for (std::size_t i = 0; i < a.size(); ++i)
+    if (!torch::equal(a[i], b[i])) return false;
+  return true;
+}
+
+}  // namespace
+
+TEST(Loss, ValueAndGradientMatchAFloat64Reference) {
+  torch::manual_seed(2);
+  const int B = 2, H = 5, W = 6;
+  auto pred = (torch::randn({B, 4, H, W}) * 0.5).requires_grad_(true);
+  const auto target = torch::randn({B, 2, H, W}) * 0.3;
+  auto mask = (torch::rand({B, 1, H, W}) > 0.3).to(torch::kFloat32);
+  LossOptions lo;
+  const double beta = 0.04;
+  const LossTerms t = hsu_loss(pred, target, mask, lo, beta);
+  t.loss.backward();
+  // float64 reference, written out per pixel.
+  const auto P = pred.detach().to(torch::kFloat64), T = target.to(torch::kFloat64), M = mask.to(torch::kFloat64);
+  double loss = 0, mse_sum = 0, nll_sum = 0;
+  std::vector<double> grad(static_cast<std::size_t>(B * 4 * H * W), 0.0);
+  for (int b = 0; b < B; ++b) {
+    double n = 0, mse = 0, nll = 0;
+    for (int y = 0; y < H; ++y)
+      for (int x = 0; x < W; ++x) n += M[b][0][y][x].item<double>();
+    for (int y = 0; y < H; ++y)
+      for (int x = 0; x < W; ++x) {
+        if (M[b][0][y][x].item<double>() == 0) continue;
+        for (int v = 0; v < 2; ++v) {
+          const double mu = P[b][v][y][x].item<double>(), raw = P[b][2 + v][y][x].item<double>();
+          const double ls = bound(raw, lo.logvar_min, lo.logvar_max), s2 = std::exp(ls), r = T[b][v][y][x].item<double>() - mu;
+          mse += r * r;
+          nll += r * r / (2 * s2) + 0.5 * ls;
+          // d/dmu and d/draw (chain rule through the two softplus bounds).
+          const double sig = [](double z) { return 1 / (1 + std::exp(-z)); }(lo.logvar_max - raw);
+          const double inner = lo.logvar_max - softplus(lo.logvar_max - raw);
+          const double dls_draw = (1 / (1 + std::exp(-(inner - lo.logvar_min)))) * sig;
+          const double dmu = (-2 * r + beta * (-r / s2)) / n / B;
+          const double dls = beta * (0.5 - r * r / (2 * s2)) / n / B;
+          grad[((b * 4 + v) * H + y) * W + x] = dmu;
+          grad[((b * 4 + 2 + v) * H + y) * W + x] = dls * dls_draw;
+        }
+      }
+    mse_sum += mse / n;
+    nll_sum += nll / n;
+  }
+  loss = (mse_sum + beta * nll_sum) / B;
+  EXPECT_NEAR(t.loss.item<double>(), loss, 1e-5 * std::abs(loss));
+  EXPECT_NEAR(t.mse.item<double>(), mse_sum / B, 1e-5 * mse_sum / B);
+  EXPECT_NEAR(t.nll.item<double>(), nll_sum / B, 1e-5 * std::abs(nll_sum / B) + 1e-7);
+  const auto g = pred.grad().to(torch::kFloat64).flatten();
+  double worst = 0, scale = 0;
+  for (std::size_t i = 0; i < grad.size(); ++i) {
+    worst = std::max(worst, std::abs(g[static_cast<int64_t>(i)].item<double>() - grad[i]));
+    scale = std::max(scale, std::abs(grad[i]));
+  }
+  EXPECT_LT(worst, 1e-5 * scale);
+}
+
+TEST(Loss, RejectsAnImageWithoutValidPixelsAndHandlesTheBaseline) {
+  auto mask = torch::ones({2, 1, 4, 4});
+  mask[1].zero_();
+  EXPECT_THROW(hsu_loss(torch::zeros({2, 4, 4, 4}), torch::zeros({2, 2, 4, 4}), mask, {}, 0.04), std::runtime_error);
+  const auto t = hsu_loss(torch::ones({1, 2, 4, 4}), torch::zeros({1, 2, 4, 4}), torch::ones({1, 1, 4, 4}), {}, 0.04);
+  EXPECT_NEAR(t.mse.item<double>(), 2.0, 1e-6);
+  EXPECT_EQ(t.nll.item<double>(), 0.0);
+}
+
+TEST(Loss, BetaWarmsUpLinearly) {
+  LossOptions o;
+  EXPECT_DOUBLE_EQ(beta_at_epoch(o, 0), 0.0);
+  EXPECT_NEAR(beta_at_epoch(o, 15), 0.02, 1e-15);
+  EXPECT_DOUBLE_EQ(beta_at_epoch(o, 30), 0.04);
+  EXPECT_DOUBLE_EQ(beta_at_epoch(o, 79), 0.04);
+}
+
+TEST(Scheduler, MatchesPyTorchsCosineAnnealingWarmRestarts) {
+  for (int T_mult : {1, 2}) {
+    const int T_0 = 3, iters = 7, epochs = 10;
+    const double eta_min = 1e-5, base = 5e-4;
+    const std::string cmd = "/usr/bin/python3 " HSURE_SOURCE_DIR "/bench/reference/scheduler_values.py " +
+                            std::to_string(T_0) + " " + std::to_string(T_mult) + " 1e-5 5e-4 " +
+                            std::to_string(iters) + " " + std::to_string(epochs);
+    FILE* pipe = popen(cmd.c_str(), "r");
+    ASSERT_NE(pipe, nullptr);
+    std::vector<double> expected;
+    char line[128];
+    while (std::fgets(line, sizeof line, pipe)) expected.push_back(std::atof(line));
+    ASSERT_EQ(pclose(pipe), 0);
+    ASSERT_EQ(expected.size(), static_cast<std::size_t>(iters * epochs));
+    auto p = torch::zeros({1}, torch::requires_grad());
+    torch::optim::AdamW opt({p}, torch::optim::AdamWOptions(base));
+    CosineAnnealingWarmRestarts sched(opt, T_0, T_mult, eta_min, iters);
+    for (std::size_t k = 0; k < expected.size(); ++k) {
+      EXPECT_NEAR(opt.param_groups()[0].options().get_lr(), expected[k], 1e-12 * base) << "step " << k << " T_mult " << T_mult;
+      sched.step();
+    }
+    // Restoring the step count reproduces the rate.
+    const double now = opt.param_groups()[0].options().get_lr();
+    opt.param_groups()[0].options().set_lr(base);
+    CosineAnnealingWarmRestarts again(opt, T_0, T_mult, eta_min, iters);
+    again.restore(sched.steps());
+    EXPECT_DOUBLE_EQ(opt.param_groups()[0].options().get_lr(), now);
+  }
+}
+
+TEST(GradScaler, SkipsStepsWithInfOrNanGradientsAndAdaptsTheScale) {
+  auto w = torch::ones({3}, torch::requires_grad());
+  torch::optim::SGD opt({w}, torch::optim::SGDOptions(0.1));
+  GradScaler scaler(true, 1024.0, 2.0, 0.5, 2);
+  // A clean step: gradients are unscaled before the update.
+  opt.zero_grad();
+  scaler.scale(w.sum()).backward();
+  EXPECT_DOUBLE_EQ(w.grad()[0].item<double>(), 1024.0);
+  scaler.unscale(opt);
+  EXPECT_DOUBLE_EQ(w.grad()[0].item<double>(), 1.0);
+  EXPECT_TRUE(scaler.step(opt));
+  scaler.update();
+  EXPECT_NEAR(w[0].item<double>(), 0.9, 1e-7);
+  // An inf gradient: no step, scale halved.
+  opt.zero_grad();
+  scaler.scale(w.sum() * std::numeric_limits<float>::infinity()).backward();
+  EXPECT_FALSE(scaler.step(opt));
+  scaler.update();
+  EXPECT_NEAR(w[0].item<double>(), 0.9, 1e-7);
+  EXPECT_DOUBLE_EQ(scaler.scale(), 512.0);
+  // NaN too.
+  opt.zero_grad();
+  scaler.scale(w.sum() * std::nan("")).backward();
+  EXPECT_FALSE(scaler.step(opt));
+  scaler.update();
+  EXPECT_DOUBLE_EQ(scaler.scale(), 256.0);
+  // Two clean steps in a row double it.
+  for (int i = 0; i < 2; ++i) {
+    opt.zero_grad();
+    scaler.scale(w.sum()).backward();
+    EXPECT_TRUE(scaler.step(opt));
+    scaler.update();
+  }
+  EXPECT_DOUBLE_EQ(scaler.scale(), 512.0);
+  GradScaler off(false);
+  EXPECT_DOUBLE_EQ(off.scale(), 1.0);
+}
+
+TEST(Trainer, SnapshotsAtTheConfiguredEpochsAndARunDirectory) {
+  MemoryData train(8, 16, 1), val(4, 16, 2);
+  const fs::path out = tmp("snapshots");
+  const TrainResult r = train::train(tiny_config(), train, val, options(out));
+  EXPECT_EQ(r.status, "completed");
+  EXPECT_EQ(r.epochs_run, 4);
+  EXPECT_EQ(r.snapshots, (std::vector<std::string>{"snapshots/epoch_0002.pt", "snapshots/epoch_0004.pt"}));
+  for (const auto& s : r.snapshots) EXPECT_TRUE(fs::exists(out / s));
+  EXPECT_TRUE(fs::exists(out / "checkpoints" / "last.pt"));
+  EXPECT_TRUE(fs::exists(out / "checkpoints" / "best.pt"));
+  const auto run = nlohmann::json::parse(std::ifstream(out / "run.json"));
+  EXPECT_EQ(run["status"], "completed");
+  EXPECT_EQ(run["snapshots"].size(), 2u);
+  int lines = 0;
+  std::ifstream jsonl(out / "metrics.jsonl");
+  for (std::string l; std::getline(jsonl, l);) {
+    const auto j = nlohmann::json::parse(l);
+    EXPECT_TRUE(j.contains("val_mse") && j.contains("images_per_second") && j.contains("beta"));
+    ++lines;
+  }
+  EXPECT_EQ(lines, 4);
+  const Snapshot s = load_snapshot((out / r.snapshots[1]).string());
+  EXPECT_EQ(s.meta["epoch"], 4);
+  EXPECT_EQ(s.meta["width"], 4);
+  EXPECT_FALSE(s.net->is_training());
+  // The snapshot at the bottom of a cycle: lr just before it was near eta_min.
+  EXPECT_LT(r.history[1].lr, 5e-4);
+}
+
+TEST(Trainer, EarlyStopsAfterPatienceEpochsWithoutImprovement) {
+  MemoryData train(4, 16, 1), val(4, 16, 2);
+  val.drift = true;  // validation targets move away every epoch: never improves after the first
+  TrainConfig c = tiny_config();
+  c.epochs = 20;
+  c.early_stopping_patience = 3;
+  const TrainResult r = train::train(c, train, val, options(tmp("early")));
+  EXPECT_EQ(r.status, "early_stopped");
+  EXPECT_EQ(r.best_epoch, 1);
+  EXPECT_EQ(r.epochs_run, 4);
+}
+
+TEST(Trainer, TinyNetworkOverfitsAFewSamples) {
+  MemoryData train(4, 32, 3), val(4, 32, 3);
+  TrainConfig c = tiny_config();
+  c.width = 8;
+  c.dropout = 0.0;
+  c.epochs = 150;
+  c.T_0 = 150;
+  c.lr = 3e-3;
+  c.snapshots = {};
+  c.input_size = {32, 32};
+  c.early_stopping_patience = 1000;
+  const TrainResult r = train::train(c, train, val, options(tmp("overfit")));
+  const double first = r.history.front().mse, last = r.history.back().mse;
+  std::printf("overfit: mse %.5f -> %.5f (x%.1f)\n", first, last, first / last);
+  EXPECT_GT(first / last, 10.0);
+}
+
+TEST(Trainer, KilledAndResumedEqualsUninterruptedAndIsDeterministic) {
+  MemoryData a_train(8, 16, 1), a_val(4, 16, 2);
+  const fs::path a = tmp("uninterrupted"), b = tmp("resumed"), c2 = tmp("again");
+  train::train(tiny_config(), a_train, a_val, options(a));
+  // The "killed" run stopped after epoch 2's checkpoint, then resumed.
+  TrainConfig short_config = tiny_config();
+  short_config.epochs = 2;
+  MemoryData b_train(8, 16, 1), b_val(4, 16, 2);
+  train::train(short_config, b_train, b_val, options(b));
+  TrainOptions ro = options(b);
+  ro.resume = true;
+  const TrainResult rb = train::train(tiny_config(), b_train, b_val, ro);
+  EXPECT_EQ(rb.snapshots.size(), 2u);
+  EXPECT_TRUE(same(weights_of((a / "snapshots/epoch_0004.pt").string()), weights_of((b / "snapshots/epoch_0004.pt").string())));
+  EXPECT_TRUE(same(weights_of((a / "snapshots/epoch_0002.pt").string()), weights_of((b / "snapshots/epoch_0002.pt").string())));
+  // Same seed, same data: bitwise the same network.
+  MemoryData c_train(8, 16, 1), c_val(4, 16, 2);
+  train::train(tiny_config(), c_train, c_val, options(c2));
+  EXPECT_TRUE(same(weights_of((a / "snapshots/epoch_0004.pt").string()), weights_of((c2 / "snapshots/epoch_0004.pt").string())));
+}
+
+TEST(Trainer, DivergenceStopsWithAMessageAndKeepsTheLastGoodCheckpoint) {
+  MemoryData train(8, 16, 1), val(4, 16, 2);
+  train.poison_after = 3;  // NaN inputs from the second epoch on (2 batches per epoch)
+  const fs::path out = tmp("diverge");
+  try {
+    train::train(tiny_config(), train, val, options(out));
+    FAIL() << "expected divergence";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("training diverged"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("epoch 2"), std::string::npos) << e.what();
+  }
+  torch::serialize::InputArchive ar;
+  ar.load_from((out / "checkpoints" / "last.pt").string());
+  torch::Tensor next;
+  ar.read("next_epoch", next);
+  EXPECT_EQ(next.item<int64_t>(), 1);
+}
+
+TEST(Trainer, ClearErrorsForBadConfigurationAndData) {
+  MemoryData train(4, 16, 1), val(4, 16, 2);
+  TrainConfig c = tiny_config();
+  c.input_size = {32, 32};
+  try {
+    train::train(c, train, val, options(tmp("size")));
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("data.input_size"), std::string::npos);
+  }
+  train.mask_[2].zero_();
+  EXPECT_THROW(train::train(tiny_config(), train, val, options(tmp("mask"))), std::runtime_error);
+  EXPECT_THROW(parse_train_config("model: {widht: 3}\n", "inline"), Error);
+  EXPECT_THROW(parse_train_config("model: {kind: resnet}\n", "inline"), Error);
+  EXPECT_THROW(parse_train_config("precision: {cpu: fp16}\n", "inline"), Error);
+  const TrainConfig paper = load_train_config(HSURE_SOURCE_DIR "/configs/paper.yaml");
+  EXPECT_EQ(paper.width, 64);
+  EXPECT_EQ(paper.epochs, 80);
+  EXPECT_EQ(paper.snapshots, (std::vector<int>{20, 40, 60, 80}));
+  EXPECT_EQ(paper.input_size, (std::vector<int>{912, 912}));
+  // The YAML written with a run reads back to the same configuration.
+  const TrainConfig demo = load_train_config(HSURE_SOURCE_DIR "/configs/cpu-demo.yaml", {"train.epochs=7"});
+  EXPECT_EQ(to_yaml(parse_train_config(to_yaml(demo), "round trip")), to_yaml(demo));
+  EXPECT_EQ(demo.epochs, 7);
+}
