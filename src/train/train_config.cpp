@@ -16,6 +16,7 @@ TrainConfig from_node(YAML::Node node, const std::string& name) {
     m.get("width", c.width);
     m.get("depth", c.depth);
     m.get("dropout", c.dropout);
+    m.get("upsample", c.upsample);
     m.finish();
   }
   {
@@ -100,6 +101,7 @@ std::string to_yaml(const TrainConfig& c) {
   n["model"]["width"] = c.width;
   n["model"]["depth"] = c.depth;
   n["model"]["dropout"] = c.dropout;
+  n["model"]["upsample"] = c.upsample;
   n["loss"]["alpha"] = c.loss.alpha;
   n["loss"]["beta_max"] = c.loss.beta_max;
   n["loss"]["beta_warmup_epochs"] = c.loss.beta_warmup_epochs;

@@ -19,6 +19,7 @@ namespace hsure::train {
 void TrainConfig::Check() const {
   check(kind == "hsunet" || kind == "unet", "model.kind must be hsunet or unet, got '" + kind + "'");
   check(width >= 1 && depth >= 1 && dropout >= 0 && dropout < 1, "model.width, model.depth >= 1 and 0 <= model.dropout < 1");
+  check(upsample == "pixel_shuffle" || upsample == "transposed", "model.upsample must be pixel_shuffle or transposed");
   loss.Check();
   check(lr > 0 && weight_decay >= 0 && grad_clip_norm >= 0, "optim.lr > 0, optim.weight_decay >= 0, optim.grad_clip_norm >= 0");
   check(T_0 >= 1 && T_mult >= 1 && eta_min >= 0, "schedule.T_0 >= 1, schedule.T_mult >= 1, schedule.eta_min >= 0");
@@ -56,7 +57,11 @@ void atomic_save(const std::function<void(const std::string&)>& save, const std:
   fs::rename(tmp, path);
 }
 
-model::UNet build(const TrainConfig& c) { return model::make_network(c.kind, c.width, c.depth, c.dropout); }
+model::UNet build(const TrainConfig& c) {
+  model::UNet net = model::make_network(c.kind, c.width, c.depth, c.dropout);
+  if (c.upsample == "transposed") net->set_upsample(model::UpsampleMode::Transposed);
+  return net;
+}
 
 void to_channels_last(model::UNet& net) {
   torch::NoGradGuard ng;

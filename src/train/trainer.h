@@ -28,6 +28,7 @@ struct TrainConfig {
   std::string kind = "hsunet";  // hsunet | unet (the enhanced U-Net baseline)
   int64_t width = 64, depth = 4;
   double dropout = 0.1;
+  std::string upsample = "pixel_shuffle";  // or "transposed": the same function, computed directly
   LossOptions loss;
   // optimiser (AdamW)
   double lr = 5e-4, weight_decay = 1e-4, grad_clip_norm = 1.0;

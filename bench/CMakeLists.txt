@@ -1,0 +1,6 @@
+if(HSURE_WITH_TORCH)
+  add_executable(train_bench train_bench.cpp)
+  target_compile_options(train_bench PRIVATE ${HSURE_WARNINGS})
+  target_link_libraries(train_bench PRIVATE hsure_train_core CLI11::CLI11)
+  hsure_use_torch(train_bench)
+endif()

@@ -1,0 +1,116 @@
+"""The article's way of training, for bench/train_throughput.sh: PyTorch eager
+fp32, torch.nn.ConvTranspose2d upsampling, the same objective, optimiser and
+schedule as hsure-train.
+
+  train_reference.py speed --width W --size S --batch B --steps N --threads T
+      random data; prints {"ms_per_step": ...} over N steps after one warm-up step
+  train_reference.py fit --data ds.h5 --freq high --width W --epochs E --threads T
+      trains on the dataset's train split like configs/cpu-demo.yaml and
+      prints the validation loss/MSE after each epoch
+"""
+import argparse
+import json
+import math
+import sys
+import time
+
+import torch
+
+sys.path.insert(0, __file__.rsplit("/", 1)[0])
+from hsunet import UNet  # noqa: E402
+
+
+def bound(raw, lo=-16.0, hi=2.0):
+    return lo + torch.nn.functional.softplus((hi - torch.nn.functional.softplus(hi - raw)) - lo)
+
+
+def loss_fn(pred, target, mask, beta):
+    count = mask.sum((1, 2, 3))
+    r2 = (pred[:, :2] - target) ** 2
+    mse = ((r2.sum(1, keepdim=True) * mask).sum((1, 2, 3)) / count).mean()
+    ls = bound(pred[:, 2:4])
+    nll_px = (r2 * torch.exp(-ls) * 0.5 + 0.5 * ls).sum(1, keepdim=True)
+    nll = ((nll_px * mask).sum((1, 2, 3)) / count).mean()
+    return mse + beta * nll, mse, nll
+
+
+def speed(a):
+    torch.manual_seed(0)
+    net = UNet(1, 4, a.width, 4, 0.1)
+    opt = torch.optim.AdamW(net.parameters(), lr=5e-4, weight_decay=1e-4)
+    x = torch.rand(a.batch, 1, a.size, a.size)
+    t = torch.randn(a.batch, 2, a.size, a.size) * 0.2
+    m = torch.ones(a.batch, 1, a.size, a.size)
+
+    def step():
+        opt.zero_grad()
+        loss, _, _ = loss_fn(net(x), t, m, 0.04)
+        loss.backward()
+        torch.nn.utils.clip_grad_norm_(net.parameters(), 1.0)
+        opt.step()
+
+    step()
+    start = time.perf_counter()
+    for _ in range(a.steps):
+        step()
+    print(json.dumps({"ms_per_step": 1000 * (time.perf_counter() - start) / a.steps}))
+
+
+def fit(a):
+    import h5py
+    import numpy as np
+    f = h5py.File(a.data, "r")
+    i = f.attrs["frequency_names"].split(",").index(a.freq)
+    split = f["split"][()]
+
+    def tensors(code):
+        idx = np.where(split == code)[0]
+        x = torch.from_numpy(f["hfcf"][idx].astype(np.float32) / 255.0)[:, None]
+        t = torch.from_numpy(np.stack([f["n_star"][idx, i], f["d_star"][idx, i]], 1))
+        m = torch.from_numpy(f["mask"][idx].astype(np.float32))[:, None]
+        return x, t, m
+
+    xt, tt, mt = tensors(0)
+    xv, tv, mv = tensors(1)
+    torch.manual_seed(a.seed)
+    net = UNet(1, 4, a.width, 4, 0.1)
+    opt = torch.optim.AdamW(net.parameters(), lr=5e-4, weight_decay=1e-4)
+    sched = torch.optim.lr_scheduler.CosineAnnealingWarmRestarts(opt, T_0=5, T_mult=1)
+    iters = math.ceil(len(xt) / 4)
+    g = torch.Generator().manual_seed(a.seed)
+    for epoch in range(a.epochs):
+        beta = 0.04 * min(1.0, epoch / 8)
+        net.train()
+        order = torch.randperm(len(xt), generator=g)
+        start = time.perf_counter()
+        for it in range(iters):
+            b = order[it * 4:(it + 1) * 4]
+            opt.zero_grad()
+            loss, _, _ = loss_fn(net(xt[b]), tt[b], mt[b], beta)
+            loss.backward()
+            torch.nn.utils.clip_grad_norm_(net.parameters(), 1.0)
+            opt.step()
+            sched.step(epoch + it / iters)
+        seconds = time.perf_counter() - start
+        net.eval()
+        with torch.no_grad():
+            vl, vm, _ = loss_fn(net(xv), tv, mv, 0.04)
+        print(json.dumps({"epoch": epoch + 1, "val_loss": vl.item(), "val_mse": vm.item(),
+                          "images_per_second": len(xt) / seconds}))
+
+
+p = argparse.ArgumentParser()
+p.add_argument("mode", choices=["speed", "fit"])
+p.add_argument("--width", type=int, default=64)
+p.add_argument("--size", type=int, default=256)
+p.add_argument("--batch", type=int, default=4)
+p.add_argument("--steps", type=int, default=3)
+p.add_argument("--threads", type=int, default=0)
+p.add_argument("--data")
+p.add_argument("--freq", default="high")
+p.add_argument("--epochs", type=int, default=3)
+p.add_argument("--seed", type=int, default=0)
+a = p.parse_args()
+if a.threads:
+    torch.set_num_threads(a.threads)
+speed(a) if a.mode == "speed" else fit(a)
