@@ -58,6 +58,7 @@ add_subdirectory(src/data)
 add_subdirectory(src/model)
 add_subdirectory(src/train)
 add_subdirectory(src/infer)
+add_subdirectory(src/eval)
 
 if(HSURE_BUILD_TESTS)
   enable_testing()

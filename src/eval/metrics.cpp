@@ -1,0 +1,181 @@
+#include "eval/metrics.h"
+
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+#include <stdexcept>
+
+namespace hsure::eval {
+
+namespace {
+double mean(const std::vector<double>& v) { return std::accumulate(v.begin(), v.end(), 0.0) / v.size(); }
+
+std::vector<double> ranks(const std::vector<double>& x) {
+  std::vector<std::size_t> idx(x.size());
+  std::iota(idx.begin(), idx.end(), 0);
+  std::sort(idx.begin(), idx.end(), [&](std::size_t a, std::size_t b) { return x[a] < x[b]; });
+  std::vector<double> r(x.size());
+  for (std::size_t i = 0; i < idx.size();) {
+    std::size_t j = i;
+    while (j + 1 < idx.size() && x[idx[j + 1]] == x[idx[i]]) ++j;
+    const double avg = 0.5 * (i + j) + 1.0;
+    for (std::size_t k = i; k <= j; ++k) r[idx[k]] = avg;
+    i = j + 1;
+  }
+  return r;
+}
+
+// Mean |r| of what remains after removing the `removed` entries that come first in `order`.
+std::vector<double> sparsification_curve(const std::vector<double>& abs_err, const std::vector<std::size_t>& order,
+                                         const std::vector<double>& fractions) {
+  // Suffix sums: the remaining set after removing the first k of `order`.
+  const std::size_t n = order.size();
+  std::vector<double> suffix(n + 1, 0.0);
+  for (std::size_t k = n; k-- > 0;) suffix[k] = suffix[k + 1] + abs_err[order[k]];
+  const double full = suffix[0] / n;
+  std::vector<double> out;
+  for (double f : fractions) {
+    const std::size_t k = static_cast<std::size_t>(std::floor(f * n));
+    out.push_back(full > 0 ? (suffix[k] / (n - k)) / full : 0.0);
+  }
+  return out;
+}
+}  // namespace
+
+double pearson(const std::vector<double>& x, const std::vector<double>& y) {
+  if (x.size() != y.size() || x.size() < 2) throw std::invalid_argument("pearson needs two equal-length series of >= 2");
+  const double mx = mean(x), my = mean(y);
+  double sxy = 0, sxx = 0, syy = 0;
+  for (std::size_t i = 0; i < x.size(); ++i) {
+    sxy += (x[i] - mx) * (y[i] - my);
+    sxx += (x[i] - mx) * (x[i] - mx);
+    syy += (y[i] - my) * (y[i] - my);
+  }
+  return sxx > 0 && syy > 0 ? sxy / std::sqrt(sxx * syy) : 0.0;
+}
+
+double spearman(const std::vector<double>& x, const std::vector<double>& y) { return pearson(ranks(x), ranks(y)); }
+
+double normal_quantile(double p) {
+  if (!(p > 0 && p < 1)) throw std::invalid_argument("normal_quantile needs 0 < p < 1");
+  static const double a[] = {-3.969683028665376e+01, 2.209460984245205e+02, -2.759285104469687e+02,
+                             1.383577518672690e+02, -3.066479806614716e+01, 2.506628277459239e+00};
+  static const double b[] = {-5.447609879822406e+01, 1.615858368580409e+02, -1.556989798598866e+02,
+                             6.680131188771972e+01, -1.328068155288572e+01};
+  static const double c[] = {-7.784894002430293e-03, -3.223964580411365e-01, -2.400758277161838e+00,
+                             -2.549732539343734e+00, 4.374664141464968e+00, 2.938163982698783e+00};
+  static const double d[] = {7.784695709041462e-03, 3.224671290700398e-01, 2.445134137142996e+00,
+                             3.754408661907416e+00};
+  double x;
+  if (p < 0.02425) {
+    const double q = std::sqrt(-2 * std::log(p));
+    x = (((((c[0] * q + c[1]) * q + c[2]) * q + c[3]) * q + c[4]) * q + c[5]) /
+        ((((d[0] * q + d[1]) * q + d[2]) * q + d[3]) * q + 1);
+  } else if (p > 1 - 0.02425) {
+    const double q = std::sqrt(-2 * std::log(1 - p));
+    x = -(((((c[0] * q + c[1]) * q + c[2]) * q + c[3]) * q + c[4]) * q + c[5]) /
+        ((((d[0] * q + d[1]) * q + d[2]) * q + d[3]) * q + 1);
+  } else {
+    const double q = p - 0.5, r = q * q;
+    x = (((((a[0] * r + a[1]) * r + a[2]) * r + a[3]) * r + a[4]) * r + a[5]) * q /
+        (((((b[0] * r + b[1]) * r + b[2]) * r + b[3]) * r + b[4]) * r + 1);
+  }
+  const double e = 0.5 * std::erfc(-x / std::sqrt(2.0)) - p;
+  const double u = e * std::sqrt(2 * M_PI) * std::exp(x * x / 2);
+  return x - u / (1 + x * u / 2);
+}
+
+UncertaintyMetrics uncertainty_metrics(const std::vector<double>& r, const std::vector<double>& sigma,
+                                       const UncertaintyOptions& o) {
+  if (r.size() != sigma.size() || r.size() < 2) throw std::invalid_argument("uncertainty_metrics needs >= 2 pairs");
+  for (double s : sigma)
+    if (!(s > 0) || !std::isfinite(s)) throw std::invalid_argument("uncertainty_metrics: every sigma must be positive and finite");
+  UncertaintyMetrics m;
+  const std::size_t n = r.size();
+  m.n = n;
+  std::vector<double> abs_err(n);
+  for (std::size_t i = 0; i < n; ++i) abs_err[i] = std::abs(r[i]);
+  m.pearson = pearson(sigma, abs_err);
+  m.spearman = spearman(sigma, abs_err);
+  double nll = 0;
+  std::size_t c1 = 0, c2 = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const double s2 = sigma[i] * sigma[i];
+    nll += 0.5 * std::log(2 * M_PI * s2) + r[i] * r[i] / (2 * s2);
+    c1 += abs_err[i] <= sigma[i];
+    c2 += abs_err[i] <= 2 * sigma[i];
+  }
+  m.nll = nll / n;
+  m.coverage_1sigma = static_cast<double>(c1) / n;
+  m.coverage_2sigma = static_cast<double>(c2) / n;
+
+  // Reliability of centred intervals: expected p, observed fraction inside +- z_{(1+p)/2} sigma.
+  std::vector<double> z(n);
+  for (std::size_t i = 0; i < n; ++i) z[i] = abs_err[i] / sigma[i];
+  std::vector<double> zs = z;
+  std::sort(zs.begin(), zs.end());
+  m.levels.push_back(0.0);
+  m.observed.push_back(0.0);
+  double sum_abs = 0;
+  for (int k = 1; k <= o.calibration_levels; ++k) {
+    const double p = static_cast<double>(k) / (o.calibration_levels + 1);
+    const double q = normal_quantile(0.5 * (1 + p));
+    const double obs = static_cast<double>(std::upper_bound(zs.begin(), zs.end(), q) - zs.begin()) / n;
+    m.levels.push_back(p);
+    m.observed.push_back(obs);
+    sum_abs += std::abs(obs - p);
+  }
+  m.levels.push_back(1.0);
+  m.observed.push_back(1.0);
+  m.mace = sum_abs / o.calibration_levels;
+  for (std::size_t k = 1; k < m.levels.size(); ++k)
+    m.miscalibration_area += 0.5 * (std::abs(m.observed[k] - m.levels[k]) + std::abs(m.observed[k - 1] - m.levels[k - 1])) *
+                             (m.levels[k] - m.levels[k - 1]);
+
+  // ENCE over equal-count bins of sigma.
+  std::vector<std::size_t> by_sigma(n);
+  std::iota(by_sigma.begin(), by_sigma.end(), 0);
+  std::sort(by_sigma.begin(), by_sigma.end(), [&](std::size_t a, std::size_t b) { return sigma[a] < sigma[b]; });
+  const int bins = std::max(1, std::min<int>(o.ence_bins, static_cast<int>(n)));
+  double ence = 0;
+  for (int b = 0; b < bins; ++b) {
+    const std::size_t lo = n * b / bins, hi = n * (b + 1) / bins;
+    double mv = 0, mse = 0;
+    for (std::size_t k = lo; k < hi; ++k) {
+      mv += sigma[by_sigma[k]] * sigma[by_sigma[k]];
+      mse += r[by_sigma[k]] * r[by_sigma[k]];
+    }
+    const double rmv = std::sqrt(mv / (hi - lo)), rmse = std::sqrt(mse / (hi - lo));
+    ence += std::abs(rmv - rmse) / rmv;
+  }
+  m.ence = ence / bins;
+
+  // Sparsification: remove the most uncertain (model) or the largest errors (oracle) first.
+  std::vector<std::size_t> model_order(by_sigma.rbegin(), by_sigma.rend()), oracle_order(n);
+  std::iota(oracle_order.begin(), oracle_order.end(), 0);
+  std::sort(oracle_order.begin(), oracle_order.end(), [&](std::size_t a, std::size_t b) { return abs_err[a] > abs_err[b]; });
+  for (int k = 0; k < o.sparsification_steps; ++k) m.fractions.push_back(static_cast<double>(k) / o.sparsification_steps);
+  m.sparsification = sparsification_curve(abs_err, model_order, m.fractions);
+  m.oracle = sparsification_curve(abs_err, oracle_order, m.fractions);
+  for (std::size_t k = 1; k < m.fractions.size(); ++k)
+    m.ause += 0.5 * ((m.sparsification[k] - m.oracle[k]) + (m.sparsification[k - 1] - m.oracle[k - 1])) *
+              (m.fractions[k] - m.fractions[k - 1]);
+  return m;
+}
+
+nlohmann::json UncertaintyMetrics::to_json() const {
+  return {{"n", n},
+          {"pearson", pearson},
+          {"spearman", spearman},
+          {"nll", nll},
+          {"coverage_1sigma", coverage_1sigma},
+          {"coverage_2sigma", coverage_2sigma},
+          {"mace", mace},
+          {"miscalibration_area", miscalibration_area},
+          {"ence", ence},
+          {"ause", ause},
+          {"reliability", {{"expected", levels}, {"observed", observed}}},
+          {"sparsification", {{"fraction_removed", fractions}, {"model", sparsification}, {"oracle", oracle}}}};
+}
+
+}  // namespace hsure::eval

@@ -1,0 +1,41 @@
+#pragma once
+// Accuracy and uncertainty-quality metrics (docs/metrics.md gives each
+// definition and its source). Plain vectors in, numbers out: no torch, no
+// OpenCV. Residuals are signed (prediction - truth); wrap phase residuals to
+// (-pi, pi] before calling.
+#include <nlohmann/json.hpp>
+#include <vector>
+
+namespace hsure::eval {
+
+double pearson(const std::vector<double>& x, const std::vector<double>& y);
+// Pearson correlation of the ranks, ties given their average rank.
+double spearman(const std::vector<double>& x, const std::vector<double>& y);
+
+struct UncertaintyOptions {
+  int ence_bins = 10;               // equal-count sigma bins
+  int calibration_levels = 19;      // centred intervals at p = 0.05, 0.10, ..., 0.95
+  int sparsification_steps = 20;    // fractions removed: 0, 1/20, ..., 19/20
+};
+
+struct UncertaintyMetrics {
+  std::size_t n = 0;
+  double pearson = 0, spearman = 0;  // of sigma with |residual|
+  double nll = 0;                    // mean Gaussian NLL, 0.5 log(2 pi s2) + r^2 / (2 s2)
+  double coverage_1sigma = 0, coverage_2sigma = 0;
+  double mace = 0;                   // mean |observed - expected| over the levels
+  double miscalibration_area = 0;    // integral of |observed(p) - p| over p in [0, 1]
+  double ence = 0;
+  std::vector<double> levels, observed;                       // reliability diagram
+  std::vector<double> fractions, sparsification, oracle;      // normalised MAE after removing a fraction
+  double ause = 0;                                            // area between the two curves
+  nlohmann::json to_json() const;
+};
+
+UncertaintyMetrics uncertainty_metrics(const std::vector<double>& residual, const std::vector<double>& sigma,
+                                       const UncertaintyOptions& options = {});
+
+// Inverse of the standard normal CDF (Acklam's rational approximation refined by one Halley step).
+double normal_quantile(double p);
+
+}  // namespace hsure::eval
