@@ -1,0 +1,57 @@
+#pragma once
+// HDF5 building blocks shared by the dataset and the prediction files:
+// per-scene map datasets [S, (F,) H, W] chunked one scene at a time,
+// deflate-compressed, with no modification times (bitwise reproducible
+// files), plus attribute helpers. Debian's HDF5 is the serial build: every
+// call must hold h5_lock().
+#include <H5Cpp.h>
+#include <opencv2/core.hpp>
+
+#include <mutex>
+#include <string>
+#include <vector>
+
+namespace hsure::data {
+
+std::recursive_mutex& h5_lock();
+
+// Chunk (1, ...) with shuffle + deflate 4, times not tracked.
+H5::DSetCreatPropList chunked(const std::vector<hsize_t>& dims);
+// Creates a dataset (intermediate groups too) of per-scene maps.
+void create_maps(H5::H5File& f, const std::string& name, const H5::PredType& type, const std::vector<hsize_t>& dims);
+// Writes map m of scene `index` (and frequency `freq` for 4-D datasets).
+void write_slab(H5::DataSet ds, int index, int freq, const cv::Mat& m, const H5::PredType& mem);
+// Reads it back as a cv::Mat of `type` (CV_32F, CV_8U, CV_32S).
+cv::Mat read_slab(const H5::H5File& f, const std::string& path, const std::string& name, int index, int freq, int type,
+                  const H5::PredType& mem, int scenes);
+
+void write_string_attr(H5::H5Object& obj, const std::string& name, const std::string& value);
+void write_scalar_attr(H5::H5Object& obj, const std::string& name, double v);
+std::string read_string_attr(const H5::H5Object& obj, const std::string& name);
+
+template <class T>
+void write_array_attr(H5::H5Object& obj, const std::string& name, const std::vector<T>& v, const H5::PredType& type) {
+  const hsize_t n = v.size();
+  H5::Attribute a = obj.createAttribute(name, type, H5::DataSpace(1, &n));
+  a.write(type, v.data());
+}
+
+template <class T>
+std::vector<T> read_array_attr(const H5::H5Object& obj, const std::string& name, const H5::PredType& type) {
+  H5::Attribute a = obj.openAttribute(name);
+  const hssize_t n = a.getSpace().getSimpleExtentNpoints();
+  std::vector<T> v(static_cast<std::size_t>(n));
+  a.read(type, v.data());
+  return v;
+}
+
+template <class T>
+void write_element(H5::DataSet ds, int index, const T& value, const H5::DataType& type) {
+  H5::DataSpace fs = ds.getSpace();
+  const hsize_t start = index, one = 1;
+  fs.selectHyperslab(H5S_SELECT_SET, &one, &start);
+  H5::DataSpace ms(1, &one);
+  ds.write(&value, type, ms, fs);
+}
+
+}  // namespace hsure::data
