@@ -2,8 +2,9 @@
 # The main job. Today: set-up; the article's pattern and design report and
 # the CPU rig's; the CPU-sized demo dataset (simulated) and its inspection;
 # the three frequency HSU-Nets and the enhanced U-Net baseline trained with
-# configs/cpu-demo.yaml. Inference and evaluation join as they land. Each
-# stage skips work whose outputs are already there and valid.
+# configs/cpu-demo.yaml; inference on the test split (HSU-Net ensemble, one
+# snapshot, MC dropout, the enhanced U-Net, FTP); evaluation and its figures.
+# Each stage skips work whose outputs are already there and valid.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/setup.sh
@@ -40,5 +41,28 @@ for freq in high mid low; do
       --out "$run" --set model.kind=$kind "${resume[@]}"
   done
 done
-echo "demo: patterns in $OUT/pattern-*, datasets in $OUT/data (demo.h5: 100 scenes; sequence.h5: 27 frames),"
-echo "      trained networks in $OUT/runs/{hsunet,unet}-{high,mid,low} (snapshots/, metrics.csv)"
+
+INFER="$BUILD_DIR/src/infer/hsure-infer"
+PRED="$OUT/pred"
+mkdir -p "$PRED"
+hsu=(--run "$OUT/runs/hsunet-high" --run "$OUT/runs/hsunet-mid" --run "$OUT/runs/hsunet-low")
+unet=(--run "$OUT/runs/unet-high" --run "$OUT/runs/unet-mid" --run "$OUT/runs/unet-low")
+# A prediction file exists only once complete (written under a temporary name).
+infer() {  # output, arguments...
+  local out=$1
+  shift
+  [ -f "$out" ] || "$INFER" measure --data "$OUT/data/demo.h5" --out "$out" "$@"
+}
+infer "$PRED/hsunet-ensemble.h5" "${hsu[@]}" --name "HSU-Net ensemble" --maps 2
+infer "$PRED/hsunet-single.h5" "${hsu[@]}" --snapshots last --name "HSU-Net single snapshot"
+infer "$PRED/mc-dropout.h5" "${hsu[@]}" --mc-dropout 8 --name "MC dropout (8 passes)"
+infer "$PRED/unet.h5" "${unet[@]}" --snapshots last --name "enhanced U-Net"
+[ -f "$PRED/ftp.h5" ] || "$INFER" ftp --data "$OUT/data/demo.h5" --out "$PRED/ftp.h5" --maps 2
+
+"$BUILD_DIR/src/eval/hsure-eval" --data "$OUT/data/demo.h5" --out "$OUT/report" \
+  --pred "FTP=$PRED/ftp.h5" --pred "enhanced U-Net=$PRED/unet.h5" \
+  --pred "HSU-Net single snapshot=$PRED/hsunet-single.h5" --pred "HSU-Net ensemble=$PRED/hsunet-ensemble.h5" \
+  --pred "MC dropout (8 passes)=$PRED/mc-dropout.h5"
+/usr/bin/python3 scripts/plot_report.py "$OUT/report" "HSU-Net ensemble"
+echo "demo: patterns in $OUT/pattern-*, datasets in $OUT/data, networks in $OUT/runs,"
+echo "      predictions in $OUT/pred (maps and point clouds in *_frames/), report in $OUT/report/report.md"

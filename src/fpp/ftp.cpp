@@ -62,6 +62,32 @@ FtpOptions FtpOptions::FromFringeSet(const FringeSet& set, double s) {
   return o;
 }
 
+FtpOptions FtpOptions::FromCalibration(const FringeSet& set, const Calibration& c) {
+  set.Check();
+  c.Check();
+  // Projector coordinates of the reference-plane points seen by pixels around the centre.
+  const cv::Vec4d& pl = c.reference_plane;
+  const cv::Vec3d n(pl[0], pl[1], pl[2]), C = c.camera.centre();
+  auto seen = [&](double u, double v) {
+    const cv::Vec3d d = c.camera.R.t() * (c.camera.K.inv() * cv::Vec3d(u, v, 1));
+    const cv::Vec3d X = C + (-(n.dot(C) + pl[3]) / n.dot(d)) * d;
+    return c.projector.project(X);
+  };
+  const double u0 = 0.5 * (c.camera.size.width - 1), v0 = 0.5 * (c.camera.size.height - 1);
+  const cv::Point2d du = seen(u0 + 1, v0) - seen(u0 - 1, v0), dv = seen(u0, v0 + 1) - seen(u0, v0 - 1);
+  const bool rows = set.axis == PhaseAxis::Rows;
+  // Phase along camera rows (v) for a rows axis; the carrier varies along u.
+  const double d_phase = rows ? dv.y / 2 : du.x / 2, d_carrier = rows ? du.x / 2 : dv.y / 2;
+  FtpOptions o;
+  o.axis = set.axis;
+  o.sideband = d_phase > 0 ? 1 : -1;
+  for (std::size_t i = 0; i < set.num_frequencies(); ++i) {
+    o.carrier_cycles_per_px.push_back(std::abs(d_carrier) / set.carrier_periods_px[i]);
+    o.modulation_cycles_per_px.push_back(std::abs(d_phase) * set.fringe_counts[i] / set.phase_length());
+  }
+  return o;
+}
+
 FtpResult ftp(const cv::Mat& hfcf, const FtpOptions& o) {
   o.Check();
   check(!hfcf.empty() && hfcf.channels() == 1, "FTP needs a single-channel HFCF frame");
@@ -122,7 +148,7 @@ FtpResult ftp(const cv::Mat& hfcf, const FtpOptions& o) {
         // a * conj(b)
         const double re = a[0] * b[0] + a[1] * b[1], im = a[1] * b[0] - a[0] * b[1];
         phase.at<float>(y, x) = static_cast<float>(std::atan2(im, re));
-        quality.at<float>(y, x) = static_cast<float>(std::hypot(re, im));
+        quality.at<float>(y, x) = static_cast<float>(std::hypot(a[0], a[1]));
       }
     res.wrapped.push_back(rows ? phase : cv::Mat(phase.t()));
     res.modulation.push_back(rows ? quality : cv::Mat(quality.t()));

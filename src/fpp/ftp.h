@@ -27,6 +27,7 @@
 #include <opencv2/core.hpp>
 #include <vector>
 
+#include "fpp/calibration.h"
 #include "fpp/pattern.h"
 
 namespace hsure::fpp {
@@ -45,11 +46,13 @@ struct FtpOptions {
   void Check() const;
   // Frequencies of a fringe set seen at a camera pitch ratio (projector px per camera px).
   static FtpOptions FromFringeSet(const FringeSet& set, double projector_px_per_camera_px);
+  // Local frequencies and sideband at the image centre on the reference plane of a calibration.
+  static FtpOptions FromCalibration(const FringeSet& set, const Calibration& calib);
 };
 
 struct FtpResult {
   std::vector<cv::Mat> wrapped;     // CV_32F in (-pi, pi], high -> low
-  std::vector<cv::Mat> modulation;  // |M_i| |C_i|, relative fringe quality
+  std::vector<cv::Mat> modulation;  // |M_i|: the modulation lobe's magnitude, (b/4) x fringe contrast in DN
   std::vector<double> carrier_found_cycles_per_px;
 };
 

@@ -1,33 +1,97 @@
-// hsure-infer: reconstruction from a phase map now; network inference joins here.
+// hsure-infer: measurement with uncertainty (measure), the FTP baseline (ftp),
+// and 3D from a user's phase map (reconstruct).
 #include <CLI/CLI.hpp>
 #include <spdlog/spdlog.h>
 
+#include <thread>
+
 #include "infer/reconstruct.h"
+#include "infer/run_measure.h"
+#include "util/error.h"
 
 int main(int argc, char** argv) {
-  CLI::App app{"HSURE inference: 3D measurement from fringe phase"};
+  CLI::App app{"HSURE inference: 3D measurement with pixel-wise uncertainty"};
   app.require_subcommand(1);
-  hsure::infer::ReconstructOptions o;
+  int threads = 0;
+  app.add_option("--threads", threads, "CPU threads (default: all cores)")->check(CLI::NonNegativeNumber);
+
+  hsure::infer::ReconstructOptions ro;
   std::string axis, mask;
   double periods = 0;
   auto* rec = app.add_subcommand("reconstruct", "point cloud, height and XYZ maps from an absolute phase map");
-  rec->add_option("--phase", o.phase, "absolute phase of the highest frequency: float32 TIFF or file.h5:/dataset")
+  rec->add_option("--phase", ro.phase, "absolute phase of the highest frequency: float32 TIFF or file.h5:/dataset")
       ->required();
-  rec->add_option("--calib", o.calib, "calibration YAML (ours or OpenCV stereo keys)")->required();
-  rec->add_option("--out", o.out, "output folder")->required();
+  rec->add_option("--calib", ro.calib, "calibration YAML (ours or OpenCV stereo keys)")->required();
+  rec->add_option("--out", ro.out, "output folder")->required();
   rec->add_option("--axis", axis, "projector axis the phase encodes (overrides the calibration)")
       ->check(CLI::IsMember({"rows", "cols"}));
   rec->add_option("--periods", periods, "fringe count of the highest frequency (overrides the calibration)")
       ->check(CLI::PositiveNumber);
   rec->add_option("--mask", mask, "8-bit mask image, nonzero = valid");
+
+  hsure::infer::MeasureRequest mq;
+  std::string snapshots = "all", precision = "fp32", device = "auto";
+  bool no_recal = false;
+  auto* mea = app.add_subcommand("measure", "run the three frequency networks on a dataset split");
+  mea->add_option("--run", mq.runs, "run directory per frequency, high then mid then low")->required()->expected(1, 8);
+  mea->add_option("--data", mq.data, "dataset (.h5)")->required()->check(CLI::ExistingFile);
+  mea->add_option("--split", mq.split, "train, val, test or all")->check(CLI::IsMember({"train", "val", "test", "all"}));
+  mea->add_option("--out", mq.out, "prediction file (.h5)")->required();
+  mea->add_option("--snapshots", snapshots, "all (the ensemble) or last (a single snapshot)")
+      ->check(CLI::IsMember({"all", "last"}));
+  mea->add_option("--mc-dropout", mq.mc_passes, "MC dropout: T stochastic passes of the last snapshot");
+  mea->add_option("--precision", precision, "fp32, bf16 or auto")->check(CLI::IsMember({"fp32", "bf16", "auto"}));
+  mea->add_option("--maps", mq.maps, "colour-mapped PNGs and a PLY for the first N frames");
+  mea->add_option("--batch", mq.batch, "frames per network pass")->check(CLI::PositiveNumber);
+  mea->add_option("--device", device, "auto, cpu or cuda")->check(CLI::IsMember({"auto", "cpu", "cuda"}));
+  mea->add_option("--name", mq.name, "method name stored with the predictions");
+  mea->add_flag("--no-recalibration", no_recal, "ignore a run's recalibration.json");
+
+  std::string ftp_data, ftp_split = "test", ftp_out;
+  int ftp_maps = 0;
+  auto* ftp = app.add_subcommand("ftp", "the FTP baseline on a dataset split's HFCF frames");
+  ftp->add_option("--data", ftp_data, "dataset (.h5)")->required()->check(CLI::ExistingFile);
+  ftp->add_option("--split", ftp_split, "train, val, test or all");
+  ftp->add_option("--out", ftp_out, "prediction file (.h5)")->required();
+  ftp->add_option("--maps", ftp_maps, "colour-mapped PNGs and a PLY for the first N frames");
+
   CLI11_PARSE(app, argc, argv);
+  const int n_threads = threads > 0 ? threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  torch::set_num_threads(n_threads);
+  cv::setNumThreads(n_threads);
   try {
-    if (!axis.empty()) o.overrides.axis = hsure::fpp::parse_phase_axis(axis);
-    if (periods > 0) o.overrides.fringe_count = periods;
-    if (!mask.empty()) o.mask = mask;
-    const auto s = hsure::infer::reconstruct(o);
-    spdlog::info("{} points ({} pixels skipped), height {:.4f} .. {:.4f} mm, mean {:.4f} mm; wrote {}/points.ply",
-                 s.num_points, s.num_skipped, s.height_min_mm, s.height_max_mm, s.height_mean_mm, o.out);
+    if (*rec) {
+      if (!axis.empty()) ro.overrides.axis = hsure::fpp::parse_phase_axis(axis);
+      if (periods > 0) ro.overrides.fringe_count = periods;
+      if (!mask.empty()) ro.mask = mask;
+      const auto s = hsure::infer::reconstruct(ro);
+      spdlog::info("{} points ({} pixels skipped), height {:.4f} .. {:.4f} mm, mean {:.4f} mm; wrote {}/points.ply",
+                   s.num_points, s.num_skipped, s.height_min_mm, s.height_max_mm, s.height_mean_mm, ro.out);
+    } else if (*mea) {
+      mq.snapshots = snapshots == "last" ? hsure::infer::SnapshotChoice::Last : hsure::infer::SnapshotChoice::All;
+      // auto: bf16 where the CPU has native bf16 arithmetic (AVX-512-BF16 or AMX); fp32 elsewhere.
+      mq.precision = precision == "bf16" || (precision == "auto" && hsure::infer::cpu_has_native_bf16())
+                         ? hsure::infer::InferPrecision::Bf16
+                         : hsure::infer::InferPrecision::Fp32;
+      if (device == "cuda" || (device == "auto" && torch::cuda::is_available())) {
+        hsure::check(torch::cuda::is_available(), "--device cuda: this LibTorch build sees no CUDA device");
+        mq.device = torch::Device(torch::kCUDA);
+      }
+      mq.recalibration = !no_recal;
+      const auto t = hsure::infer::run_measure(mq);
+      const double frames = t["frames"].get<double>();
+      spdlog::info("{} frames -> {}; per frame: load {:.1f} ms, network {:.1f} ms, uncertainty+unwrap+triangulation "
+                   "{:.1f} ms, write {:.1f} ms",
+                   t["frames"].get<int>(), mq.out, 1e3 * t["load"].get<double>() / frames,
+                   1e3 * t["network"].get<double>() / frames,
+                   1e3 * t["uncertainty_unwrap_triangulate"].get<double>() / frames,
+                   1e3 * t["write"].get<double>() / frames);
+    } else if (*ftp) {
+      const auto t = hsure::infer::run_ftp(ftp_data, ftp_split, ftp_out, ftp_maps);
+      const double frames = t["frames"].get<double>();
+      spdlog::info("FTP: {} frames -> {}; per frame: ftp {:.1f} ms, unwrap+triangulation {:.1f} ms", t["frames"].get<int>(),
+                   ftp_out, 1e3 * t["ftp"].get<double>() / frames, 1e3 * t["unwrap_triangulate"].get<double>() / frames);
+    }
   } catch (const std::exception& e) {
     spdlog::error("{}", e.what());
     return 1;

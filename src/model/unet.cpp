@@ -110,13 +110,17 @@ torch::Tensor bound_log_variance(const torch::Tensor& raw, double lo, double hi)
   return lo + F::softplus(upper - lo);
 }
 
+void set_dropout_active(UNet& net, bool active) {
+  for (const auto& m : net->modules(false))
+    if (auto* d = m->as<torch::nn::Dropout2dImpl>()) d->train(active);
+}
+
 McDropoutResult mc_dropout_predict(UNet& net, const torch::Tensor& x, int passes) {
   if (passes < 2) throw std::invalid_argument("MC dropout needs at least 2 passes");
   torch::NoGradGuard no_grad;
   const bool was_training = net->is_training();
   net->eval();
-  for (const auto& m : net->modules(false))
-    if (auto* d = m->as<torch::nn::Dropout2dImpl>()) d->train(true);
+  set_dropout_active(net, true);
   torch::Tensor sum, sum2;
   for (int t = 0; t < passes; ++t) {
     const auto y = net->forward(x).to(torch::kFloat64);

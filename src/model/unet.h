@@ -78,6 +78,9 @@ UNet make_network(const std::string& kind, int64_t width, int64_t depth, double 
 // and exp() can neither overflow nor reach zero (docs/training.md).
 torch::Tensor bound_log_variance(const torch::Tensor& raw, double lo, double hi);
 
+// Dropout2d layers on (MC dropout) or off, independently of BatchNorm's mode.
+void set_dropout_active(UNet& net, bool active);
+
 // MC dropout: Dropout2d layers stay stochastic while BatchNorm uses its
 // running statistics; T passes give the mean and variance of the outputs.
 struct McDropoutResult {

@@ -1,0 +1,310 @@
+#include "eval/evaluate.h"
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "data/dataset.h"
+#include "eval/metrics.h"
+#include "infer/prediction.h"
+#include "util/atomic_file.h"
+#include "util/error.h"
+
+namespace fs = std::filesystem;
+
+namespace hsure::eval {
+
+namespace {
+
+double wrap(double x) { return std::remainder(x, 2 * M_PI); }
+
+struct Acc {
+  double abs = 0, sq = 0;
+  std::size_t n = 0;
+  void add(double e) {
+    abs += std::abs(e);
+    sq += e * e;
+    ++n;
+  }
+  double mae() const { return n ? abs / n : NAN; }
+  double rmse() const { return n ? std::sqrt(sq / n) : NAN; }
+};
+
+nlohmann::json num(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); }
+
+// Reference phase and height of a scene: exact (simulated) or PSP (captures).
+struct Reference {
+  std::vector<cv::Mat> phase;
+  cv::Mat height, mask, object;
+};
+
+Reference reference(const data::DatasetReader& ds, int scene) {
+  Reference r;
+  const bool truth = ds.info().has_truth;
+  for (std::size_t i = 0; i < ds.info().fringes.num_frequencies(); ++i)
+    r.phase.push_back(ds.map(truth ? "/truth/phase" : "/phase_psp", scene, static_cast<int>(i)));
+  r.height = ds.map(truth ? "/truth/height_mm" : "/height_psp_mm", scene);
+  r.mask = ds.mask(scene);
+  if (truth) r.object = ds.map_u8("/truth/object_id", scene);
+  return r;
+}
+
+nlohmann::json evaluate_one(const infer::PredictionReader& p, const data::DatasetReader& ds, int ence_bins) {
+  const std::size_t nf = ds.info().fringes.num_frequencies();
+  const bool unc = p.has("/s2_phi");
+  std::vector<Acc> wrapped(nf), unwrapped(nf);
+  std::vector<std::size_t> order_err(nf, 0);
+  Acc height;
+  std::map<int, Acc> height_by_object;
+  std::size_t mask_px = 0, valid_px = 0;
+  std::vector<std::vector<double>> r_phi(nf), s_phi(nf), r_n(nf), s_n(nf), r_d(nf), s_d(nf);
+  for (int row = 0; row < p.size(); ++row) {
+    const int scene = p.scene_index(row);
+    const Reference ref = reference(ds, scene);
+    const cv::Mat h = p.map("/height_mm", row);
+    std::vector<cv::Mat> pw, pa, s2, mn, md, sn, sd, ln, ld;
+    for (std::size_t i = 0; i < nf; ++i) {
+      const int fi = static_cast<int>(i);
+      pw.push_back(p.map("/phase_wrapped", row, fi));
+      pa.push_back(p.map("/phase_abs", row, fi));
+      if (unc) {
+        s2.push_back(p.map("/s2_phi", row, fi));
+        mn.push_back(p.map("/mu_n", row, fi));
+        md.push_back(p.map("/mu_d", row, fi));
+        sn.push_back(p.map("/s2_total_n", row, fi));
+        sd.push_back(p.map("/s2_total_d", row, fi));
+        ln.push_back(ds.map("/n_star", scene, fi));
+        ld.push_back(ds.map("/d_star", scene, fi));
+      }
+    }
+    for (int y = 0; y < ref.mask.rows; ++y)
+      for (int x = 0; x < ref.mask.cols; ++x) {
+        if (!ref.mask.at<uchar>(y, x)) continue;
+        ++mask_px;
+        const bool valid = std::isfinite(pa[0].at<float>(y, x));
+        valid_px += valid;
+        for (std::size_t i = 0; i < nf; ++i) {
+          const double t = ref.phase[i].at<float>(y, x);
+          if (!std::isfinite(t)) continue;
+          const double ew = wrap(pw[i].at<float>(y, x) - t);
+          wrapped[i].add(ew);
+          if (unc) {
+            const double v = s2[i].at<float>(y, x);
+            if (v > 0 && std::isfinite(v)) {
+              r_phi[i].push_back(ew);
+              s_phi[i].push_back(std::sqrt(v));
+            }
+            const double vn = sn[i].at<float>(y, x), vd = sd[i].at<float>(y, x);
+            if (vn > 0 && vd > 0) {
+              r_n[i].push_back(mn[i].at<float>(y, x) - ln[i].at<float>(y, x));
+              s_n[i].push_back(std::sqrt(vn));
+              r_d[i].push_back(md[i].at<float>(y, x) - ld[i].at<float>(y, x));
+              s_d[i].push_back(std::sqrt(vd));
+            }
+          }
+          if (!valid) continue;
+          const double eu = pa[i].at<float>(y, x) - t;
+          unwrapped[i].add(eu);
+          order_err[i] += std::abs(eu) > M_PI;
+        }
+        const double hv = h.at<float>(y, x), ht = ref.height.at<float>(y, x);
+        if (std::isfinite(hv) && std::isfinite(ht)) {
+          height.add(hv - ht);
+          if (!ref.object.empty()) height_by_object[ref.object.at<uchar>(y, x)].add(hv - ht);
+        }
+      }
+  }
+  nlohmann::json j;
+  j["frames"] = p.size();
+  j["coverage"] = mask_px ? static_cast<double>(valid_px) / mask_px : 0.0;
+  j["height_mae_mm"] = num(height.mae());
+  j["height_rmse_mm"] = num(height.rmse());
+  j["unwrapped_phase_mae_rad"] = num(unwrapped[0].mae());
+  j["fringe_order_error_rate"] = unwrapped[0].n ? static_cast<double>(order_err[0]) / unwrapped[0].n : 0.0;
+  for (const auto& [label, a] : height_by_object)
+    if (label != 255) j["height_mae_mm_by_object"][std::to_string(label)] = num(a.mae());
+  UncertaintyOptions uo;
+  uo.ence_bins = ence_bins;
+  for (std::size_t i = 0; i < nf; ++i) {
+    nlohmann::json f = {{"name", fpp::FringeSet::frequency_name(i, nf)},
+                        {"wrapped_phase_mae_rad", num(wrapped[i].mae())},
+                        {"unwrapped_phase_mae_rad", num(unwrapped[i].mae())},
+                        {"fringe_order_error_rate",
+                         unwrapped[i].n ? static_cast<double>(order_err[i]) / unwrapped[i].n : 0.0}};
+    if (unc && r_phi[i].size() >= 2) {
+      f["uncertainty"]["phi"] = uncertainty_metrics(r_phi[i], s_phi[i], uo).to_json();
+      if (r_n[i].size() >= 2) {
+        f["uncertainty"]["n"] = uncertainty_metrics(r_n[i], s_n[i], uo).to_json();
+        f["uncertainty"]["d"] = uncertainty_metrics(r_d[i], s_d[i], uo).to_json();
+      }
+    }
+    j["frequencies"].push_back(f);
+  }
+  const auto& a = p.attributes();
+  j["attributes"] = a;
+  if (a.contains("timings_s") && a["timings_s"].contains("network"))
+    j["network_ms_per_frame"] = 1e3 * a["timings_s"]["network"].get<double>() / std::max(1, p.size());
+  else if (a.contains("timings_s") && a["timings_s"].contains("ftp"))
+    j["network_ms_per_frame"] = 1e3 * a["timings_s"]["ftp"].get<double>() / std::max(1, p.size());
+  return j;
+}
+
+// PSP + TPU against the exact phase: the label-noise floor of the dataset.
+nlohmann::json psp_floor(const data::DatasetReader& ds, const std::vector<int>& scenes) {
+  const std::size_t nf = ds.info().fringes.num_frequencies();
+  std::vector<Acc> wrapped(nf);
+  Acc unwrapped, height;
+  std::size_t order = 0;
+  for (int s : scenes) {
+    const Reference ref = reference(ds, s);
+    const cv::Mat hp = ds.map("/height_psp_mm", s);
+    std::vector<cv::Mat> n, d, pa;
+    for (std::size_t i = 0; i < nf; ++i) {
+      n.push_back(ds.map("/n_star", s, static_cast<int>(i)));
+      d.push_back(ds.map("/d_star", s, static_cast<int>(i)));
+    }
+    const cv::Mat abs0 = ds.map("/phase_psp", s, 0);
+    for (int y = 0; y < ref.mask.rows; ++y)
+      for (int x = 0; x < ref.mask.cols; ++x) {
+        if (!ref.mask.at<uchar>(y, x)) continue;
+        for (std::size_t i = 0; i < nf; ++i) {
+          const double t = ref.phase[i].at<float>(y, x);
+          if (std::isfinite(t)) wrapped[i].add(wrap(std::atan2(n[i].at<float>(y, x), d[i].at<float>(y, x)) - t));
+        }
+        const double t0 = ref.phase[0].at<float>(y, x), a0 = abs0.at<float>(y, x);
+        if (std::isfinite(t0) && std::isfinite(a0)) {
+          unwrapped.add(a0 - t0);
+          order += std::abs(a0 - t0) > M_PI;
+        }
+        const double hv = hp.at<float>(y, x), ht = ref.height.at<float>(y, x);
+        if (std::isfinite(hv) && std::isfinite(ht)) height.add(hv - ht);
+      }
+  }
+  nlohmann::json j = {{"height_mae_mm", num(height.mae())},
+                      {"height_rmse_mm", num(height.rmse())},
+                      {"unwrapped_phase_mae_rad", num(unwrapped.mae())},
+                      {"fringe_order_error_rate", unwrapped.n ? static_cast<double>(order) / unwrapped.n : 0.0},
+                      {"coverage", 1.0}};
+  for (std::size_t i = 0; i < nf; ++i)
+    j["frequencies"].push_back({{"name", fpp::FringeSet::frequency_name(i, nf)}, {"wrapped_phase_mae_rad", num(wrapped[i].mae())}});
+  return j;
+}
+
+std::string cell(const nlohmann::json& v, const char* fmt) {
+  if (v.is_null()) return "n/a";
+  char b[64];
+  std::snprintf(b, sizeof b, fmt, v.get<double>());
+  return b;
+}
+
+}  // namespace
+
+nlohmann::json evaluate(const EvalRequest& q) {
+  check(!q.predictions.empty(), "hsure-eval needs at least one --pred NAME=FILE");
+  const data::DatasetReader ds(q.data);
+  nlohmann::json report;
+  report["dataset"] = fs::absolute(q.data).string();
+  report["reference"] = ds.info().has_truth ? "exact phase and height of the simulation" : "PSP labels of the captures";
+  report["ence_bins"] = q.ence_bins;
+  std::vector<int> scenes;
+  for (const auto& [name, file] : q.predictions) {
+    const infer::PredictionReader p(file);
+    check(p.attributes().value("dataset", "") == fs::absolute(q.data).string(),
+          "'" + file + "' was inferred on '" + p.attributes().value("dataset", "?") + "', not on '" + q.data + "'");
+    nlohmann::json m = evaluate_one(p, ds, q.ence_bins);
+    m["name"] = name;
+    m["file"] = file;
+    report["methods"].push_back(m);
+    if (scenes.empty())
+      for (int r = 0; r < p.size(); ++r) scenes.push_back(p.scene_index(r));
+  }
+  if (ds.info().has_truth) {
+    nlohmann::json floor = psp_floor(ds, scenes);
+    floor["name"] = "PSP + TPU (label floor)";
+    report["label_floor"] = floor;
+  }
+  if (!q.out.empty()) {
+    fs::create_directories(q.out);
+    write_file_atomic(q.out + "/report.json", report.dump(2) + "\n");
+    write_file_atomic(q.out + "/report.md", format_report(report));
+  }
+  return report;
+}
+
+std::string format_report(const nlohmann::json& r) {
+  std::ostringstream s;
+  s << "# Evaluation\n\nDataset `" << r["dataset"].get<std::string>() << "`; reference: " << r["reference"].get<std::string>()
+    << "; metrics over the composite mask (docs/metrics.md).\n\n";
+  s << "## Accuracy\n\n| method | wrapped MAE high / mid / low (rad) | unwrapped MAE (rad) | height MAE (mm) | height RMSE (mm) "
+       "| fringe-order errors | coverage | ms/frame (network) |\n|---|---|---|---|---|---|---|---|\n";
+  std::vector<nlohmann::json> rows(r["methods"].begin(), r["methods"].end());
+  if (r.contains("label_floor")) rows.push_back(r["label_floor"]);
+  for (const auto& m : rows) {
+    std::string w;
+    for (const auto& f : m["frequencies"]) w += (w.empty() ? "" : " / ") + cell(f["wrapped_phase_mae_rad"], "%.4f");
+    s << "| " << m["name"].get<std::string>() << " | " << w << " | " << cell(m["unwrapped_phase_mae_rad"], "%.4f") << " | "
+      << cell(m["height_mae_mm"], "%.4f") << " | " << cell(m["height_rmse_mm"], "%.4f") << " | "
+      << cell(nlohmann::json(100.0 * m["fringe_order_error_rate"].get<double>()), "%.3f%%") << " | "
+      << cell(m["coverage"], "%.3f") << " | "
+      << (m.contains("network_ms_per_frame") ? cell(m["network_ms_per_frame"], "%.1f") : "-") << " |\n";
+  }
+  s << "\n## Phase uncertainty (s_phi against |wrapped-phase error|)\n\n| method | frequency | Spearman | Pearson | NLL | "
+       "1-sigma cov. | 2-sigma cov. | MACE | miscal. area | ENCE (" << r["ence_bins"] << " bins) | AUSE |\n"
+       "|---|---|---|---|---|---|---|---|---|---|---|\n";
+  for (const auto& m : r["methods"])
+    for (const auto& f : m["frequencies"]) {
+      if (!f.contains("uncertainty")) continue;
+      const auto& u = f["uncertainty"]["phi"];
+      s << "| " << m["name"].get<std::string>() << " | " << f["name"].get<std::string>() << " | "
+        << cell(u["spearman"], "%.3f") << " | " << cell(u["pearson"], "%.3f") << " | " << cell(u["nll"], "%.3f") << " | "
+        << cell(u["coverage_1sigma"], "%.3f") << " | " << cell(u["coverage_2sigma"], "%.3f") << " | "
+        << cell(u["mace"], "%.3f") << " | " << cell(u["miscalibration_area"], "%.3f") << " | " << cell(u["ence"], "%.3f")
+        << " | " << cell(u["ause"], "%.4f") << " |\n";
+    }
+  for (const auto& m : r["methods"])
+    if (m.contains("height_mae_mm_by_object")) {
+      s << "\nHeight MAE by object (" << m["name"].get<std::string>() << "):";
+      for (const auto& [k, v] : m["height_mae_mm_by_object"].items()) s << " object " << k << ": " << cell(v, "%.4f") << " mm;";
+      s << "\n";
+    }
+  return s.str();
+}
+
+nlohmann::json fit_recalibration(const std::string& prediction, const std::string& data) {
+  const infer::PredictionReader p(prediction);
+  const data::DatasetReader ds(data);
+  check(p.has("/s2_phi"), "'" + prediction + "' has no uncertainty to recalibrate");
+  const std::size_t nf = ds.info().fringes.num_frequencies();
+  std::vector<double> sum(nf, 0.0);
+  std::vector<std::size_t> n(nf, 0);
+  for (int row = 0; row < p.size(); ++row) {
+    const Reference ref = reference(ds, p.scene_index(row));
+    for (std::size_t i = 0; i < nf; ++i) {
+      const cv::Mat pw = p.map("/phase_wrapped", row, static_cast<int>(i)), s2 = p.map("/s2_phi", row, static_cast<int>(i));
+      for (int y = 0; y < pw.rows; ++y)
+        for (int x = 0; x < pw.cols; ++x) {
+          const double t = ref.phase[i].at<float>(y, x), v = s2.at<float>(y, x);
+          if (!ref.mask.at<uchar>(y, x) || !std::isfinite(t) || !(v > 0)) continue;
+          const double e = wrap(pw.at<float>(y, x) - t);
+          sum[i] += e * e / v;
+          ++n[i];
+        }
+    }
+  }
+  const auto& runs = p.attributes().at("runs");
+  check(runs.size() == nf, "'" + prediction + "' does not list one run per frequency");
+  nlohmann::json out;
+  for (std::size_t i = 0; i < nf; ++i) {
+    check(n[i] > 0, "no valid pixel to fit the recalibration of the " + fpp::FringeSet::frequency_name(i, nf) + " frequency");
+    const double scale = sum[i] / n[i];
+    const nlohmann::json j = {{"variance_scale", scale}, {"fitted_on", prediction}, {"pixels", n[i]},
+                              {"definition", "mean(r_phi^2 / s2_phi) over the composite mask; multiplies s2_total"}};
+    const std::string dir = runs[i].at("dir").get<std::string>();
+    write_file_atomic(dir + "/recalibration.json", j.dump(2) + "\n");
+    out[fpp::FringeSet::frequency_name(i, nf)] = j;
+  }
+  return out;
+}
+
+}  // namespace hsure::eval

@@ -1,0 +1,45 @@
+// hsure-eval: accuracy and uncertainty quality of predictions on a dataset.
+#include <CLI/CLI.hpp>
+#include <spdlog/spdlog.h>
+
+#include <cstdio>
+
+#include "eval/evaluate.h"
+#include "util/error.h"
+
+int main(int argc, char** argv) {
+  CLI::App app{"HSURE evaluation: accuracy and uncertainty calibration against a dataset"};
+  std::vector<std::string> preds;
+  hsure::eval::EvalRequest q;
+  std::string recal;
+  app.add_option("--pred", preds, "NAME=prediction.h5 (repeat for the comparison table)")->required();
+  app.add_option("--data", q.data, "dataset the predictions were made on")->required()->check(CLI::ExistingFile);
+  app.add_option("--out", q.out, "report folder (report.json, report.md)");
+  app.add_option("--ence-bins", q.ence_bins, "equal-count sigma bins of ENCE")->check(CLI::PositiveNumber);
+  app.add_option("--fit-recalibration", recal,
+                 "NAME of a --pred (on the val split) whose phase-variance scale is written to its run directories");
+  CLI11_PARSE(app, argc, argv);
+  try {
+    for (const auto& p : preds) {
+      const auto eq = p.find('=');
+      hsure::check(eq != std::string::npos && eq > 0, "--pred must be NAME=FILE, got '" + p + "'");
+      q.predictions.emplace_back(p.substr(0, eq), p.substr(eq + 1));
+    }
+    if (!recal.empty()) {
+      std::string file;
+      for (const auto& [name, f] : q.predictions)
+        if (name == recal) file = f;
+      hsure::check(!file.empty(), "--fit-recalibration: no --pred named '" + recal + "'");
+      const auto j = hsure::eval::fit_recalibration(file, q.data);
+      for (const auto& [freq, v] : j.items()) spdlog::info("recalibration {}: variance x {:.4f}", freq, v["variance_scale"].get<double>());
+      return 0;
+    }
+    const auto report = hsure::eval::evaluate(q);
+    std::printf("%s", hsure::eval::format_report(report).c_str());
+    if (!q.out.empty()) spdlog::info("report: {}/report.md, {}/report.json", q.out, q.out);
+  } catch (const std::exception& e) {
+    spdlog::error("{}", e.what());
+    return 1;
+  }
+  return 0;
+}

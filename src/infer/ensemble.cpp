@@ -1,0 +1,100 @@
+#include "infer/ensemble.h"
+
+#include <filesystem>
+#include <fstream>
+#include <set>
+
+#include "train/amp.h"
+#include "train/trainer.h"
+#include "util/error.h"
+
+namespace fs = std::filesystem;
+
+namespace hsure::infer {
+
+RunModel load_run(const std::string& dir, SnapshotChoice choice, torch::Device device, bool use_recalibration) {
+  const fs::path run_json = fs::path(dir) / "run.json";
+  check(fs::is_regular_file(run_json), "'" + dir + "' is not a run directory (no run.json): train it with hsure-train");
+  nlohmann::json j;
+  try {
+    j = nlohmann::json::parse(std::ifstream(run_json));
+  } catch (const nlohmann::json::exception& e) {
+    throw Error("'" + run_json.string() + "' is not valid JSON: " + e.what());
+  }
+  RunModel r;
+  r.dir = dir;
+  r.frequency = j.value("frequency", "");
+  r.kind = j.value("kind", "");
+  r.input_size = j.value("input_size", std::vector<int64_t>{});
+  r.logvar_min = j.value("logvar_min", -16.0);
+  r.logvar_max = j.value("logvar_max", 2.0);
+  std::vector<std::string> files = j.value("snapshots", std::vector<std::string>{});
+  check(!files.empty(), "run '" + dir + "' has no snapshot yet (status: " + j.value("status", "?") +
+                            "): finish or resume its training");
+  if (choice == SnapshotChoice::Last) files = {files.back()};
+  for (const auto& f : files) {
+    train::Snapshot s = train::load_snapshot((fs::path(dir) / f).string(), device);
+    check(s.meta.value("kind", "") == r.kind && s.meta.value("frequency", "") == r.frequency &&
+              s.meta.value("input_size", std::vector<int64_t>{}) == r.input_size,
+          "snapshot '" + f + "' of run '" + dir + "' does not match its run.json (kind, frequency or input size)");
+    r.snapshots.push_back(s.net);
+    r.snapshot_files.push_back(f);
+  }
+  const fs::path recal = fs::path(dir) / "recalibration.json";
+  if (use_recalibration && fs::is_regular_file(recal))
+    r.variance_scale = nlohmann::json::parse(std::ifstream(recal)).value("variance_scale", 1.0);
+  return r;
+}
+
+void check_runs(const std::vector<RunModel>& runs, const std::vector<std::string>& frequencies) {
+  check(runs.size() == frequencies.size(), "a measurement needs one run per frequency (" +
+                                               std::to_string(frequencies.size()) + "), got " + std::to_string(runs.size()));
+  std::set<std::string> seen;
+  for (std::size_t i = 0; i < runs.size(); ++i) {
+    check(runs[i].frequency == frequencies[i],
+          "run '" + runs[i].dir + "' was trained on the '" + runs[i].frequency + "' frequency, expected '" +
+              frequencies[i] + "': give the runs in the order " + frequencies.front() + ", ..., " + frequencies.back());
+    check(runs[i].kind == runs[0].kind, "runs '" + runs[0].dir + "' (" + runs[0].kind + ") and '" + runs[i].dir + "' (" +
+                                            runs[i].kind + ") are different networks");
+    check(runs[i].input_size == runs[0].input_size, "runs '" + runs[0].dir + "' and '" + runs[i].dir +
+                                                        "' were trained on different input sizes");
+    check(seen.insert(runs[i].frequency).second, "frequency '" + runs[i].frequency + "' is given twice");
+  }
+}
+
+NetworkOutputs run_networks(RunModel& run, const torch::Tensor& x, InferPrecision precision, int mc_passes) {
+  torch::NoGradGuard ng;
+  check(x.dim() == 4 && x.size(1) == 1, "network input must be [batch, 1, height, width]");
+  check(x.size(2) == run.input_size.at(0) && x.size(3) == run.input_size.at(1),
+        "input frames are " + std::to_string(x.size(2)) + "x" + std::to_string(x.size(3)) + " but run '" + run.dir +
+            "' was trained on " + std::to_string(run.input_size[0]) + "x" + std::to_string(run.input_size[1]));
+  const auto device = run.snapshots.front()->parameters().front().device();
+  const auto input = x.to(device);
+  const train::Precision p = precision == InferPrecision::Bf16 ? train::Precision::Bf16 : train::Precision::Fp32;
+  std::vector<torch::Tensor> outs;
+  auto once = [&](model::UNet& net) {
+    train::AutocastGuard ag(device.type(), p);
+    outs.push_back(net->forward(input).to(torch::kCPU, torch::kFloat32));
+  };
+  if (mc_passes > 0) {
+    model::UNet& net = run.snapshots.back();
+    net->eval();
+    model::set_dropout_active(net, true);
+    for (int t = 0; t < mc_passes; ++t) once(net);
+    net->eval();
+  } else {
+    for (auto& net : run.snapshots) {
+      net->eval();
+      once(net);
+    }
+  }
+  const auto y = torch::stack(outs);  // [T, B, C, H, W]
+  NetworkOutputs o;
+  o.mu = y.slice(2, 0, 2).contiguous();
+  if (run.heteroscedastic()) {
+    o.log_s2 = model::bound_log_variance(y.slice(2, 2, 4), run.logvar_min, run.logvar_max).contiguous();
+  }
+  return o;
+}
+
+}  // namespace hsure::infer

@@ -1,0 +1,46 @@
+#pragma once
+// The network side of inference (LibTorch and header-only libraries only):
+// the snapshots of one run directory and their forward passes.
+#include <torch/torch.h>
+
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "model/unet.h"
+
+namespace hsure::infer {
+
+enum class SnapshotChoice { All, Last };
+
+struct RunModel {
+  std::string dir, frequency, kind;
+  std::vector<int64_t> input_size;  // [H, W]
+  double logvar_min = -16, logvar_max = 2;
+  double variance_scale = 1.0;      // from recalibration.json (applied to s2_total), 1 when absent or disabled
+  std::vector<model::UNet> snapshots;
+  std::vector<std::string> snapshot_files;
+  bool heteroscedastic() const { return kind == "hsunet"; }
+};
+
+// Loads run.json and the snapshots it lists; throws with a clear message when
+// the run is incomplete or the snapshot metadata disagree with the run.
+RunModel load_run(const std::string& dir, SnapshotChoice choice, torch::Device device, bool use_recalibration = true);
+
+// The three runs of a measurement must agree on network kind and input size
+// and cover each frequency once; `frequencies` is the dataset's order.
+void check_runs(const std::vector<RunModel>& runs, const std::vector<std::string>& frequencies);
+
+struct NetworkOutputs {
+  torch::Tensor mu;      // [T, B, 2, H, W] float32 on the CPU
+  torch::Tensor log_s2;  // [T, B, 2, H, W] bounded log-variance; undefined for the 2-output baseline
+};
+
+enum class InferPrecision { Fp32, Bf16 };
+
+// Every snapshot's outputs for a batch x [B, 1, H, W] in [0, 1]. With
+// mc_passes > 0 only the last snapshot runs, mc_passes times with dropout on
+// (MC dropout); the passes then take the snapshot axis.
+NetworkOutputs run_networks(RunModel& run, const torch::Tensor& x, InferPrecision precision, int mc_passes = 0);
+
+}  // namespace hsure::infer

@@ -1,0 +1,130 @@
+#include "infer/measure.h"
+
+#include <cmath>
+#include <limits>
+
+#include "fpp/triangulation.h"
+#include "fpp/tpu.h"
+#include "fpp/uncertainty.h"
+#include "util/error.h"
+
+namespace hsure::infer {
+
+namespace {
+
+const float kNan = std::numeric_limits<float>::quiet_NaN();
+
+void finish(FrameResult& r, const std::vector<cv::Mat>& amplitude, const fpp::FringeSet& fringes,
+            const fpp::Calibration& calib, const MeasureOptions& o) {
+  const cv::Size size = amplitude[0].size();
+  cv::Mat amp_ok(size, CV_8U, cv::Scalar(255));
+  std::vector<cv::Mat> wrapped;
+  for (std::size_t i = 0; i < amplitude.size(); ++i) {
+    if (i == 0 || o.amplitude_all_frequencies) {
+      cv::Mat ok;
+      cv::compare(amplitude[i], o.amplitude_threshold, ok, cv::CMP_GE);
+      cv::bitwise_and(amp_ok, ok, amp_ok);
+    }
+    wrapped.push_back(r.freq[i].phase_wrapped);
+  }
+  const fpp::TpuResult t = fpp::tpu(wrapped, fringes.fringe_counts, amp_ok);
+  r.phase_abs = t.absolute;
+  r.order = t.order;
+  r.height_mm = cv::Mat(size, CV_32F, cv::Scalar(kNan));
+  r.s_height_mm = cv::Mat(size, CV_32F, cv::Scalar(kNan));
+  r.xyz = cv::Mat(size, CV_32FC3, cv::Scalar(kNan, kNan, kNan));
+  r.mask_pred = cv::Mat::zeros(size, CV_8U);
+  if (cv::countNonZero(t.valid) == 0) return;
+  const fpp::TriangulationResult tri = fpp::triangulate(calib, t.absolute[0], t.valid);
+  // dh/dPhi by a central difference of the triangulation.
+  const double d = 1e-3;
+  const fpp::TriangulationResult hi = fpp::triangulate(calib, t.absolute[0] + d, t.valid),
+                                 lo = fpp::triangulate(calib, t.absolute[0] - d, t.valid);
+  r.height_mm = tri.height_mm;
+  r.xyz = tri.xyz;
+  const cv::Mat& s2 = r.freq[0].s2_phi;
+  for (int y = 0; y < size.height; ++y)
+    for (int x = 0; x < size.width; ++x) {
+      const float h = tri.height_mm.at<float>(y, x);
+      r.mask_pred.at<uchar>(y, x) = tri.valid.at<uchar>(y, x) && h >= o.min_height_mm && h <= o.max_height_mm;
+      if (!s2.empty() && tri.valid.at<uchar>(y, x)) {
+        const double dh = (hi.height_mm.at<float>(y, x) - lo.height_mm.at<float>(y, x)) / (2 * d);
+        r.s_height_mm.at<float>(y, x) = static_cast<float>(std::abs(dh) * std::sqrt(s2.at<float>(y, x)));
+      }
+    }
+}
+
+}  // namespace
+
+cv::Mat order_error_probability(const std::vector<cv::Mat>& s2_phi, const std::vector<double>& F) {
+  check(s2_phi.size() == F.size() && !s2_phi.empty(), "order_error_probability needs one variance map per frequency");
+  cv::Mat ok(s2_phi[0].size(), CV_32F, cv::Scalar(1.0f));
+  for (std::size_t j = 0; j + 1 < F.size(); ++j) {
+    const double ratio = F[j] / F[j + 1];
+    for (int y = 0; y < ok.rows; ++y)
+      for (int x = 0; x < ok.cols; ++x) {
+        const double v = ratio * ratio * s2_phi[j + 1].at<float>(y, x) + s2_phi[j].at<float>(y, x);
+        const double p = v > 0 ? std::erfc(M_PI / std::sqrt(2.0 * v)) : 0.0;
+        ok.at<float>(y, x) *= static_cast<float>(1.0 - p);
+      }
+  }
+  return 1.0 - ok;
+}
+
+FrameResult measure_frame(const std::vector<std::vector<cv::Mat>>& mu_n, const std::vector<std::vector<cv::Mat>>& mu_d,
+                          const std::vector<std::vector<cv::Mat>>& ls_n, const std::vector<std::vector<cv::Mat>>& ls_d,
+                          const fpp::FringeSet& fringes, const fpp::Calibration& calib, const MeasureOptions& o) {
+  const std::size_t nf = fringes.num_frequencies();
+  check(mu_n.size() == nf && mu_d.size() == nf, "measure_frame needs outputs for every frequency");
+  FrameResult r;
+  std::vector<cv::Mat> amplitude, s2_phi;
+  for (std::size_t i = 0; i < nf; ++i) {
+    std::vector<cv::Mat> lsn = ls_n.empty() ? std::vector<cv::Mat>() : ls_n[i],
+                         lsd = ls_d.empty() ? std::vector<cv::Mat>() : ls_d[i];
+    if (lsn.empty()) {
+      // The 2-output baseline has no data variance: exp(-1e30) = 0.
+      for (const auto& m : mu_n[i]) {
+        lsn.push_back(cv::Mat(m.size(), CV_32F, cv::Scalar(-1e30)));
+        lsd.push_back(lsn.back());
+      }
+    }
+    const fpp::EnsembleStats sn = fpp::ensemble(mu_n[i], lsn), sd = fpp::ensemble(mu_d[i], lsd);
+    const double scale = o.variance_scale.empty() ? 1.0 : o.variance_scale[i];
+    FrequencyMaps f;
+    f.mu_n = sn.mean;
+    f.mu_d = sd.mean;
+    f.s2_data_n = sn.s2_data;
+    f.s2_data_d = sd.s2_data;
+    f.s2_model_n = sn.s2_model;
+    f.s2_model_d = sd.s2_model;
+    f.s2_total_n = sn.s2_total * scale;
+    f.s2_total_d = sd.s2_total * scale;
+    f.s2_phi = fpp::phase_variance(f.mu_n, f.mu_d, f.s2_total_n, f.s2_total_d);
+    f.phase_wrapped = cv::Mat(f.mu_n.size(), CV_32F);
+    for (int y = 0; y < f.mu_n.rows; ++y)
+      for (int x = 0; x < f.mu_n.cols; ++x)
+        f.phase_wrapped.at<float>(y, x) = std::atan2(f.mu_n.at<float>(y, x), f.mu_d.at<float>(y, x));
+    cv::Mat a;
+    cv::magnitude(f.mu_n, f.mu_d, a);
+    amplitude.push_back(a);
+    s2_phi.push_back(f.s2_phi);
+    r.freq.push_back(f);
+  }
+  r.p_order_error = order_error_probability(s2_phi, fringes.fringe_counts);
+  finish(r, amplitude, fringes, calib, o);
+  return r;
+}
+
+FrameResult measure_from_phases(const std::vector<cv::Mat>& wrapped, const std::vector<cv::Mat>& amplitude,
+                                const fpp::FringeSet& fringes, const fpp::Calibration& calib, const MeasureOptions& o) {
+  FrameResult r;
+  for (const auto& w : wrapped) {
+    FrequencyMaps f;
+    f.phase_wrapped = w;
+    r.freq.push_back(f);
+  }
+  finish(r, amplitude, fringes, calib, o);
+  return r;
+}
+
+}  // namespace hsure::infer

@@ -1,0 +1,164 @@
+#include "infer/prediction.h"
+
+#include <filesystem>
+
+#include "data/h5_maps.h"
+#include "util/error.h"
+
+namespace fs = std::filesystem;
+
+namespace hsure::infer {
+
+namespace {
+const std::vector<std::string> kUncertaintyMaps = {"mu_n", "mu_d", "s2_data_n", "s2_data_d", "s2_model_n",
+                                                   "s2_model_d", "s2_total_n", "s2_total_d", "s2_phi"};
+}
+
+struct PredictionWriter::Impl {
+  std::string path, tmp;
+  H5::H5File file;
+  bool open = false, uncertainty = false;
+  nlohmann::json attributes;
+};
+
+PredictionWriter::PredictionWriter(const std::string& path, int frames, int nf, cv::Size size, bool uncertainty,
+                                   const nlohmann::json& attributes)
+    : impl_(new Impl) {
+  std::lock_guard<std::recursive_mutex> lock(data::h5_lock());
+  check(frames > 0, "nothing to infer: no frame selected");
+  impl_->path = path;
+  impl_->uncertainty = uncertainty;
+  impl_->attributes = attributes;
+  const fs::path p(path);
+  if (!p.parent_path().empty()) fs::create_directories(p.parent_path());
+  impl_->tmp = (p.parent_path() / ("." + p.filename().string() + ".partial")).string();
+  H5::Exception::dontPrint();
+  try {
+    impl_->file = H5::H5File(impl_->tmp, H5F_ACC_TRUNC);
+    impl_->open = true;
+    H5::H5File& f = impl_->file;
+    const hsize_t S = frames, F = nf, H = size.height, W = size.width;
+    const auto f32 = H5::PredType::IEEE_F32LE;
+    if (uncertainty)
+      for (const auto& m : kUncertaintyMaps) data::create_maps(f, "/" + m, f32, {S, F, H, W});
+    data::create_maps(f, "/phase_wrapped", f32, {S, F, H, W});
+    data::create_maps(f, "/phase_abs", f32, {S, F, H, W});
+    data::create_maps(f, "/fringe_order", H5::PredType::STD_I32LE, {S, F, H, W});
+    data::create_maps(f, "/xyz", f32, {S, 3, H, W});
+    for (const char* m : {"/height_mm", "/s_height_mm", "/p_order_error"}) data::create_maps(f, m, f32, {S, H, W});
+    data::create_maps(f, "/mask_pred", H5::PredType::STD_U8LE, {S, H, W});
+    H5::DSetCreatPropList plain;
+    H5Pset_obj_track_times(plain.getId(), false);
+    f.createDataSet("/scene_index", H5::PredType::STD_I32LE, H5::DataSpace(1, &S), plain);
+  } catch (const H5::Exception& e) {
+    throw Error("cannot create prediction file '" + path + "': " + e.getDetailMsg());
+  }
+}
+
+PredictionWriter::~PredictionWriter() {
+  std::lock_guard<std::recursive_mutex> lock(data::h5_lock());
+  if (impl_->open) {
+    impl_->file.close();
+    std::error_code ec;
+    fs::remove(impl_->tmp, ec);
+  }
+}
+
+void PredictionWriter::write(int row, int scene_index, const FrameResult& r) {
+  std::lock_guard<std::recursive_mutex> lock(data::h5_lock());
+  H5::H5File& f = impl_->file;
+  const auto f32 = H5::PredType::NATIVE_FLOAT;
+  try {
+    for (std::size_t i = 0; i < r.freq.size(); ++i) {
+      const FrequencyMaps& m = r.freq[i];
+      const int fi = static_cast<int>(i);
+      if (impl_->uncertainty) {
+        const std::vector<const cv::Mat*> maps = {&m.mu_n,       &m.mu_d,       &m.s2_data_n, &m.s2_data_d, &m.s2_model_n,
+                                                  &m.s2_model_d, &m.s2_total_n, &m.s2_total_d, &m.s2_phi};
+        for (std::size_t k = 0; k < maps.size(); ++k) data::write_slab(f.openDataSet("/" + kUncertaintyMaps[k]), row, fi, *maps[k], f32);
+      }
+      data::write_slab(f.openDataSet("/phase_wrapped"), row, fi, m.phase_wrapped, f32);
+      data::write_slab(f.openDataSet("/phase_abs"), row, fi, r.phase_abs[i], f32);
+      data::write_slab(f.openDataSet("/fringe_order"), row, fi, r.order[i], H5::PredType::NATIVE_INT32);
+    }
+    std::vector<cv::Mat> xyz;
+    cv::split(r.xyz, xyz);
+    for (int k = 0; k < 3; ++k) data::write_slab(f.openDataSet("/xyz"), row, k, xyz[k], f32);
+    data::write_slab(f.openDataSet("/height_mm"), row, 0, r.height_mm, f32);
+    const cv::Mat none(r.height_mm.size(), CV_32F, cv::Scalar(std::numeric_limits<float>::quiet_NaN()));
+    data::write_slab(f.openDataSet("/s_height_mm"), row, 0, impl_->uncertainty ? r.s_height_mm : none, f32);
+    data::write_slab(f.openDataSet("/p_order_error"), row, 0, impl_->uncertainty ? r.p_order_error : none, f32);
+    data::write_slab(f.openDataSet("/mask_pred"), row, 0, r.mask_pred, H5::PredType::NATIVE_UINT8);
+    data::write_element(f.openDataSet("/scene_index"), row, scene_index, H5::PredType::NATIVE_INT32);
+  } catch (const H5::Exception& e) {
+    throw Error("cannot write frame " + std::to_string(row) + " to '" + impl_->path + "': " + e.getDetailMsg());
+  }
+}
+
+void PredictionWriter::commit(const nlohmann::json& timings) {
+  std::lock_guard<std::recursive_mutex> lock(data::h5_lock());
+  H5::Group root = impl_->file.openGroup("/");
+  nlohmann::json a = impl_->attributes;
+  a["timings_s"] = timings;
+  a["uncertainty"] = impl_->uncertainty;
+  data::write_string_attr(root, "hsure_prediction", a.dump());
+  impl_->file.close();
+  impl_->open = false;
+  fs::rename(impl_->tmp, impl_->path);
+}
+
+struct PredictionReader::Impl {
+  std::string path;
+  H5::H5File file;
+  nlohmann::json attributes;
+  std::vector<int> scenes;
+};
+
+PredictionReader::PredictionReader(const std::string& path) : impl_(new Impl) {
+  std::lock_guard<std::recursive_mutex> lock(data::h5_lock());
+  impl_->path = path;
+  check(fs::is_regular_file(path), "prediction file '" + path + "' does not exist");
+  H5::Exception::dontPrint();
+  try {
+    check(H5::H5File::isHdf5(path), "'" + path + "' is not an HDF5 file");
+    impl_->file = H5::H5File(path, H5F_ACC_RDONLY);
+    const H5::Group root = impl_->file.openGroup("/");
+    check(root.attrExists("hsure_prediction"), "'" + path + "' is not an hsure-infer prediction file");
+    impl_->attributes = nlohmann::json::parse(data::read_string_attr(root, "hsure_prediction"));
+    H5::DataSet ds = impl_->file.openDataSet("/scene_index");
+    impl_->scenes.resize(static_cast<std::size_t>(ds.getSpace().getSimpleExtentNpoints()));
+    ds.read(impl_->scenes.data(), H5::PredType::NATIVE_INT32);
+  } catch (const H5::Exception& e) {
+    throw Error("cannot read prediction file '" + path + "': " + e.getDetailMsg());
+  }
+}
+
+PredictionReader::~PredictionReader() {
+  std::lock_guard<std::recursive_mutex> lock(data::h5_lock());
+  impl_.reset();
+}
+
+int PredictionReader::size() const { return static_cast<int>(impl_->scenes.size()); }
+int PredictionReader::scene_index(int row) const { return impl_->scenes.at(static_cast<std::size_t>(row)); }
+const nlohmann::json& PredictionReader::attributes() const { return impl_->attributes; }
+bool PredictionReader::has(const std::string& name) const {
+  std::lock_guard<std::recursive_mutex> lock(data::h5_lock());
+  return impl_->file.nameExists(name);
+}
+
+cv::Mat PredictionReader::map(const std::string& name, int row, int freq) const {
+  std::lock_guard<std::recursive_mutex> lock(data::h5_lock());
+  return data::read_slab(impl_->file, impl_->path, name, row, freq, CV_32F, H5::PredType::NATIVE_FLOAT, size());
+}
+
+cv::Mat PredictionReader::order(int row, int freq) const {
+  std::lock_guard<std::recursive_mutex> lock(data::h5_lock());
+  return data::read_slab(impl_->file, impl_->path, "/fringe_order", row, freq, CV_32S, H5::PredType::NATIVE_INT32, size());
+}
+
+cv::Mat PredictionReader::mask(int row) const {
+  std::lock_guard<std::recursive_mutex> lock(data::h5_lock());
+  return data::read_slab(impl_->file, impl_->path, "/mask_pred", row, -1, CV_8U, H5::PredType::NATIVE_UINT8, size());
+}
+
+}  // namespace hsure::infer

@@ -1,0 +1,212 @@
+#include "infer/run_measure.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+
+#include "data/dataset.h"
+#include "fpp/ftp.h"
+#include "fpp/image_io.h"
+#include "fpp/ply.h"
+#include "infer/prediction.h"
+#include "util/error.h"
+
+namespace fs = std::filesystem;
+
+namespace hsure::infer {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
+
+cv::Mat to_mat(const torch::Tensor& t) {
+  const auto c = t.contiguous();
+  return cv::Mat(static_cast<int>(c.size(0)), static_cast<int>(c.size(1)), CV_32F, c.data_ptr<float>()).clone();
+}
+
+void write_maps(const std::string& dir, const FrameResult& r) {
+  const std::size_t nf = r.freq.size();
+  auto png = [&](const std::string& name, const cv::Mat& m, const std::string& label) {
+    fpp::ColormapOptions o;
+    o.label = label;
+    fpp::write_colormap_png(dir + "/" + name + ".png", m, o);
+  };
+  png("height_mm", r.height_mm, "height (mm)");
+  png("phase_abs_high", r.phase_abs[0], "absolute phase (rad)");
+  std::vector<fpp::PlyScalar> scalars = {{"height_mm", r.height_mm}};
+  if (!r.freq[0].s2_phi.empty()) {
+    for (std::size_t i = 0; i < nf; ++i) {
+      cv::Mat s;
+      cv::sqrt(r.freq[i].s2_phi, s);
+      png("s_phi_" + fpp::FringeSet::frequency_name(i, nf), s, "s_phi (rad)");
+      if (i == 0) scalars.push_back({"s_phi", s});
+    }
+    png("s_height_mm", r.s_height_mm, "s_height (mm)");
+    png("p_order_error", r.p_order_error, "P(order error)");
+    scalars.push_back({"s_height_mm", r.s_height_mm});
+    scalars.push_back({"p_order_error", r.p_order_error});
+  }
+  cv::Mat valid = r.mask_pred * 255;
+  fpp::write_ply(dir + "/points.ply", r.xyz, valid, scalars);
+}
+
+std::string maps_dir(const std::string& out, int scene) {
+  char name[32];
+  std::snprintf(name, sizeof name, "scene_%05d", scene);
+  const fs::path p(out);
+  return (p.parent_path() / (p.stem().string() + "_frames") / name).string();
+}
+
+}  // namespace
+
+bool cpu_has_native_bf16() {
+  std::ifstream in("/proc/cpuinfo");
+  for (std::string line; std::getline(in, line);)
+    if (line.rfind("flags", 0) == 0) return line.find("avx512_bf16") != std::string::npos || line.find("amx_bf16") != std::string::npos;
+  return false;
+}
+
+std::vector<int> select_split(const std::vector<std::uint8_t>& split, const std::string& name) {
+  int code = -1;
+  if (name == "train") code = data::kTrain;
+  else if (name == "val") code = data::kVal;
+  else if (name == "test") code = data::kTest;
+  else check(name == "all", "split must be train, val, test or all, got '" + name + "'");
+  std::vector<int> rows;
+  for (std::size_t i = 0; i < split.size(); ++i)
+    if (code < 0 || split[i] == code) rows.push_back(static_cast<int>(i));
+  check(!rows.empty(), "the dataset has no scene in the '" + name + "' split");
+  return rows;
+}
+
+nlohmann::json run_measure(const MeasureRequest& q) {
+  nlohmann::json t = {{"load", 0.0}, {"network", 0.0}, {"uncertainty_unwrap_triangulate", 0.0}, {"write", 0.0}};
+  auto t0 = Clock::now();
+  const data::DatasetReader ds(q.data);
+  const auto& info = ds.info();
+  const std::size_t nf = info.fringes.num_frequencies();
+  std::vector<std::string> freqs;
+  for (std::size_t i = 0; i < nf; ++i) freqs.push_back(fpp::FringeSet::frequency_name(i, nf));
+  std::vector<RunModel> runs;
+  for (const auto& r : q.runs) runs.push_back(load_run(r, q.snapshots, q.device, q.recalibration));
+  check_runs(runs, freqs);
+  check(runs[0].input_size == std::vector<int64_t>{info.size.height, info.size.width},
+        "the runs were trained on " + std::to_string(runs[0].input_size[0]) + "x" + std::to_string(runs[0].input_size[1]) +
+            " frames but the dataset's are " + std::to_string(info.size.height) + "x" + std::to_string(info.size.width));
+  check(q.mc_passes == 0 || q.mc_passes >= 2, "MC dropout needs at least 2 passes");
+  const fpp::Calibration calib = fpp::calibration_from_yaml(info.calibration_yaml, q.data + ":calibration_yaml");
+  MeasureOptions mo;
+  mo.amplitude_threshold = info.labels.amplitude_threshold;
+  mo.min_height_mm = info.labels.min_height_mm;
+  mo.max_height_mm = info.labels.max_height_mm;
+  for (const auto& r : runs) mo.variance_scale.push_back(r.variance_scale);
+  const std::vector<int> rows = select_split(ds.split(), q.split);
+  nlohmann::json attrs = {{"method", q.name.empty() ? runs[0].kind : q.name},
+                          {"kind", runs[0].kind},
+                          {"dataset", fs::absolute(q.data).string()},
+                          {"split", q.split},
+                          {"snapshots", runs[0].snapshots.size()},
+                          {"mc_passes", q.mc_passes},
+                          {"precision", q.precision == InferPrecision::Bf16 ? "bf16" : "fp32"},
+                          {"variance_scale", mo.variance_scale}};
+  for (const auto& r : runs) attrs["runs"].push_back({{"dir", fs::absolute(r.dir).string()}, {"snapshot_files", r.snapshot_files}});
+  const bool uncertainty = runs[0].heteroscedastic() || runs[0].snapshots.size() > 1 || q.mc_passes > 0;
+  PredictionWriter writer(q.out, static_cast<int>(rows.size()), static_cast<int>(nf), info.size, uncertainty, attrs);
+  t["load"] = since(t0);
+
+  for (std::size_t start = 0; start < rows.size(); start += q.batch) {
+    const std::size_t end = std::min(rows.size(), start + q.batch);
+    t0 = Clock::now();
+    std::vector<torch::Tensor> frames;
+    for (std::size_t k = start; k < end; ++k) {
+      cv::Mat f;
+      ds.hfcf(rows[k]).convertTo(f, CV_32F, 1.0 / 255.0);
+      frames.push_back(torch::from_blob(f.data, {1, f.rows, f.cols}, torch::kFloat32).clone());
+    }
+    const auto x = torch::stack(frames);
+    t["load"] = t["load"].get<double>() + since(t0);
+    t0 = Clock::now();
+    std::vector<NetworkOutputs> outs;
+    for (auto& r : runs) outs.push_back(run_networks(r, x, q.precision, q.mc_passes));
+    t["network"] = t["network"].get<double>() + since(t0);
+    for (std::size_t k = start; k < end; ++k) {
+      t0 = Clock::now();
+      const int64_t b = static_cast<int64_t>(k - start);
+      std::vector<std::vector<cv::Mat>> mn(nf), md(nf), ln, ld;
+      if (outs[0].log_s2.defined()) {
+        ln.resize(nf);
+        ld.resize(nf);
+      }
+      for (std::size_t i = 0; i < nf; ++i)
+        for (int64_t s = 0; s < outs[i].mu.size(0); ++s) {
+          mn[i].push_back(to_mat(outs[i].mu[s][b][0]));
+          md[i].push_back(to_mat(outs[i].mu[s][b][1]));
+          if (outs[i].log_s2.defined()) {
+            ln[i].push_back(to_mat(outs[i].log_s2[s][b][0]));
+            ld[i].push_back(to_mat(outs[i].log_s2[s][b][1]));
+          }
+        }
+      const FrameResult r = measure_frame(mn, md, ln, ld, info.fringes, calib, mo);
+      t["uncertainty_unwrap_triangulate"] = t["uncertainty_unwrap_triangulate"].get<double>() + since(t0);
+      t0 = Clock::now();
+      writer.write(static_cast<int>(k), rows[k], r);
+      if (static_cast<int>(k) < q.maps) write_maps(maps_dir(q.out, rows[k]), r);
+      t["write"] = t["write"].get<double>() + since(t0);
+    }
+  }
+  t0 = Clock::now();
+  t["frames"] = rows.size();
+  writer.commit(t);
+  t["write"] = t["write"].get<double>() + since(t0);
+  return t;
+}
+
+nlohmann::json run_ftp(const std::string& data, const std::string& split, const std::string& out, int maps) {
+  nlohmann::json t = {{"load", 0.0}, {"ftp", 0.0}, {"unwrap_triangulate", 0.0}, {"write", 0.0}};
+  auto t0 = Clock::now();
+  const data::DatasetReader ds(data);
+  const auto& info = ds.info();
+  const fpp::Calibration calib = fpp::calibration_from_yaml(info.calibration_yaml, data + ":calibration_yaml");
+  const fpp::FtpOptions fo = fpp::FtpOptions::FromCalibration(info.fringes, calib);
+  MeasureOptions mo;
+  // FTP's modulation-lobe magnitude has no absolute scale comparable to the
+  // PSP modulation (the composite divides each term's contrast), so its mask
+  // is relative: |M_high| at least 10% of its median over the frame.
+  mo.amplitude_threshold = 0.1;
+  mo.amplitude_all_frequencies = false;
+  mo.min_height_mm = info.labels.min_height_mm;
+  mo.max_height_mm = info.labels.max_height_mm;
+  const std::vector<int> rows = select_split(ds.split(), split);
+  PredictionWriter writer(out, static_cast<int>(rows.size()), static_cast<int>(info.fringes.num_frequencies()), info.size,
+                          false, {{"method", "ftp"}, {"kind", "ftp"}, {"dataset", fs::absolute(data).string()}, {"split", split}});
+  t["load"] = since(t0);
+  for (std::size_t k = 0; k < rows.size(); ++k) {
+    t0 = Clock::now();
+    const cv::Mat frame = ds.hfcf(rows[k]);
+    t["load"] = t["load"].get<double>() + since(t0);
+    t0 = Clock::now();
+    const fpp::FtpResult f = fpp::ftp(frame, fo);
+    t["ftp"] = t["ftp"].get<double>() + since(t0);
+    t0 = Clock::now();
+    std::vector<cv::Mat> amplitude;
+    for (const auto& m : f.modulation) {
+      std::vector<float> v(m.begin<float>(), m.end<float>());
+      std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+      amplitude.push_back(m / std::max(1e-12f, v[v.size() / 2]));
+    }
+    const FrameResult r = measure_from_phases(f.wrapped, amplitude, info.fringes, calib, mo);
+    t["unwrap_triangulate"] = t["unwrap_triangulate"].get<double>() + since(t0);
+    t0 = Clock::now();
+    writer.write(static_cast<int>(k), rows[k], r);
+    if (static_cast<int>(k) < maps) write_maps(maps_dir(out, rows[k]), r);
+    t["write"] = t["write"].get<double>() + since(t0);
+  }
+  t["frames"] = rows.size();
+  writer.commit(t);
+  return t;
+}
+
+}  // namespace hsure::infer

@@ -1,0 +1,149 @@
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <random>
+
+#include "infer/ensemble.h"
+#include "fpp/uncertainty.h"
+#include "infer/measure.h"
+#include "train/trainer.h"
+#include "util/error.h"
+
+using namespace hsure;
+using namespace hsure::infer;
+namespace fs = std::filesystem;
+
+namespace {
+fs::path tmp(const std::string& name) {
+  const fs::path d = fs::temp_directory_path() / ("hsure_test_infer_" + std::to_string(::getpid())) / name;
+  fs::remove_all(d);
+  fs::create_directories(d / "snapshots");
+  return d;
+}
+
+// A run directory with `copies` snapshot files of one network.
+std::string fake_run(const std::string& name, const std::string& freq, int copies, const std::string& kind = "hsunet",
+                     int size = 16) {
+  const fs::path d = tmp(name);
+  torch::manual_seed(3);
+  model::UNet net = model::make_network(kind, 4, 2, 0.1);
+  nlohmann::json meta = {{"kind", kind},   {"width", 4},         {"depth", 2},        {"dropout", 0.1},
+                         {"frequency", freq}, {"input_size", {size, size}}, {"logvar_min", -16.0}, {"logvar_max", 2.0}};
+  nlohmann::json run = meta;
+  for (int i = 0; i < copies; ++i) {
+    const std::string f = "snapshots/epoch_000" + std::to_string(i + 1) + ".pt";
+    meta["epoch"] = i + 1;
+    train::save_snapshot((d / f).string(), net, meta);
+    run["snapshots"].push_back(f);
+  }
+  run["status"] = "completed";
+  std::ofstream(d / "run.json") << run.dump(2);
+  return d.string();
+}
+
+std::vector<cv::Mat> maps_of(const torch::Tensor& t) {  // [T, H, W]
+  std::vector<cv::Mat> out;
+  for (int64_t i = 0; i < t.size(0); ++i) {
+    const auto c = t[i].contiguous();
+    out.push_back(cv::Mat(static_cast<int>(c.size(0)), static_cast<int>(c.size(1)), CV_32F, c.data_ptr<float>()).clone());
+  }
+  return out;
+}
+}  // namespace
+
+TEST(Infer, IdenticalSnapshotsHaveZeroModelVariance) {
+  RunModel run = load_run(fake_run("same", "high", 2), SnapshotChoice::All, torch::kCPU);
+  ASSERT_EQ(run.snapshots.size(), 2u);
+  const auto out = run_networks(run, torch::rand({1, 1, 16, 16}), InferPrecision::Fp32);
+  ASSERT_EQ(out.mu.size(0), 2);
+  EXPECT_TRUE(torch::equal(out.mu[0], out.mu[1]));
+  const auto n = maps_of(out.mu.select(1, 0).select(1, 0));
+  const auto ln = maps_of(out.log_s2.select(1, 0).select(1, 0));
+  const fpp::EnsembleStats s = fpp::ensemble(n, ln);
+  EXPECT_EQ(cv::countNonZero(s.s2_model), 0);
+  EXPECT_GT(cv::countNonZero(s.s2_data), 0);
+}
+
+TEST(Infer, FrameStatisticsMatchAFloat64Reference) {
+  // Two frequencies (F = 4, 1) over a 6 x 5 frame, T = 3 snapshots with random outputs.
+  std::mt19937 rng(5);
+  std::normal_distribution<float> g(0.0f, 1.0f);
+  const int T = 3, H = 6, W = 5;
+  std::vector<std::vector<cv::Mat>> mn(2), md(2), ln(2), ld(2);
+  for (int i = 0; i < 2; ++i)
+    for (int t = 0; t < T; ++t) {
+      cv::Mat a(H, W, CV_32F), b(H, W, CV_32F), c(H, W, CV_32F), e(H, W, CV_32F);
+      for (int k = 0; k < H * W; ++k) {
+        a.at<float>(k) = 0.2f + 0.02f * g(rng);
+        b.at<float>(k) = 0.1f + 0.02f * g(rng);
+        c.at<float>(k) = -7.0f + g(rng);
+        e.at<float>(k) = -7.0f + g(rng);
+      }
+      mn[i].push_back(a);
+      md[i].push_back(b);
+      ln[i].push_back(c);
+      ld[i].push_back(e);
+    }
+  fpp::FringeSet set;
+  set.projector_width = 10;
+  set.projector_height = 10;
+  set.fringe_counts = {4, 1};
+  set.carrier_periods_px = {3, 5};
+  set.psp_steps = {3, 3};
+  fpp::Calibration calib;
+  calib.camera.size = {W, H};
+  calib.camera.K = cv::Matx33d(100, 0, 2, 0, 100, 2.5, 0, 0, 1);
+  calib.camera.t = {0, 0, 100};
+  calib.projector = calib.camera;
+  calib.projector.size = {10, 10};
+  calib.projector.t = {0, -30, 100};
+  calib.fringe_count = 4;
+  MeasureOptions mo;
+  mo.variance_scale = {2.0, 1.0};
+  const FrameResult r = measure_frame(mn, md, ln, ld, set, calib, mo);
+  for (int k = 0; k < H * W; ++k) {
+    // float64 reference of method.md section 9 for the high frequency.
+    double mN = 0, mD = 0, dN = 0, dD = 0, vN = 0, vD = 0;
+    for (int t = 0; t < T; ++t) {
+      mN += mn[0][t].at<float>(k) / double(T);
+      mD += md[0][t].at<float>(k) / double(T);
+      dN += std::exp(double(ln[0][t].at<float>(k))) / T;
+      dD += std::exp(double(ld[0][t].at<float>(k))) / T;
+    }
+    for (int t = 0; t < T; ++t) {
+      vN += std::pow(mn[0][t].at<float>(k) - mN, 2) / T;
+      vD += std::pow(md[0][t].at<float>(k) - mD, 2) / T;
+    }
+    const double tN = 2.0 * (dN + vN), tD = 2.0 * (dD + vD);
+    const double s2phi = (mD * mD * tN + mN * mN * tD) / std::pow(mN * mN + mD * mD + 1e-12, 2);
+    EXPECT_NEAR(r.freq[0].s2_total_n.at<float>(k) / tN, 1.0, 1e-4);
+    EXPECT_NEAR(r.freq[0].s2_phi.at<float>(k) / s2phi, 1.0, 1e-4);
+    EXPECT_NEAR(r.freq[0].phase_wrapped.at<float>(k), std::atan2(mN, mD), 1e-5);
+  }
+}
+
+TEST(Infer, OrderErrorProbabilityIsTheGaussianTail) {
+  const double s2_low = 0.02, s2_high = 0.01;  // ratio 4: sigma_e^2 = 16 * 0.02 + 0.01
+  const cv::Mat p = order_error_probability({cv::Mat(1, 1, CV_32F, cv::Scalar(s2_high)), cv::Mat(1, 1, CV_32F, cv::Scalar(s2_low))},
+                                            {4, 1});
+  EXPECT_NEAR(p.at<float>(0), std::erfc(M_PI / std::sqrt(2 * (16 * s2_low + s2_high))), 1e-6);
+}
+
+TEST(Infer, MismatchedRunsAreRefused) {
+  std::vector<RunModel> runs = {load_run(fake_run("h", "high", 1), SnapshotChoice::All, torch::kCPU),
+                                load_run(fake_run("m", "mid", 1), SnapshotChoice::All, torch::kCPU),
+                                load_run(fake_run("l", "low", 1), SnapshotChoice::All, torch::kCPU)};
+  EXPECT_NO_THROW(check_runs(runs, {"high", "mid", "low"}));
+  std::swap(runs[0], runs[1]);
+  EXPECT_THROW(check_runs(runs, {"high", "mid", "low"}), Error);
+  std::swap(runs[0], runs[1]);
+  runs[2] = load_run(fake_run("lu", "low", 1, "unet"), SnapshotChoice::All, torch::kCPU);
+  EXPECT_THROW(check_runs(runs, {"high", "mid", "low"}), Error);
+  runs[2] = load_run(fake_run("ls", "low", 1, "hsunet", 32), SnapshotChoice::All, torch::kCPU);
+  EXPECT_THROW(check_runs(runs, {"high", "mid", "low"}), Error);
+  EXPECT_THROW(run_networks(runs[0], torch::rand({1, 1, 32, 32}), InferPrecision::Fp32), Error);
+  EXPECT_THROW(load_run(tmp("empty").string(), SnapshotChoice::All, torch::kCPU), Error);
+}

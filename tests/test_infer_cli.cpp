@@ -1,0 +1,87 @@
+// Simulate, train tiny networks, infer, evaluate: the whole chain through the executables.
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+
+namespace fs = std::filesystem;
+
+namespace {
+struct CommandResult {
+  int code;
+  std::string output;
+};
+CommandResult run(const std::string& args) {
+  const fs::path log = fs::temp_directory_path() / ("hsure_infer_cli_" + std::to_string(::getpid()) + ".log");
+  const int status = std::system((args + " > " + log.string() + " 2>&1").c_str());
+  std::ifstream in(log);
+  return {WEXITSTATUS(status), std::string((std::istreambuf_iterator<char>(in)), {})};
+}
+const fs::path kDir = fs::temp_directory_path() / ("hsure_infer_cli_" + std::to_string(::getpid()));
+const std::string kData = HSURE_DATA_EXE, kTrain = HSURE_TRAIN_EXE, kInfer = HSURE_INFER_EXE, kEval = HSURE_EVAL_EXE;
+}  // namespace
+
+TEST(InferCli, InferThenEvaluateATinyTrainedModel) {
+  fs::remove_all(kDir);
+  fs::create_directories(kDir);
+  const std::string ds = (kDir / "ds.h5").string();
+  auto r = run(kData + " simulate --quiet --rig " HSURE_SOURCE_DIR "/configs/rigs/cpu-128.yaml --scenes " HSURE_SOURCE_DIR
+               "/configs/scenes/demo.yaml --scene-set count=20 --out " + ds);
+  ASSERT_EQ(r.code, 0) << r.output;
+  std::string runs;
+  for (const char* f : {"high", "mid", "low"}) {
+    const std::string out = (kDir / (std::string("run-") + f)).string();
+    r = run(kTrain + " --data " + ds + " --freq " + f + " --out " + out + " --config " HSURE_SOURCE_DIR
+            "/configs/cpu-demo.yaml --set model.width=4 --set model.depth=2 --set train.epochs=2 --set schedule.T_0=1 "
+            "--set 'train.snapshots=[1, 2]' --quiet");
+    ASSERT_EQ(r.code, 0) << r.output;
+    runs += " --run " + out;
+  }
+  const std::string pred = (kDir / "ens.h5").string(), single = (kDir / "single.h5").string(),
+                    mc = (kDir / "mc.h5").string(), ftp = (kDir / "ftp.h5").string();
+  r = run(kInfer + " measure" + runs + " --data " + ds + " --out " + pred + " --maps 1");
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("network"), std::string::npos);  // per-stage timings
+  ASSERT_EQ(run(kInfer + " measure" + runs + " --data " + ds + " --out " + single + " --snapshots last").code, 0);
+  ASSERT_EQ(run(kInfer + " measure" + runs + " --data " + ds + " --out " + mc + " --mc-dropout 3").code, 0);
+  ASSERT_EQ(run(kInfer + " ftp --data " + ds + " --out " + ftp).code, 0);
+  bool png = false, ply = false;
+  for (const auto& e : fs::recursive_directory_iterator(kDir / "ens_frames")) {
+    png |= e.path().filename() == "s_phi_high.png";
+    ply |= e.path().filename() == "points.ply";
+  }
+  EXPECT_TRUE(png && ply);
+
+  const std::string report = (kDir / "report").string();
+  r = run(kEval + " --data " + ds + " --pred ensemble=" + pred + " --pred single=" + single + " --pred mc=" + mc +
+          " --pred ftp=" + ftp + " --out " + report);
+  ASSERT_EQ(r.code, 0) << r.output;
+  const auto j = nlohmann::json::parse(std::ifstream(report + "/report.json"));
+  ASSERT_EQ(j["methods"].size(), 4u);
+  for (const auto& m : j["methods"]) {
+    EXPECT_EQ(m["frames"], 2);  // the test split of 20 scenes
+    EXPECT_TRUE(m["height_mae_mm"].is_number()) << m["name"];
+    EXPECT_EQ(m["frequencies"].size(), 3u);
+  }
+  EXPECT_TRUE(j["methods"][0]["frequencies"][0]["uncertainty"]["phi"]["spearman"].is_number());
+  EXPECT_FALSE(j["methods"][3]["frequencies"][0].contains("uncertainty"));  // FTP has none
+  EXPECT_TRUE(j["label_floor"]["height_mae_mm"].is_number());
+  EXPECT_TRUE(fs::exists(report + "/report.md"));
+
+  // Recalibration on the val split, then applied at inference.
+  const std::string val = (kDir / "val.h5").string();
+  ASSERT_EQ(run(kInfer + " measure" + runs + " --data " + ds + " --split val --out " + val).code, 0);
+  r = run(kEval + " --data " + ds + " --pred val=" + val + " --fit-recalibration val");
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_TRUE(fs::exists(kDir / "run-high" / "recalibration.json"));
+
+  // Refusals: runs in the wrong order, a prediction from another dataset.
+  r = run(kInfer + " measure --run " + (kDir / "run-mid").string() + " --run " + (kDir / "run-high").string() + " --run " +
+          (kDir / "run-low").string() + " --data " + ds + " --out " + (kDir / "bad.h5").string());
+  EXPECT_NE(r.code, 0);
+  EXPECT_NE(r.output.find("expected 'high'"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(kDir / "bad.h5"));
+}
