@@ -1,7 +1,8 @@
 # The article's recipe scaled to this 2-core machine: 128 x 128 inputs
-# (configs/rigs/cpu-128.yaml), width 16, a 5-epoch cosine cycle over 20
+# (configs/rigs/cpu-128.yaml), width 16, a 10-epoch cosine cycle over 40
 # epochs so that the ensemble still gets 4 snapshots, each at the bottom of a
-# cycle; beta reaches 0.04 after 8 epochs (the article: 30 of 80).
+# cycle; beta reaches 0.04 after 15 epochs (the article: 30 of 80). bf16
+# autocast on the CPU (docs/performance.md: same validation loss as fp32).
 model:
   kind: hsunet
   width: 16
@@ -10,7 +11,7 @@ model:
 loss:
   alpha: 1.0
   beta_max: 0.04
-  beta_warmup_epochs: 8
+  beta_warmup_epochs: 15
   logvar_min: -16
   logvar_max: 2
 optim:
@@ -18,17 +19,17 @@ optim:
   weight_decay: 1.0e-4
   grad_clip_norm: 1.0
 schedule:
-  T_0: 5
+  T_0: 10
   T_mult: 1
   eta_min: 0.0
 train:
-  epochs: 20
+  epochs: 40
   batch_size: 4
-  early_stopping_patience: 10
-  snapshots: [5, 10, 15, 20]
+  early_stopping_patience: 20
+  snapshots: [10, 20, 30, 40]
   seed: 0
 precision:
-  cpu: fp32
+  cpu: bf16
   cuda: fp16
   channels_last: true
 data:

@@ -53,16 +53,22 @@ infer() {  # output, arguments...
   shift
   [ -f "$out" ] || "$INFER" measure --data "$OUT/data/demo.h5" --out "$out" "$@"
 }
-infer "$PRED/hsunet-ensemble.h5" "${hsu[@]}" --name "HSU-Net ensemble" --maps 2
-infer "$PRED/hsunet-single.h5" "${hsu[@]}" --snapshots last --name "HSU-Net single snapshot"
-infer "$PRED/mc-dropout.h5" "${hsu[@]}" --mc-dropout 8 --name "MC dropout (8 passes)"
+infer "$PRED/hsunet-ensemble.h5" "${hsu[@]}" --name "HSU-Net ensemble" --no-recalibration
+infer "$PRED/hsunet-single.h5" "${hsu[@]}" --snapshots last --name "HSU-Net single snapshot" --no-recalibration
+infer "$PRED/mc-dropout.h5" "${hsu[@]}" --mc-dropout 8 --name "MC dropout (8 passes)" --no-recalibration
 infer "$PRED/unet.h5" "${unet[@]}" --snapshots last --name "enhanced U-Net"
 [ -f "$PRED/ftp.h5" ] || "$INFER" ftp --data "$OUT/data/demo.h5" --out "$PRED/ftp.h5" --maps 2
+# Beyond the article: the ensemble's variance scale fitted on the validation split, then applied.
+infer "$PRED/hsunet-ensemble-val.h5" "${hsu[@]}" --split val --name "HSU-Net ensemble (val)" --no-recalibration
+[ -f "$OUT/runs/hsunet-high/recalibration.json" ] || "$BUILD_DIR/src/eval/hsure-eval" --data "$OUT/data/demo.h5" \
+  --pred "val=$PRED/hsunet-ensemble-val.h5" --fit-recalibration val
+infer "$PRED/hsunet-ensemble-recalibrated.h5" "${hsu[@]}" --name "HSU-Net ensemble, recalibrated" --maps 2
 
 "$BUILD_DIR/src/eval/hsure-eval" --data "$OUT/data/demo.h5" --out "$OUT/report" \
   --pred "FTP=$PRED/ftp.h5" --pred "enhanced U-Net=$PRED/unet.h5" \
   --pred "HSU-Net single snapshot=$PRED/hsunet-single.h5" --pred "HSU-Net ensemble=$PRED/hsunet-ensemble.h5" \
-  --pred "MC dropout (8 passes)=$PRED/mc-dropout.h5"
-/usr/bin/python3 scripts/plot_report.py "$OUT/report" "HSU-Net ensemble"
+  --pred "MC dropout (8 passes)=$PRED/mc-dropout.h5" \
+  --pred "HSU-Net ensemble, recalibrated=$PRED/hsunet-ensemble-recalibrated.h5"
+/usr/bin/python3 scripts/plot_report.py "$OUT/report" "HSU-Net ensemble, recalibrated"
 echo "demo: patterns in $OUT/pattern-*, datasets in $OUT/data, networks in $OUT/runs,"
 echo "      predictions in $OUT/pred (maps and point clouds in *_frames/), report in $OUT/report/report.md"

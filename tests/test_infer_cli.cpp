@@ -29,7 +29,7 @@ TEST(InferCli, InferThenEvaluateATinyTrainedModel) {
   fs::create_directories(kDir);
   const std::string ds = (kDir / "ds.h5").string();
   auto r = run(kData + " simulate --quiet --rig " HSURE_SOURCE_DIR "/configs/rigs/cpu-128.yaml --scenes " HSURE_SOURCE_DIR
-               "/configs/scenes/demo.yaml --scene-set count=20 --out " + ds);
+               "/configs/scenes/demo.yaml --scene-set count=20 --out " + ds + " --dump-frames " + (kDir / "frames").string());
   ASSERT_EQ(r.code, 0) << r.output;
   std::string runs;
   for (const char* f : {"high", "mid", "low"}) {
@@ -70,6 +70,22 @@ TEST(InferCli, InferThenEvaluateATinyTrainedModel) {
   EXPECT_FALSE(j["methods"][3]["frequencies"][0].contains("uncertainty"));  // FTP has none
   EXPECT_TRUE(j["label_floor"]["height_mae_mm"].is_number());
   EXPECT_TRUE(fs::exists(report + "/report.md"));
+
+  // A captured frame (the sensor image of scene 0) measures exactly like its dataset row.
+  const std::string all = (kDir / "all.h5").string(), cap = (kDir / "capture.h5").string();
+  ASSERT_EQ(run(kInfer + " measure" + runs + " --data " + ds + " --split all --out " + all).code, 0);
+  r = run(kInfer + " measure" + runs + " --frames " + (kDir / "frames" / "scene_00000" / "hfcf.png").string() +
+          " --calib " + (kDir / "frames" / "calibration.yaml").string() + " --rig " + (kDir / "frames" / "rig.yaml").string() +
+          " --crop none --out " + cap);
+  ASSERT_EQ(r.code, 0) << r.output;
+  const std::string py = (kDir / "same.py").string();
+  std::ofstream(py) << "import h5py, numpy as np, sys\n"
+                       "a = h5py.File(sys.argv[1], 'r'); b = h5py.File(sys.argv[2], 'r')\n"
+                       "i = list(a['scene_index'][()]).index(0)\n"
+                       "ok = np.array_equal(a['phase_abs'][i], b['phase_abs'][0], equal_nan=True)\n"
+                       "ok &= np.array_equal(a['s2_phi'][i], b['s2_phi'][0], equal_nan=True)\n"
+                       "raise SystemExit(0 if ok else 1)\n";
+  EXPECT_EQ(std::system(("/usr/bin/python3 " + py + " " + all + " " + cap).c_str()), 0);
 
   // Recalibration on the val split, then applied at inference.
   const std::string val = (kDir / "val.h5").string();

@@ -34,7 +34,14 @@ int main(int argc, char** argv) {
   bool no_recal = false;
   auto* mea = app.add_subcommand("measure", "run the three frequency networks on a dataset split");
   mea->add_option("--run", mq.runs, "run directory per frequency, high then mid then low")->required()->expected(1, 8);
-  mea->add_option("--data", mq.data, "dataset (.h5)")->required()->check(CLI::ExistingFile);
+  auto* data_opt = mea->add_option("--data", mq.data, "dataset (.h5)")->check(CLI::ExistingFile);
+  auto* frames_opt = mea->add_option("--frames", mq.captures.frames, "captured HFCF frames (PNG/TIFF) or folders of them");
+  data_opt->excludes(frames_opt);
+  mea->add_option("--calib", mq.captures.calib, "calibration for --frames (camera at the network's resolution)");
+  mea->add_option("--rig", mq.captures.rig, "rig configuration for --frames (the fringe set)");
+  mea->add_option("--crop", mq.captures.crop, "ROI of --frames before INTER_AREA downsampling: centre or none");
+  mea->add_option("--full-scale", mq.captures.full_scale, "saturation value of --frames (255 for 8-bit)");
+  mea->add_option("--amplitude-threshold", mq.captures.amplitude_threshold, "mask threshold for --frames");
   mea->add_option("--split", mq.split, "train, val, test or all")->check(CLI::IsMember({"train", "val", "test", "all"}));
   mea->add_option("--out", mq.out, "prediction file (.h5)")->required();
   mea->add_option("--snapshots", snapshots, "all (the ensemble) or last (a single snapshot)")
@@ -78,6 +85,7 @@ int main(int argc, char** argv) {
         mq.device = torch::Device(torch::kCUDA);
       }
       mq.recalibration = !no_recal;
+      hsure::check(!mq.data.empty() || !mq.captures.frames.empty(), "measure needs --data or --frames");
       const auto t = hsure::infer::run_measure(mq);
       const double frames = t["frames"].get<double>();
       spdlog::info("{} frames -> {}; per frame: load {:.1f} ms, network {:.1f} ms, uncertainty+unwrap+triangulation "

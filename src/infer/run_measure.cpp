@@ -5,8 +5,12 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <functional>
+#include <memory>
 
 #include "data/dataset.h"
+#include "data/labels.h"
+#include "data/rig.h"
 #include "fpp/ftp.h"
 #include "fpp/image_io.h"
 #include "fpp/ply.h"
@@ -82,39 +86,112 @@ std::vector<int> select_split(const std::vector<std::uint8_t>& split, const std:
   return rows;
 }
 
+namespace {
+
+// Where the frames come from: a dataset split or captured images.
+struct Source {
+  std::vector<int> ids;
+  cv::Size size;
+  fpp::FringeSet fringes;
+  fpp::Calibration calib;
+  MeasureOptions options;
+  std::string dataset;
+  std::function<cv::Mat(int)> frame;  // CV_32F in [0, 1]
+};
+
+std::vector<std::string> expand_frames(const std::vector<std::string>& inputs) {
+  std::vector<std::string> files;
+  for (const auto& in : inputs) {
+    if (fs::is_directory(in)) {
+      std::vector<std::string> dir;
+      for (const auto& e : fs::directory_iterator(in)) {
+        const std::string ext = e.path().extension().string();
+        if (ext == ".png" || ext == ".tif" || ext == ".tiff") dir.push_back(e.path().string());
+      }
+      std::sort(dir.begin(), dir.end());
+      check(!dir.empty(), "folder '" + in + "' holds no PNG or TIFF frame");
+      files.insert(files.end(), dir.begin(), dir.end());
+    } else {
+      check(fs::is_regular_file(in), "frame '" + in + "' does not exist");
+      files.push_back(in);
+    }
+  }
+  check(!files.empty(), "no frame given");
+  return files;
+}
+
+}  // namespace
+
 nlohmann::json run_measure(const MeasureRequest& q) {
   nlohmann::json t = {{"load", 0.0}, {"network", 0.0}, {"uncertainty_unwrap_triangulate", 0.0}, {"write", 0.0}};
   auto t0 = Clock::now();
-  const data::DatasetReader ds(q.data);
-  const auto& info = ds.info();
-  const std::size_t nf = info.fringes.num_frequencies();
-  std::vector<std::string> freqs;
-  for (std::size_t i = 0; i < nf; ++i) freqs.push_back(fpp::FringeSet::frequency_name(i, nf));
   std::vector<RunModel> runs;
   for (const auto& r : q.runs) runs.push_back(load_run(r, q.snapshots, q.device, q.recalibration));
+  check(!runs.empty(), "measure needs one --run per frequency");
+  Source src;
+  std::unique_ptr<data::DatasetReader> ds;
+  if (!q.data.empty()) {
+    ds = std::make_unique<data::DatasetReader>(q.data);
+    const auto& info = ds->info();
+    src.size = info.size;
+    src.fringes = info.fringes;
+    src.calib = fpp::calibration_from_yaml(info.calibration_yaml, q.data + ":calibration_yaml");
+    src.options.amplitude_threshold = info.labels.amplitude_threshold;
+    src.options.min_height_mm = info.labels.min_height_mm;
+    src.options.max_height_mm = info.labels.max_height_mm;
+    src.ids = select_split(ds->split(), q.split);
+    src.dataset = fs::absolute(q.data).string();
+    src.frame = [&](int id) {
+      cv::Mat f;
+      ds->hfcf(id).convertTo(f, CV_32F, 1.0 / 255.0);
+      return f;
+    };
+  } else {
+    const CaptureInput& c = q.captures;
+    check(!c.calib.empty() && !c.rig.empty(), "measuring captured frames needs --calib and --rig");
+    check(c.crop == "centre" || c.crop == "none", "--crop must be centre or none");
+    src.calib = fpp::load_calibration(c.calib);
+    src.fringes = data::RigConfig::Load(c.rig).fringes;
+    src.size = src.calib.camera.size;
+    src.options.amplitude_threshold = c.amplitude_threshold;
+    src.options.min_height_mm = c.min_height_mm;
+    src.options.max_height_mm = c.max_height_mm;
+    const auto files = std::make_shared<std::vector<std::string>>(expand_frames(c.frames));
+    for (std::size_t i = 0; i < files->size(); ++i) src.ids.push_back(static_cast<int>(i));
+    src.frame = [files, c, size = src.size](int id) {
+      const cv::Mat raw = fpp::read_gray_float((*files)[id]);
+      const data::Preprocess pre = c.crop == "centre" ? data::Preprocess::CentreSquare(raw.size(), size)
+                                                      : data::Preprocess{cv::Rect(), size};
+      cv::Mat f = pre.apply(raw);
+      // The network sees 8-bit frames scaled to [0, 1], as in training.
+      f.convertTo(f, CV_8U, 255.0 / c.full_scale);
+      f.convertTo(f, CV_32F, 1.0 / 255.0);
+      return f;
+    };
+  }
+  const std::size_t nf = src.fringes.num_frequencies();
+  std::vector<std::string> freqs;
+  for (std::size_t i = 0; i < nf; ++i) freqs.push_back(fpp::FringeSet::frequency_name(i, nf));
   check_runs(runs, freqs);
-  check(runs[0].input_size == std::vector<int64_t>{info.size.height, info.size.width},
+  check(runs[0].input_size == std::vector<int64_t>{src.size.height, src.size.width},
         "the runs were trained on " + std::to_string(runs[0].input_size[0]) + "x" + std::to_string(runs[0].input_size[1]) +
-            " frames but the dataset's are " + std::to_string(info.size.height) + "x" + std::to_string(info.size.width));
+            " frames but the input frames are " + std::to_string(src.size.height) + "x" + std::to_string(src.size.width));
   check(q.mc_passes == 0 || q.mc_passes >= 2, "MC dropout needs at least 2 passes");
-  const fpp::Calibration calib = fpp::calibration_from_yaml(info.calibration_yaml, q.data + ":calibration_yaml");
-  MeasureOptions mo;
-  mo.amplitude_threshold = info.labels.amplitude_threshold;
-  mo.min_height_mm = info.labels.min_height_mm;
-  mo.max_height_mm = info.labels.max_height_mm;
+  MeasureOptions& mo = src.options;
   for (const auto& r : runs) mo.variance_scale.push_back(r.variance_scale);
-  const std::vector<int> rows = select_split(ds.split(), q.split);
+  const std::vector<int>& rows = src.ids;
   nlohmann::json attrs = {{"method", q.name.empty() ? runs[0].kind : q.name},
                           {"kind", runs[0].kind},
-                          {"dataset", fs::absolute(q.data).string()},
-                          {"split", q.split},
+                          {"dataset", src.dataset},
+                          {"split", q.data.empty() ? "captures" : q.split},
                           {"snapshots", runs[0].snapshots.size()},
                           {"mc_passes", q.mc_passes},
                           {"precision", q.precision == InferPrecision::Bf16 ? "bf16" : "fp32"},
                           {"variance_scale", mo.variance_scale}};
+  if (q.data.empty()) attrs["frames"] = expand_frames(q.captures.frames);
   for (const auto& r : runs) attrs["runs"].push_back({{"dir", fs::absolute(r.dir).string()}, {"snapshot_files", r.snapshot_files}});
   const bool uncertainty = runs[0].heteroscedastic() || runs[0].snapshots.size() > 1 || q.mc_passes > 0;
-  PredictionWriter writer(q.out, static_cast<int>(rows.size()), static_cast<int>(nf), info.size, uncertainty, attrs);
+  PredictionWriter writer(q.out, static_cast<int>(rows.size()), static_cast<int>(nf), src.size, uncertainty, attrs);
   t["load"] = since(t0);
 
   for (std::size_t start = 0; start < rows.size(); start += q.batch) {
@@ -122,8 +199,7 @@ nlohmann::json run_measure(const MeasureRequest& q) {
     t0 = Clock::now();
     std::vector<torch::Tensor> frames;
     for (std::size_t k = start; k < end; ++k) {
-      cv::Mat f;
-      ds.hfcf(rows[k]).convertTo(f, CV_32F, 1.0 / 255.0);
+      cv::Mat f = src.frame(rows[k]);
       frames.push_back(torch::from_blob(f.data, {1, f.rows, f.cols}, torch::kFloat32).clone());
     }
     const auto x = torch::stack(frames);
@@ -149,7 +225,7 @@ nlohmann::json run_measure(const MeasureRequest& q) {
             ld[i].push_back(to_mat(outs[i].log_s2[s][b][1]));
           }
         }
-      const FrameResult r = measure_frame(mn, md, ln, ld, info.fringes, calib, mo);
+      const FrameResult r = measure_frame(mn, md, ln, ld, src.fringes, src.calib, mo);
       t["uncertainty_unwrap_triangulate"] = t["uncertainty_unwrap_triangulate"].get<double>() + since(t0);
       t0 = Clock::now();
       writer.write(static_cast<int>(k), rows[k], r);

@@ -10,9 +10,21 @@
 
 namespace hsure::infer {
 
+// Captured HFCF frames instead of a dataset: single images, or the sorted
+// images of a folder (a sequence), with the ROI crop and INTER_AREA
+// downsampling of `hsure-data import`.
+struct CaptureInput {
+  std::vector<std::string> frames;  // files or folders
+  std::string calib, rig;           // calibration (output resolution) and rig (fringe set)
+  std::string crop = "centre";      // centre | none
+  double full_scale = 255.0, amplitude_threshold = 0.03;
+  double min_height_mm = -1e9, max_height_mm = 1e9;
+};
+
 struct MeasureRequest {
   std::vector<std::string> runs;  // run directories, high -> low
-  std::string data, split = "test", out;
+  std::string data, split = "test", out;  // data empty: use `captures`
+  CaptureInput captures;
   SnapshotChoice snapshots = SnapshotChoice::All;
   int mc_passes = 0;              // > 0: MC dropout with the last snapshot
   InferPrecision precision = InferPrecision::Fp32;
