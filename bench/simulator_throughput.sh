@@ -38,15 +38,5 @@ row() {  # rig scenes threads
   done
   echo "<!-- simulator:end -->"
 } > "$TMP/section.md"
-DOC=docs/performance.md
-[ -f "$DOC" ] || printf "# Performance\n\nEvery figure here is produced by a script in \`bench/\`; rerun it to check.\n\n" > "$DOC"
-if grep -q "<!-- simulator:begin -->" "$DOC"; then
-  /usr/bin/python3 - "$DOC" "$TMP/section.md" <<'PY'
-import re, sys
-doc, sec = open(sys.argv[1]).read(), open(sys.argv[2]).read()
-open(sys.argv[1], "w").write(re.sub(r"<!-- simulator:begin -->.*?<!-- simulator:end -->\n?", lambda m: sec, doc, flags=re.S))
-PY
-else
-  cat "$TMP/section.md" >> "$DOC"
-fi
+/usr/bin/python3 bench/doc_section.py docs/performance.md simulator "$TMP/section.md"
 cat "$TMP/section.md"

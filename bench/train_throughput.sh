@@ -55,15 +55,5 @@ ms() { /usr/bin/python3 -c 'import json,sys; print(json.loads(sys.stdin.read().s
   fi
   echo "<!-- training:end -->"
 } > "$TMP/section.md"
-DOC=docs/performance.md
-[ -f "$DOC" ] || printf "# Performance\n\nEvery figure here is produced by a script in \`bench/\`; rerun it to check.\n\n" > "$DOC"
-/usr/bin/python3 - "$DOC" "$TMP/section.md" <<'PY'
-import re, sys
-doc, sec = open(sys.argv[1]).read(), open(sys.argv[2]).read()
-if "<!-- training:begin -->" in doc:
-    doc = re.sub(r"<!-- training:begin -->.*?<!-- training:end -->\n?", lambda m: sec, doc, flags=re.S)
-else:
-    doc = doc.rstrip("\n") + "\n\n" + sec
-open(sys.argv[1], "w").write(doc)
-PY
+/usr/bin/python3 bench/doc_section.py docs/performance.md training "$TMP/section.md"
 cat "$TMP/section.md"

@@ -70,5 +70,12 @@ infer "$PRED/hsunet-ensemble-recalibrated.h5" "${hsu[@]}" --name "HSU-Net ensemb
   --pred "MC dropout (8 passes)=$PRED/mc-dropout.h5" \
   --pred "HSU-Net ensemble, recalibrated=$PRED/hsunet-ensemble-recalibrated.h5"
 /usr/bin/python3 scripts/plot_report.py "$OUT/report" "HSU-Net ensemble, recalibrated"
+
+# The dynamic sequence: one object still, one moving; errors split by object.
+[ -f "$PRED/sequence.h5" ] || "$INFER" measure "${hsu[@]}" --data "$OUT/data/sequence.h5" --split all \
+  --out "$PRED/sequence.h5" --name "HSU-Net ensemble, recalibrated"
+"$BUILD_DIR/src/eval/hsure-eval" --data "$OUT/data/sequence.h5" --out "$OUT/report-sequence" \
+  --pred "HSU-Net ensemble, recalibrated=$PRED/sequence.h5" > /dev/null
 echo "demo: patterns in $OUT/pattern-*, datasets in $OUT/data, networks in $OUT/runs,"
-echo "      predictions in $OUT/pred (maps and point clouds in *_frames/), report in $OUT/report/report.md"
+echo "      predictions in $OUT/pred (maps and point clouds in *_frames/), report in $OUT/report/report.md,
+      sequence report (height error of the still and the moving object) in $OUT/report-sequence/report.md"

@@ -1,6 +1,8 @@
 // End-to-end tests of the executables, run as a user would.
 #include <gtest/gtest.h>
 
+#include "run_command.h"
+
 #include <unistd.h>
 
 #include <cmath>
@@ -18,16 +20,8 @@ using namespace hsure;
 namespace fs = std::filesystem;
 
 namespace {
-struct CommandResult {
-  int code;
-  std::string output;
-};
-CommandResult run(const std::string& args) {
-  const fs::path log = fs::temp_directory_path() / ("hsure_cli_log_" + std::to_string(::getpid()) + ".txt");
-  const int status = std::system((args + " > " + log.string() + " 2>&1").c_str());
-  std::ifstream in(log);
-  return {WEXITSTATUS(status), std::string((std::istreambuf_iterator<char>(in)), {})};
-}
+using test::CommandResult;
+CommandResult run(const std::string& args) { return test::run_command(args); }
 // ctest runs tests as parallel processes: each gets its own folder.
 fs::path fresh_dir(const std::string& name) {
   const fs::path d = fs::temp_directory_path() / ("hsure_cli_" + std::to_string(::getpid())) / name;

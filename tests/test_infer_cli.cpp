@@ -1,5 +1,7 @@
 // Simulate, train tiny networks, infer, evaluate: the whole chain through the executables.
 #include <gtest/gtest.h>
+
+#include "run_command.h"
 #include <unistd.h>
 
 #include <cstdlib>
@@ -8,18 +10,11 @@
 #include <nlohmann/json.hpp>
 
 namespace fs = std::filesystem;
+using namespace hsure;
 
 namespace {
-struct CommandResult {
-  int code;
-  std::string output;
-};
-CommandResult run(const std::string& args) {
-  const fs::path log = fs::temp_directory_path() / ("hsure_infer_cli_" + std::to_string(::getpid()) + ".log");
-  const int status = std::system((args + " > " + log.string() + " 2>&1").c_str());
-  std::ifstream in(log);
-  return {WEXITSTATUS(status), std::string((std::istreambuf_iterator<char>(in)), {})};
-}
+using test::CommandResult;
+CommandResult run(const std::string& args) { return test::run_command(args); }
 const fs::path kDir = fs::temp_directory_path() / ("hsure_infer_cli_" + std::to_string(::getpid()));
 const std::string kData = HSURE_DATA_EXE, kTrain = HSURE_TRAIN_EXE, kInfer = HSURE_INFER_EXE, kEval = HSURE_EVAL_EXE;
 }  // namespace
@@ -73,7 +68,8 @@ TEST(InferCli, InferThenEvaluateATinyTrainedModel) {
 
   // A captured frame (the sensor image of scene 0) measures exactly like its dataset row.
   const std::string all = (kDir / "all.h5").string(), cap = (kDir / "capture.h5").string();
-  ASSERT_EQ(run(kInfer + " measure" + runs + " --data " + ds + " --split all --out " + all).code, 0);
+  // One frame per network pass in both runs, so the convolutions see the same batch shape.
+  ASSERT_EQ(run(kInfer + " measure" + runs + " --data " + ds + " --split all --batch 1 --out " + all).code, 0);
   r = run(kInfer + " measure" + runs + " --frames " + (kDir / "frames" / "scene_00000" / "hfcf.png").string() +
           " --calib " + (kDir / "frames" / "calibration.yaml").string() + " --rig " + (kDir / "frames" / "rig.yaml").string() +
           " --crop none --out " + cap);

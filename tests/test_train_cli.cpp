@@ -1,5 +1,7 @@
 // hsure-train end to end, as a user runs it, including a real kill and --resume.
 #include <gtest/gtest.h>
+
+#include "run_command.h"
 #include <unistd.h>
 
 #include <chrono>
@@ -12,20 +14,13 @@
 #include "train/trainer.h"
 
 namespace fs = std::filesystem;
+using namespace hsure;
 
 namespace {
 const std::string kData = HSURE_DATA_EXE, kTrain = HSURE_TRAIN_EXE;
 
-struct CommandResult {
-  int code;
-  std::string output;
-};
-CommandResult run(const std::string& args) {
-  const fs::path log = fs::temp_directory_path() / ("hsure_train_cli_" + std::to_string(::getpid()) + ".log");
-  const int status = std::system((args + " > " + log.string() + " 2>&1").c_str());
-  std::ifstream in(log);
-  return {WEXITSTATUS(status), std::string((std::istreambuf_iterator<char>(in)), {})};
-}
+using test::CommandResult;
+CommandResult run(const std::string& args) { return test::run_command(args); }
 
 fs::path dir() {
   static const fs::path d = [] {

@@ -3,16 +3,18 @@
 #include <spdlog/spdlog.h>
 
 #include <cstdio>
+#include <filesystem>
 
 #include "eval/evaluate.h"
 #include "util/error.h"
 
 int main(int argc, char** argv) {
   CLI::App app{"HSURE evaluation: accuracy and uncertainty calibration against a dataset"};
-  std::vector<std::string> preds;
+  std::vector<std::string> preds, baselines;
   hsure::eval::EvalRequest q;
   std::string recal;
-  app.add_option("--pred", preds, "NAME=prediction.h5 (repeat for the comparison table)")->required();
+  app.add_option("--pred", preds, "[NAME=]prediction.h5 (repeat for the comparison table)")->required();
+  app.add_option("--baseline", baselines, "[NAME=]prediction.h5 of a baseline (FTP, U-Net, ...), listed first");
   app.add_option("--data", q.data, "dataset the predictions were made on")->required()->check(CLI::ExistingFile);
   app.add_option("--out", q.out, "report folder (report.json, report.md)");
   app.add_option("--ence-bins", q.ence_bins, "equal-count sigma bins of ENCE")->check(CLI::PositiveNumber);
@@ -20,11 +22,15 @@ int main(int argc, char** argv) {
                  "NAME of a --pred (on the val split) whose phase-variance scale is written to its run directories");
   CLI11_PARSE(app, argc, argv);
   try {
-    for (const auto& p : preds) {
-      const auto eq = p.find('=');
-      hsure::check(eq != std::string::npos && eq > 0, "--pred must be NAME=FILE, got '" + p + "'");
-      q.predictions.emplace_back(p.substr(0, eq), p.substr(eq + 1));
-    }
+    for (const auto* list : {&baselines, &preds})
+      for (const auto& p : *list) {
+        // NAME=FILE, or FILE alone (named after its stem) when no '=' precedes an existing file.
+        const auto eq = p.find('=');
+        if (eq == std::string::npos || std::filesystem::exists(p))
+          q.predictions.emplace_back(std::filesystem::path(p).stem().string(), p);
+        else
+          q.predictions.emplace_back(p.substr(0, eq), p.substr(eq + 1));
+      }
     if (!recal.empty()) {
       std::string file;
       for (const auto& [name, f] : q.predictions)

@@ -88,17 +88,18 @@ int main(int argc, char** argv) {
       hsure::check(!mq.data.empty() || !mq.captures.frames.empty(), "measure needs --data or --frames");
       const auto t = hsure::infer::run_measure(mq);
       const double frames = t["frames"].get<double>();
-      spdlog::info("{} frames -> {}; per frame: load {:.1f} ms, network {:.1f} ms, uncertainty+unwrap+triangulation "
-                   "{:.1f} ms, write {:.1f} ms",
+      spdlog::info("{} frames -> {}; per frame: load {:.1f} ms, network {:.1f} ms, uncertainty {:.1f} ms, "
+                   "unwrapping {:.1f} ms, triangulation {:.1f} ms, write {:.1f} ms",
                    t["frames"].get<int>(), mq.out, 1e3 * t["load"].get<double>() / frames,
-                   1e3 * t["network"].get<double>() / frames,
-                   1e3 * t["uncertainty_unwrap_triangulate"].get<double>() / frames,
+                   1e3 * t["network"].get<double>() / frames, 1e3 * t["uncertainty"].get<double>() / frames,
+                   1e3 * t["unwrapping"].get<double>() / frames, 1e3 * t["triangulation"].get<double>() / frames,
                    1e3 * t["write"].get<double>() / frames);
     } else if (*ftp) {
       const auto t = hsure::infer::run_ftp(ftp_data, ftp_split, ftp_out, ftp_maps);
       const double frames = t["frames"].get<double>();
-      spdlog::info("FTP: {} frames -> {}; per frame: ftp {:.1f} ms, unwrap+triangulation {:.1f} ms", t["frames"].get<int>(),
-                   ftp_out, 1e3 * t["ftp"].get<double>() / frames, 1e3 * t["unwrap_triangulate"].get<double>() / frames);
+      spdlog::info("FTP: {} frames -> {}; per frame: ftp {:.1f} ms, unwrapping {:.1f} ms, triangulation {:.1f} ms",
+                   t["frames"].get<int>(), ftp_out, 1e3 * t["ftp"].get<double>() / frames,
+                   1e3 * t["unwrapping"].get<double>() / frames, 1e3 * t["triangulation"].get<double>() / frames);
     }
   } catch (const std::exception& e) {
     spdlog::error("{}", e.what());

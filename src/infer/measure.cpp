@@ -1,5 +1,6 @@
 #include "infer/measure.h"
 
+#include <chrono>
 #include <cmath>
 #include <limits>
 
@@ -14,8 +15,12 @@ namespace {
 
 const float kNan = std::numeric_limits<float>::quiet_NaN();
 
+using Clock = std::chrono::steady_clock;
+double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
+
 void finish(FrameResult& r, const std::vector<cv::Mat>& amplitude, const fpp::FringeSet& fringes,
-            const fpp::Calibration& calib, const MeasureOptions& o) {
+            const fpp::Calibration& calib, const MeasureOptions& o, StageTimes* times) {
+  auto t0 = Clock::now();
   const cv::Size size = amplitude[0].size();
   cv::Mat amp_ok(size, CV_8U, cv::Scalar(255));
   std::vector<cv::Mat> wrapped;
@@ -30,10 +35,19 @@ void finish(FrameResult& r, const std::vector<cv::Mat>& amplitude, const fpp::Fr
   const fpp::TpuResult t = fpp::tpu(wrapped, fringes.fringe_counts, amp_ok);
   r.phase_abs = t.absolute;
   r.order = t.order;
+  if (times) times->unwrapping += since(t0);
+  t0 = Clock::now();
   r.height_mm = cv::Mat(size, CV_32F, cv::Scalar(kNan));
   r.s_height_mm = cv::Mat(size, CV_32F, cv::Scalar(kNan));
   r.xyz = cv::Mat(size, CV_32FC3, cv::Scalar(kNan, kNan, kNan));
   r.mask_pred = cv::Mat::zeros(size, CV_8U);
+  struct Stop {
+    StageTimes* times;
+    Clock::time_point t0;
+    ~Stop() {
+      if (times) times->triangulation += since(t0);
+    }
+  } stop{times, t0};
   if (cv::countNonZero(t.valid) == 0) return;
   const fpp::TriangulationResult tri = fpp::triangulate(calib, t.absolute[0], t.valid);
   // dh/dPhi by a central difference of the triangulation.
@@ -73,7 +87,9 @@ cv::Mat order_error_probability(const std::vector<cv::Mat>& s2_phi, const std::v
 
 FrameResult measure_frame(const std::vector<std::vector<cv::Mat>>& mu_n, const std::vector<std::vector<cv::Mat>>& mu_d,
                           const std::vector<std::vector<cv::Mat>>& ls_n, const std::vector<std::vector<cv::Mat>>& ls_d,
-                          const fpp::FringeSet& fringes, const fpp::Calibration& calib, const MeasureOptions& o) {
+                          const fpp::FringeSet& fringes, const fpp::Calibration& calib, const MeasureOptions& o,
+                          StageTimes* times) {
+  const auto t0 = Clock::now();
   const std::size_t nf = fringes.num_frequencies();
   check(mu_n.size() == nf && mu_d.size() == nf, "measure_frame needs outputs for every frequency");
   FrameResult r;
@@ -111,19 +127,21 @@ FrameResult measure_frame(const std::vector<std::vector<cv::Mat>>& mu_n, const s
     r.freq.push_back(f);
   }
   r.p_order_error = order_error_probability(s2_phi, fringes.fringe_counts);
-  finish(r, amplitude, fringes, calib, o);
+  if (times) times->uncertainty += since(t0);
+  finish(r, amplitude, fringes, calib, o, times);
   return r;
 }
 
 FrameResult measure_from_phases(const std::vector<cv::Mat>& wrapped, const std::vector<cv::Mat>& amplitude,
-                                const fpp::FringeSet& fringes, const fpp::Calibration& calib, const MeasureOptions& o) {
+                                const fpp::FringeSet& fringes, const fpp::Calibration& calib, const MeasureOptions& o,
+                                StageTimes* times) {
   FrameResult r;
   for (const auto& w : wrapped) {
     FrequencyMaps f;
     f.phase_wrapped = w;
     r.freq.push_back(f);
   }
-  finish(r, amplitude, fringes, calib, o);
+  finish(r, amplitude, fringes, calib, o, times);
   return r;
 }
 

@@ -39,17 +39,23 @@ struct MeasureOptions {
   bool amplitude_all_frequencies = true;
 };
 
+// Seconds spent per stage, accumulated over frames.
+struct StageTimes {
+  double uncertainty = 0, unwrapping = 0, triangulation = 0;
+};
+
 // mu[i][t] and log_s2_n/d[i][t]: frequency i, snapshot t, CV_32F maps
 // (log_s2 empty for the baseline). Wrapped phases may instead come from FTP
 // (wrapped_override, no uncertainty).
 FrameResult measure_frame(const std::vector<std::vector<cv::Mat>>& mu_n, const std::vector<std::vector<cv::Mat>>& mu_d,
                           const std::vector<std::vector<cv::Mat>>& log_s2_n,
                           const std::vector<std::vector<cv::Mat>>& log_s2_d, const fpp::FringeSet& fringes,
-                          const fpp::Calibration& calib, const MeasureOptions& options);
+                          const fpp::Calibration& calib, const MeasureOptions& options, StageTimes* times = nullptr);
 
 // The same chain from given wrapped phases (FTP): no uncertainty maps.
 FrameResult measure_from_phases(const std::vector<cv::Mat>& wrapped, const std::vector<cv::Mat>& amplitude,
-                                const fpp::FringeSet& fringes, const fpp::Calibration& calib, const MeasureOptions& options);
+                                const fpp::FringeSet& fringes, const fpp::Calibration& calib, const MeasureOptions& options,
+                                StageTimes* times = nullptr);
 
 // P(fringe-order error) from the wrapped-phase variances (high -> low): step j
 // fails when |(F_j / F_(j+1)) e_(j+1) - e_j| > pi, e ~ N(0, s2_phi).

@@ -123,7 +123,8 @@ std::vector<std::string> expand_frames(const std::vector<std::string>& inputs) {
 }  // namespace
 
 nlohmann::json run_measure(const MeasureRequest& q) {
-  nlohmann::json t = {{"load", 0.0}, {"network", 0.0}, {"uncertainty_unwrap_triangulate", 0.0}, {"write", 0.0}};
+  nlohmann::json t = {{"load", 0.0}, {"network", 0.0}, {"write", 0.0}};
+  StageTimes stages;
   auto t0 = Clock::now();
   std::vector<RunModel> runs;
   for (const auto& r : q.runs) runs.push_back(load_run(r, q.snapshots, q.device, q.recalibration));
@@ -209,7 +210,6 @@ nlohmann::json run_measure(const MeasureRequest& q) {
     for (auto& r : runs) outs.push_back(run_networks(r, x, q.precision, q.mc_passes));
     t["network"] = t["network"].get<double>() + since(t0);
     for (std::size_t k = start; k < end; ++k) {
-      t0 = Clock::now();
       const int64_t b = static_cast<int64_t>(k - start);
       std::vector<std::vector<cv::Mat>> mn(nf), md(nf), ln, ld;
       if (outs[0].log_s2.defined()) {
@@ -225,14 +225,16 @@ nlohmann::json run_measure(const MeasureRequest& q) {
             ld[i].push_back(to_mat(outs[i].log_s2[s][b][1]));
           }
         }
-      const FrameResult r = measure_frame(mn, md, ln, ld, src.fringes, src.calib, mo);
-      t["uncertainty_unwrap_triangulate"] = t["uncertainty_unwrap_triangulate"].get<double>() + since(t0);
+      const FrameResult r = measure_frame(mn, md, ln, ld, src.fringes, src.calib, mo, &stages);
       t0 = Clock::now();
       writer.write(static_cast<int>(k), rows[k], r);
       if (static_cast<int>(k) < q.maps) write_maps(maps_dir(q.out, rows[k]), r);
       t["write"] = t["write"].get<double>() + since(t0);
     }
   }
+  t["uncertainty"] = stages.uncertainty;
+  t["unwrapping"] = stages.unwrapping;
+  t["triangulation"] = stages.triangulation;
   t0 = Clock::now();
   t["frames"] = rows.size();
   writer.commit(t);
@@ -241,7 +243,8 @@ nlohmann::json run_measure(const MeasureRequest& q) {
 }
 
 nlohmann::json run_ftp(const std::string& data, const std::string& split, const std::string& out, int maps) {
-  nlohmann::json t = {{"load", 0.0}, {"ftp", 0.0}, {"unwrap_triangulate", 0.0}, {"write", 0.0}};
+  nlohmann::json t = {{"load", 0.0}, {"ftp", 0.0}, {"write", 0.0}};
+  StageTimes stages;
   auto t0 = Clock::now();
   const data::DatasetReader ds(data);
   const auto& info = ds.info();
@@ -266,20 +269,20 @@ nlohmann::json run_ftp(const std::string& data, const std::string& split, const 
     t0 = Clock::now();
     const fpp::FtpResult f = fpp::ftp(frame, fo);
     t["ftp"] = t["ftp"].get<double>() + since(t0);
-    t0 = Clock::now();
     std::vector<cv::Mat> amplitude;
     for (const auto& m : f.modulation) {
       std::vector<float> v(m.begin<float>(), m.end<float>());
       std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
       amplitude.push_back(m / std::max(1e-12f, v[v.size() / 2]));
     }
-    const FrameResult r = measure_from_phases(f.wrapped, amplitude, info.fringes, calib, mo);
-    t["unwrap_triangulate"] = t["unwrap_triangulate"].get<double>() + since(t0);
+    const FrameResult r = measure_from_phases(f.wrapped, amplitude, info.fringes, calib, mo, &stages);
     t0 = Clock::now();
     writer.write(static_cast<int>(k), rows[k], r);
     if (static_cast<int>(k) < maps) write_maps(maps_dir(out, rows[k]), r);
     t["write"] = t["write"].get<double>() + since(t0);
   }
+  t["unwrapping"] = stages.unwrapping;
+  t["triangulation"] = stages.triangulation;
   t["frames"] = rows.size();
   writer.commit(t);
   return t;

@@ -1,0 +1,27 @@
+#pragma once
+// Runs a shell command for the end-to-end CLI tests, capturing its exit code
+// and combined output (a log file per test process, since ctest runs tests in parallel).
+#include <unistd.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <string>
+#include <sys/wait.h>
+
+namespace hsure::test {
+
+struct CommandResult {
+  int code;
+  std::string output;
+};
+
+inline CommandResult run_command(const std::string& args) {
+  const std::filesystem::path log =
+      std::filesystem::temp_directory_path() / ("hsure_cli_log_" + std::to_string(::getpid()) + ".txt");
+  const int status = std::system((args + " > " + log.string() + " 2>&1").c_str());
+  std::ifstream in(log);
+  return {WEXITSTATUS(status), std::string((std::istreambuf_iterator<char>(in)), {})};
+}
+
+}  // namespace hsure::test
