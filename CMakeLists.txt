@@ -12,7 +12,6 @@ if(CCACHE_PROGRAM)
 endif()
 
 option(HSURE_BUILD_TESTS "Build the GoogleTest suite" ON)
-option(HSURE_WITH_TORCH "Build the LibTorch targets (networks, training, inference)" ON)
 
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs calib3d)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
@@ -21,11 +20,9 @@ find_package(spdlog REQUIRED)
 find_package(yaml-cpp REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
-if(HSURE_WITH_TORCH)
-  # LibTorch's config is found from CMAKE_PREFIX_PATH (a CUDA wheel's
-  # torch.utils.cmake_prefix_path) or from Debian's libtorch-dev.
-  find_package(Torch REQUIRED)
-endif()
+# LibTorch's config is found from CMAKE_PREFIX_PATH (a CUDA wheel's
+# torch.utils.cmake_prefix_path) or from Debian's libtorch-dev.
+find_package(Torch REQUIRED)
 
 set(HSURE_WARNINGS -Wall -Wextra)
 
@@ -40,12 +37,10 @@ endfunction()
 
 # Each translation unit that includes <torch/torch.h> costs ~25 s; one shared
 # precompiled header brings that down to a few seconds per unit.
-if(HSURE_WITH_TORCH)
-  add_library(hsure_torch_pch STATIC cmake/torch_pch.cpp)
-  target_link_libraries(hsure_torch_pch PUBLIC ${TORCH_LIBRARIES})
-  target_compile_options(hsure_torch_pch PRIVATE ${HSURE_WARNINGS} -Wno-unused-parameter)
-  target_precompile_headers(hsure_torch_pch PRIVATE <torch/torch.h>)
-endif()
+add_library(hsure_torch_pch STATIC cmake/torch_pch.cpp)
+target_link_libraries(hsure_torch_pch PUBLIC ${TORCH_LIBRARIES})
+target_compile_options(hsure_torch_pch PRIVATE ${HSURE_WARNINGS} -Wno-unused-parameter)
+target_precompile_headers(hsure_torch_pch PRIVATE <torch/torch.h>)
 function(hsure_use_torch target)
   target_link_libraries(${target} PUBLIC ${TORCH_LIBRARIES})
   target_compile_options(${target} PRIVATE -Wno-unused-parameter)

@@ -11,7 +11,5 @@ target_link_libraries(hsure-data PRIVATE hsure_data CLI11::CLI11)
 
 # The LibTorch adapter is a target of its own so that hsure-data and the
 # torch-free users of hsure_data do not link LibTorch.
-if(HSURE_WITH_TORCH)
-  hsure_library(hsure_data_torch SOURCES torch_dataset.cpp PUBLIC hsure_data)
-  hsure_use_torch(hsure_data_torch)
-endif()
+hsure_library(hsure_data_torch SOURCES torch_dataset.cpp PUBLIC hsure_data)
+hsure_use_torch(hsure_data_torch)
