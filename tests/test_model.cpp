@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <fstream>
 
+#include "model/inference_unet.h"
 #include "model/unet.h"
 
 using namespace hsure::model;
@@ -120,4 +121,30 @@ TEST(Model, LogVarianceBoundIsSmoothAndNearIdentityInside) {
   EXPECT_NEAR(mid.item<double>(), -7.0, 1e-3);
   b.sum().backward();
   EXPECT_GT(raw.grad().min().item<double>(), 0.0);
+}
+
+TEST(Model, FoldedInferenceNetworkEqualsTheEvalModeNetwork) {
+  torch::manual_seed(11);
+  UNet net(UNetOptions().width(8).depth(3).dropout(0.1));
+  net->train();
+  {
+    torch::NoGradGuard ng;
+    for (int i = 0; i < 4; ++i) net->forward(torch::rand({2, 1, 40, 36}));  // running statistics
+  }
+  net->eval();
+  const auto x = torch::rand({2, 1, 40, 36});
+  torch::Tensor ref;
+  {
+    torch::NoGradGuard ng;
+    ref = net->forward(x);
+  }
+  const double scale = ref.abs().max().item<double>();
+  InferenceUNet fp32(net, torch::kFloat32);
+  EXPECT_LT((fp32->forward(x) - ref).abs().max().item<double>() / scale, 1e-5);
+  InferenceUNet bf16(net, torch::kBFloat16);
+  const auto y = bf16->forward(x);
+  EXPECT_EQ(y.scalar_type(), torch::kFloat32);
+  // bf16 keeps 8 bits of mantissa: about 0.4% per rounding, a few percent through the network.
+  EXPECT_LT((y - ref).abs().max().item<double>() / scale, 0.05);
+  EXPECT_LT((y - ref).abs().mean().item<double>() / ref.abs().mean().item<double>(), 0.01);
 }

@@ -9,13 +9,15 @@ std::recursive_mutex& h5_lock() {
   return m;
 }
 
-H5::DSetCreatPropList chunked(const std::vector<hsize_t>& dims) {
+H5::DSetCreatPropList chunked(const std::vector<hsize_t>& dims, bool compress) {
   H5::DSetCreatPropList p;
   std::vector<hsize_t> chunk = dims;
   chunk[0] = 1;
   p.setChunk(static_cast<int>(chunk.size()), chunk.data());
-  p.setShuffle();
-  p.setDeflate(4);
+  if (compress) {
+    p.setShuffle();
+    p.setDeflate(4);
+  }
   H5Pset_obj_track_times(p.getId(), false);
   return p;
 }
@@ -39,11 +41,12 @@ std::string read_string_attr(const H5::H5Object& obj, const std::string& name) {
   return s;
 }
 
-void create_maps(H5::H5File& f, const std::string& name, const H5::PredType& type, const std::vector<hsize_t>& dims) {
+void create_maps(H5::H5File& f, const std::string& name, const H5::PredType& type, const std::vector<hsize_t>& dims,
+                 bool compress) {
   H5::LinkCreatPropList lcpl;
   lcpl.setCreateIntermediateGroup(true);
   H5::DataSpace space(static_cast<int>(dims.size()), dims.data());
-  f.createDataSet(name, type, space, chunked(dims), H5::DSetAccPropList::DEFAULT, lcpl);
+  f.createDataSet(name, type, space, chunked(dims, compress), H5::DSetAccPropList::DEFAULT, lcpl);
 }
 
 void write_slab(H5::DataSet ds, int index, int freq, const cv::Mat& m, const H5::PredType& mem) {

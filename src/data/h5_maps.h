@@ -15,10 +15,11 @@ namespace hsure::data {
 
 std::recursive_mutex& h5_lock();
 
-// Chunk (1, ...) with shuffle + deflate 4, times not tracked.
-H5::DSetCreatPropList chunked(const std::vector<hsize_t>& dims);
+// Chunk (1, ...), times not tracked; with shuffle + deflate 4 when compressed.
+H5::DSetCreatPropList chunked(const std::vector<hsize_t>& dims, bool compress = true);
 // Creates a dataset (intermediate groups too) of per-scene maps.
-void create_maps(H5::H5File& f, const std::string& name, const H5::PredType& type, const std::vector<hsize_t>& dims);
+void create_maps(H5::H5File& f, const std::string& name, const H5::PredType& type, const std::vector<hsize_t>& dims,
+                 bool compress = true);
 // Writes map m of scene `index` (and frequency `freq` for 4-D datasets).
 void write_slab(H5::DataSet ds, int index, int freq, const cv::Mat& m, const H5::PredType& mem);
 // Reads it back as a cv::Mat of `type` (CV_32F, CV_8U, CV_32S).

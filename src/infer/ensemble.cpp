@@ -62,7 +62,8 @@ void check_runs(const std::vector<RunModel>& runs, const std::vector<std::string
   }
 }
 
-NetworkOutputs run_networks(RunModel& run, const torch::Tensor& x, InferPrecision precision, int mc_passes) {
+NetworkOutputs run_networks(RunModel& run, const torch::Tensor& x, InferPrecision precision, int mc_passes,
+                            bool eager) {
   torch::NoGradGuard ng;
   check(x.dim() == 4 && x.size(1) == 1, "network input must be [batch, 1, height, width]");
   check(x.size(2) == run.input_size.at(0) && x.size(3) == run.input_size.at(1),
@@ -82,11 +83,23 @@ NetworkOutputs run_networks(RunModel& run, const torch::Tensor& x, InferPrecisio
     model::set_dropout_active(net, true);
     for (int t = 0; t < mc_passes; ++t) once(net);
     net->eval();
-  } else {
+  } else if (eager) {
     for (auto& net : run.snapshots) {
       net->eval();
       once(net);
     }
+  } else {
+    const torch::ScalarType dtype = precision == InferPrecision::Bf16 ? torch::kBFloat16 : torch::kFloat32;
+    if (run.folded.empty() || run.folded_dtype != dtype) {
+      run.folded.clear();
+      for (auto& net : run.snapshots) {
+        net->eval();
+        run.folded.emplace_back(net, dtype);
+        run.folded.back()->to(device);
+      }
+      run.folded_dtype = dtype;
+    }
+    for (auto& net : run.folded) outs.push_back(net->forward(input).to(torch::kCPU, torch::kFloat32));
   }
   const auto y = torch::stack(outs);  // [T, B, C, H, W]
   NetworkOutputs o;

@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "model/inference_unet.h"
 #include "model/unet.h"
 
 namespace hsure::infer {
@@ -20,6 +21,9 @@ struct RunModel {
   double variance_scale = 1.0;      // from recalibration.json (applied to s2_total), 1 when absent or disabled
   std::vector<model::UNet> snapshots;
   std::vector<std::string> snapshot_files;
+  // BatchNorm-folded, dropout-free copies for plain inference, built on first use per dtype.
+  std::vector<model::InferenceUNet> folded;
+  torch::ScalarType folded_dtype = torch::kFloat32;
   bool heteroscedastic() const { return kind == "hsunet"; }
 };
 
@@ -38,9 +42,14 @@ struct NetworkOutputs {
 
 enum class InferPrecision { Fp32, Bf16 };
 
-// Every snapshot's outputs for a batch x [B, 1, H, W] in [0, 1]. With
-// mc_passes > 0 only the last snapshot runs, mc_passes times with dropout on
-// (MC dropout); the passes then take the snapshot axis.
-NetworkOutputs run_networks(RunModel& run, const torch::Tensor& x, InferPrecision precision, int mc_passes = 0);
+// Every snapshot's outputs for a batch x [B, 1, H, W] in [0, 1], through the
+// folded inference networks (model::InferenceUNet) in the chosen precision.
+// With mc_passes > 0 only the last snapshot runs, mc_passes times with dropout
+// on (MC dropout, the training network under autocast); the passes then take
+// the snapshot axis.
+// eager = true runs the training networks in eval mode (under autocast for
+// bf16) instead of the folded copies: the reference the fast path is judged by.
+NetworkOutputs run_networks(RunModel& run, const torch::Tensor& x, InferPrecision precision, int mc_passes = 0,
+                            bool eager = false);
 
 }  // namespace hsure::infer

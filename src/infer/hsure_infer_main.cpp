@@ -53,6 +53,7 @@ int main(int argc, char** argv) {
   mea->add_option("--device", device, "auto, cpu or cuda")->check(CLI::IsMember({"auto", "cpu", "cuda"}));
   mea->add_option("--name", mq.name, "method name stored with the predictions");
   mea->add_flag("--no-recalibration", no_recal, "ignore a run's recalibration.json");
+  mea->add_flag("--eager", mq.eager, "run the training networks instead of the BatchNorm-folded inference copies");
 
   std::string ftp_data, ftp_split = "test", ftp_out;
   int ftp_maps = 0;

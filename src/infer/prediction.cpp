@@ -39,13 +39,16 @@ PredictionWriter::PredictionWriter(const std::string& path, int frames, int nf, 
     H5::H5File& f = impl_->file;
     const hsize_t S = frames, F = nf, H = size.height, W = size.width;
     const auto f32 = H5::PredType::IEEE_F32LE;
+    // Network outputs are noise-like floats that deflate barely shrinks and
+    // would cost more time per frame than the networks: stored uncompressed.
+    const bool z = false;
     if (uncertainty)
-      for (const auto& m : kUncertaintyMaps) data::create_maps(f, "/" + m, f32, {S, F, H, W});
-    data::create_maps(f, "/phase_wrapped", f32, {S, F, H, W});
-    data::create_maps(f, "/phase_abs", f32, {S, F, H, W});
+      for (const auto& m : kUncertaintyMaps) data::create_maps(f, "/" + m, f32, {S, F, H, W}, z);
+    data::create_maps(f, "/phase_wrapped", f32, {S, F, H, W}, z);
+    data::create_maps(f, "/phase_abs", f32, {S, F, H, W}, z);
     data::create_maps(f, "/fringe_order", H5::PredType::STD_I32LE, {S, F, H, W});
-    data::create_maps(f, "/xyz", f32, {S, 3, H, W});
-    for (const char* m : {"/height_mm", "/s_height_mm", "/p_order_error"}) data::create_maps(f, m, f32, {S, H, W});
+    data::create_maps(f, "/xyz", f32, {S, 3, H, W}, z);
+    for (const char* m : {"/height_mm", "/s_height_mm", "/p_order_error"}) data::create_maps(f, m, f32, {S, H, W}, z);
     data::create_maps(f, "/mask_pred", H5::PredType::STD_U8LE, {S, H, W});
     H5::DSetCreatPropList plain;
     H5Pset_obj_track_times(plain.getId(), false);

@@ -188,6 +188,7 @@ nlohmann::json run_measure(const MeasureRequest& q) {
                           {"snapshots", runs[0].snapshots.size()},
                           {"mc_passes", q.mc_passes},
                           {"precision", q.precision == InferPrecision::Bf16 ? "bf16" : "fp32"},
+                          {"network_path", q.mc_passes > 0 || q.eager ? "eager" : "folded"},
                           {"variance_scale", mo.variance_scale}};
   if (q.data.empty()) attrs["frames"] = expand_frames(q.captures.frames);
   for (const auto& r : runs) attrs["runs"].push_back({{"dir", fs::absolute(r.dir).string()}, {"snapshot_files", r.snapshot_files}});
@@ -207,7 +208,7 @@ nlohmann::json run_measure(const MeasureRequest& q) {
     t["load"] = t["load"].get<double>() + since(t0);
     t0 = Clock::now();
     std::vector<NetworkOutputs> outs;
-    for (auto& r : runs) outs.push_back(run_networks(r, x, q.precision, q.mc_passes));
+    for (auto& r : runs) outs.push_back(run_networks(r, x, q.precision, q.mc_passes, q.eager));
     t["network"] = t["network"].get<double>() + since(t0);
     for (std::size_t k = start; k < end; ++k) {
       const int64_t b = static_cast<int64_t>(k - start);

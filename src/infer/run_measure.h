@@ -29,6 +29,7 @@ struct MeasureRequest {
   int mc_passes = 0;              // > 0: MC dropout with the last snapshot
   InferPrecision precision = InferPrecision::Fp32;
   bool recalibration = true;
+  bool eager = false;             // the training networks instead of the folded inference copies
   int maps = 0;                   // colour-mapped PNGs and a PLY for the first `maps` frames
   int batch = 4;
   torch::Device device = torch::kCPU;

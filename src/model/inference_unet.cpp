@@ -1,0 +1,87 @@
+#include "model/inference_unet.h"
+
+#include <stdexcept>
+
+namespace hsure::model {
+
+namespace F = torch::nn::functional;
+
+namespace {
+
+torch::Tensor to_fast(const torch::Tensor& w, torch::ScalarType dtype) {
+  return w.detach().to(dtype).contiguous(w.dim() == 4 ? at::MemoryFormat::ChannelsLast : at::MemoryFormat::Contiguous);
+}
+
+}  // namespace
+
+InferenceUNetImpl::InferenceUNetImpl(UNet& net, torch::ScalarType dtype)
+    : depth_(net->options().depth()), in_channels_(net->options().in_channels()), dtype_(dtype) {
+  torch::NoGradGuard ng;
+  auto fold = [&](const torch::nn::Conv2d& c, const torch::nn::BatchNorm2d& bn) {
+    const auto scale = bn->weight / torch::sqrt(bn->running_var + bn->options.eps());
+    const auto w = c->weight * scale.view({-1, 1, 1, 1});
+    auto b = bn->bias - bn->running_mean * scale;
+    if (c->bias.defined()) b = b + c->bias * scale;
+    return Conv{to_fast(w, dtype), to_fast(b, dtype)};
+  };
+  auto block = [&](ConvBlockImpl* blk) {
+    return std::array<Conv, 2>{fold(blk->conv1, blk->bn1), fold(blk->conv2, blk->bn2)};
+  };
+  for (const auto& m : *net->enc) enc_.push_back(block(m->as<ConvBlockImpl>()));
+  bottleneck_ = block(net->bottleneck.get());
+  for (std::size_t k = 0; k < net->up->size(); ++k) {
+    const auto* u = net->up[k]->as<UpsampleImpl>();
+    const int64_t in = u->weight.size(0), out = u->weight.size(1);
+    // The exact 1x1-conv form of the 2x2 stride-2 transposed convolution (see UpsampleImpl).
+    up_.push_back({to_fast(u->weight.permute({1, 2, 3, 0}).reshape({out * 4, in, 1, 1}), dtype), to_fast(u->bias, dtype)});
+    dec_.push_back(block(net->dec[k]->as<ConvBlockImpl>()));
+  }
+  head_ = {to_fast(net->head->weight, dtype), to_fast(net->head->bias, dtype)};
+  // Registered so that to(device) moves them.
+  int i = 0;
+  auto reg = [&](Conv& c) {
+    c.w = register_buffer("w" + std::to_string(i), c.w);
+    c.b = register_buffer("b" + std::to_string(i), c.b);
+    ++i;
+  };
+  for (auto& b : enc_)
+    for (auto& c : b) reg(c);
+  for (auto& c : bottleneck_) reg(c);
+  for (auto& c : up_) reg(c);
+  for (auto& b : dec_)
+    for (auto& c : b) reg(c);
+  reg(head_);
+}
+
+torch::Tensor InferenceUNetImpl::conv(const torch::Tensor& x, const Conv& c, int64_t padding) const {
+  return F::conv2d(x, c.w, F::Conv2dFuncOptions().bias(c.b).padding(padding));
+}
+
+torch::Tensor InferenceUNetImpl::forward(torch::Tensor x) {
+  torch::NoGradGuard ng;
+  if (x.dim() != 4 || x.size(1) != in_channels_) throw std::invalid_argument("InferenceUNet input must be [B, C, H, W]");
+  const int64_t H = x.size(2), W = x.size(3), m = int64_t(1) << depth_;
+  const int64_t ph = (m - H % m) % m, pw = (m - W % m) % m;
+  if (ph || pw) x = F::pad(x, F::PadFuncOptions({0, pw, 0, ph}).mode(torch::kReplicate));
+  x = x.to(dtype_).contiguous(at::MemoryFormat::ChannelsLast);
+  auto run_block = [&](const torch::Tensor& t, const std::array<Conv, 2>& b) {
+    return torch::relu(conv(torch::relu(conv(t, b[0], 1)), b[1], 1));
+  };
+  std::vector<torch::Tensor> skips;
+  for (const auto& b : enc_) {
+    x = run_block(x, b);
+    skips.push_back(x);
+    x = F::max_pool2d(x, F::MaxPool2dFuncOptions(2).stride(2));
+  }
+  x = run_block(x, bottleneck_);
+  for (std::size_t k = 0; k < up_.size(); ++k) {
+    const int64_t out = up_[k].b.size(0);
+    x = F::pixel_shuffle(F::conv2d(x, up_[k].w), F::PixelShuffleFuncOptions(2)) + up_[k].b.view({1, out, 1, 1});
+    x = run_block(torch::cat({skips[skips.size() - 1 - k], x}, 1), dec_[k]);
+  }
+  x = conv(x, head_, 0).to(torch::kFloat32).contiguous();
+  if (ph || pw) x = x.slice(2, 0, H).slice(3, 0, W).contiguous();
+  return x;
+}
+
+}  // namespace hsure::model
