@@ -55,7 +55,7 @@ std::vector<cv::Mat> maps_of(const torch::Tensor& t) {  // [T, H, W]
 }  // namespace
 
 TEST(Infer, IdenticalSnapshotsHaveZeroModelVariance) {
-  RunModel run = load_run(fake_run("same", "high", 2), SnapshotChoice::All, torch::kCPU);
+  RunModel run = load_run(fake_run("same", "high", 2), kAllSnapshots, torch::kCPU);
   ASSERT_EQ(run.snapshots.size(), 2u);
   const auto out = run_networks(run, torch::rand({1, 1, 16, 16}), InferPrecision::Fp32);
   ASSERT_EQ(out.mu.size(0), 2);
@@ -133,17 +133,20 @@ TEST(Infer, OrderErrorProbabilityIsTheGaussianTail) {
 }
 
 TEST(Infer, MismatchedRunsAreRefused) {
-  std::vector<RunModel> runs = {load_run(fake_run("h", "high", 1), SnapshotChoice::All, torch::kCPU),
-                                load_run(fake_run("m", "mid", 1), SnapshotChoice::All, torch::kCPU),
-                                load_run(fake_run("l", "low", 1), SnapshotChoice::All, torch::kCPU)};
+  std::vector<RunModel> runs = {load_run(fake_run("h", "high", 1), kAllSnapshots, torch::kCPU),
+                                load_run(fake_run("m", "mid", 1), kAllSnapshots, torch::kCPU),
+                                load_run(fake_run("l", "low", 1), kAllSnapshots, torch::kCPU)};
   EXPECT_NO_THROW(check_runs(runs, {"high", "mid", "low"}));
   std::swap(runs[0], runs[1]);
   EXPECT_THROW(check_runs(runs, {"high", "mid", "low"}), Error);
   std::swap(runs[0], runs[1]);
-  runs[2] = load_run(fake_run("lu", "low", 1, "unet"), SnapshotChoice::All, torch::kCPU);
+  runs[2] = load_run(fake_run("lu", "low", 1, "unet"), kAllSnapshots, torch::kCPU);
   EXPECT_THROW(check_runs(runs, {"high", "mid", "low"}), Error);
-  runs[2] = load_run(fake_run("ls", "low", 1, "hsunet", 32), SnapshotChoice::All, torch::kCPU);
+  runs[2] = load_run(fake_run("ls", "low", 1, "hsunet", 32), kAllSnapshots, torch::kCPU);
   EXPECT_THROW(check_runs(runs, {"high", "mid", "low"}), Error);
   EXPECT_THROW(run_networks(runs[0], torch::rand({1, 1, 32, 32}), InferPrecision::Fp32), Error);
-  EXPECT_THROW(load_run(tmp("empty").string(), SnapshotChoice::All, torch::kCPU), Error);
+  EXPECT_THROW(load_run(tmp("empty").string(), kAllSnapshots, torch::kCPU), Error);
+  EXPECT_EQ(load_run(fake_run("three", "high", 3), 2, torch::kCPU).snapshot_files,
+            (std::vector<std::string>{"snapshots/epoch_0002.pt", "snapshots/epoch_0003.pt"}));
+  EXPECT_THROW(load_run(fake_run("one", "high", 1), 2, torch::kCPU), Error);
 }

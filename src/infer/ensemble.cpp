@@ -12,7 +12,7 @@ namespace fs = std::filesystem;
 
 namespace hsure::infer {
 
-RunModel load_run(const std::string& dir, SnapshotChoice choice, torch::Device device, bool use_recalibration) {
+RunModel load_run(const std::string& dir, int last_snapshots, torch::Device device, bool use_recalibration) {
   const fs::path run_json = fs::path(dir) / "run.json";
   check(fs::is_regular_file(run_json), "'" + dir + "' is not a run directory (no run.json): train it with hsure-train");
   nlohmann::json j;
@@ -31,7 +31,13 @@ RunModel load_run(const std::string& dir, SnapshotChoice choice, torch::Device d
   std::vector<std::string> files = j.value("snapshots", std::vector<std::string>{});
   check(!files.empty(), "run '" + dir + "' has no snapshot yet (status: " + j.value("status", "?") +
                             "): finish or resume its training");
-  if (choice == SnapshotChoice::Last) files = {files.back()};
+  check(last_snapshots >= 0, "the number of snapshots must be positive (or all)");
+  if (last_snapshots > 0) {
+    check(static_cast<std::size_t>(last_snapshots) <= files.size(),
+          "run '" + dir + "' has " + std::to_string(files.size()) + " snapshots, " + std::to_string(last_snapshots) +
+              " were asked for");
+    files.erase(files.begin(), files.end() - last_snapshots);
+  }
   for (const auto& f : files) {
     train::Snapshot s = train::load_snapshot((fs::path(dir) / f).string(), device);
     check(s.meta.value("kind", "") == r.kind && s.meta.value("frequency", "") == r.frequency &&

@@ -12,7 +12,8 @@
 
 namespace hsure::infer {
 
-enum class SnapshotChoice { All, Last };
+// Which snapshots of a run form the ensemble: all of them, or the last N.
+constexpr int kAllSnapshots = 0;
 
 struct RunModel {
   std::string dir, frequency, kind;
@@ -29,7 +30,7 @@ struct RunModel {
 
 // Loads run.json and the snapshots it lists; throws with a clear message when
 // the run is incomplete or the snapshot metadata disagree with the run.
-RunModel load_run(const std::string& dir, SnapshotChoice choice, torch::Device device, bool use_recalibration = true);
+RunModel load_run(const std::string& dir, int last_snapshots, torch::Device device, bool use_recalibration = true);
 
 // The three runs of a measurement must agree on network kind and input size
 // and cover each frequency once; `frequencies` is the dataset's order.

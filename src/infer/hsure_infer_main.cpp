@@ -44,8 +44,7 @@ int main(int argc, char** argv) {
   mea->add_option("--amplitude-threshold", mq.captures.amplitude_threshold, "mask threshold for --frames");
   mea->add_option("--split", mq.split, "train, val, test or all")->check(CLI::IsMember({"train", "val", "test", "all"}));
   mea->add_option("--out", mq.out, "prediction file (.h5)")->required();
-  mea->add_option("--snapshots", snapshots, "all (the ensemble) or last (a single snapshot)")
-      ->check(CLI::IsMember({"all", "last"}));
+  mea->add_option("--snapshots", snapshots, "all (the ensemble), last (a single snapshot) or N (the last N)");
   mea->add_option("--mc-dropout", mq.mc_passes, "MC dropout: T stochastic passes of the last snapshot");
   mea->add_option("--precision", precision, "fp32, bf16 or auto")->check(CLI::IsMember({"fp32", "bf16", "auto"}));
   mea->add_option("--maps", mq.maps, "colour-mapped PNGs and a PLY for the first N frames");
@@ -76,7 +75,15 @@ int main(int argc, char** argv) {
       spdlog::info("{} points ({} pixels skipped), height {:.4f} .. {:.4f} mm, mean {:.4f} mm; wrote {}/points.ply",
                    s.num_points, s.num_skipped, s.height_min_mm, s.height_max_mm, s.height_mean_mm, ro.out);
     } else if (*mea) {
-      mq.snapshots = snapshots == "last" ? hsure::infer::SnapshotChoice::Last : hsure::infer::SnapshotChoice::All;
+      if (snapshots == "last") mq.snapshots = 1;
+      else if (snapshots != "all") {
+        try {
+          mq.snapshots = std::stoi(snapshots);
+        } catch (const std::exception&) {
+          throw hsure::Error("--snapshots must be all, last or a number, got '" + snapshots + "'");
+        }
+        hsure::check(mq.snapshots >= 1, "--snapshots N needs N >= 1");
+      }
       // auto: bf16 where the CPU has native bf16 arithmetic (AVX-512-BF16 or AMX); fp32 elsewhere.
       mq.precision = precision == "bf16" || (precision == "auto" && hsure::infer::cpu_has_native_bf16())
                          ? hsure::infer::InferPrecision::Bf16

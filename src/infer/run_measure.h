@@ -25,7 +25,7 @@ struct MeasureRequest {
   std::vector<std::string> runs;  // run directories, high -> low
   std::string data, split = "test", out;  // data empty: use `captures`
   CaptureInput captures;
-  SnapshotChoice snapshots = SnapshotChoice::All;
+  int snapshots = kAllSnapshots;  // or the last N
   int mc_passes = 0;              // > 0: MC dropout with the last snapshot
   InferPrecision precision = InferPrecision::Fp32;
   bool recalibration = true;
