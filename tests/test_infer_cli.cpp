@@ -66,6 +66,29 @@ TEST(InferCli, InferThenEvaluateATinyTrainedModel) {
   EXPECT_TRUE(j["label_floor"]["height_mae_mm"].is_number());
   EXPECT_TRUE(fs::exists(report + "/report.md"));
 
+  // The bf16 fast path against the fp32 eager networks: the accuracy bound of docs/performance.md.
+  const std::string eager = (kDir / "eager.h5").string(), bf16 = (kDir / "bf16.h5").string();
+  ASSERT_EQ(run(kInfer + " measure" + runs + " --data " + ds + " --out " + eager + " --eager --precision fp32").code, 0);
+  ASSERT_EQ(run(kInfer + " measure" + runs + " --data " + ds + " --out " + bf16 + " --precision bf16").code, 0);
+  const std::string bound_py = (kDir / "bound.py").string();
+  std::ofstream(bound_py) << "import h5py, numpy as np, sys\n"
+                             "d = h5py.File(sys.argv[1], 'r'); a = h5py.File(sys.argv[2], 'r'); b = h5py.File(sys.argv[3], 'r')\n"
+                             "ok = True\n"
+                             "for f in range(3):\n"
+                             "  ea, eb, oa, ob, n = 0, 0, 0, 0, 0\n"
+                             "  for r, s in enumerate(a['scene_index'][()]):\n"
+                             "    m = (d['mask'][s] > 0) & np.isfinite(d['truth/phase'][s, f]); t = d['truth/phase'][s, f][m]\n"
+                             "    ea += np.abs(np.angle(np.exp(1j * (a['phase_wrapped'][r, f][m] - t)))).sum()\n"
+                             "    eb += np.abs(np.angle(np.exp(1j * (b['phase_wrapped'][r, f][m] - t)))).sum()\n"
+                             "    oa += (np.abs(a['phase_abs'][r, f][m] - t) > np.pi).sum(); ob += (np.abs(b['phase_abs'][r, f][m] - t) > np.pi).sum()\n"
+                             "    n += m.sum()\n"
+                             "  sa, sb = np.sqrt(a['s2_phi'][:, f]), np.sqrt(b['s2_phi'][:, f])\n"
+                             "  rel = np.nanmedian(np.abs(sb - sa) / sa)\n"
+                             "  print(f, abs(ea - eb) / n, 100 * abs(oa - ob) / n, rel)\n"
+                             "  ok &= abs(ea - eb) / n < 0.002 and 100 * abs(oa - ob) / n < 0.1 and rel < 0.05\n"
+                             "raise SystemExit(0 if ok else 1)\n";
+  EXPECT_EQ(std::system(("/usr/bin/python3 " + bound_py + " " + ds + " " + eager + " " + bf16).c_str()), 0);
+
   // A captured frame (the sensor image of scene 0) measures exactly like its dataset row.
   const std::string all = (kDir / "all.h5").string(), cap = (kDir / "capture.h5").string();
   // One frame per network pass in both runs, so the convolutions see the same batch shape.

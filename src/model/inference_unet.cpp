@@ -32,8 +32,11 @@ InferenceUNetImpl::InferenceUNetImpl(UNet& net, torch::ScalarType dtype)
   for (std::size_t k = 0; k < net->up->size(); ++k) {
     const auto* u = net->up[k]->as<UpsampleImpl>();
     const int64_t in = u->weight.size(0), out = u->weight.size(1);
-    // The exact 1x1-conv form of the 2x2 stride-2 transposed convolution (see UpsampleImpl).
-    up_.push_back({to_fast(u->weight.permute({1, 2, 3, 0}).reshape({out * 4, in, 1, 1}), dtype), to_fast(u->bias, dtype)});
+    // The exact 1x1-conv form of the 2x2 stride-2 transposed convolution (see
+    // UpsampleImpl), with the shared bias repeated over the 4 sub-pixels so
+    // that the convolution adds it.
+    up_.push_back({to_fast(u->weight.permute({1, 2, 3, 0}).reshape({out * 4, in, 1, 1}), dtype),
+                   to_fast(u->bias.repeat_interleave(4), dtype)});
     dec_.push_back(block(net->dec[k]->as<ConvBlockImpl>()));
   }
   head_ = {to_fast(net->head->weight, dtype), to_fast(net->head->bias, dtype)};
@@ -75,8 +78,9 @@ torch::Tensor InferenceUNetImpl::forward(torch::Tensor x) {
   }
   x = run_block(x, bottleneck_);
   for (std::size_t k = 0; k < up_.size(); ++k) {
-    const int64_t out = up_[k].b.size(0);
-    x = F::pixel_shuffle(F::conv2d(x, up_[k].w), F::PixelShuffleFuncOptions(2)) + up_[k].b.view({1, out, 1, 1});
+    // Pixel shuffle returns a contiguous (NCHW) tensor: back to channels-last
+    // before the concatenation, or every decoder convolution reorders its input.
+    x = F::pixel_shuffle(conv(x, up_[k], 0), F::PixelShuffleFuncOptions(2)).contiguous(at::MemoryFormat::ChannelsLast);
     x = run_block(torch::cat({skips[skips.size() - 1 - k], x}, 1), dec_[k]);
   }
   x = conv(x, head_, 0).to(torch::kFloat32).contiguous();

@@ -1,0 +1,115 @@
+// Inference cost of the 12-network ensemble (3 frequencies x 4 snapshots) on
+// one frame, our paths against each other, and the bf16 convolution roofline
+// of this machine measured in the same run:
+//   infer_bench --width W --size S [--frames F] [--threads T]
+// prints JSON: ms per frame for eager fp32, folded fp32 and folded bf16, the
+// network's FLOPs, the achieved and the roofline bf16 FLOP/s.
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+
+#include <algorithm>
+#include <chrono>
+#include <iostream>
+#include <thread>
+
+#include "model/inference_unet.h"
+#include "model/unet.h"
+
+namespace {
+using Clock = std::chrono::steady_clock;
+
+// The fastest of `repeats` runs after a warm-up (oneDNN builds its kernels on first use).
+double seconds(const std::function<void()>& f, int repeats) {
+  f();
+  double best = 1e30;
+  for (int i = 0; i < repeats; ++i) {
+    const auto t0 = Clock::now();
+    f();
+    best = std::min(best, std::chrono::duration<double>(Clock::now() - t0).count());
+  }
+  return best;
+}
+
+// FLOPs of one forward pass (multiply-adds x 2) of the convolutions.
+double unet_flops(int64_t width, int64_t depth, int64_t size) {
+  double f = 0;
+  int64_t in = 1, s = size;
+  auto conv = [&](int64_t ci, int64_t co, int64_t k, int64_t hw) { f += 2.0 * ci * co * k * k * hw * hw; };
+  std::vector<int64_t> sizes;
+  for (int64_t k = 0; k < depth; ++k) {
+    const int64_t w = width << k;
+    conv(in, w, 3, s);
+    conv(w, w, 3, s);
+    sizes.push_back(s);
+    in = w;
+    s /= 2;
+  }
+  const int64_t wb = width << depth;
+  conv(in, wb, 3, s);
+  conv(wb, wb, 3, s);
+  in = wb;
+  for (int64_t k = depth - 1; k >= 0; --k) {
+    const int64_t w = width << k;
+    conv(in, 4 * (in / 2), 1, s);  // the upsampling, as a 1x1 conv at the low resolution
+    s *= 2;
+    conv(in / 2 + w, w, 3, s);
+    conv(w, w, 3, s);
+    in = w;
+  }
+  conv(in, 4, 1, s);
+  return f;
+}
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"inference cost of the 12-network ensemble"};
+  int width = 64, size = 256, frames = 1, threads = 0, repeats = 2;
+  app.add_option("--width", width);
+  app.add_option("--size", size);
+  app.add_option("--frames", frames, "frames per network pass");
+  app.add_option("--threads", threads);
+  app.add_option("--repeats", repeats);
+  CLI11_PARSE(app, argc, argv);
+  torch::set_num_threads(threads > 0 ? threads : static_cast<int>(std::thread::hardware_concurrency()));
+  torch::NoGradGuard ng;
+  // The roofline: one large bf16 channels-last 3x3 convolution.
+  const int64_t c = 256, hw = 128, b = 4;
+  const auto big_x = torch::rand({b, c, hw, hw}).to(torch::kBFloat16).contiguous(at::MemoryFormat::ChannelsLast);
+  const auto big_w = torch::rand({c, c, 3, 3}).to(torch::kBFloat16).contiguous(at::MemoryFormat::ChannelsLast);
+  const double conv_s = seconds([&] { torch::conv2d(big_x, big_w, {}, 1, 1); }, 10);
+  const double roof = 2.0 * c * c * 9 * hw * hw * b / conv_s;
+  torch::manual_seed(0);
+  std::vector<hsure::model::UNet> nets;
+  for (int i = 0; i < 12; ++i) {
+    nets.emplace_back(hsure::model::UNetOptions().width(width).depth(4));
+    nets.back()->eval();
+  }
+  const auto x = torch::rand({frames, 1, size, size});
+  const double eager = seconds([&] {
+    for (auto& n : nets) n->forward(x);
+  }, repeats);
+  std::vector<hsure::model::InferenceUNet> fp32, bf16;
+  for (auto& n : nets) {
+    fp32.emplace_back(n, torch::kFloat32);
+    bf16.emplace_back(n, torch::kBFloat16);
+  }
+  const double folded = seconds([&] {
+    for (auto& n : fp32) n->forward(x);
+  }, repeats);
+  const double fast = seconds([&] {
+    for (auto& n : bf16) n->forward(x);
+  }, repeats);
+  const double flops = 12 * unet_flops(width, 4, size) * frames;
+  std::cout << nlohmann::json{{"width", width},
+                              {"size", size},
+                              {"frames", frames},
+                              {"eager_fp32_ms_per_frame", 1e3 * eager / frames},
+                              {"folded_fp32_ms_per_frame", 1e3 * folded / frames},
+                              {"folded_bf16_ms_per_frame", 1e3 * fast / frames},
+                              {"gflop_per_frame", flops / frames / 1e9},
+                              {"achieved_bf16_tflops", flops / fast / 1e12},
+                              {"roofline_bf16_tflops", roof / 1e12}}
+                   .dump()
+            << std::endl;
+  return 0;
+}

@@ -1,0 +1,40 @@
+#!/usr/bin/env bash
+# The 12-network ensemble (3 frequencies x 4 snapshots) per frame: the
+# article's way (PyTorch eager fp32 with ConvTranspose2d, bench/reference),
+# our eager fp32 path, the BatchNorm-folded fp32 and bf16 channels-last
+# paths, and the bf16 convolution roofline of this machine, all in one run
+# with random weights (cost does not depend on them). Writes the
+# "ensemble" section of docs/performance.md.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+BUILD=${1:-build}
+TMP=$(mktemp -d)
+trap 'rm -rf "$TMP"' EXIT
+CORES=$(nproc)
+for spec in "16 128 1 3" "16 128 4 3" "64 256 1 1"; do
+  set -- $spec
+  "$BUILD/bench/infer_bench" --width "$1" --size "$2" --frames "$3" --repeats "$4" --threads "$CORES" > "$TMP/ours-$1-$2-$3.json"
+  /usr/bin/python3 bench/reference/infer_reference.py --width "$1" --size "$2" --frames "$3" --threads "$CORES" > "$TMP/ref-$1-$2-$3.json"
+done
+/usr/bin/python3 - "$TMP" "$(lscpu | sed -n 's/^Model name: *//p')" "$CORES" > "$TMP/section.md" <<'PY'
+import glob, json, os, sys
+tmp, cpu, cores = sys.argv[1:4]
+print("<!-- ensemble:begin -->")
+print("## Ensemble inference (12 network passes per frame)\n")
+print(f"`bench/infer_throughput.sh`, {cpu}, {cores} threads, depth 4, random weights. Baseline: the article's way,")
+print("`bench/reference/infer_reference.py` (PyTorch eager fp32, ConvTranspose2d). Roofline: the bf16 FLOP/s of one")
+print("large channels-last 3x3 convolution (256 -> 256 channels, 4 x 128 x 128) measured in the same run.\n")
+print("| width, input, frames per pass | baseline ms/frame | ours eager fp32 | folded fp32 | folded bf16 | bf16 vs baseline | GFLOP/frame | bf16 achieved / roofline TFLOP/s |")
+print("|---|---|---|---|---|---|---|---|")
+for spec in ("16-128-1", "16-128-4", "64-256-1"):
+    o = json.load(open(os.path.join(tmp, f"ours-{spec}.json")))
+    r = json.load(open(os.path.join(tmp, f"ref-{spec}.json")))
+    b = r["ms_per_frame"]
+    print(f"| {o['width']}, {o['size']}x{o['size']}, {o['frames']} | {b:.0f} | {o['eager_fp32_ms_per_frame']:.0f} | "
+          f"{o['folded_fp32_ms_per_frame']:.0f} | {o['folded_bf16_ms_per_frame']:.0f} | **{b / o['folded_bf16_ms_per_frame']:.1f}x** | "
+          f"{o['gflop_per_frame']:.0f} | {o['achieved_bf16_tflops']:.2f} / {o['roofline_bf16_tflops']:.2f} "
+          f"({100 * o['achieved_bf16_tflops'] / o['roofline_bf16_tflops']:.0f}%) |")
+print("<!-- ensemble:end -->")
+PY
+/usr/bin/python3 bench/doc_section.py docs/performance.md ensemble "$TMP/section.md"
+cat "$TMP/section.md"
