@@ -11,7 +11,7 @@ BUILD=${1:-build}
 TMP=$(mktemp -d)
 trap 'rm -rf "$TMP"' EXIT
 CORES=$(nproc)
-for spec in "16 128 1 3" "16 128 4 3" "64 256 1 1"; do
+for spec in "16 128 1 3" "16 128 4 3" "64 256 1 2"; do
   set -- $spec
   "$BUILD/bench/infer_bench" --width "$1" --size "$2" --frames "$3" --repeats "$4" --threads "$CORES" > "$TMP/ours-$1-$2-$3.json"
   /usr/bin/python3 bench/reference/infer_reference.py --width "$1" --size "$2" --frames "$3" --threads "$CORES" > "$TMP/ref-$1-$2-$3.json"
