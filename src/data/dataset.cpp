@@ -49,7 +49,7 @@ DatasetWriter::DatasetWriter(const std::string& path, const DatasetInfo& info) :
     impl_->open = true;
     H5::H5File& f = impl_->file;
     const hsize_t S = info.num_scenes, F = info.fringes.num_frequencies(), H = info.size.height, W = info.size.width;
-    auto create = [&](const std::string& name, const H5::PredType& type, std::vector<hsize_t> dims) {
+    auto create = [&](const std::string& name, const H5::PredType& type, const std::vector<hsize_t>& dims) {
       create_maps(f, name, type, dims);
     };
     create("/hfcf", H5::PredType::STD_U8LE, {S, H, W});
