@@ -12,14 +12,34 @@ if(CCACHE_PROGRAM)
 endif()
 
 option(HSURE_BUILD_TESTS "Build the GoogleTest suite" ON)
+# The GPU check builds only what must run on a machine that has a CUDA
+# LibTorch and nothing else: the networks, the training and inference cores
+# and gpu/gpu_check.cpp, with header-only nlohmann_json and CLI11 (their
+# include folders may come from Debian .deb files unpacked with dpkg -x:
+# pass -DHSURE_HEADERS=<folder>/usr/include). scripts/gpu_check.sh drives it.
+option(HSURE_GPU_CHECK "Build only the LibTorch-only targets and the GPU check" OFF)
+set(HSURE_HEADERS "" CACHE PATH "extra include folder for header-only dependencies (GPU check)")
 
-find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs calib3d)
-find_package(Eigen3 3.3 REQUIRED NO_MODULE)
-find_package(HDF5 REQUIRED COMPONENTS CXX)
-find_package(spdlog REQUIRED)
-find_package(yaml-cpp REQUIRED)
-find_package(CLI11 REQUIRED)
-find_package(nlohmann_json 3 REQUIRED)
+if(HSURE_GPU_CHECK)
+  find_package(nlohmann_json 3 QUIET)
+  if(NOT TARGET nlohmann_json::nlohmann_json)
+    add_library(nlohmann_json::nlohmann_json INTERFACE IMPORTED)
+    target_include_directories(nlohmann_json::nlohmann_json INTERFACE ${HSURE_HEADERS})
+  endif()
+  find_package(CLI11 QUIET)
+  if(NOT TARGET CLI11::CLI11)
+    add_library(CLI11::CLI11 INTERFACE IMPORTED)
+    target_include_directories(CLI11::CLI11 INTERFACE ${HSURE_HEADERS})
+  endif()
+else()
+  find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs calib3d)
+  find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+  find_package(HDF5 REQUIRED COMPONENTS CXX)
+  find_package(spdlog REQUIRED)
+  find_package(yaml-cpp REQUIRED)
+  find_package(CLI11 REQUIRED)
+  find_package(nlohmann_json 3 REQUIRED)
+endif()
 # LibTorch's config is found from CMAKE_PREFIX_PATH (a CUDA wheel's
 # torch.utils.cmake_prefix_path) or from Debian's libtorch-dev.
 find_package(Torch REQUIRED)
@@ -46,6 +66,14 @@ function(hsure_use_torch target)
   target_compile_options(${target} PRIVATE -Wno-unused-parameter)
   target_precompile_headers(${target} REUSE_FROM hsure_torch_pch)
 endfunction()
+
+if(HSURE_GPU_CHECK)
+  add_subdirectory(src/model)
+  add_subdirectory(src/train)
+  add_subdirectory(src/infer)
+  add_subdirectory(gpu)
+  return()
+endif()
 
 add_subdirectory(src/util)
 add_subdirectory(src/fpp)

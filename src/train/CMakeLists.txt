@@ -4,6 +4,9 @@ hsure_library(hsure_train_core SOURCES loss.cpp scheduler.cpp amp.cpp trainer.cp
   PUBLIC hsure_model nlohmann_json::nlohmann_json)
 hsure_use_torch(hsure_train_core)
 
+if(HSURE_GPU_CHECK)
+  return()
+endif()
 # Configuration reading (yaml-cpp) and the executable (spdlog, the HDF5 data).
 hsure_library(hsure_train SOURCES train_config.cpp PUBLIC hsure_train_core hsure_util)
 hsure_use_torch(hsure_train)
