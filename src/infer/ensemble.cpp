@@ -77,7 +77,10 @@ NetworkOutputs run_networks(RunModel& run, const torch::Tensor& x, InferPrecisio
             "' was trained on " + std::to_string(run.input_size[0]) + "x" + std::to_string(run.input_size[1]));
   const auto device = run.snapshots.front()->parameters().front().device();
   const auto input = x.to(device);
-  const train::Precision p = precision == InferPrecision::Bf16 ? train::Precision::Bf16 : train::Precision::Fp32;
+  check(precision != InferPrecision::Fp16 || device.is_cuda(), "fp16 inference needs a CUDA device: use bf16 or fp32 on a CPU");
+  const train::Precision p = precision == InferPrecision::Bf16   ? train::Precision::Bf16
+                             : precision == InferPrecision::Fp16 ? train::Precision::Fp16
+                                                                 : train::Precision::Fp32;
   std::vector<torch::Tensor> outs;
   auto once = [&](model::UNet& net) {
     train::AutocastGuard ag(device.type(), p);
@@ -95,7 +98,9 @@ NetworkOutputs run_networks(RunModel& run, const torch::Tensor& x, InferPrecisio
       once(net);
     }
   } else {
-    const torch::ScalarType dtype = precision == InferPrecision::Bf16 ? torch::kBFloat16 : torch::kFloat32;
+    const torch::ScalarType dtype = precision == InferPrecision::Bf16   ? torch::kBFloat16
+                                    : precision == InferPrecision::Fp16 ? torch::kHalf
+                                                                        : torch::kFloat32;
     if (run.folded.empty() || run.folded_dtype != dtype) {
       run.folded.clear();
       for (auto& net : run.snapshots) {

@@ -41,7 +41,7 @@ struct NetworkOutputs {
   torch::Tensor log_s2;  // [T, B, 2, H, W] bounded log-variance; undefined for the 2-output baseline
 };
 
-enum class InferPrecision { Fp32, Bf16 };
+enum class InferPrecision { Fp32, Bf16, Fp16 };  // Fp16: CUDA only
 
 // Every snapshot's outputs for a batch x [B, 1, H, W] in [0, 1], through the
 // folded inference networks (model::InferenceUNet) in the chosen precision.

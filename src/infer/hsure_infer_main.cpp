@@ -46,7 +46,8 @@ int main(int argc, char** argv) {
   mea->add_option("--out", mq.out, "prediction file (.h5)")->required();
   mea->add_option("--snapshots", snapshots, "all (the ensemble), last (a single snapshot) or N (the last N)");
   mea->add_option("--mc-dropout", mq.mc_passes, "MC dropout: T stochastic passes of the last snapshot");
-  mea->add_option("--precision", precision, "fp32, bf16 or auto")->check(CLI::IsMember({"fp32", "bf16", "auto"}));
+  mea->add_option("--precision", precision, "fp32, bf16, fp16 (CUDA) or auto")
+      ->check(CLI::IsMember({"fp32", "bf16", "fp16", "auto"}));
   mea->add_option("--maps", mq.maps, "colour-mapped PNGs and a PLY for the first N frames");
   mea->add_option("--batch", mq.batch, "frames per network pass")->check(CLI::PositiveNumber);
   mea->add_option("--device", device, "auto, cpu or cuda")->check(CLI::IsMember({"auto", "cpu", "cuda"}));
@@ -84,14 +85,16 @@ int main(int argc, char** argv) {
         }
         hsure::check(mq.snapshots >= 1, "--snapshots N needs N >= 1");
       }
-      // auto: bf16 where the CPU has native bf16 arithmetic (AVX-512-BF16 or AMX); fp32 elsewhere.
-      mq.precision = precision == "bf16" || (precision == "auto" && hsure::infer::cpu_has_native_bf16())
-                         ? hsure::infer::InferPrecision::Bf16
-                         : hsure::infer::InferPrecision::Fp32;
       if (device == "cuda" || (device == "auto" && torch::cuda::is_available())) {
         hsure::check(torch::cuda::is_available(), "--device cuda: this LibTorch build sees no CUDA device");
         mq.device = torch::Device(torch::kCUDA);
       }
+      // auto: fp16 on CUDA; bf16 where the CPU has native bf16 arithmetic (AVX-512-BF16 or AMX); fp32 elsewhere.
+      using P = hsure::infer::InferPrecision;
+      if (precision == "auto")
+        mq.precision = mq.device.is_cuda() ? P::Fp16 : hsure::infer::cpu_has_native_bf16() ? P::Bf16 : P::Fp32;
+      else
+        mq.precision = precision == "bf16" ? P::Bf16 : precision == "fp16" ? P::Fp16 : P::Fp32;
       mq.recalibration = !no_recal;
       hsure::check(!mq.data.empty() || !mq.captures.frames.empty(), "measure needs --data or --frames");
       const auto t = hsure::infer::run_measure(mq);

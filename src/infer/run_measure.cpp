@@ -187,7 +187,9 @@ nlohmann::json run_measure(const MeasureRequest& q) {
                           {"split", q.data.empty() ? "captures" : q.split},
                           {"snapshots", runs[0].snapshots.size()},
                           {"mc_passes", q.mc_passes},
-                          {"precision", q.precision == InferPrecision::Bf16 ? "bf16" : "fp32"},
+                          {"precision", q.precision == InferPrecision::Bf16   ? "bf16"
+                                        : q.precision == InferPrecision::Fp16 ? "fp16"
+                                                                              : "fp32"},
                           {"network_path", q.mc_passes > 0 || q.eager ? "eager" : "folded"},
                           {"variance_scale", mo.variance_scale}};
   if (q.data.empty()) attrs["frames"] = expand_frames(q.captures.frames);
