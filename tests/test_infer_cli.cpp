@@ -106,6 +106,18 @@ TEST(InferCli, InferThenEvaluateATinyTrainedModel) {
                        "raise SystemExit(0 if ok else 1)\n";
   EXPECT_EQ(std::system(("/usr/bin/python3 " + py + " " + all + " " + cap).c_str()), 0);
 
+  // Streaming (decode, networks and writing in a pipeline) gives the same file contents.
+  const std::string streamed = (kDir / "streamed.h5").string();
+  r = run(kInfer + " measure" + runs + " --data " + ds + " --split all --batch 1 --stream --out " + streamed);
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("frames per second"), std::string::npos);
+  const std::string same_py = (kDir / "same_all.py").string();
+  std::ofstream(same_py) << "import h5py, numpy as np, sys\n"
+                            "a = h5py.File(sys.argv[1], 'r'); b = h5py.File(sys.argv[2], 'r')\n"
+                            "ok = all(np.array_equal(a[k][()], b[k][()], equal_nan=True) for k in ('scene_index', 'phase_abs', 's2_phi', 'height_mm'))\n"
+                            "raise SystemExit(0 if ok else 1)\n";
+  EXPECT_EQ(std::system(("/usr/bin/python3 " + same_py + " " + all + " " + streamed).c_str()), 0);
+
   // Recalibration on the val split, then applied at inference.
   const std::string val = (kDir / "val.h5").string();
   ASSERT_EQ(run(kInfer + " measure" + runs + " --data " + ds + " --split val --out " + val).code, 0);

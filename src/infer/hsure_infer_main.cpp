@@ -54,6 +54,7 @@ int main(int argc, char** argv) {
   mea->add_option("--name", mq.name, "method name stored with the predictions");
   mea->add_flag("--no-recalibration", no_recal, "ignore a run's recalibration.json");
   mea->add_flag("--eager", mq.eager, "run the training networks instead of the BatchNorm-folded inference copies");
+  mea->add_flag("--stream", mq.stream, "decode, infer and write in a pipeline; reports frames per second");
 
   std::string ftp_data, ftp_split = "test", ftp_out;
   int ftp_maps = 0;
@@ -105,6 +106,8 @@ int main(int argc, char** argv) {
                    1e3 * t["network"].get<double>() / frames, 1e3 * t["uncertainty"].get<double>() / frames,
                    1e3 * t["unwrapping"].get<double>() / frames, 1e3 * t["triangulation"].get<double>() / frames,
                    1e3 * t["write"].get<double>() / frames);
+      spdlog::info("{:.2f} frames per second{}", t["frames_per_second"].get<double>(),
+                   t["streaming"].get<bool>() ? " (streaming: decode, networks and writing overlap)" : "");
     } else if (*ftp) {
       const auto t = hsure::infer::run_ftp(ftp_data, ftp_split, ftp_out, ftp_maps);
       const double frames = t["frames"].get<double>();

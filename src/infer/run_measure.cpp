@@ -2,6 +2,11 @@
 
 #include <algorithm>
 #include <chrono>
+#include <condition_variable>
+#include <deque>
+#include <exception>
+#include <mutex>
+#include <thread>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -25,6 +30,42 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
+
+// A small blocking queue between pipeline stages; close() ends both sides.
+template <class T>
+class BoundedQueue {
+ public:
+  explicit BoundedQueue(std::size_t capacity) : capacity_(capacity) {}
+  bool push(T v) {
+    std::unique_lock<std::mutex> l(m_);
+    cv_.wait(l, [&] { return closed_ || q_.size() < capacity_; });
+    if (closed_) return false;
+    q_.push_back(std::move(v));
+    cv_.notify_all();
+    return true;
+  }
+  bool pop(T& v) {
+    std::unique_lock<std::mutex> l(m_);
+    cv_.wait(l, [&] { return closed_ || !q_.empty(); });
+    if (q_.empty()) return false;
+    v = std::move(q_.front());
+    q_.pop_front();
+    cv_.notify_all();
+    return true;
+  }
+  void close() {
+    std::lock_guard<std::mutex> l(m_);
+    closed_ = true;
+    cv_.notify_all();
+  }
+
+ private:
+  std::size_t capacity_;
+  std::deque<T> q_;
+  bool closed_ = false;
+  std::mutex m_;
+  std::condition_variable cv_;
+};
 
 cv::Mat to_mat(const torch::Tensor& t) {
   const auto c = t.contiguous();
@@ -198,22 +239,38 @@ nlohmann::json run_measure(const MeasureRequest& q) {
   PredictionWriter writer(q.out, static_cast<int>(rows.size()), static_cast<int>(nf), src.size, uncertainty, attrs);
   t["load"] = since(t0);
 
-  for (std::size_t start = 0; start < rows.size(); start += q.batch) {
-    const std::size_t end = std::min(rows.size(), start + q.batch);
-    t0 = Clock::now();
+  // Three stages: decode, networks, post-processing + writing. In streaming
+  // mode they run in a pipeline (decode and write on their own threads, two
+  // batches in flight); otherwise one after another. Same results either way.
+  struct Batch {
+    std::size_t start = 0, end = 0;
+    torch::Tensor x;
+    std::vector<NetworkOutputs> outs;
+  };
+  double load_s = 0, network_s = 0, write_s = 0;
+  auto load = [&](std::size_t start) {
+    const auto t1 = Clock::now();
+    Batch b;
+    b.start = start;
+    b.end = std::min(rows.size(), start + q.batch);
     std::vector<torch::Tensor> frames;
-    for (std::size_t k = start; k < end; ++k) {
+    for (std::size_t k = b.start; k < b.end; ++k) {
       cv::Mat f = src.frame(rows[k]);
       frames.push_back(torch::from_blob(f.data, {1, f.rows, f.cols}, torch::kFloat32).clone());
     }
-    const auto x = torch::stack(frames);
-    t["load"] = t["load"].get<double>() + since(t0);
-    t0 = Clock::now();
-    std::vector<NetworkOutputs> outs;
-    for (auto& r : runs) outs.push_back(run_networks(r, x, q.precision, q.mc_passes, q.eager));
-    t["network"] = t["network"].get<double>() + since(t0);
-    for (std::size_t k = start; k < end; ++k) {
-      const int64_t b = static_cast<int64_t>(k - start);
+    b.x = torch::stack(frames);
+    load_s += since(t1);
+    return b;
+  };
+  auto infer = [&](Batch& b) {
+    const auto t1 = Clock::now();
+    for (auto& r : runs) b.outs.push_back(run_networks(r, b.x, q.precision, q.mc_passes, q.eager));
+    network_s += since(t1);
+  };
+  auto finish = [&](const Batch& batch) {
+    const auto& outs = batch.outs;
+    for (std::size_t k = batch.start; k < batch.end; ++k) {
+      const int64_t b = static_cast<int64_t>(k - batch.start);
       std::vector<std::vector<cv::Mat>> mn(nf), md(nf), ln, ld;
       if (outs[0].log_s2.defined()) {
         ln.resize(nf);
@@ -229,12 +286,64 @@ nlohmann::json run_measure(const MeasureRequest& q) {
           }
         }
       const FrameResult r = measure_frame(mn, md, ln, ld, src.fringes, src.calib, mo, &stages);
-      t0 = Clock::now();
+      const auto t1 = Clock::now();
       writer.write(static_cast<int>(k), rows[k], r);
       if (static_cast<int>(k) < q.maps) write_maps(maps_dir(q.out, rows[k]), r);
-      t["write"] = t["write"].get<double>() + since(t0);
+      write_s += since(t1);
     }
+  };
+  const auto wall0 = Clock::now();
+  if (!q.stream) {
+    for (std::size_t start = 0; start < rows.size(); start += q.batch) {
+      Batch b = load(start);
+      infer(b);
+      finish(b);
+    }
+  } else {
+    BoundedQueue<Batch> decoded(2), inferred(2);
+    std::exception_ptr failure;
+    std::mutex failure_mutex;
+    auto guard = [&](const std::function<void()>& f) {
+      try {
+        f();
+      } catch (...) {
+        std::lock_guard<std::mutex> l(failure_mutex);
+        if (!failure) failure = std::current_exception();
+        decoded.close();
+        inferred.close();
+      }
+    };
+    std::thread reader([&] {
+      guard([&] {
+        for (std::size_t start = 0; start < rows.size(); start += q.batch)
+          if (!decoded.push(load(start))) break;
+        decoded.close();
+      });
+    });
+    std::thread writer_thread([&] {
+      guard([&] {
+        Batch b;
+        while (inferred.pop(b)) finish(b);
+      });
+    });
+    guard([&] {
+      Batch b;
+      while (decoded.pop(b)) {
+        infer(b);
+        if (!inferred.push(std::move(b))) break;
+      }
+      inferred.close();
+    });
+    reader.join();
+    writer_thread.join();
+    if (failure) std::rethrow_exception(failure);
   }
+  t["wall"] = since(wall0);
+  t["frames_per_second"] = rows.size() / std::max(1e-9, t["wall"].get<double>());
+  t["load"] = t["load"].get<double>() + load_s;
+  t["network"] = network_s;
+  t["write"] = write_s;
+  t["streaming"] = q.stream;
   t["uncertainty"] = stages.uncertainty;
   t["unwrapping"] = stages.unwrapping;
   t["triangulation"] = stages.triangulation;

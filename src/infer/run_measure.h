@@ -30,6 +30,7 @@ struct MeasureRequest {
   InferPrecision precision = InferPrecision::Fp32;
   bool recalibration = true;
   bool eager = false;             // the training networks instead of the folded inference copies
+  bool stream = false;            // decode, infer and write in a pipeline (sequences)
   int maps = 0;                   // colour-mapped PNGs and a PLY for the first `maps` frames
   int batch = 4;
   torch::Device device = torch::kCPU;
