@@ -46,7 +46,7 @@ find_package(Torch REQUIRED)
 
 set(HSURE_WARNINGS -Wall -Wextra)
 
-# Torch-free library: the physics core and everything that must build without LibTorch.
+# A static library of src/<folder>; torch users add hsure_use_torch(target).
 function(hsure_library name)
   cmake_parse_arguments(ARG "" "" "SOURCES;PUBLIC;PRIVATE" ${ARGN})
   add_library(${name} STATIC ${ARG_SOURCES})

@@ -11,17 +11,10 @@
 
 namespace hsure::test {
 
-inline cv::Matx33d look_at(const cv::Vec3d& eye, const cv::Vec3d& target, const cv::Vec3d& x_hint) {
-  const cv::Vec3d z = cv::normalize(target - eye);
-  const cv::Vec3d x = cv::normalize(x_hint - z * z.dot(x_hint));
-  const cv::Vec3d y = z.cross(x);
-  return cv::Matx33d(x[0], x[1], x[2], y[0], y[1], y[2], z[0], z[1], z[2]);
-}
-
 inline fpp::DeviceModel device(const cv::Vec3d& eye, const cv::Vec3d& target, const cv::Vec3d& x_hint, double f,
                                cv::Size size) {
   fpp::DeviceModel d;
-  d.R = look_at(eye, target, x_hint);
+  d.R = fpp::look_at(eye, target, x_hint);
   d.t = -(d.R * eye);
   d.K = cv::Matx33d(f, 0, 0.5 * (size.width - 1), 0, f, 0.5 * (size.height - 1), 0, 0, 1);
   d.size = size;

@@ -11,12 +11,6 @@ namespace hsure::data {
 
 namespace {
 
-std::uint64_t mix(std::uint64_t x) {
-  x += 0x9e3779b97f4a7c15ULL;
-  x = (x ^ (x >> 30)) * 0xbf58476d1ce4e5b9ULL;
-  x = (x ^ (x >> 27)) * 0x94d049bb133111ebULL;
-  return x ^ (x >> 31);
-}
 double to_unit(std::uint64_t x) { return (static_cast<double>(x >> 11) + 0.5) * (1.0 / 9007199254740992.0); }
 
 cv::Mat projector_radiance(const cv::Mat& pattern_0_255, const Radiometry& q) {
@@ -145,13 +139,13 @@ RenderOutput render_scene(const Scene& scene, const SceneLighting& lighting, con
             static_cast<float>(exposure * s.gain.at<float>(j, i) * (P.at<float>(j, i) + q.background) + ambient_dn);
     if (q.camera_defocus_px > 0) cv::GaussianBlur(dn, dn, cv::Size(), q.camera_defocus_px * S, 0, cv::BORDER_REPLICATE);
     cv::Mat frame(sensor_size, CV_8U);
-    const std::uint64_t key = mix(scene.seed ^ mix(0xf00dULL + frame_index++));
+    const std::uint64_t key = mix64(scene.seed ^ mix64(0xf00dULL + frame_index++));
     cv::parallel_for_(cv::Range(0, sensor_size.height), [&](const cv::Range& r) {
       for (int j = r.start; j < r.end; ++j)
         for (int i = 0; i < sensor_size.width; ++i) {
-          const std::uint64_t c = mix(key ^ static_cast<std::uint64_t>(j * sensor_size.width + i));
-          const double u1 = to_unit(c), u2 = to_unit(mix(c)), u3 = to_unit(mix(c ^ 0xabcdefULL)),
-                       u4 = to_unit(mix(mix(c)));
+          const std::uint64_t c = mix64(key ^ static_cast<std::uint64_t>(j * sensor_size.width + i));
+          const double u1 = to_unit(c), u2 = to_unit(mix64(c)), u3 = to_unit(mix64(c ^ 0xabcdefULL)),
+                       u4 = to_unit(mix64(mix64(c)));
           const double lambda = std::max(0.0, double(dn.at<float>(j, i))) * e_per_dn;
           double electrons;
           if (lambda < 30.0) {

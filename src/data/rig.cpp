@@ -137,15 +137,6 @@ std::string RigConfig::ToYaml() const {
   return std::string(e.c_str()) + "\n";
 }
 
-namespace {
-cv::Matx33d look_at(const cv::Vec3d& eye, const cv::Vec3d& target, const cv::Vec3d& x_hint) {
-  const cv::Vec3d z = cv::normalize(target - eye);
-  const cv::Vec3d x = cv::normalize(x_hint - z * z.dot(x_hint));
-  const cv::Vec3d y = z.cross(x);
-  return cv::Matx33d(x[0], x[1], x[2], y[0], y[1], y[2], z[0], z[1], z[2]);
-}
-}  // namespace
-
 fpp::Calibration RigConfig::calibration() const {
   Check();
   fpp::Calibration c;
@@ -165,7 +156,7 @@ fpp::Calibration RigConfig::calibration() const {
   const double fp = pd / sampling.projector_pitch_mm;
   c.projector.K = cv::Matx33d(fp, 0, 0.5 * (c.projector.size.width - 1), 0, fp, 0.5 * (c.projector.size.height - 1),
                               0, 0, 1);
-  c.projector.R = look_at(eye, {0, 0, 0}, cv::Vec3d(1, 0, 0));
+  c.projector.R = fpp::look_at(eye, {0, 0, 0}, cv::Vec3d(1, 0, 0));
   c.projector.t = -(c.projector.R * eye);
   c.axis = fringes.axis;
   c.fringe_count = fringes.fringe_counts.front();

@@ -15,13 +15,6 @@ constexpr double kEps = 1e-7;
 constexpr int kFreeformSteps = 96;
 constexpr int kBisections = 40;
 
-std::uint64_t splitmix64(std::uint64_t x) {
-  x += 0x9e3779b97f4a7c15ULL;
-  x = (x ^ (x >> 30)) * 0xbf58476d1ce4e5b9ULL;
-  x = (x ^ (x >> 27)) * 0x94d049bb133111ebULL;
-  return x ^ (x >> 31);
-}
-
 bool accept(double t, double t_max, double& best) {
   if (t > kEps && t < t_max && t < best) {
     best = t;
@@ -239,8 +232,15 @@ nlohmann::json Scene::to_json() const {
   return j;
 }
 
+std::uint64_t mix64(std::uint64_t x) {
+  x += 0x9e3779b97f4a7c15ULL;
+  x = (x ^ (x >> 30)) * 0xbf58476d1ce4e5b9ULL;
+  x = (x ^ (x >> 27)) * 0x94d049bb133111ebULL;
+  return x ^ (x >> 31);
+}
+
 std::uint64_t scene_seed(std::uint64_t global_seed, std::uint64_t index) {
-  return splitmix64(global_seed ^ splitmix64(index + 0x51ed2701ULL));
+  return mix64(global_seed ^ mix64(index + 0x51ed2701ULL));
 }
 
 void SceneConfig::Check() const {

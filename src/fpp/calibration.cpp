@@ -98,6 +98,13 @@ void write_device(cv::FileStorage& fs, const std::string& name, const DeviceMode
 
 }  // namespace
 
+cv::Matx33d look_at(const cv::Vec3d& eye, const cv::Vec3d& target, const cv::Vec3d& x_hint) {
+  const cv::Vec3d z = cv::normalize(target - eye);
+  const cv::Vec3d x = cv::normalize(x_hint - z * z.dot(x_hint));
+  const cv::Vec3d y = z.cross(x);
+  return cv::Matx33d(x[0], x[1], x[2], y[0], y[1], y[2], z[0], z[1], z[2]);
+}
+
 cv::Matx34d DeviceModel::P() const {
   cv::Matx34d Rt;
   for (int r = 0; r < 3; ++r) {

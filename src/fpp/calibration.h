@@ -22,6 +22,10 @@
 
 namespace hsure::fpp {
 
+// Rotation (world -> device) of a device at `eye` looking at `target`, its x
+// axis along x_hint projected orthogonal to the viewing direction.
+cv::Matx33d look_at(const cv::Vec3d& eye, const cv::Vec3d& target, const cv::Vec3d& x_hint);
+
 struct DeviceModel {
   cv::Matx33d K = cv::Matx33d::eye();
   cv::Mat dist;  // empty or 1 x {4, 5, 8, 12, 14}, CV_64F

@@ -137,6 +137,7 @@ struct Source {
   fpp::Calibration calib;
   MeasureOptions options;
   std::string dataset;
+  std::vector<std::string> files;     // captured frames (empty for a dataset)
   std::function<cv::Mat(int)> frame;  // CV_32F in [0, 1]
 };
 
@@ -198,10 +199,10 @@ nlohmann::json run_measure(const MeasureRequest& q) {
     src.options.amplitude_threshold = c.amplitude_threshold;
     src.options.min_height_mm = c.min_height_mm;
     src.options.max_height_mm = c.max_height_mm;
-    const auto files = std::make_shared<std::vector<std::string>>(expand_frames(c.frames));
-    for (std::size_t i = 0; i < files->size(); ++i) src.ids.push_back(static_cast<int>(i));
-    src.frame = [files, c, size = src.size](int id) {
-      const cv::Mat raw = fpp::read_gray_float((*files)[id]);
+    src.files = expand_frames(c.frames);
+    for (std::size_t i = 0; i < src.files.size(); ++i) src.ids.push_back(static_cast<int>(i));
+    src.frame = [&files = src.files, c, size = src.size](int id) {
+      const cv::Mat raw = fpp::read_gray_float(files[id]);
       const data::Preprocess pre = c.crop == "centre" ? data::Preprocess::CentreSquare(raw.size(), size)
                                                       : data::Preprocess{cv::Rect(), size};
       cv::Mat f = pre.apply(raw);
@@ -233,7 +234,7 @@ nlohmann::json run_measure(const MeasureRequest& q) {
                                                                               : "fp32"},
                           {"network_path", q.mc_passes > 0 || q.eager ? "eager" : "folded"},
                           {"variance_scale", mo.variance_scale}};
-  if (q.data.empty()) attrs["frames"] = expand_frames(q.captures.frames);
+  if (!src.files.empty()) attrs["frames"] = src.files;
   for (const auto& r : runs) attrs["runs"].push_back({{"dir", fs::absolute(r.dir).string()}, {"snapshot_files", r.snapshot_files}});
   const bool uncertainty = runs[0].heteroscedastic() || runs[0].snapshots.size() > 1 || q.mc_passes > 0;
   PredictionWriter writer(q.out, static_cast<int>(rows.size()), static_cast<int>(nf), src.size, uncertainty, attrs);

@@ -224,19 +224,19 @@ TrainResult train(const TrainConfig& c, TrainData& train_data, TrainData& val_da
   meta.update({{"kind", c.kind}, {"width", c.width}, {"depth", c.depth}, {"dropout", c.dropout},
                {"logvar_min", c.loss.logvar_min}, {"logvar_max", c.loss.logvar_max},
                {"input_size", c.input_size}});
-  auto write_run_json = [&](const std::string& status, const TrainResult* r) {
+  auto write_run_json = [&](const std::string& status) {
     nlohmann::json j = meta;
     j["status"] = status;
     j["snapshots"] = st.snapshots;
     j["best_epoch"] = st.best_epoch;
     j["best_val"] = std::isfinite(st.best_val) ? nlohmann::json(st.best_val) : nlohmann::json(nullptr);
-    if (r) j["epochs_run"] = r->epochs_run;
+    j["epochs_run"] = st.next_epoch;
     std::ofstream tmp(out / "run.json.partial");
     tmp << j.dump(2) << "\n";
     tmp.close();
     fs::rename(out / "run.json.partial", out / "run.json");
   };
-  write_run_json("running", nullptr);
+  write_run_json("running");
 
   auto to_dev = [&](const torch::Tensor& t) {
     auto x = t.to(dev);
@@ -351,7 +351,7 @@ TrainResult train(const TrainConfig& c, TrainData& train_data, TrainData& val_da
     }
     save_checkpoint(last, net, opt, sched, scaler, st, o.config_yaml);
     if (improved) fs::copy_file(last, best, fs::copy_options::overwrite_existing);
-    write_run_json("running", nullptr);
+    write_run_json("running");
     if (st.since_best >= c.early_stopping_patience) {
       result.status = "early_stopped";
       o.log("early stopping: no validation improvement for " + std::to_string(st.since_best) + " epochs");
@@ -363,7 +363,7 @@ TrainResult train(const TrainConfig& c, TrainData& train_data, TrainData& val_da
   result.best_epoch = st.best_epoch;
   result.best_val = st.best_val;
   result.snapshots = st.snapshots;
-  write_run_json(result.status, &result);
+  write_run_json(result.status);
   return result;
 }
 
