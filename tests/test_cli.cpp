@@ -11,6 +11,7 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 
+#include "data/dataset.h"
 #include "data/h5_io.h"
 #include "fpp/image_io.h"
 #include "fpp/ply.h"
@@ -165,4 +166,88 @@ TEST_F(Reconstruct, BadInputFailsWithAMessageAndWritesNothing) {
           (dir / "calib.yaml").string() + " --out " + (dir / "bad4").string());
   EXPECT_NE(r.code, 0);
   EXPECT_NE(r.output.find("does not exist"), std::string::npos) << r.output;
+}
+
+namespace {
+const std::string kScenes = HSURE_SOURCE_DIR "/configs/scenes/demo.yaml";
+
+// Compares every dataset (values, bit for bit, NaN included) and attribute
+// of two HDF5 files with h5py, independently of our reader.
+const char* kH5Equal = R"(
+import sys, h5py, numpy as np
+a, b = h5py.File(sys.argv[1], 'r'), h5py.File(sys.argv[2], 'r')
+def items(f):
+    out = {}
+    f.visititems(lambda n, o: out.__setitem__(n, o))
+    return out
+ia, ib = items(a), items(b)
+assert sorted(ia) == sorted(ib), (sorted(ia), sorted(ib))
+for n, o in ia.items():
+    if isinstance(o, h5py.Dataset):
+        x, y = o[()], ib[n][()]
+        assert x.dtype == y.dtype and x.shape == y.shape, n
+        if x.dtype == object:
+            assert list(x) == list(y), n
+        else:
+            assert x.tobytes() == y.tobytes(), n
+    assert sorted(o.attrs) == sorted(ib[n].attrs), n
+assert sorted(a.attrs) == sorted(b.attrs), (sorted(a.attrs), sorted(b.attrs))
+for k in a.attrs:
+    assert np.array_equal(np.asarray(a.attrs[k]), np.asarray(b.attrs[k])), k
+print('equal', len(ia))
+)";
+}  // namespace
+
+TEST(Cli, SimulateShardsMergeIntoTheUnshardedDatasetBitForBit) {
+  const fs::path dir = fresh_dir("shards");
+  const std::string sim = kData + " simulate --quiet --rig " + kRig + " --scenes " + kScenes + " --scene-set count=7";
+  ASSERT_EQ(run(sim + " --out " + (dir / "whole.h5").string()).code, 0);
+  for (int i = 0; i < 3; ++i) {
+    const auto r = run(sim + " --shard " + std::to_string(i) + "/3 --out " + (dir / ("s" + std::to_string(i) + ".h5")).string());
+    ASSERT_EQ(r.code, 0) << r.output;
+  }
+  {
+    data::DatasetReader s1((dir / "s1.h5").string()), whole((dir / "whole.h5").string());
+    EXPECT_EQ(s1.info().shard_index, 1);
+    EXPECT_EQ(s1.info().first_scene, 2);
+    EXPECT_EQ(s1.size(), 2);
+    EXPECT_EQ(s1.info().total_scenes, 7);
+    EXPECT_EQ(s1.seed(0), whole.seed(2));
+    EXPECT_EQ(s1.split()[1], whole.split()[3]);
+  }
+  // Shards given out of order still merge in scene order.
+  const fs::path merged = dir / "merged.h5";
+  auto r = run(kData + " merge --quiet " + (dir / "s2.h5").string() + " " + (dir / "s0.h5").string() + " " +
+               (dir / "s1.h5").string() + " --out " + merged.string());
+  ASSERT_EQ(r.code, 0) << r.output;
+  std::ofstream(dir / "h5equal.py") << kH5Equal;
+  r = run("/usr/bin/python3 " + (dir / "h5equal.py").string() + " " + (dir / "whole.h5").string() + " " + merged.string());
+  EXPECT_EQ(r.code, 0) << r.output;
+  // Our writer records no times, so even the file bytes agree.
+  EXPECT_EQ(run("cmp " + (dir / "whole.h5").string() + " " + merged.string()).code, 0);
+
+  r = run(kData + " merge --quiet " + (dir / "s0.h5").string() + " " + (dir / "s2.h5").string() + " --out " +
+          (dir / "bad.h5").string());
+  EXPECT_NE(r.code, 0);
+  EXPECT_NE(r.output.find("shard 1/3 is missing"), std::string::npos) << r.output;
+  r = run(kData + " merge --quiet " + (dir / "s0.h5").string() + " " + (dir / "whole.h5").string() + " --out " +
+          (dir / "bad.h5").string());
+  EXPECT_NE(r.code, 0);
+  EXPECT_NE(r.output.find("not a shard"), std::string::npos) << r.output;
+  ASSERT_EQ(run(kData + " simulate --quiet --rig " + kRig + " --scenes " + kScenes +
+                " --scene-set count=7 --scene-set seed=99 --shard 1/3 --out " + (dir / "other1.h5").string())
+                .code,
+            0);
+  r = run(kData + " merge --quiet " + (dir / "s0.h5").string() + " " + (dir / "other1.h5").string() + " " +
+          (dir / "s2.h5").string() + " --out " + (dir / "bad.h5").string());
+  EXPECT_NE(r.code, 0);
+  EXPECT_NE(r.output.find("not a shard of the same run"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(dir / "bad.h5"));
+  r = run(sim + " --shard 3/3 --out " + (dir / "bad.h5").string());
+  EXPECT_NE(r.code, 0);
+  EXPECT_NE(r.output.find("0 <= I < N"), std::string::npos) << r.output;
+  r = run(sim + " --shard 8/9 --out " + (dir / "bad.h5").string());
+  EXPECT_NE(r.code, 0);
+  EXPECT_NE(r.output.find("at most 7 shards"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(dir / "bad.h5"));
 }

@@ -27,6 +27,16 @@ std::vector<std::uint8_t> make_split(int n, std::uint64_t seed) {
   return split;
 }
 
+std::pair<int, int> shard_range(int n, int index, int count) {
+  check(count >= 1 && index >= 0 && index < count,
+        "shard " + std::to_string(index) + "/" + std::to_string(count) + " is not valid: use I/N with 0 <= I < N");
+  check(count <= n, "cannot cut " + std::to_string(n) + " scenes into " + std::to_string(count) +
+                        " shards: some would be empty; use at most " + std::to_string(n) + " shards");
+  const auto begin = static_cast<int>(static_cast<long long>(n) * index / count);
+  const auto end = static_cast<int>(static_cast<long long>(n) * (index + 1) / count);
+  return {begin, end};
+}
+
 struct DatasetWriter::Impl {
   std::string path, tmp;
   DatasetInfo info;
@@ -100,6 +110,10 @@ DatasetWriter::DatasetWriter(const std::string& path, const DatasetInfo& info) :
     write_array_attr(root, "sequence_frames", std::vector<int>{info.sequence_frames}, H5::PredType::NATIVE_INT);
     write_array_attr(root, "seed", std::vector<std::uint64_t>{info.seed}, H5::PredType::NATIVE_UINT64);
     write_string_attr(root, "split_codes", "0 = train, 1 = val, 2 = test");
+    if (info.shard_count > 1)
+      write_array_attr(root, "shard",
+                       std::vector<int>{info.shard_index, info.shard_count, info.first_scene, info.total_scenes},
+                       H5::PredType::NATIVE_INT);
   } catch (const H5::Exception& e) {
     throw Error("cannot create dataset '" + path + "': " + e.getDetailMsg());
   }
@@ -195,12 +209,20 @@ DatasetReader::DatasetReader(const std::string& path) : impl_(new Impl) {
     i.sequence_frames = read_array_attr<int>(root, "sequence_frames", H5::PredType::NATIVE_INT).at(0);
     i.seed = read_array_attr<std::uint64_t>(root, "seed", H5::PredType::NATIVE_UINT64).at(0);
     i.has_truth = impl_->file.nameExists("truth");
+    if (root.attrExists("shard")) {
+      const auto sh = read_array_attr<int>(root, "shard", H5::PredType::NATIVE_INT);
+      i.shard_index = sh.at(0);
+      i.shard_count = sh.at(1);
+      i.first_scene = sh.at(2);
+      i.total_scenes = sh.at(3);
+    }
     H5::DataSpace s = impl_->file.openDataSet("/hfcf").getSpace();
     check(s.getSimpleExtentNdims() == 3, "'" + path + "': /hfcf must be [scenes, height, width]");
     hsize_t d[3];
     s.getSimpleExtentDims(d);
     i.num_scenes = static_cast<int>(d[0]);
     i.size = {static_cast<int>(d[2]), static_cast<int>(d[1])};
+    if (i.shard_count == 1) i.total_scenes = i.num_scenes;
     impl_->split.resize(i.num_scenes);
     impl_->file.openDataSet("/split").read(impl_->split.data(), H5::PredType::NATIVE_UINT8);
   } catch (const H5::Exception& e) {
@@ -252,6 +274,30 @@ cv::Mat DatasetReader::map_u8(const std::string& name, int scene) const {
     throw Error("cannot read '" + name + "' of scene " + std::to_string(scene) + " from '" + impl_->path +
                 "': " + e.getDetailMsg());
   }
+}
+
+SceneLabels DatasetReader::labels(int scene) const {
+  SceneLabels L;
+  L.hfcf = hfcf(scene);
+  L.mask = mask(scene);
+  const std::vector<std::vector<cv::Mat>*> per_freq = {&L.n_star, &L.d_star, &L.modulation, &L.phase_psp};
+  for (std::size_t k = 0; k < kFreqMaps.size(); ++k)
+    for (std::size_t i = 0; i < impl_->info.fringes.num_frequencies(); ++i)
+      per_freq[k]->push_back(map("/" + kFreqMaps[k], scene, static_cast<int>(i)));
+  L.height_psp_mm = map("/height_psp_mm", scene);
+  return L;
+}
+
+GroundTruth DatasetReader::truth(int scene) const {
+  check(impl_->info.has_truth, "dataset '" + impl_->path + "' has no ground truth (it was imported from captures)");
+  GroundTruth t;
+  for (std::size_t i = 0; i < impl_->info.fringes.num_frequencies(); ++i)
+    t.phase.push_back(map("/truth/phase", scene, static_cast<int>(i)));
+  t.projector_coord = map("/truth/projector_coord", scene);
+  t.height_mm = map("/truth/height_mm", scene);
+  t.object_id = map_u8("/truth/object_id", scene);
+  t.shadow = map_u8("/truth/shadow", scene);
+  return t;
 }
 
 cv::Mat DatasetReader::hfcf(int scene) const { return map_u8("/hfcf", scene); }

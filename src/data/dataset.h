@@ -8,6 +8,7 @@
 #include <cstdint>
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "data/labels.h"
@@ -30,10 +31,18 @@ struct DatasetInfo {
   int sequence_frames = 0;         // > 0 for a dynamic sequence
   bool has_truth = true;
   std::uint64_t seed = 0;
+  // A shard of a larger dataset (hsure-data simulate --shard): it holds global
+  // scenes [first_scene, first_scene + num_scenes) of total_scenes, with their
+  // global split. shard_count == 1 for a whole dataset.
+  int shard_index = 0, shard_count = 1, first_scene = 0, total_scenes = 0;
 };
 
 // 8:1:1 train/val/test, deterministic in the seed.
 std::vector<std::uint8_t> make_split(int n, std::uint64_t seed);
+
+// Scenes [begin, end) of shard `index` of `count` over n scenes: contiguous,
+// sizes differing by at most one. Throws for an empty or invalid shard.
+std::pair<int, int> shard_range(int n, int index, int count);
 
 class DatasetWriter {
  public:
@@ -70,6 +79,9 @@ class DatasetReader {
   std::uint64_t seed(int scene) const;
   std::string scene_json(int scene) const;
   bool has(const std::string& name) const;
+  // The scene's labels and (for simulated data) ground truth, as written.
+  SceneLabels labels(int scene) const;
+  GroundTruth truth(int scene) const;
 
  private:
   struct Impl;

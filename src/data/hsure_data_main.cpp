@@ -7,6 +7,7 @@
 
 #include "data/import.h"
 #include "data/inspect.h"
+#include "data/merge.h"
 #include "data/pattern_export.h"
 #include "data/simulate.h"
 #include "util/error.h"
@@ -17,7 +18,8 @@ int main(int argc, char** argv) {
   int threads = 0;
   app.add_option("--threads", threads, "worker threads (default: all cores)")->check(CLI::NonNegativeNumber);
 
-  std::string rig_path, scenes_path, out, manifest, dump_frames, dataset;
+  std::string rig_path, scenes_path, out, manifest, dump_frames, dataset, shard;
+  std::vector<std::string> shard_files;
   std::vector<std::string> rig_overrides, scene_overrides;
   int sequence = 0;
   bool quiet = false, as_json = false;
@@ -35,7 +37,13 @@ int main(int argc, char** argv) {
   sim->add_option("--set", rig_overrides, "override a rig value (rig.key=value)");
   sim->add_option("--scene-set", scene_overrides, "override a scene value, e.g. --scene-set count=20");
   sim->add_option("--dump-frames", dump_frames, "also write the sensor frames and an import manifest here");
+  sim->add_option("--shard", shard, "write only shard I of N (I/N, 0-based), to be joined by `merge`");
   sim->add_flag("--quiet", quiet, "no progress bar");
+
+  auto* merge = app.add_subcommand("merge", "join the shards of a `simulate --shard` run into one dataset");
+  merge->add_option("shards", shard_files, "the N shard files, in any order")->required()->check(CLI::ExistingFile);
+  merge->add_option("--out", out, "merged dataset file (.h5)")->required();
+  merge->add_flag("--quiet", quiet, "no progress bar");
 
   auto* imp = app.add_subcommand("import", "build a dataset from real captures listed in a manifest");
   imp->add_option("--manifest", manifest, "capture manifest (docs/dataset.md)")->required()->check(CLI::ExistingFile);
@@ -67,9 +75,25 @@ int main(int argc, char** argv) {
       o.sequence = sequence;
       o.dump_frames = dump_frames;
       o.progress = !quiet;
+      if (!shard.empty()) {
+        const auto slash = shard.find('/');
+        std::size_t used_i = 0, used_n = 0;
+        try {
+          hsure::check(slash != std::string::npos, "");
+          o.shard_index = std::stoi(shard.substr(0, slash), &used_i);
+          o.shard_count = std::stoi(shard.substr(slash + 1), &used_n);
+        } catch (const std::exception&) {
+          used_i = 0;
+        }
+        hsure::check(used_i == slash && used_i > 0 && used_n == shard.size() - slash - 1,
+                     "--shard '" + shard + "' is not of the form I/N (e.g. --shard 0/4)");
+      }
       const auto s = hsure::data::simulate(rig, scenes, o);
       spdlog::info("{} scenes in {:.1f} s ({:.1f} scenes/min), composite mask {:.1f}% of pixels; wrote {}", s.scenes,
                    s.seconds, s.scenes_per_minute, 100.0 * s.mask_fraction, out);
+    } else if (*merge) {
+      const auto s = hsure::data::merge_shards(shard_files, out, !quiet);
+      spdlog::info("merged {} shards ({} scenes) into {}", s.shards, s.scenes, out);
     } else if (*imp) {
       const auto s = hsure::data::import_captures(manifest, out, !quiet);
       spdlog::info("imported {} scenes into {}", s.scenes, out);

@@ -53,10 +53,15 @@ SimulateSummary simulate(const RigConfig& rig, const SceneConfig& sc, const Simu
   const ProjectorImages projector = make_projector_images(rig);
   const double field_mm = rig.sampling.camera_width * rig.sampling.camera_pitch_mm;
   const int n = o.sequence > 0 ? o.sequence : sc.count;
+  const auto [begin, end] = shard_range(n, o.shard_index, o.shard_count);
 
   DatasetInfo info;
   info.kind = "simulated";
-  info.num_scenes = n;
+  info.num_scenes = end - begin;
+  info.shard_index = o.shard_index;
+  info.shard_count = o.shard_count;
+  info.first_scene = begin;
+  info.total_scenes = n;
   info.size = calib.camera.size;
   info.fringes = rig.fringes;
   info.rig_yaml = o.rig_yaml.empty() ? rig.ToYaml() : o.rig_yaml;
@@ -93,10 +98,10 @@ SimulateSummary simulate(const RigConfig& rig, const SceneConfig& sc, const Simu
   }
   const std::string log_path = o.out + ".jsonl";
   std::ofstream log(log_path + ".partial");
-  Progress progress("simulate", n, o.progress);
+  Progress progress("simulate", end - begin, o.progress);
   const auto t0 = std::chrono::steady_clock::now();
   double mask_sum = 0;
-  for (int i = 0; i < n; ++i) {
+  for (int i = begin; i < end; ++i) {
     const auto ts = std::chrono::steady_clock::now();
     SceneLighting lighting;
     Scene scene;
@@ -110,7 +115,7 @@ SimulateSummary simulate(const RigConfig& rig, const SceneConfig& sc, const Simu
     const SceneLabels labels = make_labels(r.frames.hfcf, r.frames.psp, pre, rig.fringes, calib, info.labels);
     nlohmann::json js = scene.to_json();
     js["lighting"] = {{"ambient_scale", lighting.ambient_scale}, {"exposure_scale", lighting.exposure_scale}};
-    writer.write(i, labels, &r.truth, scene.seed, split[i], js.dump());
+    writer.write(i - begin, labels, &r.truth, scene.seed, split[i], js.dump());
     if (!o.dump_frames.empty()) {
       char name[32];
       std::snprintf(name, sizeof name, "scene_%05d", i);
@@ -135,10 +140,10 @@ SimulateSummary simulate(const RigConfig& rig, const SceneConfig& sc, const Simu
     write_file_atomic(o.dump_frames + "/manifest.yaml", std::string(e.c_str()) + "\n");
   }
   SimulateSummary s;
-  s.scenes = n;
+  s.scenes = end - begin;
   s.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  s.scenes_per_minute = 60.0 * n / s.seconds;
-  s.mask_fraction = mask_sum / n;
+  s.scenes_per_minute = 60.0 * s.scenes / s.seconds;
+  s.mask_fraction = mask_sum / s.scenes;
   return s;
 }
 

@@ -14,6 +14,9 @@ struct SimulateOptions {
   bool progress = true;        // progress bar on stderr
   std::string rig_yaml;        // effective configurations, stored in the file
   std::string scene_yaml;
+  // Shard shard_index of shard_count: global scenes shard_range(n, I, N),
+  // each from its global seed, so merged shards equal the whole dataset.
+  int shard_index = 0, shard_count = 1;
 };
 
 struct SimulateSummary {
