@@ -107,3 +107,126 @@ TEST(TrainCli, BadRequestsFailWithClearMessages) {
   EXPECT_NE(r.code, 0);
   EXPECT_NE(r.output.find("nothing to resume"), std::string::npos) << r.output;
 }
+
+namespace {
+
+int port_for(int k) { return 21000 + static_cast<int>((::getpid() * 7 + k) % 20000); }
+
+std::string rank_env(int rank, int world, int port) {
+  return "MASTER_ADDR=127.0.0.1 MASTER_PORT=" + std::to_string(port) + " WORLD_SIZE=" + std::to_string(world) +
+         " RANK=" + std::to_string(rank) + " LOCAL_RANK=" + std::to_string(rank) +
+         " LOCAL_WORLD_SIZE=" + std::to_string(world) + " ";
+}
+
+// Starts `env_vars cmd` in the background; its pid (the command itself, via
+// exec) and, when it ends, its exit code land in files named after `tag`.
+void start(const std::string& env_vars, const std::string& cmd, const fs::path& tag) {
+  const std::string t = tag.string();
+  std::ofstream(t + ".sh") << "echo $$ > " << t << ".pid\nexec env " << env_vars << cmd << "\n";
+  std::system(("(sh " + t + ".sh > " + t + ".log 2>&1; echo $? > " + t + ".rc) &").c_str());
+}
+
+// Waits for the exit code file of start(); -1 when it does not come in time.
+int wait_rc(const fs::path& tag, double seconds) {
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);
+  while (std::chrono::steady_clock::now() < deadline) {
+    std::ifstream in(tag.string() + ".rc");
+    int rc = -1;
+    if (in >> rc) return rc;
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  return -1;
+}
+
+std::string slurp(const fs::path& p) {
+  std::ifstream in(p);
+  return std::string((std::istreambuf_iterator<char>(in)), {});
+}
+
+std::vector<torch::Tensor> state_of(const fs::path& snapshot) {
+  std::vector<torch::Tensor> s;
+  auto net = hsure::train::load_snapshot(snapshot.string()).net;
+  for (const auto& t : net->parameters()) s.push_back(t.detach().clone());
+  for (const auto& t : net->buffers()) s.push_back(t.detach().clone());
+  return s;
+}
+
+const std::string kDistTiny =
+    kTiny + " --set train.epochs=3 --set 'train.snapshots=[2, 3]' --set precision.cpu=fp32 --threads 1 --dist-timeout 60";
+
+}  // namespace
+
+TEST(TrainCli, TwoGlooProcessesEqualOneProcessAccumulatingTheSameMicroBatches) {
+  const fs::path two = dir() / "two", one = dir() / "one", other = dir() / "rank1_out";
+  const int port = port_for(1);
+  // Rank 1 gets another --out: it must write nothing there.
+  start(rank_env(1, 2, port), kTrain + " --data " + dataset() + " --freq high --out " + other.string() + kDistTiny,
+        dir() / "two_r1");
+  const auto r0 = run(rank_env(0, 2, port) + kTrain + " --data " + dataset() + " --freq high --out " + two.string() +
+                      kDistTiny);
+  ASSERT_EQ(r0.code, 0) << r0.output;
+  ASSERT_EQ(wait_rc(dir() / "two_r1", 60), 0) << slurp(dir() / "two_r1.log");
+  EXPECT_FALSE(fs::exists(other)) << "only rank 0 writes";
+  EXPECT_NE(r0.output.find("2 process(es) x 1 micro-batch(es)"), std::string::npos) << r0.output;
+
+  const auto r1 = run(kTrain + " --data " + dataset() + " --freq high --out " + one.string() + kDistTiny +
+                      " --set train.accumulation=2");
+  ASSERT_EQ(r1.code, 0) << r1.output;
+  for (const char* snap : {"snapshots/epoch_0002.pt", "snapshots/epoch_0003.pt"}) {
+    const auto a = state_of(two / snap), b = state_of(one / snap);
+    ASSERT_EQ(a.size(), b.size());
+    double worst = 0;
+    for (std::size_t i = 0; i < a.size(); ++i)
+      worst = std::max(worst, (a[i].to(torch::kFloat64) - b[i].to(torch::kFloat64)).abs().max().item<double>());
+    // Weights and batch-norm running statistics alike.
+    EXPECT_LT(worst, 1e-6) << snap;
+  }
+  // The runs are not trivially equal: the weights moved and a 1-process run without accumulation differs.
+  const auto r2 = run(kTrain + " --data " + dataset() + " --freq high --out " + (dir() / "plain").string() + kDistTiny);
+  ASSERT_EQ(r2.code, 0) << r2.output;
+  const auto a = state_of(two / "snapshots/epoch_0003.pt"), p = state_of(dir() / "plain/snapshots/epoch_0003.pt");
+  EXPECT_GT((a[0] - p[0]).abs().max().item<double>(), 1e-4);
+  const auto m1 = nlohmann::json::parse(slurp(two / "run.json")), m2 = nlohmann::json::parse(slurp(one / "run.json"));
+  EXPECT_EQ(m1["world_size"], 2);
+  EXPECT_EQ(m2["accumulation"], 2);
+  EXPECT_DOUBLE_EQ(m1["best_val"].get<double>(), m2["best_val"].get<double>());
+
+  // --resume needs the same micro-batches per step.
+  const auto bad = run(kTrain + " --data " + dataset() + " --freq high --out " + two.string() +
+                       " --resume --quiet --threads 1 --set train.epochs=4");
+  EXPECT_NE(bad.code, 0);
+  EXPECT_NE(bad.output.find("--set train.accumulation=2"), std::string::npos) << bad.output;
+  const auto good = run(kTrain + " --data " + dataset() + " --freq high --out " + two.string() +
+                        " --resume --quiet --threads 1 --set train.epochs=4 --set train.accumulation=2");
+  EXPECT_EQ(good.code, 0) << good.output;
+}
+
+TEST(TrainCli, ADeadOrHungRankMakesTheOtherFailWithinTheTimeout) {
+  const std::string long_run = kTiny + " --set train.epochs=500 --set precision.cpu=fp32 --threads 1";
+  for (const std::string signal : {"KILL", "STOP"}) {
+    const fs::path out = dir() / ("fail_" + signal), tag0 = dir() / ("fail0_" + signal),
+                   tag1 = dir() / ("fail1_" + signal);
+    const int port = port_for(signal == "KILL" ? 2 : 3);
+    const double timeout_s = 4;
+    const std::string common = kTrain + " --data " + dataset() + " --freq low --out " + out.string() + long_run +
+                               " --dist-timeout " + std::to_string(timeout_s);
+    start(rank_env(1, 2, port), common, tag1);
+    start(rank_env(0, 2, port), common, tag0);
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+    while (!fs::exists(out / "metrics.jsonl") && std::chrono::steady_clock::now() < deadline)
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    ASSERT_TRUE(fs::exists(out / "metrics.jsonl")) << slurp(tag0.string() + ".log");
+    const std::string pid = slurp(tag1.string() + ".pid");
+    const auto t_kill = std::chrono::steady_clock::now();
+    std::system(("kill -" + signal + " " + pid).c_str());
+    const int rc = wait_rc(tag0, 3 * timeout_s + 10);
+    const double waited = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_kill).count();
+    std::system(("kill -9 " + pid + " 2>/dev/null").c_str());
+    EXPECT_NE(rc, 0) << signal;
+    EXPECT_NE(rc, -1) << signal << ": rank 0 still running " << waited << " s after rank 1 was stopped";
+    EXPECT_LT(waited, timeout_s + 6) << signal;
+    const std::string log = slurp(tag0.string() + ".log");
+    EXPECT_NE(log.find("rank 0 of 2"), std::string::npos) << log;
+    EXPECT_NE(log.find("another rank died, or did not reach it within the"), std::string::npos) << log;
+  }
+}

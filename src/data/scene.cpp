@@ -232,13 +232,6 @@ nlohmann::json Scene::to_json() const {
   return j;
 }
 
-std::uint64_t mix64(std::uint64_t x) {
-  x += 0x9e3779b97f4a7c15ULL;
-  x = (x ^ (x >> 30)) * 0xbf58476d1ce4e5b9ULL;
-  x = (x ^ (x >> 27)) * 0x94d049bb133111ebULL;
-  return x ^ (x >> 31);
-}
-
 std::uint64_t scene_seed(std::uint64_t global_seed, std::uint64_t index) {
   return mix64(global_seed ^ mix64(index + 0x51ed2701ULL));
 }

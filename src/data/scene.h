@@ -8,6 +8,8 @@
 #include <string>
 #include <vector>
 
+#include "util/hash.h"
+
 namespace hsure::data {
 
 struct Ray {
@@ -92,8 +94,6 @@ struct SceneLighting {
 // Scene i of a dataset: seeds derive from (config seed, i), so any subset of
 // scenes can be generated independently and identically.
 std::uint64_t scene_seed(std::uint64_t global_seed, std::uint64_t index);
-// SplitMix64's finaliser: the hash behind scene seeds and the renderer's counter-based noise.
-std::uint64_t mix64(std::uint64_t x);
 Scene generate_scene(const SceneConfig& config, double field_mm, std::uint64_t seed, SceneLighting& lighting);
 // K frames: object 1 stays still, object 2 rotates about its vertical axis and translates.
 std::vector<Scene> generate_sequence(const SceneConfig& config, double field_mm, std::uint64_t seed, int frames,

@@ -37,26 +37,40 @@ int main(int argc, char** argv) {
   std::string config_path, data, freq, out, device = "auto";
   std::vector<std::string> overrides;
   int threads = 0;
+  double dist_timeout_s = 300;
   bool resume = false, quiet = false;
   app.add_option("--config", config_path, "training configuration (configs/*.yaml)")->check(CLI::ExistingFile);
   app.add_option("--data", data, "dataset (.h5)")->required()->check(CLI::ExistingFile);
   app.add_option("--freq", freq, "fringe frequency to learn: high, mid or low")->required();
   app.add_option("--out", out, "run directory")->required();
   app.add_option("--device", device, "auto, cpu or cuda")->check(CLI::IsMember({"auto", "cpu", "cuda"}));
-  app.add_option("--threads", threads, "CPU threads (default: all cores)")->check(CLI::NonNegativeNumber);
+  app.add_option("--threads", threads, "CPU threads (default: the cores divided among this node's processes)")
+      ->check(CLI::NonNegativeNumber);
+  app.add_option("--dist-timeout", dist_timeout_s,
+                 "seconds a rank waits for the others (rendezvous, each collective) before failing")
+      ->check(CLI::PositiveNumber);
   app.add_option("--set", overrides, "override a configuration value, e.g. --set train.epochs=10");
   app.add_flag("--resume", resume, "continue the run in --out from checkpoints/last.pt");
   app.add_flag("--quiet", quiet, "no progress bar");
   CLI11_PARSE(app, argc, argv);
 
   try {
-    std::filesystem::create_directories(out);
-    auto file_sink = std::make_shared<spdlog::sinks::basic_file_sink_mt>(out + "/train.log", !resume);
+    const auto env = hsure::train::DistEnv::from_environment();
+    // Rank 0 writes the run directory and its log; the others only report problems.
     auto console = std::make_shared<spdlog::sinks::stderr_color_sink_mt>();
-    auto logger = std::make_shared<spdlog::logger>("train", spdlog::sinks_init_list{console, file_sink});
+    std::vector<spdlog::sink_ptr> sinks = {console};
+    if (env.rank == 0) {
+      std::filesystem::create_directories(out);
+      sinks.push_back(std::make_shared<spdlog::sinks::basic_file_sink_mt>(out + "/train.log", !resume));
+    }
+    auto logger = std::make_shared<spdlog::logger>("train", sinks.begin(), sinks.end());
+    if (env.distributed()) {
+      logger->set_pattern("[%Y-%m-%d %H:%M:%S.%e] [rank " + std::to_string(env.rank) + "] [%l] %v");
+      if (env.rank != 0) logger->set_level(spdlog::level::warn);
+    }
     spdlog::set_default_logger(logger);
-    torch::set_num_threads(threads > 0 ? threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency())));
-
+    const int cores = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+    torch::set_num_threads(threads > 0 ? threads : std::max(1, cores / env.local_world_size));
     hsure::train::TrainConfig config;
     if (resume) {
       // The run's own configuration; --set may still change e.g. train.epochs.
@@ -69,7 +83,17 @@ int main(int argc, char** argv) {
     torch::Device dev = torch::kCPU;
     if (device == "cuda" || (device == "auto" && torch::cuda::is_available())) {
       hsure::check(torch::cuda::is_available(), "--device cuda: this LibTorch build sees no CUDA device");
-      dev = torch::Device(torch::kCUDA);
+      const int gpus = static_cast<int>(torch::cuda::device_count());
+      hsure::check(env.local_rank < gpus, "local rank " + std::to_string(env.local_rank) + " has no GPU of its own (" +
+                                              std::to_string(gpus) + " visible): start one process per GPU");
+      dev = torch::Device(torch::kCUDA, static_cast<c10::DeviceIndex>(env.local_rank));
+    }
+    std::unique_ptr<hsure::train::Group> group;
+    if (env.distributed()) {
+      spdlog::info("joining a {}-process group via {} at {}:{} ({} s timeout)", env.world_size, env.launcher,
+                   env.master_addr, env.master_port, dist_timeout_s);
+      group = std::make_unique<hsure::train::Group>(
+          env, dev, std::chrono::milliseconds(static_cast<int64_t>(dist_timeout_s * 1000)));
     }
     H5Data train_data(data, freq, hsure::data::kTrain), val_data(data, freq, hsure::data::kVal);
     hsure::train::TrainOptions o;
@@ -77,13 +101,15 @@ int main(int argc, char** argv) {
     o.device = dev;
     o.config_yaml = hsure::train::to_yaml(config);
     o.run_meta = {{"frequency", freq}, {"dataset", std::filesystem::absolute(data).string()},
-                  {"device", dev.str()}, {"threads", torch::get_num_threads()}};
+                  {"device", dev.str()}, {"threads", torch::get_num_threads()}, {"launcher", env.launcher}};
     o.resume = resume;
+    o.group = group.get();
     o.progress = !quiet;
     o.log = [](const std::string& s) { spdlog::info("{}", s); };
-    spdlog::info("training {} ({} x {}, depth {}) on the {} frequency of {}: {} train / {} val images, device {}",
+    spdlog::info("training {} ({} x {}, depth {}) on the {} frequency of {}: {} train / {} val images, device {}, "
+                 "{} process(es) x {} micro-batch(es) of {} per step",
                  config.kind, config.width, config.input_size[1], config.depth, freq, data, train_data.size(),
-                 val_data.size(), dev.str());
+                 val_data.size(), dev.str(), env.world_size, config.accumulation, config.batch_size);
     const auto r = hsure::train::train(config, train_data, val_data, o);
     spdlog::info("{} after {} epochs; best validation loss {:.6g} at epoch {}; {} snapshots in {}/snapshots", r.status,
                  r.epochs_run, r.best_val, r.best_epoch, r.snapshots.size(), out);

@@ -46,6 +46,7 @@ TrainConfig from_node(YAML::Node node, const std::string& name) {
     YamlMap m = root.child("train");
     m.get("epochs", c.epochs);
     m.get("batch_size", c.batch_size);
+    m.get("accumulation", c.accumulation);
     m.get("early_stopping_patience", c.early_stopping_patience);
     m.get("snapshots", c.snapshots);
     m.get("seed", c.seed);
@@ -115,6 +116,7 @@ std::string to_yaml(const TrainConfig& c) {
   n["schedule"]["eta_min"] = c.eta_min;
   n["train"]["epochs"] = c.epochs;
   n["train"]["batch_size"] = c.batch_size;
+  n["train"]["accumulation"] = c.accumulation;
   n["train"]["early_stopping_patience"] = c.early_stopping_patience;
   n["train"]["snapshots"] = flow(c.snapshots);
   n["train"]["seed"] = c.seed;

@@ -1,5 +1,6 @@
 #include "train/trainer.h"
 
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <filesystem>
@@ -10,6 +11,7 @@
 
 #include "train/scheduler.h"
 #include "util/error.h"
+#include "util/hash.h"
 #include "util/progress.h"
 
 namespace fs = std::filesystem;
@@ -23,8 +25,8 @@ void TrainConfig::Check() const {
   loss.Check();
   check(lr > 0 && weight_decay >= 0 && grad_clip_norm >= 0, "optim.lr > 0, optim.weight_decay >= 0, optim.grad_clip_norm >= 0");
   check(T_0 >= 1 && T_mult >= 1 && eta_min >= 0, "schedule.T_0 >= 1, schedule.T_mult >= 1, schedule.eta_min >= 0");
-  check(epochs >= 1 && batch_size >= 1 && early_stopping_patience >= 1,
-        "train.epochs, train.batch_size and train.early_stopping_patience must be >= 1");
+  check(epochs >= 1 && batch_size >= 1 && early_stopping_patience >= 1 && accumulation >= 1,
+        "train.epochs, train.batch_size, train.early_stopping_patience and train.accumulation must be >= 1");
   for (int s : snapshots) check(s >= 1, "train.snapshots are 1-based epoch numbers");
   parse_precision(precision_cpu);
   parse_precision(precision_cuda);
@@ -39,13 +41,17 @@ nlohmann::json EpochRecord::to_json() const {
           {"skipped_steps", skipped_steps}};
 }
 
-std::vector<int64_t> epoch_order(int64_t n, std::uint64_t seed, int epoch) {
-  std::vector<int64_t> order(n);
-  for (int64_t i = 0; i < n; ++i) order[i] = i;
-  std::mt19937_64 rng(seed * 0x9e3779b97f4a7c15ULL + static_cast<std::uint64_t>(epoch) + 1);
-  for (int64_t i = n - 1; i > 0; --i)
-    std::swap(order[i], order[std::uniform_int_distribution<int64_t>(0, i)(rng)]);
-  return order;
+std::vector<std::vector<int64_t>> replica_batches(int64_t n, int64_t batch_size, std::uint64_t seed, int epoch,
+                                                  int replicas, int replica) {
+  check(n > 0 && batch_size > 0 && replicas > 0 && replica >= 0 && replica < replicas, "internal: bad replica_batches arguments");
+  torch::data::samplers::DistributedRandomSampler sampler(static_cast<std::size_t>(n), static_cast<std::size_t>(replicas),
+                                                          static_cast<std::size_t>(replica), true);
+  // The sampler seeds std::mt19937 (32 bits) with its epoch number.
+  sampler.set_epoch(static_cast<std::uint32_t>(mix64(seed ^ mix64(static_cast<std::uint64_t>(epoch) + 0x5eed))));
+  sampler.reset();
+  std::vector<std::vector<int64_t>> out;
+  while (auto b = sampler.next(static_cast<std::size_t>(batch_size))) out.emplace_back(b->begin(), b->end());
+  return out;
 }
 
 namespace {
@@ -78,7 +84,7 @@ struct State {
 
 void save_checkpoint(const std::string& path, model::UNet& net, torch::optim::Optimizer& opt,
                      const CosineAnnealingWarmRestarts& sched, const GradScaler& scaler, const State& s,
-                     const std::string& config_yaml) {
+                     int64_t micro_batches_per_step, const std::string& config_yaml) {
   atomic_save(
       [&](const std::string& tmp) {
         torch::serialize::OutputArchive a, m, o;
@@ -88,7 +94,7 @@ void save_checkpoint(const std::string& path, model::UNet& net, torch::optim::Op
         a.write("optimizer", o);
         a.write("scheduler_steps", torch::tensor(static_cast<int64_t>(sched.steps())));
         scaler.save(a);
-        a.write("rng_state", at::detail::getDefaultCPUGenerator().get_state());
+        a.write("micro_batches_per_step", torch::tensor(micro_batches_per_step));
         a.write("next_epoch", torch::tensor(static_cast<int64_t>(s.next_epoch)));
         a.write("best_val", torch::tensor(s.best_val, torch::kFloat64));
         a.write("best_epoch", torch::tensor(static_cast<int64_t>(s.best_epoch)));
@@ -108,11 +114,74 @@ int64_t read_int(torch::serialize::InputArchive& a, const std::string& key) {
   return t.item<int64_t>();
 }
 
-double mean(const std::vector<double>& v) {
-  double s = 0;
-  for (double x : v) s += x;
-  return v.empty() ? 0.0 : s / v.size();
+template <std::size_t N>
+void reduce_sums(Group& group, std::array<double, N>& sums, const std::string& what) {
+  if (!group.distributed()) return;
+  std::vector<torch::Tensor> t = {torch::tensor(std::vector<double>(sums.begin(), sums.end()), torch::kFloat64)};
+  group.all_reduce_sum(t, what);
+  for (std::size_t k = 0; k < N; ++k) sums[k] = t[0][k].item<double>();
 }
+
+// Batch norm normalises with each process's own micro-batch (as one process
+// accumulating micro-batches does), but the running statistics must not
+// depend on the process count: after each step they are set to what one
+// process would hold after running all W x A micro-batches in replica order.
+// The update x <- (1-m) x + m s is linear, so with q = (1-m)^A and x0 the
+// value before the step, rank r's change D_r = x_r - q x0 enters the
+// sequential result as x = q^W x0 + sum_r q^(W-1-r) D_r: one all-reduce.
+class RunningStatsSync {
+ public:
+  explicit RunningStatsSync(model::UNet& net) {
+    for (const auto& m : net->modules(false))
+      if (auto* bn = m->as<torch::nn::BatchNorm2d>()) {
+        check(bn->options.momentum().has_value() && bn->options.track_running_stats(),
+              "internal: data-parallel training needs batch norm with a momentum");
+        bns_.push_back(bn);
+      }
+  }
+  void begin(Group& group) {
+    if (!group.distributed()) return;
+    torch::NoGradGuard ng;
+    x0_ = flat();
+  }
+  void finish(Group& group, int accumulation) {
+    if (!group.distributed() || bns_.empty()) return;
+    torch::NoGradGuard ng;
+    const int W = group.size(), r = group.rank();
+    std::vector<torch::Tensor> q, qw, qW;
+    for (auto* bn : bns_) {
+      const double qb = std::pow(1.0 - *bn->options.momentum(), accumulation);
+      const int64_t len = 2 * bn->running_mean.numel();
+      q.push_back(torch::full({len}, qb, torch::kFloat64));
+      qw.push_back(torch::full({len}, std::pow(qb, W - 1 - r), torch::kFloat64));
+      qW.push_back(torch::full({len}, std::pow(qb, W), torch::kFloat64));
+    }
+    const auto x0 = x0_, Q = torch::cat(q).to(x0.device()), QW = torch::cat(qW).to(x0.device());
+    std::vector<torch::Tensor> contribution = {(flat() - Q * x0) * torch::cat(qw).to(x0.device())};
+    group.all_reduce_sum(contribution, "the batch-norm statistics reduction");
+    const torch::Tensor x = QW * x0 + contribution[0];
+    int64_t offset = 0;
+    for (auto* bn : bns_) {
+      for (torch::Tensor* t : {&bn->running_mean, &bn->running_var}) {
+        t->copy_(x.narrow(0, offset, t->numel()).view_as(*t));
+        offset += t->numel();
+      }
+      bn->num_batches_tracked.add_(static_cast<int64_t>(accumulation) * (W - 1));
+    }
+  }
+
+ private:
+  torch::Tensor flat() const {
+    std::vector<torch::Tensor> parts;
+    for (auto* bn : bns_) {
+      parts.push_back(bn->running_mean.to(torch::kFloat64));
+      parts.push_back(bn->running_var.to(torch::kFloat64));
+    }
+    return torch::cat(parts);
+  }
+  std::vector<torch::nn::BatchNorm2dImpl*> bns_;
+  torch::Tensor x0_;
+};
 
 }  // namespace
 
@@ -167,6 +236,13 @@ TrainResult train(const TrainConfig& c, TrainData& train_data, TrainData& val_da
             " (H x W) but data.input_size is " + std::to_string(c.input_size[0]) + "x" + std::to_string(c.input_size[1]) +
             ": use a configuration for this dataset or override data.input_size");
   check(train_data.size() > 0 && val_data.size() > 0, "training needs at least one training and one validation image");
+  Group single;
+  Group& group = o.group ? *o.group : single;
+  const int world = group.size(), rank = group.rank(), A = c.accumulation, replicas = world * A;
+  const bool writer = rank == 0;
+  auto log = [&](const std::string& line) {
+    if (writer) o.log(line);
+  };
   const torch::Device dev = o.device;
   const Precision precision = parse_precision(dev.is_cuda() ? c.precision_cuda : c.precision_cpu);
   const bool channels_last = c.channels_last && dev.is_cpu();
@@ -174,9 +250,11 @@ TrainResult train(const TrainConfig& c, TrainData& train_data, TrainData& val_da
   torch::manual_seed(c.seed);
   model::UNet net = build(c);
   net->to(dev);
-  if (channels_last) to_channels_last(net);
   torch::optim::AdamW opt(net->parameters(), torch::optim::AdamWOptions(c.lr).weight_decay(c.weight_decay));
-  const int64_t n = train_data.size(), iters = (n + c.batch_size - 1) / c.batch_size;
+  const int64_t n = train_data.size(), per_replica = (n + replicas - 1) / replicas,
+                iters = (per_replica + c.batch_size - 1) / c.batch_size;
+  check(n >= replicas, "the training split has " + std::to_string(n) + " images, fewer than the " +
+                           std::to_string(replicas) + " micro-batches of a step (processes x train.accumulation)");
   CosineAnnealingWarmRestarts sched(opt, c.T_0, c.T_mult, c.eta_min, iters);
   GradScaler scaler(dev.is_cuda() && precision == Precision::Fp16);
 
@@ -184,20 +262,25 @@ TrainResult train(const TrainConfig& c, TrainData& train_data, TrainData& val_da
   const std::string last = (out / "checkpoints" / "last.pt").string(), best = (out / "checkpoints" / "best.pt").string();
   State st;
   if (o.resume) {
-    check(fs::is_regular_file(last), "cannot resume: '" + last + "' does not exist");
+    check(fs::is_regular_file(last), "cannot resume: '" + last + "' does not exist" +
+                                         (world > 1 ? " on rank " + std::to_string(rank) +
+                                                          " (every rank reads it: put --out on a shared file system)"
+                                                    : std::string()));
     torch::serialize::InputArchive a, m, oa;
     a.load_from(last);
+    const int64_t saved = read_int(a, "micro_batches_per_step");
+    check(saved == replicas, "cannot resume '" + last + "': it was trained with " + std::to_string(saved) +
+                                 " micro-batches per step (processes x train.accumulation) but this run has " +
+                                 std::to_string(world) + " x " + std::to_string(A) +
+                                 "; keep the product, e.g. --set train.accumulation=" +
+                                 std::to_string(std::max<int64_t>(1, saved / world)));
     a.read("model", m);
     net->load(m);
-    if (channels_last) to_channels_last(net);
     a.read("optimizer", oa);
     opt.load(oa);
     sched.restore(static_cast<unsigned>(read_int(a, "scheduler_steps")));
     scaler.load(a);
-    torch::Tensor rng, bv;
-    a.read("rng_state", rng);
-    at::Generator gen = at::detail::getDefaultCPUGenerator();
-    gen.set_state(rng);
+    torch::Tensor bv;
     st.next_epoch = static_cast<int>(read_int(a, "next_epoch"));
     a.read("best_val", bv);
     st.best_val = bv.item<double>();
@@ -209,22 +292,35 @@ TrainResult train(const TrainConfig& c, TrainData& train_data, TrainData& val_da
     std::istringstream ss(snaps.toStringRef());
     while (std::getline(ss, line))
       if (!line.empty()) st.snapshots.push_back(line);
-    o.log("resumed from " + last + " at epoch " + std::to_string(st.next_epoch + 1));
+    log("resumed from " + last + " at epoch " + std::to_string(st.next_epoch + 1));
   }
-  fs::create_directories(out / "snapshots");
   {
-    std::ofstream(out / "config.yaml") << o.config_yaml;
+    // Rank 0's weights for all: the ranks must start from one model.
+    std::vector<torch::Tensor> state;
+    for (const auto& p : net->parameters()) state.push_back(p.data());
+    for (const auto& b : net->buffers()) state.push_back(b);
+    group.broadcast(state, "the initial weight broadcast");
   }
-  std::ofstream jsonl(out / "metrics.jsonl", o.resume ? std::ios::app : std::ios::trunc);
-  const bool csv_new = !o.resume || !fs::exists(out / "metrics.csv");
-  std::ofstream csv(out / "metrics.csv", o.resume ? std::ios::app : std::ios::trunc);
-  if (csv_new) csv << "epoch,lr,beta,loss,mse,nll,val_loss,val_mse,val_nll,seconds,images_per_second,skipped_steps\n";
+  if (channels_last) to_channels_last(net);
+  GradBuckets buckets(net->parameters());
+  RunningStatsSync bn_sync(net);
+
+  std::ofstream jsonl, csv;
+  if (writer) {
+    fs::create_directories(out / "snapshots");
+    std::ofstream(out / "config.yaml") << o.config_yaml;
+    jsonl.open(out / "metrics.jsonl", o.resume ? std::ios::app : std::ios::trunc);
+    const bool csv_new = !o.resume || !fs::exists(out / "metrics.csv");
+    csv.open(out / "metrics.csv", o.resume ? std::ios::app : std::ios::trunc);
+    if (csv_new) csv << "epoch,lr,beta,loss,mse,nll,val_loss,val_mse,val_nll,seconds,images_per_second,skipped_steps\n";
+  }
 
   nlohmann::json meta = o.run_meta;
   meta.update({{"kind", c.kind}, {"width", c.width}, {"depth", c.depth}, {"dropout", c.dropout},
                {"logvar_min", c.loss.logvar_min}, {"logvar_max", c.loss.logvar_max},
-               {"input_size", c.input_size}});
+               {"input_size", c.input_size}, {"world_size", world}, {"accumulation", A}});
   auto write_run_json = [&](const std::string& status) {
+    if (!writer) return;
     nlohmann::json j = meta;
     j["status"] = status;
     j["snapshots"] = st.snapshots;
@@ -242,13 +338,15 @@ TrainResult train(const TrainConfig& c, TrainData& train_data, TrainData& val_da
     auto x = t.to(dev);
     return channels_last ? x.contiguous(at::MemoryFormat::ChannelsLast) : x;
   };
+  // Sums over the whole group: [loss, mse, nll] weighted by images, and the image count.
   auto validate = [&](double beta) {
     torch::NoGradGuard ng;
     net->eval();
-    std::vector<double> loss, mse, nll;
-    for (int64_t s = 0; s < val_data.size(); s += c.batch_size) {
-      std::vector<int64_t> idx;
-      for (int64_t k = s; k < std::min(val_data.size(), s + c.batch_size); ++k) idx.push_back(k);
+    std::vector<int64_t> mine;
+    for (int64_t k = rank; k < val_data.size(); k += world) mine.push_back(k);
+    std::array<double, 4> sums{0, 0, 0, 0};
+    for (std::size_t s = 0; s < mine.size(); s += c.batch_size) {
+      const std::vector<int64_t> idx(mine.begin() + s, mine.begin() + std::min(mine.size(), s + c.batch_size));
       const Batch b = val_data.get(idx);
       torch::Tensor pred;
       {
@@ -256,80 +354,97 @@ TrainResult train(const TrainConfig& c, TrainData& train_data, TrainData& val_da
         pred = net->forward(to_dev(b.input));
       }
       const LossTerms t = hsu_loss(pred, b.target.to(dev), b.mask.to(dev), c.loss, beta);
-      loss.push_back(t.loss.item<double>() * idx.size());
-      mse.push_back(t.mse.item<double>() * idx.size());
-      nll.push_back(t.nll.item<double>() * idx.size());
+      sums[0] += t.loss.item<double>() * idx.size();
+      sums[1] += t.mse.item<double>() * idx.size();
+      sums[2] += t.nll.item<double>() * idx.size();
+      sums[3] += idx.size();
     }
-    const double total = static_cast<double>(val_data.size()) / loss.size();
-    return std::array<double, 3>{mean(loss) / total, mean(mse) / total, mean(nll) / total};
+    reduce_sums(group, sums, "the validation reduction");
+    return std::array<double, 3>{sums[0] / sums[3], sums[1] / sums[3], sums[2] / sums[3]};
   };
 
   TrainResult result;
   result.status = "completed";
   const std::set<int> snapshot_epochs(c.snapshots.begin(), c.snapshots.end());
-  Progress bar("train", static_cast<long>((c.epochs - st.next_epoch) * iters), o.progress);
+  Progress bar("train", static_cast<long>((c.epochs - st.next_epoch) * iters), o.progress && writer);
   for (int epoch = st.next_epoch; epoch < c.epochs; ++epoch) {
     const auto t0 = std::chrono::steady_clock::now();
     const double beta = beta_at_epoch(c.loss, epoch);
-    const auto order = epoch_order(n, c.seed, epoch);
+    std::vector<std::vector<std::vector<int64_t>>> batches;  // [accumulation][step] -> images
+    for (int k = 0; k < A; ++k) batches.push_back(replica_batches(n, c.batch_size, c.seed, epoch, replicas, rank * A + k));
     net->train();
     EpochRecord rec;
     rec.epoch = epoch + 1;
     rec.beta = beta;
     rec.lr = opt.param_groups()[0].options().get_lr();
-    std::vector<double> losses, mses, nlls;
+    // [loss, mse, nll] summed over finite micro-batches, their count, the count of non-finite ones
+    std::array<double, 5> epoch_sums{0, 0, 0, 0, 0};
     for (int64_t it = 0; it < iters; ++it) {
-      std::vector<int64_t> idx(order.begin() + it * c.batch_size,
-                               order.begin() + std::min<int64_t>(n, (it + 1) * c.batch_size));
-      const Batch b = train_data.get(idx);
       opt.zero_grad();
-      torch::Tensor pred;
-      {
-        AutocastGuard ag(dev.type(), precision);
-        pred = net->forward(to_dev(b.input));
+      bn_sync.begin(group);
+      std::array<double, 5> sums{0, 0, 0, 0, 0};
+      for (int k = 0; k < A; ++k) {
+        const int replica = rank * A + k;
+        // Dropout masks from (seed, step, replica): the same whichever process runs the micro-batch.
+        torch::manual_seed(mix64(c.seed ^ mix64(static_cast<std::uint64_t>((epoch * iters + it) * replicas + replica))));
+        const Batch b = train_data.get(batches[k][it]);
+        torch::Tensor pred;
+        {
+          AutocastGuard ag(dev.type(), precision);
+          pred = net->forward(to_dev(b.input));
+        }
+        const LossTerms t = hsu_loss(pred, b.target.to(dev), b.mask.to(dev), c.loss, beta);
+        const double lv = t.loss.item<double>();
+        if (std::isfinite(lv)) {
+          sums[0] += lv;
+          sums[1] += t.mse.item<double>();
+          sums[2] += t.nll.item<double>();
+          sums[3] += 1;
+        } else {
+          sums[4] += 1;
+        }
+        scaler.scale(A == 1 ? t.loss : t.loss / A).backward();
       }
-      const LossTerms t = hsu_loss(pred, b.target.to(dev), b.mask.to(dev), c.loss, beta);
-      const double lv = t.loss.item<double>();
-      if (!std::isfinite(lv) && !scaler.enabled())
-        throw Error("training diverged: the loss became " + std::to_string(lv) + " at epoch " +
-                    std::to_string(epoch + 1) + ", step " + std::to_string(it + 1) +
-                    "; the last good checkpoint is kept in " + last + " (try a lower optim.lr)");
-      scaler.scale(t.loss).backward();
+      buckets.all_reduce_mean(group);
+      bn_sync.finish(group, A);
+      reduce_sums(group, sums, "the loss reduction");
+      if (sums[4] > 0 && !scaler.enabled())
+        throw Error("training diverged: the loss became inf/NaN at epoch " + std::to_string(epoch + 1) + ", step " +
+                    std::to_string(it + 1) + "; the last good checkpoint is kept in " + last + " (try a lower optim.lr)");
       scaler.unscale(opt);
       if (!scaler.found_inf() && c.grad_clip_norm > 0) torch::nn::utils::clip_grad_norm_(net->parameters(), c.grad_clip_norm);
       if (!scaler.step(opt)) ++rec.skipped_steps;
       scaler.update();
       sched.step();
-      if (std::isfinite(lv)) {
-        losses.push_back(lv);
-        mses.push_back(t.mse.item<double>());
-        nlls.push_back(t.nll.item<double>());
-      }
-      bar.step(1, "epoch " + std::to_string(epoch + 1) + "/" + std::to_string(c.epochs) + " loss " + std::to_string(lv));
+      for (std::size_t k = 0; k < sums.size(); ++k) epoch_sums[k] += sums[k];
+      bar.step(1, "epoch " + std::to_string(epoch + 1) + "/" + std::to_string(c.epochs) + " loss " +
+                      std::to_string(sums[3] > 0 ? sums[0] / sums[3] : NAN));
     }
     check(rec.skipped_steps < iters, "training diverged: every step of epoch " + std::to_string(epoch + 1) +
                                          " had inf/NaN gradients; the last good checkpoint is kept in " + last);
-    rec.loss = mean(losses);
-    rec.mse = mean(mses);
-    rec.nll = mean(nlls);
+    rec.loss = epoch_sums[0] / epoch_sums[3];
+    rec.mse = epoch_sums[1] / epoch_sums[3];
+    rec.nll = epoch_sums[2] / epoch_sums[3];
     // Validation is judged at the final beta, so epochs stay comparable through the warm-up.
     const auto v = validate(c.loss.beta_max);
     rec.val_loss = v[0];
     rec.val_mse = v[1];
     rec.val_nll = v[2];
     rec.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    rec.images_per_second = n / rec.seconds;
+    rec.images_per_second = static_cast<double>(per_replica * replicas) / rec.seconds;
     check(std::isfinite(rec.val_loss), "training diverged: the validation loss is not finite at epoch " +
                                            std::to_string(epoch + 1) + "; the last good checkpoint is kept in " + last);
-    jsonl << rec.to_json().dump() << "\n" << std::flush;
-    csv << rec.epoch << "," << rec.lr << "," << rec.beta << "," << rec.loss << "," << rec.mse << "," << rec.nll << ","
-        << rec.val_loss << "," << rec.val_mse << "," << rec.val_nll << "," << rec.seconds << ","
-        << rec.images_per_second << "," << rec.skipped_steps << "\n"
-        << std::flush;
-    o.log("epoch " + std::to_string(rec.epoch) + ": loss " + std::to_string(rec.loss) + " (mse " +
-          std::to_string(rec.mse) + ", nll " + std::to_string(rec.nll) + "), val " + std::to_string(rec.val_loss) +
-          " (mse " + std::to_string(rec.val_mse) + "), lr " + std::to_string(rec.lr) + ", beta " +
-          std::to_string(beta) + ", " + std::to_string(rec.images_per_second) + " img/s");
+    if (writer) {
+      jsonl << rec.to_json().dump() << "\n" << std::flush;
+      csv << rec.epoch << "," << rec.lr << "," << rec.beta << "," << rec.loss << "," << rec.mse << "," << rec.nll << ","
+          << rec.val_loss << "," << rec.val_mse << "," << rec.val_nll << "," << rec.seconds << ","
+          << rec.images_per_second << "," << rec.skipped_steps << "\n"
+          << std::flush;
+    }
+    log("epoch " + std::to_string(rec.epoch) + ": loss " + std::to_string(rec.loss) + " (mse " +
+        std::to_string(rec.mse) + ", nll " + std::to_string(rec.nll) + "), val " + std::to_string(rec.val_loss) +
+        " (mse " + std::to_string(rec.val_mse) + "), lr " + std::to_string(rec.lr) + ", beta " + std::to_string(beta) +
+        ", " + std::to_string(rec.images_per_second) + " img/s");
     result.history.push_back(rec);
 
     st.next_epoch = epoch + 1;
@@ -338,7 +453,7 @@ TrainResult train(const TrainConfig& c, TrainData& train_data, TrainData& val_da
       std::snprintf(name, sizeof name, "epoch_%04d.pt", epoch + 1);
       nlohmann::json sm = meta;
       sm["epoch"] = epoch + 1;
-      save_snapshot((out / "snapshots" / name).string(), net, sm);
+      if (writer) save_snapshot((out / "snapshots" / name).string(), net, sm);
       st.snapshots.push_back(std::string("snapshots/") + name);
     }
     const bool improved = rec.val_loss < st.best_val;
@@ -349,12 +464,14 @@ TrainResult train(const TrainConfig& c, TrainData& train_data, TrainData& val_da
     } else {
       ++st.since_best;
     }
-    save_checkpoint(last, net, opt, sched, scaler, st, o.config_yaml);
-    if (improved) fs::copy_file(last, best, fs::copy_options::overwrite_existing);
+    if (writer) {
+      save_checkpoint(last, net, opt, sched, scaler, st, replicas, o.config_yaml);
+      if (improved) fs::copy_file(last, best, fs::copy_options::overwrite_existing);
+    }
     write_run_json("running");
     if (st.since_best >= c.early_stopping_patience) {
       result.status = "early_stopped";
-      o.log("early stopping: no validation improvement for " + std::to_string(st.since_best) + " epochs");
+      log("early stopping: no validation improvement for " + std::to_string(st.since_best) + " epochs");
       break;
     }
   }

@@ -19,6 +19,7 @@
 
 #include "model/unet.h"
 #include "train/amp.h"
+#include "train/distributed.h"
 #include "train/loss.h"
 
 namespace hsure::train {
@@ -37,6 +38,8 @@ struct TrainConfig {
   double eta_min = 0.0;
   // loop
   int epochs = 80, batch_size = 4, early_stopping_patience = 25;
+  // Micro-batches of batch_size accumulated per optimiser step (per process).
+  int accumulation = 1;
   std::vector<int> snapshots = {20, 40, 60, 80};
   std::uint64_t seed = 0;
   // precision: autocast dtype per device type; fp16 on CUDA uses the GradScaler
@@ -83,12 +86,21 @@ struct TrainOptions {
   nlohmann::json run_meta;  // frequency, dataset, ... written into run.json
   bool resume = false;
   bool progress = true;
+  // The data-parallel group (null: one process). Rank 0 alone writes the run
+  // directory; every rank needs the checkpoint for --resume.
+  Group* group = nullptr;
   std::function<void(const std::string&)> log = [](const std::string&) {};
 };
 
-// Iteration-order permutation of the training set for an epoch: derived from
-// (seed, epoch) alone, so a resumed run sees the same order.
-std::vector<int64_t> epoch_order(int64_t n, std::uint64_t seed, int epoch);
+// The micro-batches of one replica in an epoch. A step takes one micro-batch
+// from each of `replicas` = world size x accumulation replicas; process r
+// runs replicas r*A .. r*A + A-1. LibTorch's DistributedRandomSampler, with
+// the permutation drawn from (seed, epoch) alone, so it is the same on every
+// rank and after --resume, and equal shares padded by repetition. Any split
+// of the same replica count into processes and accumulation sees the same
+// micro-batches.
+std::vector<std::vector<int64_t>> replica_batches(int64_t n, int64_t batch_size, std::uint64_t seed, int epoch,
+                                                  int replicas, int replica);
 
 TrainResult train(const TrainConfig& config, TrainData& train_data, TrainData& val_data, const TrainOptions& options);
 
