@@ -135,8 +135,15 @@ Group::Group(const DistEnv& env, torch::Device device, std::chrono::milliseconds
 #ifdef HSURE_HAVE_GLOO
     try {
       auto opts = c10d::ProcessGroupGloo::Options::create(timeout);
-      opts->devices.push_back(c10d::ProcessGroupGloo::createDeviceForHostname(
-          env.master_addr == "127.0.0.1" || env.master_addr == "localhost" ? "127.0.0.1" : env.master_addr));
+      // Each rank binds its own interface: GLOO_SOCKET_IFNAME as in PyTorch,
+      // loopback for a one-machine job, else the address of this host's name.
+      const char* ifname = std::getenv("GLOO_SOCKET_IFNAME");
+      if (ifname && *ifname)
+        opts->devices.push_back(c10d::ProcessGroupGloo::createDeviceForInterface(ifname));
+      else if (env.master_addr == "127.0.0.1" || env.master_addr == "localhost")
+        opts->devices.push_back(c10d::ProcessGroupGloo::createDeviceForHostname("127.0.0.1"));
+      else
+        opts->devices.push_back(c10d::ProcessGroupGloo::createDefaultDevice());
       auto pg = c10::make_intrusive<c10d::ProcessGroupGloo>(impl_->store, env.rank, env.world_size, opts);
       impl_->allreduce = [pg](std::vector<at::Tensor>& t) { return pg->allreduce(t); };
       impl_->broadcast = [pg](std::vector<at::Tensor>& t) { return pg->broadcast(t); };
