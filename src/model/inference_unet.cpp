@@ -12,6 +12,18 @@ torch::Tensor to_fast(const torch::Tensor& w, torch::ScalarType dtype) {
   return w.detach().to(dtype).contiguous(w.dim() == 4 ? at::MemoryFormat::ChannelsLast : at::MemoryFormat::Contiguous);
 }
 
+// Pixel shuffle (r = 2) of a channels-last tensor in one copy, returning a
+// channels-last tensor: ATen's pixel_shuffle returns NCHW, which would cost
+// a second full reorder before the next convolution.
+torch::Tensor pixel_shuffle_channels_last(const torch::Tensor& x) {
+  const int64_t B = x.size(0), C = x.size(1) / 4, H = x.size(2), W = x.size(3);
+  return x.permute({0, 2, 3, 1})
+      .reshape({B, H, W, C, 2, 2})
+      .permute({0, 1, 4, 2, 5, 3})
+      .reshape({B, 2 * H, 2 * W, C})
+      .permute({0, 3, 1, 2});
+}
+
 }  // namespace
 
 InferenceUNetImpl::InferenceUNetImpl(UNet& net, torch::ScalarType dtype)
@@ -68,7 +80,7 @@ torch::Tensor InferenceUNetImpl::forward(torch::Tensor x) {
   if (ph || pw) x = F::pad(x, F::PadFuncOptions({0, pw, 0, ph}).mode(torch::kReplicate));
   x = x.to(dtype_).contiguous(at::MemoryFormat::ChannelsLast);
   auto run_block = [&](const torch::Tensor& t, const std::array<Conv, 2>& b) {
-    return torch::relu(conv(torch::relu(conv(t, b[0], 1)), b[1], 1));
+    return torch::relu_(conv(torch::relu_(conv(t, b[0], 1)), b[1], 1));
   };
   std::vector<torch::Tensor> skips;
   for (const auto& b : enc_) {
@@ -78,9 +90,7 @@ torch::Tensor InferenceUNetImpl::forward(torch::Tensor x) {
   }
   x = run_block(x, bottleneck_);
   for (std::size_t k = 0; k < up_.size(); ++k) {
-    // Pixel shuffle returns a contiguous (NCHW) tensor: back to channels-last
-    // before the concatenation, or every decoder convolution reorders its input.
-    x = F::pixel_shuffle(conv(x, up_[k], 0), F::PixelShuffleFuncOptions(2)).contiguous(at::MemoryFormat::ChannelsLast);
+    x = pixel_shuffle_channels_last(conv(x, up_[k], 0));
     x = run_block(torch::cat({skips[skips.size() - 1 - k], x}, 1), dec_[k]);
   }
   x = conv(x, head_, 0).to(torch::kFloat32).contiguous();
