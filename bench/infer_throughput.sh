@@ -3,8 +3,10 @@
 # article's way (PyTorch eager fp32 with ConvTranspose2d, bench/reference),
 # our eager fp32 path, the BatchNorm-folded fp32 and bf16 channels-last
 # paths, and the bf16 convolution roofline of this machine, all in one run
-# with random weights (cost does not depend on them). Writes the
-# "ensemble" section of docs/performance.md.
+# with random weights (cost does not depend on them); then the snapshots of
+# one frequency run one after another against stacked into grouped
+# convolutions (bench/reference/grouped_snapshots.py, the same ATen kernels).
+# Writes the "ensemble" and "grouping" sections of docs/performance.md.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 BUILD=${1:-build}
@@ -15,6 +17,8 @@ for spec in "16 128 1 3" "16 128 4 3" "64 256 1 2"; do
   set -- $spec
   "$BUILD/bench/infer_bench" --width "$1" --size "$2" --frames "$3" --repeats "$4" --threads "$CORES" > "$TMP/ours-$1-$2-$3.json"
   /usr/bin/python3 bench/reference/infer_reference.py --width "$1" --size "$2" --frames "$3" --threads "$CORES" > "$TMP/ref-$1-$2-$3.json"
+  /usr/bin/python3 bench/reference/grouped_snapshots.py --width "$1" --size "$2" --frames "$3" --threads "$CORES" \
+    --repeats "$4" > "$TMP/grouped-$1-$2-$3.json"
 done
 /usr/bin/python3 - "$TMP" "$(lscpu | sed -n 's/^Model name: *//p')" "$CORES" > "$TMP/section.md" <<'PY'
 import glob, json, os, sys
@@ -36,5 +40,25 @@ for spec in ("16-128-1", "16-128-4", "64-256-1"):
           f"({100 * o['achieved_bf16_tflops'] / o['roofline_bf16_tflops']:.0f}%) |")
 print("<!-- ensemble:end -->")
 PY
+/usr/bin/python3 - "$TMP" "$CORES" > "$TMP/grouping.md" <<'PY'
+import json, os, sys
+tmp, cores = sys.argv[1:3]
+print("<!-- grouping:begin -->")
+print("## Snapshots together: grouped convolutions against one network after another\n")
+print(f"`bench/infer_throughput.sh` (`bench/reference/grouped_snapshots.py`), {cores} threads: the 4 snapshots of one")
+print("frequency as 4 folded bf16 channels-last networks in turn, against one network whose convolutions stack the")
+print("4 snapshots' weights (first convolution: 4 x width outputs from the shared input; later ones groups = 4;")
+print("the skip concatenation interleaved per snapshot). Same ATen/oneDNN kernels as LibTorch; random weights.\n")
+print("| width, input, frames per pass | one after another ms/frame | grouped ms/frame | grouped / separate | max relative output difference |")
+print("|---|---|---|---|---|")
+for spec in ("16-128-1", "16-128-4", "64-256-1"):
+    g = json.load(open(os.path.join(tmp, f"grouped-{spec}.json")))
+    print(f"| {g['width']}, {g['size']}x{g['size']}, {g['frames']} | {g['separate_ms_per_frame']:.1f} | "
+          f"{g['grouped_ms_per_frame']:.1f} | {g['grouped_ms_per_frame'] / g['separate_ms_per_frame']:.2f} | "
+          f"{g['max_relative_difference']:.1e} |")
+print("<!-- grouping:end -->")
+PY
+/usr/bin/python3 bench/doc_section.py docs/performance.md grouping "$TMP/grouping.md"
+cat "$TMP/grouping.md"
 /usr/bin/python3 bench/doc_section.py docs/performance.md ensemble "$TMP/section.md"
 cat "$TMP/section.md"

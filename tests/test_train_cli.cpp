@@ -196,9 +196,25 @@ TEST(TrainCli, TwoGlooProcessesEqualOneProcessAccumulatingTheSameMicroBatches) {
                        " --resume --quiet --threads 1 --set train.epochs=4");
   EXPECT_NE(bad.code, 0);
   EXPECT_NE(bad.output.find("--set train.accumulation=2"), std::string::npos) << bad.output;
-  const auto good = run(kTrain + " --data " + dataset() + " --freq high --out " + two.string() +
-                        " --resume --quiet --threads 1 --set train.epochs=4 --set train.accumulation=2");
-  EXPECT_EQ(good.code, 0) << good.output;
+  // The group resumes too, and either way across: the 2-process run continued by one accumulating
+  // process equals the accumulating run continued by 2 processes.
+  const std::string more = " --resume --quiet --threads 1 --dist-timeout 60 --set train.epochs=4 "
+                           "--set 'train.snapshots=[2, 3, 4]'";
+  const auto good = run(kTrain + " --data " + dataset() + " --freq high --out " + two.string() + more +
+                        " --set train.accumulation=2");
+  ASSERT_EQ(good.code, 0) << good.output;
+  start(rank_env(1, 2, port + 1), kTrain + " --data " + dataset() + " --freq high --out " + one.string() + more +
+                                     " --set train.accumulation=1", dir() / "resume_r1");
+  const auto g0 = run(rank_env(0, 2, port + 1) + kTrain + " --data " + dataset() + " --freq high --out " +
+                      one.string() + more + " --set train.accumulation=1");
+  ASSERT_EQ(g0.code, 0) << g0.output;
+  ASSERT_EQ(wait_rc(dir() / "resume_r1", 60), 0) << slurp(dir() / "resume_r1.log");
+  EXPECT_NE(g0.output.find("resumed from"), std::string::npos) << g0.output;
+  const auto x = state_of(two / "snapshots/epoch_0004.pt"), y = state_of(one / "snapshots/epoch_0004.pt");
+  double worst = 0;
+  for (std::size_t i = 0; i < x.size(); ++i)
+    worst = std::max(worst, (x[i].to(torch::kFloat64) - y[i].to(torch::kFloat64)).abs().max().item<double>());
+  EXPECT_LT(worst, 1e-6);
 }
 
 TEST(TrainCli, ADeadOrHungRankMakesTheOtherFailWithinTheTimeout) {

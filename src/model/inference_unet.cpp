@@ -80,7 +80,7 @@ torch::Tensor InferenceUNetImpl::forward(torch::Tensor x) {
   if (ph || pw) x = F::pad(x, F::PadFuncOptions({0, pw, 0, ph}).mode(torch::kReplicate));
   x = x.to(dtype_).contiguous(at::MemoryFormat::ChannelsLast);
   auto run_block = [&](const torch::Tensor& t, const std::array<Conv, 2>& b) {
-    return torch::relu_(conv(torch::relu_(conv(t, b[0], 1)), b[1], 1));
+    return conv(conv(t, b[0], 1).relu_(), b[1], 1).relu_();
   };
   std::vector<torch::Tensor> skips;
   for (const auto& b : enc_) {
