@@ -25,7 +25,7 @@ class InferenceUNetImpl : public torch::nn::Module {
   std::array<Conv, 2> bottleneck_;
   std::vector<Conv> up_;
   Conv head_;
-  int64_t depth_, in_channels_;
+  int64_t depth_, in_channels_, padded_channels_;
   torch::ScalarType dtype_;
 };
 TORCH_MODULE(InferenceUNet);
