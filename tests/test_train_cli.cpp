@@ -246,3 +246,18 @@ TEST(TrainCli, ADeadOrHungRankMakesTheOtherFailWithinTheTimeout) {
     EXPECT_NE(log.find("another rank died, or did not reach it within the"), std::string::npos) << log;
   }
 }
+
+TEST(TrainCli, RanksWithDifferentConfigurationsRefuseToTrain) {
+  const fs::path out = dir() / "mismatch";
+  const int port = port_for(4);
+  start(rank_env(1, 2, port),
+        kTrain + " --data " + dataset() + " --freq mid --out " + out.string() + kDistTiny + " --set model.width=8",
+        dir() / "mismatch_r1");
+  const auto r0 = run(rank_env(0, 2, port) + kTrain + " --data " + dataset() + " --freq mid --out " + out.string() +
+                      kDistTiny);
+  EXPECT_NE(r0.code, 0);
+  EXPECT_NE(wait_rc(dir() / "mismatch_r1", 60), 0);
+  const std::string log1 = slurp(dir() / "mismatch_r1.log");
+  EXPECT_NE(log1.find("rank 1: the configuration or the dataset differs from rank 0's"), std::string::npos) << log1;
+  EXPECT_FALSE(fs::exists(out / "snapshots" / "epoch_0002.pt"));
+}

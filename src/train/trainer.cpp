@@ -294,6 +294,19 @@ TrainResult train(const TrainConfig& c, TrainData& train_data, TrainData& val_da
       if (!line.empty()) st.snapshots.push_back(line);
     log("resumed from " + last + " at epoch " + std::to_string(st.next_epoch + 1));
   }
+  if (group.distributed()) {
+    // The ranks must train one configuration on one dataset split.
+    std::uint64_t digest = 0;
+    for (unsigned char ch : o.config_yaml) digest = mix64(digest ^ ch);
+    const auto mine = torch::tensor({static_cast<int64_t>(digest), n, val_data.size()}, torch::kInt64);
+    std::vector<torch::Tensor> rank0 = {mine.clone()};
+    group.broadcast(rank0, "the configuration check");
+    check(torch::equal(rank0[0], mine),
+          "rank " + std::to_string(rank) + ": the configuration or the dataset differs from rank 0's (" +
+              std::to_string(n) + " train / " + std::to_string(val_data.size()) + " val images here, " +
+              std::to_string(rank0[0][1].item<int64_t>()) + " / " + std::to_string(rank0[0][2].item<int64_t>()) +
+              " on rank 0): start every rank with the same command line and dataset");
+  }
   {
     // Rank 0's weights for all: the ranks must start from one model.
     std::vector<torch::Tensor> state;
