@@ -215,6 +215,8 @@ TEST(Cli, SimulateShardsMergeIntoTheUnshardedDatasetBitForBit) {
     EXPECT_EQ(s1.seed(0), whole.seed(2));
     EXPECT_EQ(s1.split()[1], whole.split()[3]);
   }
+  const auto inspected = run(kData + " inspect " + (dir / "s1.h5").string());
+  EXPECT_NE(inspected.output.find("shard 1/3: global scenes 2..3 of 7"), std::string::npos) << inspected.output;
   // Shards given out of order still merge in scene order.
   const fs::path merged = dir / "merged.h5";
   auto r = run(kData + " merge --quiet " + (dir / "s2.h5").string() + " " + (dir / "s0.h5").string() + " " +

@@ -21,6 +21,9 @@ nlohmann::json inspect_dataset(const std::string& path) {
   j["fringe_counts"] = info.fringes.fringe_counts;
   j["psp_steps"] = info.fringes.psp_steps;
   j["sequence_frames"] = info.sequence_frames;
+  if (info.shard_count > 1)
+    j["shard"] = {{"index", info.shard_index}, {"count", info.shard_count}, {"first_scene", info.first_scene},
+                  {"total_scenes", info.total_scenes}};
   int counts[3] = {0, 0, 0};
   for (auto s : ds.split()) counts[std::min<int>(s, 2)]++;
   j["split"] = {{"train", counts[0]}, {"val", counts[1]}, {"test", counts[2]}};
@@ -90,6 +93,12 @@ std::string format_inspection(const nlohmann::json& j) {
     << j["generator_version"].get<std::string>() << "), " << j["scenes"] << " scenes of " << j["width"] << "x"
     << j["height"] << "; split train/val/test " << j["split"]["train"] << "/" << j["split"]["val"] << "/"
     << j["split"]["test"] << "; composite mask covers " << 100.0 * j["mask_fraction"].get<double>() << "% of pixels\n";
+  if (j.contains("shard")) {
+    const auto& sh = j["shard"];
+    const int first = sh["first_scene"];
+    s << "shard " << sh["index"] << "/" << sh["count"] << ": global scenes " << first << ".."
+      << first + j["scenes"].get<int>() - 1 << " of " << sh["total_scenes"] << " (join with hsure-data merge)\n";
+  }
   s << "freq   N* mean/std        D* mean/std        modulation  PSP MAE (rad)  PSP RMS (rad)  order errors\n";
   for (const auto& f : j["frequencies"]) {
     char line[256];
