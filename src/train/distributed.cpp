@@ -27,6 +27,12 @@ std::string seconds(std::chrono::milliseconds t) {
   return s.str();
 }
 
+// LibTorch's errors carry a C++ backtrace that says nothing to a user.
+std::string message_of(const std::exception& e) {
+  if (const auto* c = dynamic_cast<const c10::Error*>(&e)) return c->what_without_backtrace();
+  return e.what();
+}
+
 int env_int(const char* name, const char* value) {
   std::size_t used = 0;
   int v = -1;
@@ -95,7 +101,7 @@ struct Group::Impl {
     } catch (const std::exception& e) {
       throw Error("rank " + std::to_string(rank) + " of " + std::to_string(size) + ": " + what +
                   " failed: another rank died, or did not reach it within the " +
-                  seconds(timeout) + " timeout (--dist-timeout): " + e.what());
+                  seconds(timeout) + " timeout (--dist-timeout): " + message_of(e));
     }
   }
 };
@@ -118,7 +124,7 @@ Group::Group(const DistEnv& env, torch::Device device, std::chrono::milliseconds
   } catch (const std::exception& e) {
     throw Error("rank " + std::to_string(env.rank) + " of " + std::to_string(env.world_size) +
                 ": cannot meet the other ranks at " + where + " (MASTER_ADDR:MASTER_PORT) within " +
-                seconds(timeout) + ": " + e.what());
+                seconds(timeout) + ": " + message_of(e));
   }
   if (device.is_cuda()) {
 #ifdef HSURE_HAVE_NCCL
@@ -149,7 +155,8 @@ Group::Group(const DistEnv& env, torch::Device device, std::chrono::milliseconds
       impl_->broadcast = [pg](std::vector<at::Tensor>& t) { return pg->broadcast(t); };
     } catch (const std::exception& e) {
       throw Error("rank " + std::to_string(env.rank) + " of " + std::to_string(env.world_size) +
-                  ": cannot form the Gloo process group via " + where + ": " + e.what());
+                  ": cannot form the Gloo process group via " + where + " within " + seconds(timeout) +
+                  " (did every rank start, with the same MASTER_ADDR and MASTER_PORT?): " + message_of(e));
     }
 #else
     throw Error("this build has no Gloo process group (install libgloo-dev and rebuild): multi-process CPU training "
