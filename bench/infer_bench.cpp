@@ -88,24 +88,34 @@ int main(int argc, char** argv) {
   const double eager = seconds([&] {
     for (auto& n : nets) n->forward(x);
   }, repeats);
-  std::vector<hsure::model::InferenceUNet> fp32, bf16;
+  std::vector<hsure::model::InferenceUNet> fp32, bf16, bf16_aten;
   for (auto& n : nets) {
     fp32.emplace_back(n, torch::kFloat32);
     bf16.emplace_back(n, torch::kBFloat16);
+    bf16_aten.emplace_back(n, torch::kBFloat16, false);
   }
   const double folded = seconds([&] {
     for (auto& n : fp32) n->forward(x);
   }, repeats);
-  const double fast = seconds([&] {
-    for (auto& n : bf16) n->forward(x);
-  }, repeats);
+  // Interleaved, so that a slower phase of this shared machine hits both.
+  double fast = 1e30, aten = 1e30;
+  for (int r = 0; r < 4; ++r) {
+    aten = std::min(aten, seconds([&] {
+      for (auto& n : bf16_aten) n->forward(x);
+    }, repeats));
+    fast = std::min(fast, seconds([&] {
+      for (auto& n : bf16) n->forward(x);
+    }, repeats));
+  }
   const double flops = 12 * unet_flops(width, 4, size) * frames;
   std::cout << nlohmann::json{{"width", width},
                               {"size", size},
                               {"frames", frames},
                               {"eager_fp32_ms_per_frame", 1e3 * eager / frames},
                               {"folded_fp32_ms_per_frame", 1e3 * folded / frames},
+                              {"folded_bf16_aten_relu_ms_per_frame", 1e3 * aten / frames},
                               {"folded_bf16_ms_per_frame", 1e3 * fast / frames},
+                              {"fused_relu", hsure::model::FusedConvRelu::available()},
                               {"gflop_per_frame", flops / frames / 1e9},
                               {"achieved_bf16_tflops", flops / fast / 1e12},
                               {"roofline_bf16_tflops", roof / 1e12}}

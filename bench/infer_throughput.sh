@@ -28,16 +28,19 @@ print("## Ensemble inference (12 network passes per frame)\n")
 print(f"`bench/infer_throughput.sh`, {cpu}, {cores} threads, depth 4, random weights. Baseline: the article's way,")
 print("`bench/reference/infer_reference.py` (PyTorch eager fp32, ConvTranspose2d). Roofline: the bf16 FLOP/s of one")
 print("large channels-last 3x3 convolution (256 -> 256 channels, 4 x 128 x 128) measured in the same run.\n")
-print("| width, input, frames per pass | baseline ms/frame | ours eager fp32 | folded fp32 | folded bf16 | bf16 vs baseline | GFLOP/frame | bf16 achieved / roofline TFLOP/s |")
-print("|---|---|---|---|---|---|---|---|")
+print("| width, input, frames per pass | baseline ms/frame | ours eager fp32 | folded fp32 | folded bf16, ATen ReLU | folded bf16, fused ReLU | fastest vs baseline | GFLOP/frame | fastest achieved / roofline TFLOP/s |")
+print("|---|---|---|---|---|---|---|---|---|")
 for spec in ("16-128-1", "16-128-4", "64-256-1"):
     o = json.load(open(os.path.join(tmp, f"ours-{spec}.json")))
     r = json.load(open(os.path.join(tmp, f"ref-{spec}.json")))
     b = r["ms_per_frame"]
+    fused = o['folded_bf16_ms_per_frame'] if o['fused_relu'] else float('nan')
+    best = min(o['folded_bf16_aten_relu_ms_per_frame'], o['folded_bf16_ms_per_frame'])
+    achieved = o['gflop_per_frame'] / best
     print(f"| {o['width']}, {o['size']}x{o['size']}, {o['frames']} | {b:.0f} | {o['eager_fp32_ms_per_frame']:.0f} | "
-          f"{o['folded_fp32_ms_per_frame']:.0f} | {o['folded_bf16_ms_per_frame']:.0f} | **{b / o['folded_bf16_ms_per_frame']:.1f}x** | "
-          f"{o['gflop_per_frame']:.0f} | {o['achieved_bf16_tflops']:.2f} / {o['roofline_bf16_tflops']:.2f} "
-          f"({100 * o['achieved_bf16_tflops'] / o['roofline_bf16_tflops']:.0f}%) |")
+          f"{o['folded_fp32_ms_per_frame']:.0f} | {o['folded_bf16_aten_relu_ms_per_frame']:.0f} | {fused:.0f} | "
+          f"**{b / best:.1f}x** | {o['gflop_per_frame']:.0f} | {achieved:.2f} / {o['roofline_bf16_tflops']:.2f} "
+          f"({100 * achieved / o['roofline_bf16_tflops']:.0f}%) |")
 print("<!-- ensemble:end -->")
 PY
 /usr/bin/python3 - "$TMP" "$CORES" > "$TMP/grouping.md" <<'PY'

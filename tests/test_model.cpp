@@ -147,4 +147,31 @@ TEST(Model, FoldedInferenceNetworkEqualsTheEvalModeNetwork) {
   // bf16 keeps 8 bits of mantissa: about 0.4% per rounding, a few percent through the network.
   EXPECT_LT((y - ref).abs().max().item<double>() / scale, 0.05);
   EXPECT_LT((y - ref).abs().mean().item<double>() / ref.abs().mean().item<double>(), 0.01);
+  // The fused conv + ReLU primitives compute what ATen's convolution and ReLU compute.
+  InferenceUNet bf16_aten(net, torch::kBFloat16, false);
+  EXPECT_LT((bf16_aten->forward(x) - y).abs().max().item<double>() / scale, 1e-2);
+}
+
+TEST(Model, FusedConvReluEqualsAtenConvolutionAndRelu) {
+  if (!FusedConvRelu::available()) GTEST_SKIP() << "this build has no shared oneDNN";
+  torch::manual_seed(3);
+  const auto cl = at::MemoryFormat::ChannelsLast;
+  for (const auto& shape : std::vector<std::array<int64_t, 4>>{{2, 8, 20, 12}, {1, 16, 9, 7}, {3, 1, 16, 16}}) {
+    const int64_t out = 24;
+    const auto x = torch::randn({shape[0], shape[1], shape[2], shape[3]}).to(torch::kBFloat16).contiguous(cl);
+    const auto w = (0.2 * torch::randn({out, shape[1], 3, 3})).to(torch::kBFloat16).contiguous(cl);
+    const auto b = torch::randn({out}).to(torch::kBFloat16);
+    const FusedConvRelu fused(w, b, 1);
+    const auto y = fused(x), ref = torch::conv2d(x, w, b, 1, 1).relu();
+    ASSERT_EQ(y.sizes(), ref.sizes());
+    EXPECT_TRUE(y.is_contiguous(cl));
+    EXPECT_GE(y.min().item<double>(), 0.0);
+    // bf16 outputs of the same accumulation: equal up to one rounding of the result.
+    const auto tol = 1e-2 * ref.abs().to(torch::kFloat32) + 1e-2;
+    EXPECT_TRUE(((y.to(torch::kFloat32) - ref.to(torch::kFloat32)).abs() <= tol).all().item<bool>());
+    EXPECT_TRUE(torch::equal(fused(x), y)) << "cached primitive gives the same result";
+  }
+  EXPECT_THROW(FusedConvRelu(torch::zeros({4, 2, 3, 3}), torch::zeros({4}), 1), std::invalid_argument);
+  const FusedConvRelu f((0.2 * torch::randn({4, 2, 3, 3})).to(torch::kBFloat16), torch::zeros({4}).to(torch::kBFloat16), 1);
+  EXPECT_THROW(f(torch::zeros({1, 2, 8, 8})), std::invalid_argument);
 }

@@ -27,7 +27,7 @@ torch::Tensor pixel_shuffle_channels_last(const torch::Tensor& x) {
 
 }  // namespace
 
-InferenceUNetImpl::InferenceUNetImpl(UNet& net, torch::ScalarType dtype)
+InferenceUNetImpl::InferenceUNetImpl(UNet& net, torch::ScalarType dtype, bool fuse_relu)
     : depth_(net->options().depth()),
       in_channels_(net->options().in_channels()),
       // oneDNN's bf16 convolution over a single input channel cannot use the
@@ -79,10 +79,23 @@ InferenceUNetImpl::InferenceUNetImpl(UNet& net, torch::ScalarType dtype)
   for (auto& b : dec_)
     for (auto& c : b) reg(c);
   reg(head_);
+  if (fuse_relu && dtype == torch::kBFloat16 && FusedConvRelu::available()) {
+    auto fuse = [](std::array<Conv, 2>& b) {
+      for (auto& c : b) c.fused = std::make_shared<FusedConvRelu>(c.w, c.b, 1);
+    };
+    for (auto& b : enc_) fuse(b);
+    fuse(bottleneck_);
+    for (auto& b : dec_) fuse(b);
+  }
 }
 
 torch::Tensor InferenceUNetImpl::conv(const torch::Tensor& x, const Conv& c, int64_t padding) const {
   return F::conv2d(x, c.w, F::Conv2dFuncOptions().bias(c.b).padding(padding));
+}
+
+torch::Tensor InferenceUNetImpl::conv_relu(const torch::Tensor& x, const Conv& c) const {
+  if (c.fused && x.is_cpu()) return (*c.fused)(x);
+  return conv(x, c, 1).relu_();
 }
 
 torch::Tensor InferenceUNetImpl::forward(torch::Tensor x) {
@@ -96,7 +109,7 @@ torch::Tensor InferenceUNetImpl::forward(torch::Tensor x) {
     x = torch::cat({x, torch::zeros({x.size(0), padded_channels_ - in_channels_, x.size(2), x.size(3)}, x.options())}, 1);
   x = x.contiguous(at::MemoryFormat::ChannelsLast);
   auto run_block = [&](const torch::Tensor& t, const std::array<Conv, 2>& b) {
-    return conv(conv(t, b[0], 1).relu_(), b[1], 1).relu_();
+    return conv_relu(conv_relu(t, b[0]), b[1]);
   };
   std::vector<torch::Tensor> skips;
   for (const auto& b : enc_) {
