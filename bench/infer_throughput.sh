@@ -28,14 +28,15 @@ print("## Ensemble inference (12 network passes per frame)\n")
 print(f"`bench/infer_throughput.sh`, {cpu}, {cores} threads, depth 4, random weights. Baseline: the article's way,")
 print("`bench/reference/infer_reference.py` (PyTorch eager fp32, ConvTranspose2d). Roofline: the bf16 FLOP/s of one")
 print("large channels-last 3x3 convolution (256 -> 256 channels, 4 x 128 x 128) measured in the same run.\n")
-print("| width, input, frames per pass | baseline ms/frame | ours eager fp32 | folded fp32 | folded bf16, ATen ReLU | folded bf16, fused ReLU | fastest vs baseline | GFLOP/frame | fastest achieved / roofline TFLOP/s |")
+print("| width, input, frames per pass | baseline ms/frame | ours eager fp32 | folded fp32 | folded bf16, ATen ReLU | folded bf16, fused ReLU (hsure-infer) | hsure-infer vs baseline | GFLOP/frame | hsure-infer achieved / roofline TFLOP/s |")
 print("|---|---|---|---|---|---|---|---|---|")
 for spec in ("16-128-1", "16-128-4", "64-256-1"):
     o = json.load(open(os.path.join(tmp, f"ours-{spec}.json")))
     r = json.load(open(os.path.join(tmp, f"ref-{spec}.json")))
     b = r["ms_per_frame"]
+    # hsure-infer's bf16 path: fused where the build has the shared oneDNN, else ATen's.
     fused = o['folded_bf16_ms_per_frame'] if o['fused_relu'] else float('nan')
-    best = min(o['folded_bf16_aten_relu_ms_per_frame'], o['folded_bf16_ms_per_frame'])
+    best = o['folded_bf16_ms_per_frame']
     achieved = o['gflop_per_frame'] / best
     print(f"| {o['width']}, {o['size']}x{o['size']}, {o['frames']} | {b:.0f} | {o['eager_fp32_ms_per_frame']:.0f} | "
           f"{o['folded_fp32_ms_per_frame']:.0f} | {o['folded_bf16_aten_relu_ms_per_frame']:.0f} | {fused:.0f} | "

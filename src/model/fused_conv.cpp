@@ -30,7 +30,7 @@ struct FusedConvRelu::Impl {
   struct Prepared {
     dnnl::convolution_forward conv;
     dnnl::memory weights;
-    dnnl::memory::desc src, dst, bias;
+    dnnl::memory::desc src, dst, bias, scratchpad;
   };
   mutable std::map<std::tuple<int64_t, int64_t, int64_t>, Prepared> cache;
   mutable std::mutex mutex;
@@ -50,13 +50,15 @@ struct FusedConvRelu::Impl {
     ops.append_eltwise(1.f, dnnl::algorithm::eltwise_relu, 0.f, 0.f);
     dnnl::primitive_attr attr;
     attr.set_post_ops(ops);
+    attr.set_scratchpad_mode(dnnl::scratchpad_mode::user);
     dnnl::convolution_forward::primitive_desc pd(desc, attr, cpu_engine());
     dnnl::memory user({{O, I, kh, kw}, dt::bf16, tag::ohwi}, cpu_engine(), weight.data_ptr());
     dnnl::memory prepared(pd.weights_desc(), cpu_engine());
     dnnl::stream stream(cpu_engine());
     dnnl::reorder(user, prepared).execute(stream, user, prepared);
     stream.wait();
-    return cache.emplace(key, Prepared{dnnl::convolution_forward(pd), prepared, src, dst, bias_md}).first->second;
+    return cache.emplace(key, Prepared{dnnl::convolution_forward(pd), prepared, src, dst, bias_md, pd.scratchpad_desc()})
+        .first->second;
   }
 };
 
@@ -82,8 +84,16 @@ torch::Tensor FusedConvRelu::operator()(const torch::Tensor& x) const {
   auto y = torch::empty({dims[0], dims[1], dims[2], dims[3]}, x.options().memory_format(at::MemoryFormat::ChannelsLast));
   dnnl::memory src(p.src, cpu_engine(), x.data_ptr()), dst(p.dst, cpu_engine(), y.data_ptr()),
       bias(p.bias, cpu_engine(), impl_->bias.data_ptr());
+  // The scratchpad from LibTorch's allocator, as ATen's own oneDNN calls do,
+  // instead of one persistent buffer per primitive.
+  auto scratch = torch::empty({static_cast<int64_t>(p.scratchpad.get_size())}, x.options().dtype(torch::kUInt8));
+  dnnl::memory pad(p.scratchpad, cpu_engine(), scratch.data_ptr());
   dnnl::stream stream(cpu_engine());
-  p.conv.execute(stream, {{DNNL_ARG_SRC, src}, {DNNL_ARG_WEIGHTS, p.weights}, {DNNL_ARG_BIAS, bias}, {DNNL_ARG_DST, dst}});
+  p.conv.execute(stream, {{DNNL_ARG_SRC, src},
+                          {DNNL_ARG_WEIGHTS, p.weights},
+                          {DNNL_ARG_BIAS, bias},
+                          {DNNL_ARG_DST, dst},
+                          {DNNL_ARG_SCRATCHPAD, pad}});
   stream.wait();
   return y;
 }
