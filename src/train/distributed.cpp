@@ -90,6 +90,7 @@ DistEnv DistEnv::from_environment(const std::function<const char*(const char*)>&
 
 struct Group::Impl {
   int rank = 0, size = 1;
+  torch::Device device = torch::kCPU;
   std::chrono::milliseconds timeout{0};
   c10::intrusive_ptr<c10d::Store> store;
   std::function<c10::intrusive_ptr<c10d::Work>(std::vector<at::Tensor>&)> allreduce, broadcast;
@@ -112,6 +113,7 @@ Group::Group(const DistEnv& env, torch::Device device, std::chrono::milliseconds
   impl_->rank = env.rank;
   impl_->size = env.world_size;
   impl_->timeout = timeout;
+  impl_->device = device;
   if (!env.distributed()) return;
   const std::string where = env.master_addr + ":" + std::to_string(env.master_port);
   try {
@@ -170,27 +172,44 @@ Group::~Group() = default;
 int Group::rank() const { return impl_->rank; }
 int Group::size() const { return impl_->size; }
 
+namespace {
+// NCCL takes tensors of its device only: others travel through a copy there.
+std::vector<torch::Tensor> on_device(const std::vector<torch::Tensor>& tensors, torch::Device device) {
+  std::vector<torch::Tensor> out;
+  for (const auto& t : tensors) out.push_back(t.device() == device ? t : t.to(device));
+  return out;
+}
+void copy_back(std::vector<torch::Tensor>& tensors, const std::vector<torch::Tensor>& moved) {
+  for (std::size_t i = 0; i < tensors.size(); ++i)
+    if (!moved[i].is_same(tensors[i])) tensors[i].copy_(moved[i]);
+}
+}  // namespace
+
 void Group::broadcast(std::vector<torch::Tensor>& tensors, const std::string& what) {
   if (!distributed()) return;
+  auto moved = on_device(tensors, impl_->device);
   impl_->guard(what, [&] {
-    for (auto& t : tensors) {
+    for (auto& t : moved) {
       std::vector<at::Tensor> one = {t};
       impl_->broadcast(one)->wait();
     }
   });
+  copy_back(tensors, moved);
 }
 
 void Group::all_reduce_sum(std::vector<torch::Tensor>& tensors, const std::string& what) {
   if (!distributed()) return;
+  auto moved = on_device(tensors, impl_->device);
   impl_->guard(what, [&] {
     // All launched before the first wait, so the buckets' transfers overlap.
     std::vector<c10::intrusive_ptr<c10d::Work>> works;
-    for (auto& t : tensors) {
+    for (auto& t : moved) {
       std::vector<at::Tensor> one = {t};
       works.push_back(impl_->allreduce(one));
     }
     for (auto& w : works) w->wait();
   });
+  copy_back(tensors, moved);
 }
 
 GradBuckets::GradBuckets(std::vector<torch::Tensor> parameters, int64_t bucket_bytes) : params_(std::move(parameters)) {
