@@ -245,6 +245,17 @@ TEST(Cli, SimulateShardsMergeIntoTheUnshardedDatasetBitForBit) {
   EXPECT_NE(r.code, 0);
   EXPECT_NE(r.output.find("not a shard of the same run"), std::string::npos) << r.output;
   EXPECT_FALSE(fs::exists(dir / "bad.h5"));
+  // A dynamic sequence shards frame by frame the same way.
+  const std::string seq = kData + " simulate --quiet --rig " + kRig + " --scenes " + kScenes + " --sequence 5";
+  ASSERT_EQ(run(seq + " --out " + (dir / "seq.h5").string()).code, 0);
+  for (int i = 0; i < 2; ++i)
+    ASSERT_EQ(run(seq + " --shard " + std::to_string(i) + "/2 --out " + (dir / ("q" + std::to_string(i) + ".h5")).string()).code, 0);
+  ASSERT_EQ(run(kData + " merge --quiet " + (dir / "q1.h5").string() + " " + (dir / "q0.h5").string() + " --out " +
+                (dir / "seq_merged.h5").string())
+                .code,
+            0);
+  EXPECT_EQ(run("cmp " + (dir / "seq.h5").string() + " " + (dir / "seq_merged.h5").string()).code, 0);
+
   r = run(sim + " --shard 3/3 --out " + (dir / "bad.h5").string());
   EXPECT_NE(r.code, 0);
   EXPECT_NE(r.output.find("0 <= I < N"), std::string::npos) << r.output;
