@@ -306,24 +306,17 @@ cv::Mat DatasetReader::mask(int scene) const { return map_u8("/mask", scene); }
 std::uint64_t DatasetReader::seed(int scene) const {
   std::lock_guard<std::recursive_mutex> lock(h5_lock());
   check(scene >= 0 && scene < size(), "scene index out of range");
-  std::vector<std::uint64_t> all(size());
-  impl_->file.openDataSet("/seed").read(all.data(), H5::PredType::NATIVE_UINT64);
-  return all[scene];
+  return read_element<std::uint64_t>(impl_->file.openDataSet("/seed"), scene, H5::PredType::NATIVE_UINT64);
 }
 
 std::string DatasetReader::scene_json(int scene) const {
   std::lock_guard<std::recursive_mutex> lock(h5_lock());
   check(scene >= 0 && scene < size(), "scene index out of range");
-  H5::DataSet ds = impl_->file.openDataSet("/scene_json");
-  H5::DataSpace fs = ds.getSpace();
-  const hsize_t start = scene, one = 1;
-  fs.selectHyperslab(H5S_SELECT_SET, &one, &start);
-  H5::DataSpace ms(1, &one);
-  H5::StrType t(H5::PredType::C_S1, H5T_VARIABLE);
-  char* p = nullptr;
-  ds.read(&p, t, ms, fs);
+  const H5::StrType t(H5::PredType::C_S1, H5T_VARIABLE);
+  char* p = read_element<char*>(impl_->file.openDataSet("/scene_json"), scene, t);
   std::string s = p ? p : "";
-  H5Dvlen_reclaim(t.getId(), ms.getId(), H5P_DEFAULT, &p);
+  const hsize_t one = 1;
+  H5Dvlen_reclaim(t.getId(), H5::DataSpace(1, &one).getId(), H5P_DEFAULT, &p);
   return s;
 }
 

@@ -55,4 +55,15 @@ void write_element(H5::DataSet ds, int index, const T& value, const H5::DataType
   ds.write(&value, type, ms, fs);
 }
 
+template <class T>
+T read_element(const H5::DataSet& ds, int index, const H5::DataType& type) {
+  H5::DataSpace fs = ds.getSpace();
+  const hsize_t start = index, one = 1;
+  fs.selectHyperslab(H5S_SELECT_SET, &one, &start);
+  H5::DataSpace ms(1, &one);
+  T value{};
+  ds.read(&value, type, ms, fs);
+  return value;
+}
+
 }  // namespace hsure::data

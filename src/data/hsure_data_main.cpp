@@ -3,6 +3,7 @@
 #include <opencv2/core.hpp>
 #include <spdlog/spdlog.h>
 
+#include <cstdio>
 #include <thread>
 
 #include "data/import.h"
@@ -76,16 +77,8 @@ int main(int argc, char** argv) {
       o.dump_frames = dump_frames;
       o.progress = !quiet;
       if (!shard.empty()) {
-        const auto slash = shard.find('/');
-        std::size_t used_i = 0, used_n = 0;
-        try {
-          hsure::check(slash != std::string::npos, "");
-          o.shard_index = std::stoi(shard.substr(0, slash), &used_i);
-          o.shard_count = std::stoi(shard.substr(slash + 1), &used_n);
-        } catch (const std::exception&) {
-          used_i = 0;
-        }
-        hsure::check(used_i == slash && used_i > 0 && used_n == shard.size() - slash - 1,
+        char rest = 0;
+        hsure::check(std::sscanf(shard.c_str(), "%d/%d%c", &o.shard_index, &o.shard_count, &rest) == 2,
                      "--shard '" + shard + "' is not of the form I/N (e.g. --shard 0/4)");
       }
       const auto s = hsure::data::simulate(rig, scenes, o);

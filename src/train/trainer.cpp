@@ -130,42 +130,46 @@ void reduce_sums(Group& group, std::array<double, N>& sums, const std::string& w
 // sequential result as x = q^W x0 + sum_r q^(W-1-r) D_r: one all-reduce.
 class RunningStatsSync {
  public:
-  explicit RunningStatsSync(model::UNet& net) {
+  RunningStatsSync(model::UNet& net, const Group& group, int accumulation)
+      : W_(group.size()), accumulation_(accumulation) {
+    if (!group.distributed()) return;
+    std::vector<torch::Tensor> q, own, all;
     for (const auto& m : net->modules(false))
       if (auto* bn = m->as<torch::nn::BatchNorm2d>()) {
         check(bn->options.momentum().has_value() && bn->options.track_running_stats(),
               "internal: data-parallel training needs batch norm with a momentum");
         bns_.push_back(bn);
+        const double qb = std::pow(1.0 - *bn->options.momentum(), accumulation);
+        const auto full = [&](double v) {
+          return torch::full({2 * bn->running_mean.numel()}, v, bn->running_mean.options().dtype(torch::kFloat64));
+        };
+        q.push_back(full(qb));
+        own.push_back(full(std::pow(qb, W_ - 1 - group.rank())));
+        all.push_back(full(std::pow(qb, W_)));
       }
+    if (bns_.empty()) return;
+    q_ = torch::cat(q);
+    q_own_ = torch::cat(own);
+    q_all_ = torch::cat(all);
   }
-  void begin(Group& group) {
-    if (!group.distributed()) return;
+  void begin() {
+    if (bns_.empty()) return;
     torch::NoGradGuard ng;
     x0_ = flat();
   }
-  void finish(Group& group, int accumulation) {
-    if (!group.distributed() || bns_.empty()) return;
+  void finish(Group& group) {
+    if (bns_.empty()) return;
     torch::NoGradGuard ng;
-    const int W = group.size(), r = group.rank();
-    std::vector<torch::Tensor> q, qw, qW;
-    for (auto* bn : bns_) {
-      const double qb = std::pow(1.0 - *bn->options.momentum(), accumulation);
-      const int64_t len = 2 * bn->running_mean.numel();
-      q.push_back(torch::full({len}, qb, torch::kFloat64));
-      qw.push_back(torch::full({len}, std::pow(qb, W - 1 - r), torch::kFloat64));
-      qW.push_back(torch::full({len}, std::pow(qb, W), torch::kFloat64));
-    }
-    const auto x0 = x0_, Q = torch::cat(q).to(x0.device()), QW = torch::cat(qW).to(x0.device());
-    std::vector<torch::Tensor> contribution = {(flat() - Q * x0) * torch::cat(qw).to(x0.device())};
+    std::vector<torch::Tensor> contribution = {(flat() - q_ * x0_) * q_own_};
     group.all_reduce_sum(contribution, "the batch-norm statistics reduction");
-    const torch::Tensor x = QW * x0 + contribution[0];
+    const torch::Tensor x = q_all_ * x0_ + contribution[0];
     int64_t offset = 0;
     for (auto* bn : bns_) {
       for (torch::Tensor* t : {&bn->running_mean, &bn->running_var}) {
         t->copy_(x.narrow(0, offset, t->numel()).view_as(*t));
         offset += t->numel();
       }
-      bn->num_batches_tracked.add_(static_cast<int64_t>(accumulation) * (W - 1));
+      bn->num_batches_tracked.add_(static_cast<int64_t>(accumulation_) * (W_ - 1));
     }
   }
 
@@ -178,8 +182,10 @@ class RunningStatsSync {
     }
     return torch::cat(parts);
   }
-  std::vector<torch::nn::BatchNorm2dImpl*> bns_;
-  torch::Tensor x0_;
+  int W_, accumulation_;
+  std::vector<torch::nn::BatchNorm2dImpl*> bns_;  // empty for one process: nothing to do
+  // Per running-statistic element: q, q^(W-1-r), q^W.
+  torch::Tensor q_, q_own_, q_all_, x0_;
 };
 
 }  // namespace
@@ -315,7 +321,7 @@ TrainResult train(const TrainConfig& c, TrainData& train_data, TrainData& val_da
   }
   if (channels_last) to_channels_last(net);
   GradBuckets buckets(net->parameters());
-  RunningStatsSync bn_sync(net);
+  RunningStatsSync bn_sync(net, group, A);
 
   std::ofstream jsonl, csv;
   if (writer) {
@@ -393,7 +399,7 @@ TrainResult train(const TrainConfig& c, TrainData& train_data, TrainData& val_da
     std::array<double, 5> epoch_sums{0, 0, 0, 0, 0};
     for (int64_t it = 0; it < iters; ++it) {
       opt.zero_grad();
-      bn_sync.begin(group);
+      bn_sync.begin();
       std::array<double, 5> sums{0, 0, 0, 0, 0};
       for (int k = 0; k < A; ++k) {
         const int replica = rank * A + k;
@@ -415,10 +421,10 @@ TrainResult train(const TrainConfig& c, TrainData& train_data, TrainData& val_da
         } else {
           sums[4] += 1;
         }
-        scaler.scale(A == 1 ? t.loss : t.loss / A).backward();
+        scaler.scale(t.loss / A).backward();
       }
       buckets.all_reduce_mean(group);
-      bn_sync.finish(group, A);
+      bn_sync.finish(group);
       reduce_sums(group, sums, "the loss reduction");
       if (sums[4] > 0 && !scaler.enabled())
         throw Error("training diverged: the loss became inf/NaN at epoch " + std::to_string(epoch + 1) + ", step " +
