@@ -2,8 +2,11 @@
 // one frame, our paths against each other, and the bf16 convolution roofline
 // of this machine measured in the same run:
 //   infer_bench --width W --size S [--frames F] [--threads T]
-// prints JSON: ms per frame for eager fp32, folded fp32 and folded bf16, the
-// network's FLOPs, the achieved and the roofline bf16 FLOP/s.
+// prints JSON: ms per frame for eager fp32, folded fp32, folded bf16 on
+// ATen's convolutions and folded bf16 as hsure-infer runs it (the oneDNN
+// plan where the build has it), the network's FLOPs, the achieved bf16
+// FLOP/s and the roofline: one large bf16 convolution through ATen and
+// through a bare oneDNN primitive.
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
@@ -11,6 +14,10 @@
 #include <chrono>
 #include <iostream>
 #include <thread>
+
+#ifdef HSURE_HAVE_DNNL
+#include <oneapi/dnnl/dnnl.hpp>
+#endif
 
 #include "model/inference_unet.h"
 #include "model/unet.h"
@@ -59,6 +66,29 @@ double unet_flops(int64_t width, int64_t depth, int64_t size) {
   conv(in, 4, 1, s);
   return f;
 }
+#ifdef HSURE_HAVE_DNNL
+// The large convolution as a bare oneDNN primitive: buffers allocated once,
+// weights reordered once, nothing else in the loop.
+double dnnl_conv_seconds(int64_t b, int64_t c, int64_t hw, int repeats) {
+  using dt = dnnl::memory::data_type;
+  using tag = dnnl::memory::format_tag;
+  dnnl::engine engine(dnnl::engine::kind::cpu, 0);
+  dnnl::stream stream(engine);
+  const dnnl::memory::desc src({b, c, hw, hw}, dt::bf16, tag::nhwc), dst({b, c, hw, hw}, dt::bf16, tag::nhwc),
+      weights({c, c, 3, 3}, dt::bf16, tag::any);
+  const dnnl::convolution_forward::desc desc(dnnl::prop_kind::forward_inference, dnnl::algorithm::convolution_direct,
+                                             src, weights, dst, {1, 1}, {1, 1}, {1, 1});
+  const dnnl::convolution_forward::primitive_desc pd(desc, engine);
+  const auto x = torch::rand({b, hw, hw, c}).to(torch::kBFloat16);
+  auto y = torch::empty({b, hw, hw, c}, torch::kBFloat16);
+  dnnl::memory ms(src, engine, x.data_ptr()), md(dst, engine, y.data_ptr()), mw(pd.weights_desc(), engine);
+  const dnnl::convolution_forward conv(pd);
+  return seconds([&] {
+    conv.execute(stream, {{DNNL_ARG_SRC, ms}, {DNNL_ARG_WEIGHTS, mw}, {DNNL_ARG_DST, md}});
+    stream.wait();
+  }, repeats);
+}
+#endif
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -72,12 +102,19 @@ int main(int argc, char** argv) {
   CLI11_PARSE(app, argc, argv);
   torch::set_num_threads(threads > 0 ? threads : static_cast<int>(std::thread::hardware_concurrency()));
   torch::NoGradGuard ng;
-  // The roofline: one large bf16 channels-last 3x3 convolution.
+  // The roofline: one large bf16 channels-last 3x3 convolution, through
+  // ATen and as a bare oneDNN primitive; the faster is the bar.
   const int64_t c = 256, hw = 128, b = 4;
+  const double big_flops = 2.0 * c * c * 9 * hw * hw * b;
   const auto big_x = torch::rand({b, c, hw, hw}).to(torch::kBFloat16).contiguous(at::MemoryFormat::ChannelsLast);
   const auto big_w = torch::rand({c, c, 3, 3}).to(torch::kBFloat16).contiguous(at::MemoryFormat::ChannelsLast);
-  const double conv_s = seconds([&] { torch::conv2d(big_x, big_w, {}, 1, 1); }, 10);
-  const double roof = 2.0 * c * c * 9 * hw * hw * b / conv_s;
+  const double roof_aten = big_flops / seconds([&] { torch::conv2d(big_x, big_w, {}, 1, 1); }, 10);
+#ifdef HSURE_HAVE_DNNL
+  const double roof_dnnl = big_flops / dnnl_conv_seconds(b, c, hw, 10);
+#else
+  const double roof_dnnl = 0;
+#endif
+  const double roof = std::max(roof_aten, roof_dnnl);
   torch::manual_seed(0);
   std::vector<hsure::model::UNet> nets;
   for (int i = 0; i < 12; ++i) {
@@ -113,12 +150,14 @@ int main(int argc, char** argv) {
                               {"frames", frames},
                               {"eager_fp32_ms_per_frame", 1e3 * eager / frames},
                               {"folded_fp32_ms_per_frame", 1e3 * folded / frames},
-                              {"folded_bf16_aten_relu_ms_per_frame", 1e3 * aten / frames},
+                              {"folded_bf16_aten_ms_per_frame", 1e3 * aten / frames},
                               {"folded_bf16_ms_per_frame", 1e3 * fast / frames},
-                              {"fused_relu", hsure::model::FusedConvRelu::available()},
+                              {"dnnl_plan", bf16.front()->uses_dnnl()},
                               {"gflop_per_frame", flops / frames / 1e9},
                               {"achieved_bf16_tflops", flops / fast / 1e12},
-                              {"roofline_bf16_tflops", roof / 1e12}}
+                              {"roofline_bf16_tflops", roof / 1e12},
+                              {"roofline_aten_bf16_tflops", roof_aten / 1e12},
+                              {"roofline_dnnl_bf16_tflops", roof_dnnl / 1e12}}
                    .dump()
             << std::endl;
   return 0;

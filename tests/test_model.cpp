@@ -4,6 +4,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <thread>
 
 #include "model/inference_unet.h"
 #include "model/unet.h"
@@ -147,31 +148,51 @@ TEST(Model, FoldedInferenceNetworkEqualsTheEvalModeNetwork) {
   // bf16 keeps 8 bits of mantissa: about 0.4% per rounding, a few percent through the network.
   EXPECT_LT((y - ref).abs().max().item<double>() / scale, 0.05);
   EXPECT_LT((y - ref).abs().mean().item<double>() / ref.abs().mean().item<double>(), 0.01);
-  // The fused conv + ReLU primitives compute what ATen's convolution and ReLU compute.
+  // The oneDNN plan computes what ATen computes (DnnlPlanComputesWhatAtenComputes bounds it closer).
   InferenceUNet bf16_aten(net, torch::kBFloat16, false);
   EXPECT_LT((bf16_aten->forward(x) - y).abs().max().item<double>() / scale, 1e-2);
 }
 
-TEST(Model, FusedConvReluEqualsAtenConvolutionAndRelu) {
-  if (!FusedConvRelu::available()) GTEST_SKIP() << "this build has no shared oneDNN";
-  torch::manual_seed(3);
-  const auto cl = at::MemoryFormat::ChannelsLast;
-  for (const auto& shape : std::vector<std::array<int64_t, 4>>{{2, 8, 20, 12}, {1, 16, 9, 7}, {3, 1, 16, 16}}) {
-    const int64_t out = 24;
-    const auto x = torch::randn({shape[0], shape[1], shape[2], shape[3]}).to(torch::kBFloat16).contiguous(cl);
-    const auto w = (0.2 * torch::randn({out, shape[1], 3, 3})).to(torch::kBFloat16).contiguous(cl);
-    const auto b = torch::randn({out}).to(torch::kBFloat16);
-    const FusedConvRelu fused(w, b, 1);
-    const auto y = fused(x), ref = torch::conv2d(x, w, b, 1, 1).relu();
-    ASSERT_EQ(y.sizes(), ref.sizes());
-    EXPECT_TRUE(y.is_contiguous(cl));
-    EXPECT_GE(y.min().item<double>(), 0.0);
-    // bf16 outputs of the same accumulation: equal up to one rounding of the result.
-    const auto tol = 1e-2 * ref.abs().to(torch::kFloat32) + 1e-2;
-    EXPECT_TRUE(((y.to(torch::kFloat32) - ref.to(torch::kFloat32)).abs() <= tol).all().item<bool>());
-    EXPECT_TRUE(torch::equal(fused(x), y)) << "cached primitive gives the same result";
+TEST(Model, DnnlPlanComputesWhatAtenComputes) {
+  if (!DnnlUNet::available()) GTEST_SKIP() << "this build has no shared oneDNN";
+  torch::manual_seed(5);
+  UNet net_a(UNetOptions().width(8).depth(3)), net_b(UNetOptions().width(8).depth(3));
+  for (auto* net : {&net_a, &net_b}) {
+    (*net)->train();
+    torch::NoGradGuard ng;
+    for (int i = 0; i < 3; ++i) (*net)->forward(torch::rand({2, 1, 32, 32}));
+    (*net)->eval();
   }
-  EXPECT_THROW(FusedConvRelu(torch::zeros({4, 2, 3, 3}), torch::zeros({4}), 1), std::invalid_argument);
-  const FusedConvRelu f((0.2 * torch::randn({4, 2, 3, 3})).to(torch::kBFloat16), torch::zeros({4}).to(torch::kBFloat16), 1);
-  EXPECT_THROW(f(torch::zeros({1, 2, 8, 8})), std::invalid_argument);
+  InferenceUNet fast_a(net_a, torch::kBFloat16), fast_b(net_b, torch::kBFloat16);
+  InferenceUNet aten_a(net_a, torch::kBFloat16, false), fp32_a(net_a, torch::kFloat32);
+  ASSERT_TRUE(fast_a->uses_dnnl());
+  ASSERT_FALSE(aten_a->uses_dnnl());
+  // Batches, and sizes the network pads to a multiple of 8.
+  for (const auto& shape : std::vector<std::array<int64_t, 3>>{{1, 32, 32}, {3, 24, 40}, {2, 37, 29}}) {
+    const auto x = torch::rand({shape[0], 1, shape[1], shape[2]});
+    const auto y = fast_a->forward(x), ref = fp32_a->forward(x), aten = aten_a->forward(x);
+    ASSERT_EQ(y.sizes(), ref.sizes());
+    EXPECT_TRUE(y.is_contiguous());
+    const double scale = ref.abs().max().item<double>();
+    // Both bf16 paths round the same activations; they differ only in where
+    // the roundings fall (the split decoder convolution, the float32 head).
+    // Measured: 0.4% against ATen's bf16, 0.3% against fp32 (ATen's bf16: 0.6%).
+    EXPECT_LT((y - aten).abs().max().item<double>() / scale, 0.01);
+    EXPECT_LT((y - ref).abs().max().item<double>() / scale, 0.01);
+    EXPECT_LT((y - ref).abs().mean().item<double>() / ref.abs().mean().item<double>(), 0.005);
+    EXPECT_TRUE(torch::equal(fast_a->forward(x), y)) << "a cached plan gives the same result";
+  }
+  // Two networks of one shape share the activation buffers: interleaved and
+  // concurrent calls still give each network its own result.
+  const auto x = torch::rand({2, 1, 32, 32});
+  const auto ya = fast_a->forward(x), yb = fast_b->forward(x);
+  EXPECT_GT((ya - yb).abs().max().item<double>(), 1e-3);
+  torch::Tensor ta, tb;
+  std::thread first([&] { for (int i = 0; i < 5; ++i) ta = fast_a->forward(x); });
+  std::thread second([&] { for (int i = 0; i < 5; ++i) tb = fast_b->forward(x); });
+  first.join();
+  second.join();
+  EXPECT_TRUE(torch::equal(ta, ya));
+  EXPECT_TRUE(torch::equal(tb, yb));
+  EXPECT_THROW(DnnlUNet(FoldedUNetWeights{}), std::invalid_argument);
 }

@@ -1,12 +1,12 @@
 # Networks: LibTorch only (no OpenCV, no HDF5) so that the GPU check builds
 # against a CUDA LibTorch with nothing else.
-hsure_library(hsure_model SOURCES unet.cpp inference_unet.cpp fused_conv.cpp)
+hsure_library(hsure_model SOURCES unet.cpp inference_unet.cpp dnnl_unet.cpp)
 hsure_use_torch(hsure_model)
 
 # Debian's LibTorch runs its CPU convolutions on the system oneDNN
 # (libdnnl.so.2). With that library's headers (libdnnl-dev) the bf16
-# inference network calls it directly, to fuse each ReLU into its
-# convolution. Builds whose LibTorch carries a private oneDNN (pip wheels)
+# inference network runs as one plan of that library's primitives
+# (model::DnnlUNet). Builds whose LibTorch carries a private oneDNN (pip wheels)
 # leave this off rather than load a second copy.
 set(HSURE_TORCH_SHARES_DNNL OFF)
 if(TARGET torch_cpu)
@@ -24,7 +24,8 @@ endif()
 if(dnnl_FOUND)
   target_compile_definitions(hsure_model PRIVATE HSURE_HAVE_DNNL)
   target_link_libraries(hsure_model PRIVATE DNNL::dnnl)
-  message(STATUS "bf16 inference: ReLU fused into oneDNN convolutions (libdnnl ${dnnl_VERSION})")
+  set(HSURE_HAVE_DNNL ON PARENT_SCOPE)
+  message(STATUS "bf16 inference: one oneDNN plan per network (libdnnl ${dnnl_VERSION})")
 else()
   message(STATUS "bf16 inference: ATen convolutions (no shared system oneDNN with headers)")
 endif()

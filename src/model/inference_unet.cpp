@@ -27,7 +27,7 @@ torch::Tensor pixel_shuffle_channels_last(const torch::Tensor& x) {
 
 }  // namespace
 
-InferenceUNetImpl::InferenceUNetImpl(UNet& net, torch::ScalarType dtype, bool fuse_relu)
+InferenceUNetImpl::InferenceUNetImpl(UNet& net, torch::ScalarType dtype, bool use_dnnl)
     : depth_(net->options().depth()),
       in_channels_(net->options().in_channels()),
       // oneDNN's bf16 convolution over a single input channel cannot use the
@@ -79,14 +79,8 @@ InferenceUNetImpl::InferenceUNetImpl(UNet& net, torch::ScalarType dtype, bool fu
   for (auto& b : dec_)
     for (auto& c : b) reg(c);
   reg(head_);
-  if (fuse_relu && dtype == torch::kBFloat16 && FusedConvRelu::available()) {
-    auto fuse = [](std::array<Conv, 2>& b) {
-      for (auto& c : b) c.fused = std::make_shared<FusedConvRelu>(c.w, c.b, 1);
-    };
-    for (auto& b : enc_) fuse(b);
-    fuse(bottleneck_);
-    for (auto& b : dec_) fuse(b);
-  }
+  if (use_dnnl && dtype == torch::kBFloat16 && DnnlUNet::available())
+    dnnl_ = std::make_shared<DnnlUNet>(FoldedUNetWeights{enc_, dec_, bottleneck_, up_, head_});
 }
 
 torch::Tensor InferenceUNetImpl::conv(const torch::Tensor& x, const Conv& c, int64_t padding) const {
@@ -94,7 +88,6 @@ torch::Tensor InferenceUNetImpl::conv(const torch::Tensor& x, const Conv& c, int
 }
 
 torch::Tensor InferenceUNetImpl::conv_relu(const torch::Tensor& x, const Conv& c) const {
-  if (c.fused && x.is_cpu()) return (*c.fused)(x);
   return conv(x, c, 1).relu_();
 }
 
@@ -104,6 +97,10 @@ torch::Tensor InferenceUNetImpl::forward(torch::Tensor x) {
   const int64_t H = x.size(2), W = x.size(3), m = int64_t(1) << depth_;
   const int64_t ph = (m - H % m) % m, pw = (m - W % m) % m;
   if (ph || pw) x = F::pad(x, F::PadFuncOptions({0, pw, 0, ph}).mode(torch::kReplicate));
+  if (dnnl_ && x.is_cpu()) {
+    auto y = dnnl_->forward(x.to(torch::kFloat32));
+    if (y.defined()) return (ph || pw) ? y.slice(2, 0, H).slice(3, 0, W).contiguous() : y;
+  }
   x = x.to(dtype_);
   if (padded_channels_ > in_channels_)
     x = torch::cat({x, torch::zeros({x.size(0), padded_channels_ - in_channels_, x.size(2), x.size(3)}, x.options())}, 1);

@@ -1,0 +1,334 @@
+#include "model/dnnl_unet.h"
+
+#include <ATen/Parallel.h>
+
+#include <algorithm>
+#include <cstring>
+#include <functional>
+#include <map>
+#include <mutex>
+#include <stdexcept>
+#include <string>
+#include <tuple>
+#include <unordered_map>
+
+#ifdef HSURE_HAVE_DNNL
+#include <oneapi/dnnl/dnnl.hpp>
+#endif
+
+namespace hsure::model {
+
+#ifdef HSURE_HAVE_DNNL
+
+namespace {
+using dt = dnnl::memory::data_type;
+using tag = dnnl::memory::format_tag;
+
+dnnl::engine& cpu_engine() {
+  static dnnl::engine engine(dnnl::engine::kind::cpu, 0);
+  return engine;
+}
+
+bool is_reference(const char* impl) { return std::string(impl).rfind("ref", 0) == 0; }
+
+enum class Post { None, Relu, SumRelu };
+
+// One convolution primitive for one input size, its weights reordered once.
+struct Conv {
+  dnnl::convolution_forward prim;
+  dnnl::memory::desc src, dst, bias, scratchpad;
+  dnnl::memory weights;
+  torch::Tensor bias_storage;
+  bool reference = false;
+};
+
+// A k x k convolution (stride 1, "same" padding) over an NHWC bf16 input.
+Conv make_conv(const FoldedConv& f, int64_t n, int64_t h, int64_t w, Post post, dt dst_type) {
+  const int64_t O = f.w.size(0), I = f.w.size(1), k = f.w.size(2), pad = k / 2;
+  Conv c;
+  c.src = dnnl::memory::desc({n, I, h, w}, dt::bf16, tag::nhwc);
+  c.dst = dnnl::memory::desc({n, O, h, w}, dst_type, tag::nhwc);
+  const dnnl::memory::desc weights_any({O, I, k, k}, dt::bf16, tag::any);
+  dnnl::post_ops ops;
+  if (post == Post::SumRelu) ops.append_sum(1.f);
+  if (post != Post::None) ops.append_eltwise(1.f, dnnl::algorithm::eltwise_relu, 0.f, 0.f);
+  dnnl::primitive_attr attr;
+  attr.set_post_ops(ops);
+  attr.set_scratchpad_mode(dnnl::scratchpad_mode::user);
+  const auto kind = dnnl::prop_kind::forward_inference;
+  const auto alg = dnnl::algorithm::convolution_direct;
+  const dnnl::memory::dims strides{1, 1}, padding{pad, pad};
+  if (f.b.defined()) {
+    c.bias = dnnl::memory::desc({O}, dt::bf16, tag::a);
+    c.bias_storage = f.b.contiguous();
+  }
+  const auto desc = f.b.defined() ? dnnl::convolution_forward::desc(kind, alg, c.src, weights_any, c.bias, c.dst,
+                                                                    strides, padding, padding)
+                                  : dnnl::convolution_forward::desc(kind, alg, c.src, weights_any, c.dst, strides,
+                                                                    padding, padding);
+  const dnnl::convolution_forward::primitive_desc pd(desc, attr, cpu_engine());
+  c.reference = is_reference(pd.impl_info_str());
+  const auto ohwi = f.w.contiguous(at::MemoryFormat::ChannelsLast);
+  dnnl::memory user({{O, I, k, k}, dt::bf16, tag::ohwi}, cpu_engine(), ohwi.data_ptr());
+  c.weights = dnnl::memory(pd.weights_desc(), cpu_engine());
+  dnnl::stream stream(cpu_engine());
+  dnnl::reorder(user, c.weights).execute(stream, user, c.weights);
+  stream.wait();
+  c.scratchpad = pd.scratchpad_desc();
+  c.prim = dnnl::convolution_forward(pd);
+  return c;
+}
+
+struct Pool {
+  dnnl::pooling_forward prim;
+  dnnl::memory::desc src, dst, scratchpad;
+  bool reference = false;
+};
+
+Pool make_pool(int64_t n, int64_t c, int64_t h, int64_t w) {
+  Pool p;
+  p.src = dnnl::memory::desc({n, c, h, w}, dt::bf16, tag::nhwc);
+  p.dst = dnnl::memory::desc({n, c, h / 2, w / 2}, dt::bf16, tag::nhwc);
+  dnnl::primitive_attr attr;
+  attr.set_scratchpad_mode(dnnl::scratchpad_mode::user);
+  const dnnl::pooling_forward::desc desc(dnnl::prop_kind::forward_inference, dnnl::algorithm::pooling_max, p.src, p.dst,
+                                         {2, 2}, {2, 2}, {0, 0}, {0, 0});
+  const dnnl::pooling_forward::primitive_desc pd(desc, attr, cpu_engine());
+  p.reference = is_reference(pd.impl_info_str());
+  p.scratchpad = pd.scratchpad_desc();
+  p.prim = dnnl::pooling_forward(pd);
+  return p;
+}
+
+// The activations of one pass (NHWC): per level k the first convolution's
+// output a, the skip s and the upsampled / decoder output u, the pooled p;
+// the bottleneck's two outputs; the upsampling convolution's output t (sized
+// for the largest level); the zero-padded bf16 input and the float32 head
+// output.
+struct Workspace {
+  std::mutex mutex;
+  std::vector<torch::Tensor> a, s, u, p;
+  torch::Tensor bottleneck_a, bottleneck_y, t, input, out, scratch;
+};
+
+std::shared_ptr<Workspace> shared_workspace(const std::string& key, const std::function<std::shared_ptr<Workspace>()>& make) {
+  static std::mutex mutex;
+  static std::map<std::string, std::weak_ptr<Workspace>> registry;
+  std::lock_guard<std::mutex> lock(mutex);
+  auto& slot = registry[key];
+  auto ws = slot.lock();
+  if (!ws) {
+    ws = make();
+    slot = ws;
+  }
+  return ws;
+}
+
+// t [n, hl, wl, (dy, dx, c)] -> u [n, 2 hl, 2 wl, c]: for each low-resolution
+// pixel and dy the (dx, c) pairs are one contiguous run of u.
+void pixel_shuffle(const torch::Tensor& t, const torch::Tensor& u, int64_t n, int64_t hl, int64_t wl, int64_t c) {
+  const auto* src = static_cast<const char*>(t.data_ptr());
+  auto* dst = static_cast<char*>(u.data_ptr());
+  const int64_t e = 2;  // bytes per bf16
+  at::parallel_for(0, n * hl, 1, [&](int64_t begin, int64_t end) {
+    for (int64_t r = begin; r < end; ++r) {
+      const int64_t b = r / hl, h = r % hl;
+      for (int64_t dy = 0; dy < 2; ++dy) {
+        char* row = dst + (b * 2 * hl + 2 * h + dy) * 2 * wl * c * e;
+        const char* from = src + (r * wl * 4 * c + dy * 2 * c) * e;
+        for (int64_t x = 0; x < wl; ++x) std::memcpy(row + x * 2 * c * e, from + x * 4 * c * e, 2 * c * e);
+      }
+    }
+  });
+}
+
+}  // namespace
+
+struct DnnlUNet::Impl {
+  std::vector<std::array<FoldedConv, 2>> enc;
+  std::array<FoldedConv, 2> bottleneck;
+  std::vector<FoldedConv> up;                   // output channels reordered to (dy, dx, o)
+  std::vector<std::array<FoldedConv, 3>> dec;   // skip part, upsampled part (no bias), second convolution
+  FoldedConv head;
+  std::vector<int64_t> widths;                  // channels of level k
+  int64_t depth = 0, in_channels = 0, out_channels = 0;
+
+  struct Plan {
+    std::vector<std::array<Conv, 2>> enc;
+    std::array<Conv, 2> bottleneck;
+    std::vector<Conv> up;
+    std::vector<std::array<Conv, 3>> dec;
+    Conv head;
+    std::vector<Pool> pool;
+    std::shared_ptr<Workspace> ws;
+    size_t scratchpad = 0;
+    bool reference = false;
+  };
+  mutable std::mutex mutex;
+  mutable std::map<std::tuple<int64_t, int64_t, int64_t>, std::unique_ptr<Plan>> plans;
+
+  const Plan& plan(int64_t n, int64_t h, int64_t w) const {
+    std::lock_guard<std::mutex> lock(mutex);
+    auto& slot = plans[std::make_tuple(n, h, w)];
+    if (slot) return *slot;
+    auto p = std::make_unique<Plan>();
+    auto note = [&](bool reference, const dnnl::memory::desc& scratchpad) {
+      p->reference = p->reference || reference;
+      p->scratchpad = std::max(p->scratchpad, scratchpad.get_size());
+    };
+    auto conv = [&](const FoldedConv& f, int64_t hk, int64_t wk, Post post, dt type = dt::bf16) {
+      auto c = make_conv(f, n, hk, wk, post, type);
+      note(c.reference, c.scratchpad);
+      return c;
+    };
+    for (int64_t k = 0; k < depth; ++k) {
+      const int64_t hk = h >> k, wk = w >> k;
+      p->enc.push_back({conv(enc[k][0], hk, wk, Post::Relu), conv(enc[k][1], hk, wk, Post::Relu)});
+      p->pool.push_back(make_pool(n, widths[k], hk, wk));
+      note(p->pool.back().reference, p->pool.back().scratchpad);
+    }
+    const int64_t hb = h >> depth, wb = w >> depth;
+    p->bottleneck = {conv(bottleneck[0], hb, wb, Post::Relu), conv(bottleneck[1], hb, wb, Post::Relu)};
+    for (int64_t j = 0; j < depth; ++j) {
+      const int64_t k = depth - 1 - j, hk = h >> k, wk = w >> k;
+      p->up.push_back(conv(up[j], hk / 2, wk / 2, Post::None));
+      p->dec.push_back({conv(dec[j][0], hk, wk, Post::None), conv(dec[j][1], hk, wk, Post::SumRelu),
+                        conv(dec[j][2], hk, wk, Post::Relu)});
+    }
+    p->head = conv(head, h, w, Post::None, dt::f32);
+    std::string key = std::to_string(n) + "x" + std::to_string(h) + "x" + std::to_string(w) + ":" +
+                      std::to_string(in_channels) + ":" + std::to_string(out_channels);
+    for (const auto c : widths) key += ":" + std::to_string(c);
+    key += ":" + std::to_string(bottleneck[1].w.size(0));
+    p->ws = shared_workspace(key, [&] {
+      auto ws = std::make_shared<Workspace>();
+      const auto bf16 = torch::TensorOptions().dtype(torch::kBFloat16);
+      int64_t t_size = 0;
+      for (int64_t k = 0; k < depth; ++k) {
+        const std::vector<int64_t> shape{n, h >> k, w >> k, widths[k]};
+        ws->a.push_back(torch::empty(shape, bf16));
+        ws->s.push_back(torch::empty(shape, bf16));
+        ws->u.push_back(torch::empty(shape, bf16));
+        ws->p.push_back(torch::empty({n, h >> (k + 1), w >> (k + 1), widths[k]}, bf16));
+        t_size = std::max(t_size, n * (h >> k) * (w >> k) * widths[k]);
+      }
+      ws->bottleneck_a = torch::empty({n, hb, wb, bottleneck[0].w.size(0)}, bf16);
+      ws->bottleneck_y = torch::empty({n, hb, wb, bottleneck[1].w.size(0)}, bf16);
+      ws->t = torch::empty({t_size}, bf16);
+      ws->input = torch::zeros({n, h, w, in_channels}, bf16);  // the padding channels stay zero
+      ws->out = torch::empty({n, h, w, out_channels}, torch::kFloat32);
+      return ws;
+    });
+    slot = std::move(p);
+    return *slot;
+  }
+};
+
+DnnlUNet::DnnlUNet(const FoldedUNetWeights& weights) : impl_(new Impl) {
+  auto& m = *impl_;
+  m.depth = static_cast<int64_t>(weights.enc.size());
+  if (m.depth == 0 || weights.dec.size() != weights.enc.size() || weights.up.size() != weights.enc.size())
+    throw std::invalid_argument("DnnlUNet: the encoder, upsampling and decoder lists must have the network's depth");
+  auto bf16 = [](const torch::Tensor& t) { return t.detach().to(torch::kBFloat16).contiguous(); };
+  auto copy = [&](const FoldedConv& f) { return FoldedConv{bf16(f.w), f.b.defined() ? bf16(f.b) : torch::Tensor()}; };
+  for (const auto& b : weights.enc) {
+    m.enc.push_back({copy(b[0]), copy(b[1])});
+    m.widths.push_back(b[1].w.size(0));
+  }
+  m.bottleneck = {copy(weights.bottleneck[0]), copy(weights.bottleneck[1])};
+  for (std::size_t j = 0; j < weights.up.size(); ++j) {
+    const auto& u = weights.up[j];
+    const int64_t c = u.w.size(0) / 4, in = u.w.size(1);
+    // o * 4 + s -> s * c + o, so that each sub-pixel's channels are contiguous (see pixel_shuffle).
+    m.up.push_back({bf16(u.w.reshape({c, 4, in, 1, 1}).transpose(0, 1).reshape({4 * c, in, 1, 1})),
+                    bf16(u.b.reshape({c, 4}).t().reshape({4 * c}))});
+    const auto& d = weights.dec[j];
+    const int64_t skip = m.widths[m.depth - 1 - j];
+    if (d[0].w.size(1) != skip + c)
+      throw std::invalid_argument("DnnlUNet: decoder stage " + std::to_string(j) +
+                                  " does not read the skip and the upsampled channels");
+    m.dec.push_back({FoldedConv{bf16(d[0].w.narrow(1, 0, skip)), bf16(d[0].b)},
+                     FoldedConv{bf16(d[0].w.narrow(1, skip, c)), torch::Tensor()}, copy(d[1])});
+  }
+  m.head = copy(weights.head);
+  m.in_channels = m.enc[0][0].w.size(1);
+  m.out_channels = m.head.w.size(0);
+}
+
+DnnlUNet::~DnnlUNet() = default;
+
+bool DnnlUNet::available() { return true; }
+
+torch::Tensor DnnlUNet::forward(const torch::Tensor& x) const {
+  const auto& m = *impl_;
+  const int64_t mult = int64_t(1) << m.depth;
+  if (x.dim() != 4 || !x.is_cpu() || x.scalar_type() != torch::kFloat32 || x.size(1) > m.in_channels ||
+      x.size(2) % mult || x.size(3) % mult)
+    throw std::invalid_argument("DnnlUNet needs a float32 CPU input [N, C, H, W] with H and W multiples of " +
+                                std::to_string(mult) + " and at most " + std::to_string(m.in_channels) + " channels");
+  const int64_t n = x.size(0), h = x.size(2), w = x.size(3);
+  const Impl::Plan* plan = nullptr;
+  try {
+    plan = &m.plan(n, h, w);
+  } catch (const dnnl::error& e) {
+    throw std::runtime_error(std::string("oneDNN could not build the bf16 network for this input size: ") + e.what());
+  }
+  if (plan->reference) return {};
+  auto& ws = *plan->ws;
+  std::lock_guard<std::mutex> lock(ws.mutex);
+  if (ws.scratch.numel() < static_cast<int64_t>(plan->scratchpad))
+    ws.scratch = torch::empty({static_cast<int64_t>(plan->scratchpad)}, torch::kUInt8);
+  ws.input.narrow(3, 0, x.size(1)).copy_(x.permute({0, 2, 3, 1}));
+  auto& engine = cpu_engine();
+  dnnl::stream stream(engine);
+  auto run = [&](const Conv& c, const torch::Tensor& src, const torch::Tensor& dst) {
+    std::unordered_map<int, dnnl::memory> args{{DNNL_ARG_SRC, dnnl::memory(c.src, engine, src.data_ptr())},
+                                               {DNNL_ARG_WEIGHTS, c.weights},
+                                               {DNNL_ARG_DST, dnnl::memory(c.dst, engine, dst.data_ptr())},
+                                               {DNNL_ARG_SCRATCHPAD, dnnl::memory(c.scratchpad, engine, ws.scratch.data_ptr())}};
+    if (c.bias_storage.defined()) args.emplace(DNNL_ARG_BIAS, dnnl::memory(c.bias, engine, c.bias_storage.data_ptr()));
+    c.prim.execute(stream, args);
+  };
+  const torch::Tensor* in = &ws.input;
+  for (int64_t k = 0; k < m.depth; ++k) {
+    run(plan->enc[k][0], *in, ws.a[k]);
+    run(plan->enc[k][1], ws.a[k], ws.s[k]);
+    const auto& pool = plan->pool[k];
+    pool.prim.execute(stream, {{DNNL_ARG_SRC, dnnl::memory(pool.src, engine, ws.s[k].data_ptr())},
+                               {DNNL_ARG_DST, dnnl::memory(pool.dst, engine, ws.p[k].data_ptr())},
+                               {DNNL_ARG_SCRATCHPAD, dnnl::memory(pool.scratchpad, engine, ws.scratch.data_ptr())}});
+    in = &ws.p[k];
+  }
+  run(plan->bottleneck[0], *in, ws.bottleneck_a);
+  run(plan->bottleneck[1], ws.bottleneck_a, ws.bottleneck_y);
+  in = &ws.bottleneck_y;
+  for (int64_t j = 0; j < m.depth; ++j) {
+    const int64_t k = m.depth - 1 - j;
+    run(plan->up[j], *in, ws.t);
+    stream.wait();
+    pixel_shuffle(ws.t, ws.u[k], n, h >> (k + 1), w >> (k + 1), m.widths[k]);
+    run(plan->dec[j][0], ws.s[k], ws.a[k]);
+    run(plan->dec[j][1], ws.u[k], ws.a[k]);  // sum post-op: adds to the skip part in a[k]
+    run(plan->dec[j][2], ws.a[k], ws.u[k]);
+    in = &ws.u[k];
+  }
+  run(plan->head, *in, ws.out);
+  stream.wait();
+  return ws.out.permute({0, 3, 1, 2}).contiguous();
+}
+
+#else
+
+struct DnnlUNet::Impl {};
+DnnlUNet::DnnlUNet(const FoldedUNetWeights&) {
+  throw std::logic_error("DnnlUNet: this build has no shared oneDNN (see src/model/CMakeLists.txt)");
+}
+DnnlUNet::~DnnlUNet() = default;
+bool DnnlUNet::available() { return false; }
+torch::Tensor DnnlUNet::forward(const torch::Tensor&) const {
+  throw std::logic_error("DnnlUNet: not available in this build");
+}
+
+#endif
+
+}  // namespace hsure::model

@@ -1,0 +1,53 @@
+#pragma once
+// The bf16 CPU forward pass of a folded UNet as one plan of oneDNN
+// primitives over buffers allocated once per input size. ATen 1.13 reorders
+// every convolution's weights into oneDNN's blocked layout on every call,
+// allocates (and page-faults) every activation anew and runs ReLU, the skip
+// concatenation and the pixel shuffle as separate passes; here the weights
+// are reordered once, ReLU is a post-op, the decoder's concatenation is
+// replaced by two convolutions summing into one output (conv(cat(s, u), W) =
+// conv(s, W_s) + conv(u, W_u), oneDNN's sum post-op) and the pixel shuffle is
+// one copy. Available where the build found the system oneDNN that LibTorch
+// itself uses (src/model/CMakeLists.txt); tests/test_model.cpp bounds it
+// against the fp32 network and ATen's bf16 path.
+#include <torch/torch.h>
+
+#include <array>
+#include <memory>
+#include <vector>
+
+namespace hsure::model {
+
+// One folded convolution: weight [O, I, kh, kw] and bias [O], both bf16.
+struct FoldedConv {
+  torch::Tensor w, b;
+};
+
+struct FoldedUNetWeights {
+  std::vector<std::array<FoldedConv, 2>> enc, dec;  // dec[j] is decoder stage j (the deepest first)
+  std::array<FoldedConv, 2> bottleneck;
+  // The 2x2 stride-2 transposed convolutions as 1x1 convolutions with 4 x out
+  // channels, output channel o * 4 + dy * 2 + dx (as InferenceUNet builds them).
+  std::vector<FoldedConv> up;
+  FoldedConv head;
+};
+
+class DnnlUNet {
+ public:
+  explicit DnnlUNet(const FoldedUNetWeights& weights);
+  ~DnnlUNet();
+  // x: [N, C, H, W] float32 on the CPU, H and W multiples of 2^depth, C at
+  // most the first convolution's input channels (the others read as zero).
+  // Returns [N, out, H, W] float32, or an undefined tensor where oneDNN has
+  // only its reference kernels for these shapes (the caller then uses ATen).
+  // Networks of one shape share their activation buffers: calls on them are
+  // serialised.
+  torch::Tensor forward(const torch::Tensor& x) const;
+  static bool available();
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace hsure::model
