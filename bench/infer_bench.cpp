@@ -126,9 +126,14 @@ int main(int argc, char** argv) {
     for (auto& n : nets) n->forward(x);
   }, repeats);
   std::vector<hsure::model::InferenceUNet> fp32, bf16, bf16_aten;
+  // One-time cost of the bf16 path: folding, and on the first pass of an
+  // input size the oneDNN primitives and their reordered weights.
+  const auto setup0 = Clock::now();
+  for (auto& n : nets) bf16.emplace_back(n, torch::kBFloat16);
+  for (auto& n : bf16) n->forward(x);
+  const double setup = std::chrono::duration<double>(Clock::now() - setup0).count();
   for (auto& n : nets) {
     fp32.emplace_back(n, torch::kFloat32);
-    bf16.emplace_back(n, torch::kBFloat16);
     bf16_aten.emplace_back(n, torch::kBFloat16, false);
   }
   const double folded = seconds([&] {
@@ -153,6 +158,7 @@ int main(int argc, char** argv) {
                               {"folded_bf16_aten_ms_per_frame", 1e3 * aten / frames},
                               {"folded_bf16_ms_per_frame", 1e3 * fast / frames},
                               {"dnnl_plan", bf16.front()->uses_dnnl()},
+                              {"bf16_setup_and_first_pass_ms", 1e3 * setup},
                               {"gflop_per_frame", flops / frames / 1e9},
                               {"achieved_bf16_tflops", flops / fast / 1e12},
                               {"roofline_bf16_tflops", roof / 1e12},

@@ -13,12 +13,14 @@ BUILD=${1:-build}
 TMP=$(mktemp -d)
 trap 'rm -rf "$TMP"' EXIT
 CORES=$(nproc)
-for spec in "16 128 1 3" "16 128 4 3" "64 256 1 2"; do
+for spec in "16 128 1 3" "16 128 4 3" "64 256 1 2" "64 256 4 1"; do
   set -- $spec
   "$BUILD/bench/infer_bench" --width "$1" --size "$2" --frames "$3" --repeats "$4" --threads "$CORES" > "$TMP/ours-$1-$2-$3.json"
   /usr/bin/python3 bench/reference/infer_reference.py --width "$1" --size "$2" --frames "$3" --threads "$CORES" > "$TMP/ref-$1-$2-$3.json"
-  /usr/bin/python3 bench/reference/grouped_snapshots.py --width "$1" --size "$2" --frames "$3" --threads "$CORES" \
-    --repeats "$4" > "$TMP/grouped-$1-$2-$3.json"
+  if [ "$1-$2-$3" != 64-256-4 ]; then
+    /usr/bin/python3 bench/reference/grouped_snapshots.py --width "$1" --size "$2" --frames "$3" --threads "$CORES" \
+      --repeats "$4" > "$TMP/grouped-$1-$2-$3.json"
+  fi
 done
 /usr/bin/python3 - "$TMP" "$(lscpu | sed -n 's/^Model name: *//p')" "$CORES" > "$TMP/section.md" <<'PY'
 import glob, json, os, sys
@@ -27,21 +29,25 @@ print("<!-- ensemble:begin -->")
 print("## Ensemble inference (12 network passes per frame)\n")
 print(f"`bench/infer_throughput.sh`, {cpu}, {cores} threads, depth 4, random weights. Baseline: the article's way,")
 print("`bench/reference/infer_reference.py` (PyTorch eager fp32, ConvTranspose2d). Roofline: the bf16 FLOP/s of one")
-print("large channels-last 3x3 convolution (256 -> 256 channels, 4 x 128 x 128) measured in the same run.\n")
-print("| width, input, frames per pass | baseline ms/frame | ours eager fp32 | folded fp32 | folded bf16, ATen ReLU | folded bf16, fused ReLU (hsure-infer) | hsure-infer vs baseline | GFLOP/frame | hsure-infer achieved / roofline TFLOP/s |")
-print("|---|---|---|---|---|---|---|---|---|")
-for spec in ("16-128-1", "16-128-4", "64-256-1"):
+print("large channels-last 3x3 convolution (256 -> 256 channels, 4 x 128 x 128) measured in the same run as a bare oneDNN")
+print("primitive (buffers allocated once, weights reordered once); the same convolution through ATen's `conv2d` in the")
+print("last column. One-time setup (folding, oneDNN primitives and weight reorders of the input size) is not in the")
+print("per-frame figures; it is in the setup column, for the 12 networks.\n")
+print("| width, input, frames per pass | baseline ms/frame | ours eager fp32 | folded fp32 | folded bf16, ATen | folded bf16, oneDNN plan (hsure-infer) | hsure-infer vs baseline | vs our eager fp32 | bf16 setup ms | GFLOP/frame | achieved / roofline TFLOP/s | ATen conv TFLOP/s |")
+print("|---|---|---|---|---|---|---|---|---|---|---|---|")
+for spec in ("16-128-1", "16-128-4", "64-256-1", "64-256-4"):
     o = json.load(open(os.path.join(tmp, f"ours-{spec}.json")))
     r = json.load(open(os.path.join(tmp, f"ref-{spec}.json")))
     b = r["ms_per_frame"]
-    # hsure-infer's bf16 path: fused where the build has the shared oneDNN, else ATen's.
-    fused = o['folded_bf16_ms_per_frame'] if o['fused_relu'] else float('nan')
+    # hsure-infer's bf16 path: the oneDNN plan where the build has the shared oneDNN, else ATen's.
+    plan = o['folded_bf16_ms_per_frame'] if o['dnnl_plan'] else float('nan')
     best = o['folded_bf16_ms_per_frame']
     achieved = o['gflop_per_frame'] / best
     print(f"| {o['width']}, {o['size']}x{o['size']}, {o['frames']} | {b:.0f} | {o['eager_fp32_ms_per_frame']:.0f} | "
-          f"{o['folded_fp32_ms_per_frame']:.0f} | {o['folded_bf16_aten_relu_ms_per_frame']:.0f} | {fused:.0f} | "
-          f"**{b / best:.1f}x** | {o['gflop_per_frame']:.0f} | {achieved:.2f} / {o['roofline_bf16_tflops']:.2f} "
-          f"({100 * achieved / o['roofline_bf16_tflops']:.0f}%) |")
+          f"{o['folded_fp32_ms_per_frame']:.0f} | {o['folded_bf16_aten_ms_per_frame']:.0f} | {plan:.0f} | "
+          f"**{b / best:.1f}x** | {o['eager_fp32_ms_per_frame'] / best:.1f}x | {o['bf16_setup_and_first_pass_ms'] - best * o['frames']:.0f} | "
+          f"{o['gflop_per_frame']:.0f} | {achieved:.2f} / {o['roofline_bf16_tflops']:.2f} "
+          f"({100 * achieved / o['roofline_bf16_tflops']:.0f}%) | {o['roofline_aten_bf16_tflops']:.2f} |")
 print("<!-- ensemble:end -->")
 PY
 /usr/bin/python3 - "$TMP" "$CORES" > "$TMP/grouping.md" <<'PY'

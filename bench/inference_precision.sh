@@ -32,7 +32,7 @@ print("per frame) on its 10 test frames of 128 x 128, batch 4. Reference: the tr
 print("| path | network ms/frame | speed-up | wrapped MAE high change (rad) | order-error rate change (pp) | median relative change of s_phi high |")
 print("|---|---|---|---|---|---|")
 base = r["eager"]
-for name, label in (("eager", "eager fp32 (reference)"), ("fp32", "folded fp32"), ("bf16", "folded bf16, channels-last")):
+for name, label in (("eager", "eager fp32 (reference)"), ("fp32", "folded fp32"), ("bf16", "folded bf16 (oneDNN plan where built)")):
     m = r[name]
     p = h5py.File(f"{tmp}/{name}.h5", "r")
     a, b = np.sqrt(ref["s2_phi"][:, 0]), np.sqrt(p["s2_phi"][:, 0])

@@ -259,6 +259,11 @@ nlohmann::json run_measure(const MeasureRequest& q) {
       cv::Mat f = src.frame(rows[k]);
       frames.push_back(torch::from_blob(f.data, {1, f.rows, f.cols}, torch::kFloat32).clone());
     }
+    // The last batch padded with copies of its last frame (MC dropout aside,
+    // whose masks would change): one input size for the whole run, so that
+    // the networks' per-size preparation happens once, in the setup.
+    if (q.mc_passes == 0)
+      while (frames.size() < std::min<std::size_t>(q.batch, rows.size())) frames.push_back(frames.back());
     b.x = torch::stack(frames);
     load_s += since(t1);
     return b;
@@ -293,6 +298,17 @@ nlohmann::json run_measure(const MeasureRequest& q) {
       write_s += since(t1);
     }
   };
+  // One-time work kept out of the per-frame figures: folding the networks
+  // and the first pass of the input size (oneDNN builds its primitives and
+  // reorders the weights then). MC dropout is left out: a pass would move
+  // the random stream its masks come from.
+  const auto setup0 = Clock::now();
+  if (q.mc_passes == 0 && !rows.empty()) {
+    const auto zeros = torch::zeros({static_cast<int64_t>(std::min<std::size_t>(q.batch, rows.size())), 1,
+                                     src.size.height, src.size.width});
+    for (auto& r : runs) run_networks(r, zeros, q.precision, 0, q.eager);
+  }
+  t["setup"] = since(setup0);
   const auto wall0 = Clock::now();
   if (!q.stream) {
     for (std::size_t start = 0; start < rows.size(); start += q.batch) {

@@ -42,8 +42,13 @@ struct Conv {
   bool reference = false;
 };
 
+// One layer's weights in each layout oneDNN chose for it, reordered once:
+// the layout rarely changes with the input size, the weights would otherwise
+// be held once per size.
+using WeightCache = std::vector<dnnl::memory>;
+
 // A k x k convolution (stride 1, "same" padding) over an NHWC bf16 input.
-Conv make_conv(const FoldedConv& f, int64_t n, int64_t h, int64_t w, Post post, dt dst_type) {
+Conv make_conv(const FoldedConv& f, WeightCache& cache, int64_t n, int64_t h, int64_t w, Post post, dt dst_type) {
   const int64_t O = f.w.size(0), I = f.w.size(1), k = f.w.size(2), pad = k / 2;
   Conv c;
   c.src = dnnl::memory::desc({n, I, h, w}, dt::bf16, tag::nhwc);
@@ -68,12 +73,17 @@ Conv make_conv(const FoldedConv& f, int64_t n, int64_t h, int64_t w, Post post, 
                                                                     padding, padding);
   const dnnl::convolution_forward::primitive_desc pd(desc, attr, cpu_engine());
   c.reference = is_reference(pd.impl_info_str());
-  const auto ohwi = f.w.contiguous(at::MemoryFormat::ChannelsLast);
-  dnnl::memory user({{O, I, k, k}, dt::bf16, tag::ohwi}, cpu_engine(), ohwi.data_ptr());
-  c.weights = dnnl::memory(pd.weights_desc(), cpu_engine());
-  dnnl::stream stream(cpu_engine());
-  dnnl::reorder(user, c.weights).execute(stream, user, c.weights);
-  stream.wait();
+  for (const auto& m : cache)
+    if (m.get_desc() == pd.weights_desc()) c.weights = m;
+  if (!c.weights) {
+    const auto ohwi = f.w.contiguous(at::MemoryFormat::ChannelsLast);
+    dnnl::memory user({{O, I, k, k}, dt::bf16, tag::ohwi}, cpu_engine(), ohwi.data_ptr());
+    c.weights = dnnl::memory(pd.weights_desc(), cpu_engine());
+    dnnl::stream stream(cpu_engine());
+    dnnl::reorder(user, c.weights).execute(stream, user, c.weights);
+    stream.wait();
+    cache.push_back(c.weights);
+  }
   c.scratchpad = pd.scratchpad_desc();
   c.prim = dnnl::convolution_forward(pd);
   return c;
@@ -152,6 +162,7 @@ struct DnnlUNet::Impl {
   FoldedConv head;
   std::vector<int64_t> widths;                  // channels of level k
   int64_t depth = 0, in_channels = 0, out_channels = 0;
+  mutable std::map<const FoldedConv*, WeightCache> weight_cache;
 
   struct Plan {
     std::vector<std::array<Conv, 2>> enc;
@@ -177,7 +188,7 @@ struct DnnlUNet::Impl {
       p->scratchpad = std::max(p->scratchpad, scratchpad.get_size());
     };
     auto conv = [&](const FoldedConv& f, int64_t hk, int64_t wk, Post post, dt type = dt::bf16) {
-      auto c = make_conv(f, n, hk, wk, post, type);
+      auto c = make_conv(f, weight_cache[&f], n, hk, wk, post, type);
       note(c.reference, c.scratchpad);
       return c;
     };
