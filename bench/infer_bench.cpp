@@ -37,51 +37,66 @@ double seconds(const std::function<void()>& f, int repeats) {
   return best;
 }
 
-// FLOPs of one forward pass (multiply-adds x 2) of the convolutions.
-double unet_flops(int64_t width, int64_t depth, int64_t size) {
-  double f = 0;
-  int64_t in = 1, s = size;
-  auto conv = [&](int64_t ci, int64_t co, int64_t k, int64_t hw) { f += 2.0 * ci * co * k * k * hw * hw; };
-  std::vector<int64_t> sizes;
+struct Layer {
+  int64_t ci, co, k, hw;
+};
+
+// The convolutions of one forward pass; the decoder's first convolution in
+// the two parts the oneDNN plan runs (the skip's channels, the upsampled ones).
+std::vector<Layer> unet_layers(int64_t width, int64_t depth, int64_t size, int64_t in) {
+  std::vector<Layer> layers;
+  int64_t s = size;
   for (int64_t k = 0; k < depth; ++k) {
     const int64_t w = width << k;
-    conv(in, w, 3, s);
-    conv(w, w, 3, s);
-    sizes.push_back(s);
+    layers.push_back({in, w, 3, s});
+    layers.push_back({w, w, 3, s});
     in = w;
     s /= 2;
   }
   const int64_t wb = width << depth;
-  conv(in, wb, 3, s);
-  conv(wb, wb, 3, s);
+  layers.push_back({in, wb, 3, s});
+  layers.push_back({wb, wb, 3, s});
   in = wb;
   for (int64_t k = depth - 1; k >= 0; --k) {
     const int64_t w = width << k;
-    conv(in, 4 * (in / 2), 1, s);  // the upsampling, as a 1x1 conv at the low resolution
+    layers.push_back({in, 4 * (in / 2), 1, s});  // the upsampling, as a 1x1 conv at the low resolution
     s *= 2;
-    conv(in / 2 + w, w, 3, s);
-    conv(w, w, 3, s);
+    layers.push_back({w, w, 3, s});
+    layers.push_back({in / 2, w, 3, s});
+    layers.push_back({w, w, 3, s});
     in = w;
   }
-  conv(in, 4, 1, s);
+  layers.push_back({in, 4, 1, s});
+  return layers;
+}
+
+// FLOPs of one forward pass (multiply-adds x 2) of the convolutions, over the
+// network's one real input channel.
+double unet_flops(int64_t width, int64_t depth, int64_t size) {
+  double f = 0;
+  for (const auto& l : unet_layers(width, depth, size, 1)) f += 2.0 * l.ci * l.co * l.k * l.k * l.hw * l.hw;
   return f;
 }
 #ifdef HSURE_HAVE_DNNL
-// The large convolution as a bare oneDNN primitive: buffers allocated once,
-// weights reordered once, nothing else in the loop.
-double dnnl_conv_seconds(int64_t b, int64_t c, int64_t hw, int repeats) {
+// One convolution as a bare oneDNN primitive: random data in buffers
+// allocated once, weights reordered once, nothing else in the loop.
+double dnnl_conv_seconds(int64_t b, const Layer& l, int repeats) {
   using dt = dnnl::memory::data_type;
   using tag = dnnl::memory::format_tag;
   dnnl::engine engine(dnnl::engine::kind::cpu, 0);
   dnnl::stream stream(engine);
-  const dnnl::memory::desc src({b, c, hw, hw}, dt::bf16, tag::nhwc), dst({b, c, hw, hw}, dt::bf16, tag::nhwc),
-      weights({c, c, 3, 3}, dt::bf16, tag::any);
+  const int64_t p = l.k / 2;
+  const dnnl::memory::desc src({b, l.ci, l.hw, l.hw}, dt::bf16, tag::nhwc), dst({b, l.co, l.hw, l.hw}, dt::bf16, tag::nhwc),
+      weights({l.co, l.ci, l.k, l.k}, dt::bf16, tag::any);
   const dnnl::convolution_forward::desc desc(dnnl::prop_kind::forward_inference, dnnl::algorithm::convolution_direct,
-                                             src, weights, dst, {1, 1}, {1, 1}, {1, 1});
+                                             src, weights, dst, {1, 1}, {p, p}, {p, p});
   const dnnl::convolution_forward::primitive_desc pd(desc, engine);
-  const auto x = torch::rand({b, hw, hw, c}).to(torch::kBFloat16);
-  auto y = torch::empty({b, hw, hw, c}, torch::kBFloat16);
-  dnnl::memory ms(src, engine, x.data_ptr()), md(dst, engine, y.data_ptr()), mw(pd.weights_desc(), engine);
+  const auto x = torch::rand({b, l.hw, l.hw, l.ci}).to(torch::kBFloat16);
+  const auto w = (torch::rand({l.co, l.k, l.k, l.ci}) - 0.5).to(torch::kBFloat16);
+  auto y = torch::empty({b, l.hw, l.hw, l.co}, torch::kBFloat16);
+  dnnl::memory ms(src, engine, x.data_ptr()), md(dst, engine, y.data_ptr()), mw(pd.weights_desc(), engine),
+      user({{l.co, l.ci, l.k, l.k}, dt::bf16, tag::ohwi}, engine, w.data_ptr());
+  dnnl::reorder(user, mw).execute(stream, user, mw);
   const dnnl::convolution_forward conv(pd);
   return seconds([&] {
     conv.execute(stream, {{DNNL_ARG_SRC, ms}, {DNNL_ARG_WEIGHTS, mw}, {DNNL_ARG_DST, md}});
@@ -110,9 +125,14 @@ int main(int argc, char** argv) {
   const auto big_w = torch::rand({c, c, 3, 3}).to(torch::kBFloat16).contiguous(at::MemoryFormat::ChannelsLast);
   const double roof_aten = big_flops / seconds([&] { torch::conv2d(big_x, big_w, {}, 1, 1); }, 10);
 #ifdef HSURE_HAVE_DNNL
-  const double roof_dnnl = big_flops / dnnl_conv_seconds(b, c, hw, 10);
+  const double roof_dnnl = big_flops / dnnl_conv_seconds(b, {c, c, 3, hw}, 10);
+  // The network's own convolutions, each alone as a bare primitive (the plan's
+  // zero-padded 8-channel first layer), summed over one pass: what the plan
+  // would take with no cost between its convolutions and its weights in cache.
+  double bare_layers = 0;
+  for (const auto& l : unet_layers(width, 4, size, 8)) bare_layers += dnnl_conv_seconds(frames, l, 5);
 #else
-  const double roof_dnnl = 0;
+  const double roof_dnnl = 0, bare_layers = 0;
 #endif
   const double roof = std::max(roof_aten, roof_dnnl);
   torch::manual_seed(0);
@@ -163,7 +183,9 @@ int main(int argc, char** argv) {
                               {"achieved_bf16_tflops", flops / fast / 1e12},
                               {"roofline_bf16_tflops", roof / 1e12},
                               {"roofline_aten_bf16_tflops", roof_aten / 1e12},
-                              {"roofline_dnnl_bf16_tflops", roof_dnnl / 1e12}}
+                              {"roofline_dnnl_bf16_tflops", roof_dnnl / 1e12},
+                              {"bare_layers_ms_per_pass", 1e3 * bare_layers},
+                              {"bf16_ms_per_pass", 1e3 * fast / 12}}
                    .dump()
             << std::endl;
   return 0;

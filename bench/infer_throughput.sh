@@ -32,9 +32,10 @@ print("`bench/reference/infer_reference.py` (PyTorch eager fp32, ConvTranspose2d
 print("large channels-last 3x3 convolution (256 -> 256 channels, 4 x 128 x 128) measured in the same run as a bare oneDNN")
 print("primitive (buffers allocated once, weights reordered once); the same convolution through ATen's `conv2d` in the")
 print("last column. One-time setup (folding, oneDNN primitives and weight reorders of the input size) is not in the")
-print("per-frame figures; it is in the setup column, for the 12 networks.\n")
-print("| width, input, frames per pass | baseline ms/frame | ours eager fp32 | folded fp32 | folded bf16, ATen | folded bf16, oneDNN plan (hsure-infer) | hsure-infer vs baseline | vs our eager fp32 | bf16 setup ms | GFLOP/frame | achieved / roofline TFLOP/s | ATen conv TFLOP/s |")
-print("|---|---|---|---|---|---|---|---|---|---|---|---|")
+print("per-frame figures; it is in the setup column, for the 12 networks. Last column: one pass of the plan against the")
+print("sum of its convolutions each timed alone as a bare primitive (weights and activations hot in cache).\n")
+print("| width, input, frames per pass | baseline ms/frame | ours eager fp32 | folded fp32 | folded bf16, ATen | folded bf16, oneDNN plan (hsure-infer) | hsure-infer vs baseline | vs our eager fp32 | bf16 setup ms | GFLOP/frame | achieved / roofline TFLOP/s | ATen conv TFLOP/s | ms/pass: plan / its convolutions alone |")
+print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
 for spec in ("16-128-1", "16-128-4", "64-256-1", "64-256-4"):
     o = json.load(open(os.path.join(tmp, f"ours-{spec}.json")))
     r = json.load(open(os.path.join(tmp, f"ref-{spec}.json")))
@@ -47,7 +48,8 @@ for spec in ("16-128-1", "16-128-4", "64-256-1", "64-256-4"):
           f"{o['folded_fp32_ms_per_frame']:.0f} | {o['folded_bf16_aten_ms_per_frame']:.0f} | {plan:.0f} | "
           f"**{b / best:.1f}x** | {o['eager_fp32_ms_per_frame'] / best:.1f}x | {o['bf16_setup_and_first_pass_ms'] - best * o['frames']:.0f} | "
           f"{o['gflop_per_frame']:.0f} | {achieved:.2f} / {o['roofline_bf16_tflops']:.2f} "
-          f"({100 * achieved / o['roofline_bf16_tflops']:.0f}%) | {o['roofline_aten_bf16_tflops']:.2f} |")
+          f"({100 * achieved / o['roofline_bf16_tflops']:.0f}%) | {o['roofline_aten_bf16_tflops']:.2f} | "
+          f"{o['bf16_ms_per_pass']:.1f} / {o['bare_layers_ms_per_pass']:.1f} |")
 print("<!-- ensemble:end -->")
 PY
 /usr/bin/python3 - "$TMP" "$CORES" > "$TMP/grouping.md" <<'PY'

@@ -6,6 +6,8 @@
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
+#include <functional>
+
 #include <chrono>
 #include <filesystem>
 #include <iostream>
@@ -76,14 +78,20 @@ int main(int argc, char** argv) {
     const double rel = ((y - ref).abs().max() / ref.abs().max()).item<double>();
     out["inference"] = {{"dtype", dev.is_cuda() ? "fp16" : "bf16"}, {"max_relative_difference", rel}};
     ok &= rel < 0.05;
-    // Reading a result back to the host waits for the device (LibTorch 1.13 has no torch::cuda::synchronize).
-    fast->forward(x).sum().item<float>();
-    const auto t0 = std::chrono::steady_clock::now();
-    torch::Tensor last;
-    for (int i = 0; i < 12; ++i) last = fast->forward(x);
-    last.sum().item<float>();
-    out["inference"]["ms_per_frame_12_passes"] =
-        1e3 * std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    // The article's 12 passes per frame (one network 12 times: the same
+    // work as 12 snapshots of one shape), after a warm-up pass. Reading a
+    // result back to the host waits for the device (LibTorch 1.13 has no
+    // torch::cuda::synchronize).
+    auto twelve_passes_ms = [&](const std::function<torch::Tensor()>& pass) {
+      pass().sum().item<float>();
+      const auto t0 = std::chrono::steady_clock::now();
+      torch::Tensor last;
+      for (int i = 0; i < 12; ++i) last = pass();
+      last.sum().item<float>();
+      return 1e3 * std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    };
+    out["inference"]["ms_per_frame_12_passes"] = twelve_passes_ms([&] { return fast->forward(x); });
+    out["inference"]["eager_fp32_ms_per_frame_12_passes"] = twelve_passes_ms([&] { return net->forward(x); });
   } catch (const std::exception& e) {
     out["error"] = e.what();
     ok = false;

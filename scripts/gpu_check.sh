@@ -6,8 +6,9 @@
 # from Debian .deb files fetched beforehand on a machine with apt
 # (scripts/gpu_check.sh --fetch-debs writes them to gpu/debs/), then runs
 # gpu_check on CUDA: fp16 training steps with the GradScaler, the folded fp16
-# inference network against fp32, and the time of the article's 12 passes.
-# Extra arguments go to gpu_check (e.g. --size 912).
+# inference network against fp32, and the time of the article's 12 passes
+# at 912 x 912 against our eager fp32 and the PyTorch reference.
+# Extra arguments go to gpu_check.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 if [ "${1:-}" = "--fetch-debs" ]; then
@@ -26,4 +27,9 @@ fi
 cmake -S . -B "$BUILD" -DCMAKE_BUILD_TYPE=Release -DHSURE_GPU_CHECK=ON -DCMAKE_PREFIX_PATH="$PREFIX" \
   -DHSURE_HEADERS="$HEADERS"
 cmake --build "$BUILD" -j "$(nproc)"
-"$BUILD/gpu/gpu_check" --device cuda "$@"
+# The benchmark at the article's 912 x 912 (HSURE_GPU_SIZE to change it):
+# gpu_check's folded fp16 and eager fp32 passes, then the article's way
+# (bench/reference/infer_reference.py, PyTorch eager fp32) on the same GPU.
+SIZE=${HSURE_GPU_SIZE:-912}
+"$BUILD/gpu/gpu_check" --device cuda --size "$SIZE" "$@"
+"$PY" bench/reference/infer_reference.py --device cuda --width 64 --size "$SIZE"

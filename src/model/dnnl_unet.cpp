@@ -240,7 +240,11 @@ DnnlUNet::DnnlUNet(const FoldedUNetWeights& weights) : impl_(new Impl) {
   m.depth = static_cast<int64_t>(weights.enc.size());
   if (m.depth == 0 || weights.dec.size() != weights.enc.size() || weights.up.size() != weights.enc.size())
     throw std::invalid_argument("DnnlUNet: the encoder, upsampling and decoder lists must have the network's depth");
-  auto bf16 = [](const torch::Tensor& t) { return t.detach().to(torch::kBFloat16).contiguous(); };
+  // Channels-last, oneDNN's ohwi: InferenceUNet's weights are shared as they are.
+  auto bf16 = [](const torch::Tensor& t) {
+    return t.detach().to(torch::kBFloat16).contiguous(t.dim() == 4 ? at::MemoryFormat::ChannelsLast
+                                                                   : at::MemoryFormat::Contiguous);
+  };
   auto copy = [&](const FoldedConv& f) { return FoldedConv{bf16(f.w), f.b.defined() ? bf16(f.b) : torch::Tensor()}; };
   for (const auto& b : weights.enc) {
     m.enc.push_back({copy(b[0]), copy(b[1])});
