@@ -118,23 +118,28 @@ int main(int argc, char** argv) {
   torch::set_num_threads(threads > 0 ? threads : static_cast<int>(std::thread::hardware_concurrency()));
   torch::NoGradGuard ng;
   // The roofline: one large bf16 channels-last 3x3 convolution, through
-  // ATen and as a bare oneDNN primitive; the faster is the bar.
+  // ATen and as a bare oneDNN primitive; the faster is the bar. Measured
+  // again between the network measurements below and the best kept: this
+  // shared machine has slow phases, which must not lower the bar.
   const int64_t c = 256, hw = 128, b = 4;
   const double big_flops = 2.0 * c * c * 9 * hw * hw * b;
   const auto big_x = torch::rand({b, c, hw, hw}).to(torch::kBFloat16).contiguous(at::MemoryFormat::ChannelsLast);
   const auto big_w = torch::rand({c, c, 3, 3}).to(torch::kBFloat16).contiguous(at::MemoryFormat::ChannelsLast);
-  const double roof_aten = big_flops / seconds([&] { torch::conv2d(big_x, big_w, {}, 1, 1); }, 10);
+  double roof_aten = 0, roof_dnnl = 0;
+  auto measure_roofline = [&] {
+    roof_aten = std::max(roof_aten, big_flops / seconds([&] { torch::conv2d(big_x, big_w, {}, 1, 1); }, 5));
 #ifdef HSURE_HAVE_DNNL
-  const double roof_dnnl = big_flops / dnnl_conv_seconds(b, {c, c, 3, hw}, 10);
+    roof_dnnl = std::max(roof_dnnl, big_flops / dnnl_conv_seconds(b, {c, c, 3, hw}, 5));
+#endif
+  };
+  measure_roofline();
   // The network's own convolutions, each alone as a bare primitive (the plan's
   // zero-padded 8-channel first layer), summed over one pass: what the plan
   // would take with no cost between its convolutions and its weights in cache.
   double bare_layers = 0;
+#ifdef HSURE_HAVE_DNNL
   for (const auto& l : unet_layers(width, 4, size, 8)) bare_layers += dnnl_conv_seconds(frames, l, 5);
-#else
-  const double roof_dnnl = 0, bare_layers = 0;
 #endif
-  const double roof = std::max(roof_aten, roof_dnnl);
   torch::manual_seed(0);
   std::vector<hsure::model::UNet> nets;
   for (int i = 0; i < 12; ++i) {
@@ -160,7 +165,9 @@ int main(int argc, char** argv) {
     for (auto& n : fp32) n->forward(x);
   }, repeats);
   // Interleaved, so that a slower phase of this shared machine hits both.
-  double fast = 1e30, aten = 1e30;
+  // "One network": the first network 12 times, its weights then warm in
+  // the cache, against 12 networks each streaming its own.
+  double fast = 1e30, aten = 1e30, one = 1e30;
   for (int r = 0; r < 4; ++r) {
     aten = std::min(aten, seconds([&] {
       for (auto& n : bf16_aten) n->forward(x);
@@ -168,7 +175,12 @@ int main(int argc, char** argv) {
     fast = std::min(fast, seconds([&] {
       for (auto& n : bf16) n->forward(x);
     }, repeats));
+    one = std::min(one, seconds([&] {
+      for (int i = 0; i < 12; ++i) bf16.front()->forward(x);
+    }, repeats));
+    measure_roofline();
   }
+  const double roof = std::max(roof_aten, roof_dnnl);
   const double flops = 12 * unet_flops(width, 4, size) * frames;
   std::cout << nlohmann::json{{"width", width},
                               {"size", size},
@@ -185,7 +197,8 @@ int main(int argc, char** argv) {
                               {"roofline_aten_bf16_tflops", roof_aten / 1e12},
                               {"roofline_dnnl_bf16_tflops", roof_dnnl / 1e12},
                               {"bare_layers_ms_per_pass", 1e3 * bare_layers},
-                              {"bf16_ms_per_pass", 1e3 * fast / 12}}
+                              {"bf16_ms_per_pass", 1e3 * fast / 12},
+                              {"bf16_one_network_ms_per_pass", 1e3 * one / 12}}
                    .dump()
             << std::endl;
   return 0;

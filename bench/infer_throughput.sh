@@ -30,26 +30,36 @@ print("## Ensemble inference (12 network passes per frame)\n")
 print(f"`bench/infer_throughput.sh`, {cpu}, {cores} threads, depth 4, random weights. Baseline: the article's way,")
 print("`bench/reference/infer_reference.py` (PyTorch eager fp32, ConvTranspose2d). Roofline: the bf16 FLOP/s of one")
 print("large channels-last 3x3 convolution (256 -> 256 channels, 4 x 128 x 128) measured in the same run as a bare oneDNN")
-print("primitive (buffers allocated once, weights reordered once); the same convolution through ATen's `conv2d` in the")
-print("last column. One-time setup (folding, oneDNN primitives and weight reorders of the input size) is not in the")
-print("per-frame figures; it is in the setup column, for the 12 networks. Last column: one pass of the plan against the")
-print("sum of its convolutions each timed alone as a bare primitive (weights and activations hot in cache).\n")
-print("| width, input, frames per pass | baseline ms/frame | ours eager fp32 | folded fp32 | folded bf16, ATen | folded bf16, oneDNN plan (hsure-infer) | hsure-infer vs baseline | vs our eager fp32 | bf16 setup ms | GFLOP/frame | achieved / roofline TFLOP/s | ATen conv TFLOP/s | ms/pass: plan / its convolutions alone |")
-print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
-for spec in ("16-128-1", "16-128-4", "64-256-1", "64-256-4"):
-    o = json.load(open(os.path.join(tmp, f"ours-{spec}.json")))
-    r = json.load(open(os.path.join(tmp, f"ref-{spec}.json")))
+print("primitive (buffers allocated once, weights reordered once); the same convolution through ATen's `conv2d` is in")
+print("the second table. One-time setup (folding, oneDNN primitives and weight reorders of the input size) is not in the")
+print("per-frame figures; it is in the setup column, for the 12 networks.\n")
+specs = ("16-128-1", "16-128-4", "64-256-1", "64-256-4")
+runs = {spec: (json.load(open(os.path.join(tmp, f"ours-{spec}.json"))), json.load(open(os.path.join(tmp, f"ref-{spec}.json"))))
+        for spec in specs}
+print("| width, input, frames per pass | baseline ms/frame | ours eager fp32 | folded fp32 | folded bf16, ATen | folded bf16, oneDNN plan (hsure-infer) | hsure-infer vs baseline | vs our eager fp32 | bf16 setup ms |")
+print("|---|---|---|---|---|---|---|---|---|")
+for spec in specs:
+    o, r = runs[spec]
     b = r["ms_per_frame"]
     # hsure-infer's bf16 path: the oneDNN plan where the build has the shared oneDNN, else ATen's.
     plan = o['folded_bf16_ms_per_frame'] if o['dnnl_plan'] else float('nan')
     best = o['folded_bf16_ms_per_frame']
-    achieved = o['gflop_per_frame'] / best
     print(f"| {o['width']}, {o['size']}x{o['size']}, {o['frames']} | {b:.0f} | {o['eager_fp32_ms_per_frame']:.0f} | "
           f"{o['folded_fp32_ms_per_frame']:.0f} | {o['folded_bf16_aten_ms_per_frame']:.0f} | {plan:.0f} | "
-          f"**{b / best:.1f}x** | {o['eager_fp32_ms_per_frame'] / best:.1f}x | {o['bf16_setup_and_first_pass_ms'] - best * o['frames']:.0f} | "
-          f"{o['gflop_per_frame']:.0f} | {achieved:.2f} / {o['roofline_bf16_tflops']:.2f} "
-          f"({100 * achieved / o['roofline_bf16_tflops']:.0f}%) | {o['roofline_aten_bf16_tflops']:.2f} | "
-          f"{o['bf16_ms_per_pass']:.1f} / {o['bare_layers_ms_per_pass']:.1f} |")
+          f"**{b / best:.1f}x** | {o['eager_fp32_ms_per_frame'] / best:.1f}x | "
+          f"{o['bf16_setup_and_first_pass_ms'] - best * o['frames']:.0f} |")
+print("\nThe same runs against the roofline (the best of five measurements spread over the run). Per pass of one network:")
+print("the plan as hsure-infer runs it (12 networks in turn), the first network 12 times (its weights warm in the cache),")
+print("and the sum of its convolutions each timed alone as a bare primitive (weights and activations hot).\n")
+print("| width, input, frames per pass | GFLOP/frame | achieved TFLOP/s | roofline (bare oneDNN) | fraction | ATen conv TFLOP/s | ms/pass: plan | one network x 12 | convolutions alone |")
+print("|---|---|---|---|---|---|---|---|---|")
+for spec in specs:
+    o, _ = runs[spec]
+    achieved = o['gflop_per_frame'] / o['folded_bf16_ms_per_frame']
+    print(f"| {o['width']}, {o['size']}x{o['size']}, {o['frames']} | {o['gflop_per_frame']:.0f} | {achieved:.2f} | "
+          f"{o['roofline_bf16_tflops']:.2f} | **{100 * achieved / o['roofline_bf16_tflops']:.0f}%** | "
+          f"{o['roofline_aten_bf16_tflops']:.2f} | {o['bf16_ms_per_pass']:.1f} | {o['bf16_one_network_ms_per_pass']:.1f} | "
+          f"{o['bare_layers_ms_per_pass']:.1f} |")
 print("<!-- ensemble:end -->")
 PY
 /usr/bin/python3 - "$TMP" "$CORES" > "$TMP/grouping.md" <<'PY'
