@@ -135,11 +135,18 @@ int main(int argc, char** argv) {
   measure_roofline();
   // The network's own convolutions, each alone as a bare primitive (the plan's
   // zero-padded 8-channel first layer), summed over one pass: what the plan
-  // would take with no cost between its convolutions and its weights in cache.
-  double bare_layers = 0;
+  // would take with no cost between its convolutions and its weights in
+  // cache. Also re-measured between the network measurements, the best kept.
+  double bare_layers = 1e30;
+  auto measure_bare_layers = [&] {
 #ifdef HSURE_HAVE_DNNL
-  for (const auto& l : unet_layers(width, 4, size, 8)) bare_layers += dnnl_conv_seconds(frames, l, 5);
+    double sum = 0;
+    for (const auto& l : unet_layers(width, 4, size, 8)) sum += dnnl_conv_seconds(frames, l, 3);
+    bare_layers = std::min(bare_layers, sum);
+#else
+    bare_layers = 0;
 #endif
+  };
   torch::manual_seed(0);
   std::vector<hsure::model::UNet> nets;
   for (int i = 0; i < 12; ++i) {
@@ -179,6 +186,7 @@ int main(int argc, char** argv) {
       for (int i = 0; i < 12; ++i) bf16.front()->forward(x);
     }, repeats));
     measure_roofline();
+    measure_bare_layers();
   }
   const double roof = std::max(roof_aten, roof_dnnl);
   const double flops = 12 * unet_flops(width, 4, size) * frames;
