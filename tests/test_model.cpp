@@ -194,5 +194,14 @@ TEST(Model, DnnlPlanComputesWhatAtenComputes) {
   second.join();
   EXPECT_TRUE(torch::equal(ta, ya));
   EXPECT_TRUE(torch::equal(tb, yb));
+  // A 2-channel network of the same widths shares those buffers too (both
+  // read 8 zero-padded channels): its second channel, here NaN, must not
+  // leak into the 1-channel networks' input (their padded weights are zero,
+  // but 0 x NaN is NaN).
+  UNet two(UNetOptions().width(8).depth(3).in_channels(2));
+  two->eval();
+  InferenceUNet fast_two(two, torch::kBFloat16);
+  fast_two->forward(torch::cat({torch::rand({2, 1, 32, 32}), torch::full({2, 1, 32, 32}, NAN)}, 1));
+  EXPECT_TRUE(torch::equal(fast_a->forward(x), ya));
   EXPECT_THROW(DnnlUNet(FoldedUNetWeights{}), std::invalid_argument);
 }

@@ -119,6 +119,9 @@ struct Workspace {
   std::mutex mutex;
   std::vector<torch::Tensor> a, s, u, p;
   torch::Tensor bottleneck_a, bottleneck_y, t, input, out, scratch;
+  // The real channels of the last input; the others are kept zero (the
+  // padded weights are zero too, but 0 x NaN is not).
+  int64_t input_channels = 0;
 };
 
 std::shared_ptr<Workspace> shared_workspace(const std::string& key, const std::function<std::shared_ptr<Workspace>()>& make) {
@@ -226,7 +229,7 @@ struct DnnlUNet::Impl {
       ws->bottleneck_a = torch::empty({n, hb, wb, bottleneck[0].w.size(0)}, bf16);
       ws->bottleneck_y = torch::empty({n, hb, wb, bottleneck[1].w.size(0)}, bf16);
       ws->t = torch::empty({t_size}, bf16);
-      ws->input = torch::zeros({n, h, w, in_channels}, bf16);  // the padding channels stay zero
+      ws->input = torch::zeros({n, h, w, in_channels}, bf16);
       ws->out = torch::empty({n, h, w, out_channels}, torch::kFloat32);
       return ws;
     });
@@ -293,6 +296,10 @@ torch::Tensor DnnlUNet::forward(const torch::Tensor& x) const {
   std::lock_guard<std::mutex> lock(ws.mutex);
   if (ws.scratch.numel() < static_cast<int64_t>(plan->scratchpad))
     ws.scratch = torch::empty({static_cast<int64_t>(plan->scratchpad)}, torch::kUInt8);
+  if (ws.input_channels != x.size(1)) {
+    ws.input.zero_();
+    ws.input_channels = x.size(1);
+  }
   ws.input.narrow(3, 0, x.size(1)).copy_(x.permute({0, 2, 3, 1}));
   auto& engine = cpu_engine();
   dnnl::stream stream(engine);
