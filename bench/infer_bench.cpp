@@ -12,6 +12,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cstring>
 #include <iostream>
 #include <thread>
 
@@ -79,8 +80,10 @@ double unet_flops(int64_t width, int64_t depth, int64_t size) {
 }
 #ifdef HSURE_HAVE_DNNL
 // One convolution as a bare oneDNN primitive: random data in buffers
-// allocated once, weights reordered once, nothing else in the loop.
-double dnnl_conv_seconds(int64_t b, const Layer& l, int repeats) {
+// allocated once, weights reordered once, nothing else in the loop. With
+// cold_weights, each run takes the next of enough copies of the weights
+// (together over 512 MB) that they come from memory, as in a network pass.
+double dnnl_conv_seconds(int64_t b, const Layer& l, int repeats, bool cold_weights = false) {
   using dt = dnnl::memory::data_type;
   using tag = dnnl::memory::format_tag;
   dnnl::engine engine(dnnl::engine::kind::cpu, 0);
@@ -97,9 +100,17 @@ double dnnl_conv_seconds(int64_t b, const Layer& l, int repeats) {
   dnnl::memory ms(src, engine, x.data_ptr()), md(dst, engine, y.data_ptr()), mw(pd.weights_desc(), engine),
       user({{l.co, l.ci, l.k, l.k}, dt::bf16, tag::ohwi}, engine, w.data_ptr());
   dnnl::reorder(user, mw).execute(stream, user, mw);
+  std::vector<dnnl::memory> copies{mw};
+  const std::size_t bytes = pd.weights_desc().get_size();
+  while (cold_weights && copies.size() * bytes < (std::size_t(512) << 20)) {
+    copies.emplace_back(pd.weights_desc(), engine);
+    std::memcpy(copies.back().get_data_handle(), mw.get_data_handle(), bytes);
+  }
   const dnnl::convolution_forward conv(pd);
+  std::size_t next = 0;
   return seconds([&] {
-    conv.execute(stream, {{DNNL_ARG_SRC, ms}, {DNNL_ARG_WEIGHTS, mw}, {DNNL_ARG_DST, md}});
+    next = (next + 1) % copies.size();
+    conv.execute(stream, {{DNNL_ARG_SRC, ms}, {DNNL_ARG_WEIGHTS, copies[next]}, {DNNL_ARG_DST, md}});
     stream.wait();
   }, repeats);
 }
@@ -137,14 +148,19 @@ int main(int argc, char** argv) {
   // zero-padded 8-channel first layer), summed over one pass: what the plan
   // would take with no cost between its convolutions and its weights in
   // cache. Also re-measured between the network measurements, the best kept.
-  double bare_layers = 1e30;
+  // And the same with cold weights.
+  double bare_layers = 1e30, bare_layers_cold = 1e30;
   auto measure_bare_layers = [&] {
 #ifdef HSURE_HAVE_DNNL
-    double sum = 0;
-    for (const auto& l : unet_layers(width, 4, size, 8)) sum += dnnl_conv_seconds(frames, l, 3);
+    double sum = 0, sum_cold = 0;
+    for (const auto& l : unet_layers(width, 4, size, 8)) {
+      sum += dnnl_conv_seconds(frames, l, 3);
+      sum_cold += dnnl_conv_seconds(frames, l, 3, true);
+    }
     bare_layers = std::min(bare_layers, sum);
+    bare_layers_cold = std::min(bare_layers_cold, sum_cold);
 #else
-    bare_layers = 0;
+    bare_layers = bare_layers_cold = 0;
 #endif
   };
   torch::manual_seed(0);
@@ -205,6 +221,7 @@ int main(int argc, char** argv) {
                               {"roofline_aten_bf16_tflops", roof_aten / 1e12},
                               {"roofline_dnnl_bf16_tflops", roof_dnnl / 1e12},
                               {"bare_layers_ms_per_pass", 1e3 * bare_layers},
+                              {"bare_layers_cold_weights_ms_per_pass", 1e3 * bare_layers_cold},
                               {"bf16_ms_per_pass", 1e3 * fast / 12},
                               {"bf16_one_network_ms_per_pass", 1e3 * one / 12}}
                    .dump()

@@ -50,16 +50,17 @@ for spec in specs:
           f"{o['bf16_setup_and_first_pass_ms'] - best * o['frames']:.0f} |")
 print("\nThe same runs against the roofline (the best of five measurements spread over the run). Per pass of one network:")
 print("the plan as hsure-infer runs it (12 networks in turn), the first network 12 times (its weights warm in the cache),")
-print("and the sum of its convolutions each timed alone as a bare primitive (weights and activations hot).\n")
-print("| width, input, frames per pass | GFLOP/frame | achieved TFLOP/s | roofline (bare oneDNN) | fraction | ATen conv TFLOP/s | ms/pass: plan | one network x 12 | convolutions alone |")
-print("|---|---|---|---|---|---|---|---|---|")
+print("and the sum of its convolutions each timed alone as a bare primitive (weights and activations hot; then with the")
+print("weights cold: each run reads the next of enough copies of them, over 512 MB, to come from memory).\n")
+print("| width, input, frames per pass | GFLOP/frame | achieved TFLOP/s | roofline (bare oneDNN) | fraction | ATen conv TFLOP/s | ms/pass: plan | one network x 12 | convolutions alone | alone, cold weights |")
+print("|---|---|---|---|---|---|---|---|---|---|")
 for spec in specs:
     o, _ = runs[spec]
     achieved = o['gflop_per_frame'] / o['folded_bf16_ms_per_frame']
     print(f"| {o['width']}, {o['size']}x{o['size']}, {o['frames']} | {o['gflop_per_frame']:.0f} | {achieved:.2f} | "
           f"{o['roofline_bf16_tflops']:.2f} | **{100 * achieved / o['roofline_bf16_tflops']:.0f}%** | "
           f"{o['roofline_aten_bf16_tflops']:.2f} | {o['bf16_ms_per_pass']:.1f} | {o['bf16_one_network_ms_per_pass']:.1f} | "
-          f"{o['bare_layers_ms_per_pass']:.1f} |")
+          f"{o['bare_layers_ms_per_pass']:.1f} | {o['bare_layers_cold_weights_ms_per_pass']:.1f} |")
 print("<!-- ensemble:end -->")
 PY
 /usr/bin/python3 - "$TMP" "$CORES" > "$TMP/grouping.md" <<'PY'
