@@ -3,8 +3,9 @@
 // of this machine measured in the same run:
 //   infer_bench --width W --size S [--frames F] [--threads T]
 // prints JSON: ms per frame for eager fp32, folded fp32, folded bf16 on
-// ATen's convolutions and folded bf16 as hsure-infer runs it (the oneDNN
-// plan where the build has it), the network's FLOPs, the achieved bf16
+// ATen's convolutions, folded bf16 one network after another and as
+// hsure-infer runs it (the oneDNN plans, networks side by side, where the
+// build has them), the network's FLOPs, the achieved bf16
 // FLOP/s and the roofline: one large bf16 convolution through ATen and
 // through a bare oneDNN primitive.
 #include <CLI/CLI.hpp>
@@ -178,7 +179,7 @@ int main(int argc, char** argv) {
   // input size the oneDNN primitives and their reordered weights.
   const auto setup0 = Clock::now();
   for (auto& n : nets) bf16.emplace_back(n, torch::kBFloat16);
-  for (auto& n : bf16) n->forward(x);
+  hsure::model::forward_concurrently(bf16, x, hsure::model::auto_lanes(bf16));
   const double setup = std::chrono::duration<double>(Clock::now() - setup0).count();
   for (auto& n : nets) {
     fp32.emplace_back(n, torch::kFloat32);
@@ -190,12 +191,23 @@ int main(int argc, char** argv) {
   // Interleaved, so that a slower phase of this shared machine hits both.
   // "One network": the first network 12 times, its weights then warm in
   // the cache, against 12 networks each streaming its own.
-  double fast = 1e30, aten = 1e30, one = 1e30;
+  // hsure-infer runs the networks side by side (model::forward_concurrently,
+  // one per thread): "fast"; "sequential" is each on all threads in turn.
+  double fast = 1e30, sequential = 1e30, aten = 1e30, one = 1e30;
+  const int lanes = hsure::model::auto_lanes(bf16);
+  double side_by_side_difference = 0;
+  {
+    const auto together = hsure::model::forward_concurrently(bf16, x, lanes);
+    for (std::size_t i = 0; i < bf16.size(); ++i)
+      side_by_side_difference =
+          std::max(side_by_side_difference, (together[i] - bf16[i]->forward(x)).abs().max().item<double>());
+  }
   for (int r = 0; r < 4; ++r) {
+    fast = std::min(fast, seconds([&] { hsure::model::forward_concurrently(bf16, x, lanes); }, repeats));
     aten = std::min(aten, seconds([&] {
       for (auto& n : bf16_aten) n->forward(x);
     }, repeats));
-    fast = std::min(fast, seconds([&] {
+    sequential = std::min(sequential, seconds([&] {
       for (auto& n : bf16) n->forward(x);
     }, repeats));
     one = std::min(one, seconds([&] {
@@ -213,6 +225,9 @@ int main(int argc, char** argv) {
                               {"folded_fp32_ms_per_frame", 1e3 * folded / frames},
                               {"folded_bf16_aten_ms_per_frame", 1e3 * aten / frames},
                               {"folded_bf16_ms_per_frame", 1e3 * fast / frames},
+                              {"folded_bf16_sequential_ms_per_frame", 1e3 * sequential / frames},
+                              {"lanes", lanes},
+                              {"side_by_side_max_abs_difference", side_by_side_difference},
                               {"dnnl_plan", bf16.front()->uses_dnnl()},
                               {"bf16_setup_and_first_pass_ms", 1e3 * setup},
                               {"gflop_per_frame", flops / frames / 1e9},
@@ -223,6 +238,7 @@ int main(int argc, char** argv) {
                               {"bare_layers_ms_per_pass", 1e3 * bare_layers},
                               {"bare_layers_cold_weights_ms_per_pass", 1e3 * bare_layers_cold},
                               {"bf16_ms_per_pass", 1e3 * fast / 12},
+                              {"bf16_sequential_ms_per_pass", 1e3 * sequential / 12},
                               {"bf16_one_network_ms_per_pass", 1e3 * one / 12}}
                    .dump()
             << std::endl;

@@ -67,6 +67,27 @@ TEST(Infer, IdenticalSnapshotsHaveZeroModelVariance) {
   EXPECT_GT(cv::countNonZero(s.s2_data), 0);
 }
 
+TEST(Infer, EnsembleOfRunsGivesEachRunItsNetworksOutputs) {
+  std::vector<RunModel> runs = {load_run(fake_run("eh", "high", 2), kAllSnapshots, torch::kCPU),
+                                load_run(fake_run("em", "mid", 1), kAllSnapshots, torch::kCPU)};
+  torch::manual_seed(4);
+  model::UNet other = model::make_network("hsunet", 4, 2, 0.1);
+  runs[1].snapshots[0] = other;  // the two runs' networks differ
+  const auto x = torch::rand({2, 1, 16, 16});
+  for (auto precision : {InferPrecision::Fp32, InferPrecision::Bf16}) {
+    const auto together = run_ensemble(runs, x, precision, 0, false, 2);
+    ASSERT_EQ(together.size(), 2u);
+    for (std::size_t r = 0; r < runs.size(); ++r) {
+      const auto alone = run_networks(runs[r], x, precision);
+      EXPECT_TRUE(torch::equal(together[r].mu, alone.mu)) << "run " << r;
+      EXPECT_TRUE(torch::equal(together[r].log_s2, alone.log_s2)) << "run " << r;
+    }
+    EXPECT_FALSE(torch::allclose(together[0].mu[0], together[1].mu[0]));
+  }
+  EXPECT_THROW(run_ensemble(runs, x, InferPrecision::Fp32, 0, false, -1), Error);
+  EXPECT_THROW(run_ensemble(runs, torch::rand({1, 1, 32, 32}), InferPrecision::Bf16), Error);
+}
+
 TEST(Infer, FrameStatisticsMatchAFloat64Reference) {
   // Two frequencies (F = 4, 1) over a 6 x 5 frame, T = 3 snapshots with random outputs.
   std::mt19937 rng(5);

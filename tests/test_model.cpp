@@ -205,3 +205,42 @@ TEST(Model, DnnlPlanComputesWhatAtenComputes) {
   EXPECT_TRUE(torch::equal(fast_a->forward(x), ya));
   EXPECT_THROW(DnnlUNet(FoldedUNetWeights{}), std::invalid_argument);
 }
+
+TEST(Model, NetworksSideBySideComputeWhatTheyComputeOneAfterAnother) {
+  if (!DnnlUNet::available()) GTEST_SKIP() << "this build has no shared oneDNN";
+  const int threads = at::get_num_threads();
+  torch::set_num_threads(2);
+  torch::manual_seed(8);
+  // Five networks: two pairs side by side, the fifth alone with both threads.
+  std::vector<InferenceUNet> nets;
+  std::vector<torch::Tensor> alone;
+  const auto x = torch::rand({2, 1, 32, 24});
+  for (int i = 0; i < 5; ++i) {
+    UNet net(UNetOptions().width(8).depth(3));
+    net->eval();
+    nets.emplace_back(net, torch::kBFloat16);
+    alone.push_back(nets.back()->forward(x));
+  }
+  ASSERT_EQ(auto_lanes(nets), 2);
+  for (int lanes : {1, 2}) {
+    for (int repeat = 0; repeat < 2; ++repeat) {  // the second with the lanes' plans cached
+      const auto together = forward_concurrently(nets, x, lanes);
+      ASSERT_EQ(together.size(), nets.size());
+      for (std::size_t i = 0; i < nets.size(); ++i) {
+        // One thread instead of two changes only oneDNN's work split, not
+        // the order of any sum: the same bits.
+        EXPECT_TRUE(torch::equal(together[i], alone[i])) << "network " << i << ", " << lanes << " lanes";
+      }
+    }
+  }
+  // A failing network's exception reaches the caller, and the lanes still work after it.
+  EXPECT_THROW(forward_concurrently(nets, torch::rand({2, 3, 32, 24}), 2), std::invalid_argument);
+  EXPECT_TRUE(torch::equal(forward_concurrently(nets, x, 2)[3], alone[3]));
+  // Networks on ATen's kernels (fp32 here) run one after another.
+  UNet net(UNetOptions().width(8).depth(3));
+  net->eval();
+  std::vector<InferenceUNet> fp32{InferenceUNet(net, torch::kFloat32), InferenceUNet(net, torch::kFloat32)};
+  EXPECT_EQ(auto_lanes(fp32), 1);
+  EXPECT_TRUE(torch::equal(forward_concurrently(fp32, x, 2)[1], fp32[1]->forward(x)));
+  torch::set_num_threads(threads);
+}

@@ -68,23 +68,60 @@ void check_runs(const std::vector<RunModel>& runs, const std::vector<std::string
   }
 }
 
-NetworkOutputs run_networks(RunModel& run, const torch::Tensor& x, InferPrecision precision, int mc_passes,
-                            bool eager) {
-  torch::NoGradGuard ng;
+namespace {
+
+torch::Tensor checked_input(const RunModel& run, const torch::Tensor& x, InferPrecision precision) {
   check(x.dim() == 4 && x.size(1) == 1, "network input must be [batch, 1, height, width]");
   check(x.size(2) == run.input_size.at(0) && x.size(3) == run.input_size.at(1),
         "input frames are " + std::to_string(x.size(2)) + "x" + std::to_string(x.size(3)) + " but run '" + run.dir +
             "' was trained on " + std::to_string(run.input_size[0]) + "x" + std::to_string(run.input_size[1]));
   const auto device = run.snapshots.front()->parameters().front().device();
-  const auto input = x.to(device);
   check(precision != InferPrecision::Fp16 || device.is_cuda(), "fp16 inference needs a CUDA device: use bf16 or fp32 on a CPU");
+  return x.to(device);
+}
+
+// The folded copies in the precision's dtype, built on first use.
+void ensure_folded(RunModel& run, InferPrecision precision) {
+  const torch::ScalarType dtype = precision == InferPrecision::Bf16   ? torch::kBFloat16
+                                  : precision == InferPrecision::Fp16 ? torch::kHalf
+                                                                      : torch::kFloat32;
+  if (!run.folded.empty() && run.folded_dtype == dtype) return;
+  const auto device = run.snapshots.front()->parameters().front().device();
+  run.folded.clear();
+  for (auto& net : run.snapshots) {
+    net->eval();
+    run.folded.emplace_back(net, dtype);
+    run.folded.back()->to(device);
+  }
+  run.folded_dtype = dtype;
+}
+
+NetworkOutputs to_outputs(const RunModel& run, const std::vector<torch::Tensor>& outs) {
+  std::vector<torch::Tensor> cpu;
+  for (const auto& o : outs) cpu.push_back(o.to(torch::kCPU, torch::kFloat32));
+  const auto y = torch::stack(cpu);  // [T, B, C, H, W]
+  NetworkOutputs o;
+  o.mu = y.slice(2, 0, 2).contiguous();
+  if (run.heteroscedastic()) {
+    o.log_s2 = model::bound_log_variance(y.slice(2, 2, 4), run.logvar_min, run.logvar_max).contiguous();
+  }
+  return o;
+}
+
+}  // namespace
+
+NetworkOutputs run_networks(RunModel& run, const torch::Tensor& x, InferPrecision precision, int mc_passes,
+                            bool eager) {
+  torch::NoGradGuard ng;
+  const auto input = checked_input(run, x, precision);
+  const auto device = input.device();
   const train::Precision p = precision == InferPrecision::Bf16   ? train::Precision::Bf16
                              : precision == InferPrecision::Fp16 ? train::Precision::Fp16
                                                                  : train::Precision::Fp32;
   std::vector<torch::Tensor> outs;
   auto once = [&](model::UNet& net) {
     train::AutocastGuard ag(device.type(), p);
-    outs.push_back(net->forward(input).to(torch::kCPU, torch::kFloat32));
+    outs.push_back(net->forward(input));
   };
   if (mc_passes > 0) {
     model::UNet& net = run.snapshots.back();
@@ -98,27 +135,35 @@ NetworkOutputs run_networks(RunModel& run, const torch::Tensor& x, InferPrecisio
       once(net);
     }
   } else {
-    const torch::ScalarType dtype = precision == InferPrecision::Bf16   ? torch::kBFloat16
-                                    : precision == InferPrecision::Fp16 ? torch::kHalf
-                                                                        : torch::kFloat32;
-    if (run.folded.empty() || run.folded_dtype != dtype) {
-      run.folded.clear();
-      for (auto& net : run.snapshots) {
-        net->eval();
-        run.folded.emplace_back(net, dtype);
-        run.folded.back()->to(device);
-      }
-      run.folded_dtype = dtype;
-    }
-    for (auto& net : run.folded) outs.push_back(net->forward(input).to(torch::kCPU, torch::kFloat32));
+    ensure_folded(run, precision);
+    for (auto& net : run.folded) outs.push_back(net->forward(input));
   }
-  const auto y = torch::stack(outs);  // [T, B, C, H, W]
-  NetworkOutputs o;
-  o.mu = y.slice(2, 0, 2).contiguous();
-  if (run.heteroscedastic()) {
-    o.log_s2 = model::bound_log_variance(y.slice(2, 2, 4), run.logvar_min, run.logvar_max).contiguous();
+  return to_outputs(run, outs);
+}
+
+std::vector<NetworkOutputs> run_ensemble(std::vector<RunModel>& runs, const torch::Tensor& x, InferPrecision precision,
+                                         int mc_passes, bool eager, int lanes) {
+  std::vector<NetworkOutputs> result;
+  if (mc_passes > 0 || eager) {
+    for (auto& r : runs) result.push_back(run_networks(r, x, precision, mc_passes, eager));
+    return result;
   }
-  return o;
+  torch::NoGradGuard ng;
+  std::vector<torch::Tensor> inputs;
+  std::vector<model::InferenceUNet> nets;
+  for (auto& r : runs) {
+    inputs.push_back(checked_input(r, x, precision));
+    ensure_folded(r, precision);
+    nets.insert(nets.end(), r.folded.begin(), r.folded.end());
+  }
+  check(lanes >= 0, "the number of lanes must be positive (or 0 for auto)");
+  const auto outs = model::forward_concurrently(nets, inputs.front(), lanes == 0 ? model::auto_lanes(nets) : lanes);
+  std::size_t k = 0;
+  for (auto& r : runs) {
+    result.push_back(to_outputs(r, {outs.begin() + k, outs.begin() + k + r.folded.size()}));
+    k += r.folded.size();
+  }
+  return result;
 }
 
 }  // namespace hsure::infer

@@ -53,4 +53,11 @@ enum class InferPrecision { Fp32, Bf16, Fp16 };  // Fp16: CUDA only
 NetworkOutputs run_networks(RunModel& run, const torch::Tensor& x, InferPrecision precision, int mc_passes = 0,
                             bool eager = false);
 
+// run_networks for every run, the folded networks of all runs together
+// through model::forward_concurrently with `lanes` networks side by side
+// (0: model::auto_lanes). The same outputs as run_networks per run, up to
+// oneDNN's rounding for another thread count.
+std::vector<NetworkOutputs> run_ensemble(std::vector<RunModel>& runs, const torch::Tensor& x, InferPrecision precision,
+                                         int mc_passes = 0, bool eager = false, int lanes = 0);
+
 }  // namespace hsure::infer

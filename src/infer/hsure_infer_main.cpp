@@ -50,6 +50,8 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember({"fp32", "bf16", "fp16", "auto"}));
   mea->add_option("--maps", mq.maps, "colour-mapped PNGs and a PLY for the first N frames");
   mea->add_option("--batch", mq.batch, "frames per network pass")->check(CLI::PositiveNumber);
+  mea->add_option("--lanes", mq.lanes, "networks run side by side, the threads split between them (0: auto)")
+      ->check(CLI::NonNegativeNumber);
   mea->add_option("--device", device, "auto, cpu or cuda")->check(CLI::IsMember({"auto", "cpu", "cuda"}));
   mea->add_option("--name", mq.name, "method name stored with the predictions");
   mea->add_flag("--no-recalibration", no_recal, "ignore a run's recalibration.json");

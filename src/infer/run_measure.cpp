@@ -270,7 +270,7 @@ nlohmann::json run_measure(const MeasureRequest& q) {
   };
   auto infer = [&](Batch& b) {
     const auto t1 = Clock::now();
-    for (auto& r : runs) b.outs.push_back(run_networks(r, b.x, q.precision, q.mc_passes, q.eager));
+    b.outs = run_ensemble(runs, b.x, q.precision, q.mc_passes, q.eager, q.lanes);
     network_s += since(t1);
   };
   auto finish = [&](const Batch& batch) {
@@ -306,7 +306,7 @@ nlohmann::json run_measure(const MeasureRequest& q) {
   if (q.mc_passes == 0 && !rows.empty()) {
     const auto zeros = torch::zeros({static_cast<int64_t>(std::min<std::size_t>(q.batch, rows.size())), 1,
                                      src.size.height, src.size.width});
-    for (auto& r : runs) run_networks(r, zeros, q.precision, 0, q.eager);
+    run_ensemble(runs, zeros, q.precision, 0, q.eager, q.lanes);
   }
   t["setup"] = since(setup0);
   const auto wall0 = Clock::now();

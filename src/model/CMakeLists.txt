@@ -23,7 +23,11 @@ if(HSURE_TORCH_SHARES_DNNL AND NOT HSURE_GPU_CHECK)
 endif()
 if(dnnl_FOUND)
   target_compile_definitions(hsure_model PRIVATE HSURE_HAVE_DNNL)
-  target_link_libraries(hsure_model PRIVATE DNNL::dnnl)
+  # The system libgomp that LibTorch and oneDNN run on: per-thread thread
+  # counts for networks running side by side (forward_concurrently). Linked
+  # only: -fopenmp on the sources would void the precompiled torch header.
+  find_package(OpenMP REQUIRED)
+  target_link_libraries(hsure_model PRIVATE DNNL::dnnl $<LINK_ONLY:OpenMP::OpenMP_CXX>)
   set(HSURE_HAVE_DNNL ON PARENT_SCOPE)
   message(STATUS "bf16 inference: one oneDNN plan per network (libdnnl ${dnnl_VERSION})")
 else()

@@ -116,7 +116,6 @@ Pool make_pool(int64_t n, int64_t c, int64_t h, int64_t w) {
 // for the largest level); the zero-padded bf16 input and the float32 head
 // output.
 struct Workspace {
-  std::mutex mutex;
   std::vector<torch::Tensor> a, s, u, p;
   torch::Tensor bottleneck_a, bottleneck_y, t, input, out, scratch;
   // The real channels of the last input; the others are kept zero (the
@@ -124,17 +123,47 @@ struct Workspace {
   int64_t input_channels = 0;
 };
 
-std::shared_ptr<Workspace> shared_workspace(const std::string& key, const std::function<std::shared_ptr<Workspace>()>& make) {
+// The workspaces of one shape, shared by all networks of that shape: a pass
+// takes a free one (or makes one), so that networks running at the same
+// time (forward_concurrently) each have their own and the memory grows only
+// with the number running at once.
+class WorkspacePool {
+ public:
+  explicit WorkspacePool(std::function<std::unique_ptr<Workspace>()> make) : make_(std::move(make)) {}
+  std::unique_ptr<Workspace> acquire() {
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      if (!free_.empty()) {
+        auto ws = std::move(free_.back());
+        free_.pop_back();
+        return ws;
+      }
+    }
+    return make_();
+  }
+  void release(std::unique_ptr<Workspace> ws) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    free_.push_back(std::move(ws));
+  }
+
+ private:
+  std::mutex mutex_;
+  std::vector<std::unique_ptr<Workspace>> free_;
+  std::function<std::unique_ptr<Workspace>()> make_;
+};
+
+std::shared_ptr<WorkspacePool> shared_pool(const std::string& key,
+                                           const std::function<std::unique_ptr<Workspace>()>& make) {
   static std::mutex mutex;
-  static std::map<std::string, std::weak_ptr<Workspace>> registry;
+  static std::map<std::string, std::weak_ptr<WorkspacePool>> registry;
   std::lock_guard<std::mutex> lock(mutex);
   auto& slot = registry[key];
-  auto ws = slot.lock();
-  if (!ws) {
-    ws = make();
-    slot = ws;
+  auto pool = slot.lock();
+  if (!pool) {
+    pool = std::make_shared<WorkspacePool>(make);
+    slot = pool;
   }
-  return ws;
+  return pool;
 }
 
 // t [n, hl, wl, (dy, dx, c)] -> u [n, 2 hl, 2 wl, c]: for each low-resolution
@@ -174,16 +203,18 @@ struct DnnlUNet::Impl {
     std::vector<std::array<Conv, 3>> dec;
     Conv head;
     std::vector<Pool> pool;
-    std::shared_ptr<Workspace> ws;
+    std::shared_ptr<WorkspacePool> workspaces;
     size_t scratchpad = 0;
     bool reference = false;
   };
   mutable std::mutex mutex;
-  mutable std::map<std::tuple<int64_t, int64_t, int64_t>, std::unique_ptr<Plan>> plans;
+  // Keyed also by the calling thread's OpenMP thread count: oneDNN fixes a
+  // primitive's work split when it is created.
+  mutable std::map<std::tuple<int64_t, int64_t, int64_t, int>, std::unique_ptr<Plan>> plans;
 
   const Plan& plan(int64_t n, int64_t h, int64_t w) const {
     std::lock_guard<std::mutex> lock(mutex);
-    auto& slot = plans[std::make_tuple(n, h, w)];
+    auto& slot = plans[std::make_tuple(n, h, w, at::get_num_threads())];
     if (slot) return *slot;
     auto p = std::make_unique<Plan>();
     auto note = [&](bool reference, const dnnl::memory::desc& scratchpad) {
@@ -214,23 +245,26 @@ struct DnnlUNet::Impl {
                       std::to_string(in_channels) + ":" + std::to_string(out_channels);
     for (const auto c : widths) key += ":" + std::to_string(c);
     key += ":" + std::to_string(bottleneck[1].w.size(0));
-    p->ws = shared_workspace(key, [&] {
-      auto ws = std::make_shared<Workspace>();
+    const std::vector<int64_t> widths_k = widths;
+    const int64_t bottleneck_in = bottleneck[0].w.size(0), bottleneck_out = bottleneck[1].w.size(0);
+    const int64_t in_c = in_channels, out_c = out_channels, levels = depth;
+    p->workspaces = shared_pool(key, [=] {
+      auto ws = std::make_unique<Workspace>();
       const auto bf16 = torch::TensorOptions().dtype(torch::kBFloat16);
       int64_t t_size = 0;
-      for (int64_t k = 0; k < depth; ++k) {
-        const std::vector<int64_t> shape{n, h >> k, w >> k, widths[k]};
+      for (int64_t k = 0; k < levels; ++k) {
+        const std::vector<int64_t> shape{n, h >> k, w >> k, widths_k[k]};
         ws->a.push_back(torch::empty(shape, bf16));
         ws->s.push_back(torch::empty(shape, bf16));
         ws->u.push_back(torch::empty(shape, bf16));
-        ws->p.push_back(torch::empty({n, h >> (k + 1), w >> (k + 1), widths[k]}, bf16));
-        t_size = std::max(t_size, n * (h >> k) * (w >> k) * widths[k]);
+        ws->p.push_back(torch::empty({n, h >> (k + 1), w >> (k + 1), widths_k[k]}, bf16));
+        t_size = std::max(t_size, n * (h >> k) * (w >> k) * widths_k[k]);
       }
-      ws->bottleneck_a = torch::empty({n, hb, wb, bottleneck[0].w.size(0)}, bf16);
-      ws->bottleneck_y = torch::empty({n, hb, wb, bottleneck[1].w.size(0)}, bf16);
+      ws->bottleneck_a = torch::empty({n, hb, wb, bottleneck_in}, bf16);
+      ws->bottleneck_y = torch::empty({n, hb, wb, bottleneck_out}, bf16);
       ws->t = torch::empty({t_size}, bf16);
-      ws->input = torch::zeros({n, h, w, in_channels}, bf16);
-      ws->out = torch::empty({n, h, w, out_channels}, torch::kFloat32);
+      ws->input = torch::zeros({n, h, w, in_c}, bf16);
+      ws->out = torch::empty({n, h, w, out_c}, torch::kFloat32);
       return ws;
     });
     slot = std::move(p);
@@ -292,8 +326,14 @@ torch::Tensor DnnlUNet::forward(const torch::Tensor& x) const {
     throw std::runtime_error(std::string("oneDNN could not build the bf16 network for this input size: ") + e.what());
   }
   if (plan->reference) return {};
-  auto& ws = *plan->ws;
-  std::lock_guard<std::mutex> lock(ws.mutex);
+  auto& pool = *plan->workspaces;
+  std::unique_ptr<Workspace> lease = pool.acquire();
+  struct Release {
+    WorkspacePool& pool;
+    std::unique_ptr<Workspace>& ws;
+    ~Release() { pool.release(std::move(ws)); }
+  } release{pool, lease};
+  auto& ws = *lease;
   if (ws.scratch.numel() < static_cast<int64_t>(plan->scratchpad))
     ws.scratch = torch::empty({static_cast<int64_t>(plan->scratchpad)}, torch::kUInt8);
   if (ws.input_channels != x.size(1)) {
@@ -315,10 +355,10 @@ torch::Tensor DnnlUNet::forward(const torch::Tensor& x) const {
   for (int64_t k = 0; k < m.depth; ++k) {
     run(plan->enc[k][0], *in, ws.a[k]);
     run(plan->enc[k][1], ws.a[k], ws.s[k]);
-    const auto& pool = plan->pool[k];
-    pool.prim.execute(stream, {{DNNL_ARG_SRC, dnnl::memory(pool.src, engine, ws.s[k].data_ptr())},
-                               {DNNL_ARG_DST, dnnl::memory(pool.dst, engine, ws.p[k].data_ptr())},
-                               {DNNL_ARG_SCRATCHPAD, dnnl::memory(pool.scratchpad, engine, ws.scratch.data_ptr())}});
+    const auto& mp = plan->pool[k];
+    mp.prim.execute(stream, {{DNNL_ARG_SRC, dnnl::memory(mp.src, engine, ws.s[k].data_ptr())},
+                             {DNNL_ARG_DST, dnnl::memory(mp.dst, engine, ws.p[k].data_ptr())},
+                             {DNNL_ARG_SCRATCHPAD, dnnl::memory(mp.scratchpad, engine, ws.scratch.data_ptr())}});
     in = &ws.p[k];
   }
   run(plan->bottleneck[0], *in, ws.bottleneck_a);

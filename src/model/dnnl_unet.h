@@ -40,8 +40,8 @@ class DnnlUNet {
   // most the first convolution's input channels (the others read as zero).
   // Returns [N, out, H, W] float32, or an undefined tensor where oneDNN has
   // only its reference kernels for these shapes (the caller then uses ATen).
-  // Networks of one shape share their activation buffers: calls on them are
-  // serialised.
+  // Networks of one shape share a pool of activation buffers: a call takes a
+  // free set (or makes one), so calls may run at the same time.
   torch::Tensor forward(const torch::Tensor& x) const;
   static bool available();
 

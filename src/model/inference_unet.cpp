@@ -1,7 +1,18 @@
 #include "model/inference_unet.h"
 
+#include <ATen/Parallel.h>
+
 #include <algorithm>
+#include <exception>
 #include <stdexcept>
+#include <condition_variable>
+#include <functional>
+#include <mutex>
+#include <thread>
+
+#ifdef HSURE_HAVE_DNNL
+#include <omp.h>
+#endif
 
 namespace hsure::model {
 
@@ -122,6 +133,154 @@ torch::Tensor InferenceUNetImpl::forward(torch::Tensor x) {
   x = conv(x, head_, 0).to(torch::kFloat32).contiguous();
   if (ph || pw) x = x.slice(2, 0, H).slice(3, 0, W).contiguous();
   return x;
+}
+
+#ifdef HSURE_HAVE_DNNL
+namespace {
+
+// Threads that run networks beside the calling thread, kept for the process:
+// a new thread's first pass is 5-15% slower (first AMX use, cold per-thread
+// state) and starting threads per call cost more than a small network's pass.
+class LanePool {
+ public:
+  static LanePool& instance() {
+    static LanePool pool;
+    return pool;
+  }
+  // Runs jobs[0] on the calling thread and the others on workers, job g with
+  // shares[g] OpenMP threads; returns when all are done, rethrowing the first
+  // exception.
+  void run(const std::vector<std::function<void()>>& jobs, const std::vector<int>& shares) {
+    std::lock_guard<std::mutex> one_run(run_mutex_);
+    while (workers_.size() + 1 < jobs.size()) workers_.push_back(std::make_unique<Worker>());
+    for (std::size_t g = 1; g < jobs.size(); ++g) workers_[g - 1]->start(jobs[g], shares[g]);
+    std::exception_ptr first;
+    {
+      const int before = omp_get_max_threads();
+      omp_set_num_threads(shares[0]);
+      try {
+        jobs[0]();
+      } catch (...) {
+        first = std::current_exception();
+      }
+      omp_set_num_threads(before);
+    }
+    for (std::size_t g = 1; g < jobs.size(); ++g) {
+      auto e = workers_[g - 1]->wait();
+      if (e && !first) first = e;
+    }
+    if (first) std::rethrow_exception(first);
+  }
+
+ private:
+  class Worker {
+   public:
+    Worker() : thread_([this] { loop(); }) {}
+    ~Worker() {
+      {
+        std::lock_guard<std::mutex> lock(mutex_);
+        stop_ = true;
+      }
+      cv_.notify_all();
+      thread_.join();
+    }
+    void start(std::function<void()> job, int share) {
+      {
+        std::lock_guard<std::mutex> lock(mutex_);
+        job_ = std::move(job);
+        share_ = share;
+        error_ = nullptr;
+        busy_ = true;
+      }
+      cv_.notify_all();
+    }
+    std::exception_ptr wait() {
+      std::unique_lock<std::mutex> lock(mutex_);
+      cv_.wait(lock, [&] { return !busy_; });
+      return error_;
+    }
+
+   private:
+    void loop() {
+      // LibTorch sets a thread's OpenMP threads on its first use; this
+      // thread's own count is set after that.
+      at::get_num_threads();
+      torch::NoGradGuard ng;
+      std::unique_lock<std::mutex> lock(mutex_);
+      for (;;) {
+        cv_.wait(lock, [&] { return busy_ || stop_; });
+        if (stop_) return;
+        auto job = std::move(job_);
+        omp_set_num_threads(share_);
+        lock.unlock();
+        std::exception_ptr error;
+        try {
+          job();
+        } catch (...) {
+          error = std::current_exception();
+        }
+        lock.lock();
+        error_ = error;
+        busy_ = false;
+        cv_.notify_all();
+      }
+    }
+    std::mutex mutex_;
+    std::condition_variable cv_;
+    std::function<void()> job_;
+    int share_ = 1;
+    bool busy_ = false, stop_ = false;
+    std::exception_ptr error_;
+    std::thread thread_;  // last: started once the members above exist
+  };
+  std::mutex run_mutex_;
+  std::vector<std::unique_ptr<Worker>> workers_;
+};
+
+}  // namespace
+#endif
+
+int auto_lanes(const std::vector<InferenceUNet>& nets) {
+#ifdef HSURE_HAVE_DNNL
+  const bool plans = !nets.empty() && std::all_of(nets.begin(), nets.end(), [](const InferenceUNet& n) {
+    return n->uses_dnnl();
+  });
+  return plans ? at::get_num_threads() : 1;
+#else
+  (void)nets;
+  return 1;
+#endif
+}
+
+std::vector<torch::Tensor> forward_concurrently(std::vector<InferenceUNet>& nets, const torch::Tensor& x, int lanes) {
+  torch::NoGradGuard ng;
+  std::vector<torch::Tensor> out(nets.size());
+  const int threads = at::get_num_threads();
+  lanes = std::max(1, std::min({lanes, threads, static_cast<int>(nets.size())}));
+  // Only the oneDNN plans follow a per-thread OpenMP thread count (the
+  // system libgomp that this build shares with LibTorch and oneDNN).
+  if (auto_lanes(nets) == 1) lanes = 1;
+  std::size_t i = 0;
+  while (i < nets.size()) {
+    const std::size_t group = std::min<std::size_t>(lanes, nets.size() - i);
+#ifdef HSURE_HAVE_DNNL
+    if (group > 1) {
+      std::vector<std::function<void()>> jobs;
+      std::vector<int> shares;
+      for (std::size_t g = 0; g < group; ++g) {
+        const int n = static_cast<int>(group);
+        shares.push_back(threads / n + (static_cast<int>(g) < threads % n));
+        jobs.push_back([&, k = i + g] { out[k] = nets[k]->forward(x); });
+      }
+      LanePool::instance().run(jobs, shares);
+      i += group;
+      continue;
+    }
+#endif
+    out[i] = nets[i]->forward(x);
+    ++i;
+  }
+  return out;
 }
 
 }  // namespace hsure::model
