@@ -3,6 +3,7 @@
 #include <ATen/Parallel.h>
 
 #include <algorithm>
+#include <atomic>
 #include <exception>
 #include <stdexcept>
 #include <condition_variable>
@@ -260,26 +261,32 @@ std::vector<torch::Tensor> forward_concurrently(std::vector<InferenceUNet>& nets
   // Only the oneDNN plans follow a per-thread OpenMP thread count (the
   // system libgomp that this build shares with LibTorch and oneDNN).
   if (auto_lanes(nets) == 1) lanes = 1;
-  std::size_t i = 0;
-  while (i < nets.size()) {
-    const std::size_t group = std::min<std::size_t>(lanes, nets.size() - i);
 #ifdef HSURE_HAVE_DNNL
-    if (group > 1) {
-      std::vector<std::function<void()>> jobs;
-      std::vector<int> shares;
-      for (std::size_t g = 0; g < group; ++g) {
-        const int n = static_cast<int>(group);
-        shares.push_back(threads / n + (static_cast<int>(g) < threads % n));
-        jobs.push_back([&, k = i + g] { out[k] = nets[k]->forward(x); });
-      }
-      LanePool::instance().run(jobs, shares);
-      i += group;
-      continue;
+  // Lanes take the next network as they finish one, not in fixed groups:
+  // passes vary by 5-10% on this shared machine and no lane waits for
+  // another. A remainder smaller than the lanes runs with the threads
+  // split among it (one network: all of them).
+  auto side_by_side = [&](std::size_t first, std::size_t count, int n) {
+    std::atomic<std::size_t> next{first};
+    std::vector<std::function<void()>> jobs;
+    std::vector<int> shares;
+    for (int g = 0; g < n; ++g) {
+      shares.push_back(threads / n + (g < threads % n));
+      jobs.push_back([&] {
+        for (std::size_t k; (k = next++) < first + count;) out[k] = nets[k]->forward(x);
+      });
     }
-#endif
-    out[i] = nets[i]->forward(x);
-    ++i;
+    LanePool::instance().run(jobs, shares);
+  };
+  if (lanes > 1) {
+    const std::size_t full = nets.size() - nets.size() % lanes, rest = nets.size() - full;
+    side_by_side(0, full, lanes);
+    if (rest > 1) side_by_side(full, rest, static_cast<int>(rest));
+    if (rest == 1) out.back() = nets.back()->forward(x);
+    return out;
   }
+#endif
+  for (std::size_t i = 0; i < nets.size(); ++i) out[i] = nets[i]->forward(x);
   return out;
 }
 

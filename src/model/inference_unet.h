@@ -44,8 +44,8 @@ TORCH_MODULE(InferenceUNet);
 // the calling thread's OpenMP threads split between them: on this 2-core
 // AMX CPU one network per core is faster than each network on both cores,
 // whose small deep layers cannot keep two cores' tiles busy
-// (docs/performance.md). Otherwise, or for the last odd network, one after
-// another with all threads. Exceptions of any network are rethrown.
+// (docs/performance.md). Otherwise one after another with all threads.
+// Exceptions of any network are rethrown.
 std::vector<torch::Tensor> forward_concurrently(std::vector<InferenceUNet>& nets, const torch::Tensor& x, int lanes);
 
 // The lanes forward_concurrently uses when asked for 0 (auto): one per
