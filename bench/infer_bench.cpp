@@ -3,9 +3,9 @@
 // of this machine measured in the same run:
 //   infer_bench --width W --size S [--frames F] [--threads T]
 // prints JSON: ms per frame for eager fp32, folded fp32, folded bf16 on
-// ATen's convolutions, folded bf16 one network after another and as
-// hsure-infer runs it (the oneDNN plans, networks side by side, where the
-// build has them), the network's FLOPs, the achieved bf16
+// ATen's convolutions, folded bf16 (the oneDNN plans where the build has
+// them) one network after another and side by side, and the faster of the
+// two, which hsure-infer picks; the network's FLOPs, the achieved bf16
 // FLOP/s and the roofline: one large bf16 convolution through ATen and
 // through a bare oneDNN primitive.
 #include <CLI/CLI.hpp>
@@ -176,10 +176,12 @@ int main(int argc, char** argv) {
   }, repeats);
   std::vector<hsure::model::InferenceUNet> fp32, bf16, bf16_aten;
   // One-time cost of the bf16 path: folding, and on the first pass of an
-  // input size the oneDNN primitives and their reordered weights.
+  // input size the oneDNN primitives and their reordered weights, for both
+  // ways of running the networks (hsure-infer's setup builds both).
   const auto setup0 = Clock::now();
   for (auto& n : nets) bf16.emplace_back(n, torch::kBFloat16);
   hsure::model::forward_concurrently(bf16, x, hsure::model::auto_lanes(bf16));
+  for (auto& n : bf16) n->forward(x);
   const double setup = std::chrono::duration<double>(Clock::now() - setup0).count();
   for (auto& n : nets) {
     fp32.emplace_back(n, torch::kFloat32);
@@ -191,9 +193,10 @@ int main(int argc, char** argv) {
   // Interleaved, so that a slower phase of this shared machine hits both.
   // "One network": the first network 12 times, its weights then warm in
   // the cache, against 12 networks each streaming its own.
-  // hsure-infer runs the networks side by side (model::forward_concurrently,
-  // one per thread): "fast"; "sequential" is each on all threads in turn.
-  double fast = 1e30, sequential = 1e30, aten = 1e30, one = 1e30;
+  // The networks side by side (model::forward_concurrently, one per
+  // thread) and one after another on all threads; hsure-infer's setup times
+  // one pass each way and keeps the faster (infer::tune_lanes).
+  double side = 1e30, sequential = 1e30, aten = 1e30, one = 1e30;
   const int lanes = hsure::model::auto_lanes(bf16);
   double side_by_side_difference = 0;
   {
@@ -203,7 +206,7 @@ int main(int argc, char** argv) {
           std::max(side_by_side_difference, (together[i] - bf16[i]->forward(x)).abs().max().item<double>());
   }
   for (int r = 0; r < 4; ++r) {
-    fast = std::min(fast, seconds([&] { hsure::model::forward_concurrently(bf16, x, lanes); }, repeats));
+    side = std::min(side, seconds([&] { hsure::model::forward_concurrently(bf16, x, lanes); }, repeats));
     aten = std::min(aten, seconds([&] {
       for (auto& n : bf16_aten) n->forward(x);
     }, repeats));
@@ -216,6 +219,7 @@ int main(int argc, char** argv) {
     measure_roofline();
     measure_bare_layers();
   }
+  const double fast = std::min(side, sequential);
   const double roof = std::max(roof_aten, roof_dnnl);
   const double flops = 12 * unet_flops(width, 4, size) * frames;
   std::cout << nlohmann::json{{"width", width},
@@ -225,11 +229,12 @@ int main(int argc, char** argv) {
                               {"folded_fp32_ms_per_frame", 1e3 * folded / frames},
                               {"folded_bf16_aten_ms_per_frame", 1e3 * aten / frames},
                               {"folded_bf16_ms_per_frame", 1e3 * fast / frames},
+                              {"folded_bf16_side_by_side_ms_per_frame", 1e3 * side / frames},
                               {"folded_bf16_sequential_ms_per_frame", 1e3 * sequential / frames},
                               {"lanes", lanes},
                               {"side_by_side_max_abs_difference", side_by_side_difference},
                               {"dnnl_plan", bf16.front()->uses_dnnl()},
-                              {"bf16_setup_and_first_pass_ms", 1e3 * setup},
+                              {"bf16_setup_and_first_passes_ms", 1e3 * setup},
                               {"gflop_per_frame", flops / frames / 1e9},
                               {"achieved_bf16_tflops", flops / fast / 1e12},
                               {"roofline_bf16_tflops", roof / 1e12},
@@ -238,6 +243,7 @@ int main(int argc, char** argv) {
                               {"bare_layers_ms_per_pass", 1e3 * bare_layers},
                               {"bare_layers_cold_weights_ms_per_pass", 1e3 * bare_layers_cold},
                               {"bf16_ms_per_pass", 1e3 * fast / 12},
+                              {"bf16_side_by_side_ms_per_pass", 1e3 * side / 12},
                               {"bf16_sequential_ms_per_pass", 1e3 * sequential / 12},
                               {"bf16_one_network_ms_per_pass", 1e3 * one / 12}}
                    .dump()

@@ -33,36 +33,41 @@ print("`bench/reference/infer_reference.py` (PyTorch eager fp32, ConvTranspose2d
 print("large channels-last 3x3 convolution (256 -> 256 channels, 4 x 128 x 128) measured in the same run as a bare oneDNN")
 print("primitive (buffers allocated once, weights reordered once); the same convolution through ATen's `conv2d` is in")
 print("the second table. One-time setup (folding, oneDNN primitives and weight reorders of the input size) is not in the")
-print("per-frame figures; it is in the setup column, for the 12 networks.\n")
+print("per-frame figures; it is in the setup column, for the 12 networks and both ways of running them.\n")
 specs = ("16-128-1", "16-128-4", "64-256-1", "64-256-4")
 runs = {spec: (json.load(open(os.path.join(tmp, f"ours-{spec}.json"))), json.load(open(os.path.join(tmp, f"ref-{spec}.json"))))
         for spec in specs}
-print("| width, input, frames per pass | baseline ms/frame | ours eager fp32 | folded fp32 | folded bf16, ATen | oneDNN plans, one after another | oneDNN plans side by side (hsure-infer) | hsure-infer vs baseline | vs our eager fp32 | bf16 setup ms |")
+print("| width, input, frames per pass | baseline ms/frame | ours eager fp32 | folded fp32 | folded bf16, ATen | oneDNN plans one after another | side by side | hsure-infer vs baseline | vs our eager fp32 | bf16 setup ms |")
 print("|---|---|---|---|---|---|---|---|---|---|")
 for spec in specs:
     o, r = runs[spec]
     b = r["ms_per_frame"]
-    # hsure-infer's bf16 path: the oneDNN plans side by side where the build has the shared oneDNN, else ATen's.
-    seq = o['folded_bf16_sequential_ms_per_frame'] if o['dnnl_plan'] else float('nan')
+    # hsure-infer's bf16 path: the oneDNN plans where the build has the shared oneDNN (else ATen's), one after
+    # another or side by side, whichever its setup finds faster: here the faster (in bold) of the two measurements.
+    seq, side = o['folded_bf16_sequential_ms_per_frame'], o['folded_bf16_side_by_side_ms_per_frame']
+    cell = lambda v: f"**{v:.0f}**" if v == min(seq, side) else f"{v:.0f}"
+    if not o['dnnl_plan']:
+        cell = lambda v: "n/a"
     best = o['folded_bf16_ms_per_frame']
     print(f"| {o['width']}, {o['size']}x{o['size']}, {o['frames']} | {b:.0f} | {o['eager_fp32_ms_per_frame']:.0f} | "
-          f"{o['folded_fp32_ms_per_frame']:.0f} | {o['folded_bf16_aten_ms_per_frame']:.0f} | {seq:.0f} | {best:.0f} | "
+          f"{o['folded_fp32_ms_per_frame']:.0f} | {o['folded_bf16_aten_ms_per_frame']:.0f} | {cell(seq)} | {cell(side)} | "
           f"**{b / best:.1f}x** | {o['eager_fp32_ms_per_frame'] / best:.1f}x | "
-          f"{o['bf16_setup_and_first_pass_ms'] - best * o['frames']:.0f} |")
-print("\nThe same runs against the roofline (the best of five measurements spread over the run). Per pass of one network:")
-print("hsure-infer's (frame time / 12, one network per core), the plans one after another (each on both cores), the")
+          f"{o['bf16_setup_and_first_passes_ms'] - (seq + side) * o['frames']:.0f} |")
+print("\nThe same runs against the roofline (the best of five measurements spread over the run), achieved by hsure-infer's")
+print("path (the faster of the two above). Per pass of one network: side by side (frame time / 12, one network per")
+print("core), the plans one after another (each on both cores), the")
 print("first network 12 times (its weights warm in the cache), and the sum of its convolutions each timed alone as a bare")
 print("primitive on both cores (weights and activations hot; then with the weights cold: each run reads the next of")
 print("enough copies of them, over 512 MB, to come from memory). Outputs side by side against one after another:")
 print("largest absolute difference.\n")
-print("| width, input, frames per pass | GFLOP/frame | achieved TFLOP/s | roofline (bare oneDNN) | fraction | ATen conv TFLOP/s | ms/pass: hsure-infer | one after another | one network x 12 | convolutions alone | alone, cold weights | side by side vs one after another |")
+print("| width, input, frames per pass | GFLOP/frame | achieved TFLOP/s | roofline (bare oneDNN) | fraction | ATen conv TFLOP/s | ms/pass: side by side | one after another | one network x 12 | convolutions alone | alone, cold weights | side by side vs one after another |")
 print("|---|---|---|---|---|---|---|---|---|---|---|---|")
 for spec in specs:
     o, _ = runs[spec]
     achieved = o['gflop_per_frame'] / o['folded_bf16_ms_per_frame']
     print(f"| {o['width']}, {o['size']}x{o['size']}, {o['frames']} | {o['gflop_per_frame']:.0f} | {achieved:.2f} | "
           f"{o['roofline_bf16_tflops']:.2f} | **{100 * achieved / o['roofline_bf16_tflops']:.0f}%** | "
-          f"{o['roofline_aten_bf16_tflops']:.2f} | {o['bf16_ms_per_pass']:.1f} | {o['bf16_sequential_ms_per_pass']:.1f} | "
+          f"{o['roofline_aten_bf16_tflops']:.2f} | {o['bf16_side_by_side_ms_per_pass']:.1f} | {o['bf16_sequential_ms_per_pass']:.1f} | "
           f"{o['bf16_one_network_ms_per_pass']:.1f} | {o['bare_layers_ms_per_pass']:.1f} | "
           f"{o['bare_layers_cold_weights_ms_per_pass']:.1f} | {o['side_by_side_max_abs_difference']:.1e} |")
 print("<!-- ensemble:end -->")

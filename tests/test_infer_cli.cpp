@@ -88,6 +88,20 @@ TEST(InferCli, InferThenEvaluateATinyTrainedModel) {
                              "  ok &= abs(ea - eb) / n < 0.002 and 100 * abs(oa - ob) / n < 0.1 and rel < 0.05\n"
                              "raise SystemExit(0 if ok else 1)\n";
   EXPECT_EQ(std::system(("/usr/bin/python3 " + bound_py + " " + ds + " " + eager + " " + bf16).c_str()), 0);
+  // The networks side by side (--lanes 2) and one after another (--lanes 1) write the same numbers.
+  const std::string one_lane = (kDir / "lanes1.h5").string(), two_lanes = (kDir / "lanes2.h5").string();
+  r = run(kInfer + " --threads 2 measure" + runs + " --data " + ds + " --out " + one_lane + " --precision bf16 --lanes 1");
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("networks one after another"), std::string::npos) << r.output;
+  r = run(kInfer + " --threads 2 measure" + runs + " --data " + ds + " --out " + two_lanes + " --precision bf16 --lanes 2");
+  ASSERT_EQ(r.code, 0) << r.output;
+  const std::string lanes_py = (kDir / "same_lanes.py").string();
+  std::ofstream(lanes_py) << "import h5py, numpy as np, sys\n"
+                             "a = h5py.File(sys.argv[1], 'r'); b = h5py.File(sys.argv[2], 'r')\n"
+                             "ok = all(np.array_equal(a[k][()], b[k][()], equal_nan=True) for k in ('mu_n', 's2_phi', 'phase_abs', 'height_mm'))\n"
+                             "raise SystemExit(0 if ok else 1)\n";
+  EXPECT_EQ(std::system(("/usr/bin/python3 " + lanes_py + " " + one_lane + " " + two_lanes).c_str()), 0);
+  EXPECT_NE(run(kInfer + " measure" + runs + " --data " + ds + " --out " + two_lanes + " --lanes -1").code, 0);
 
   // A captured frame (the sensor image of scene 0) measures exactly like its dataset row.
   const std::string all = (kDir / "all.h5").string(), cap = (kDir / "capture.h5").string();

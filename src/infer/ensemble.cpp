@@ -1,5 +1,6 @@
 #include "infer/ensemble.h"
 
+#include <chrono>
 #include <filesystem>
 #include <fstream>
 #include <set>
@@ -164,6 +165,25 @@ std::vector<NetworkOutputs> run_ensemble(std::vector<RunModel>& runs, const torc
     k += r.folded.size();
   }
   return result;
+}
+
+int tune_lanes(std::vector<RunModel>& runs, const torch::Tensor& x, InferPrecision precision) {
+  std::vector<model::InferenceUNet> nets;
+  for (auto& r : runs) {
+    checked_input(r, x, precision);
+    ensure_folded(r, precision);
+    nets.insert(nets.end(), r.folded.begin(), r.folded.end());
+  }
+  const int lanes = model::auto_lanes(nets);
+  run_ensemble(runs, x, precision, 0, false, lanes);
+  if (lanes == 1) return 1;
+  run_ensemble(runs, x, precision, 0, false, 1);
+  auto seconds = [&](int l) {
+    const auto t0 = std::chrono::steady_clock::now();
+    run_ensemble(runs, x, precision, 0, false, l);
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  };
+  return seconds(lanes) < seconds(1) ? lanes : 1;
 }
 
 }  // namespace hsure::infer

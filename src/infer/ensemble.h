@@ -60,4 +60,11 @@ NetworkOutputs run_networks(RunModel& run, const torch::Tensor& x, InferPrecisio
 std::vector<NetworkOutputs> run_ensemble(std::vector<RunModel>& runs, const torch::Tensor& x, InferPrecision precision,
                                          int mc_passes = 0, bool eager = false, int lanes = 0);
 
+// The lanes for the folded networks on inputs shaped like x: model::auto_lanes
+// where one timed pass of the ensemble side by side beats one with the
+// networks one after another, else 1 (side by side pays for small per-thread
+// work: on this 2-core machine for one frame per pass, not for four at width
+// 64). Part of the setup: it builds both ways' oneDNN plans.
+int tune_lanes(std::vector<RunModel>& runs, const torch::Tensor& x, InferPrecision precision);
+
 }  // namespace hsure::infer

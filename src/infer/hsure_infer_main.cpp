@@ -108,8 +108,10 @@ int main(int argc, char** argv) {
                    1e3 * t["network"].get<double>() / frames, 1e3 * t["uncertainty"].get<double>() / frames,
                    1e3 * t["unwrapping"].get<double>() / frames, 1e3 * t["triangulation"].get<double>() / frames,
                    1e3 * t["write"].get<double>() / frames);
-      spdlog::info("network setup (folding, first pass of the input size; once per run) {:.0f} ms",
-                   1e3 * t["setup"].get<double>());
+      spdlog::info("network setup (folding, first pass of the input size; once per run) {:.0f} ms; networks {}",
+                   1e3 * t["setup"].get<double>(),
+                   t["lanes"].get<int>() > 1 ? std::to_string(t["lanes"].get<int>()) + " side by side"
+                                             : std::string("one after another"));
       spdlog::info("{:.2f} frames per second{}", t["frames_per_second"].get<double>(),
                    t["streaming"].get<bool>() ? " (streaming: decode, networks and writing overlap)" : "");
     } else if (*ftp) {

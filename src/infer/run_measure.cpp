@@ -268,9 +268,11 @@ nlohmann::json run_measure(const MeasureRequest& q) {
     load_s += since(t1);
     return b;
   };
+  // 0 (auto) until the setup's timing picks the folded networks' lanes.
+  int lanes = q.lanes;
   auto infer = [&](Batch& b) {
     const auto t1 = Clock::now();
-    b.outs = run_ensemble(runs, b.x, q.precision, q.mc_passes, q.eager, q.lanes);
+    b.outs = run_ensemble(runs, b.x, q.precision, q.mc_passes, q.eager, lanes);
     network_s += since(t1);
   };
   auto finish = [&](const Batch& batch) {
@@ -306,9 +308,13 @@ nlohmann::json run_measure(const MeasureRequest& q) {
   if (q.mc_passes == 0 && !rows.empty()) {
     const auto zeros = torch::zeros({static_cast<int64_t>(std::min<std::size_t>(q.batch, rows.size())), 1,
                                      src.size.height, src.size.width});
-    run_ensemble(runs, zeros, q.precision, 0, q.eager, q.lanes);
+    if (q.lanes == 0 && !q.eager)
+      lanes = tune_lanes(runs, zeros, q.precision);
+    else
+      run_ensemble(runs, zeros, q.precision, 0, q.eager, q.lanes);
   }
   t["setup"] = since(setup0);
+  t["lanes"] = lanes;
   const auto wall0 = Clock::now();
   if (!q.stream) {
     for (std::size_t start = 0; start < rows.size(); start += q.batch) {
