@@ -108,7 +108,7 @@ int main(int argc, char** argv) {
                    1e3 * t["network"].get<double>() / frames, 1e3 * t["uncertainty"].get<double>() / frames,
                    1e3 * t["unwrapping"].get<double>() / frames, 1e3 * t["triangulation"].get<double>() / frames,
                    1e3 * t["write"].get<double>() / frames);
-      spdlog::info("network setup (folding, first pass of the input size; once per run) {:.0f} ms; networks {}",
+      spdlog::info("network setup (folding, first passes of the input size; once per run) {:.0f} ms; networks {}",
                    1e3 * t["setup"].get<double>(),
                    t["lanes"].get<int>() > 1 ? std::to_string(t["lanes"].get<int>()) + " side by side"
                                              : std::string("one after another"));
