@@ -27,7 +27,7 @@ if(dnnl_FOUND)
   # counts for networks running side by side (forward_concurrently). Linked
   # only: -fopenmp on the sources would void the precompiled torch header.
   find_package(OpenMP REQUIRED)
-  target_link_libraries(hsure_model PRIVATE DNNL::dnnl $<LINK_ONLY:OpenMP::OpenMP_CXX>)
+  target_link_libraries(hsure_model PRIVATE DNNL::dnnl ${OpenMP_CXX_LIBRARIES})
   set(HSURE_HAVE_DNNL ON PARENT_SCOPE)
   message(STATUS "bf16 inference: one oneDNN plan per network (libdnnl ${dnnl_VERSION})")
 else()

@@ -6,8 +6,8 @@
 // concatenation and the pixel shuffle as separate passes; here the weights
 // are reordered once, ReLU is a post-op, the decoder's concatenation is
 // replaced by two convolutions summing into one output (conv(cat(s, u), W) =
-// conv(s, W_s) + conv(u, W_u), oneDNN's sum post-op) and the pixel shuffle is
-// one copy. Available where the build found the system oneDNN that LibTorch
+// conv(s, W_s) + conv(u, W_u), oneDNN's sum post-op), the pixel shuffle is
+// one copy and max pooling a vectorised loop. Available where the build found the system oneDNN that LibTorch
 // itself uses (src/model/CMakeLists.txt); tests/test_model.cpp bounds it
 // against the fp32 network and ATen's bf16 path.
 #include <torch/torch.h>
