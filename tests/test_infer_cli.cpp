@@ -15,7 +15,20 @@ using namespace hsure;
 namespace {
 using test::CommandResult;
 CommandResult run(const std::string& args) { return test::run_command(args); }
+
 const fs::path kDir = fs::temp_directory_path() / ("hsure_infer_cli_" + std::to_string(::getpid()));
+
+// True when two prediction files hold the same values (NaN equal to NaN) in
+// the space-separated datasets.
+bool same_datasets(const std::string& a, const std::string& b, const std::string& datasets) {
+  const std::string py = (kDir / "same_datasets.py").string();
+  std::ofstream(py) << "import h5py, numpy as np, sys\n"
+                       "a = h5py.File(sys.argv[1], 'r'); b = h5py.File(sys.argv[2], 'r')\n"
+                       "ok = all(np.array_equal(a[k][()], b[k][()], equal_nan=True) for k in sys.argv[3].split())\n"
+                       "raise SystemExit(0 if ok else 1)\n";
+  return std::system(("/usr/bin/python3 " + py + " " + a + " " + b + " '" + datasets + "'").c_str()) == 0;
+}
+
 const std::string kData = HSURE_DATA_EXE, kTrain = HSURE_TRAIN_EXE, kInfer = HSURE_INFER_EXE, kEval = HSURE_EVAL_EXE;
 }  // namespace
 
@@ -95,12 +108,7 @@ TEST(InferCli, InferThenEvaluateATinyTrainedModel) {
   EXPECT_NE(r.output.find("networks one after another"), std::string::npos) << r.output;
   r = run(kInfer + " --threads 2 measure" + runs + " --data " + ds + " --out " + two_lanes + " --precision bf16 --lanes 2");
   ASSERT_EQ(r.code, 0) << r.output;
-  const std::string lanes_py = (kDir / "same_lanes.py").string();
-  std::ofstream(lanes_py) << "import h5py, numpy as np, sys\n"
-                             "a = h5py.File(sys.argv[1], 'r'); b = h5py.File(sys.argv[2], 'r')\n"
-                             "ok = all(np.array_equal(a[k][()], b[k][()], equal_nan=True) for k in ('mu_n', 's2_phi', 'phase_abs', 'height_mm'))\n"
-                             "raise SystemExit(0 if ok else 1)\n";
-  EXPECT_EQ(std::system(("/usr/bin/python3 " + lanes_py + " " + one_lane + " " + two_lanes).c_str()), 0);
+  EXPECT_TRUE(same_datasets(one_lane, two_lanes, "mu_n s2_phi phase_abs height_mm"));
   EXPECT_NE(run(kInfer + " measure" + runs + " --data " + ds + " --out " + two_lanes + " --lanes -1").code, 0);
 
   // A captured frame (the sensor image of scene 0) measures exactly like its dataset row.
@@ -125,12 +133,7 @@ TEST(InferCli, InferThenEvaluateATinyTrainedModel) {
   r = run(kInfer + " measure" + runs + " --data " + ds + " --split all --batch 1 --stream --out " + streamed);
   ASSERT_EQ(r.code, 0) << r.output;
   EXPECT_NE(r.output.find("frames per second"), std::string::npos);
-  const std::string same_py = (kDir / "same_all.py").string();
-  std::ofstream(same_py) << "import h5py, numpy as np, sys\n"
-                            "a = h5py.File(sys.argv[1], 'r'); b = h5py.File(sys.argv[2], 'r')\n"
-                            "ok = all(np.array_equal(a[k][()], b[k][()], equal_nan=True) for k in ('scene_index', 'phase_abs', 's2_phi', 'height_mm'))\n"
-                            "raise SystemExit(0 if ok else 1)\n";
-  EXPECT_EQ(std::system(("/usr/bin/python3 " + same_py + " " + all + " " + streamed).c_str()), 0);
+  EXPECT_TRUE(same_datasets(all, streamed, "scene_index phase_abs s2_phi height_mm"));
 
   // Recalibration on the val split, then applied at inference.
   const std::string val = (kDir / "val.h5").string();
