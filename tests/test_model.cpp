@@ -182,8 +182,8 @@ TEST(Model, DnnlPlanComputesWhatAtenComputes) {
     EXPECT_LT((y - ref).abs().mean().item<double>() / ref.abs().mean().item<double>(), 0.005);
     EXPECT_TRUE(torch::equal(fast_a->forward(x), y)) << "a cached plan gives the same result";
   }
-  // Two networks of one shape share the activation buffers: interleaved and
-  // concurrent calls still give each network its own result.
+  // Two networks of one shape share a pool of activation buffers: interleaved
+  // and concurrent calls still give each network its own result.
   const auto x = torch::rand({2, 1, 32, 32});
   const auto ya = fast_a->forward(x), yb = fast_b->forward(x);
   EXPECT_GT((ya - yb).abs().max().item<double>(), 1e-3);

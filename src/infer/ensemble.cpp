@@ -109,6 +109,19 @@ NetworkOutputs to_outputs(const RunModel& run, const std::vector<torch::Tensor>&
   return o;
 }
 
+// The folded networks of all runs, in order, and x on their device, each run
+// checked against x.
+std::vector<model::InferenceUNet> folded_networks(std::vector<RunModel>& runs, const torch::Tensor& x,
+                                                  InferPrecision precision, torch::Tensor* input) {
+  std::vector<model::InferenceUNet> nets;
+  for (auto& r : runs) {
+    *input = checked_input(r, x, precision);
+    ensure_folded(r, precision);
+    nets.insert(nets.end(), r.folded.begin(), r.folded.end());
+  }
+  return nets;
+}
+
 }  // namespace
 
 NetworkOutputs run_networks(RunModel& run, const torch::Tensor& x, InferPrecision precision, int mc_passes,
@@ -150,15 +163,10 @@ std::vector<NetworkOutputs> run_ensemble(std::vector<RunModel>& runs, const torc
     return result;
   }
   torch::NoGradGuard ng;
-  std::vector<torch::Tensor> inputs;
-  std::vector<model::InferenceUNet> nets;
-  for (auto& r : runs) {
-    inputs.push_back(checked_input(r, x, precision));
-    ensure_folded(r, precision);
-    nets.insert(nets.end(), r.folded.begin(), r.folded.end());
-  }
   check(lanes >= 0, "the number of lanes must be positive (or 0 for auto)");
-  const auto outs = model::forward_concurrently(nets, inputs.front(), lanes == 0 ? model::auto_lanes(nets) : lanes);
+  torch::Tensor input;
+  auto nets = folded_networks(runs, x, precision, &input);
+  const auto outs = model::forward_concurrently(nets, input, lanes);
   std::size_t k = 0;
   for (auto& r : runs) {
     result.push_back(to_outputs(r, {outs.begin() + k, outs.begin() + k + r.folded.size()}));
@@ -168,13 +176,8 @@ std::vector<NetworkOutputs> run_ensemble(std::vector<RunModel>& runs, const torc
 }
 
 int tune_lanes(std::vector<RunModel>& runs, const torch::Tensor& x, InferPrecision precision) {
-  std::vector<model::InferenceUNet> nets;
-  for (auto& r : runs) {
-    checked_input(r, x, precision);
-    ensure_folded(r, precision);
-    nets.insert(nets.end(), r.folded.begin(), r.folded.end());
-  }
-  const int lanes = model::auto_lanes(nets);
+  torch::Tensor input;
+  const int lanes = model::auto_lanes(folded_networks(runs, x, precision, &input));
   run_ensemble(runs, x, precision, 0, false, lanes);
   if (lanes == 1) return 1;
   run_ensemble(runs, x, precision, 0, false, 1);

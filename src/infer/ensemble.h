@@ -55,7 +55,7 @@ NetworkOutputs run_networks(RunModel& run, const torch::Tensor& x, InferPrecisio
 
 // run_networks for every run, the folded networks of all runs together
 // through model::forward_concurrently with `lanes` networks side by side
-// (0: model::auto_lanes). The same outputs as run_networks per run, up to
+// (0: auto). The same outputs as run_networks per run, up to
 // oneDNN's rounding for another thread count.
 std::vector<NetworkOutputs> run_ensemble(std::vector<RunModel>& runs, const torch::Tensor& x, InferPrecision precision,
                                          int mc_passes = 0, bool eager = false, int lanes = 0);

@@ -165,9 +165,9 @@ void pixel_shuffle(const torch::Tensor& t, const torch::Tensor& u, int64_t n, in
 
 // 2x2 max pooling, s [n, h, w, c] -> p [n, h/2, w/2, c], of ReLU outputs:
 // non-negative, so their bf16 bit patterns order as int16 and the maximum
-// is exact in integer lanes. A plain loop the compiler vectorises runs at
-// memory speed (0.5 ms for 256 x 256 x 64 on one core), where oneDNN 2.6's
-// pooling primitive took 1.8 ms inside a pass.
+// is exact in integer lanes. A plain loop the compiler vectorises: 0.74 ms
+// for 256 x 256 x 64 inside a one-thread pass, where oneDNN 2.6's pooling
+// primitive took 1.76 ms (docs/performance.md).
 void max_pool_relu(const torch::Tensor& s, const torch::Tensor& p, int64_t n, int64_t h, int64_t w, int64_t c) {
   const auto* src = static_cast<const int16_t*>(s.data_ptr());
   auto* dst = static_cast<int16_t*>(p.data_ptr());

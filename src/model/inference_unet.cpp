@@ -4,11 +4,11 @@
 
 #include <algorithm>
 #include <atomic>
-#include <exception>
-#include <stdexcept>
 #include <condition_variable>
+#include <exception>
 #include <functional>
 #include <mutex>
+#include <stdexcept>
 #include <thread>
 
 #ifdef HSURE_HAVE_DNNL
@@ -257,10 +257,10 @@ std::vector<torch::Tensor> forward_concurrently(std::vector<InferenceUNet>& nets
   torch::NoGradGuard ng;
   std::vector<torch::Tensor> out(nets.size());
   const int threads = at::get_num_threads();
-  lanes = std::max(1, std::min({lanes, threads, static_cast<int>(nets.size())}));
   // Only the oneDNN plans follow a per-thread OpenMP thread count (the
   // system libgomp that this build shares with LibTorch and oneDNN).
-  if (auto_lanes(nets) == 1) lanes = 1;
+  const int most = auto_lanes(nets);
+  lanes = std::max(1, std::min({lanes == 0 ? most : lanes, most, static_cast<int>(nets.size())}));
 #ifdef HSURE_HAVE_DNNL
   // Lanes take the next network as they finish one, not in fixed groups:
   // passes vary by 5-10% on this shared machine and no lane waits for

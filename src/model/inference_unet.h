@@ -39,17 +39,18 @@ class InferenceUNetImpl : public torch::nn::Module {
 };
 TORCH_MODULE(InferenceUNet);
 
-// Every network's forward(x), in order. With lanes > 1, and where the
-// networks run as oneDNN plans, up to `lanes` networks run at the same time,
-// the calling thread's OpenMP threads split between them: on this 2-core
-// AMX CPU one network per core is faster than each network on both cores,
-// whose small deep layers cannot keep two cores' tiles busy
+// Every network's forward(x), in order. With lanes > 1 (0: auto_lanes), and
+// where the networks run as oneDNN plans, up to `lanes` networks run at the
+// same time, the calling thread's OpenMP threads split between them: on
+// this 2-core AMX CPU one network per core is faster than each network on
+// both cores, whose small deep layers cannot keep two cores' tiles busy
 // (docs/performance.md). Otherwise one after another with all threads.
 // Exceptions of any network are rethrown.
 std::vector<torch::Tensor> forward_concurrently(std::vector<InferenceUNet>& nets, const torch::Tensor& x, int lanes);
 
-// The lanes forward_concurrently uses when asked for 0 (auto): one per
-// thread where the networks run as oneDNN plans, otherwise 1.
+// The lanes forward_concurrently uses when asked for 0 (auto), and the
+// most it uses: one per thread where the networks run as oneDNN plans,
+// otherwise 1.
 int auto_lanes(const std::vector<InferenceUNet>& nets);
 
 }  // namespace hsure::model
