@@ -6,10 +6,9 @@
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
-#include <functional>
-
 #include <chrono>
 #include <filesystem>
+#include <functional>
 #include <iostream>
 
 #include "model/inference_unet.h"
