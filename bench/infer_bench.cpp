@@ -1,13 +1,15 @@
 // Inference cost of the 12-network ensemble (3 frequencies x 4 snapshots) on
 // one frame, our paths against each other, and the bf16 convolution roofline
 // of this machine measured in the same run:
-//   infer_bench --width W --size S [--frames F] [--threads T]
+//   infer_bench --width W --size S [--frames F] [--threads T] [--plans-only]
 // prints JSON: ms per frame for eager fp32, folded fp32, folded bf16 on
 // ATen's convolutions, folded bf16 (the oneDNN plans where the build has
 // them) one network after another and side by side, and the faster of the
-// two, which hsure-infer picks; the network's FLOPs, the achieved bf16
-// FLOP/s and the roofline: one large bf16 convolution through ATen and
-// through a bare oneDNN primitive.
+// two, which hsure-infer picks; the network's FLOPs and those the plan
+// executes (fewer: it merges the upsampling into the decoder convolution),
+// the achieved bf16 FLOP/s (the network's FLOPs over the time) and the
+// roofline: one large bf16 convolution through ATen and through a bare
+// oneDNN primitive.
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
@@ -15,6 +17,7 @@
 #include <chrono>
 #include <cstring>
 #include <iostream>
+#include <limits>
 #include <thread>
 
 #ifdef HSURE_HAVE_DNNL
@@ -39,13 +42,20 @@ double seconds(const std::function<void()>& f, int repeats) {
   return best;
 }
 
+// A k x k convolution over hw x hw pixels, zero padding before and after
+// (k / 2 each where negative).
 struct Layer {
-  int64_t ci, co, k, hw;
+  int64_t ci, co, k, hw, pad_before = -1, pad_after = -1;
 };
 
-// The convolutions of one forward pass; the decoder's first convolution in
-// the two parts the oneDNN plan runs (the skip's channels, the upsampled ones).
-std::vector<Layer> unet_layers(int64_t width, int64_t depth, int64_t size, int64_t in) {
+// The convolutions of one forward pass: the network's (the FLOPs the
+// article's network has; the decoder's first convolution in two parts, the
+// skip's channels and the upsampled ones), or with plan those the oneDNN
+// plan runs (model::DnnlUNet: per decoder stage, the upsampling and the
+// upsampled part as four 2x2 sub-pixel convolutions at the low resolution,
+// padded 1 - dy, 1 - dx before and dy, dx after; timed here with square
+// padding, the mixed sub-pixels as (1, 1): the same work).
+std::vector<Layer> unet_layers(int64_t width, int64_t depth, int64_t size, int64_t in, bool plan = false) {
   std::vector<Layer> layers;
   int64_t s = size;
   for (int64_t k = 0; k < depth; ++k) {
@@ -61,10 +71,14 @@ std::vector<Layer> unet_layers(int64_t width, int64_t depth, int64_t size, int64
   in = wb;
   for (int64_t k = depth - 1; k >= 0; --k) {
     const int64_t w = width << k;
-    layers.push_back({in, 4 * (in / 2), 1, s});  // the upsampling, as a 1x1 conv at the low resolution
+    if (plan) {
+      for (int64_t d : {0, 1, 1, 1}) layers.push_back({in, w, 2, s, 1 - d, d});
+    } else {
+      layers.push_back({in, 4 * (in / 2), 1, s});  // the upsampling, as a 1x1 conv at the low resolution
+    }
     s *= 2;
     layers.push_back({w, w, 3, s});
-    layers.push_back({in / 2, w, 3, s});
+    if (!plan) layers.push_back({in / 2, w, 3, s});
     layers.push_back({w, w, 3, s});
     in = w;
   }
@@ -72,11 +86,11 @@ std::vector<Layer> unet_layers(int64_t width, int64_t depth, int64_t size, int64
   return layers;
 }
 
-// FLOPs of one forward pass (multiply-adds x 2) of the convolutions, over the
-// network's one real input channel.
-double unet_flops(int64_t width, int64_t depth, int64_t size) {
+// FLOPs (multiply-adds x 2) of the convolutions of one forward pass, over
+// the network's one real input channel.
+double unet_flops(const std::vector<Layer>& layers) {
   double f = 0;
-  for (const auto& l : unet_layers(width, depth, size, 1)) f += 2.0 * l.ci * l.co * l.k * l.k * l.hw * l.hw;
+  for (const auto& l : layers) f += 2.0 * l.ci * l.co * l.k * l.k * l.hw * l.hw;
   return f;
 }
 #ifdef HSURE_HAVE_DNNL
@@ -89,11 +103,11 @@ double dnnl_conv_seconds(int64_t b, const Layer& l, int repeats, bool cold_weigh
   using tag = dnnl::memory::format_tag;
   dnnl::engine engine(dnnl::engine::kind::cpu, 0);
   dnnl::stream stream(engine);
-  const int64_t p = l.k / 2;
+  const int64_t before = l.pad_before < 0 ? l.k / 2 : l.pad_before, after = l.pad_after < 0 ? l.k / 2 : l.pad_after;
   const dnnl::memory::desc src({b, l.ci, l.hw, l.hw}, dt::bf16, tag::nhwc), dst({b, l.co, l.hw, l.hw}, dt::bf16, tag::nhwc),
       weights({l.co, l.ci, l.k, l.k}, dt::bf16, tag::any);
   const dnnl::convolution_forward::desc desc(dnnl::prop_kind::forward_inference, dnnl::algorithm::convolution_direct,
-                                             src, weights, dst, {1, 1}, {p, p}, {p, p});
+                                             src, weights, dst, {1, 1}, {before, before}, {after, after});
   const dnnl::convolution_forward::primitive_desc pd(desc, engine);
   const auto x = torch::rand({b, l.hw, l.hw, l.ci}).to(torch::kBFloat16);
   const auto w = (torch::rand({l.co, l.k, l.k, l.ci}) - 0.5).to(torch::kBFloat16);
@@ -126,6 +140,8 @@ int main(int argc, char** argv) {
   app.add_option("--frames", frames, "frames per network pass");
   app.add_option("--threads", threads);
   app.add_option("--repeats", repeats);
+  bool plans_only = false;
+  app.add_flag("--plans-only", plans_only, "only the bf16 plans and the roofline (no eager, folded fp32 or ATen bf16)");
   CLI11_PARSE(app, argc, argv);
   torch::set_num_threads(threads > 0 ? threads : static_cast<int>(std::thread::hardware_concurrency()));
   torch::NoGradGuard ng;
@@ -145,8 +161,8 @@ int main(int argc, char** argv) {
 #endif
   };
   measure_roofline();
-  // The network's own convolutions, each alone as a bare primitive (the plan's
-  // zero-padded 8-channel first layer), summed over one pass: what the plan
+  // The plan's convolutions, each alone as a bare primitive (its zero-padded
+  // 8-channel first layer, its sub-pixel convolutions), summed over one pass: what the plan
   // would take with no cost between its convolutions and its weights in
   // cache. Also re-measured between the network measurements, the best kept.
   // And the same with cold weights.
@@ -154,7 +170,7 @@ int main(int argc, char** argv) {
   auto measure_bare_layers = [&] {
 #ifdef HSURE_HAVE_DNNL
     double sum = 0, sum_cold = 0;
-    for (const auto& l : unet_layers(width, 4, size, 8)) {
+    for (const auto& l : unet_layers(width, 4, size, 8, true)) {
       sum += dnnl_conv_seconds(frames, l, 3);
       sum_cold += dnnl_conv_seconds(frames, l, 3, true);
     }
@@ -171,7 +187,9 @@ int main(int argc, char** argv) {
     nets.back()->eval();
   }
   const auto x = torch::rand({frames, 1, size, size});
-  const double eager = seconds([&] {
+  // The skipped paths are reported as null.
+  const double skipped = std::numeric_limits<double>::quiet_NaN();
+  const double eager = plans_only ? skipped : seconds([&] {
     for (auto& n : nets) n->forward(x);
   }, repeats);
   std::vector<hsure::model::InferenceUNet> fp32, bf16, bf16_aten;
@@ -187,7 +205,7 @@ int main(int argc, char** argv) {
     fp32.emplace_back(n, torch::kFloat32);
     bf16_aten.emplace_back(n, torch::kBFloat16, false);
   }
-  const double folded = seconds([&] {
+  const double folded = plans_only ? skipped : seconds([&] {
     for (auto& n : fp32) n->forward(x);
   }, repeats);
   // Interleaved, so that a slower phase of this shared machine hits both.
@@ -196,7 +214,7 @@ int main(int argc, char** argv) {
   // The networks side by side (model::forward_concurrently, one per
   // thread) and one after another on all threads; hsure-infer's setup times
   // one pass each way and keeps the faster (infer::tune_lanes).
-  double side = 1e30, sequential = 1e30, aten = 1e30, one = 1e30;
+  double side = 1e30, sequential = 1e30, aten = plans_only ? skipped : 1e30, one = 1e30;
   const int lanes = hsure::model::auto_lanes(bf16);
   double side_by_side_difference = 0;
   {
@@ -207,9 +225,10 @@ int main(int argc, char** argv) {
   }
   for (int r = 0; r < 4; ++r) {
     side = std::min(side, seconds([&] { hsure::model::forward_concurrently(bf16, x, lanes); }, repeats));
-    aten = std::min(aten, seconds([&] {
-      for (auto& n : bf16_aten) n->forward(x);
-    }, repeats));
+    if (!plans_only)
+      aten = std::min(aten, seconds([&] {
+        for (auto& n : bf16_aten) n->forward(x);
+      }, repeats));
     sequential = std::min(sequential, seconds([&] {
       for (auto& n : bf16) n->forward(x);
     }, repeats));
@@ -221,7 +240,8 @@ int main(int argc, char** argv) {
   }
   const double fast = std::min(side, sequential);
   const double roof = std::max(roof_aten, roof_dnnl);
-  const double flops = 12 * unet_flops(width, 4, size) * frames;
+  const double flops = 12 * unet_flops(unet_layers(width, 4, size, 1)) * frames;
+  const double plan_flops = 12 * unet_flops(unet_layers(width, 4, size, 1, true)) * frames;
   std::cout << nlohmann::json{{"width", width},
                               {"size", size},
                               {"frames", frames},
@@ -236,7 +256,9 @@ int main(int argc, char** argv) {
                               {"dnnl_plan", bf16.front()->uses_dnnl()},
                               {"bf16_setup_and_first_passes_ms", 1e3 * setup},
                               {"gflop_per_frame", flops / frames / 1e9},
+                              {"plan_gflop_per_frame", plan_flops / frames / 1e9},
                               {"achieved_bf16_tflops", flops / fast / 1e12},
+                              {"plan_executed_bf16_tflops", plan_flops / fast / 1e12},
                               {"roofline_bf16_tflops", roof / 1e12},
                               {"roofline_aten_bf16_tflops", roof_aten / 1e12},
                               {"roofline_dnnl_bf16_tflops", roof_dnnl / 1e12},

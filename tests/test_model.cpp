@@ -1,6 +1,7 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -175,7 +176,8 @@ TEST(Model, DnnlPlanComputesWhatAtenComputes) {
     EXPECT_TRUE(y.is_contiguous());
     const double scale = ref.abs().max().item<double>();
     // Both bf16 paths round the same activations; they differ only in where
-    // the roundings fall (the split decoder convolution, the float32 head).
+    // the roundings fall (the decoder convolution split and merged with the
+    // upsampling, the float32 head).
     // Measured: 0.4% against ATen's bf16, 0.3% against fp32 (ATen's bf16: 0.6%).
     EXPECT_LT((y - aten).abs().max().item<double>() / scale, 0.01);
     EXPECT_LT((y - ref).abs().max().item<double>() / scale, 0.01);
@@ -204,6 +206,74 @@ TEST(Model, DnnlPlanComputesWhatAtenComputes) {
   fast_two->forward(torch::cat({torch::rand({2, 1, 32, 32}), torch::full({2, 1, 32, 32}, NAN)}, 1));
   EXPECT_TRUE(torch::equal(fast_a->forward(x), ya));
   EXPECT_THROW(DnnlUNet(FoldedUNetWeights{}), std::invalid_argument);
+}
+
+// The plan rewrites the network: the decoder's concatenation as two
+// convolutions summed, the upsampling merged into the decoder convolution
+// as four 2x2 sub-pixel convolutions, their bias corrected at the border.
+// Against the float64 network of the same weights, with an upsampling bias
+// that differs per sub-pixel (InferenceUNet's repeats one) and images small
+// enough that most pixels of the deep levels are border pixels.
+TEST(Model, DnnlPlanEqualsTheFloat64NetworkOfItsWeights) {
+  if (!DnnlUNet::available()) GTEST_SKIP() << "this build has no shared oneDNN";
+  torch::manual_seed(21);
+  namespace F = torch::nn::functional;
+  // Values bf16 holds exactly, so that both sides use the same weights.
+  auto conv = [](int64_t out, int64_t in, int64_t k, double bias = 0.1) {
+    const double bound = 1.0 / std::sqrt(static_cast<double>(in * k * k));
+    return FoldedConv{((torch::rand({out, in, k, k}) * 2 - 1) * bound).to(torch::kBFloat16).to(torch::kFloat32),
+                      ((torch::rand({out}) * 2 - 1) * bias).to(torch::kBFloat16).to(torch::kFloat32)};
+  };
+  const int64_t in = 8, depth = 2, width = 8, out = 4;
+  FoldedUNetWeights weights;
+  int64_t c = in;
+  for (int64_t k = 0; k < depth; ++k) {
+    weights.enc.push_back({conv(width << k, c, 3), conv(width << k, width << k, 3)});
+    c = width << k;
+  }
+  weights.bottleneck = {conv(width << depth, c, 3), conv(width << depth, width << depth, 3)};
+  c = width << depth;
+  for (int64_t j = 0; j < depth; ++j) {
+    const int64_t w = width << (depth - 1 - j);
+    weights.up.push_back(conv(4 * w, c, 1, 1.0));
+    weights.dec.push_back({conv(w, 2 * w, 3), conv(w, w, 3)});
+    c = w;
+  }
+  weights.head = conv(out, c, 1);
+  auto d = [](const FoldedConv& f) { return std::make_pair(f.w.to(torch::kFloat64), f.b.to(torch::kFloat64)); };
+  auto relu_conv = [&](const torch::Tensor& x, const FoldedConv& f) {
+    const auto [w, b] = d(f);
+    return torch::relu(torch::conv2d(x, w, b, 1, w.size(2) / 2));
+  };
+  auto reference = [&](const torch::Tensor& x) {
+    std::vector<torch::Tensor> skips;
+    auto y = x.to(torch::kFloat64);
+    for (const auto& b : weights.enc) {
+      y = relu_conv(relu_conv(y, b[0]), b[1]);
+      skips.push_back(y);
+      y = F::max_pool2d(y, F::MaxPool2dFuncOptions(2));
+    }
+    y = relu_conv(relu_conv(y, weights.bottleneck[0]), weights.bottleneck[1]);
+    for (int64_t j = 0; j < depth; ++j) {
+      const auto [w, b] = d(weights.up[j]);  // channel o * 4 + dy * 2 + dx, pixel_shuffle's order
+      y = torch::pixel_shuffle(torch::conv2d(y, w, b), 2);
+      y = relu_conv(relu_conv(torch::cat({skips[depth - 1 - j], y}, 1), weights.dec[j][0]), weights.dec[j][1]);
+    }
+    const auto [w, b] = d(weights.head);
+    return torch::conv2d(y, w, b);
+  };
+  const DnnlUNet plan(weights);
+  for (const auto& shape : std::vector<std::array<int64_t, 3>>{{2, 16, 16}, {1, 8, 20}, {1, 4, 4}}) {
+    const auto x = torch::rand({shape[0], in, shape[1], shape[2]});
+    const auto y = plan.forward(x), ref = reference(x);
+    ASSERT_EQ(y.sizes(), ref.sizes());
+    const double scale = ref.abs().max().item<double>();
+    // bf16 activations: a few roundings of 0.4% each. Measured: 0.3% at
+    // most, 0.1% mean; without the border corrections 37%, with one bias
+    // for all sub-pixels 29%.
+    EXPECT_LT((y - ref).abs().max().item<double>() / scale, 0.01) << shape[1] << " x " << shape[2];
+    EXPECT_LT((y - ref).abs().mean().item<double>() / ref.abs().mean().item<double>(), 0.005);
+  }
 }
 
 TEST(Model, NetworksSideBySideComputeWhatTheyComputeOneAfterAnother) {

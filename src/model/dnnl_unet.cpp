@@ -47,13 +47,36 @@ struct Conv {
 // be held once per size.
 using WeightCache = std::vector<dnnl::memory>;
 
-// A k x k convolution (stride 1, "same" padding) over an NHWC bf16 input.
-Conv make_conv(const FoldedConv& f, WeightCache& cache, int64_t n, int64_t h, int64_t w, Post post, dt dst_type) {
-  const int64_t O = f.w.size(0), I = f.w.size(1), k = f.w.size(2), pad = k / 2;
+// c [m, n] float32 += a [m, k] b [k, n], a and b bf16, all contiguous.
+void add_product(const torch::Tensor& a, const torch::Tensor& b, const torch::Tensor& c) {
+  const int64_t m = a.size(0), k = a.size(1), n = b.size(1);
+  const dnnl::memory::desc ad({m, k}, dt::bf16, tag::ab), bd({k, n}, dt::bf16, tag::ab), cd({m, n}, dt::f32, tag::ab);
+  dnnl::post_ops ops;
+  ops.append_sum(1.f);
+  dnnl::primitive_attr attr;
+  attr.set_post_ops(ops);
+  const dnnl::matmul::primitive_desc pd(dnnl::matmul::desc(ad, bd, cd), attr, cpu_engine());
+  dnnl::stream stream(cpu_engine());
+  dnnl::matmul(pd).execute(stream, {{DNNL_ARG_SRC, dnnl::memory(ad, cpu_engine(), a.data_ptr())},
+                                    {DNNL_ARG_WEIGHTS, dnnl::memory(bd, cpu_engine(), b.data_ptr())},
+                                    {DNNL_ARG_DST, dnnl::memory(cd, cpu_engine(), c.data_ptr())}});
+  stream.wait();
+}
+
+// Zero padding before and after (rows, columns); the output has the input's size.
+struct Padding {
+  dnnl::memory::dims before, after;
+};
+Padding same_padding(int64_t k) { return {{k / 2, k / 2}, {k / 2, k / 2}}; }
+
+// A kh x kw convolution (stride 1) over an NHWC bf16 input.
+Conv make_conv(const FoldedConv& f, WeightCache& cache, int64_t n, int64_t h, int64_t w, Post post, dt dst_type,
+               const Padding& padding) {
+  const int64_t O = f.w.size(0), I = f.w.size(1), kh = f.w.size(2), kw = f.w.size(3);
   Conv c;
   c.src = dnnl::memory::desc({n, I, h, w}, dt::bf16, tag::nhwc);
   c.dst = dnnl::memory::desc({n, O, h, w}, dst_type, tag::nhwc);
-  const dnnl::memory::desc weights_any({O, I, k, k}, dt::bf16, tag::any);
+  const dnnl::memory::desc weights_any({O, I, kh, kw}, dt::bf16, tag::any);
   dnnl::post_ops ops;
   if (post == Post::SumRelu) ops.append_sum(1.f);
   if (post != Post::None) ops.append_eltwise(1.f, dnnl::algorithm::eltwise_relu, 0.f, 0.f);
@@ -62,22 +85,22 @@ Conv make_conv(const FoldedConv& f, WeightCache& cache, int64_t n, int64_t h, in
   attr.set_scratchpad_mode(dnnl::scratchpad_mode::user);
   const auto kind = dnnl::prop_kind::forward_inference;
   const auto alg = dnnl::algorithm::convolution_direct;
-  const dnnl::memory::dims strides{1, 1}, padding{pad, pad};
+  const dnnl::memory::dims strides{1, 1};
   if (f.b.defined()) {
     c.bias = dnnl::memory::desc({O}, dt::bf16, tag::a);
     c.bias_storage = f.b.contiguous();
   }
   const auto desc = f.b.defined() ? dnnl::convolution_forward::desc(kind, alg, c.src, weights_any, c.bias, c.dst,
-                                                                    strides, padding, padding)
+                                                                    strides, padding.before, padding.after)
                                   : dnnl::convolution_forward::desc(kind, alg, c.src, weights_any, c.dst, strides,
-                                                                    padding, padding);
+                                                                    padding.before, padding.after);
   const dnnl::convolution_forward::primitive_desc pd(desc, attr, cpu_engine());
   c.reference = is_reference(pd.impl_info_str());
   for (const auto& m : cache)
     if (m.get_desc() == pd.weights_desc()) c.weights = m;
   if (!c.weights) {
     const auto ohwi = f.w.contiguous(at::MemoryFormat::ChannelsLast);
-    dnnl::memory user({{O, I, k, k}, dt::bf16, tag::ohwi}, cpu_engine(), ohwi.data_ptr());
+    dnnl::memory user({{O, I, kh, kw}, dt::bf16, tag::ohwi}, cpu_engine(), ohwi.data_ptr());
     c.weights = dnnl::memory(pd.weights_desc(), cpu_engine());
     dnnl::stream stream(cpu_engine());
     dnnl::reorder(user, c.weights).execute(stream, user, c.weights);
@@ -90,10 +113,10 @@ Conv make_conv(const FoldedConv& f, WeightCache& cache, int64_t n, int64_t h, in
 }
 
 // The activations of one pass (NHWC): per level k the first convolution's
-// output a, the skip s and the upsampled / decoder output u, the pooled p;
-// the bottleneck's two outputs; the upsampling convolution's output t (sized
-// for the largest level); the zero-padded bf16 input and the float32 head
-// output.
+// output a, the skip s and the decoder output u, the pooled p; the
+// bottleneck's two outputs; the four sub-pixel convolutions' outputs t (one
+// after another, sized for the largest level); the zero-padded bf16 input
+// and the float32 head output.
 struct Workspace {
   std::vector<torch::Tensor> a, s, u, p;
   torch::Tensor bottleneck_a, bottleneck_y, t, input, out, scratch;
@@ -145,19 +168,40 @@ std::shared_ptr<WorkspacePool> shared_pool(const std::string& key,
   return pool;
 }
 
-// t [n, hl, wl, (dy, dx, c)] -> u [n, 2 hl, 2 wl, c]: for each low-resolution
-// pixel and dy the (dx, c) pairs are one contiguous run of u.
-void pixel_shuffle(const torch::Tensor& t, const torch::Tensor& u, int64_t n, int64_t hl, int64_t wl, int64_t c) {
-  const auto* src = static_cast<const char*>(t.data_ptr());
-  auto* dst = static_cast<char*>(u.data_ptr());
-  const int64_t e = 2;  // bytes per bf16
-  at::parallel_for(0, n * hl, 1, [&](int64_t begin, int64_t end) {
+// The four sub-pixel outputs t_(dy, dx) [n, hl, wl, c] (t_s at t + s q) ->
+// a [n, 2 hl, 2 wl, c], a(2y + dy, 2x + dx) = t_(dy, dx)(y, x), plus the bias
+// corrections of the border pixels: border [4, 4, c] float32 by (row class,
+// column class), the class of index i in an image of size m being 0 for
+// i = 0, 3 for i = m - 1 and otherwise 1 (odd) or 2 (even); the inner
+// classes 1 and 2 carry no correction and are skipped.
+void shuffle_sub_pixels(const torch::Tensor& t, int64_t q, const torch::Tensor& a, int64_t n, int64_t hl, int64_t wl,
+                        int64_t c, const torch::Tensor& border) {
+  using bf16 = c10::BFloat16;
+  const auto* src = static_cast<const bf16*>(t.data_ptr());
+  auto* dst = static_cast<bf16*>(a.data_ptr());
+  const auto* fix = border.data_ptr<float>();
+  const int64_t h = 2 * hl, w = 2 * wl;
+  auto cls = [](int64_t i, int64_t m) -> int64_t { return i == 0 ? 0 : i == m - 1 ? 3 : (i % 2 ? 1 : 2); };
+  auto correct = [&](bf16* px, int64_t cy, int64_t cx) {
+    const float* f = fix + (cy * 4 + cx) * c;
+    for (int64_t k = 0; k < c; ++k) px[k] = static_cast<bf16>(static_cast<float>(px[k]) + f[k]);
+  };
+  at::parallel_for(0, n * h, 1, [&](int64_t begin, int64_t end) {
     for (int64_t r = begin; r < end; ++r) {
-      const int64_t b = r / hl, h = r % hl;
-      for (int64_t dy = 0; dy < 2; ++dy) {
-        char* row = dst + (b * 2 * hl + 2 * h + dy) * 2 * wl * c * e;
-        const char* from = src + (r * wl * 4 * c + dy * 2 * c) * e;
-        for (int64_t x = 0; x < wl; ++x) std::memcpy(row + x * 2 * c * e, from + x * 4 * c * e, 2 * c * e);
+      const int64_t b = r / h, y = r % h, dy = y % 2;
+      bf16* row = dst + r * w * c;
+      const bf16* even = src + (2 * dy) * q + ((b * hl + y / 2) * wl) * c;
+      const bf16* odd = even + q;
+      for (int64_t x = 0; x < wl; ++x) {
+        std::memcpy(row + 2 * x * c, even + x * c, c * sizeof(bf16));
+        std::memcpy(row + (2 * x + 1) * c, odd + x * c, c * sizeof(bf16));
+      }
+      const int64_t cy = cls(y, h);
+      if (cy == 0 || cy == 3) {
+        for (int64_t x = 0; x < w; ++x) correct(row + x * c, cy, cls(x, w));
+      } else {
+        correct(row, cy, 0);
+        correct(row + (w - 1) * c, cy, 3);
       }
     }
   });
@@ -193,8 +237,14 @@ void max_pool_relu(const torch::Tensor& s, const torch::Tensor& p, int64_t n, in
 struct DnnlUNet::Impl {
   std::vector<std::array<FoldedConv, 2>> enc;
   std::array<FoldedConv, 2> bottleneck;
-  std::vector<FoldedConv> up;                   // output channels reordered to (dy, dx, o)
-  std::vector<std::array<FoldedConv, 3>> dec;   // skip part, upsampled part (no bias), second convolution
+  // Decoder stage j: the upsampling merged into the upsampled part of the
+  // first convolution, one 2x2 convolution of the low-resolution input per
+  // output sub-pixel (dy, dx) (see the constructor); the bias corrections of
+  // the border pixels (shuffle_sub_pixels); the skip part of the first
+  // convolution and the second convolution.
+  std::vector<std::array<FoldedConv, 4>> sub_pixel;
+  std::vector<torch::Tensor> border;
+  std::vector<std::array<FoldedConv, 2>> dec;
   FoldedConv head;
   std::vector<int64_t> widths;                  // channels of level k
   int64_t depth = 0, in_channels = 0, out_channels = 0;
@@ -203,8 +253,8 @@ struct DnnlUNet::Impl {
   struct Plan {
     std::vector<std::array<Conv, 2>> enc;
     std::array<Conv, 2> bottleneck;
-    std::vector<Conv> up;
-    std::vector<std::array<Conv, 3>> dec;
+    std::vector<std::array<Conv, 4>> sub_pixel;
+    std::vector<std::array<Conv, 2>> dec;
     Conv head;
     std::shared_ptr<WorkspacePool> workspaces;
     size_t scratchpad = 0;
@@ -224,10 +274,13 @@ struct DnnlUNet::Impl {
       p->reference = p->reference || reference;
       p->scratchpad = std::max(p->scratchpad, scratchpad.get_size());
     };
-    auto conv = [&](const FoldedConv& f, int64_t hk, int64_t wk, Post post, dt type = dt::bf16) {
-      auto c = make_conv(f, weight_cache[&f], n, hk, wk, post, type);
+    auto padded = [&](const FoldedConv& f, int64_t hk, int64_t wk, Post post, dt type, const Padding& padding) {
+      auto c = make_conv(f, weight_cache[&f], n, hk, wk, post, type, padding);
       note(c.reference, c.scratchpad);
       return c;
+    };
+    auto conv = [&](const FoldedConv& f, int64_t hk, int64_t wk, Post post, dt type = dt::bf16) {
+      return padded(f, hk, wk, post, type, same_padding(f.w.size(2)));
     };
     for (int64_t k = 0; k < depth; ++k) {
       const int64_t hk = h >> k, wk = w >> k;
@@ -237,9 +290,14 @@ struct DnnlUNet::Impl {
     p->bottleneck = {conv(bottleneck[0], hb, wb, Post::Relu), conv(bottleneck[1], hb, wb, Post::Relu)};
     for (int64_t j = 0; j < depth; ++j) {
       const int64_t k = depth - 1 - j, hk = h >> k, wk = w >> k;
-      p->up.push_back(conv(up[j], hk / 2, wk / 2, Post::None));
-      p->dec.push_back({conv(dec[j][0], hk, wk, Post::None), conv(dec[j][1], hk, wk, Post::SumRelu),
-                        conv(dec[j][2], hk, wk, Post::Relu)});
+      std::array<Conv, 4> sub;
+      for (int64_t sp = 0; sp < 4; ++sp) {
+        const int64_t dy = sp / 2, dx = sp % 2;
+        sub[sp] = padded(sub_pixel[j][sp], hk / 2, wk / 2, Post::None, dt::bf16, {{1 - dy, 1 - dx}, {dy, dx}});
+      }
+      p->sub_pixel.push_back(std::move(sub));
+      // The skip part sums onto the sub-pixel outputs shuffled into its output.
+      p->dec.push_back({conv(dec[j][0], hk, wk, Post::SumRelu), conv(dec[j][1], hk, wk, Post::Relu)});
     }
     p->head = conv(head, h, w, Post::None, dt::f32);
     std::string key = std::to_string(n) + "x" + std::to_string(h) + "x" + std::to_string(w) + ":" +
@@ -292,16 +350,67 @@ DnnlUNet::DnnlUNet(const FoldedUNetWeights& weights) : impl_(new Impl) {
   for (std::size_t j = 0; j < weights.up.size(); ++j) {
     const auto& u = weights.up[j];
     const int64_t c = u.w.size(0) / 4, in = u.w.size(1);
-    // o * 4 + s -> s * c + o, so that each sub-pixel's channels are contiguous (see pixel_shuffle).
-    m.up.push_back({bf16(u.w.reshape({c, 4, in, 1, 1}).transpose(0, 1).reshape({4 * c, in, 1, 1})),
-                    bf16(u.b.reshape({c, 4}).t().reshape({4 * c}))});
     const auto& d = weights.dec[j];
-    const int64_t skip = m.widths[m.depth - 1 - j];
-    if (d[0].w.size(1) != skip + c)
+    const int64_t skip = m.widths[m.depth - 1 - j], out = d[0].w.size(0);
+    if (d[0].w.size(1) != skip + c || out != skip)
       throw std::invalid_argument("DnnlUNet: decoder stage " + std::to_string(j) +
-                                  " does not read the skip and the upsampled channels");
-    m.dec.push_back({FoldedConv{bf16(d[0].w.narrow(1, 0, skip)), bf16(d[0].b)},
-                     FoldedConv{bf16(d[0].w.narrow(1, skip, c)), torch::Tensor()}, copy(d[1])});
+                                  " does not read the skip and the upsampled channels into the skip's width");
+    // The upsampling (a 1x1 convolution to the sub-pixels, no activation)
+    // followed by the 3x3 convolution of its output is one linear map. The
+    // output sub-pixel (dy, dx) of high-resolution pixel (2y + dy, 2x + dx)
+    // reads low-resolution rows y - 1 + dy .. y + dy and likewise columns: a
+    // 2x2 convolution of the low-resolution input (padding 1 - dy before, dy
+    // after), its tap (ly, lx) the sum over the 3x3 taps (ty, tx) landing
+    // there of W_dec(ty, tx) W_up(sub-pixel of the row and column read).
+    // 8 c^2 instead of 11 c^2 multiply-adds per output pixel, and no
+    // upsampled image. The products of the bf16 weights summed in float32
+    // (oneDNN's matmul: 144 c^3 multiply-adds per stage, 19 GFLOP for the
+    // article's deepest stage, 13 ms on AMX, seconds through ATen's float32
+    // mm here), rounded to bf16 once.
+    const auto f32 = torch::kFloat32;
+    const auto w_up = u.w.detach().to(torch::kBFloat16).reshape({c, 4, in});  // channel o * 4 + dy * 2 + dx
+    const auto b_up = u.b.detach().to(torch::kBFloat16).reshape({c, 4}).contiguous();  // [o, sub-pixel]
+    const auto w_dec = d[0].w.detach().to(torch::kBFloat16).narrow(1, skip, c);
+    const auto w_dec_taps = w_dec.permute({2, 3, 0, 1}).contiguous();  // [ty][tx] -> [out, c]
+    const auto w_up_subs = w_up.permute({1, 0, 2}).contiguous();       // [sub-pixel] -> [c, in]
+    auto floor_div = [](int64_t a) { return a >= 0 ? a / 2 : -((1 - a) / 2); };
+    // The upsampling's bias through the 3x3 convolution: where all taps fall
+    // inside the image, a constant per sub-pixel, added by the 2x2
+    // convolutions; the taps falling into the zero padding of the border
+    // pixels are corrected in shuffle_sub_pixels. The bias map of a 4 x 4
+    // image holds every class of pixel there, so it is exact for any even
+    // image size.
+    auto tap_bias = torch::zeros({3, 3, out, 4}, f32);  // W_dec(ty, tx) b_up(sub-pixel)
+    for (int64_t t = 0; t < 9; ++t) add_product(w_dec_taps[t / 3][t % 3], b_up, tap_bias[t / 3][t % 3]);
+    auto bias_map = torch::zeros({4, 4, out}, f32);
+    for (int64_t y = 0; y < 4; ++y)
+      for (int64_t x = 0; x < 4; ++x)
+        for (int64_t t = 0; t < 9; ++t) {
+          const int64_t yy = y + t / 3 - 1, xx = x + t % 3 - 1;
+          if (yy >= 0 && yy < 4 && xx >= 0 && xx < 4) bias_map[y][x] += tap_bias[t / 3][t % 3].select(1, (yy % 2) * 2 + xx % 2);
+        }
+    std::array<FoldedConv, 4> sub;
+    auto border = torch::zeros({4, 4, out}, f32);
+    for (int64_t sp = 0; sp < 4; ++sp) {
+      const int64_t dy = sp / 2, dx = sp % 2;
+      auto k = torch::zeros({2, 2, out, in}, f32);
+      for (int64_t ty = -1; ty <= 1; ++ty)
+        for (int64_t tx = -1; tx <= 1; ++tx) {
+          const int64_t ly = floor_div(dy + ty) + 1 - dy, lx = floor_div(dx + tx) + 1 - dx;
+          const int64_t sub_read = ((dy + ty + 2) % 2) * 2 + (dx + tx + 2) % 2;
+          add_product(w_dec_taps[ty + 1][tx + 1], w_up_subs[sub_read], k[ly][lx]);
+        }
+      // The inner pixels of this sub-pixel have classes 2 - dy, 2 - dx.
+      const auto inner = bias_map[2 - dy][2 - dx];
+      sub[sp] = {bf16(k.permute({2, 3, 0, 1})), bf16(inner)};
+      for (int64_t cy : {int64_t(0), int64_t(3), 2 - dy})
+        for (int64_t cx : {int64_t(0), int64_t(3), 2 - dx})
+          if (cy % 2 == dy && cx % 2 == dx && (cy == 0 || cy == 3 || cx == 0 || cx == 3))
+            border[cy][cx] = bias_map[cy][cx] - inner;
+    }
+    m.sub_pixel.push_back(std::move(sub));
+    m.border.push_back(border.contiguous());
+    m.dec.push_back({FoldedConv{bf16(d[0].w.narrow(1, 0, skip)), bf16(d[0].b)}, copy(d[1])});
   }
   m.head = copy(weights.head);
   m.in_channels = m.enc[0][0].w.size(1);
@@ -365,17 +474,18 @@ torch::Tensor DnnlUNet::forward(const torch::Tensor& x) const {
   in = &ws.bottleneck_y;
   for (int64_t j = 0; j < m.depth; ++j) {
     const int64_t k = m.depth - 1 - j;
-    run(plan->up[j], *in, ws.t);
+    const int64_t hl = h >> (k + 1), wl = w >> (k + 1), q = n * hl * wl * m.widths[k];
+    for (int64_t sp = 0; sp < 4; ++sp) run(plan->sub_pixel[j][sp], *in, ws.t.narrow(0, sp * q, q));
     stream.wait();
-    pixel_shuffle(ws.t, ws.u[k], n, h >> (k + 1), w >> (k + 1), m.widths[k]);
-    run(plan->dec[j][0], ws.s[k], ws.a[k]);
-    run(plan->dec[j][1], ws.u[k], ws.a[k]);  // sum post-op: adds to the skip part in a[k]
-    run(plan->dec[j][2], ws.a[k], ws.u[k]);
+    shuffle_sub_pixels(ws.t, q, ws.a[k], n, hl, wl, m.widths[k], m.border[j]);
+    run(plan->dec[j][0], ws.s[k], ws.a[k]);  // sum post-op: adds the skip part onto the shuffled sub-pixels
+    run(plan->dec[j][1], ws.a[k], ws.u[k]);
     in = &ws.u[k];
   }
   run(plan->head, *in, ws.out);
   stream.wait();
-  return ws.out.permute({0, 3, 1, 2}).contiguous();
+  // A copy: the buffer is the next pass's (contiguous() would alias it for one channel).
+  return ws.out.permute({0, 3, 1, 2}).clone(at::MemoryFormat::Contiguous);
 }
 
 #else

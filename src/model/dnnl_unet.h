@@ -6,10 +6,14 @@
 // concatenation and the pixel shuffle as separate passes; here the weights
 // are reordered once, ReLU is a post-op, the decoder's concatenation is
 // replaced by two convolutions summing into one output (conv(cat(s, u), W) =
-// conv(s, W_s) + conv(u, W_u), oneDNN's sum post-op), the pixel shuffle is
-// one copy and max pooling a vectorised loop. Available where the build found the system oneDNN that LibTorch
-// itself uses (src/model/CMakeLists.txt); tests/test_model.cpp bounds it
-// against the fp32 network and ATen's bf16 path.
+// conv(s, W_s) + conv(u, W_u), oneDNN's sum post-op), the upsampling and the
+// convolution of its output are merged into four 2x2 convolutions of the
+// low-resolution input, one per output sub-pixel (27% fewer multiply-adds
+// for that pair, no upsampled image), whose outputs one copy interleaves,
+// and max pooling is a vectorised loop. Available where the build found the
+// system oneDNN that LibTorch itself uses (src/model/CMakeLists.txt);
+// tests/test_model.cpp bounds it against the float64 network of its
+// weights, the fp32 network and ATen's bf16 path.
 #include <torch/torch.h>
 
 #include <array>
