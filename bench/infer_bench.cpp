@@ -161,8 +161,9 @@ int main(int argc, char** argv) {
 #endif
   };
   measure_roofline();
-  // The plan's convolutions, each alone as a bare primitive (its zero-padded
-  // 8-channel first layer, its sub-pixel convolutions), summed over one pass: what the plan
+  // The plan's convolutions, each alone as a bare primitive (its first layer
+  // reading 2 channels, one of them zero padding; its sub-pixel
+  // convolutions), summed over one pass: what the plan
   // would take with no cost between its convolutions and its weights in
   // cache. Also re-measured between the network measurements, the best kept.
   // And the same with cold weights.
@@ -170,7 +171,7 @@ int main(int argc, char** argv) {
   auto measure_bare_layers = [&] {
 #ifdef HSURE_HAVE_DNNL
     double sum = 0, sum_cold = 0;
-    for (const auto& l : unet_layers(width, 4, size, 8, true)) {
+    for (const auto& l : unet_layers(width, 4, size, 2, true)) {
       sum += dnnl_conv_seconds(frames, l, 3);
       sum_cold += dnnl_conv_seconds(frames, l, 3, true);
     }

@@ -197,9 +197,9 @@ TEST(Model, DnnlPlanComputesWhatAtenComputes) {
   EXPECT_TRUE(torch::equal(ta, ya));
   EXPECT_TRUE(torch::equal(tb, yb));
   // A 2-channel network of the same widths shares those buffers too (both
-  // read 8 zero-padded channels): its second channel, here NaN, must not
-  // leak into the 1-channel networks' input (their padded weights are zero,
-  // but 0 x NaN is NaN).
+  // read 2 channels, the 1-channel networks' second one zero padding): its
+  // second channel, here NaN, must not leak into the 1-channel networks'
+  // input (their padded weights are zero, but 0 x NaN is NaN).
   UNet two(UNetOptions().width(8).depth(3).in_channels(2));
   two->eval();
   InferenceUNet fast_two(two, torch::kBFloat16);

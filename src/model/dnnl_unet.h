@@ -34,6 +34,9 @@ struct FoldedUNetWeights {
   // channels, output channel o * 4 + dy * 2 + dx (as InferenceUNet builds them).
   std::vector<FoldedConv> up;
   FoldedConv head;
+  // The input channels of enc[0][0] that are real, the others its zero
+  // padding (InferenceUNet pads to 8 for ATen); 0: all are real.
+  int64_t in_channels = 0;
 };
 
 class DnnlUNet {

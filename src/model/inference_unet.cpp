@@ -92,7 +92,7 @@ InferenceUNetImpl::InferenceUNetImpl(UNet& net, torch::ScalarType dtype, bool us
     for (auto& c : b) reg(c);
   reg(head_);
   if (use_dnnl && dtype == torch::kBFloat16 && DnnlUNet::available())
-    dnnl_ = std::make_shared<DnnlUNet>(FoldedUNetWeights{enc_, dec_, bottleneck_, up_, head_});
+    dnnl_ = std::make_shared<DnnlUNet>(FoldedUNetWeights{enc_, dec_, bottleneck_, up_, head_, in_channels_});
 }
 
 torch::Tensor InferenceUNetImpl::conv(const torch::Tensor& x, const Conv& c, int64_t padding) const {
