@@ -168,34 +168,6 @@ std::shared_ptr<WorkspacePool> shared_pool(const std::string& key,
   return pool;
 }
 
-// The loops below copy and compare bf16 bit patterns as int16; built also
-// for AVX-512 and picked at load time (the project builds for any x86-64):
-// 0.6 against 1.0 ms for the 256 x 256 x 64 interleave on one core.
-
-// One output row of the sub-pixel interleave: row(2x) = even(x), row(2x + 1) = odd(x).
-__attribute__((target_clones("arch=skylake-avx512", "default"))) void interleave_row(const int16_t* __restrict even,
-                                                                         const int16_t* __restrict odd,
-                                                                         int16_t* __restrict row, int64_t wl,
-                                                                         int64_t c) {
-  for (int64_t x = 0; x < wl; ++x) {
-    for (int64_t k = 0; k < c; ++k) row[2 * x * c + k] = even[x * c + k];
-    for (int64_t k = 0; k < c; ++k) row[(2 * x + 1) * c + k] = odd[x * c + k];
-  }
-}
-
-// One output row of 2x2 max pooling of non-negative bf16 values.
-__attribute__((target_clones("arch=skylake-avx512", "default"))) void max_pool_row(const int16_t* __restrict top,
-                                                                        const int16_t* __restrict bottom,
-                                                                        int16_t* __restrict out, int64_t wo,
-                                                                        int64_t c) {
-  for (int64_t x = 0; x < wo; ++x) {
-    const int16_t* a = top + 2 * x * c;
-    const int16_t* e = bottom + 2 * x * c;
-    int16_t* o = out + x * c;
-    for (int64_t k = 0; k < c; ++k) o[k] = std::max(std::max(a[k], a[c + k]), std::max(e[k], e[c + k]));
-  }
-}
-
 // The four sub-pixel outputs t_(dy, dx) [n, hl, wl, c] (t_s at t + s q) ->
 // a [n, 2 hl, 2 wl, c], a(2y + dy, 2x + dx) = t_(dy, dx)(y, x), plus the bias
 // corrections of the border pixels: border [4, 4, c] float32 by (row class,
@@ -219,8 +191,11 @@ void shuffle_sub_pixels(const torch::Tensor& t, int64_t q, const torch::Tensor& 
       const int64_t b = r / h, y = r % h, dy = y % 2;
       bf16* row = dst + r * w * c;
       const bf16* even = src + (2 * dy) * q + ((b * hl + y / 2) * wl) * c;
-      interleave_row(reinterpret_cast<const int16_t*>(even), reinterpret_cast<const int16_t*>(even + q),
-                     reinterpret_cast<int16_t*>(row), wl, c);
+      const bf16* odd = even + q;
+      for (int64_t x = 0; x < wl; ++x) {
+        std::memcpy(row + 2 * x * c, even + x * c, c * sizeof(bf16));
+        std::memcpy(row + (2 * x + 1) * c, odd + x * c, c * sizeof(bf16));
+      }
       const int64_t cy = cls(y, h);
       if (cy == 0 || cy == 3) {
         for (int64_t x = 0; x < w; ++x) correct(row + x * c, cy, cls(x, w));
@@ -234,9 +209,9 @@ void shuffle_sub_pixels(const torch::Tensor& t, int64_t q, const torch::Tensor& 
 
 // 2x2 max pooling, s [n, h, w, c] -> p [n, h/2, w/2, c], of ReLU outputs:
 // non-negative, so their bf16 bit patterns order as int16 and the maximum
-// is exact in integer lanes (max_pool_row). 0.74 ms for 256 x 256 x 64
-// inside a one-thread pass before the AVX-512 build of the loop, where
-// oneDNN 2.6's pooling primitive took 1.76 ms (docs/performance.md).
+// is exact in integer lanes. A plain loop the compiler vectorises: 0.74 ms
+// for 256 x 256 x 64 inside a one-thread pass, where oneDNN 2.6's pooling
+// primitive took 1.76 ms (docs/performance.md).
 void max_pool_relu(const torch::Tensor& s, const torch::Tensor& p, int64_t n, int64_t h, int64_t w, int64_t c) {
   const auto* src = static_cast<const int16_t*>(s.data_ptr());
   auto* dst = static_cast<int16_t*>(p.data_ptr());
@@ -246,7 +221,13 @@ void max_pool_relu(const torch::Tensor& s, const torch::Tensor& p, int64_t n, in
       const int64_t b = r / ho, y = r % ho;
       const int16_t* top = src + (b * h + 2 * y) * w * c;
       const int16_t* bottom = top + w * c;
-      max_pool_row(top, bottom, dst + r * wo * c, wo, c);
+      int16_t* out = dst + r * wo * c;
+      for (int64_t x = 0; x < wo; ++x) {
+        const int16_t* __restrict a = top + 2 * x * c;
+        const int16_t* __restrict e = bottom + 2 * x * c;
+        int16_t* __restrict o = out + x * c;
+        for (int64_t k = 0; k < c; ++k) o[k] = std::max(std::max(a[k], a[c + k]), std::max(e[k], e[c + k]));
+      }
     }
   });
 }
