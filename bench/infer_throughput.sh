@@ -54,19 +54,23 @@ for spec in specs:
           f"**{b / best:.1f}x** | {o['eager_fp32_ms_per_frame'] / best:.1f}x | "
           f"{o['bf16_setup_and_first_passes_ms'] - (seq + side) * o['frames']:.0f} |")
 print("\nThe same runs against the roofline (the best of five measurements spread over the run), achieved by hsure-infer's")
-print("path (the faster of the two above). Per pass of one network: side by side (frame time / 12, one network per")
+print("path (the faster of the two above): the network's FLOPs (the article's network) over the time, and the FLOPs the")
+print("plan executes over the time (fewer: it merges each upsampling into the convolution of its output, see below).")
+print("Per pass of one network: side by side (frame time / 12, one network per")
 print("core), the plans one after another (each on both cores), the")
 print("first network 12 times (its weights warm in the cache), and the sum of its convolutions each timed alone as a bare")
 print("primitive on both cores (weights and activations hot; then with the weights cold: each run reads the next of")
 print("enough copies of them, over 512 MB, to come from memory). Outputs side by side against one after another:")
 print("largest absolute difference.\n")
-print("| width, input, frames per pass | GFLOP/frame | achieved TFLOP/s | roofline (bare oneDNN) | fraction | ATen conv TFLOP/s | ms/pass: side by side | one after another | one network x 12 | convolutions alone | alone, cold weights | side by side vs one after another |")
-print("|---|---|---|---|---|---|---|---|---|---|---|---|")
+print("| width, input, frames per pass | GFLOP/frame: network | plan | achieved TFLOP/s | roofline (bare oneDNN) | fraction | executed TFLOP/s | fraction | ATen conv TFLOP/s | ms/pass: side by side | one after another | one network x 12 | convolutions alone | alone, cold weights | side by side vs one after another |")
+print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
 for spec in specs:
     o, _ = runs[spec]
     achieved = o['gflop_per_frame'] / o['folded_bf16_ms_per_frame']
-    print(f"| {o['width']}, {o['size']}x{o['size']}, {o['frames']} | {o['gflop_per_frame']:.0f} | {achieved:.2f} | "
-          f"{o['roofline_bf16_tflops']:.2f} | **{100 * achieved / o['roofline_bf16_tflops']:.0f}%** | "
+    executed = o['plan_gflop_per_frame'] / o['folded_bf16_ms_per_frame']
+    print(f"| {o['width']}, {o['size']}x{o['size']}, {o['frames']} | {o['gflop_per_frame']:.0f} | {o['plan_gflop_per_frame']:.0f} | "
+          f"{achieved:.2f} | {o['roofline_bf16_tflops']:.2f} | **{100 * achieved / o['roofline_bf16_tflops']:.0f}%** | "
+          f"{executed:.2f} | {100 * executed / o['roofline_bf16_tflops']:.0f}% | "
           f"{o['roofline_aten_bf16_tflops']:.2f} | {o['bf16_side_by_side_ms_per_pass']:.1f} | {o['bf16_sequential_ms_per_pass']:.1f} | "
           f"{o['bf16_one_network_ms_per_pass']:.1f} | {o['bare_layers_ms_per_pass']:.1f} | "
           f"{o['bare_layers_cold_weights_ms_per_pass']:.1f} | {o['side_by_side_max_abs_difference']:.1e} |")
@@ -93,4 +97,7 @@ PY
 /usr/bin/python3 bench/doc_section.py docs/performance.md grouping "$TMP/grouping.md"
 cat "$TMP/grouping.md"
 /usr/bin/python3 bench/doc_section.py docs/performance.md ensemble "$TMP/section.md"
+# The raw measurements, for whoever wants other columns.
+mkdir -p "$BUILD/bench/results"
+cp "$TMP"/*.json "$BUILD/bench/results/"
 cat "$TMP/section.md"
