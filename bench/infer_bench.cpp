@@ -103,7 +103,8 @@ double dnnl_conv_seconds(int64_t b, const Layer& l, int repeats, bool cold_weigh
   using tag = dnnl::memory::format_tag;
   dnnl::engine engine(dnnl::engine::kind::cpu, 0);
   dnnl::stream stream(engine);
-  const int64_t before = l.pad_before < 0 ? l.k / 2 : l.pad_before, after = l.pad_after < 0 ? l.k / 2 : l.pad_after;
+  const int64_t before = l.pad_before < 0 ? l.k / 2 : l.pad_before;
+  const int64_t after = l.pad_after < 0 ? l.k / 2 : l.pad_after;
   const dnnl::memory::desc src({b, l.ci, l.hw, l.hw}, dt::bf16, tag::nhwc), dst({b, l.co, l.hw, l.hw}, dt::bf16, tag::nhwc),
       weights({l.co, l.ci, l.k, l.k}, dt::bf16, tag::any);
   const dnnl::convolution_forward::desc desc(dnnl::prop_kind::forward_inference, dnnl::algorithm::convolution_direct,

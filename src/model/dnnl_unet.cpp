@@ -363,10 +363,11 @@ DnnlUNet::DnnlUNet(const FoldedUNetWeights& weights) : impl_(new Impl) {
     // after), its tap (ly, lx) the sum over the 3x3 taps (ty, tx) landing
     // there of W_dec(ty, tx) W_up(sub-pixel of the row and column read).
     // 8 c^2 instead of 11 c^2 multiply-adds per output pixel, and no
-    // upsampled image. The products of the bf16 weights summed in float32
-    // (oneDNN's matmul: 144 c^3 multiply-adds per stage, 19 GFLOP for the
-    // article's deepest stage, 13 ms on AMX, seconds through ATen's float32
-    // mm here), rounded to bf16 once.
+    // upsampled image, for 32 c^2 weights instead of 17 c^2 (10 MB more per
+    // width-64 network). The products of the bf16 weights summed in float32
+    // on oneDNN's matmul (144 c^3 multiply-adds per stage: about 40 ms per
+    // width-64 network in all, where ATen's float32 mm took 4.4 s here),
+    // rounded to bf16 once.
     const auto f32 = torch::kFloat32;
     const auto w_up = u.w.detach().to(torch::kBFloat16).reshape({c, 4, in});  // channel o * 4 + dy * 2 + dx
     const auto b_up = u.b.detach().to(torch::kBFloat16).reshape({c, 4}).contiguous();  // [o, sub-pixel]
@@ -387,7 +388,8 @@ DnnlUNet::DnnlUNet(const FoldedUNetWeights& weights) : impl_(new Impl) {
       for (int64_t x = 0; x < 4; ++x)
         for (int64_t t = 0; t < 9; ++t) {
           const int64_t yy = y + t / 3 - 1, xx = x + t % 3 - 1;
-          if (yy >= 0 && yy < 4 && xx >= 0 && xx < 4) bias_map[y][x] += tap_bias[t / 3][t % 3].select(1, (yy % 2) * 2 + xx % 2);
+          if (yy >= 0 && yy < 4 && xx >= 0 && xx < 4)
+            bias_map[y][x] += tap_bias[t / 3][t % 3].select(1, (yy % 2) * 2 + xx % 2);
         }
     std::array<FoldedConv, 4> sub;
     auto border = torch::zeros({4, 4, out}, f32);
