@@ -203,9 +203,11 @@ int main(int argc, char** argv) {
   hsure::model::forward_concurrently(bf16, x, hsure::model::auto_lanes(bf16));
   for (auto& n : bf16) n->forward(x);
   const double setup = std::chrono::duration<double>(Clock::now() - setup0).count();
-  for (auto& n : nets) {
-    fp32.emplace_back(n, torch::kFloat32);
-    bf16_aten.emplace_back(n, torch::kBFloat16, false);
+  if (!plans_only) {
+    for (auto& n : nets) {
+      fp32.emplace_back(n, torch::kFloat32);
+      bf16_aten.emplace_back(n, torch::kBFloat16, false);
+    }
   }
   const double folded = plans_only ? skipped : seconds([&] {
     for (auto& n : fp32) n->forward(x);

@@ -71,14 +71,15 @@ void check_runs(const std::vector<RunModel>& runs, const std::vector<std::string
 
 namespace {
 
-torch::Tensor checked_input(const RunModel& run, const torch::Tensor& x, InferPrecision precision) {
+// The device of the run's networks, x checked against the run.
+torch::Device checked_device(const RunModel& run, const torch::Tensor& x, InferPrecision precision) {
   check(x.dim() == 4 && x.size(1) == 1, "network input must be [batch, 1, height, width]");
   check(x.size(2) == run.input_size.at(0) && x.size(3) == run.input_size.at(1),
         "input frames are " + std::to_string(x.size(2)) + "x" + std::to_string(x.size(3)) + " but run '" + run.dir +
             "' was trained on " + std::to_string(run.input_size[0]) + "x" + std::to_string(run.input_size[1]));
   const auto device = run.snapshots.front()->parameters().front().device();
   check(precision != InferPrecision::Fp16 || device.is_cuda(), "fp16 inference needs a CUDA device: use bf16 or fp32 on a CPU");
-  return x.to(device);
+  return device;
 }
 
 // The folded copies in the precision's dtype, built on first use.
@@ -109,16 +110,18 @@ NetworkOutputs to_outputs(const RunModel& run, const std::vector<torch::Tensor>&
   return o;
 }
 
-// The folded networks of all runs, in order, and x on their device, each run
-// checked against x.
+// The folded networks of all runs, in order, and x on their device (moved
+// once), each run checked against x.
 std::vector<model::InferenceUNet> folded_networks(std::vector<RunModel>& runs, const torch::Tensor& x,
                                                   InferPrecision precision, torch::Tensor* input) {
   std::vector<model::InferenceUNet> nets;
+  torch::Device device = torch::kCPU;
   for (auto& r : runs) {
-    *input = checked_input(r, x, precision);
+    device = checked_device(r, x, precision);
     ensure_folded(r, precision);
     nets.insert(nets.end(), r.folded.begin(), r.folded.end());
   }
+  *input = x.to(device);
   return nets;
 }
 
@@ -127,8 +130,8 @@ std::vector<model::InferenceUNet> folded_networks(std::vector<RunModel>& runs, c
 NetworkOutputs run_networks(RunModel& run, const torch::Tensor& x, InferPrecision precision, int mc_passes,
                             bool eager) {
   torch::NoGradGuard ng;
-  const auto input = checked_input(run, x, precision);
-  const auto device = input.device();
+  const auto device = checked_device(run, x, precision);
+  const auto input = x.to(device);
   const train::Precision p = precision == InferPrecision::Bf16   ? train::Precision::Bf16
                              : precision == InferPrecision::Fp16 ? train::Precision::Fp16
                                                                  : train::Precision::Fp32;

@@ -402,13 +402,14 @@ DnnlUNet::DnnlUNet(const FoldedUNetWeights& weights) : impl_(new Impl) {
           const int64_t sub_read = ((dy + ty + 2) % 2) * 2 + (dx + tx + 2) % 2;
           add_product(w_dec_taps[ty + 1][tx + 1], w_up_subs[sub_read], k[ly][lx]);
         }
-      // The inner pixels of this sub-pixel have classes 2 - dy, 2 - dx.
-      const auto inner = bias_map[2 - dy][2 - dx];
+      // This sub-pixel's pixels have row class 2 - dy inside the image and
+      // 0 (dy = 0) or 3 (dy = 1) on its border; likewise the columns.
+      const int64_t inner_y = 2 - dy, inner_x = 2 - dx, edge_y = 3 * dy, edge_x = 3 * dx;
+      const auto inner = bias_map[inner_y][inner_x];
       sub[sp] = {bf16(k.permute({2, 3, 0, 1})), bf16(inner)};
-      for (int64_t cy : {int64_t(0), int64_t(3), 2 - dy})
-        for (int64_t cx : {int64_t(0), int64_t(3), 2 - dx})
-          if (cy % 2 == dy && cx % 2 == dx && (cy == 0 || cy == 3 || cx == 0 || cx == 3))
-            border[cy][cx] = bias_map[cy][cx] - inner;
+      for (int64_t cy : {edge_y, inner_y})
+        for (int64_t cx : {edge_x, inner_x})
+          if (cy != inner_y || cx != inner_x) border[cy][cx] = bias_map[cy][cx] - inner;
     }
     m.sub_pixel.push_back(std::move(sub));
     m.border.push_back(border.contiguous());
@@ -427,7 +428,8 @@ DnnlUNet::DnnlUNet(const FoldedUNetWeights& weights) : impl_(new Impl) {
     const int64_t even = std::max<int64_t>(2, (real + 1) / 2 * 2);
     if (even != first.size(1)) {
       auto w = torch::zeros({first.size(0), even, first.size(2), first.size(3)}, first.options());
-      w.narrow(1, 0, std::min(even, first.size(1))).copy_(first.narrow(1, 0, std::min(even, first.size(1))));
+      const int64_t kept = std::min(even, first.size(1));
+      w.narrow(1, 0, kept).copy_(first.narrow(1, 0, kept));
       first = w.contiguous(at::MemoryFormat::ChannelsLast);
     }
   }
