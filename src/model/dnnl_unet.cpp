@@ -3,6 +3,7 @@
 #include <ATen/Parallel.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cstring>
 #include <functional>
 #include <map>
@@ -112,14 +113,22 @@ Conv make_conv(const FoldedConv& f, WeightCache& cache, int64_t n, int64_t h, in
   return c;
 }
 
-// The activations of one pass (NHWC): per level k the first convolution's
-// output a, the skip s and the decoder output u, the pooled p; the
-// bottleneck's two outputs; the four sub-pixel convolutions' outputs t (one
-// after another, sized for the largest level); the zero-padded bf16 input
-// and the float32 head output.
+// The activations of one pass (NHWC): per level k the skip s; the
+// bottleneck's two outputs; and two buffers sized for the largest level,
+// stage[0] and stage[1], that hold everything else: the encoder's first
+// convolutions write to stage[e], e = (depth - 1) % 2, which the last pass's
+// head read, and the poolings to stage[1 - e]; decoder stage j writes its
+// four sub-pixel outputs (one after another) to stage[j % 2], interleaves
+// them into stage[(j + 1) % 2] (whose input to the stage they were computed
+// from) and writes its output to stage[j % 2], which the next stage reads.
+// A destination is then memory just read, still in the cache, where a
+// buffer of its own would be fetched for the writes (the per-step profile
+// of docs/performance.md); the zero-padded bf16 input and the float32 head
+// output.
 struct Workspace {
-  std::vector<torch::Tensor> a, s, u, p;
-  torch::Tensor bottleneck_a, bottleneck_y, t, input, out, scratch;
+  std::vector<torch::Tensor> s;
+  std::array<torch::Tensor, 2> stage;
+  torch::Tensor bottleneck_a, bottleneck_y, input, out, scratch;
   // The real channels of the last input; the others are kept zero (the
   // padded weights are zero too, but 0 x NaN is not).
   int64_t input_channels = 0;
@@ -310,18 +319,15 @@ struct DnnlUNet::Impl {
     p->workspaces = shared_pool(key, [=] {
       auto ws = std::make_unique<Workspace>();
       const auto bf16 = torch::TensorOptions().dtype(torch::kBFloat16);
-      int64_t t_size = 0;
+      int64_t stage_size = 0;
       for (int64_t k = 0; k < levels; ++k) {
         const std::vector<int64_t> shape{n, h >> k, w >> k, widths_k[k]};
-        ws->a.push_back(torch::empty(shape, bf16));
         ws->s.push_back(torch::empty(shape, bf16));
-        ws->u.push_back(torch::empty(shape, bf16));
-        ws->p.push_back(torch::empty({n, h >> (k + 1), w >> (k + 1), widths_k[k]}, bf16));
-        t_size = std::max(t_size, n * (h >> k) * (w >> k) * widths_k[k]);
+        stage_size = std::max(stage_size, n * (h >> k) * (w >> k) * widths_k[k]);
       }
       ws->bottleneck_a = torch::empty({n, hb, wb, bottleneck_in}, bf16);
       ws->bottleneck_y = torch::empty({n, hb, wb, bottleneck_out}, bf16);
-      ws->t = torch::empty({t_size}, bf16);
+      for (auto& b : ws->stage) b = torch::empty({stage_size}, bf16);
       ws->input = torch::zeros({n, h, w, in_c}, bf16);
       ws->out = torch::empty({n, h, w, out_c}, torch::kFloat32);
       return ws;
@@ -441,7 +447,7 @@ DnnlUNet::~DnnlUNet() = default;
 
 bool DnnlUNet::available() { return true; }
 
-torch::Tensor DnnlUNet::forward(const torch::Tensor& x) const {
+torch::Tensor DnnlUNet::forward(const torch::Tensor& x, std::vector<PassStep>* profile) const {
   const auto& m = *impl_;
   const int64_t mult = int64_t(1) << m.depth;
   if (x.dim() != 4 || !x.is_cpu() || x.scalar_type() != torch::kFloat32 || x.size(1) > m.in_channels ||
@@ -466,13 +472,22 @@ torch::Tensor DnnlUNet::forward(const torch::Tensor& x) const {
   auto& ws = *lease;
   if (ws.scratch.numel() < static_cast<int64_t>(plan->scratchpad))
     ws.scratch = torch::empty({static_cast<int64_t>(plan->scratchpad)}, torch::kUInt8);
+  auto& engine = cpu_engine();
+  dnnl::stream stream(engine);
+  auto t0 = std::chrono::steady_clock::now();
+  auto step = [&](const char* name, int64_t level) {
+    if (!profile) return;
+    stream.wait();
+    const auto t = std::chrono::steady_clock::now();
+    profile->push_back({name, level, std::chrono::duration<double>(t - t0).count()});
+    t0 = t;
+  };
   if (ws.input_channels != x.size(1)) {
     ws.input.zero_();
     ws.input_channels = x.size(1);
   }
   ws.input.narrow(3, 0, x.size(1)).copy_(x.permute({0, 2, 3, 1}));
-  auto& engine = cpu_engine();
-  dnnl::stream stream(engine);
+  step("input", 0);
   auto run = [&](const Conv& c, const torch::Tensor& src, const torch::Tensor& dst) {
     std::unordered_map<int, dnnl::memory> args{{DNNL_ARG_SRC, dnnl::memory(c.src, engine, src.data_ptr())},
                                                {DNNL_ARG_WEIGHTS, c.weights},
@@ -483,29 +498,44 @@ torch::Tensor DnnlUNet::forward(const torch::Tensor& x) const {
   };
   const torch::Tensor* in = &ws.input;
   for (int64_t k = 0; k < m.depth; ++k) {
-    run(plan->enc[k][0], *in, ws.a[k]);
-    run(plan->enc[k][1], ws.a[k], ws.s[k]);
+    const int64_t e = (m.depth - 1) % 2;
+    const torch::Tensor &a = ws.stage[e], &pooled = ws.stage[1 - e];
+    run(plan->enc[k][0], *in, a);
+    step("enc_a", k);
+    run(plan->enc[k][1], a, ws.s[k]);
+    step("enc_b", k);
     stream.wait();
-    max_pool_relu(ws.s[k], ws.p[k], n, h >> k, w >> k, m.widths[k]);
-    in = &ws.p[k];
+    max_pool_relu(ws.s[k], pooled, n, h >> k, w >> k, m.widths[k]);
+    step("pool", k);
+    in = &pooled;
   }
   run(plan->bottleneck[0], *in, ws.bottleneck_a);
+  step("bottleneck_a", m.depth);
   run(plan->bottleneck[1], ws.bottleneck_a, ws.bottleneck_y);
+  step("bottleneck_b", m.depth);
   in = &ws.bottleneck_y;
   for (int64_t j = 0; j < m.depth; ++j) {
     const int64_t k = m.depth - 1 - j;
     const int64_t hl = h >> (k + 1), wl = w >> (k + 1), q = n * hl * wl * m.widths[k];
-    for (int64_t sp = 0; sp < 4; ++sp) run(plan->sub_pixel[j][sp], *in, ws.t.narrow(0, sp * q, q));
+    const torch::Tensor &t = ws.stage[j % 2], &a = ws.stage[(j + 1) % 2];
+    for (int64_t sp = 0; sp < 4; ++sp) run(plan->sub_pixel[j][sp], *in, t.narrow(0, sp * q, q));
+    step("sub_pixel", k);
     stream.wait();
-    shuffle_sub_pixels(ws.t, q, ws.a[k], n, hl, wl, m.widths[k], m.border[j]);
-    run(plan->dec[j][0], ws.s[k], ws.a[k]);  // sum post-op: adds the skip part onto the shuffled sub-pixels
-    run(plan->dec[j][1], ws.a[k], ws.u[k]);
-    in = &ws.u[k];
+    shuffle_sub_pixels(t, q, a, n, hl, wl, m.widths[k], m.border[j]);
+    step("interleave", k);
+    run(plan->dec[j][0], ws.s[k], a);  // sum post-op: adds the skip part onto the shuffled sub-pixels
+    step("dec_a", k);
+    run(plan->dec[j][1], a, t);  // the sub-pixel outputs are interleaved: t is free
+    step("dec_b", k);
+    in = &t;
   }
   run(plan->head, *in, ws.out);
   stream.wait();
+  step("head", 0);
   // A copy: the buffer is the next pass's (contiguous() would alias it for one channel).
-  return ws.out.permute({0, 3, 1, 2}).clone(at::MemoryFormat::Contiguous);
+  auto y = ws.out.permute({0, 3, 1, 2}).clone(at::MemoryFormat::Contiguous);
+  step("output", 0);
+  return y;
 }
 
 #else
@@ -516,7 +546,7 @@ DnnlUNet::DnnlUNet(const FoldedUNetWeights&) {
 }
 DnnlUNet::~DnnlUNet() = default;
 bool DnnlUNet::available() { return false; }
-torch::Tensor DnnlUNet::forward(const torch::Tensor&) const {
+torch::Tensor DnnlUNet::forward(const torch::Tensor&, std::vector<PassStep>*) const {
   throw std::logic_error("DnnlUNet: not available in this build");
 }
 

@@ -17,6 +17,7 @@
 #include <torch/torch.h>
 
 #include <array>
+#include <cstdint>
 #include <memory>
 #include <vector>
 
@@ -39,6 +40,21 @@ struct FoldedUNetWeights {
   int64_t in_channels = 0;
 };
 
+// One step of a profiled pass (DnnlUNet::forward): what it is, at which
+// level (0 the full resolution; the bottleneck at the network's depth), and
+// its wall time, each step waited for before the next starts.
+struct PassStep {
+  // input: the NCHW float32 input into the padded NHWC bf16 buffer;
+  // enc_a, enc_b: the encoder convolutions; pool: max pooling; bottleneck_a,
+  // bottleneck_b; sub_pixel: the four 2x2 convolutions of a decoder stage;
+  // interleave: their outputs into the decoder's, with the border bias
+  // corrections; dec_a: the skip part, summed onto them; dec_b; head; output:
+  // the NHWC float32 head output into the returned NCHW tensor.
+  const char* name;
+  int64_t level;
+  double seconds;
+};
+
 class DnnlUNet {
  public:
   explicit DnnlUNet(const FoldedUNetWeights& weights);
@@ -49,7 +65,9 @@ class DnnlUNet {
   // only its reference kernels for these shapes (the caller then uses ATen).
   // Networks of one shape share a pool of activation buffers: a call takes a
   // free set (or makes one), so calls may run at the same time.
-  torch::Tensor forward(const torch::Tensor& x) const;
+  // With profile, each step is waited for, timed and appended to it
+  // (bench/pass_profile.cpp); without, the steps are not waited for.
+  torch::Tensor forward(const torch::Tensor& x, std::vector<PassStep>* profile = nullptr) const;
   static bool available();
 
  private:

@@ -24,6 +24,8 @@ class InferenceUNetImpl : public torch::nn::Module {
   // x: [B, in, H, W] float32; returns float32 outputs like UNet::forward in eval mode.
   torch::Tensor forward(torch::Tensor x);
   bool uses_dnnl() const { return dnnl_ != nullptr; }
+  // The oneDNN plan, or null where the pass runs on ATen.
+  const DnnlUNet* dnnl() const { return dnnl_.get(); }
 
  private:
   using Conv = FoldedConv;

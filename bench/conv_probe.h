@@ -1,0 +1,128 @@
+#pragma once
+// The convolutions of one UNet pass and one convolution timed alone as a
+// bare oneDNN primitive, shared by infer_bench (the roofline, the sum of
+// the plan's convolutions) and pass_profile (each step of a pass against
+// the same convolution alone).
+#include <torch/torch.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdint>
+#include <cstring>
+#include <string>
+#include <vector>
+
+#ifdef HSURE_HAVE_DNNL
+#include <oneapi/dnnl/dnnl.hpp>
+#endif
+
+namespace hsure::bench {
+
+// A k x k convolution over hw x hw pixels, zero padding before and after
+// (k / 2 each where negative); name and level as model::PassStep names the
+// step it belongs to.
+struct Layer {
+  int64_t ci, co, k, hw, pad_before = -1, pad_after = -1;
+  const char* name = "";
+  int64_t level = 0;
+};
+
+// The convolutions of one forward pass: the network's (the FLOPs the
+// article's network has; the decoder's first convolution in two parts, the
+// skip's channels and the upsampled ones), or with plan those the oneDNN
+// plan runs (model::DnnlUNet: per decoder stage, the upsampling and the
+// upsampled part as four 2x2 sub-pixel convolutions at the low resolution,
+// padded 1 - dy, 1 - dx before and dy, dx after; timed here with square
+// padding, the mixed sub-pixels as (1, 1): the same work).
+inline std::vector<Layer> unet_layers(int64_t width, int64_t depth, int64_t size, int64_t in, bool plan = false) {
+  std::vector<Layer> layers;
+  int64_t s = size;
+  for (int64_t k = 0; k < depth; ++k) {
+    const int64_t w = width << k;
+    layers.push_back({in, w, 3, s, -1, -1, "enc_a", k});
+    layers.push_back({w, w, 3, s, -1, -1, "enc_b", k});
+    in = w;
+    s /= 2;
+  }
+  const int64_t wb = width << depth;
+  layers.push_back({in, wb, 3, s, -1, -1, "bottleneck_a", depth});
+  layers.push_back({wb, wb, 3, s, -1, -1, "bottleneck_b", depth});
+  in = wb;
+  for (int64_t k = depth - 1; k >= 0; --k) {
+    const int64_t w = width << k;
+    if (plan) {
+      for (int64_t d : {0, 1, 1, 1}) layers.push_back({in, w, 2, s, 1 - d, d, "sub_pixel", k});
+    } else {
+      // the upsampling, as a 1x1 conv at the low resolution
+      layers.push_back({in, 4 * (in / 2), 1, s, -1, -1, "upsampling", k});
+    }
+    s *= 2;
+    layers.push_back({w, w, 3, s, -1, -1, "dec_a", k});
+    if (!plan) layers.push_back({in / 2, w, 3, s, -1, -1, "dec_a", k});
+    layers.push_back({w, w, 3, s, -1, -1, "dec_b", k});
+    in = w;
+  }
+  layers.push_back({in, 4, 1, s, -1, -1, "head", 0});
+  return layers;
+}
+
+// FLOPs (multiply-adds x 2) of one layer for one frame; of a pass.
+inline double layer_flops(const Layer& l) { return 2.0 * l.ci * l.co * l.k * l.k * l.hw * l.hw; }
+inline double unet_flops(const std::vector<Layer>& layers) {
+  double f = 0;
+  for (const auto& l : layers) f += layer_flops(l);
+  return f;
+}
+
+#ifdef HSURE_HAVE_DNNL
+// One convolution as a bare oneDNN primitive (no post-op: ReLU as one costs
+// nothing measurable, docs/performance.md) on
+// b frames: random data in buffers allocated once, weights reordered once,
+// nothing else in the loop; the times of `repeats` runs after a warm-up,
+// sorted. With cold_weights, each run takes the next of enough copies of
+// the weights (together over 512 MB) that they come from memory, as in a
+// pass of twelve networks.
+inline std::vector<double> dnnl_conv_times(int64_t b, const Layer& l, int repeats, bool cold_weights = false) {
+  using dt = dnnl::memory::data_type;
+  using tag = dnnl::memory::format_tag;
+  dnnl::engine engine(dnnl::engine::kind::cpu, 0);
+  dnnl::stream stream(engine);
+  const int64_t before = l.pad_before < 0 ? l.k / 2 : l.pad_before;
+  const int64_t after = l.pad_after < 0 ? l.k / 2 : l.pad_after;
+  const dnnl::memory::desc src({b, l.ci, l.hw, l.hw}, dt::bf16, tag::nhwc), dst({b, l.co, l.hw, l.hw}, dt::bf16, tag::nhwc),
+      weights({l.co, l.ci, l.k, l.k}, dt::bf16, tag::any);
+  const dnnl::convolution_forward::desc desc(dnnl::prop_kind::forward_inference, dnnl::algorithm::convolution_direct,
+                                             src, weights, dst, {1, 1}, {before, before}, {after, after});
+  const dnnl::convolution_forward::primitive_desc pd(desc, engine);
+  const auto x = torch::rand({b, l.hw, l.hw, l.ci}).to(torch::kBFloat16);
+  const auto w = (torch::rand({l.co, l.k, l.k, l.ci}) - 0.5).to(torch::kBFloat16);
+  auto y = torch::empty({b, l.hw, l.hw, l.co}, torch::kBFloat16);
+  dnnl::memory ms(src, engine, x.data_ptr()), md(dst, engine, y.data_ptr()), mw(pd.weights_desc(), engine),
+      user({{l.co, l.ci, l.k, l.k}, dt::bf16, tag::ohwi}, engine, w.data_ptr());
+  dnnl::reorder(user, mw).execute(stream, user, mw);
+  std::vector<dnnl::memory> copies{mw};
+  const std::size_t bytes = pd.weights_desc().get_size();
+  while (cold_weights && copies.size() * bytes < (std::size_t(512) << 20)) {
+    copies.emplace_back(pd.weights_desc(), engine);
+    std::memcpy(copies.back().get_data_handle(), mw.get_data_handle(), bytes);
+  }
+  const dnnl::convolution_forward conv(pd);
+  std::size_t next = 0;
+  auto run = [&] {
+    next = (next + 1) % copies.size();
+    conv.execute(stream, {{DNNL_ARG_SRC, ms}, {DNNL_ARG_WEIGHTS, copies[next]}, {DNNL_ARG_DST, md}});
+    stream.wait();
+  };
+  run();
+  std::vector<double> times;
+  for (int i = 0; i < repeats; ++i) {
+    const auto t0 = std::chrono::steady_clock::now();
+    run();
+    times.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+  }
+  std::sort(times.begin(), times.end());
+  return times;
+}
+#endif
+
+}  // namespace hsure::bench
