@@ -3,23 +3,19 @@ target_compile_options(train_bench PRIVATE ${HSURE_WARNINGS})
 target_link_libraries(train_bench PRIVATE hsure_train_core CLI11::CLI11)
 hsure_use_torch(train_bench)
 
-add_executable(infer_bench infer_bench.cpp)
-target_compile_options(infer_bench PRIVATE ${HSURE_WARNINGS})
-target_link_libraries(infer_bench PRIVATE hsure_model nlohmann_json::nlohmann_json CLI11::CLI11)
-hsure_use_torch(infer_bench)
-# The roofline is also measured on a bare oneDNN primitive (preallocated
-# buffers, weights reordered once), the bar the oneDNN plan is held to.
+# The inference benchmarks also time bare oneDNN primitives (preallocated
+# buffers, weights reordered once): the roofline the oneDNN plan is held
+# to, and each of its convolutions alone (bench/conv_probe.h).
 if(HSURE_HAVE_DNNL)
   find_package(dnnl CONFIG REQUIRED)
-  target_compile_definitions(infer_bench PRIVATE HSURE_HAVE_DNNL)
-  target_link_libraries(infer_bench PRIVATE DNNL::dnnl)
 endif()
-
-add_executable(pass_profile pass_profile.cpp)
-target_compile_options(pass_profile PRIVATE ${HSURE_WARNINGS})
-target_link_libraries(pass_profile PRIVATE hsure_model nlohmann_json::nlohmann_json CLI11::CLI11)
-hsure_use_torch(pass_profile)
-if(HSURE_HAVE_DNNL)
-  target_compile_definitions(pass_profile PRIVATE HSURE_HAVE_DNNL)
-  target_link_libraries(pass_profile PRIVATE DNNL::dnnl)
-endif()
+foreach(bench infer_bench pass_profile)
+  add_executable(${bench} ${bench}.cpp)
+  target_compile_options(${bench} PRIVATE ${HSURE_WARNINGS})
+  target_link_libraries(${bench} PRIVATE hsure_model nlohmann_json::nlohmann_json CLI11::CLI11)
+  hsure_use_torch(${bench})
+  if(HSURE_HAVE_DNNL)
+    target_compile_definitions(${bench} PRIVATE HSURE_HAVE_DNNL)
+    target_link_libraries(${bench} PRIVATE DNNL::dnnl)
+  endif()
+endforeach()
