@@ -82,7 +82,7 @@ int main(int argc, char** argv) {
   for (const Layer& l : hsure::bench::unet_layers(width, 4, size, 1, true))
     gflop[{l.name, l.level}] += frames * hsure::bench::layer_flops(l) / 1e9;
   const Layer big{256, 256, 3, 128};
-  const double roofline = 2.0 * 256 * 256 * 9 * 128 * 128 * 4 / median(hsure::bench::dnnl_conv_times(4, big, repeats));
+  const double roofline = 4 * hsure::bench::layer_flops(big) / median(hsure::bench::dnnl_conv_times(4, big, repeats));
   nlohmann::json steps = nlohmann::json::array();
   for (const auto& key : order) {
     nlohmann::json s{{"name", key.first}, {"level", key.second}, {"in_pass_ms", 1e3 * in_pass[key]}};

@@ -497,12 +497,12 @@ torch::Tensor DnnlUNet::forward(const torch::Tensor& x, std::vector<PassStep>* p
     c.prim.execute(stream, args);
   };
   const torch::Tensor* in = &ws.input;
+  const int64_t e = (m.depth - 1) % 2;
+  const torch::Tensor &encoded = ws.stage[e], &pooled = ws.stage[1 - e];
   for (int64_t k = 0; k < m.depth; ++k) {
-    const int64_t e = (m.depth - 1) % 2;
-    const torch::Tensor &a = ws.stage[e], &pooled = ws.stage[1 - e];
-    run(plan->enc[k][0], *in, a);
+    run(plan->enc[k][0], *in, encoded);
     step("enc_a", k);
-    run(plan->enc[k][1], a, ws.s[k]);
+    run(plan->enc[k][1], encoded, ws.s[k]);
     step("enc_b", k);
     stream.wait();
     max_pool_relu(ws.s[k], pooled, n, h >> k, w >> k, m.widths[k]);
