@@ -67,6 +67,18 @@ function(hsure_use_torch target)
   target_precompile_headers(${target} REUSE_FROM hsure_torch_pch)
 endfunction()
 
+# The code version and git commit (util/version.h), regenerated at every build
+# so that outputs never record a stale commit.
+set(HSURE_VERSION_CPP ${PROJECT_BINARY_DIR}/generated/version_info.cpp)
+add_custom_target(hsure_version_info
+  COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DIR} -DVERSION=${PROJECT_VERSION}
+          -DOUT=${HSURE_VERSION_CPP} -P ${PROJECT_SOURCE_DIR}/cmake/version_info.cmake
+  BYPRODUCTS ${HSURE_VERSION_CPP}
+  COMMENT "version and git commit")
+add_library(hsure_version STATIC ${HSURE_VERSION_CPP})
+target_include_directories(hsure_version PUBLIC ${PROJECT_SOURCE_DIR}/src)
+add_dependencies(hsure_version hsure_version_info)
+
 if(HSURE_GPU_CHECK)
   add_subdirectory(src/model)
   add_subdirectory(src/train)
@@ -86,7 +98,6 @@ add_subdirectory(src/eval)
 if(HSURE_BUILD_TESTS)
   enable_testing()
   find_package(GTest REQUIRED)
-  find_package(benchmark REQUIRED)
   add_subdirectory(tests)
   add_subdirectory(bench)
 endif()

@@ -6,16 +6,13 @@ hsure_use_torch(train_bench)
 # The inference benchmarks also time bare oneDNN primitives (preallocated
 # buffers, weights reordered once): the roofline the oneDNN plan is held
 # to, and each of its convolutions alone (bench/conv_probe.h).
-if(HSURE_HAVE_DNNL)
-  find_package(dnnl CONFIG REQUIRED)
-endif()
 foreach(bench infer_bench pass_profile)
   add_executable(${bench} ${bench}.cpp)
   target_compile_options(${bench} PRIVATE ${HSURE_WARNINGS})
-  target_link_libraries(${bench} PRIVATE hsure_model nlohmann_json::nlohmann_json CLI11::CLI11)
+  target_link_libraries(${bench} PRIVATE hsure_model hsure_version nlohmann_json::nlohmann_json CLI11::CLI11)
   hsure_use_torch(${bench})
   if(HSURE_HAVE_DNNL)
     target_compile_definitions(${bench} PRIVATE HSURE_HAVE_DNNL)
-    target_link_libraries(${bench} PRIVATE DNNL::dnnl)
+    target_link_libraries(${bench} PRIVATE hsure::dnnl)
   endif()
 endforeach()

@@ -23,6 +23,7 @@
 #include "conv_probe.h"
 #include "model/inference_unet.h"
 #include "model/unet.h"
+#include "util/version.h"
 
 namespace {
 using Clock = std::chrono::steady_clock;
@@ -45,6 +46,7 @@ double seconds(const std::function<void()>& f, int repeats) {
 
 int main(int argc, char** argv) {
   CLI::App app{"inference cost of the 12-network ensemble"};
+  app.set_version_flag("--version", hsure::version_line());
   int width = 64, size = 256, frames = 1, threads = 0, repeats = 2;
   app.add_option("--width", width);
   app.add_option("--size", size);

@@ -20,9 +20,11 @@
 #include "conv_probe.h"
 #include "model/inference_unet.h"
 #include "model/unet.h"
+#include "util/version.h"
 
 int main(int argc, char** argv) {
   CLI::App app{"per-step profile of the bf16 oneDNN plan of a UNet pass"};
+  app.set_version_flag("--version", hsure::version_line());
   int width = 64, size = 256, frames = 1, threads = 1, passes = 48;
   app.add_option("--width", width);
   app.add_option("--size", size);

@@ -13,6 +13,7 @@
 #include <thread>
 
 #include "train/trainer.h"
+#include "util/version.h"
 
 namespace {
 class RandomData : public hsure::train::TrainData {
@@ -38,6 +39,7 @@ class RandomData : public hsure::train::TrainData {
 
 int main(int argc, char** argv) {
   CLI::App app{"training throughput of hsure's trainer"};
+  app.set_version_flag("--version", hsure::version_line());
   int width = 64, size = 256, batch = 4, steps = 3, threads = 0;
   std::string precision = "bf16";
   bool transposed = false, no_cl = false;

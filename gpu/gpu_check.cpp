@@ -13,6 +13,7 @@
 
 #include "model/inference_unet.h"
 #include "train/trainer.h"
+#include "util/version.h"
 
 namespace {
 class RandomData : public hsure::train::TrainData {
@@ -34,6 +35,7 @@ class RandomData : public hsure::train::TrainData {
 
 int main(int argc, char** argv) {
   CLI::App app{"HSURE GPU check"};
+  app.set_version_flag("--version", hsure::version_line());
   std::string device = "cuda";
   int width = 64, size = 256, train_size = 128;
   app.add_option("--device", device)->check(CLI::IsMember({"cpu", "cuda"}));

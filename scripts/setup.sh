@@ -9,7 +9,10 @@ PACKAGES=(
   cmake ninja-build g++ ccache pkg-config
   libtorch-dev libopencv-dev libopencv-contrib-dev libeigen3-dev libhdf5-dev
   libspdlog-dev libyaml-cpp-dev libcli11-dev nlohmann-json3-dev
-  libgloo-dev libdnnl-dev libgtest-dev libbenchmark-dev
+  libgloo-dev libdnnl-dev libgtest-dev
+  # GTestConfig.cmake includes the GMock targets when they are there: listed so
+  # that a bare machine configures exactly as one that has them.
+  libgmock-dev
   # Reference scripts, plots and the independent readers used by the tests.
   python3-torch python3-h5py python3-numpy python3-matplotlib python3-tifffile
 )

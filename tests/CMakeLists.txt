@@ -41,3 +41,7 @@ hsure_test(test_distributed TORCH LIBS hsure_train_core)
 hsure_test(test_train_cli TORCH LIBS hsure_train EXES hsure-data hsure-train)
 hsure_test(test_infer TORCH LIBS hsure_infer)
 hsure_test(test_infer_cli LIBS hsure_util EXES hsure-data hsure-train hsure-infer hsure-eval)
+
+# The build uses only files from packages scripts/setup.sh installs, and the
+# check catches a package dropped from its list.
+add_test(NAME check_packages COMMAND ${PROJECT_SOURCE_DIR}/tests/check_packages_test.sh ${PROJECT_BINARY_DIR})

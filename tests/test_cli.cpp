@@ -56,6 +56,39 @@ TEST(Cli, PatternWritesTheProjectorImagesAndReport) {
   EXPECT_FALSE(has_temporary_files(out));
 }
 
+TEST(Cli, ConfigurationMistakesNameTheFileAndWhatIsValid) {
+  const fs::path d = fresh_dir("config_errors");
+  auto simulate = [&](const std::string& scenes_yaml) {
+    const fs::path scenes = d / "scenes.yaml";
+    std::ofstream(scenes) << scenes_yaml;
+    return run(kData + " simulate --quiet --rig " + kRig + " --scenes " + scenes.string() + " --out " +
+               (d / "ds.h5").string());
+  };
+  // An empty scenes file is refused instead of meaning 100 default scenes.
+  CommandResult r = simulate("");
+  EXPECT_NE(r.code, 0);
+  EXPECT_NE(r.output.find("is empty"), std::string::npos) << r.output;
+  r = simulate("# only a comment\n");
+  EXPECT_NE(r.code, 0);
+  EXPECT_NE(r.output.find("is empty"), std::string::npos) << r.output;
+  // A wrongly typed value names the file and the key.
+  r = simulate("count: many\n");
+  EXPECT_NE(r.code, 0);
+  EXPECT_NE(r.output.find((d / "scenes.yaml").string() + ": key 'count' has the wrong type"), std::string::npos)
+      << r.output;
+  // An unknown key lists the valid keys, also those the file leaves out.
+  r = simulate("count: 2\nshape_weights: {sphere: 1, cube: 2}\n");
+  EXPECT_NE(r.code, 0);
+  for (const char* expected : {"'shape_weights.cube'", "box_steps", "cylinder", "freeform", "sphere"})
+    EXPECT_NE(r.output.find(expected), std::string::npos) << expected << " in " << r.output;
+  EXPECT_FALSE(fs::exists(d / "ds.h5"));
+  // --version names the version and the commit.
+  r = run(kData + " --version");
+  EXPECT_EQ(r.code, 0);
+  EXPECT_EQ(r.output.rfind("hsure ", 0), 0u) << r.output;
+  EXPECT_NE(r.output.find("(commit "), std::string::npos) << r.output;
+}
+
 TEST(Cli, PatternRejectsAnAliasingDesignAndBadKeys) {
   const fs::path out = fresh_dir("aliased");
   const CommandResult r = run(kData + " pattern --rig " + kRig + " --out " + out.string() +

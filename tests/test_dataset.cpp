@@ -113,6 +113,29 @@ TEST(Dataset, SchemaRoundTripAndReadableWithH5py) {
   EXPECT_LT(report["frequencies"][0]["psp_wrapped_mae_rad"].get<double>(), 0.05);
 }
 
+TEST(Dataset, TheMaskOfASimulatedSceneHasTruthOnEveryPixel) {
+  // docs/dataset.md's example, err[mask > 0], must give a number: wherever
+  // the composite mask is set the truth phase and height are finite, the
+  // pixel centre is lit, and the mask is not empty.
+  const fs::path d = tmp_dir("mask_truth");
+  simulate_to(d / "ds.h5", 4);
+  const DatasetReader r((d / "ds.h5").string());
+  for (int s = 0; s < r.size(); ++s) {
+    const cv::Mat mask = r.mask(s), shadow = r.map_u8("/truth/shadow", s);
+    const GroundTruth t = r.truth(s);
+    ASSERT_GT(cv::countNonZero(mask), 0) << s;
+    int bad = 0;
+    for (int y = 0; y < mask.rows; ++y)
+      for (int x = 0; x < mask.cols; ++x) {
+        if (!mask.at<uchar>(y, x)) continue;
+        bool ok = shadow.at<uchar>(y, x) == 0 && std::isfinite(t.height_mm.at<float>(y, x));
+        for (const auto& phase : t.phase) ok = ok && std::isfinite(phase.at<float>(y, x));
+        bad += !ok;
+      }
+    EXPECT_EQ(bad, 0) << "scene " << s;
+  }
+}
+
 TEST(Dataset, ImportOfDumpedCapturesEqualsTheSimulation) {
   const fs::path d = tmp_dir("import");
   simulate_to(d / "sim.h5", 3, (d / "frames").string());
@@ -124,7 +147,13 @@ TEST(Dataset, ImportOfDumpedCapturesEqualsTheSimulation) {
   EXPECT_FALSE(b.info().has_truth);
   for (int s = 0; s < 3; ++s) {
     EXPECT_TRUE(equal_maps(a.hfcf(s), b.hfcf(s))) << s;
-    EXPECT_TRUE(equal_maps(a.mask(s), b.mask(s))) << s;
+    // The import has no truth, so it cannot drop the pixels the simulator
+    // drops for being lit only in part: its mask holds the simulated one and
+    // differs from it only there (shadow edges, a few percent of the mask).
+    const cv::Mat sim = a.mask(s), imp = b.mask(s);
+    EXPECT_EQ(cv::countNonZero(sim & ~imp), 0) << s;
+    const int extra = cv::countNonZero(imp & ~sim);
+    EXPECT_LT(extra, 0.05 * cv::countNonZero(sim)) << s;
     EXPECT_TRUE(equal_maps(a.map("/height_psp_mm", s), b.map("/height_psp_mm", s))) << s;
     for (int f = 0; f < 3; ++f)
       for (const char* name : {"/n_star", "/d_star", "/modulation", "/phase_psp"})

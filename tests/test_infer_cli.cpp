@@ -8,6 +8,7 @@
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <yaml-cpp/yaml.h>
 
 namespace fs = std::filesystem;
 using namespace hsure;
@@ -127,6 +128,46 @@ TEST(InferCli, InferThenEvaluateATinyTrainedModel) {
                        "ok &= np.array_equal(a['s2_phi'][i], b['s2_phi'][0], equal_nan=True)\n"
                        "raise SystemExit(0 if ok else 1)\n";
   EXPECT_EQ(std::system(("/usr/bin/python3 " + py + " " + all + " " + cap).c_str()), 0);
+
+  // Captures imported with a rig that gives only what phase shifting needs
+  // (no pitches, no camera section, no carriers) are measured whole by
+  // default; FTP, which needs the carriers, refuses them and says why.
+  {
+    YAML::Node rig = YAML::LoadFile((kDir / "frames" / "rig.yaml").string());
+    rig["projector"].remove("pitch_mm");
+    rig.remove("camera");
+    rig["fringes"].remove("carrier_periods_px");
+    std::ofstream(kDir / "frames" / "rig-psp-only.yaml") << YAML::Dump(rig) << "\n";
+    YAML::Node manifest = YAML::LoadFile((kDir / "frames" / "manifest.yaml").string());
+    manifest["rig"] = "rig-psp-only.yaml";
+    std::ofstream(kDir / "frames" / "manifest-psp-only.yaml") << YAML::Dump(manifest) << "\n";
+  }
+  const std::string imported = (kDir / "imported.h5").string(), whole = (kDir / "imported-pred.h5").string();
+  r = run(kData + " import --quiet --manifest " + (kDir / "frames" / "manifest-psp-only.yaml").string() + " --out " +
+          imported);
+  ASSERT_EQ(r.code, 0) << r.output;
+  r = run(kInfer + " measure" + runs + " --data " + imported + " --out " + whole);
+  ASSERT_EQ(r.code, 0) << r.output;
+  r = run(kInfer + " ftp --data " + imported + " --out " + (kDir / "imported-ftp.h5").string());
+  EXPECT_NE(r.code, 0);
+  EXPECT_NE(r.output.find("add fringes.carrier_periods_px to the rig"), std::string::npos) << r.output;
+  // Every file records the code that made it: h5py reads the version and
+  // commit that --version prints from a dataset and a prediction.
+  const auto version = run(kInfer + " --version");
+  ASSERT_EQ(version.code, 0);
+  for (const std::string& exe : {kData, kTrain, kEval}) EXPECT_EQ(run(exe + " --version").output, version.output) << exe;
+  const std::string version_py = (kDir / "version.py").string();
+  std::ofstream(version_py) << "import h5py, json, sys\n"
+                               "line = sys.argv[1].strip()\n"
+                               "for path in sys.argv[2:]:\n"
+                               "    f = h5py.File(path, 'r')\n"
+                               "    got = 'hsure %s (commit %s)' % (f.attrs['hsure_version'], f.attrs['git_commit'])\n"
+                               "    assert got == line, (path, got, line)\n"
+                               "p = h5py.File(sys.argv[3], 'r')\n"
+                               "a = json.loads(p.attrs['hsure_prediction'])\n"
+                               "assert a['split'] == 'all' and p['scene_index'].shape[0] == 20, (a['split'], p['scene_index'].shape)\n";
+  EXPECT_EQ(std::system(("/usr/bin/python3 " + version_py + " '" + version.output + "' " + imported + " " + whole).c_str()),
+            0);
 
   // Streaming (decode, networks and writing in a pipeline) gives the same file contents.
   const std::string streamed = (kDir / "streamed.h5").string();

@@ -300,6 +300,7 @@ TEST(Trainer, KilledAndResumedEqualsUninterruptedAndIsDeterministic) {
   // The "killed" run stopped after epoch 2's checkpoint, then resumed.
   TrainConfig short_config = tiny_config();
   short_config.epochs = 2;
+  short_config.snapshots = {2};
   MemoryData b_train(8, 16, 1), b_val(4, 16, 2);
   train::train(short_config, b_train, b_val, options(b));
   TrainOptions ro = options(b);
@@ -347,13 +348,43 @@ TEST(Trainer, ClearErrorsForBadConfigurationAndData) {
   EXPECT_THROW(parse_train_config("model: {widht: 3}\n", "inline"), Error);
   EXPECT_THROW(parse_train_config("model: {kind: resnet}\n", "inline"), Error);
   EXPECT_THROW(parse_train_config("precision: {cpu: fp16}\n", "inline"), Error);
+  // A snapshot epoch beyond the last epoch would silently never be taken.
+  try {
+    parse_train_config("train: {epochs: 3, snapshots: [2, 4]}\n", "short.yaml");
+    ADD_FAILURE() << "a snapshot beyond train.epochs was accepted";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("train.snapshots lists epoch 4 but train.epochs is 3"), std::string::npos)
+        << e.what();
+  }
+  // An unknown key's message names the file and lists every valid key of its
+  // section, including those the file does not set.
+  try {
+    parse_train_config("train: {epochs: 3, snapshots: [3], acumulation: 2}\n", "typo.yaml");
+    ADD_FAILURE() << "a misspelt key was accepted";
+  } catch (const Error& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find("typo.yaml"), std::string::npos) << m;
+    EXPECT_NE(m.find("'train.acumulation'"), std::string::npos) << m;
+    for (const char* key : {"accumulation", "batch_size", "early_stopping_patience", "seed"})
+      EXPECT_NE(m.find(key), std::string::npos) << key << " missing from: " << m;
+  }
+  // A value of the wrong type names the file and the key.
+  try {
+    parse_train_config("train: {epochs: many}\n", "types.yaml");
+    ADD_FAILURE() << "a wrongly typed value was accepted";
+  } catch (const Error& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find("types.yaml"), std::string::npos) << m;
+    EXPECT_NE(m.find("'train.epochs'"), std::string::npos) << m;
+  }
   const TrainConfig paper = load_train_config(HSURE_SOURCE_DIR "/configs/paper.yaml");
   EXPECT_EQ(paper.width, 64);
   EXPECT_EQ(paper.epochs, 80);
   EXPECT_EQ(paper.snapshots, (std::vector<int>{20, 40, 60, 80}));
   EXPECT_EQ(paper.input_size, (std::vector<int>{912, 912}));
   // The YAML written with a run reads back to the same configuration.
-  const TrainConfig demo = load_train_config(HSURE_SOURCE_DIR "/configs/cpu-demo.yaml", {"train.epochs=7"});
+  const TrainConfig demo = load_train_config(HSURE_SOURCE_DIR "/configs/cpu-demo.yaml",
+                                             {"train.epochs=7", "train.snapshots=[5, 7]"});
   EXPECT_EQ(to_yaml(parse_train_config(to_yaml(demo), "round trip")), to_yaml(demo));
   EXPECT_EQ(demo.epochs, 7);
 }

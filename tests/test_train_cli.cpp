@@ -43,6 +43,11 @@ std::string dataset() {
   return path;
 }
 
+std::string slurp(const fs::path& p) {
+  std::ifstream in(p);
+  return std::string((std::istreambuf_iterator<char>(in)), {});
+}
+
 const std::string kTiny =
     " --config " HSURE_SOURCE_DIR "/configs/cpu-demo.yaml --set model.width=4 --set model.depth=2 --set schedule.T_0=2 "
     "--set 'train.snapshots=[2, 4, 6]' --set train.epochs=6 --quiet";
@@ -65,6 +70,14 @@ TEST(TrainCli, TrainsAndWritesTheDocumentedRunDirectory) {
   EXPECT_EQ(run_json["frequency"], "mid");
   EXPECT_EQ(run_json["status"], "completed");
   EXPECT_EQ(run_json["input_size"], nlohmann::json({128, 128}));
+  // The code that made the run, as --version prints it.
+  const auto version = run(kTrain + " --version");
+  ASSERT_EQ(version.code, 0) << version.output;
+  const std::string commit = run_json["git_commit"].get<std::string>();
+  EXPECT_FALSE(commit.empty());
+  EXPECT_NE(version.output.find("hsure " + run_json["hsure_version"].get<std::string>() + " (commit " + commit + ")"),
+            std::string::npos)
+      << version.output;
   std::ifstream cfg(out / "config.yaml");
   const std::string text((std::istreambuf_iterator<char>(cfg)), {});
   EXPECT_NE(text.find("width: 4"), std::string::npos);
@@ -83,8 +96,15 @@ TEST(TrainCli, KilledRunResumesToTheSameSnapshots) {
   while (!fs::exists(killed / "checkpoints" / "last.pt") && std::chrono::steady_clock::now() < deadline)
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
   std::system(("kill -9 " + pid + " 2>/dev/null; sleep 0.2").c_str());
+  // Each log record reached the disk when it was written.
+  const std::string before = slurp(killed / "train.log");
+  EXPECT_NE(before.find("epoch 1: loss"), std::string::npos) << before;
   const auto r = run(kTrain + " --data " + dataset() + " --freq high --out " + killed.string() + " --resume --quiet --threads 1");
   ASSERT_EQ(r.code, 0) << r.output;
+  // --resume appends to the log: the killed part is still there.
+  const std::string after = slurp(killed / "train.log");
+  EXPECT_EQ(after.rfind(before, 0), 0u) << after;
+  EXPECT_NE(after.find("resumed from"), std::string::npos) << after;
   for (const char* s : {"snapshots/epoch_0002.pt", "snapshots/epoch_0004.pt", "snapshots/epoch_0006.pt"}) {
     const auto a = weights(whole / s), b = weights(killed / s);
     ASSERT_EQ(a.size(), b.size());
@@ -103,6 +123,12 @@ TEST(TrainCli, BadRequestsFailWithClearMessages) {
   r = run(kTrain + " --data " + dataset() + " --freq high --out " + out.string() + kTiny + " --set 'data.input_size=[912, 912]'");
   EXPECT_NE(r.code, 0);
   EXPECT_NE(r.output.find("data.input_size"), std::string::npos) << r.output;
+  // A refused configuration leaves no run directory behind.
+  const fs::path refused = dir() / "refused";
+  r = run(kTrain + " --data " + dataset() + " --freq high --out " + refused.string() + kTiny + " --set train.epochs=3");
+  EXPECT_NE(r.code, 0);
+  EXPECT_NE(r.output.find("train.snapshots lists epoch 4 but train.epochs is 3"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(refused)) << "a refused run left " << refused;
   r = run(kTrain + " --data " + dataset() + " --freq high --out " + (dir() / "nothing").string() + " --resume");
   EXPECT_NE(r.code, 0);
   EXPECT_NE(r.output.find("nothing to resume"), std::string::npos) << r.output;
@@ -138,10 +164,6 @@ int wait_rc(const fs::path& tag, double seconds) {
   return -1;
 }
 
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p);
-  return std::string((std::istreambuf_iterator<char>(in)), {});
-}
 
 std::vector<torch::Tensor> state_of(const fs::path& snapshot) {
   std::vector<torch::Tensor> s;
@@ -244,6 +266,30 @@ TEST(TrainCli, ADeadOrHungRankMakesTheOtherFailWithinTheTimeout) {
     const std::string log = slurp(tag0.string() + ".log");
     EXPECT_NE(log.find("rank 0 of 2"), std::string::npos) << log;
     EXPECT_NE(log.find("another rank died, or did not reach it within the"), std::string::npos) << log;
+  }
+}
+
+TEST(TrainCli, ALoneRankGivesUpWithinTheTimeoutWithOneMessage) {
+  // Rank 0 serves the store and waits for a rank that never comes; rank 1
+  // finds no store. Either way one deadline bounds the whole rendezvous, and
+  // the message is ours alone (no glog notice or c10d copy of it).
+  for (int rank : {0, 1}) {
+    const fs::path out = dir() / ("alone" + std::to_string(rank)), tag = dir() / ("alone_tag" + std::to_string(rank));
+    const double timeout_s = 3;
+    const auto t0 = std::chrono::steady_clock::now();
+    start(rank_env(rank, 2, port_for(10 + rank)),
+          kTrain + " --data " + dataset() + " --freq low --out " + out.string() + kTiny + " --threads 1 --dist-timeout " +
+              std::to_string(timeout_s),
+          tag);
+    const int rc = wait_rc(tag, 4 * timeout_s + 10);
+    const double waited = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    const std::string log = slurp(tag.string() + ".log");
+    EXPECT_EQ(rc, 1) << log;
+    EXPECT_GT(waited, timeout_s - 0.5) << log;
+    EXPECT_LT(waited, timeout_s + 3) << log;
+    EXPECT_NE(log.find("within 3 s (--dist-timeout)"), std::string::npos) << log;
+    EXPECT_EQ(log.find("InitGoogleLogging"), std::string::npos) << log;
+    EXPECT_EQ(log.find("socket.cpp"), std::string::npos) << log;
   }
 }
 

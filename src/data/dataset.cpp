@@ -9,6 +9,7 @@
 
 #include "data/h5_maps.h"
 #include "util/error.h"
+#include "util/version.h"
 
 namespace hsure::data {
 
@@ -86,6 +87,8 @@ DatasetWriter::DatasetWriter(const std::string& path, const DatasetInfo& info) :
     H5::Group root = f.openGroup("/");
     write_string_attr(root, "kind", info.kind);
     write_string_attr(root, "generator_version", info.generator_version);
+    write_string_attr(root, "hsure_version", version());
+    write_string_attr(root, "git_commit", git_commit());
     write_string_attr(root, "rig_yaml", info.rig_yaml);
     write_string_attr(root, "calibration_yaml", info.calibration_yaml);
     write_string_attr(root, "scene_config_yaml", info.scene_config_yaml);

@@ -12,9 +12,11 @@
 #include "data/pattern_export.h"
 #include "data/simulate.h"
 #include "util/error.h"
+#include "util/version.h"
 
 int main(int argc, char** argv) {
   CLI::App app{"HSURE data tool: patterns, simulation, capture import, inspection"};
+  app.set_version_flag("--version", hsure::version_line());
   app.require_subcommand(1);
   int threads = 0;
   app.add_option("--threads", threads, "worker threads (default: all cores)")->check(CLI::NonNegativeNumber);

@@ -45,11 +45,11 @@ cv::Mat read_frame(const std::string& path, cv::Size expected) {
 ImportSummary import_captures(const std::string& manifest_path, const std::string& out, bool progress) {
   const fs::path base = fs::path(manifest_path).parent_path();
   auto resolve = [&](const std::string& p) { return fs::path(p).is_absolute() ? p : (base / p).string(); };
-  YamlMap root(load_yaml(manifest_path), "");
+  YamlMap root(load_yaml(manifest_path), "", manifest_path);
   std::string calib_path, rig_path;
   root.require("calibration", calib_path);
   root.require("rig", rig_path);
-  const RigConfig rig = RigConfig::Load(resolve(rig_path));
+  const RigConfig rig = RigConfig::Load(resolve(rig_path), {}, RigConfig::Use::kImport);
   const fpp::Calibration calib = fpp::load_calibration(resolve(calib_path));
   LabelOptions lo;
   root.get("full_scale", lo.full_scale);
@@ -86,7 +86,7 @@ ImportSummary import_captures(const std::string& manifest_path, const std::strin
   root.finish();
   check(scenes_node.IsSequence() && scenes_node.size() > 0, "import: 'scenes' must be a non-empty list");
   for (std::size_t k = 0; k < scenes_node.size(); ++k) {
-    YamlMap s(scenes_node[k], "scenes[" + std::to_string(k) + "]");
+    YamlMap s(scenes_node[k], "scenes[" + std::to_string(k) + "]", manifest_path);
     SceneEntry e;
     e.name = "scene_" + std::to_string(k);
     s.get("name", e.name);

@@ -5,6 +5,7 @@
 
 #include "fpp/image_io.h"
 #include "util/atomic_file.h"
+#include "util/version.h"
 
 namespace hsure::data {
 
@@ -12,7 +13,10 @@ fpp::DesignReport export_patterns(const RigConfig& rig, const std::string& out_d
   rig.Check();
   std::filesystem::create_directories(out_dir);
   const fpp::DesignReport report = fpp::analyse_design(rig.fringes, rig.sampling);
-  write_file_atomic(out_dir + "/design.json", report.to_json().dump(2) + "\n");
+  nlohmann::json design = report.to_json();
+  design["hsure_version"] = version();
+  design["git_commit"] = git_commit();
+  write_file_atomic(out_dir + "/design.json", design.dump(2) + "\n");
   write_file_atomic(out_dir + "/rig.yaml", rig.ToYaml());
   fpp::require_valid_design(report);
 

@@ -102,6 +102,15 @@ RenderOutput render_scene(const Scene& scene, const SceneLighting& lighting, con
   });
 
   RenderOutput out;
+  out.fully_lit = cv::Mat(out_size, CV_8U, cv::Scalar(1));
+  for (int v = 0; v < out_size.height; ++v)
+    for (int u = 0; u < out_size.width; ++u)
+      for (int j = v * S; j < (v + 1) * S && out.fully_lit.at<uchar>(v, u); ++j)
+        for (int i = u * S; i < (u + 1) * S; ++i)
+          if (s.map_x.at<float>(j, i) < 0) {
+            out.fully_lit.at<uchar>(v, u) = 0;
+            break;
+          }
   GroundTruth& g = out.truth;
   const std::size_t nf = rig.fringes.num_frequencies();
   const float nan = std::numeric_limits<float>::quiet_NaN();

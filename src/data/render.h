@@ -39,6 +39,11 @@ struct GroundTruth {
 struct RenderOutput {
   SensorFrames frames;
   GroundTruth truth;
+  // CV_8U at the output size: 1 where every supersample of the pixel sees a
+  // lit surface point. Pixels at a shadow edge, lit only in part, get a PSP
+  // label mixed from lit and dark samples and may have no truth at their
+  // centre; the simulator excludes them from the composite mask.
+  cv::Mat fully_lit;
 };
 
 RenderOutput render_scene(const Scene& scene, const SceneLighting& lighting, const RigConfig& rig,

@@ -29,21 +29,29 @@ void RigConfig::Check() const {
   radiometry.Check();
 }
 
-RigConfig RigConfig::Load(const std::string& path, const std::vector<std::string>& overrides) {
-  YamlMap root(load_yaml_with_overrides(path, overrides), "");
+RigConfig RigConfig::Load(const std::string& path, const std::vector<std::string>& overrides, Use use) {
+  YamlMap root(load_yaml_with_overrides(path, overrides), "", path);
   RigConfig r;
+  const bool render = use == Use::kRender;
+  // Keys rendering needs, optional for an import.
+  auto rendering = [render](YamlMap& m, const std::string& key, auto& value) {
+    if (render)
+      m.require(key, value);
+    else
+      m.get(key, value);
+  };
   {
     YamlMap p = root.child("projector");
     p.require("width", r.fringes.projector_width);
     p.require("height", r.fringes.projector_height);
-    p.require("pitch_mm", r.sampling.projector_pitch_mm);
+    rendering(p, "pitch_mm", r.sampling.projector_pitch_mm);
     p.finish();
   }
   {
     YamlMap c = root.child("camera");
-    c.require("width", r.sampling.camera_width);
-    c.require("height", r.sampling.camera_height);
-    c.require("pitch_mm", r.sampling.camera_pitch_mm);
+    rendering(c, "width", r.sampling.camera_width);
+    rendering(c, "height", r.sampling.camera_height);
+    rendering(c, "pitch_mm", r.sampling.camera_pitch_mm);
     c.finish();
   }
   {
@@ -52,7 +60,10 @@ RigConfig RigConfig::Load(const std::string& path, const std::vector<std::string
     f.get("axis", axis);
     r.fringes.axis = fpp::parse_phase_axis(axis);
     f.require("fringe_counts", r.fringes.fringe_counts);
-    f.require("carrier_periods_px", r.fringes.carrier_periods_px);
+    if (render || f.has("carrier_periods_px"))
+      f.require("carrier_periods_px", r.fringes.carrier_periods_px);
+    else
+      r.fringes.carrier_periods_px.assign(r.fringes.fringe_counts.size(), 0.0);
     f.require("psp_steps", r.fringes.psp_steps);
     f.get("a", r.fringes.a);
     f.get("b", r.fringes.b);
@@ -87,7 +98,10 @@ RigConfig RigConfig::Load(const std::string& path, const std::vector<std::string
   }
   root.finish();
   try {
-    r.Check();
+    if (render)
+      r.Check();
+    else
+      r.fringes.CheckPhaseShifting();
   } catch (const Error& e) {
     throw Error("rig '" + path + "': " + e.what());
   }

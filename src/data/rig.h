@@ -44,9 +44,18 @@ struct RigConfig {
   VirtualGeometry geometry;
   Radiometry radiometry;
 
+  // What a rig file is read for. Rendering (the simulator, pattern export and
+  // the design check) needs every key; importing captures needs only what
+  // labels phase-shifted frames: the projector size and the fringe set's
+  // counts, steps and axis. There pitch_mm, the camera section and
+  // carrier_periods_px may be left out (the carriers are then stored as 0:
+  // "not given", and FTP refuses such a dataset).
+  enum class Use { kRender, kImport };
+
   void Check() const;
   // Reads the file, applies "key.path=value" overrides, rejects unknown keys.
-  static RigConfig Load(const std::string& path, const std::vector<std::string>& overrides = {});
+  static RigConfig Load(const std::string& path, const std::vector<std::string>& overrides = {},
+                        Use use = Use::kRender);
   // The effective configuration, in the file's schema.
   std::string ToYaml() const;
   // The virtual rig as a calibration: camera at the output resolution.

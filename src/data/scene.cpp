@@ -262,7 +262,7 @@ void read_range(YamlMap& m, const std::string& key, double& lo, double& hi) {
 }  // namespace
 
 SceneConfig SceneConfig::Load(const std::string& path, const std::vector<std::string>& overrides) {
-  YamlMap root(load_yaml_with_overrides(path, overrides), "");
+  YamlMap root(load_yaml_with_overrides(path, overrides), "", path);
   SceneConfig c;
   root.get("count", c.count);
   root.get("seed", c.seed);

@@ -112,7 +112,11 @@ SimulateSummary simulate(const RigConfig& rig, const SceneConfig& sc, const Simu
       scene = generate_scene(sc, field_mm, scene_seed(sc.seed, i), lighting);
     }
     const RenderOutput r = render_scene(scene, lighting, rig, calib, projector);
-    const SceneLabels labels = make_labels(r.frames.hfcf, r.frames.psp, pre, rig.fringes, calib, info.labels);
+    SceneLabels labels = make_labels(r.frames.hfcf, r.frames.psp, pre, rig.fringes, calib, info.labels);
+    // The composite mask of a simulated scene also requires the pixel to be
+    // lit whole (docs/dataset.md, "The mask"): the truth is then finite
+    // wherever the mask is set.
+    labels.mask &= r.fully_lit & (r.truth.shadow == 0);
     nlohmann::json js = scene.to_json();
     js["lighting"] = {{"ambient_scale", lighting.ambient_scale}, {"exposure_scale", lighting.exposure_scale}};
     writer.write(i - begin, labels, &r.truth, scene.seed, split[i], js.dump());

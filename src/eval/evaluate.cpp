@@ -10,6 +10,7 @@
 #include "infer/prediction.h"
 #include "util/atomic_file.h"
 #include "util/error.h"
+#include "util/version.h"
 
 namespace fs = std::filesystem;
 
@@ -226,6 +227,8 @@ nlohmann::json evaluate(const EvalRequest& q) {
   }
   if (!q.out.empty()) {
     fs::create_directories(q.out);
+    report["hsure_version"] = version();
+    report["git_commit"] = git_commit();
     write_file_atomic(q.out + "/report.json", report.dump(2) + "\n");
     write_file_atomic(q.out + "/report.md", format_report(report));
   }
@@ -299,7 +302,8 @@ nlohmann::json fit_recalibration(const std::string& prediction, const std::strin
     check(n[i] > 0, "no valid pixel to fit the recalibration of the " + fpp::FringeSet::frequency_name(i, nf) + " frequency");
     const double scale = sum[i] / n[i];
     const nlohmann::json j = {{"variance_scale", scale}, {"fitted_on", prediction}, {"pixels", n[i]},
-                              {"definition", "mean(r_phi^2 / s2_phi) over the composite mask; multiplies s2_total"}};
+                              {"definition", "mean(r_phi^2 / s2_phi) over the composite mask; multiplies s2_total"},
+                              {"hsure_version", version()}, {"git_commit", git_commit()}};
     const std::string dir = runs[i].at("dir").get<std::string>();
     write_file_atomic(dir + "/recalibration.json", j.dump(2) + "\n");
     out[fpp::FringeSet::frequency_name(i, nf)] = j;

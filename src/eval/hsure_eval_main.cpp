@@ -7,9 +7,11 @@
 
 #include "eval/evaluate.h"
 #include "util/error.h"
+#include "util/version.h"
 
 int main(int argc, char** argv) {
   CLI::App app{"HSURE evaluation: accuracy and uncertainty calibration against a dataset"};
+  app.set_version_flag("--version", hsure::version_line());
   std::vector<std::string> preds, baselines;
   hsure::eval::EvalRequest q;
   std::string recal;

@@ -31,6 +31,10 @@ struct FringeSet {
 
   // Throws hsure::Error naming the offending value.
   void Check() const;
+  // Check() without the carriers: what phase shifting, unwrapping and the
+  // labels of captured frames need (the composite's carriers matter only to
+  // render it and to FTP).
+  void CheckPhaseShifting() const;
   std::size_t num_frequencies() const { return fringe_counts.size(); }
   int phase_length() const { return axis == PhaseAxis::Rows ? projector_height : projector_width; }
   int carrier_length() const { return axis == PhaseAxis::Rows ? projector_width : projector_height; }

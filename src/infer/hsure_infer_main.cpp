@@ -8,9 +8,11 @@
 #include "infer/reconstruct.h"
 #include "infer/run_measure.h"
 #include "util/error.h"
+#include "util/version.h"
 
 int main(int argc, char** argv) {
   CLI::App app{"HSURE inference: 3D measurement with pixel-wise uncertainty"};
+  app.set_version_flag("--version", hsure::version_line());
   app.require_subcommand(1);
   int threads = 0;
   app.add_option("--threads", threads, "CPU threads (default: all cores)")->check(CLI::NonNegativeNumber);
@@ -42,7 +44,8 @@ int main(int argc, char** argv) {
   mea->add_option("--crop", mq.captures.crop, "ROI of --frames before INTER_AREA downsampling: centre or none");
   mea->add_option("--full-scale", mq.captures.full_scale, "saturation value of --frames (255 for 8-bit)");
   mea->add_option("--amplitude-threshold", mq.captures.amplitude_threshold, "mask threshold for --frames");
-  mea->add_option("--split", mq.split, "train, val, test or all")->check(CLI::IsMember({"train", "val", "test", "all"}));
+  mea->add_option("--split", mq.split, "auto, train, val, test or all (auto: all of an imported dataset, test of a simulated one)")
+      ->check(CLI::IsMember({"auto", "train", "val", "test", "all"}));
   mea->add_option("--out", mq.out, "prediction file (.h5)")->required();
   mea->add_option("--snapshots", snapshots, "all (the ensemble), last (a single snapshot) or N (the last N)");
   mea->add_option("--mc-dropout", mq.mc_passes, "MC dropout: T stochastic passes of the last snapshot");
@@ -58,11 +61,12 @@ int main(int argc, char** argv) {
   mea->add_flag("--eager", mq.eager, "run the training networks instead of the BatchNorm-folded inference copies");
   mea->add_flag("--stream", mq.stream, "decode, infer and write in a pipeline; reports frames per second");
 
-  std::string ftp_data, ftp_split = "test", ftp_out;
+  std::string ftp_data, ftp_split = "auto", ftp_out;
   int ftp_maps = 0;
   auto* ftp = app.add_subcommand("ftp", "the FTP baseline on a dataset split's HFCF frames");
   ftp->add_option("--data", ftp_data, "dataset (.h5)")->required()->check(CLI::ExistingFile);
-  ftp->add_option("--split", ftp_split, "train, val, test or all");
+  ftp->add_option("--split", ftp_split, "auto, train, val, test or all (as for measure)")
+      ->check(CLI::IsMember({"auto", "train", "val", "test", "all"}));
   ftp->add_option("--out", ftp_out, "prediction file (.h5)")->required();
   ftp->add_option("--maps", ftp_maps, "colour-mapped PNGs and a PLY for the first N frames");
 

@@ -4,6 +4,7 @@
 
 #include "data/h5_maps.h"
 #include "util/error.h"
+#include "util/version.h"
 
 namespace fs = std::filesystem;
 
@@ -104,7 +105,11 @@ void PredictionWriter::commit(const nlohmann::json& timings) {
   nlohmann::json a = impl_->attributes;
   a["timings_s"] = timings;
   a["uncertainty"] = impl_->uncertainty;
+  a["hsure_version"] = version();
+  a["git_commit"] = git_commit();
   data::write_string_attr(root, "hsure_prediction", a.dump());
+  data::write_string_attr(root, "hsure_version", version());
+  data::write_string_attr(root, "git_commit", git_commit());
   impl_->file.close();
   impl_->open = false;
   fs::rename(impl_->tmp, impl_->path);

@@ -10,6 +10,7 @@
 #include "fpp/ply.h"
 #include "util/atomic_file.h"
 #include "util/error.h"
+#include "util/version.h"
 
 namespace hsure::infer {
 
@@ -76,7 +77,9 @@ ReconstructSummary reconstruct(const ReconstructOptions& o) {
                             {"height", s.height},
                             {"num_points", s.num_points},
                             {"num_skipped", s.num_skipped},
-                            {"height_mm", {{"min", s.height_min_mm}, {"max", s.height_max_mm}, {"mean", s.height_mean_mm}}}};
+                            {"height_mm", {{"min", s.height_min_mm}, {"max", s.height_max_mm}, {"mean", s.height_mean_mm}}},
+                            {"hsure_version", version()},
+                            {"git_commit", git_commit()}};
   write_file_atomic(o.out + "/summary.json", j.dump(2) + "\n");
   return s;
 }

@@ -114,6 +114,11 @@ bool cpu_has_native_bf16() {
   return false;
 }
 
+std::string effective_split(const std::string& requested, const std::string& dataset_kind) {
+  if (requested != "auto") return requested;
+  return dataset_kind == "imported" ? "all" : "test";
+}
+
 std::vector<int> select_split(const std::vector<std::uint8_t>& split, const std::string& name) {
   int code = -1;
   if (name == "train") code = data::kTrain;
@@ -132,6 +137,7 @@ namespace {
 // Where the frames come from: a dataset split or captured images.
 struct Source {
   std::vector<int> ids;
+  std::string split;  // the dataset split measured (empty for captures)
   cv::Size size;
   fpp::FringeSet fringes;
   fpp::Calibration calib;
@@ -182,7 +188,8 @@ nlohmann::json run_measure(const MeasureRequest& q) {
     src.options.amplitude_threshold = info.labels.amplitude_threshold;
     src.options.min_height_mm = info.labels.min_height_mm;
     src.options.max_height_mm = info.labels.max_height_mm;
-    src.ids = select_split(ds->split(), q.split);
+    src.split = effective_split(q.split, info.kind);
+    src.ids = select_split(ds->split(), src.split);
     src.dataset = fs::absolute(q.data).string();
     src.frame = [&](int id) {
       cv::Mat f;
@@ -226,7 +233,7 @@ nlohmann::json run_measure(const MeasureRequest& q) {
   nlohmann::json attrs = {{"method", q.name.empty() ? runs[0].kind : q.name},
                           {"kind", runs[0].kind},
                           {"dataset", src.dataset},
-                          {"split", q.data.empty() ? "captures" : q.split},
+                          {"split", q.data.empty() ? "captures" : src.split},
                           {"snapshots", runs[0].snapshots.size()},
                           {"mc_passes", q.mc_passes},
                           {"precision", q.precision == InferPrecision::Bf16   ? "bf16"
@@ -377,7 +384,7 @@ nlohmann::json run_measure(const MeasureRequest& q) {
   return t;
 }
 
-nlohmann::json run_ftp(const std::string& data, const std::string& split, const std::string& out, int maps) {
+nlohmann::json run_ftp(const std::string& data, const std::string& requested_split, const std::string& out, int maps) {
   nlohmann::json t = {{"load", 0.0}, {"ftp", 0.0}, {"write", 0.0}};
   StageTimes stages;
   auto t0 = Clock::now();
@@ -393,6 +400,7 @@ nlohmann::json run_ftp(const std::string& data, const std::string& split, const 
   mo.amplitude_all_frequencies = false;
   mo.min_height_mm = info.labels.min_height_mm;
   mo.max_height_mm = info.labels.max_height_mm;
+  const std::string split = effective_split(requested_split, info.kind);
   const std::vector<int> rows = select_split(ds.split(), split);
   PredictionWriter writer(out, static_cast<int>(rows.size()), static_cast<int>(info.fringes.num_frequencies()), info.size,
                           false, {{"method", "ftp"}, {"kind", "ftp"}, {"dataset", fs::absolute(data).string()}, {"split", split}});

@@ -23,7 +23,7 @@ struct CaptureInput {
 
 struct MeasureRequest {
   std::vector<std::string> runs;  // run directories, high -> low
-  std::string data, split = "test", out;  // data empty: use `captures`
+  std::string data, split = "auto", out;  // data empty: use `captures`; split: see effective_split
   CaptureInput captures;
   int snapshots = kAllSnapshots;  // or the last N
   int mc_passes = 0;              // > 0: MC dropout with the last snapshot
@@ -46,5 +46,11 @@ nlohmann::json run_ftp(const std::string& data, const std::string& split, const 
 bool cpu_has_native_bf16();
 
 std::vector<int> select_split(const std::vector<std::uint8_t>& split, const std::string& name);
+
+// The split a --split value means for a dataset: "auto" is every scene of an
+// imported dataset (captures are measured whole; their random train/val/test
+// split serves training) and the test split of a simulated one; any other
+// value is itself.
+std::string effective_split(const std::string& requested, const std::string& dataset_kind);
 
 }  // namespace hsure::infer

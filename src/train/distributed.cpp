@@ -12,14 +12,37 @@
 #include <torch/csrc/distributed/c10d/ProcessGroupNCCL.hpp>
 #endif
 #include <torch/csrc/distributed/c10d/TCPStore.hpp>
+// LibTorch builds that log through glog (Debian's) print c10d's own copy of
+// a connection failure, after glog's "Logging before InitGoogleLogging()"
+// notice, before throwing the error we report with what to do.
+#if defined(C10_USE_GLOG) && __has_include(<glog/logging.h>)
+#define HSURE_QUIET_GLOG
+#include <glog/logging.h>
+#endif
 
 #include <sstream>
+#include <thread>
 
 #include "util/error.h"
 
 namespace hsure::train {
 
 namespace {
+
+// Silences glog below FATAL while alive (see HSURE_QUIET_GLOG above).
+class QuietGlog {
+ public:
+#ifdef HSURE_QUIET_GLOG
+  QuietGlog() : saved_(FLAGS_minloglevel) {
+    if (!google::IsGoogleLoggingInitialized()) google::InitGoogleLogging("hsure");
+    FLAGS_minloglevel = google::GLOG_FATAL;
+  }
+  ~QuietGlog() { FLAGS_minloglevel = saved_; }
+
+ private:
+  int saved_;
+#endif
+};
 
 std::string seconds(std::chrono::milliseconds t) {
   std::ostringstream s;
@@ -116,17 +139,41 @@ Group::Group(const DistEnv& env, torch::Device device, std::chrono::milliseconds
   impl_->device = device;
   if (!env.distributed()) return;
   const std::string where = env.master_addr + ":" + std::to_string(env.master_port);
-  try {
-    c10d::TCPStoreOptions so;
-    so.port = static_cast<std::uint16_t>(env.master_port);
-    so.isServer = env.rank == 0;
-    so.numWorkers = env.world_size;
-    so.timeout = timeout;
-    impl_->store = c10::make_intrusive<c10d::TCPStore>(env.master_addr, so);
-  } catch (const std::exception& e) {
-    throw Error("rank " + std::to_string(env.rank) + " of " + std::to_string(env.world_size) +
-                ": cannot meet the other ranks at " + where + " (MASTER_ADDR:MASTER_PORT) within " +
-                seconds(timeout) + ": " + message_of(e));
+  const std::string who = "rank " + std::to_string(env.rank) + " of " + std::to_string(env.world_size);
+  // One deadline for the whole rendezvous: joining the store, then every rank
+  // counted in on it. The process group is formed only once all are there, so
+  // that a missing rank fails within the timeout instead of once per phase
+  // (the server's wait for workers and Gloo's own connection wait each took
+  // the whole timeout).
+  const auto deadline = std::chrono::steady_clock::now() + timeout;
+  {
+    QuietGlog quiet;
+    try {
+      c10d::TCPStoreOptions so;
+      so.port = static_cast<std::uint16_t>(env.master_port);
+      so.isServer = env.rank == 0;
+      so.numWorkers = env.world_size;
+      so.waitWorkers = false;
+      so.timeout = timeout;
+      impl_->store = c10::make_intrusive<c10d::TCPStore>(env.master_addr, so);
+    } catch (const std::exception& e) {
+      throw Error(who + ": cannot meet the other ranks at " + where + " (MASTER_ADDR:MASTER_PORT) within " +
+                  seconds(timeout) + " (--dist-timeout): " + message_of(e));
+    }
+    int64_t arrived = 0;
+    try {
+      arrived = impl_->store->add("hsure/arrived", 1);
+      while (arrived < env.world_size && std::chrono::steady_clock::now() < deadline) {
+        std::this_thread::sleep_for(std::chrono::milliseconds(20));
+        arrived = impl_->store->add("hsure/arrived", 0);
+      }
+    } catch (const std::exception& e) {
+      throw Error(who + ": lost the store at " + where + " while waiting for the other ranks: " + message_of(e));
+    }
+    check(arrived >= env.world_size,
+          who + ": only " + std::to_string(arrived) + " of " + std::to_string(env.world_size) + " ranks reached " +
+              where + " within " + seconds(timeout) +
+              " (--dist-timeout): did every rank start, with the same MASTER_ADDR, MASTER_PORT and WORLD_SIZE?");
   }
   if (device.is_cuda()) {
 #ifdef HSURE_HAVE_NCCL

@@ -10,6 +10,7 @@
 #include "data/torch_dataset.h"
 #include "train/train_config.h"
 #include "util/error.h"
+#include "util/version.h"
 
 namespace {
 
@@ -34,6 +35,7 @@ class H5Data : public hsure::train::TrainData {
 
 int main(int argc, char** argv) {
   CLI::App app{"HSURE training: one HSU-Net (or baseline) per fringe frequency"};
+  app.set_version_flag("--version", hsure::version_line());
   std::string config_path, data, freq, out, device = "auto";
   std::vector<std::string> overrides;
   int threads = 0;
@@ -56,14 +58,11 @@ int main(int argc, char** argv) {
 
   try {
     const auto env = hsure::train::DistEnv::from_environment();
-    // Rank 0 writes the run directory and its log; the others only report problems.
     auto console = std::make_shared<spdlog::sinks::stderr_color_sink_mt>();
-    std::vector<spdlog::sink_ptr> sinks = {console};
-    if (env.rank == 0) {
-      std::filesystem::create_directories(out);
-      sinks.push_back(std::make_shared<spdlog::sinks::basic_file_sink_mt>(out + "/train.log", !resume));
-    }
-    auto logger = std::make_shared<spdlog::logger>("train", sinks.begin(), sinks.end());
+    auto logger = std::make_shared<spdlog::logger>("train", console);
+    // Every record reaches the disk when it is logged, so that the log of a
+    // killed run is complete up to its last line.
+    logger->flush_on(spdlog::level::info);
     if (env.distributed()) {
       logger->set_pattern("[%Y-%m-%d %H:%M:%S.%e] [rank " + std::to_string(env.rank) + "] [%l] %v");
       if (env.rank != 0) logger->set_level(spdlog::level::warn);
@@ -88,6 +87,14 @@ int main(int argc, char** argv) {
                                               std::to_string(gpus) + " visible): start one process per GPU");
       dev = torch::Device(torch::kCUDA, static_cast<c10::DeviceIndex>(env.local_rank));
     }
+    H5Data train_data(data, freq, hsure::data::kTrain), val_data(data, freq, hsure::data::kVal);
+    // Rank 0 writes the run directory and its log (appended to on --resume),
+    // only once the configuration and the data have been accepted: a run
+    // refused for a bad configuration leaves no directory behind.
+    if (env.rank == 0) {
+      std::filesystem::create_directories(out);
+      logger->sinks().push_back(std::make_shared<spdlog::sinks::basic_file_sink_mt>(out + "/train.log", !resume));
+    }
     std::unique_ptr<hsure::train::Group> group;
     if (env.distributed()) {
       spdlog::info("joining a {}-process group via {} at {}:{} ({} s timeout)", env.world_size, env.launcher,
@@ -95,7 +102,6 @@ int main(int argc, char** argv) {
       group = std::make_unique<hsure::train::Group>(
           env, dev, std::chrono::milliseconds(static_cast<int64_t>(dist_timeout_s * 1000)));
     }
-    H5Data train_data(data, freq, hsure::data::kTrain), val_data(data, freq, hsure::data::kVal);
     hsure::train::TrainOptions o;
     o.out_dir = out;
     o.device = dev;

@@ -8,7 +8,7 @@ namespace hsure::train {
 
 namespace {
 TrainConfig from_node(YAML::Node node, const std::string& name) {
-  YamlMap root(node, "");
+  YamlMap root(node, "", name);
   TrainConfig c;
   {
     YamlMap m = root.child("model");

@@ -12,6 +12,7 @@
 #include "util/error.h"
 #include "util/hash.h"
 #include "util/progress.h"
+#include "util/version.h"
 
 namespace fs = std::filesystem;
 
@@ -26,7 +27,12 @@ void TrainConfig::Check() const {
   check(T_0 >= 1 && T_mult >= 1 && eta_min >= 0, "schedule.T_0 >= 1, schedule.T_mult >= 1, schedule.eta_min >= 0");
   check(epochs >= 1 && batch_size >= 1 && early_stopping_patience >= 1 && accumulation >= 1,
         "train.epochs, train.batch_size, train.early_stopping_patience and train.accumulation must be >= 1");
-  for (int s : snapshots) check(s >= 1, "train.snapshots are 1-based epoch numbers");
+  for (int s : snapshots) {
+    check(s >= 1, "train.snapshots are 1-based epoch numbers");
+    check(s <= epochs, "train.snapshots lists epoch " + std::to_string(s) + " but train.epochs is " +
+                           std::to_string(epochs) + ": that snapshot would never be taken; raise train.epochs or "
+                           "list only epochs up to it");
+  }
   parse_precision(precision_cpu);
   parse_precision(precision_cuda);
   check(precision_cpu != "fp16", "precision.cpu: fp16 autocast is not supported on CPUs, use bf16 or fp32");
@@ -102,6 +108,7 @@ void save_checkpoint(const std::string& path, model::UNet& net, torch::optim::Op
         for (const auto& p : s.snapshots) snaps += p + "\n";
         a.write("snapshots", c10::IValue(snaps));
         a.write("config", c10::IValue(config_yaml));
+        a.write("hsure_version", c10::IValue(version_line()));
         a.save_to(tmp);
       },
       path);
@@ -336,7 +343,8 @@ TrainResult train(const TrainConfig& c, TrainData& train_data, TrainData& val_da
   nlohmann::json meta = o.run_meta;
   meta.update({{"kind", c.kind}, {"width", c.width}, {"depth", c.depth}, {"dropout", c.dropout},
                {"logvar_min", c.loss.logvar_min}, {"logvar_max", c.loss.logvar_max},
-               {"input_size", c.input_size}, {"world_size", world}, {"accumulation", A}});
+               {"input_size", c.input_size}, {"world_size", world}, {"accumulation", A},
+               {"hsure_version", version()}, {"git_commit", git_commit()}});
   auto write_run_json = [&](const std::string& status) {
     if (!writer) return;
     nlohmann::json j = meta;

@@ -1,3 +1,3 @@
 hsure_library(hsure_util
   SOURCES atomic_file.cpp config.cpp
-  PUBLIC yaml-cpp spdlog::spdlog nlohmann_json::nlohmann_json)
+  PUBLIC hsure_version yaml-cpp spdlog::spdlog nlohmann_json::nlohmann_json)

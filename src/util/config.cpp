@@ -5,12 +5,19 @@
 
 namespace hsure {
 
-YamlMap::YamlMap(YAML::Node node, std::string where) : node_(std::move(node)), where_(std::move(where)) {
+YamlMap::YamlMap(YAML::Node node, std::string where, std::string source)
+    : node_(std::move(node)), where_(std::move(where)), source_(std::move(source)) {
   check(node_.IsMap() || node_.IsNull(),
-        "'" + where_ + "' must be a mapping of keys to values");
+        located("'" + (where_.empty() ? std::string("the document") : where_) +
+                "' must be a mapping of keys to values"));
+}
+
+std::string YamlMap::located(const std::string& message) const {
+  return source_.empty() ? message : source_ + ": " + message;
 }
 
 bool YamlMap::has(const std::string& key) const {
+  known_.insert(key);
   return node_.IsMap() && node_[key].IsDefined() && !node_[key].IsNull();
 }
 
@@ -22,9 +29,9 @@ std::string YamlMap::qualified(const std::string& key) const {
 
 YamlMap YamlMap::child(const std::string& key) {
   read_.insert(key);
-  if (!has(key)) return YamlMap(YAML::Node(YAML::NodeType::Null), qualified(key));
-  check(node_[key].IsMap(), "key '" + qualified(key) + "' must be a mapping");
-  return YamlMap(node_[key], qualified(key));
+  if (!has(key)) return YamlMap(YAML::Node(YAML::NodeType::Null), qualified(key), source_);
+  check(node_[key].IsMap(), located("key '" + qualified(key) + "' must be a mapping"));
+  return YamlMap(node_[key], qualified(key), source_);
 }
 
 void YamlMap::finish() const {
@@ -38,20 +45,26 @@ void YamlMap::finish() const {
   std::ostringstream msg;
   msg << "unknown configuration key" << (unknown.size() > 1 ? "s" : "") << ":";
   for (const auto& k : unknown) msg << " '" << k << "'";
-  msg << "; known keys here:";
-  for (const auto& k : read_) msg << " " << k;
+  msg << "; valid keys " << (where_.empty() ? std::string("at the top level") : "under '" + where_ + "'") << ":";
+  for (const auto& k : known_) msg << " " << k;
   msg << " (see docs/configs.md)";
-  throw Error(msg.str());
+  throw Error(located(msg.str()));
 }
 
 YAML::Node load_yaml(const std::string& path) {
   check(std::filesystem::is_regular_file(path),
         "configuration file '" + path + "' does not exist: check the path");
+  YAML::Node root;
   try {
-    return YAML::LoadFile(path);
+    root = YAML::LoadFile(path);
   } catch (const YAML::Exception& e) {
     throw Error("cannot parse YAML '" + path + "': " + e.what());
   }
+  // An empty document would silently mean "every default" (e.g. 100 default
+  // scenes for an empty scenes file): almost always a wrong or unsaved file.
+  check(!root.IsNull(), "configuration file '" + path +
+                            "' is empty: write at least one key (the defaults are listed in docs/configs.md)");
+  return root;
 }
 
 void apply_override(YAML::Node& root, const std::string& assignment) {

@@ -16,7 +16,9 @@ namespace hsure {
 
 class YamlMap {
  public:
-  YamlMap(YAML::Node node, std::string where);
+  // `where` is the key path of this map inside its document ("" at the root);
+  // `source` names the document (a file path) in every message.
+  YamlMap(YAML::Node node, std::string where, std::string source = "");
 
   bool has(const std::string& key) const;
 
@@ -27,7 +29,7 @@ class YamlMap {
   }
   template <class T>
   void require(const std::string& key, T& value) {
-    check(has(key), "missing key '" + qualified(key) + "': add it to the configuration");
+    check(has(key), located("missing key '" + qualified(key) + "': add it to the configuration"));
     value = convert<T>(key);
   }
   YamlMap child(const std::string& key);
@@ -37,6 +39,8 @@ class YamlMap {
   void finish() const;
   const std::string& where() const { return where_; }
   std::string qualified(const std::string& key) const;
+  // message prefixed with the document's name, when it has one.
+  std::string located(const std::string& message) const;
 
  private:
   template <class T>
@@ -45,14 +49,16 @@ class YamlMap {
     try {
       return node_[key].as<T>();
     } catch (const YAML::Exception&) {
-      throw Error("key '" + qualified(key) + "' has the wrong type or shape (value: " +
-                  YAML::Dump(node_[key]) + "): see docs/configs.md");
+      throw Error(located("key '" + qualified(key) + "' has the wrong type or shape (value: " +
+                          YAML::Dump(node_[key]) + "): see docs/configs.md"));
     }
   }
 
   YAML::Node node_;
-  std::string where_;
+  std::string where_, source_;
   std::set<std::string> read_;
+  // Every key a reader asked about, present or not: the keys this map knows.
+  mutable std::set<std::string> known_;
 };
 
 // Loads a YAML file (clear errors for a missing file or a syntax error).
