@@ -1,4 +1,4 @@
-# The article's training configuration, unchanged (method.md sections 7-8):
+# The article's training configuration, unchanged (docs/method.md sections 7-8):
 # 912 x 912 inputs, width 64, depth 4, Dropout2d 0.1; alpha MSE + beta NLL with
 # beta warmed up from 0 to 0.04 over 30 epochs; AdamW lr 5e-4, weight decay
 # 1e-4; cosine annealing with warm restarts, T_0 = 20, T_mult = 1, stepped per

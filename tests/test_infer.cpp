@@ -126,7 +126,7 @@ TEST(Infer, FrameStatisticsMatchAFloat64Reference) {
   mo.variance_scale = {2.0, 1.0};
   const FrameResult r = measure_frame(mn, md, ln, ld, set, calib, mo);
   for (int k = 0; k < H * W; ++k) {
-    // float64 reference of method.md section 9 for the high frequency.
+    // float64 reference of docs/method.md section 9 for the high frequency.
     double mN = 0, mD = 0, dN = 0, dD = 0, vN = 0, vD = 0;
     for (int t = 0; t < T; ++t) {
       mN += mn[0][t].at<float>(k) / double(T);

@@ -55,6 +55,17 @@ TEST(InferCli, InferThenEvaluateATinyTrainedModel) {
   ASSERT_EQ(r.code, 0) << r.output;
   EXPECT_NE(r.output.find("network"), std::string::npos);  // per-stage timings
   ASSERT_EQ(run(kInfer + " measure" + runs + " --data " + ds + " --out " + single + " --snapshots last").code, 0);
+  // only:K picks one snapshot: the second of two is the last one; the first differs.
+  const std::string only2 = (kDir / "only2.h5").string(), only1 = (kDir / "only1.h5").string();
+  ASSERT_EQ(run(kInfer + " measure" + runs + " --data " + ds + " --out " + only2 + " --snapshots only:2").code, 0);
+  ASSERT_EQ(run(kInfer + " measure" + runs + " --data " + ds + " --out " + only1 + " --snapshots only:1").code, 0);
+  EXPECT_TRUE(same_datasets(single, only2, "mu_n phase_abs height_mm"));
+  EXPECT_FALSE(same_datasets(single, only1, "mu_n"));
+  for (const char* bad : {"only:3", "only:x", "only:0", "2x"})
+    EXPECT_NE(run(kInfer + " measure" + runs + " --data " + ds + " --out " + (kDir / "bad.h5").string() +
+                  " --snapshots " + bad).code,
+              0)
+        << bad;
   ASSERT_EQ(run(kInfer + " measure" + runs + " --data " + ds + " --out " + mc + " --mc-dropout 3").code, 0);
   ASSERT_EQ(run(kInfer + " ftp --data " + ds + " --out " + ftp).code, 0);
   bool png = false, ply = false;

@@ -78,3 +78,48 @@ TEST(Metrics, HandComputedCoverageNllAndEnce) {
   EXPECT_NEAR(m.ence, std::abs(1.0 - std::sqrt(mse)), 1e-12);
   EXPECT_THROW(uncertainty_metrics({1, 2}, {1, 0}), std::invalid_argument);
 }
+
+TEST(Metrics, IntervalRecalibrationIsExactOnAKnownSet) {
+  // |r| / sigma = 1, 2, ..., 100 (sigma varying): the p-quantile is 100 p.
+  std::vector<double> r, s;
+  for (int k = 1; k <= 100; ++k) {
+    const double sigma = 0.5 + 0.01 * k;
+    s.push_back(sigma);
+    r.push_back((k % 2 ? 1.0 : -1.0) * k * sigma);
+  }
+  const IntervalRecalibration recal = IntervalRecalibration::Fit(r, s, 99);
+  ASSERT_EQ(recal.levels.size(), 99u);
+  for (int k = 1; k <= 99; ++k) EXPECT_DOUBLE_EQ(recal.z[k - 1], k) << k;
+  EXPECT_DOUBLE_EQ(recal.multiplier(0.5), 50.0);
+  EXPECT_DOUBLE_EQ(recal.multiplier(0.505), 50.5);
+  EXPECT_DOUBLE_EQ(recalibrated_coverage(recal, r, s, 0.3), 0.3);
+  const IntervalRecalibration back = IntervalRecalibration::FromJson(recal.to_json());
+  EXPECT_EQ(back.z, recal.z);
+}
+
+TEST(Metrics, IntervalRecalibrationFixesEveryLevelOfHeavyTailedErrors) {
+  // Laplace errors with a known scale per pixel: a Gaussian sigma of the
+  // right variance covers too much at 1 sigma and too little at 2; the
+  // intervals fitted on one half hold their levels on the other half.
+  std::mt19937_64 rng(7);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  auto draw = [&](std::vector<double>& r, std::vector<double>& s, int n) {
+    for (int i = 0; i < n; ++i) {
+      const double sigma = 0.01 + 0.1 * u(rng);
+      const double e = -std::log(1.0 - u(rng)) / std::sqrt(2.0);  // Laplace with unit variance
+      s.push_back(sigma);
+      r.push_back((u(rng) < 0.5 ? -e : e) * sigma);
+    }
+  };
+  std::vector<double> r_fit, s_fit, r_test, s_test;
+  draw(r_fit, s_fit, 200000);
+  draw(r_test, s_test, 200000);
+  const UncertaintyMetrics raw = uncertainty_metrics(r_test, s_test);
+  EXPECT_GT(raw.coverage_1sigma, 0.72);  // Laplace: 1 - exp(-sqrt 2) = 0.757
+  EXPECT_LT(raw.coverage_2sigma, 0.95);  // 1 - exp(-2 sqrt 2) = 0.941
+  const IntervalRecalibration recal = IntervalRecalibration::Fit(r_fit, s_fit);
+  for (double p : {0.1, 0.5, 0.682689492137, 0.9, 0.954499736104})
+    EXPECT_NEAR(recalibrated_coverage(recal, r_test, s_test, p), p, 0.004) << p;
+  // The 1-sigma multiplier of a unit-variance Laplace: -ln(1 - 0.6827) / sqrt 2.
+  EXPECT_NEAR(recal.multiplier(0.682689492137), -std::log(1 - 0.682689492137) / std::sqrt(2.0), 0.01);
+}

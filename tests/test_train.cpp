@@ -99,55 +99,81 @@ bool same(const std::vector<torch::Tensor>& a, const std::vector<torch::Tensor>&
 }  // namespace
 
 TEST(Loss, ValueAndGradientMatchAFloat64Reference) {
-  torch::manual_seed(2);
-  const int B = 2, H = 5, W = 6;
-  auto pred = (torch::randn({B, 4, H, W}) * 0.5).requires_grad_(true);
-  const auto target = torch::randn({B, 2, H, W}) * 0.3;
-  auto mask = (torch::rand({B, 1, H, W}) > 0.3).to(torch::kFloat32);
-  LossOptions lo;
-  const double beta = 0.04;
-  const LossTerms t = hsu_loss(pred, target, mask, lo, beta);
-  t.loss.backward();
-  // float64 reference, written out per pixel.
-  const auto P = pred.detach().to(torch::kFloat64), T = target.to(torch::kFloat64), M = mask.to(torch::kFloat64);
-  double loss = 0, mse_sum = 0, nll_sum = 0;
-  std::vector<double> grad(static_cast<std::size_t>(B * 4 * H * W), 0.0);
-  for (int b = 0; b < B; ++b) {
-    double n = 0, mse = 0, nll = 0;
-    for (int y = 0; y < H; ++y)
-      for (int x = 0; x < W; ++x) n += M[b][0][y][x].item<double>();
-    for (int y = 0; y < H; ++y)
-      for (int x = 0; x < W; ++x) {
-        if (M[b][0][y][x].item<double>() == 0) continue;
-        for (int v = 0; v < 2; ++v) {
-          const double mu = P[b][v][y][x].item<double>(), raw = P[b][2 + v][y][x].item<double>();
-          const double ls = bound(raw, lo.logvar_min, lo.logvar_max), s2 = std::exp(ls), r = T[b][v][y][x].item<double>() - mu;
-          mse += r * r;
-          nll += r * r / (2 * s2) + 0.5 * ls;
-          // d/dmu and d/draw (chain rule through the two softplus bounds).
-          const double sig = [](double z) { return 1 / (1 + std::exp(-z)); }(lo.logvar_max - raw);
-          const double inner = lo.logvar_max - softplus(lo.logvar_max - raw);
-          const double dls_draw = (1 / (1 + std::exp(-(inner - lo.logvar_min)))) * sig;
-          const double dmu = (-2 * r + beta * (-r / s2)) / n / B;
-          const double dls = beta * (0.5 - r * r / (2 * s2)) / n / B;
-          grad[((b * 4 + v) * H + y) * W + x] = dmu;
-          grad[((b * 4 + 2 + v) * H + y) * W + x] = dls * dls_draw;
+  // Every NLL mode (joint, the means detached from the NLL, beta-NLL) against
+  // its value and gradient written out per pixel in float64.
+  for (const std::string mode : {"joint", "detached_mean", "beta_nll"}) {
+    torch::manual_seed(2);
+    const int B = 2, H = 5, W = 6;
+    auto pred = (torch::randn({B, 4, H, W}) * 0.5).requires_grad_(true);
+    const auto target = torch::randn({B, 2, H, W}) * 0.3;
+    auto mask = (torch::rand({B, 1, H, W}) > 0.3).to(torch::kFloat32);
+    LossOptions lo;
+    lo.nll = mode;
+    lo.beta_nll_exponent = 0.7;
+    const double beta = 0.04;
+    const LossTerms t = hsu_loss(pred, target, mask, lo, beta);
+    t.loss.backward();
+    const auto P = pred.detach().to(torch::kFloat64), T = target.to(torch::kFloat64), M = mask.to(torch::kFloat64);
+    double loss = 0, mse_sum = 0, nll_sum = 0;
+    std::vector<double> grad(static_cast<std::size_t>(B * 4 * H * W), 0.0);
+    for (int b = 0; b < B; ++b) {
+      double n = 0, mse = 0, nll = 0;
+      for (int y = 0; y < H; ++y)
+        for (int x = 0; x < W; ++x) n += M[b][0][y][x].item<double>();
+      for (int y = 0; y < H; ++y)
+        for (int x = 0; x < W; ++x) {
+          if (M[b][0][y][x].item<double>() == 0) continue;
+          for (int v = 0; v < 2; ++v) {
+            const double mu = P[b][v][y][x].item<double>(), raw = P[b][2 + v][y][x].item<double>();
+            const double ls = bound(raw, lo.logvar_min, lo.logvar_max), s2 = std::exp(ls), r = T[b][v][y][x].item<double>() - mu;
+            // beta-NLL's per-pixel weight s2^exponent, a constant to the gradient.
+            const double w = mode == "beta_nll" ? std::pow(s2, lo.beta_nll_exponent) : 1.0;
+            mse += r * r;
+            nll += w * (r * r / (2 * s2) + 0.5 * ls);
+            // d/dmu and d/draw (chain rule through the two softplus bounds).
+            const double sig = [](double z) { return 1 / (1 + std::exp(-z)); }(lo.logvar_max - raw);
+            const double inner = lo.logvar_max - softplus(lo.logvar_max - raw);
+            const double dls_draw = (1 / (1 + std::exp(-(inner - lo.logvar_min)))) * sig;
+            const double dmu_nll = mode == "detached_mean" ? 0.0 : w * (-r / s2);
+            const double dmu = (-2 * r + beta * dmu_nll) / n / B;
+            const double dls = beta * w * (0.5 - r * r / (2 * s2)) / n / B;
+            grad[((b * 4 + v) * H + y) * W + x] = dmu;
+            grad[((b * 4 + 2 + v) * H + y) * W + x] = dls * dls_draw;
+          }
         }
-      }
-    mse_sum += mse / n;
-    nll_sum += nll / n;
+      mse_sum += mse / n;
+      nll_sum += nll / n;
+    }
+    loss = (mse_sum + beta * nll_sum) / B;
+    EXPECT_NEAR(t.loss.item<double>(), loss, 1e-5 * std::abs(loss)) << mode;
+    EXPECT_NEAR(t.mse.item<double>(), mse_sum / B, 1e-5 * mse_sum / B) << mode;
+    EXPECT_NEAR(t.nll.item<double>(), nll_sum / B, 1e-5 * std::abs(nll_sum / B) + 1e-7) << mode;
+    const auto g = pred.grad().to(torch::kFloat64).flatten();
+    double worst = 0, scale = 0;
+    for (std::size_t i = 0; i < grad.size(); ++i) {
+      worst = std::max(worst, std::abs(g[static_cast<int64_t>(i)].item<double>() - grad[i]));
+      scale = std::max(scale, std::abs(grad[i]));
+    }
+    EXPECT_LT(worst, 1e-5 * scale) << mode;
   }
-  loss = (mse_sum + beta * nll_sum) / B;
-  EXPECT_NEAR(t.loss.item<double>(), loss, 1e-5 * std::abs(loss));
-  EXPECT_NEAR(t.mse.item<double>(), mse_sum / B, 1e-5 * mse_sum / B);
-  EXPECT_NEAR(t.nll.item<double>(), nll_sum / B, 1e-5 * std::abs(nll_sum / B) + 1e-7);
-  const auto g = pred.grad().to(torch::kFloat64).flatten();
-  double worst = 0, scale = 0;
-  for (std::size_t i = 0; i < grad.size(); ++i) {
-    worst = std::max(worst, std::abs(g[static_cast<int64_t>(i)].item<double>() - grad[i]));
-    scale = std::max(scale, std::abs(grad[i]));
-  }
-  EXPECT_LT(worst, 1e-5 * scale);
+  LossOptions bad;
+  bad.nll = "robust";
+  EXPECT_THROW(bad.Check(), std::runtime_error);
+}
+
+TEST(Loss, TheLogVarianceHeadStartsAtItsConfiguredBias) {
+  TrainConfig c = tiny_config();
+  c.loss.logvar_init = -7.0;
+  c.epochs = 1;
+  c.snapshots = {1};
+  c.lr = 1e-12;  // one epoch that does not move the weights measurably
+  MemoryData train(8, 16, 1), val(4, 16, 2);
+  const fs::path out = tmp("logvar_init");
+  train::train(c, train, val, options(out));
+  const auto s = train::load_snapshot((out / "snapshots/epoch_0001.pt").string());
+  const auto bias = s.net->head->bias.detach().to(torch::kFloat64);
+  EXPECT_NEAR(bias[2].item<double>(), -7.0, 1e-6);
+  EXPECT_NEAR(bias[3].item<double>(), -7.0, 1e-6);
 }
 
 TEST(Loss, RejectsAnImageWithoutValidPixelsAndHandlesTheBaseline) {
@@ -194,6 +220,42 @@ TEST(Scheduler, MatchesPyTorchsCosineAnnealingWarmRestarts) {
     CosineAnnealingWarmRestarts again(opt, T_0, T_mult, eta_min, iters);
     again.restore(sched.steps());
     EXPECT_DOUBLE_EQ(opt.param_groups()[0].options().get_lr(), now);
+  }
+}
+
+TEST(Scheduler, AFirstLongCycleThenPyTorchsCycles) {
+  // first_cycle F: PyTorch's schedule with T_0 = F for the first F epochs,
+  // then PyTorch's own T_0 / T_mult schedule restarted at epoch F. Stepped
+  // as PyTorch documents (step(epoch + i / iters) after each step), a rate
+  // lags its step by one: the first rate of the restarted PyTorch scheduler
+  // is its initial one, where the combined schedule still finishes the first
+  // cycle, f(F - 1 / iters), written out below.
+  const int F = 4, T_0 = 2, iters = 5, epochs = 10;
+  const double eta_min = 1e-5, base = 5e-4;
+  auto pytorch = [&](int t0, int t_mult, int n_epochs) {
+    const std::string cmd = "/usr/bin/python3 " HSURE_SOURCE_DIR "/bench/reference/scheduler_values.py " +
+                            std::to_string(t0) + " " + std::to_string(t_mult) + " 1e-5 5e-4 " + std::to_string(iters) +
+                            " " + std::to_string(n_epochs);
+    std::vector<double> v;
+    FILE* pipe = popen(cmd.c_str(), "r");
+    char line[128];
+    while (pipe && std::fgets(line, sizeof line, pipe)) v.push_back(std::atof(line));
+    EXPECT_EQ(pipe ? pclose(pipe) : -1, 0);
+    return v;
+  };
+  for (int T_mult : {1, 2}) {
+    std::vector<double> expected = pytorch(F, 1, F);
+    const std::vector<double> rest = pytorch(T_0, T_mult, epochs - F);
+    expected.insert(expected.end(), rest.begin(), rest.end());
+    expected[F * iters] = eta_min + (base - eta_min) * (1 + std::cos(M_PI * (F - 1.0 / iters) / F)) / 2;
+    ASSERT_EQ(expected.size(), static_cast<std::size_t>(iters * epochs));
+    auto p = torch::zeros({1}, torch::requires_grad());
+    torch::optim::AdamW opt({p}, torch::optim::AdamWOptions(base));
+    CosineAnnealingWarmRestarts sched(opt, T_0, T_mult, eta_min, iters, F);
+    for (std::size_t k = 0; k < expected.size(); ++k) {
+      EXPECT_NEAR(opt.param_groups()[0].options().get_lr(), expected[k], 1e-12 * base) << "step " << k;
+      sched.step();
+    }
   }
 }
 

@@ -275,7 +275,9 @@ TEST(TrainCli, ALoneRankGivesUpWithinTheTimeoutWithOneMessage) {
   // the message is ours alone (no glog notice or c10d copy of it).
   for (int rank : {0, 1}) {
     const fs::path out = dir() / ("alone" + std::to_string(rank)), tag = dir() / ("alone_tag" + std::to_string(rank));
-    const double timeout_s = 3;
+    // Long enough that one deadline (S plus a few seconds to start and end
+    // the process) and the old once-per-phase waits (2 S + 1) fall apart.
+    const double timeout_s = 6;
     const auto t0 = std::chrono::steady_clock::now();
     start(rank_env(rank, 2, port_for(10 + rank)),
           kTrain + " --data " + dataset() + " --freq low --out " + out.string() + kTiny + " --threads 1 --dist-timeout " +
@@ -286,8 +288,8 @@ TEST(TrainCli, ALoneRankGivesUpWithinTheTimeoutWithOneMessage) {
     const std::string log = slurp(tag.string() + ".log");
     EXPECT_EQ(rc, 1) << log;
     EXPECT_GT(waited, timeout_s - 0.5) << log;
-    EXPECT_LT(waited, timeout_s + 3) << log;
-    EXPECT_NE(log.find("within 3 s (--dist-timeout)"), std::string::npos) << log;
+    EXPECT_LT(waited, timeout_s + 5) << log;
+    EXPECT_NE(log.find("within 6 s (--dist-timeout)"), std::string::npos) << log;
     EXPECT_EQ(log.find("InitGoogleLogging"), std::string::npos) << log;
     EXPECT_EQ(log.find("socket.cpp"), std::string::npos) << log;
   }

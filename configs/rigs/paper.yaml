@@ -2,7 +2,7 @@
 # 5472 x 3648 frames are centre-cropped to 3648 x 3648 and area-downsampled to
 # 912 x 912 (about 25 um per pixel on the object). The projector field is
 # larger than the camera's, so the lowest frequency's 0 = 2 pi line (the
-# projector's first row) stays outside the view (method.md section 5).
+# projector's first row) stays outside the view (docs/method.md section 5).
 projector:
   width: 912
   height: 1140

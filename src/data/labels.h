@@ -1,7 +1,7 @@
 #pragma once
 // From raw frames (simulated sensor frames or real captures) to the network's
 // input and learning targets, one code path for both so that a real capture
-// and a simulated one are labelled identically (method.md sections 3-5):
+// and a simulated one are labelled identically (docs/method.md sections 3-5):
 // ROI crop, INTER_AREA downsampling, PSP, normalised targets, TPU,
 // triangulation and the composite mask.
 #include <opencv2/core.hpp>

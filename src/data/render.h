@@ -1,7 +1,7 @@
 #pragma once
 // The virtual rig's renderer: ray casting from the camera at the sensor
 // resolution (supersample x the output), projector visibility by shadow
-// rays, Lambertian reflectance, the image formation of method.md section 3,
+// rays, Lambertian reflectance, the image formation of docs/method.md section 3,
 // camera defocus, Poisson-Gaussian noise, saturation and 8-bit quantisation.
 // Noise comes from a counter-based generator keyed by (scene seed, frame,
 // pixel), so the frames do not depend on the thread count.

@@ -23,7 +23,7 @@ struct VirtualGeometry {
   void Check() const;
 };
 
-// Image formation, method.md section 3: I_c = R (P + b1) + b2 with
+// Image formation, docs/method.md section 3: I_c = R (P + b1) + b2 with
 // P = (I_pattern / 255)^gamma blurred by the projector's defocus.
 struct Radiometry {
   int supersample = 2;               // sensor pixels per output pixel (the article: 4)

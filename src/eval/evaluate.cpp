@@ -3,6 +3,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <optional>
 #include <sstream>
 
 #include "data/dataset.h"
@@ -39,6 +40,38 @@ struct Reference {
   std::vector<cv::Mat> phase;
   cv::Mat height, mask, object;
 };
+
+// The variance scale a prediction applied to each frequency (1 without
+// recalibration).
+std::vector<double> variance_scales(const infer::PredictionReader& p, std::size_t nf) {
+  std::vector<double> scales(nf, 1.0);
+  const auto& a = p.attributes();
+  if (a.contains("variance_scale") && a["variance_scale"].is_array() && a["variance_scale"].size() == nf)
+    for (std::size_t i = 0; i < nf; ++i) scales[i] = a["variance_scale"][i].get<double>();
+  for (double s : scales) check(s > 0 && std::isfinite(s), "a prediction's variance_scale must be positive");
+  return scales;
+}
+
+// The interval recalibration of each frequency's run, where its
+// recalibration.json has one.
+std::vector<std::optional<IntervalRecalibration>> interval_recalibrations(const infer::PredictionReader& p,
+                                                                          std::size_t nf) {
+  std::vector<std::optional<IntervalRecalibration>> out(nf);
+  const auto& a = p.attributes();
+  if (!a.contains("runs") || a["runs"].size() != nf) return out;
+  for (std::size_t i = 0; i < nf; ++i) {
+    const fs::path file = fs::path(a["runs"][i].value("dir", "")) / "recalibration.json";
+    if (!fs::is_regular_file(file)) continue;
+    nlohmann::json j;
+    try {
+      j = nlohmann::json::parse(std::ifstream(file));
+    } catch (const nlohmann::json::exception& e) {
+      throw Error("cannot read '" + file.string() + "': " + e.what() + " (fit it again with --fit-recalibration)");
+    }
+    if (j.contains("interval")) out[i] = IntervalRecalibration::FromJson(j["interval"]);
+  }
+  return out;
+}
 
 Reference reference(const data::DatasetReader& ds, int scene) {
   Reference r;
@@ -127,6 +160,8 @@ nlohmann::json evaluate_one(const infer::PredictionReader& p, const data::Datase
     if (label != 255) j["height_mae_mm_by_object"][std::to_string(label)] = num(a.mae());
   UncertaintyOptions uo;
   uo.ence_bins = ence_bins;
+  const std::vector<double> applied = variance_scales(p, nf);
+  const auto intervals = interval_recalibrations(p, nf);
   for (std::size_t i = 0; i < nf; ++i) {
     nlohmann::json f = {{"name", fpp::FringeSet::frequency_name(i, nf)},
                         {"wrapped_phase_mae_rad", num(wrapped[i].mae())},
@@ -135,6 +170,22 @@ nlohmann::json evaluate_one(const infer::PredictionReader& p, const data::Datase
                          unwrapped[i].n ? static_cast<double>(order_err[i]) / unwrapped[i].n : 0.0}};
     if (unc && r_phi[i].size() >= 2) {
       f["uncertainty"]["phi"] = uncertainty_metrics(r_phi[i], s_phi[i], uo).to_json();
+      if (intervals[i]) {
+        // Intervals +- z(p) s_raw, s_raw the prediction's sigma with its
+        // variance scale divided out.
+        std::vector<double> s_raw(s_phi[i].size());
+        for (std::size_t k = 0; k < s_raw.size(); ++k) s_raw[k] = s_phi[i][k] / std::sqrt(applied[i]);
+        nlohmann::json iv;
+        iv["coverage_1sigma"] = recalibrated_coverage(*intervals[i], r_phi[i], s_raw, 0.682689492137);
+        iv["coverage_2sigma"] = recalibrated_coverage(*intervals[i], r_phi[i], s_raw, 0.954499736104);
+        double mace = 0;
+        for (int k = 1; k <= uo.calibration_levels; ++k) {
+          const double level = static_cast<double>(k) / (uo.calibration_levels + 1);
+          mace += std::abs(recalibrated_coverage(*intervals[i], r_phi[i], s_raw, level) - level);
+        }
+        iv["mace"] = mace / uo.calibration_levels;
+        f["uncertainty"]["phi_interval_recalibrated"] = iv;
+      }
       if (r_n[i].size() >= 2) {
         f["uncertainty"]["n"] = uncertainty_metrics(r_n[i], s_n[i], uo).to_json();
         f["uncertainty"]["d"] = uncertainty_metrics(r_d[i], s_d[i], uo).to_json();
@@ -281,17 +332,23 @@ nlohmann::json fit_recalibration(const std::string& prediction, const std::strin
   const std::size_t nf = ds.info().fringes.num_frequencies();
   std::vector<double> sum(nf, 0.0);
   std::vector<std::size_t> n(nf, 0);
+  // Both fits are relative to the raw variance: a prediction made with an
+  // earlier recalibration carries its scales, which are divided out.
+  const std::vector<double> applied = variance_scales(p, nf);
+  std::vector<std::vector<double>> residual(nf), sigma_raw(nf);
   for (int row = 0; row < p.size(); ++row) {
     const Reference ref = reference(ds, p.scene_index(row));
     for (std::size_t i = 0; i < nf; ++i) {
       const cv::Mat pw = p.map("/phase_wrapped", row, static_cast<int>(i)), s2 = p.map("/s2_phi", row, static_cast<int>(i));
       for (int y = 0; y < pw.rows; ++y)
         for (int x = 0; x < pw.cols; ++x) {
-          const double t = ref.phase[i].at<float>(y, x), v = s2.at<float>(y, x);
-          if (!ref.mask.at<uchar>(y, x) || !std::isfinite(t) || !(v > 0)) continue;
+          const double t = ref.phase[i].at<float>(y, x), v = s2.at<float>(y, x) / applied[i];
+          if (!ref.mask.at<uchar>(y, x) || !std::isfinite(t) || !(v > 0) || !std::isfinite(v)) continue;
           const double e = wrap(pw.at<float>(y, x) - t);
           sum[i] += e * e / v;
           ++n[i];
+          residual[i].push_back(e);
+          sigma_raw[i].push_back(std::sqrt(v));
         }
     }
   }
@@ -301,9 +358,16 @@ nlohmann::json fit_recalibration(const std::string& prediction, const std::strin
   for (std::size_t i = 0; i < nf; ++i) {
     check(n[i] > 0, "no valid pixel to fit the recalibration of the " + fpp::FringeSet::frequency_name(i, nf) + " frequency");
     const double scale = sum[i] / n[i];
-    const nlohmann::json j = {{"variance_scale", scale}, {"fitted_on", prediction}, {"pixels", n[i]},
-                              {"definition", "mean(r_phi^2 / s2_phi) over the composite mask; multiplies s2_total"},
-                              {"hsure_version", version()}, {"git_commit", git_commit()}};
+    const nlohmann::json j = {
+        {"variance_scale", scale},
+        {"fitted_on", prediction},
+        {"pixels", n[i]},
+        {"definition", "mean(r_phi^2 / s2_phi) over the composite mask; multiplies s2_total"},
+        {"interval", IntervalRecalibration::Fit(residual[i], sigma_raw[i]).to_json()},
+        {"interval_definition", "quantiles of |r_phi| / s_phi (raw) at the levels: the interval of probability p is "
+                                "+- z(p) s_phi (raw); hsure-eval reports its coverage"},
+        {"hsure_version", version()},
+        {"git_commit", git_commit()}};
     const std::string dir = runs[i].at("dir").get<std::string>();
     write_file_atomic(dir + "/recalibration.json", j.dump(2) + "\n");
     out[fpp::FringeSet::frequency_name(i, nf)] = j;

@@ -5,6 +5,8 @@
 #include <numeric>
 #include <stdexcept>
 
+#include "util/error.h"
+
 namespace hsure::eval {
 
 namespace {
@@ -176,6 +178,60 @@ nlohmann::json UncertaintyMetrics::to_json() const {
           {"ause", ause},
           {"reliability", {{"expected", levels}, {"observed", observed}}},
           {"sparsification", {{"fraction_removed", fractions}, {"model", sparsification}, {"oracle", oracle}}}};
+}
+
+IntervalRecalibration IntervalRecalibration::Fit(const std::vector<double>& residual, const std::vector<double>& sigma,
+                                                 int levels) {
+  check(residual.size() == sigma.size() && !residual.empty(), "interval recalibration needs one sigma per residual");
+  check(levels >= 1, "interval recalibration needs at least one level");
+  std::vector<double> z;
+  z.reserve(residual.size());
+  for (std::size_t i = 0; i < residual.size(); ++i)
+    if (sigma[i] > 0 && std::isfinite(sigma[i]) && std::isfinite(residual[i])) z.push_back(std::abs(residual[i]) / sigma[i]);
+  check(!z.empty(), "interval recalibration: no finite residual with a positive sigma");
+  std::sort(z.begin(), z.end());
+  IntervalRecalibration r;
+  for (int k = 1; k <= levels; ++k) {
+    const double p = static_cast<double>(k) / (levels + 1);
+    // The smallest z with at least a fraction p of the set at or below it.
+    // (The tolerance keeps p * n = 7.0000000001 from skipping a rank.)
+    const double rank = std::max(1.0, std::ceil(p * z.size() - 1e-9));
+    const std::size_t idx = std::min(z.size() - 1, static_cast<std::size_t>(rank) - 1);
+    r.levels.push_back(p);
+    r.z.push_back(z[idx]);
+  }
+  return r;
+}
+
+double IntervalRecalibration::multiplier(double p) const {
+  check(!levels.empty() && levels.size() == z.size(), "empty interval recalibration");
+  if (p <= levels.front()) return z.front();
+  if (p >= levels.back()) return z.back();
+  const auto it = std::upper_bound(levels.begin(), levels.end(), p);
+  const std::size_t k = static_cast<std::size_t>(it - levels.begin());
+  const double t = (p - levels[k - 1]) / (levels[k] - levels[k - 1]);
+  return z[k - 1] + t * (z[k] - z[k - 1]);
+}
+
+nlohmann::json IntervalRecalibration::to_json() const { return {{"levels", levels}, {"z", z}}; }
+
+IntervalRecalibration IntervalRecalibration::FromJson(const nlohmann::json& j) {
+  IntervalRecalibration r;
+  r.levels = j.at("levels").get<std::vector<double>>();
+  r.z = j.at("z").get<std::vector<double>>();
+  check(!r.levels.empty() && r.levels.size() == r.z.size(), "interval recalibration: levels and z differ in length");
+  for (std::size_t k = 1; k < r.levels.size(); ++k)
+    check(r.levels[k] > r.levels[k - 1] && r.z[k] >= r.z[k - 1], "interval recalibration must be increasing");
+  return r;
+}
+
+double recalibrated_coverage(const IntervalRecalibration& recal, const std::vector<double>& residual,
+                             const std::vector<double>& sigma, double p) {
+  check(residual.size() == sigma.size() && !residual.empty(), "recalibrated coverage needs one sigma per residual");
+  const double k = recal.multiplier(p);
+  std::size_t inside = 0;
+  for (std::size_t i = 0; i < residual.size(); ++i) inside += std::abs(residual[i]) <= k * sigma[i];
+  return static_cast<double>(inside) / residual.size();
 }
 
 }  // namespace hsure::eval

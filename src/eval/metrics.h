@@ -35,6 +35,30 @@ struct UncertaintyMetrics {
 UncertaintyMetrics uncertainty_metrics(const std::vector<double>& residual, const std::vector<double>& sigma,
                                        const UncertaintyOptions& options = {});
 
+// Recalibration of centred intervals (the isotonic recalibration of
+// Kuleshov et al., ICML 2018, for the symmetric intervals we report): from a
+// calibration set, the empirical quantiles of z = |residual| / sigma. An
+// interval of nominal probability p is then +- multiplier(p) sigma, where a
+// Gaussian sigma would use +- Phi^-1((1 + p) / 2) sigma. Unlike one variance
+// scale it fits every level at once, heavy tails included; it is monotone in
+// p by construction.
+struct IntervalRecalibration {
+  std::vector<double> levels;  // increasing, in (0, 1)
+  std::vector<double> z;       // the empirical quantile of |r| / sigma at each level
+
+  static IntervalRecalibration Fit(const std::vector<double>& residual, const std::vector<double>& sigma,
+                                   int levels = 99);
+  // Half-width of the interval of probability p in units of sigma (linear
+  // between the fitted levels; p outside them takes the nearest level's).
+  double multiplier(double p) const;
+  nlohmann::json to_json() const;
+  static IntervalRecalibration FromJson(const nlohmann::json& j);
+};
+
+// Fraction of |residual| <= recal.multiplier(p) sigma.
+double recalibrated_coverage(const IntervalRecalibration& recal, const std::vector<double>& residual,
+                             const std::vector<double>& sigma, double p);
+
 // Inverse of the standard normal CDF (Acklam's rational approximation refined by one Halley step).
 double normal_quantile(double p);
 

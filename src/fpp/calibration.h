@@ -1,5 +1,5 @@
 #pragma once
-// Camera-projector calibration model (method.md section 6). World units are
+// Camera-projector calibration model (docs/method.md section 6). World units are
 // millimetres. Each device is a pinhole x_img ~ K [R | t] X_world with
 // optional OpenCV lens distortion (k1 k2 p1 p2 [k3 ...]).
 //

@@ -1,5 +1,5 @@
 #pragma once
-// Frequency-design check for an HFCF (method.md section 2).
+// Frequency-design check for an HFCF (docs/method.md section 2).
 //
 // Two kinds of figure are reported:
 //  - the article's bound p_min on the finest usable fringe period, in

@@ -1,6 +1,6 @@
 #pragma once
 // Projector patterns: the hierarchical-frequency composite fringe (HFCF,
-// method.md section 2) and the M-step phase-shifting sequences (section 4).
+// docs/method.md section 2) and the M-step phase-shifting sequences (section 4).
 //
 // Conventions used throughout src/fpp:
 //  - frequencies are indexed high -> low (index 0 = high), as in the article;

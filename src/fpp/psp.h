@@ -1,5 +1,5 @@
 #pragma once
-// M-step phase shifting (method.md section 4): frames I_m = A + B cos(phi - 2 pi m / M).
+// M-step phase shifting (docs/method.md section 4): frames I_m = A + B cos(phi - 2 pi m / M).
 #include <opencv2/core.hpp>
 #include <vector>
 

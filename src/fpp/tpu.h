@@ -1,5 +1,5 @@
 #pragma once
-// Hierarchical temporal phase unwrapping (method.md section 5, with its index fix).
+// Hierarchical temporal phase unwrapping (docs/method.md section 5, with its index fix).
 // Inputs are ordered high -> low frequency like everything in src/fpp; the
 // lowest must have one period over the field (fringe count 1), so
 // Phi_low = phi_low mod 2 pi, and for each next-higher frequency j

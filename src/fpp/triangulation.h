@@ -1,5 +1,5 @@
 #pragma once
-// Triangulation by the 3x3 solve of method.md section 6: for camera pixel
+// Triangulation by the 3x3 solve of docs/method.md section 6: for camera pixel
 // (u, v) and projector coordinate c along the phase axis,
 //   (Pc_1 - u Pc_3) X = 0,  (Pc_2 - v Pc_3) X = 0,  (Pp_k - c Pp_3) X = 0
 // with k = 2 (rows, c = y_p) or 1 (cols, c = x_p). Camera distortion is

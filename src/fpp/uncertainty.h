@@ -1,6 +1,6 @@
 #pragma once
 // Snapshot-ensemble statistics and first-order phase-variance propagation
-// (method.md section 9). Every function is element-wise over cv::Mat of any
+// (docs/method.md section 9). Every function is element-wise over cv::Mat of any
 // shape (2D maps or n-dimensional stacks of images), float32 or float64.
 #include <opencv2/core.hpp>
 #include <vector>

@@ -32,8 +32,12 @@ RunModel load_run(const std::string& dir, int last_snapshots, torch::Device devi
   std::vector<std::string> files = j.value("snapshots", std::vector<std::string>{});
   check(!files.empty(), "run '" + dir + "' has no snapshot yet (status: " + j.value("status", "?") +
                             "): finish or resume its training");
-  check(last_snapshots >= 0, "the number of snapshots must be positive (or all)");
-  if (last_snapshots > 0) {
+  if (last_snapshots < 0) {
+    const std::size_t k = static_cast<std::size_t>(-last_snapshots);
+    check(k <= files.size(), "run '" + dir + "' has " + std::to_string(files.size()) + " snapshots, snapshot " +
+                                 std::to_string(k) + " was asked for");
+    files = {files[k - 1]};
+  } else if (last_snapshots > 0) {
     check(static_cast<std::size_t>(last_snapshots) <= files.size(),
           "run '" + dir + "' has " + std::to_string(files.size()) + " snapshots, " + std::to_string(last_snapshots) +
               " were asked for");

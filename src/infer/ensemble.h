@@ -28,8 +28,9 @@ struct RunModel {
   bool heteroscedastic() const { return kind == "hsunet"; }
 };
 
-// Loads run.json and the snapshots it lists; throws with a clear message when
-// the run is incomplete or the snapshot metadata disagree with the run.
+// Loads run.json and the snapshots it lists (last_snapshots: 0 all, N > 0
+// the last N, -K only the K-th); throws with a clear message when the run is
+// incomplete or the snapshot metadata disagree with the run.
 RunModel load_run(const std::string& dir, int last_snapshots, torch::Device device, bool use_recalibration = true);
 
 // The three runs of a measurement must agree on network kind and input size

@@ -47,7 +47,7 @@ int main(int argc, char** argv) {
   mea->add_option("--split", mq.split, "auto, train, val, test or all (auto: all of an imported dataset, test of a simulated one)")
       ->check(CLI::IsMember({"auto", "train", "val", "test", "all"}));
   mea->add_option("--out", mq.out, "prediction file (.h5)")->required();
-  mea->add_option("--snapshots", snapshots, "all (the ensemble), last (a single snapshot) or N (the last N)");
+  mea->add_option("--snapshots", snapshots, "all (the ensemble), last (a single snapshot), N (the last N) or only:K (the K-th snapshot alone)");
   mea->add_option("--mc-dropout", mq.mc_passes, "MC dropout: T stochastic passes of the last snapshot");
   mea->add_option("--precision", precision, "fp32, bf16, fp16 (CUDA) or auto")
       ->check(CLI::IsMember({"fp32", "bf16", "fp16", "auto"}));
@@ -85,12 +85,17 @@ int main(int argc, char** argv) {
     } else if (*mea) {
       if (snapshots == "last") mq.snapshots = 1;
       else if (snapshots != "all") {
+        const bool only = snapshots.rfind("only:", 0) == 0;
         try {
-          mq.snapshots = std::stoi(snapshots);
+          std::size_t used = 0;
+          const std::string number = only ? snapshots.substr(5) : snapshots;
+          mq.snapshots = std::stoi(number, &used);
+          hsure::check(used == number.size(), "");
         } catch (const std::exception&) {
-          throw hsure::Error("--snapshots must be all, last or a number, got '" + snapshots + "'");
+          throw hsure::Error("--snapshots must be all, last, N or only:K, got '" + snapshots + "'");
         }
-        hsure::check(mq.snapshots >= 1, "--snapshots N needs N >= 1");
+        hsure::check(mq.snapshots >= 1, "--snapshots N and only:K need a number >= 1");
+        if (only) mq.snapshots = -mq.snapshots;
       }
       if (device == "cuda" || (device == "auto" && torch::cuda::is_available())) {
         hsure::check(torch::cuda::is_available(), "--device cuda: this LibTorch build sees no CUDA device");

@@ -1,5 +1,5 @@
 #pragma once
-// From network outputs to measurements (method.md sections 5, 6, 9):
+// From network outputs to measurements (docs/method.md sections 5, 6, 9):
 // ensemble statistics, wrapped phases and their variance, TPU, height and
 // XYZ, and, beyond the article, height uncertainty and the probability of a
 // fringe-order error. OpenCV/fpp side of inference.

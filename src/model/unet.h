@@ -1,5 +1,5 @@
 #pragma once
-// HSU-Net and its baselines (method.md section 7).
+// HSU-Net and its baselines (docs/method.md section 7).
 //
 // Encoder: `depth` blocks of widths w, 2w, ..., each followed by 2x2 max
 // pooling; bottleneck block of width w 2^depth; decoder: 2x2 stride-2

@@ -10,6 +10,12 @@ void LossOptions::Check() const {
   if (alpha < 0 || beta_max < 0 || beta_warmup_epochs < 0)
     throw std::runtime_error("loss.alpha, loss.beta_max and loss.beta_warmup_epochs must be >= 0");
   if (!(logvar_max > logvar_min)) throw std::runtime_error("loss.logvar_min must be below loss.logvar_max");
+  if (!(logvar_init > logvar_min && logvar_init < logvar_max))
+    throw std::runtime_error("loss.logvar_init must lie between loss.logvar_min and loss.logvar_max");
+  if (nll != "joint" && nll != "detached_mean" && nll != "beta_nll")
+    throw std::runtime_error("loss.nll must be joint, detached_mean or beta_nll, got '" + nll + "'");
+  if (!(beta_nll_exponent >= 0 && beta_nll_exponent <= 1))
+    throw std::runtime_error("loss.beta_nll_exponent must be in [0, 1]");
 }
 
 double beta_at_epoch(const LossOptions& o, int epoch) {
@@ -33,7 +39,10 @@ LossTerms hsu_loss(const torch::Tensor& pred_in, const torch::Tensor& target_in,
   t.mse = ((r2.sum(1, true) * mask).sum({1, 2, 3}) / count).mean();
   if (pred.size(1) == 4) {
     const auto log_s2 = model::bound_log_variance(pred.slice(1, 2, 4), o.logvar_min, o.logvar_max);
-    const auto nll_px = (r2 * torch::exp(-log_s2) * 0.5 + 0.5 * log_s2).sum(1, true);
+    const auto r2_nll = o.nll == "detached_mean" ? (mu.detach() - target).pow(2) : r2;
+    auto nll_v = r2_nll * torch::exp(-log_s2) * 0.5 + 0.5 * log_s2;
+    if (o.nll == "beta_nll") nll_v = nll_v * torch::exp(o.beta_nll_exponent * log_s2).detach();
+    const auto nll_px = nll_v.sum(1, true);
     t.nll = ((nll_px * mask).sum({1, 2, 3}) / count).mean();
   } else {
     t.nll = torch::zeros({}, pred.options());

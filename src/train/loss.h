@@ -1,5 +1,5 @@
 #pragma once
-// The training objective of method.md section 8.
+// The training objective of docs/method.md section 8.
 #include <torch/torch.h>
 
 namespace hsure::train {
@@ -10,6 +10,22 @@ struct LossOptions {
   int beta_warmup_epochs = 30;
   // Bounds of the predicted log-variance (model::bound_log_variance).
   double logvar_min = -16.0, logvar_max = 2.0;
+  // Initial bias of the two log-variance channels of the head (the
+  // article's network starts at 0, a variance of 1 in full-scale units,
+  // several orders above any label noise; a value near the log of the PSP
+  // label variance removes that transient). 0 keeps the layer's default
+  // initialisation (a small uniform bias around 0, as in the article).
+  double logvar_init = 0.0;
+  // How the NLL term trains the network:
+  //   joint          the article: the NLL's gradient reaches means and variances
+  //   detached_mean  the NLL sees the means as constants: means learn from the
+  //                  MSE alone, variances from the NLL alone
+  //   beta_nll       Seitzer et al. (ICLR 2022): each pixel's NLL weighted by
+  //                  stop_gradient(s2 ^ beta_nll_exponent), which undoes the
+  //                  1/s2 down-weighting of hard pixels in the mean fit
+  //                  (exponent 0: joint; 1: the means' gradient is the MSE's)
+  std::string nll = "joint";
+  double beta_nll_exponent = 0.5;
   void Check() const;
 };
 
@@ -26,7 +42,9 @@ struct LossTerms {
 //   MSE_s = (mu_N - N*)^2 + (mu_D - D*)^2,
 //   NLL_s = sum_v (v* - mu_v)^2 / (2 s2_v) + 0.5 log s2_v,
 // each averaged over the valid pixels of an image, then over the batch;
-// loss = alpha MSE + beta NLL. Computed in float32 whatever the input dtype.
+// loss = alpha MSE + beta NLL (the NLL's gradient as options.nll says; its
+// value is the same in every mode except beta_nll, whose per-pixel weights
+// multiply it). Computed in float32 whatever the input dtype.
 // Throws hsure-style std::runtime_error when an image has no valid pixel.
 LossTerms hsu_loss(const torch::Tensor& pred, const torch::Tensor& target, const torch::Tensor& mask,
                    const LossOptions& options, double beta);

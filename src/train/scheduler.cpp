@@ -6,10 +6,13 @@
 namespace hsure::train {
 
 CosineAnnealingWarmRestarts::CosineAnnealingWarmRestarts(torch::optim::Optimizer& optimizer, int64_t T_0,
-                                                         int64_t T_mult, double eta_min, int64_t iters_per_epoch)
-    : LRScheduler(optimizer), opt_(optimizer), T_0_(T_0), T_mult_(T_mult), iters_(iters_per_epoch), eta_min_(eta_min) {
-  if (T_0 < 1 || T_mult < 1 || iters_per_epoch < 1)
-    throw std::invalid_argument("schedule.T_0, schedule.T_mult and the iterations per epoch must be >= 1");
+                                                         int64_t T_mult, double eta_min, int64_t iters_per_epoch,
+                                                         int64_t first_cycle)
+    : LRScheduler(optimizer), opt_(optimizer), T_0_(T_0), T_mult_(T_mult), iters_(iters_per_epoch),
+      first_cycle_(first_cycle), eta_min_(eta_min) {
+  if (T_0 < 1 || T_mult < 1 || iters_per_epoch < 1 || first_cycle < 0)
+    throw std::invalid_argument("schedule.T_0, schedule.T_mult and the iterations per epoch must be >= 1, "
+                                "schedule.first_cycle_epochs >= 0");
   for (const auto& g : optimizer.param_groups()) base_lrs_.push_back(g.options().get_lr());
 }
 
@@ -29,16 +32,21 @@ double cosine(double base, double eta_min, double epoch, int64_t T_0, int64_t T_
   }
   return eta_min + (base - eta_min) * (1 + std::cos(M_PI * T_cur / T_i)) / 2;
 }
+
+double scheduled(double base, double eta_min, double epoch, int64_t T_0, int64_t T_mult, int64_t first_cycle) {
+  if (epoch < first_cycle) return cosine(base, eta_min, epoch, first_cycle, 1);
+  return cosine(base, eta_min, epoch - first_cycle, T_0, T_mult);
+}
 }  // namespace
 
 double CosineAnnealingWarmRestarts::lr_at(double epoch) const {
-  return cosine(base_lrs_.at(0), eta_min_, epoch, T_0_, T_mult_);
+  return scheduled(base_lrs_.at(0), eta_min_, epoch, T_0_, T_mult_, first_cycle_);
 }
 
 std::vector<double> CosineAnnealingWarmRestarts::get_lrs() {
   const double epoch = static_cast<double>(step_count_) / iters_;
   std::vector<double> lrs;
-  for (double b : base_lrs_) lrs.push_back(cosine(b, eta_min_, epoch, T_0_, T_mult_));
+  for (double b : base_lrs_) lrs.push_back(scheduled(b, eta_min_, epoch, T_0_, T_mult_, first_cycle_));
   return lrs;
 }
 

@@ -4,6 +4,9 @@
 // (`scheduler.step(epoch + i / iters)` after each optimiser step): after the
 // j-th step the learning rate becomes f(j / iters) with
 //   f(e) = eta_min + (base_lr - eta_min) (1 + cos(pi T_cur / T_i)) / 2.
+// With first_cycle epochs > 0 one cycle of that length comes first, and the
+// T_0 (T_mult) cycles follow it: f(e) is the cosine over [0, first_cycle)
+// for e < first_cycle and PyTorch's schedule at e - first_cycle after.
 #include <torch/torch.h>
 
 namespace hsure::train {
@@ -11,7 +14,7 @@ namespace hsure::train {
 class CosineAnnealingWarmRestarts : public torch::optim::LRScheduler {
  public:
   CosineAnnealingWarmRestarts(torch::optim::Optimizer& optimizer, int64_t T_0, int64_t T_mult, double eta_min,
-                              int64_t iters_per_epoch);
+                              int64_t iters_per_epoch, int64_t first_cycle = 0);
   unsigned steps() const { return step_count_; }
   // For resuming: the learning rates are set as if `steps` steps had been taken.
   void restore(unsigned steps);
@@ -23,7 +26,7 @@ class CosineAnnealingWarmRestarts : public torch::optim::LRScheduler {
 
  private:
   torch::optim::Optimizer& opt_;
-  int64_t T_0_, T_mult_, iters_;
+  int64_t T_0_, T_mult_, iters_, first_cycle_;
   double eta_min_;
   std::vector<double> base_lrs_;
 };

@@ -26,6 +26,9 @@ TrainConfig from_node(YAML::Node node, const std::string& name) {
     m.get("beta_warmup_epochs", c.loss.beta_warmup_epochs);
     m.get("logvar_min", c.loss.logvar_min);
     m.get("logvar_max", c.loss.logvar_max);
+    m.get("logvar_init", c.loss.logvar_init);
+    m.get("nll", c.loss.nll);
+    m.get("beta_nll_exponent", c.loss.beta_nll_exponent);
     m.finish();
   }
   {
@@ -40,6 +43,7 @@ TrainConfig from_node(YAML::Node node, const std::string& name) {
     m.get("T_0", c.T_0);
     m.get("T_mult", c.T_mult);
     m.get("eta_min", c.eta_min);
+    m.get("first_cycle_epochs", c.first_cycle_epochs);
     m.finish();
   }
   {
@@ -108,12 +112,16 @@ std::string to_yaml(const TrainConfig& c) {
   n["loss"]["beta_warmup_epochs"] = c.loss.beta_warmup_epochs;
   n["loss"]["logvar_min"] = c.loss.logvar_min;
   n["loss"]["logvar_max"] = c.loss.logvar_max;
+  n["loss"]["logvar_init"] = c.loss.logvar_init;
+  n["loss"]["nll"] = c.loss.nll;
+  n["loss"]["beta_nll_exponent"] = c.loss.beta_nll_exponent;
   n["optim"]["lr"] = c.lr;
   n["optim"]["weight_decay"] = c.weight_decay;
   n["optim"]["grad_clip_norm"] = c.grad_clip_norm;
   n["schedule"]["T_0"] = c.T_0;
   n["schedule"]["T_mult"] = c.T_mult;
   n["schedule"]["eta_min"] = c.eta_min;
+  n["schedule"]["first_cycle_epochs"] = c.first_cycle_epochs;
   n["train"]["epochs"] = c.epochs;
   n["train"]["batch_size"] = c.batch_size;
   n["train"]["accumulation"] = c.accumulation;

@@ -25,6 +25,7 @@ void TrainConfig::Check() const {
   loss.Check();
   check(lr > 0 && weight_decay >= 0 && grad_clip_norm >= 0, "optim.lr > 0, optim.weight_decay >= 0, optim.grad_clip_norm >= 0");
   check(T_0 >= 1 && T_mult >= 1 && eta_min >= 0, "schedule.T_0 >= 1, schedule.T_mult >= 1, schedule.eta_min >= 0");
+  check(first_cycle_epochs >= 0, "schedule.first_cycle_epochs must be >= 0 (0: every cycle lasts T_0)");
   check(epochs >= 1 && batch_size >= 1 && early_stopping_patience >= 1 && accumulation >= 1,
         "train.epochs, train.batch_size, train.early_stopping_patience and train.accumulation must be >= 1");
   for (int s : snapshots) {
@@ -71,6 +72,12 @@ void atomic_save(const std::function<void(const std::string&)>& save, const std:
 model::UNet build(const TrainConfig& c) {
   model::UNet net = model::make_network(c.kind, c.width, c.depth, c.dropout);
   if (c.upsample == "transposed") net->set_upsample(model::UpsampleMode::Transposed);
+  // 0 keeps the layer's own initialisation (a bias uniform in +-1/sqrt(fan_in)
+  // around 0, as the article's network starts).
+  if (net->head->options.out_channels() == 4 && c.loss.logvar_init != 0.0) {
+    torch::NoGradGuard ng;
+    net->head->bias.slice(0, 2, 4).fill_(c.loss.logvar_init);
+  }
   return net;
 }
 
@@ -267,7 +274,7 @@ TrainResult train(const TrainConfig& c, TrainData& train_data, TrainData& val_da
                 iters = (per_replica + c.batch_size - 1) / c.batch_size;
   check(n >= replicas, "the training split has " + std::to_string(n) + " images, fewer than the " +
                            std::to_string(replicas) + " micro-batches of a step (processes x train.accumulation)");
-  CosineAnnealingWarmRestarts sched(opt, c.T_0, c.T_mult, c.eta_min, iters);
+  CosineAnnealingWarmRestarts sched(opt, c.T_0, c.T_mult, c.eta_min, iters, c.first_cycle_epochs);
   GradScaler scaler(dev.is_cuda() && precision == Precision::Fp16);
 
   const fs::path out(o.out_dir);

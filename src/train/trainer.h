@@ -1,5 +1,5 @@
 #pragma once
-// The trainer: one network for one fringe frequency (method.md section 8).
+// The trainer: one network for one fringe frequency (docs/method.md section 8).
 // Depends on LibTorch and header-only libraries only, so it builds against a
 // CUDA LibTorch with nothing else; data arrive through TrainData.
 //
@@ -36,6 +36,10 @@ struct TrainConfig {
   // schedule (cosine annealing with warm restarts, per iteration)
   int64_t T_0 = 20, T_mult = 1;
   double eta_min = 0.0;
+  // A first cycle of this many epochs before the T_0 cycles (0: none), so
+  // that the snapshots at the ends of the short cycles after it are all taken
+  // from a converged network (fast geometric ensembling, Garipov et al. 2018).
+  int64_t first_cycle_epochs = 0;
   // loop
   int epochs = 80, batch_size = 4, early_stopping_patience = 25;
   // Micro-batches of batch_size accumulated per optimiser step (per process).

@@ -1,0 +1,138 @@
+#!/usr/bin/env bash
+# The accuracy benchmark behind docs/accuracy.md: do the article's claims
+# hold at CPU scale, and what does each of our deviations buy?
+#
+#   bench/accuracy.sh [OUT]        (default out/accuracy; resumable: rerun to continue)
+#
+# Data: 120 simulated scenes (configs/rigs/cpu-128.yaml, configs/scenes/demo.yaml
+# with its own seed; 96 train, 12 val, 12 test) and a shifted test set of 30
+# scenes the networks never see: projector gamma 1.2 instead of 1.0, more
+# sensor noise (read noise 1.5 DN, full well 4000 e-), no free-form surfaces
+# (spheres, cylinders and stepped boxes only) and taller objects (4-9 mm
+# instead of 1-6 mm).
+# Networks, each for seeds 1, 2, 3 (every figure is reported as the mean and
+# the range over seeds):
+#   ours     configs/cpu-accuracy.yaml, the three frequencies
+#   unet     the enhanced U-Net, same recipe, data, budget and seed
+#   article  the article's recipe (configs/cpu-demo.yaml) at the same budget:
+#            32 epochs, four 8-epoch cycles, beta warm-up 12 epochs
+#   levers   ours with one change undone, high frequency only (mid and low
+#            from ours): loss.nll joint; loss.logvar_init 0; uniform cycles
+# Predictions: ours as an ensemble (raw and recalibrated on the val split),
+# each of its snapshots alone, MC dropout (8 passes), the U-Net, the
+# article recipe's ensemble (raw and recalibrated), FTP; on the test split
+# and on the shifted set. Then bench/accuracy_report.py writes docs/accuracy.md.
+# Run it alone: two heavy jobs on 2 cores slow each other several times.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+scripts/setup.sh > /dev/null
+BUILD=${HSURE_BUILD_DIR:-build}
+OUT=${1:-out/accuracy}
+SEEDS=${HSURE_ACCURACY_SEEDS:-"1 2 3"}
+DATA_EXE="$BUILD/src/data/hsure-data"
+TRAIN="$BUILD/src/train/hsure-train"
+INFER="$BUILD/src/infer/hsure-infer"
+EVAL="$BUILD/src/eval/hsure-eval"
+mkdir -p "$OUT/data" "$OUT/runs" "$OUT/pred" "$OUT/report"
+log() { echo "[accuracy $(date +%H:%M:%S)] $*"; }
+start_s=$(date +%s)
+
+RIG=configs/rigs/cpu-128.yaml
+SCENES=configs/scenes/demo.yaml
+ID="$OUT/data/test.h5"
+SHIFTED="$OUT/data/shifted.h5"
+if ! "$DATA_EXE" inspect "$ID" > /dev/null 2>&1; then
+  log "simulating the benchmark dataset"
+  "$DATA_EXE" simulate --quiet --rig "$RIG" --scenes "$SCENES" --scene-set count=120 --scene-set seed=11 --out "$ID"
+fi
+if ! "$DATA_EXE" inspect "$SHIFTED" > /dev/null 2>&1; then
+  log "simulating the shifted test set"
+  "$DATA_EXE" simulate --quiet --rig "$RIG" --set radiometry.projector_gamma=1.2 --set radiometry.read_noise_dn=1.5 \
+    --set radiometry.full_well_e=4000 --scenes "$SCENES" --scene-set count=30 --scene-set seed=12 \
+    --scene-set "shape_weights={freeform: 0, sphere: 2, cylinder: 2, box_steps: 3}" \
+    --scene-set "object_height_mm=[4, 9]" --out "$SHIFTED"
+fi
+"$DATA_EXE" inspect --json "$ID" > "$OUT/data/test.inspect.json"
+"$DATA_EXE" inspect --json "$SHIFTED" > "$OUT/data/shifted.inspect.json"
+
+completed() { [ -f "$1/run.json" ] && grep -q '"status": "\(completed\|early_stopped\)"' "$1/run.json"; }
+train() {  # run-dir freq seed config [--set ...]
+  local run=$1 freq=$2 seed=$3 config=$4
+  shift 4
+  completed "$run" && return 0
+  local resume=()
+  [ -f "$run/checkpoints/last.pt" ] && resume=(--resume)
+  log "training $(basename "$run")"
+  if ((${#resume[@]})); then
+    "$TRAIN" --data "$ID" --freq "$freq" --out "$run" --quiet --resume > /dev/null
+  else
+    "$TRAIN" --config "$config" --data "$ID" --freq "$freq" --out "$run" --quiet --set train.seed="$seed" "$@" \
+      > /dev/null
+  fi
+}
+ARTICLE=(--set train.epochs=32 --set schedule.T_0=8 --set loss.beta_warmup_epochs=12
+         --set "train.snapshots=[8, 16, 24, 32]" --set train.early_stopping_patience=32)
+measure() {  # output data split arguments...
+  local out=$1 data=$2 split=$3
+  shift 3
+  [ -f "$out" ] || "$INFER" measure --data "$data" --split "$split" --out "$out" "$@" > /dev/null
+}
+recalibrate() {  # val-prediction  (writes recalibration.json into its runs)
+  "$EVAL" --data "$ID" --pred "val=$1" --fit-recalibration val > /dev/null
+}
+
+for seed in $SEEDS; do
+  R="$OUT/runs/s$seed"
+  P="$OUT/pred/s$seed"
+  mkdir -p "$R" "$P"
+  for freq in high mid low; do
+    train "$R/ours-$freq" $freq $seed configs/cpu-accuracy.yaml
+    train "$R/unet-$freq" $freq $seed configs/cpu-accuracy.yaml --set model.kind=unet
+    train "$R/article-$freq" $freq $seed configs/cpu-demo.yaml "${ARTICLE[@]}"
+  done
+  train "$R/lever-joint-high" high $seed configs/cpu-accuracy.yaml --set loss.nll=joint
+  train "$R/lever-logvar0-high" high $seed configs/cpu-accuracy.yaml --set loss.logvar_init=0
+  train "$R/lever-uniform-high" high $seed configs/cpu-accuracy.yaml --set schedule.first_cycle_epochs=0 \
+    --set schedule.T_0=8 --set "train.snapshots=[8, 16, 24, 32]"
+
+  ours=(--run "$R/ours-high" --run "$R/ours-mid" --run "$R/ours-low")
+  unet=(--run "$R/unet-high" --run "$R/unet-mid" --run "$R/unet-low")
+  article=(--run "$R/article-high" --run "$R/article-mid" --run "$R/article-low")
+  log "predictions of seed $seed"
+  # Raw predictions first: the recalibration is fitted on the val split of each ensemble.
+  measure "$P/ours-val.h5" "$ID" val "${ours[@]}" --no-recalibration
+  [ -f "$R/ours-high/recalibration.json" ] || recalibrate "$P/ours-val.h5"
+  measure "$P/article-val.h5" "$ID" val "${article[@]}" --no-recalibration
+  [ -f "$R/article-high/recalibration.json" ] || recalibrate "$P/article-val.h5"
+  for set in test shifted; do
+    data=$ID split=test
+    [ $set = shifted ] && data=$SHIFTED split=all
+    measure "$P/$set-ours.h5" "$data" $split "${ours[@]}"
+    measure "$P/$set-ours-raw.h5" "$data" $split "${ours[@]}" --no-recalibration
+    for k in 1 2 3 4; do measure "$P/$set-ours-only$k.h5" "$data" $split "${ours[@]}" --snapshots only:$k; done
+    measure "$P/$set-ours-mc.h5" "$data" $split "${ours[@]}" --mc-dropout 8 --no-recalibration
+    measure "$P/$set-unet.h5" "$data" $split "${unet[@]}" --snapshots last
+    measure "$P/$set-article.h5" "$data" $split "${article[@]}"
+    measure "$P/$set-article-raw.h5" "$data" $split "${article[@]}" --no-recalibration
+    measure "$P/$set-article-single.h5" "$data" $split "${article[@]}" --snapshots last --no-recalibration
+    for lever in joint logvar0 uniform; do
+      measure "$P/$set-lever-$lever.h5" "$data" $split --run "$R/lever-$lever-high" --run "$R/ours-mid" \
+        --run "$R/ours-low" --no-recalibration
+    done
+    [ -f "$OUT/pred/$set-ftp.h5" ] || "$INFER" ftp --data "$data" --split $split --out "$OUT/pred/$set-ftp.h5" > /dev/null
+    report="$OUT/report/s$seed-$set"
+    if [ ! -f "$report/report.json" ]; then
+      preds=(--pred "ours=$P/$set-ours.h5" --pred "ours-raw=$P/$set-ours-raw.h5" --pred "ours-mc=$P/$set-ours-mc.h5"
+             --pred "unet=$P/$set-unet.h5" --pred "article=$P/$set-article.h5"
+             --pred "article-raw=$P/$set-article-raw.h5" --pred "article-single=$P/$set-article-single.h5"
+             --pred "ftp=$OUT/pred/$set-ftp.h5")
+      for k in 1 2 3 4; do preds+=(--pred "ours-only$k=$P/$set-ours-only$k.h5"); done
+      for lever in joint logvar0 uniform; do preds+=(--pred "lever-$lever=$P/$set-lever-$lever.h5"); done
+      "$EVAL" --data "$data" --out "$report" "${preds[@]}" > /dev/null
+    fi
+  done
+  log "seed $seed done after $(( ($(date +%s) - start_s) / 60 )) min"
+done
+echo $(( $(date +%s) - start_s )) > "$OUT/report/seconds_this_invocation"
+/usr/bin/python3 bench/accuracy_report.py "$OUT" docs/accuracy.md
+log "wrote docs/accuracy.md"

@@ -1,0 +1,285 @@
+"""Writes docs/accuracy.md from the reports of bench/accuracy.sh.
+
+Usage: accuracy_report.py OUT DOC
+
+Reads OUT/report/s<seed>-<set>/report.json (set: test, shifted) and the
+inspections of the two datasets; every figure is the mean over the seeds
+found, with the range [min, max] beside it. The verdicts are computed here,
+from the same numbers, per seed where the target says "every seed".
+"""
+import glob
+import json
+import os
+import platform
+import re
+import subprocess
+import sys
+
+FREQS = ["high", "mid", "low"]
+
+
+def load(out):
+    reports = {}
+    for path in sorted(glob.glob(os.path.join(out, "report", "s*-*", "report.json"))):
+        m = re.match(r"s(\d+)-(\w+)$", os.path.basename(os.path.dirname(path)))
+        seed, dataset = int(m.group(1)), m.group(2)
+        r = json.load(open(path))
+        reports.setdefault(dataset, {})[seed] = r
+    return reports
+
+
+def method(report, name):
+    for m in report["methods"]:
+        if m["name"] == name:
+            return m
+    return None
+
+
+def get(m, *path):
+    v = m
+    for p in path:
+        if v is None:
+            return None
+        if isinstance(p, int):
+            v = v[p] if isinstance(v, list) and p < len(v) else None
+        else:
+            v = v.get(p) if isinstance(v, dict) else None
+    return v
+
+
+def wrapped(m, f):
+    return get(m, "frequencies", f, "wrapped_phase_mae_rad")
+
+
+def unc(m, f, key, kind="phi"):
+    return get(m, "frequencies", f, "uncertainty", kind, key)
+
+
+def best_snapshot(report, key):
+    """The best of the ensemble's snapshots alone, by the metric key(m)."""
+    vals = [key(method(report, f"ours-only{k}")) for k in range(1, 5) if method(report, f"ours-only{k}")]
+    vals = [v for v in vals if v is not None]
+    return min(vals) if vals else None
+
+
+def stats(values, fmt):
+    vals = [v for v in values if v is not None]
+    if not vals:
+        return "n/a"
+    mean = sum(vals) / len(vals)
+    if len(vals) == 1:
+        return fmt.format(mean)
+    return f"{fmt.format(mean)} [{fmt.format(min(vals))}, {fmt.format(max(vals))}]"
+
+
+def per_seed(reports, fn):
+    return [fn(r) for _, r in sorted(reports.items())]
+
+
+ROWS = [
+    ("FTP", lambda r: method(r, "ftp")),
+    ("enhanced U-Net (ours recipe)", lambda r: method(r, "unet")),
+    ("article recipe, last snapshot", lambda r: method(r, "article-single")),
+    ("article recipe, ensemble", lambda r: method(r, "article-raw")),
+    ("ours, last snapshot alone", lambda r: method(r, "ours-only4")),
+    ("ours, ensemble (4 snapshots)", lambda r: method(r, "ours-raw")),
+    ("ours, MC dropout (8 passes)", lambda r: method(r, "ours-mc")),
+]
+
+
+def accuracy_table(reports):
+    lines = ["| method | wrapped MAE high (rad) | mid | low | unwrapped MAE (rad) | order errors (%) "
+             "| height MAE (mm) | height RMSE (mm) |", "|---|---|---|---|---|---|---|---|"]
+    for label, pick in ROWS:
+        ms = per_seed(reports, pick)
+        cells = [stats([wrapped(m, f) for m in ms], "{:.4f}") for f in range(3)]
+        cells.append(stats([get(m, "unwrapped_phase_mae_rad") for m in ms], "{:.4f}"))
+        cells.append(stats([100 * get(m, "fringe_order_error_rate") if get(m, "fringe_order_error_rate") is not None
+                            else None for m in ms], "{:.2f}"))
+        cells.append(stats([get(m, "height_mae_mm") for m in ms], "{:.4f}"))
+        cells.append(stats([get(m, "height_rmse_mm") for m in ms], "{:.4f}"))
+        lines.append(f"| {label} | " + " | ".join(cells) + " |")
+    floor = [r.get("label_floor") for _, r in sorted(reports.items())]
+    cells = [stats([wrapped(m, f) for m in floor], "{:.4f}") for f in range(3)]
+    cells += [stats([get(m, "unwrapped_phase_mae_rad") for m in floor], "{:.4f}"),
+              stats([100 * get(m, "fringe_order_error_rate") for m in floor if m], "{:.2f}"),
+              stats([get(m, "height_mae_mm") for m in floor], "{:.4f}"),
+              stats([get(m, "height_rmse_mm") for m in floor], "{:.4f}")]
+    lines.append("| PSP + TPU (the label floor) | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+UNC_ROWS = [
+    ("ours ensemble, raw", "ours-raw", "phi"),
+    ("ours ensemble, variance scale (val)", "ours", "phi"),
+    ("ours ensemble, recalibrated intervals (val)", "ours", "phi_interval_recalibrated"),
+    ("ours MC dropout, raw", "ours-mc", "phi"),
+    ("article ensemble, raw", "article-raw", "phi"),
+    ("article ensemble, variance scale (val)", "article", "phi"),
+    ("article ensemble, recalibrated intervals (val)", "article", "phi_interval_recalibrated"),
+]
+
+
+def uncertainty_table(reports, f):
+    lines = [f"| {FREQS[f]} frequency | Spearman | NLL | 1-sigma coverage | 2-sigma coverage | ENCE | AUSE | MACE |",
+             "|---|---|---|---|---|---|---|---|"]
+    for label, name, kind in UNC_ROWS:
+        ms = per_seed(reports, lambda r: method(r, name))
+        if kind == "phi_interval_recalibrated":
+            cells = ["(as above)", "-",
+                     stats([unc(m, f, "coverage_1sigma", kind) for m in ms], "{:.3f}"),
+                     stats([unc(m, f, "coverage_2sigma", kind) for m in ms], "{:.3f}"), "-", "-",
+                     stats([unc(m, f, "mace", kind) for m in ms], "{:.3f}")]
+        else:
+            cells = [stats([unc(m, f, k) for m in ms], fmt) for k, fmt in
+                     [("spearman", "{:.3f}"), ("nll", "{:.3f}"), ("coverage_1sigma", "{:.3f}"),
+                      ("coverage_2sigma", "{:.3f}"), ("ence", "{:.3f}"), ("ause", "{:.3f}"), ("mace", "{:.3f}")]]
+        lines.append(f"| {label} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+LEVERS = [
+    ("ours (all three changes)", "ours-raw"),
+    ("NLL joint (the article's) instead of detached_mean", "lever-joint"),
+    ("log-variance head at its default initialisation (about 0) instead of -8", "lever-logvar0"),
+    ("four uniform 8-epoch cycles instead of 20 + 3 x 4", "lever-uniform"),
+    ("the article's recipe (all three undone)", "article-raw"),
+]
+
+
+def lever_table(reports):
+    lines = ["| high-frequency network | wrapped MAE high (rad) | height MAE (mm) | order errors (%) "
+             "| Spearman high | NLL high | raw 1-sigma coverage high |", "|---|---|---|---|---|---|---|"]
+    for label, name in LEVERS:
+        ms = per_seed(reports, lambda r: method(r, name))
+        cells = [stats([wrapped(m, 0) for m in ms], "{:.4f}"),
+                 stats([get(m, "height_mae_mm") for m in ms], "{:.4f}"),
+                 stats([100 * get(m, "fringe_order_error_rate") if m else None for m in ms], "{:.2f}"),
+                 stats([unc(m, 0, "spearman") for m in ms], "{:.3f}"),
+                 stats([unc(m, 0, "nll") for m in ms], "{:.3f}"),
+                 stats([unc(m, 0, "coverage_1sigma") for m in ms], "{:.3f}")]
+        lines.append(f"| {label} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def verdicts(reports):
+    seeds = sorted(reports)
+    rs = [reports[s] for s in seeds]
+    out = []
+
+    def line(claim, per_seed_ok, detail):
+        ok = all(per_seed_ok) and len(per_seed_ok) > 0
+        out.append(f"| {claim} | {'holds' if ok else 'does not hold'} "
+                   f"({sum(per_seed_ok)} of {len(per_seed_ok)} seeds) | {detail} |")
+
+    ens_h = [get(method(r, "ours-raw"), "height_mae_mm") for r in rs]
+    unet_h = [get(method(r, "unet"), "height_mae_mm") for r in rs]
+    ratios = [u / e for u, e in zip(unet_h, ens_h) if u and e]
+    mean_ratio = (sum(unet_h) / len(unet_h)) / (sum(ens_h) / len(ens_h)) if rs else float("nan")
+    line("HSU-Net ensemble height MAE below the enhanced U-Net's (same data, budget, seed)",
+         [e < u for e, u in zip(ens_h, unet_h)],
+         "U-Net / ensemble per seed: " + ", ".join(f"{x:.2f}" for x in ratios))
+    line("... and at least 1.2x lower on the mean over seeds (the article: 1.8x)", [mean_ratio >= 1.2],
+         f"mean U-Net / mean ensemble = {mean_ratio:.2f}")
+    for label, key in [("wrapped MAE high", lambda m: wrapped(m, 0)), ("height MAE", lambda m: get(m, "height_mae_mm"))]:
+        ens = [key(method(r, "ours-raw")) for r in rs]
+        best = [best_snapshot(r, key) for r in rs]
+        line(f"the ensemble no worse than its best single snapshot ({label})",
+             [e <= b for e, b in zip(ens, best)],
+             "ensemble / best snapshot per seed: " + ", ".join(f"{e / b:.3f}" for e, b in zip(ens, best)))
+    orders = [get(method(r, "ours-raw"), "fringe_order_error_rate") for r in rs]
+    line("fringe-order error rate below 0.5%", [o < 0.005 for o in orders],
+         "per seed: " + ", ".join(f"{100 * o:.2f}%" for o in orders))
+    floor = [wrapped(r["label_floor"], 0) for r in rs]
+    wh = [wrapped(method(r, "ours-raw"), 0) for r in rs]
+    line("high-frequency wrapped MAE at most 5x the PSP label floor", [w <= 5 * f for w, f in zip(wh, floor)],
+         "ratio per seed: " + ", ".join(f"{w / f:.1f}x" for w, f in zip(wh, floor)))
+    sp = [[unc(method(r, "ours-raw"), f, "spearman") for f in range(3)] for r in rs]
+    line("Spearman(s_phi, |error|) >= 0.3 on every frequency", [min(s) >= 0.3 for s in sp],
+         "per seed (high/mid/low): " + "; ".join("/".join(f"{x:.2f}" for x in s) for s in sp))
+    c1 = [[unc(method(r, "ours-raw"), f, "coverage_1sigma") for f in range(3)] for r in rs]
+    line("raw 1-sigma coverage within 0.55-0.80", [all(0.55 <= x <= 0.80 for x in c) for c in c1],
+         "per seed: " + "; ".join("/".join(f"{x:.2f}" for x in c) for c in c1))
+    for label, kind in [("variance scale", "phi"), ("recalibrated intervals", "phi_interval_recalibrated")]:
+        c1 = [[unc(method(r, "ours"), f, "coverage_1sigma", kind) for f in range(3)] for r in rs]
+        c2 = [[unc(method(r, "ours"), f, "coverage_2sigma", kind) for f in range(3)] for r in rs]
+        line(f"after recalibration ({label}): 1-sigma within 0.65-0.72",
+             [all(x is not None and 0.65 <= x <= 0.72 for x in c) for c in c1],
+             "per seed: " + "; ".join("/".join(f"{x:.3f}" for x in c if x is not None) for c in c1))
+        line(f"after recalibration ({label}): 2-sigma within 0.93-0.97",
+             [all(x is not None and 0.93 <= x <= 0.97 for x in c) for c in c2],
+             "per seed: " + "; ".join("/".join(f"{x:.3f}" for x in c if x is not None) for c in c2))
+    en = [[unc(method(r, "ours"), f, "ence") for f in range(3)] for r in rs]
+    line("after recalibration (variance scale): ENCE < 0.15", [max(e) < 0.15 for e in en],
+         "per seed: " + "; ".join("/".join(f"{x:.3f}" for x in e) for e in en))
+    return "\n".join(["| target | verdict | figures |", "|---|---|---|"] + out)
+
+
+def cpu_model():
+    for line in open("/proc/cpuinfo"):
+        if line.startswith("model name"):
+            return line.split(":", 1)[1].strip()
+    return platform.processor() or "unknown"
+
+
+def main():
+    out, doc = sys.argv[1], sys.argv[2]
+    reports = load(out)
+    if "test" not in reports:
+        sys.exit("accuracy_report: no report under " + out + "/report: run bench/accuracy.sh first")
+    seeds = sorted(reports["test"])
+    inspect = json.load(open(os.path.join(out, "data", "test.inspect.json")))
+    shifted_inspect = json.load(open(os.path.join(out, "data", "shifted.inspect.json")))
+    seconds_file = os.path.join(out, "report", "seconds_this_invocation")
+    seconds = int(open(seconds_file).read()) if os.path.exists(seconds_file) else None
+    commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout.strip()
+    any_report = reports["test"][seeds[0]]
+    s = []
+    s.append("# Accuracy: the article's claims, measured at CPU scale\n")
+    s.append("Generated by `bench/accuracy.sh` (tables and verdicts by `bench/accuracy_report.py`; do not edit by "
+             "hand). Simulated data: compare orderings and ratios with the article, not absolute numbers "
+             "([method.md](method.md) section 10).\n")
+    s.append(f"Run: code `{any_report.get('git_commit', commit)}`, CPU {cpu_model()}, seeds {', '.join(map(str, seeds))}"
+             + (f", {seconds / 60:.0f} min for the last invocation of the script" if seconds else "") + ". "
+             "Each cell is the mean over the seeds with the range [min, max] beside it.\n")
+    s.append("## Setup\n")
+    s.append(f"- Dataset: {inspect['scenes']} simulated scenes of `configs/rigs/cpu-128.yaml` "
+             "(`configs/scenes/demo.yaml`, seed 11), split 8:1:1; the test split has "
+             f"{inspect.get('split', {}).get('test', '?')} scenes. The shifted test set: {shifted_inspect['scenes']} "
+             "scenes (seed 12) with projector gamma 1.2 (training: 1.0), read noise 1.5 DN and a 4000 e- full well "
+             "(0.6 DN, 8000 e-), no free-form surfaces (spheres, cylinders, stepped boxes) and objects 4-9 mm tall "
+             "(1-6 mm): never seen in training.")
+    s.append("- **ours**: `configs/cpu-accuracy.yaml` (width 16, 32 epochs; the NLL trains only the variances; the "
+             "log-variance head starts at -8; one 20-epoch cycle then three 4-epoch cycles, snapshots 20, 24, 28, 32).")
+    s.append("- **article recipe**: `configs/cpu-demo.yaml` at the same budget (32 epochs, four 8-epoch cycles, "
+             "snapshots 8, 16, 24, 32, beta warm-up 12 epochs): the article's objective and schedule unchanged "
+             "but for their length.")
+    s.append("- **enhanced U-Net**: ours with `model.kind=unet` (2 outputs, MSE only), its last snapshot.")
+    s.append("- Reference: the exact simulated phase and height, over the composite mask.\n")
+    for name, title in [("test", "In-distribution test split"), ("shifted", "Shifted test set")]:
+        if name not in reports:
+            continue
+        s.append(f"## Accuracy: {title.lower()}\n")
+        s.append(accuracy_table(reports[name]) + "\n")
+    s.append("## Uncertainty of the phase (test split)\n")
+    s.append("Raw: the variances as the networks give them. Variance scale: one factor per frequency fitted on the "
+             "validation split (`hsure-eval --fit-recalibration`). Recalibrated intervals: the same fit also stores "
+             "the quantiles of |error| / s_phi on the validation split, and an interval of probability p is "
+             "+- z(p) s_phi (isotonic recalibration of centred intervals, Kuleshov et al. 2018); Spearman, NLL, ENCE "
+             "and AUSE are those of the variance-scaled sigma.\n")
+    for f in range(3):
+        s.append(uncertainty_table(reports["test"], f) + "\n")
+    if "shifted" in reports:
+        s.append("On the shifted set (ours ensemble, variance scale from the in-distribution validation split):\n")
+        s.append(uncertainty_table({k: v for k, v in reports["shifted"].items()}, 0) + "\n")
+    s.append("## What each lever buys (test split)\n")
+    s.append("Each row undoes one change of ours for the high-frequency network (mid and low from ours); the last "
+             "row undoes all three on every frequency. Raw uncertainties.\n")
+    s.append(lever_table(reports["test"]) + "\n")
+    s.append("## Targets (test split, every seed)\n")
+    s.append(verdicts(reports["test"]) + "\n")
+    open(doc, "w").write("\n".join(s) + "\n")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,47 @@
+# Our CPU-scale recipe (bench/accuracy.sh measures it against the article's
+# recipe at the same budget, docs/accuracy.md): the article's network and
+# objective at 128 x 128, width 16, 32 epochs, with three changes:
+# - the NLL trains only the variances (loss.nll: detached_mean); the means
+#   learn from the MSE alone, so the heteroscedastic head cannot make them
+#   worse than the plain U-Net's;
+# - the log-variance head starts near the residual level a trained network
+#   reaches at this budget (loss.logvar_init: -8, a standard deviation of
+#   0.018 full-scale units) instead of at a variance of 1;
+# - one long first cycle (20 epochs) and then three short ones (4 epochs),
+#   so that all four snapshots (20, 24, 28, 32) come from a converged network.
+model:
+  kind: hsunet
+  width: 16
+  depth: 4
+  dropout: 0.1
+loss:
+  alpha: 1.0
+  beta_max: 0.04
+  beta_warmup_epochs: 12
+  logvar_min: -16
+  logvar_max: 2
+  logvar_init: -8
+  nll: detached_mean
+  beta_nll_exponent: 0.5
+optim:
+  lr: 5.0e-4
+  weight_decay: 1.0e-4
+  grad_clip_norm: 1.0
+schedule:
+  T_0: 4
+  T_mult: 1
+  eta_min: 0.0
+  first_cycle_epochs: 20
+train:
+  epochs: 32
+  batch_size: 4
+  accumulation: 1
+  early_stopping_patience: 32
+  snapshots: [20, 24, 28, 32]
+  seed: 0
+precision:
+  cpu: bf16
+  cuda: fp16
+  channels_last: true
+data:
+  input_size: [128, 128]
