@@ -141,7 +141,7 @@ def uncertainty_table(reports, f):
 LEVERS = [
     ("ours (all three changes)", "ours-raw"),
     ("NLL joint (the article's) instead of detached_mean", "lever-joint"),
-    ("log-variance head at its default initialisation (about 0) instead of -8", "lever-logvar0"),
+    ("log-variance head at its default initialisation (about 0) instead of -5", "lever-logvar0"),
     ("four uniform 8-epoch cycles instead of 20 + 3 x 4", "lever-uniform"),
     ("the article's recipe (all three undone)", "article-raw"),
 ]
@@ -159,6 +159,28 @@ def lever_table(reports):
                  stats([unc(m, 0, "nll") for m in ms], "{:.3f}"),
                  stats([unc(m, 0, "coverage_1sigma") for m in ms], "{:.3f}")]
         lines.append(f"| {label} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+CURVE_EPOCHS = [4, 8, 12, 16, 20, 24, 28, 32]
+
+
+def learning_curves(out):
+    """Validation MSE of each network kind at a few epochs, mean over seeds."""
+    lines = ["| network | " + " | ".join(f"epoch {e}" for e in CURVE_EPOCHS) + " |",
+             "|---|" + "---|" * len(CURVE_EPOCHS)]
+    names = [f"{k}-{f}" for f in FREQS for k in ("ours", "unet", "article")] + \
+            ["lever-joint-high", "lever-logvar0-high", "lever-uniform-high"]
+    for name in names:
+        per_epoch = {e: [] for e in CURVE_EPOCHS}
+        for path in sorted(glob.glob(os.path.join(out, "runs", "s*", name, "metrics.jsonl"))):
+            for line in open(path):
+                row = json.loads(line)
+                if row["epoch"] in per_epoch:
+                    per_epoch[row["epoch"]].append(row["val_mse"])
+        if not any(per_epoch.values()):
+            continue
+        lines.append(f"| {name} | " + " | ".join(stats(per_epoch[e], "{:.5f}") for e in CURVE_EPOCHS) + " |")
     return "\n".join(lines)
 
 
@@ -250,7 +272,7 @@ def main():
              "(0.6 DN, 8000 e-), no free-form surfaces (spheres, cylinders, stepped boxes) and objects 4-9 mm tall "
              "(1-6 mm): never seen in training.")
     s.append("- **ours**: `configs/cpu-accuracy.yaml` (width 16, 32 epochs; the NLL trains only the variances; the "
-             "log-variance head starts at -8; one 20-epoch cycle then three 4-epoch cycles, snapshots 20, 24, 28, 32).")
+             "log-variance head starts at -5; one 20-epoch cycle then three 4-epoch cycles, snapshots 20, 24, 28, 32).")
     s.append("- **article recipe**: `configs/cpu-demo.yaml` at the same budget (32 epochs, four 8-epoch cycles, "
              "snapshots 8, 16, 24, 32, beta warm-up 12 epochs): the article's objective and schedule unchanged "
              "but for their length.")
@@ -276,8 +298,30 @@ def main():
     s.append("Each row undoes one change of ours for the high-frequency network (mid and low from ours); the last "
              "row undoes all three on every frequency. Raw uncertainties.\n")
     s.append(lever_table(reports["test"]) + "\n")
+    s.append("## Learning curves\n")
+    s.append("Validation MSE of the means (`val_mse` of `metrics.jsonl`, full-scale units squared) at a few epochs, "
+             "mean [min, max] over seeds: how far each network is from converged when the budget ends, and how "
+             "fast the heteroscedastic networks learn their means next to the plain U-Net.\n")
+    s.append(learning_curves(out) + "\n")
     s.append("## Targets (test split, every seed)\n")
     s.append(verdicts(reports["test"]) + "\n")
+    s.append("## What was tried and not kept\n")
+    s.append("- `loss.logvar_init: -8` (near the residual variance a trained network reaches at this budget, "
+             "e^-6.9 in the demo), one network, seed 1, stopped at epoch 16: its high-frequency train MSE was "
+             "0.035 there, about 4x the demo recipe's at that epoch (another dataset and schedule, so only "
+             "indicative), with the NLL still at +4.4. The likely cause: the early residuals are about e^-3, so a "
+             "variance of e^-8 makes the NLL's variance gradient large, and through the shared decoder and the "
+             "gradient clipping it crowds out the means' gradient. -5 starts near the early residuals instead. "
+             "Not part of the tables.")
+    s.append("- `loss.nll: beta_nll` is implemented and tested (`loss.beta_nll_exponent`) but not benchmarked here: "
+             "the budget held three levers times three seeds; `detached_mean` is its limit at exponent 1 for the "
+             "means' gradient and was measured instead.")
+    s.append("- Snapshot weighting by validation NLL: not implemented.\n")
+    s.append("## How this page is made\n")
+    s.append("`bench/accuracy.sh [OUT]` simulates the two datasets, trains every network (resumable: rerun it to "
+             "continue), predicts, evaluates each seed with `hsure-eval` into `OUT/report/s<seed>-<set>/`, and runs "
+             "`bench/accuracy_report.py OUT docs/accuracy.md`. Run it alone on the machine: two heavy jobs on 2 "
+             "cores slow each other several times.")
     open(doc, "w").write("\n".join(s) + "\n")
 
 

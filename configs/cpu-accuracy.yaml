@@ -4,9 +4,12 @@
 # - the NLL trains only the variances (loss.nll: detached_mean); the means
 #   learn from the MSE alone, so the heteroscedastic head cannot make them
 #   worse than the plain U-Net's;
-# - the log-variance head starts near the residual level a trained network
-#   reaches at this budget (loss.logvar_init: -8, a standard deviation of
-#   0.018 full-scale units) instead of at a variance of 1;
+# - the log-variance head starts at a variance near the early residuals
+#   (loss.logvar_init: -5, a standard deviation of 0.08 full-scale units)
+#   instead of near 1. Not lower: a first try at -8 (near the residual a
+#   trained network reaches) made the NLL's variance gradient, through the
+#   shared decoder and the gradient clipping, slow the means' training 4x in
+#   the first epochs;
 # - one long first cycle (20 epochs) and then three short ones (4 epochs),
 #   so that all four snapshots (20, 24, 28, 32) come from a converged network.
 model:
@@ -20,7 +23,7 @@ loss:
   beta_warmup_epochs: 12
   logvar_min: -16
   logvar_max: 2
-  logvar_init: -8
+  logvar_init: -5
   nll: detached_mean
   beta_nll_exponent: 0.5
 optim:
