@@ -165,6 +165,25 @@ def lever_table(reports):
 CURVE_EPOCHS = [4, 8, 12, 16, 20, 24, 28, 32]
 
 
+def lever_reading(reports):
+    """One sentence per lever: its effect on the high wrapped MAE and the height MAE, seed by seed."""
+    rs = [r for _, r in sorted(reports.items())]
+    out = []
+    for label, name in LEVERS[1:]:
+        parts = []
+        for metric, key in [("high-frequency wrapped MAE", lambda m: wrapped(m, 0)),
+                            ("height MAE", lambda m: get(m, "height_mae_mm"))]:
+            pairs = [(key(method(r, "ours-raw")), key(method(r, name))) for r in rs]
+            pairs = [(a, b) for a, b in pairs if a is not None and b is not None]
+            if not pairs:
+                continue
+            better = sum(b < a for a, b in pairs)
+            ratio = sum(b for _, b in pairs) / sum(a for a, _ in pairs)
+            parts.append(f"{metric} x{ratio:.2f} (lower on {better} of {len(pairs)} seeds)")
+        out.append(f"- {label}: " + "; ".join(parts) + ".")
+    return "\n".join(out)
+
+
 def learning_curves(out):
     """Validation MSE of each network kind at a few epochs, mean over seeds."""
     lines = ["| network | " + " | ".join(f"epoch {e}" for e in CURVE_EPOCHS) + " |",
@@ -298,6 +317,8 @@ def main():
     s.append("Each row undoes one change of ours for the high-frequency network (mid and low from ours); the last "
              "row undoes all three on every frequency. Raw uncertainties.\n")
     s.append(lever_table(reports["test"]) + "\n")
+    s.append("Against ours, seed by seed (ratio of the means over seeds; below 1: undoing the change helps):\n")
+    s.append(lever_reading(reports["test"]) + "\n")
     s.append("## Learning curves\n")
     s.append("Validation MSE of the means (`val_mse` of `metrics.jsonl`, full-scale units squared) at a few epochs, "
              "mean [min, max] over seeds: how far each network is from converged when the budget ends, and how "
