@@ -208,10 +208,10 @@ def verdicts(reports):
     rs = [reports[s] for s in seeds]
     out = []
 
-    def line(claim, per_seed_ok, detail):
+    def line(claim, per_seed_ok, detail, over_seeds=False):
         ok = all(per_seed_ok) and len(per_seed_ok) > 0
-        out.append(f"| {claim} | {'holds' if ok else 'does not hold'} "
-                   f"({sum(per_seed_ok)} of {len(per_seed_ok)} seeds) | {detail} |")
+        count = "on the mean" if over_seeds else f"{sum(per_seed_ok)} of {len(per_seed_ok)} seeds"
+        out.append(f"| {claim} | {'holds' if ok else 'does not hold'} ({count}) | {detail} |")
 
     ens_h = [get(method(r, "ours-raw"), "height_mae_mm") for r in rs]
     unet_h = [get(method(r, "unet"), "height_mae_mm") for r in rs]
@@ -221,7 +221,7 @@ def verdicts(reports):
          [e < u for e, u in zip(ens_h, unet_h)],
          "U-Net / ensemble per seed: " + ", ".join(f"{x:.2f}" for x in ratios))
     line("... and at least 1.2x lower on the mean over seeds (the article: 1.8x)", [mean_ratio >= 1.2],
-         f"mean U-Net / mean ensemble = {mean_ratio:.2f}")
+         f"mean U-Net / mean ensemble = {mean_ratio:.2f}", over_seeds=True)
     for label, key in [("wrapped MAE high", lambda m: wrapped(m, 0)), ("height MAE", lambda m: get(m, "height_mae_mm"))]:
         ens = [key(method(r, "ours-raw")) for r in rs]
         best = [best_snapshot(r, key) for r in rs]
