@@ -120,6 +120,10 @@ TEST(Metrics, IntervalRecalibrationFixesEveryLevelOfHeavyTailedErrors) {
   const IntervalRecalibration recal = IntervalRecalibration::Fit(r_fit, s_fit);
   for (double p : {0.1, 0.5, 0.682689492137, 0.9, 0.954499736104})
     EXPECT_NEAR(recalibrated_coverage(recal, r_test, s_test, p), p, 0.004) << p;
+  const auto m = recalibrated_interval_metrics(recal, r_test, s_test);
+  EXPECT_NEAR(m["coverage_1sigma"].get<double>(), 0.682689492137, 0.004);
+  EXPECT_NEAR(m["coverage_2sigma"].get<double>(), 0.954499736104, 0.004);
+  EXPECT_LT(m["mace"].get<double>(), 0.004);
   // The 1-sigma multiplier of a unit-variance Laplace: -ln(1 - 0.6827) / sqrt 2.
   EXPECT_NEAR(recal.multiplier(0.682689492137), -std::log(1 - 0.682689492137) / std::sqrt(2.0), 0.01);
 }

@@ -175,16 +175,7 @@ nlohmann::json evaluate_one(const infer::PredictionReader& p, const data::Datase
         // variance scale divided out.
         std::vector<double> s_raw(s_phi[i].size());
         for (std::size_t k = 0; k < s_raw.size(); ++k) s_raw[k] = s_phi[i][k] / std::sqrt(applied[i]);
-        nlohmann::json iv;
-        iv["coverage_1sigma"] = recalibrated_coverage(*intervals[i], r_phi[i], s_raw, 0.682689492137);
-        iv["coverage_2sigma"] = recalibrated_coverage(*intervals[i], r_phi[i], s_raw, 0.954499736104);
-        double mace = 0;
-        for (int k = 1; k <= uo.calibration_levels; ++k) {
-          const double level = static_cast<double>(k) / (uo.calibration_levels + 1);
-          mace += std::abs(recalibrated_coverage(*intervals[i], r_phi[i], s_raw, level) - level);
-        }
-        iv["mace"] = mace / uo.calibration_levels;
-        f["uncertainty"]["phi_interval_recalibrated"] = iv;
+        f["uncertainty"]["phi_interval_recalibrated"] = recalibrated_interval_metrics(*intervals[i], r_phi[i], s_raw, uo);
       }
       if (r_n[i].size() >= 2) {
         f["uncertainty"]["n"] = uncertainty_metrics(r_n[i], s_n[i], uo).to_json();

@@ -234,4 +234,16 @@ double recalibrated_coverage(const IntervalRecalibration& recal, const std::vect
   return static_cast<double>(inside) / residual.size();
 }
 
+nlohmann::json recalibrated_interval_metrics(const IntervalRecalibration& recal, const std::vector<double>& residual,
+                                             const std::vector<double>& sigma, const UncertaintyOptions& options) {
+  double mace = 0;
+  for (int k = 1; k <= options.calibration_levels; ++k) {
+    const double level = static_cast<double>(k) / (options.calibration_levels + 1);
+    mace += std::abs(recalibrated_coverage(recal, residual, sigma, level) - level);
+  }
+  return {{"coverage_1sigma", recalibrated_coverage(recal, residual, sigma, 0.682689492137)},
+          {"coverage_2sigma", recalibrated_coverage(recal, residual, sigma, 0.954499736104)},
+          {"mace", mace / options.calibration_levels}};
+}
+
 }  // namespace hsure::eval

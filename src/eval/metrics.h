@@ -59,6 +59,12 @@ struct IntervalRecalibration {
 double recalibrated_coverage(const IntervalRecalibration& recal, const std::vector<double>& residual,
                              const std::vector<double>& sigma, double p);
 
+// The recalibrated intervals' coverage at 1 and 2 sigma and their MACE over
+// the levels of `options` (as uncertainty_metrics computes them for a
+// Gaussian sigma): {coverage_1sigma, coverage_2sigma, mace}.
+nlohmann::json recalibrated_interval_metrics(const IntervalRecalibration& recal, const std::vector<double>& residual,
+                                             const std::vector<double>& sigma, const UncertaintyOptions& options = {});
+
 // Inverse of the standard normal CDF (Acklam's rational approximation refined by one Halley step).
 double normal_quantile(double p);
 
