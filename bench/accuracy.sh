@@ -16,8 +16,9 @@
 #   unet     the enhanced U-Net, same recipe, data, budget and seed
 #   article  the article's recipe (configs/cpu-demo.yaml) at the same budget:
 #            32 epochs, four 8-epoch cycles, beta warm-up 12 epochs
-#   levers   ours with one change undone, high frequency only (mid and low
-#            from ours): loss.nll joint; loss.logvar_init 0; uniform cycles
+#   levers   ours with one setting changed, high frequency only (mid and low
+#            from ours): loss.nll detached_mean; loss.nll beta_nll;
+#            loss.logvar_init 0; uniform cycles
 # Predictions: ours as an ensemble (raw and recalibrated on the val split),
 # each of its snapshots alone, MC dropout (8 passes), the U-Net, the
 # article recipe's ensemble (raw and recalibrated), FTP; on the test split
@@ -90,7 +91,8 @@ for seed in $SEEDS; do
     train "$R/unet-$freq" $freq $seed configs/cpu-accuracy.yaml --set model.kind=unet
     train "$R/article-$freq" $freq $seed configs/cpu-demo.yaml "${ARTICLE[@]}"
   done
-  train "$R/lever-joint-high" high $seed configs/cpu-accuracy.yaml --set loss.nll=joint
+  train "$R/lever-detached-high" high $seed configs/cpu-accuracy.yaml --set loss.nll=detached_mean
+  train "$R/lever-betanll-high" high $seed configs/cpu-accuracy.yaml --set loss.nll=beta_nll
   train "$R/lever-logvar0-high" high $seed configs/cpu-accuracy.yaml --set loss.logvar_init=0
   train "$R/lever-uniform-high" high $seed configs/cpu-accuracy.yaml --set schedule.first_cycle_epochs=0 \
     --set schedule.T_0=8 --set "train.snapshots=[8, 16, 24, 32]"
@@ -115,7 +117,7 @@ for seed in $SEEDS; do
     measure "$P/$set-article.h5" "$data" $split "${article[@]}"
     measure "$P/$set-article-raw.h5" "$data" $split "${article[@]}" --no-recalibration
     measure "$P/$set-article-single.h5" "$data" $split "${article[@]}" --snapshots last --no-recalibration
-    for lever in joint logvar0 uniform; do
+    for lever in detached betanll logvar0 uniform; do
       measure "$P/$set-lever-$lever.h5" "$data" $split --run "$R/lever-$lever-high" --run "$R/ours-mid" \
         --run "$R/ours-low" --no-recalibration
     done
@@ -127,7 +129,7 @@ for seed in $SEEDS; do
              --pred "article-raw=$P/$set-article-raw.h5" --pred "article-single=$P/$set-article-single.h5"
              --pred "ftp=$OUT/pred/$set-ftp.h5")
       for k in 1 2 3 4; do preds+=(--pred "ours-only$k=$P/$set-ours-only$k.h5"); done
-      for lever in joint logvar0 uniform; do preds+=(--pred "lever-$lever=$P/$set-lever-$lever.h5"); done
+      for lever in detached betanll logvar0 uniform; do preds+=(--pred "lever-$lever=$P/$set-lever-$lever.h5"); done
       "$EVAL" --data "$data" --out "$report" "${preds[@]}" > /dev/null
     fi
   done

@@ -139,11 +139,12 @@ def uncertainty_table(reports, f):
 
 
 LEVERS = [
-    ("ours (all three changes)", "ours-raw"),
-    ("NLL joint (the article's) instead of detached_mean", "lever-joint"),
+    ("ours (both changes, joint NLL)", "ours-raw"),
+    ("detached-mean NLL (the means from the MSE alone) instead of joint", "lever-detached"),
+    ("beta-NLL (exponent 0.5) instead of the plain NLL", "lever-betanll"),
     ("log-variance head at its default initialisation (about 0) instead of -5", "lever-logvar0"),
     ("four uniform 8-epoch cycles instead of 20 + 3 x 4", "lever-uniform"),
-    ("the article's recipe (all three undone)", "article-raw"),
+    ("the article's recipe (both undone)", "article-raw"),
 ]
 
 
@@ -189,7 +190,7 @@ def learning_curves(out):
     lines = ["| network | " + " | ".join(f"epoch {e}" for e in CURVE_EPOCHS) + " |",
              "|---|" + "---|" * len(CURVE_EPOCHS)]
     names = [f"{k}-{f}" for f in FREQS for k in ("ours", "unet", "article")] + \
-            ["lever-joint-high", "lever-logvar0-high", "lever-uniform-high"]
+            ["lever-detached-high", "lever-betanll-high", "lever-logvar0-high", "lever-uniform-high"]
     for name in names:
         per_epoch = {e: [] for e in CURVE_EPOCHS}
         for path in sorted(glob.glob(os.path.join(out, "runs", "s*", name, "metrics.jsonl"))):
@@ -290,7 +291,7 @@ def main():
              "scenes (seed 12) with projector gamma 1.2 (training: 1.0), read noise 1.5 DN and a 4000 e- full well "
              "(0.6 DN, 8000 e-), no free-form surfaces (spheres, cylinders, stepped boxes) and objects 4-9 mm tall "
              "(1-6 mm): never seen in training.")
-    s.append("- **ours**: `configs/cpu-accuracy.yaml` (width 16, 32 epochs; the NLL trains only the variances; the "
+    s.append("- **ours**: `configs/cpu-accuracy.yaml` (width 16, 32 epochs; the article's joint NLL; the "
              "log-variance head starts at -5; one 20-epoch cycle then three 4-epoch cycles, snapshots 20, 24, 28, 32).")
     s.append("- **article recipe**: `configs/cpu-demo.yaml` at the same budget (32 epochs, four 8-epoch cycles, "
              "snapshots 8, 16, 24, 32, beta warm-up 12 epochs): the article's objective and schedule unchanged "
@@ -314,10 +315,10 @@ def main():
         s.append("On the shifted set (ours ensemble, variance scale from the in-distribution validation split):\n")
         s.append(uncertainty_table({k: v for k, v in reports["shifted"].items()}, 0) + "\n")
     s.append("## What each lever buys (test split)\n")
-    s.append("Each row undoes one change of ours for the high-frequency network (mid and low from ours); the last "
-             "row undoes all three on every frequency. Raw uncertainties.\n")
+    s.append("Each row changes one setting of ours for the high-frequency network (mid and low from ours); the last "
+             "row undoes both on every frequency. Raw uncertainties.\n")
     s.append(lever_table(reports["test"]) + "\n")
-    s.append("Against ours, seed by seed (ratio of the means over seeds; below 1: undoing the change helps):\n")
+    s.append("Against ours, seed by seed (ratio of the means over seeds; below 1: the row's setting does better than ours):\n")
     s.append(lever_reading(reports["test"]) + "\n")
     s.append("## Learning curves\n")
     s.append("Validation MSE of the means (`val_mse` of `metrics.jsonl`, full-scale units squared) at a few epochs, "
@@ -334,9 +335,6 @@ def main():
              "variance of e^-8 makes the NLL's variance gradient large, and through the shared decoder and the "
              "gradient clipping it crowds out the means' gradient. -5 starts near the early residuals instead. "
              "Not part of the tables.")
-    s.append("- `loss.nll: beta_nll` is implemented and tested (`loss.beta_nll_exponent`) but not benchmarked here: "
-             "the budget held three levers times three seeds; `detached_mean` is its limit at exponent 1 for the "
-             "means' gradient and was measured instead.")
     s.append("- Snapshot weighting by validation NLL: not implemented.\n")
     s.append("## How this page is made\n")
     s.append("`bench/accuracy.sh [OUT]` simulates the two datasets, trains every network (resumable: rerun it to "

@@ -1,9 +1,6 @@
 # Our CPU-scale recipe (bench/accuracy.sh measures it against the article's
 # recipe at the same budget, docs/accuracy.md): the article's network and
-# objective at 128 x 128, width 16, 32 epochs, with three changes:
-# - the NLL trains only the variances (loss.nll: detached_mean); the means
-#   learn from the MSE alone, so the heteroscedastic head cannot make them
-#   worse than the plain U-Net's;
+# objective at 128 x 128, width 16, 32 epochs, with two changes:
 # - the log-variance head starts at a variance near the early residuals
 #   (loss.logvar_init: -5, a standard deviation of 0.08 full-scale units)
 #   instead of near 1. Not lower: a first try at -8 (near the residual a
@@ -12,6 +9,9 @@
 #   the first epochs;
 # - one long first cycle (20 epochs) and then three short ones (4 epochs),
 #   so that all four snapshots (20, 24, 28, 32) come from a converged network.
+# The NLL trains means and variances jointly, as in the article: the
+# detached-mean NLL (the means from the MSE alone), which the first benchmark
+# used, gave a 1.4x larger high-frequency wrapped MAE on every seed.
 model:
   kind: hsunet
   width: 16
@@ -24,7 +24,7 @@ loss:
   logvar_min: -16
   logvar_max: 2
   logvar_init: -5
-  nll: detached_mean
+  nll: joint
   beta_nll_exponent: 0.5
 optim:
   lr: 5.0e-4

@@ -278,18 +278,23 @@ TEST(TrainCli, ALoneRankGivesUpWithinTheTimeoutWithOneMessage) {
     // Long enough that one deadline (S plus a few seconds to start and end
     // the process) and the old once-per-phase waits (2 S + 1) fall apart.
     const double timeout_s = 6;
-    const auto t0 = std::chrono::steady_clock::now();
     start(rank_env(rank, 2, port_for(10 + rank)),
           kTrain + " --data " + dataset() + " --freq low --out " + out.string() + kTiny + " --threads 1 --dist-timeout " +
               std::to_string(timeout_s),
           tag);
     const int rc = wait_rc(tag, 4 * timeout_s + 10);
-    const double waited = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     const std::string log = slurp(tag.string() + ".log");
     EXPECT_EQ(rc, 1) << log;
-    EXPECT_GT(waited, timeout_s - 0.5) << log;
-    EXPECT_LT(waited, timeout_s + 5) << log;
-    EXPECT_NE(log.find("within 6 s (--dist-timeout)"), std::string::npos) << log;
+    // Timed by the rank itself, from the start of the rendezvous: loading
+    // LibTorch on a busy machine must not count against it.
+    const size_t at = log.find("gave up after ");
+    ASSERT_NE(at, std::string::npos) << log;
+    const double waited = std::stod(log.substr(at + 14));
+    // The TCPStore client gives up when its next retry would pass the
+    // deadline, up to a second early.
+    EXPECT_GT(waited, timeout_s - 1.5) << log;
+    EXPECT_LT(waited, timeout_s + 1) << log;
+    EXPECT_NE(log.find("within 6 s (--dist-timeout; gave up after"), std::string::npos) << log;
     EXPECT_EQ(log.find("InitGoogleLogging"), std::string::npos) << log;
     EXPECT_EQ(log.find("socket.cpp"), std::string::npos) << log;
   }

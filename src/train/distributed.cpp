@@ -20,6 +20,7 @@
 #include <glog/logging.h>
 #endif
 
+#include <iomanip>
 #include <sstream>
 #include <thread>
 
@@ -145,7 +146,14 @@ Group::Group(const DistEnv& env, torch::Device device, std::chrono::milliseconds
   // that a missing rank fails within the timeout instead of once per phase
   // (the server's wait for workers and Gloo's own connection wait each took
   // the whole timeout).
-  const auto deadline = std::chrono::steady_clock::now() + timeout;
+  const auto start = std::chrono::steady_clock::now(), deadline = start + timeout;
+  // How long this rank actually waited, said beside the timeout it was given.
+  const auto waited = [&] {
+    std::ostringstream s;
+    s << std::fixed << std::setprecision(1)
+      << std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count() << " s";
+    return s.str();
+  };
   {
     QuietGlog quiet;
     try {
@@ -158,7 +166,7 @@ Group::Group(const DistEnv& env, torch::Device device, std::chrono::milliseconds
       impl_->store = c10::make_intrusive<c10d::TCPStore>(env.master_addr, so);
     } catch (const std::exception& e) {
       throw Error(who + ": cannot meet the other ranks at " + where + " (MASTER_ADDR:MASTER_PORT) within " +
-                  seconds(timeout) + " (--dist-timeout): " + message_of(e));
+                  seconds(timeout) + " (--dist-timeout; gave up after " + waited() + "): " + message_of(e));
     }
     int64_t arrived = 0;
     try {
@@ -172,8 +180,8 @@ Group::Group(const DistEnv& env, torch::Device device, std::chrono::milliseconds
     }
     check(arrived >= env.world_size,
           who + ": only " + std::to_string(arrived) + " of " + std::to_string(env.world_size) + " ranks reached " +
-              where + " within " + seconds(timeout) +
-              " (--dist-timeout): did every rank start, with the same MASTER_ADDR, MASTER_PORT and WORLD_SIZE?");
+              where + " within " + seconds(timeout) + " (--dist-timeout; gave up after " + waited() +
+              "): did every rank start, with the same MASTER_ADDR, MASTER_PORT and WORLD_SIZE?");
   }
   if (device.is_cuda()) {
 #ifdef HSURE_HAVE_NCCL
