@@ -45,6 +45,18 @@ endif()
 find_package(Torch REQUIRED)
 
 set(HSURE_WARNINGS -Wall -Wextra)
+option(HSURE_WERROR "treat our warnings as errors" OFF)
+if(HSURE_WERROR)
+  list(APPEND HSURE_WARNINGS -Werror)
+endif()
+# Sanitizers for every target, e.g. -DHSURE_SANITIZE=address,undefined.
+# LibTorch itself is not instrumented, so scripts/sanitize.sh builds and runs
+# the targets that do not link it.
+set(HSURE_SANITIZE "" CACHE STRING "comma-separated -fsanitize= list (address,undefined)")
+if(HSURE_SANITIZE)
+  add_compile_options(-fsanitize=${HSURE_SANITIZE} -fno-omit-frame-pointer -fno-sanitize-recover=all)
+  add_link_options(-fsanitize=${HSURE_SANITIZE})
+endif()
 
 # A static library of src/<folder>; torch users add hsure_use_torch(target).
 function(hsure_library name)
@@ -80,6 +92,7 @@ target_include_directories(hsure_version PUBLIC ${PROJECT_SOURCE_DIR}/src)
 add_dependencies(hsure_version hsure_version_info)
 
 if(HSURE_GPU_CHECK)
+  add_subdirectory(src/util)
   add_subdirectory(src/model)
   add_subdirectory(src/train)
   add_subdirectory(src/infer)

@@ -20,7 +20,7 @@
 #            from ours): loss.nll detached_mean; loss.nll beta_nll;
 #            loss.logvar_init 0; uniform cycles
 # Predictions: ours as an ensemble (raw and recalibrated on the val split),
-# each of its snapshots alone, MC dropout (8 passes), the U-Net, the
+# the ensemble of its last two snapshots, each of its snapshots alone, MC dropout (8 passes), the U-Net, the
 # article recipe's ensemble (raw and recalibrated), FTP; on the test split
 # and on the shifted set. Then bench/accuracy_report.py writes docs/accuracy.md.
 # Run it alone: two heavy jobs on 2 cores slow each other several times.
@@ -133,8 +133,20 @@ for seed in $SEEDS; do
       "$EVAL" --data "$data" --out "$report" "${preds[@]}" > /dev/null
     fi
   done
+  # Added after the first full run: the ensemble of the last two snapshots
+  # only (28 and 32), in a report of its own that accuracy_report.py joins
+  # to the seed's.
+  for set in test shifted; do
+    data=$ID split=test
+    [ $set = shifted ] && data=$SHIFTED split=all
+    measure "$P/$set-ours-last2.h5" "$data" $split "${ours[@]}" --snapshots 2 --no-recalibration
+    extra="$OUT/report/s$seed-$set.last2"
+    [ -f "$extra/report.json" ] || "$EVAL" --data "$data" --out "$extra" --pred "ours-last2=$P/$set-ours-last2.h5" \
+      > /dev/null
+  done
   log "seed $seed done after $(( ($(date +%s) - start_s) / 60 )) min"
 done
-echo $(( $(date +%s) - start_s )) > "$OUT/report/seconds_this_invocation"
+# One line per invocation: a resumed benchmark reports the sum.
+echo $(( $(date +%s) - start_s )) >> "$OUT/report/seconds_per_invocation"
 /usr/bin/python3 bench/accuracy_report.py "$OUT" docs/accuracy.md
 log "wrote docs/accuracy.md"

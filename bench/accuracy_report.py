@@ -20,11 +20,20 @@ FREQS = ["high", "mid", "low"]
 
 def load(out):
     reports = {}
+    extras = []
     for path in sorted(glob.glob(os.path.join(out, "report", "s*-*", "report.json"))):
-        m = re.match(r"s(\d+)-(\w+)$", os.path.basename(os.path.dirname(path)))
+        m = re.match(r"s(\d+)-(\w+)(\.\w+)?$", os.path.basename(os.path.dirname(path)))
+        if not m:
+            continue
         seed, dataset = int(m.group(1)), m.group(2)
         r = json.load(open(path))
-        reports.setdefault(dataset, {})[seed] = r
+        if m.group(3):  # a later addition (s1-test.last2): its methods join the seed's report
+            extras.append((dataset, seed, r))
+        else:
+            reports.setdefault(dataset, {})[seed] = r
+    for dataset, seed, r in extras:
+        if seed in reports.get(dataset, {}):
+            reports[dataset][seed]["methods"] += r["methods"]
     return reports
 
 
@@ -83,6 +92,7 @@ ROWS = [
     ("article recipe, ensemble", lambda r: method(r, "article-raw")),
     ("ours, last snapshot alone", lambda r: method(r, "ours-only4")),
     ("ours, ensemble (4 snapshots)", lambda r: method(r, "ours-raw")),
+    ("ours, ensemble of the last 2 snapshots", lambda r: method(r, "ours-last2")),
     ("ours, MC dropout (8 passes)", lambda r: method(r, "ours-mc")),
 ]
 
@@ -165,6 +175,30 @@ def lever_table(reports):
 
 CURVE_EPOCHS = [4, 8, 12, 16, 20, 24, 28, 32]
 
+SNAPSHOT_ROWS = [(f"snapshot {k} (epoch {16 + 4 * k}) alone", f"ours-only{k}") for k in range(1, 5)] + [
+    ("ensemble of the last 2 (epochs 28, 32)", "ours-last2"),
+    ("ensemble of all 4", "ours-raw"),
+    ("MC dropout of snapshot 4 (8 passes)", "ours-mc")]
+
+
+def snapshot_table(reports):
+    """Each snapshot of ours alone beside the ensembles made of them: which snapshots an ensemble should hold."""
+    lines = ["| ours, high-frequency network | wrapped MAE high (rad) | order errors (%) | height MAE (mm) "
+             "| ensemble or snapshot / best snapshot, height MAE |", "|---|---|---|---|---|"]
+    rs = [r for _, r in sorted(reports.items())]
+    best = [best_snapshot(r, lambda m: get(m, "height_mae_mm")) for r in rs]
+    for label, name in SNAPSHOT_ROWS:
+        ms = [method(r, name) for r in rs]
+        if not any(ms):
+            continue
+        rel = [get(m, "height_mae_mm") / b if m and b else None for m, b in zip(ms, best)]
+        lines.append(f"| {label} | " + " | ".join([
+            stats([wrapped(m, 0) for m in ms], "{:.4f}"),
+            stats([100 * get(m, "fringe_order_error_rate") if m else None for m in ms], "{:.2f}"),
+            stats([get(m, "height_mae_mm") for m in ms], "{:.4f}"),
+            stats(rel, "{:.3f}")]) + " |")
+    return "\n".join(lines)
+
 
 def lever_reading(reports):
     """One sentence per lever: its effect on the high wrapped MAE and the height MAE, seed by seed."""
@@ -229,6 +263,14 @@ def verdicts(reports):
         line(f"the ensemble no worse than its best single snapshot ({label})",
              [e <= b for e, b in zip(ens, best)],
              "ensemble / best snapshot per seed: " + ", ".join(f"{e / b:.3f}" for e, b in zip(ens, best)))
+    last2 = [method(r, "ours-last2") for r in rs]
+    if all(last2):
+        for label, key in [("wrapped MAE high", lambda m: wrapped(m, 0)),
+                           ("height MAE", lambda m: get(m, "height_mae_mm"))]:
+            ens = [key(m) for m in last2]
+            best = [best_snapshot(r, key) for r in rs]
+            line(f"... the ensemble of the last 2 snapshots instead ({label})", [e <= b for e, b in zip(ens, best)],
+                 "ensemble / best snapshot per seed: " + ", ".join(f"{e / b:.3f}" for e, b in zip(ens, best)))
     orders = [get(method(r, "ours-raw"), "fringe_order_error_rate") for r in rs]
     line("fringe-order error rate below 0.5%", [o < 0.005 for o in orders],
          "per seed: " + ", ".join(f"{100 * o:.2f}%" for o in orders))
@@ -272,8 +314,14 @@ def main():
     seeds = sorted(reports["test"])
     inspect = json.load(open(os.path.join(out, "data", "test.inspect.json")))
     shifted_inspect = json.load(open(os.path.join(out, "data", "shifted.inspect.json")))
-    seconds_file = os.path.join(out, "report", "seconds_this_invocation")
-    seconds = int(open(seconds_file).read()) if os.path.exists(seconds_file) else None
+    # One line per invocation of bench/accuracy.sh (the first benchmark wrote
+    # seconds_this_invocation instead).
+    runs = []
+    for name in ("seconds_this_invocation", "seconds_per_invocation"):
+        path = os.path.join(out, "report", name)
+        if os.path.exists(path):
+            runs += [int(x) for x in open(path).read().split()]
+    seconds = sum(runs) if runs else None
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout.strip()
     any_report = reports["test"][seeds[0]]
     s = []
@@ -282,7 +330,8 @@ def main():
              "hand). Simulated data: compare orderings and ratios with the article, not absolute numbers "
              "([method.md](method.md) section 10).\n")
     s.append(f"Run: code `{any_report.get('git_commit', commit)}`, CPU {cpu_model()}, seeds {', '.join(map(str, seeds))}"
-             + (f", {seconds / 60:.0f} min for the last invocation of the script" if seconds else "") + ". "
+             + (f", {seconds / 60:.0f} min of the script in all ({len(runs)} invocation{'s' if len(runs) > 1 else ''}: "
+                + ", ".join(f"{x / 60:.0f}" for x in runs) + " min)" if seconds else "") + ". "
              "Each cell is the mean over the seeds with the range [min, max] beside it.\n")
     s.append("## Setup\n")
     s.append(f"- Dataset: {inspect['scenes']} simulated scenes of `configs/rigs/cpu-128.yaml` "
@@ -314,6 +363,11 @@ def main():
     if "shifted" in reports:
         s.append("On the shifted set (ours ensemble, variance scale from the in-distribution validation split):\n")
         s.append(uncertainty_table({k: v for k, v in reports["shifted"].items()}, 0) + "\n")
+    s.append("## The snapshots and the ensembles made of them (test split)\n")
+    s.append("The article's ensemble averages every snapshot. Here the first snapshot, at the end of the long first "
+             "cycle, is still far from the last one, so averaging it in costs accuracy; the last column divides by "
+             "the best snapshot of the same seed (below 1: the row beats every snapshot alone).\n")
+    s.append(snapshot_table(reports["test"]) + "\n")
     s.append("## What each lever buys (test split)\n")
     s.append("Each row changes one setting of ours for the high-frequency network (mid and low from ours); the last "
              "row undoes both on every frequency. Raw uncertainties.\n")
@@ -335,7 +389,10 @@ def main():
              "variance of e^-8 makes the NLL's variance gradient large, and through the shared decoder and the "
              "gradient clipping it crowds out the means' gradient. -5 starts near the early residuals instead. "
              "Not part of the tables.")
-    s.append("- Snapshot weighting by validation NLL: not implemented.\n")
+    s.append("- Snapshot weighting by validation NLL: not implemented. Snapshot selection was measured instead (the "
+             "ensemble of the last 2 snapshots, `hsure-infer measure --snapshots 2`, in the tables above): the "
+             "snapshots still improve from one cycle to the next at this budget (learning curves), so the earlier "
+             "ones pull an average of all four down.\n")
     s.append("## How this page is made\n")
     s.append("`bench/accuracy.sh [OUT]` simulates the two datasets, trains every network (resumable: rerun it to "
              "continue), predicts, evaluates each seed with `hsure-eval` into `OUT/report/s<seed>-<set>/`, and runs "

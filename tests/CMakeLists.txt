@@ -41,7 +41,25 @@ hsure_test(test_distributed TORCH LIBS hsure_train_core)
 hsure_test(test_train_cli TORCH LIBS hsure_train EXES hsure-data hsure-train)
 hsure_test(test_infer TORCH LIBS hsure_infer)
 hsure_test(test_infer_cli LIBS hsure_util EXES hsure-data hsure-train hsure-infer hsure-eval)
+# The fault suite (docs/reliability.md): hostile inputs, same-path outputs, full disks, concurrent writers.
+hsure_test(test_faults LIBS hsure_data EXES hsure-data hsure-train hsure-infer hsure-eval)
 
 # The build uses only files from packages scripts/setup.sh installs, and the
 # check catches a package dropped from its list.
 add_test(NAME check_packages COMMAND ${PROJECT_SOURCE_DIR}/tests/check_packages_test.sh ${PROJECT_BINARY_DIR})
+
+# Dependency edges: the evaluation, the data tool and the physics tests link
+# no LibTorch (hsure-infer must, so that the check itself is seen to work),
+# and nothing outside src/train includes a training header.
+add_test(NAME edges_no_libtorch COMMAND sh -c [[
+  ldd "$1" | grep -q libtorch || { echo "control: $1 should link LibTorch"; exit 1; }
+  shift
+  for e in "$@"; do
+    if ldd "$e" | grep libtorch; then echo "$e links LibTorch"; exit 1; fi
+  done
+  echo "no LibTorch in: $*"]] sh $<TARGET_FILE:hsure-infer> $<TARGET_FILE:hsure-eval> $<TARGET_FILE:hsure-data>
+  $<TARGET_FILE:test_psp> $<TARGET_FILE:test_faults>)
+add_test(NAME edges_no_training_headers WORKING_DIRECTORY ${PROJECT_SOURCE_DIR} COMMAND sh -c [[
+  if grep -rn '#include "train/' src/util src/fpp src/data src/model src/infer src/eval; then
+    echo "training headers included outside src/train"; exit 1
+  fi]])

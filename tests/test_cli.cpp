@@ -248,7 +248,9 @@ TEST(Cli, SimulateShardsMergeIntoTheUnshardedDatasetBitForBit) {
     EXPECT_EQ(s1.seed(0), whole.seed(2));
     EXPECT_EQ(s1.split()[1], whole.split()[3]);
   }
-  const auto inspected = run(kData + " inspect " + (dir / "s1.h5").string());
+  // The tool's --threads may follow the subcommand (the docs write it so).
+  const auto inspected = run(kData + " inspect " + (dir / "s1.h5").string() + " --threads 1");
+  EXPECT_EQ(inspected.code, 0) << inspected.output;
   EXPECT_NE(inspected.output.find("shard 1/3: global scenes 2..3 of 7"), std::string::npos) << inspected.output;
   // Shards given out of order still merge in scene order.
   const fs::path merged = dir / "merged.h5";

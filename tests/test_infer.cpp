@@ -9,7 +9,7 @@
 #include "infer/ensemble.h"
 #include "fpp/uncertainty.h"
 #include "infer/measure.h"
-#include "train/trainer.h"
+#include "model/snapshot.h"
 #include "util/error.h"
 
 using namespace hsure;
@@ -36,7 +36,7 @@ std::string fake_run(const std::string& name, const std::string& freq, int copie
   for (int i = 0; i < copies; ++i) {
     const std::string f = "snapshots/epoch_000" + std::to_string(i + 1) + ".pt";
     meta["epoch"] = i + 1;
-    train::save_snapshot((d / f).string(), net, meta);
+    model::save_snapshot((d / f).string(), net, meta);
     run["snapshots"].push_back(f);
   }
   run["status"] = "completed";
@@ -57,7 +57,7 @@ std::vector<cv::Mat> maps_of(const torch::Tensor& t) {  // [T, H, W]
 TEST(Infer, IdenticalSnapshotsHaveZeroModelVariance) {
   RunModel run = load_run(fake_run("same", "high", 2), kAllSnapshots, torch::kCPU);
   ASSERT_EQ(run.snapshots.size(), 2u);
-  const auto out = run_networks(run, torch::rand({1, 1, 16, 16}), InferPrecision::Fp32);
+  const auto out = run_networks(run, torch::rand({1, 1, 16, 16}), Precision::Fp32);
   ASSERT_EQ(out.mu.size(0), 2);
   EXPECT_TRUE(torch::equal(out.mu[0], out.mu[1]));
   const auto n = maps_of(out.mu.select(1, 0).select(1, 0));
@@ -74,7 +74,7 @@ TEST(Infer, EnsembleOfRunsGivesEachRunItsNetworksOutputs) {
   model::UNet other = model::make_network("hsunet", 4, 2, 0.1);
   runs[1].snapshots[0] = other;  // the two runs' networks differ
   const auto x = torch::rand({2, 1, 16, 16});
-  for (auto precision : {InferPrecision::Fp32, InferPrecision::Bf16}) {
+  for (auto precision : {Precision::Fp32, Precision::Bf16}) {
     const auto together = run_ensemble(runs, x, precision, 0, false, 2);
     ASSERT_EQ(together.size(), 2u);
     for (std::size_t r = 0; r < runs.size(); ++r) {
@@ -84,8 +84,8 @@ TEST(Infer, EnsembleOfRunsGivesEachRunItsNetworksOutputs) {
     }
     EXPECT_FALSE(torch::allclose(together[0].mu[0], together[1].mu[0]));
   }
-  EXPECT_THROW(run_ensemble(runs, x, InferPrecision::Fp32, 0, false, -1), Error);
-  EXPECT_THROW(run_ensemble(runs, torch::rand({1, 1, 32, 32}), InferPrecision::Bf16), Error);
+  EXPECT_THROW(run_ensemble(runs, x, Precision::Fp32, 0, false, -1), Error);
+  EXPECT_THROW(run_ensemble(runs, torch::rand({1, 1, 32, 32}), Precision::Bf16), Error);
 }
 
 TEST(Infer, FrameStatisticsMatchAFloat64Reference) {
@@ -165,7 +165,7 @@ TEST(Infer, MismatchedRunsAreRefused) {
   EXPECT_THROW(check_runs(runs, {"high", "mid", "low"}), Error);
   runs[2] = load_run(fake_run("ls", "low", 1, "hsunet", 32), kAllSnapshots, torch::kCPU);
   EXPECT_THROW(check_runs(runs, {"high", "mid", "low"}), Error);
-  EXPECT_THROW(run_networks(runs[0], torch::rand({1, 1, 32, 32}), InferPrecision::Fp32), Error);
+  EXPECT_THROW(run_networks(runs[0], torch::rand({1, 1, 32, 32}), Precision::Fp32), Error);
   EXPECT_THROW(load_run(tmp("empty").string(), kAllSnapshots, torch::kCPU), Error);
   EXPECT_EQ(load_run(fake_run("three", "high", 3), 2, torch::kCPU).snapshot_files,
             (std::vector<std::string>{"snapshots/epoch_0002.pt", "snapshots/epoch_0003.pt"}));

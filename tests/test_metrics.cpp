@@ -3,6 +3,7 @@
 #include <cmath>
 #include <random>
 
+#include "util/error.h"
 #include "eval/metrics.h"
 
 using namespace hsure::eval;
@@ -76,7 +77,7 @@ TEST(Metrics, HandComputedCoverageNllAndEnce) {
   const double mse = (0.25 + 2.25 + 6.25 + 0.01) / 4;
   EXPECT_NEAR(m.nll, 0.5 * std::log(2 * M_PI) + mse / 2, 1e-12);
   EXPECT_NEAR(m.ence, std::abs(1.0 - std::sqrt(mse)), 1e-12);
-  EXPECT_THROW(uncertainty_metrics({1, 2}, {1, 0}), std::invalid_argument);
+  EXPECT_THROW(uncertainty_metrics({1, 2}, {1, 0}), hsure::Error);
 }
 
 TEST(Metrics, IntervalRecalibrationIsExactOnAKnownSet) {

@@ -7,6 +7,7 @@
 #include <fstream>
 #include <thread>
 
+#include "util/error.h"
 #include "model/inference_unet.h"
 #include "model/unet.h"
 
@@ -32,7 +33,7 @@ TEST(Model, ArticleNetworkHas31MParameters) {
   // The enhanced U-Net differs only in its head: 64 * 2 weights + 2 biases fewer.
   UNet base = make_network("unet", 64, 4, 0.1);
   EXPECT_EQ(net->num_parameters() - base->num_parameters(), 2 * 64 + 2);
-  EXPECT_THROW(make_network("resnet", 8, 2, 0.1), std::invalid_argument);
+  EXPECT_THROW(make_network("resnet", 8, 2, 0.1), hsure::Error);
 }
 
 TEST(Model, PixelShuffleUpsamplingEqualsTheTransposedConvolution) {
@@ -54,7 +55,7 @@ TEST(Model, AnyInputSizeIsPaddedAndCroppedBack) {
     const auto y = net->forward(torch::rand({1, 1, hw.first, hw.second}));
     EXPECT_EQ(y.sizes(), (std::vector<int64_t>{1, 4, hw.first, hw.second}));
   }
-  EXPECT_THROW(net->forward(torch::rand({1, 2, 16, 16})), std::invalid_argument);
+  EXPECT_THROW(net->forward(torch::rand({1, 2, 16, 16})), hsure::Error);
 }
 
 TEST(Model, ParityWithThePyTorchReferenceInTrainAndEvalMode) {
@@ -205,7 +206,7 @@ TEST(Model, DnnlPlanComputesWhatAtenComputes) {
   InferenceUNet fast_two(two, torch::kBFloat16);
   fast_two->forward(torch::cat({torch::rand({2, 1, 32, 32}), torch::full({2, 1, 32, 32}, NAN)}, 1));
   EXPECT_TRUE(torch::equal(fast_a->forward(x), ya));
-  EXPECT_THROW(DnnlUNet(FoldedUNetWeights{}), std::invalid_argument);
+  EXPECT_THROW(DnnlUNet(FoldedUNetWeights{}), hsure::Error);
 }
 
 // The plan rewrites the network: the decoder's concatenation as two
@@ -304,7 +305,7 @@ TEST(Model, NetworksSideBySideComputeWhatTheyComputeOneAfterAnother) {
     }
   }
   // A failing network's exception reaches the caller, and the lanes still work after it.
-  EXPECT_THROW(forward_concurrently(nets, torch::rand({2, 3, 32, 24}), 2), std::invalid_argument);
+  EXPECT_THROW(forward_concurrently(nets, torch::rand({2, 3, 32, 24}), 2), hsure::Error);
   EXPECT_TRUE(torch::equal(forward_concurrently(nets, x, 2)[3], alone[3]));
   // Networks on ATen's kernels (fp32 here) run one after another.
   UNet net(UNetOptions().width(8).depth(3));

@@ -7,7 +7,7 @@ target_compile_definitions(hsure_data PUBLIC ${HDF5_CXX_DEFINITIONS})
 
 add_executable(hsure-data hsure_data_main.cpp)
 target_compile_options(hsure-data PRIVATE ${HSURE_WARNINGS})
-target_link_libraries(hsure-data PRIVATE hsure_data CLI11::CLI11)
+target_link_libraries(hsure-data PRIVATE hsure_main hsure_data CLI11::CLI11)
 
 # The LibTorch adapter is a target of its own so that hsure-data and the
 # torch-free users of hsure_data do not link LibTorch.

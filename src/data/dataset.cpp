@@ -8,6 +8,7 @@
 #include <sstream>
 
 #include "data/h5_maps.h"
+#include "util/atomic_file.h"
 #include "util/error.h"
 #include "util/version.h"
 
@@ -39,10 +40,10 @@ std::pair<int, int> shard_range(int n, int index, int count) {
 }
 
 struct DatasetWriter::Impl {
-  std::string path, tmp;
+  std::string path;
+  std::unique_ptr<AtomicOutput> out;  // declared before the file: removed after it is closed
   DatasetInfo info;
-  H5::H5File file;
-  bool open = false;
+  std::unique_ptr<H5::H5File> file;  // null once closed
 };
 
 DatasetWriter::DatasetWriter(const std::string& path, const DatasetInfo& info) : impl_(new Impl) {
@@ -50,15 +51,12 @@ DatasetWriter::DatasetWriter(const std::string& path, const DatasetInfo& info) :
   check(info.num_scenes > 0 && info.size.area() > 0, "a dataset needs at least one scene of a positive size");
   impl_->path = path;
   impl_->info = info;
-  const std::filesystem::path p(path);
-  if (!p.parent_path().empty()) std::filesystem::create_directories(p.parent_path());
-  impl_->tmp = (p.parent_path() / ("." + p.filename().string() + ".partial")).string();
+  impl_->out = std::make_unique<AtomicOutput>(path);
   H5::Exception::dontPrint();
   try {
-    H5::FileCreatPropList fcpl;
-    impl_->file = H5::H5File(impl_->tmp, H5F_ACC_TRUNC, fcpl);
-    impl_->open = true;
-    H5::H5File& f = impl_->file;
+    impl_->file = std::make_unique<H5::H5File>(impl_->out->tmp(), H5F_ACC_TRUNC, H5::FileCreatPropList::DEFAULT,
+                                               strict_close());
+    H5::H5File& f = *impl_->file;
     const hsize_t S = info.num_scenes, F = info.fringes.num_frequencies(), H = info.size.height, W = info.size.width;
     auto create = [&](const std::string& name, const H5::PredType& type, const std::vector<hsize_t>& dims) {
       create_maps(f, name, type, dims);
@@ -124,18 +122,15 @@ DatasetWriter::DatasetWriter(const std::string& path, const DatasetInfo& info) :
 
 DatasetWriter::~DatasetWriter() {
   std::lock_guard<std::recursive_mutex> lock(h5_lock());
-  if (impl_->open) {
-    impl_->file.close();
-    std::error_code ec;
-    std::filesystem::remove(impl_->tmp, ec);
-  }
+  abandon(impl_->file);
 }
 
 void DatasetWriter::write(int index, const SceneLabels& L, const GroundTruth* truth, std::uint64_t seed,
                           std::uint8_t split, const std::string& scene_json) {
   std::lock_guard<std::recursive_mutex> lock(h5_lock());
   check(index >= 0 && index < impl_->info.num_scenes, "scene index out of range");
-  H5::H5File& f = impl_->file;
+  check(impl_->file != nullptr, "dataset '" + impl_->path + "' is no longer open for writing");
+  H5::H5File& f = *impl_->file;
   try {
     const auto f32 = H5::PredType::NATIVE_FLOAT, u8 = H5::PredType::NATIVE_UINT8;
     write_slab(f.openDataSet("/hfcf"), index, 0, L.hfcf, u8);
@@ -146,7 +141,7 @@ void DatasetWriter::write(int index, const SceneLabels& L, const GroundTruth* tr
         write_slab(f.openDataSet("/" + kFreqMaps[k]), index, static_cast<int>(i), (*per_freq[k])[i], f32);
     write_slab(f.openDataSet("/height_psp_mm"), index, 0, L.height_psp_mm, f32);
     if (impl_->info.has_truth) {
-      check(truth != nullptr, "internal: a simulated dataset needs the ground truth");
+      HSURE_CHECK(truth != nullptr, "a simulated dataset needs the ground truth");
       for (std::size_t i = 0; i < truth->phase.size(); ++i)
         write_slab(f.openDataSet("/truth/phase"), index, static_cast<int>(i), truth->phase[i], f32);
       write_slab(f.openDataSet("/truth/projector_coord"), index, 0, truth->projector_coord, f32);
@@ -159,16 +154,16 @@ void DatasetWriter::write(int index, const SceneLabels& L, const GroundTruth* tr
     const char* js = scene_json.c_str();
     write_element(f.openDataSet("/scene_json"), index, js, H5::StrType(H5::PredType::C_S1, H5T_VARIABLE));
   } catch (const H5::Exception& e) {
-    throw Error("cannot write scene " + std::to_string(index) + " to '" + impl_->path + "': " + e.getDetailMsg());
+    throw Error("cannot write scene " + std::to_string(index) + " to '" + impl_->path + "': " + e.getDetailMsg() +
+                " (is the disk full?)");
   }
 }
 
 void DatasetWriter::commit() {
   std::lock_guard<std::recursive_mutex> lock(h5_lock());
-  check(impl_->open, "dataset already committed");
-  impl_->file.close();
-  impl_->open = false;
-  std::filesystem::rename(impl_->tmp, impl_->path);
+  check(impl_->file != nullptr, "dataset already committed");
+  close_checked(impl_->file, impl_->path);
+  impl_->out->commit();
 }
 
 struct DatasetReader::Impl {
@@ -189,6 +184,7 @@ DatasetReader::DatasetReader(const std::string& path) : impl_(new Impl) {
     const H5::Group root = impl_->file.openGroup("/");
     for (const char* key : {"hfcf", "mask", "n_star", "d_star", "split"})
       check(impl_->file.nameExists(key), "'" + path + "' is not an HSURE dataset (no /" + key + "): see docs/dataset.md");
+    check(root.attrExists("kind"), "'" + path + "' is not an HSURE dataset (no 'kind' attribute): see docs/dataset.md");
     DatasetInfo& i = impl_->info;
     i.kind = read_string_attr(root, "kind");
     i.generator_version = read_string_attr(root, "generator_version");
@@ -219,15 +215,37 @@ DatasetReader::DatasetReader(const std::string& path) : impl_(new Impl) {
       i.first_scene = sh.at(2);
       i.total_scenes = sh.at(3);
     }
-    H5::DataSpace s = impl_->file.openDataSet("/hfcf").getSpace();
-    check(s.getSimpleExtentNdims() == 3, "'" + path + "': /hfcf must be [scenes, height, width]");
-    hsize_t d[3];
-    s.getSimpleExtentDims(d);
-    i.num_scenes = static_cast<int>(d[0]);
-    i.size = {static_cast<int>(d[2]), static_cast<int>(d[1])};
+    // Every map is checked against /hfcf before anything is read: the file
+    // may come from another tool (docs/dataset.md).
+    const H5::H5File& f = impl_->file;
+    const std::vector<hsize_t> d = dims_of(f, path, "/hfcf", H5T_INTEGER);
+    check(d.size() == 3 && d[0] > 0 && d[1] > 0 && d[2] > 0,
+          "'" + path + "': /hfcf must be [scenes, height, width] with none of them 0");
+    check(!i.fringes.fringe_counts.empty() && i.fringes.psp_steps.size() == i.fringes.fringe_counts.size(),
+          "'" + path + "': the attributes fringe_counts and psp_steps must list one value per frequency");
+    const hsize_t S = d[0], F = i.fringes.fringe_counts.size(), H = d[1], W = d[2];
+    const std::string scenes = "[scenes, height, width] of /hfcf",
+                      per_freq = "[scenes, frequencies, height, width]: /hfcf's and the fringe_counts attribute's";
+    check_shape(f, path, "/mask", H5T_INTEGER, {S, H, W}, scenes);
+    for (const auto& m : kFreqMaps) check_shape(f, path, "/" + m, H5T_NO_CLASS, {S, F, H, W}, per_freq);
+    check_shape(f, path, "/height_psp_mm", H5T_NO_CLASS, {S, H, W}, scenes);
+    check_shape(f, path, "/split", H5T_INTEGER, {S}, "one entry per scene of /hfcf");
+    check_shape(f, path, "/seed", H5T_INTEGER, {S}, "one entry per scene of /hfcf");
+    check_shape(f, path, "/scene_json", H5T_STRING, {S}, "one entry per scene of /hfcf");
+    if (i.has_truth) {
+      check_shape(f, path, "/truth/phase", H5T_NO_CLASS, {S, F, H, W}, per_freq);
+      for (const char* m : {"/truth/projector_coord", "/truth/height_mm"})
+        check_shape(f, path, m, H5T_NO_CLASS, {S, H, W}, scenes);
+      for (const char* m : {"/truth/object_id", "/truth/shadow"}) check_shape(f, path, m, H5T_INTEGER, {S, H, W}, scenes);
+    }
+    i.num_scenes = static_cast<int>(S);
+    i.size = {static_cast<int>(W), static_cast<int>(H)};
     if (i.shard_count == 1) i.total_scenes = i.num_scenes;
     impl_->split.resize(i.num_scenes);
     impl_->file.openDataSet("/split").read(impl_->split.data(), H5::PredType::NATIVE_UINT8);
+    for (int k = 0; k < i.num_scenes; ++k)
+      check(impl_->split[k] <= kTest, "'" + path + "': /split[" + std::to_string(k) + "] is " +
+                                          std::to_string(impl_->split[k]) + "; the codes are 0 = train, 1 = val, 2 = test");
   } catch (const H5::Exception& e) {
     throw Error("cannot read dataset '" + path + "': " + e.getDetailMsg() + " (corrupt or not an HSURE dataset?)");
   } catch (const std::out_of_range&) {
@@ -262,7 +280,8 @@ bool DatasetReader::has(const std::string& name) const {
 cv::Mat DatasetReader::map(const std::string& name, int scene, int freq) const {
   std::lock_guard<std::recursive_mutex> lock(h5_lock());
   try {
-    return read_slab(impl_->file, impl_->path, name, scene, freq, CV_32F, H5::PredType::NATIVE_FLOAT, size());
+    return read_slab(impl_->file, impl_->path, name, scene, freq, CV_32F, H5::PredType::NATIVE_FLOAT, size(),
+                     impl_->info.size);
   } catch (const H5::Exception& e) {
     throw Error("cannot read '" + name + "' of scene " + std::to_string(scene) + " from '" + impl_->path +
                 "': " + e.getDetailMsg());
@@ -272,7 +291,8 @@ cv::Mat DatasetReader::map(const std::string& name, int scene, int freq) const {
 cv::Mat DatasetReader::map_u8(const std::string& name, int scene) const {
   std::lock_guard<std::recursive_mutex> lock(h5_lock());
   try {
-    return read_slab(impl_->file, impl_->path, name, scene, -1, CV_8U, H5::PredType::NATIVE_UINT8, size());
+    return read_slab(impl_->file, impl_->path, name, scene, -1, CV_8U, H5::PredType::NATIVE_UINT8, size(),
+                     impl_->info.size);
   } catch (const H5::Exception& e) {
     throw Error("cannot read '" + name + "' of scene " + std::to_string(scene) + " from '" + impl_->path +
                 "': " + e.getDetailMsg());
@@ -309,18 +329,28 @@ cv::Mat DatasetReader::mask(int scene) const { return map_u8("/mask", scene); }
 std::uint64_t DatasetReader::seed(int scene) const {
   std::lock_guard<std::recursive_mutex> lock(h5_lock());
   check(scene >= 0 && scene < size(), "scene index out of range");
-  return read_element<std::uint64_t>(impl_->file.openDataSet("/seed"), scene, H5::PredType::NATIVE_UINT64);
+  try {
+    return read_element<std::uint64_t>(impl_->file.openDataSet("/seed"), scene, H5::PredType::NATIVE_UINT64);
+  } catch (const H5::Exception& e) {
+    throw Error("cannot read /seed of scene " + std::to_string(scene) + " from '" + impl_->path + "': " +
+                e.getDetailMsg());
+  }
 }
 
 std::string DatasetReader::scene_json(int scene) const {
   std::lock_guard<std::recursive_mutex> lock(h5_lock());
   check(scene >= 0 && scene < size(), "scene index out of range");
-  const H5::StrType t(H5::PredType::C_S1, H5T_VARIABLE);
-  char* p = read_element<char*>(impl_->file.openDataSet("/scene_json"), scene, t);
-  std::string s = p ? p : "";
-  const hsize_t one = 1;
-  H5Dvlen_reclaim(t.getId(), H5::DataSpace(1, &one).getId(), H5P_DEFAULT, &p);
-  return s;
+  try {
+    const H5::StrType t(H5::PredType::C_S1, H5T_VARIABLE);
+    char* p = read_element<char*>(impl_->file.openDataSet("/scene_json"), scene, t);
+    std::string s = p ? p : "";
+    const hsize_t one = 1;
+    H5Dvlen_reclaim(t.getId(), H5::DataSpace(1, &one).getId(), H5P_DEFAULT, &p);
+    return s;
+  } catch (const H5::Exception& e) {
+    throw Error("cannot read /scene_json of scene " + std::to_string(scene) + " from '" + impl_->path +
+                "' (variable-length strings expected): " + e.getDetailMsg());
+  }
 }
 
 }  // namespace hsure::data

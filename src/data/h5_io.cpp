@@ -4,6 +4,7 @@
 
 #include <filesystem>
 
+#include "data/h5_maps.h"
 #include "util/atomic_file.h"
 #include "util/error.h"
 
@@ -43,16 +44,24 @@ void write_h5_map(const std::string& file, const std::string& dataset, const cv:
   check(map.type() == CV_32F && map.dims == 2, "write_h5_map needs a 2-D CV_32F map");
   const cv::Mat m = map.isContinuous() ? map : map.clone();
   H5::Exception::dontPrint();
+  std::lock_guard<std::recursive_mutex> lock(h5_lock());
   write_atomic_with(file, [&](const std::string& tmp) {
     try {
-      H5::H5File f(tmp, H5F_ACC_TRUNC);
-      H5::LinkCreatPropList lcpl;
-      lcpl.setCreateIntermediateGroup(true);
-      const hsize_t dims[2] = {static_cast<hsize_t>(m.rows), static_cast<hsize_t>(m.cols)};
-      H5::DataSpace space(2, dims);
-      H5::DataSet ds = f.createDataSet(dataset, H5::PredType::IEEE_F32LE, space, H5::DSetCreatPropList::DEFAULT,
-                                       H5::DSetAccPropList::DEFAULT, lcpl);
-      ds.write(m.ptr<float>(), H5::PredType::NATIVE_FLOAT);
+      auto f = std::make_unique<H5::H5File>(tmp, H5F_ACC_TRUNC, H5::FileCreatPropList::DEFAULT, strict_close());
+      try {
+        H5::LinkCreatPropList lcpl;
+        lcpl.setCreateIntermediateGroup(true);
+        const hsize_t dims[2] = {static_cast<hsize_t>(m.rows), static_cast<hsize_t>(m.cols)};
+        H5::DataSpace space(2, dims);
+        H5::DataSet ds = f->createDataSet(dataset, H5::PredType::IEEE_F32LE, space, H5::DSetCreatPropList::DEFAULT,
+                                          H5::DSetAccPropList::DEFAULT, lcpl);
+        ds.write(m.ptr<float>(), H5::PredType::NATIVE_FLOAT);
+        ds.close();
+      } catch (...) {
+        abandon(f);
+        throw;
+      }
+      close_checked(f, file);
     } catch (const H5::Exception& e) {
       throw Error("cannot write '" + file + ":" + dataset + "': " + e.getDetailMsg());
     }

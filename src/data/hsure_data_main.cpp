@@ -11,13 +11,17 @@
 #include "data/merge.h"
 #include "data/pattern_export.h"
 #include "data/simulate.h"
+#include "util/atomic_file.h"
 #include "util/error.h"
+#include "util/main_guard.h"
 #include "util/version.h"
 
 int main(int argc, char** argv) {
   CLI::App app{"HSURE data tool: patterns, simulation, capture import, inspection"};
   app.set_version_flag("--version", hsure::version_line());
   app.require_subcommand(1);
+  // Options of the tool (--threads) may also follow the subcommand, as the docs write them.
+  app.fallthrough();
   int threads = 0;
   app.add_option("--threads", threads, "worker threads (default: all cores)")->check(CLI::NonNegativeNumber);
 
@@ -59,7 +63,7 @@ int main(int argc, char** argv) {
 
   CLI11_PARSE(app, argc, argv);
   cv::setNumThreads(threads > 0 ? threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency())));
-  try {
+  return hsure::guarded_main([&] {
     if (*pattern) {
       const auto rig = hsure::data::RigConfig::Load(rig_path, rig_overrides);
       const auto report = hsure::data::export_patterns(rig, out);
@@ -70,6 +74,7 @@ int main(int argc, char** argv) {
                      g.carrier_cycles_per_px, g.gap_to_other_groups_bins, g.crosstalk_db);
       spdlog::info("wrote {}/hfcf.png, psp/, spectrum.png, design.json", out);
     } else if (*sim) {
+      hsure::check_output_is_not_an_input(out, {rig_path, scenes_path});
       const auto rig = hsure::data::RigConfig::Load(rig_path, rig_overrides);
       const auto scenes = hsure::data::SceneConfig::Load(scenes_path, scene_overrides);
       hsure::fpp::require_valid_design(hsure::fpp::analyse_design(rig.fringes, rig.sampling));
@@ -96,9 +101,6 @@ int main(int argc, char** argv) {
       const auto report = hsure::data::inspect_dataset(dataset);
       std::printf("%s", as_json ? (report.dump(2) + "\n").c_str() : hsure::data::format_inspection(report).c_str());
     }
-  } catch (const std::exception& e) {
-    spdlog::error("{}", e.what());
-    return 1;
-  }
-  return 0;
+    return 0;
+  });
 }

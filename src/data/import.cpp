@@ -9,6 +9,7 @@
 #include "data/labels.h"
 #include "data/rig.h"
 #include "fpp/image_io.h"
+#include "util/atomic_file.h"
 #include "util/config.h"
 #include "util/error.h"
 #include "util/progress.h"
@@ -24,7 +25,11 @@ struct SceneEntry {
   std::vector<std::vector<std::string>> psp;  // [frequency][step], in the +2 pi m / M order
 };
 
-cv::Mat read_frame(const std::string& path, cv::Size expected) {
+// A frame of the scene: single-channel, 8- or 16-bit like the scene's first
+// frame (expected_depth, -1 for that first frame) and of its size, with no
+// value above full_scale (a 16-bit capture read with the 8-bit default of 255
+// would give labels hundreds of times too large).
+cv::Mat read_frame(const std::string& path, cv::Size expected, int expected_depth, double full_scale) {
   cv::Mat img;
   try {
     img = fpp::read_image(path);
@@ -37,12 +42,24 @@ cv::Mat read_frame(const std::string& path, cv::Size expected) {
   check(expected.area() == 0 || img.size() == expected,
         "import: '" + path + "' is " + std::to_string(img.cols) + "x" + std::to_string(img.rows) +
             " but the scene's other frames are " + std::to_string(expected.width) + "x" + std::to_string(expected.height));
+  const auto bits = [](int depth) { return depth == CV_8U ? std::string("8-bit") : std::string("16-bit"); };
+  check(expected_depth < 0 || img.depth() == expected_depth,
+        "import: '" + path + "' is " + bits(img.depth()) + " but the scene's HFCF frame is " + bits(expected_depth) +
+            ": capture every frame of a scene at one bit depth");
+  double max_value = 0;
+  cv::minMaxLoc(img, nullptr, &max_value);
+  check(max_value <= full_scale,
+        "import: '" + path + "' (" + bits(img.depth()) + ") has values up to " + std::to_string(static_cast<int>(max_value)) +
+            ", above full_scale " + std::to_string(full_scale) +
+            ": set full_scale in the manifest to the sensor's saturation value (e.g. 4095 for 12-bit, 65535 for "
+            "16-bit frames)");
   return img;
 }
 
 }  // namespace
 
 ImportSummary import_captures(const std::string& manifest_path, const std::string& out, bool progress) {
+  check_output_is_not_an_input(out, {manifest_path});
   const fs::path base = fs::path(manifest_path).parent_path();
   auto resolve = [&](const std::string& p) { return fs::path(p).is_absolute() ? p : (base / p).string(); };
   YamlMap root(load_yaml(manifest_path), "", manifest_path);
@@ -59,6 +76,8 @@ ImportSummary import_captures(const std::string& manifest_path, const std::strin
   check(vh.size() == 2, "import: valid_height_mm must be [min, max]");
   lo.min_height_mm = vh[0];
   lo.max_height_mm = vh[1];
+  lo.Check("import: " + manifest_path);
+  check_calibration_matches(rig.fringes, resolve(rig_path), calib, resolve(calib_path));
   std::string crop = "centre";
   std::vector<int> crop_rect, output = {calib.camera.size.width, calib.camera.size.height};
   {
@@ -116,6 +135,14 @@ ImportSummary import_captures(const std::string& manifest_path, const std::strin
     s.finish();
     entries.push_back(e);
   }
+  {
+    std::vector<std::string> inputs = {resolve(rig_path), resolve(calib_path)};
+    for (const auto& e : entries) {
+      inputs.push_back(e.hfcf);
+      for (const auto& f : e.psp) inputs.insert(inputs.end(), f.begin(), f.end());
+    }
+    check_output_is_not_an_input(out, inputs);
+  }
 
   DatasetInfo info;
   info.kind = "imported";
@@ -131,11 +158,11 @@ ImportSummary import_captures(const std::string& manifest_path, const std::strin
   Progress bar("import", info.num_scenes, progress);
   for (std::size_t k = 0; k < entries.size(); ++k) {
     const SceneEntry& e = entries[k];
-    const cv::Mat hfcf = read_frame(e.hfcf, {});
+    const cv::Mat hfcf = read_frame(e.hfcf, {}, -1, lo.full_scale);
     std::vector<std::vector<cv::Mat>> psp;
     for (const auto& freq : e.psp) {
       std::vector<cv::Mat> frames;
-      for (const auto& f : freq) frames.push_back(read_frame(f, hfcf.size()));
+      for (const auto& f : freq) frames.push_back(read_frame(f, hfcf.size(), hfcf.depth(), lo.full_scale));
       psp.push_back(frames);
     }
     Preprocess pre;

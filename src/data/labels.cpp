@@ -12,6 +12,16 @@
 
 namespace hsure::data {
 
+void LabelOptions::Check(const std::string& where) const {
+  check(std::isfinite(full_scale) && full_scale > 0,
+        where + ": full_scale must be the frames' saturation value (> 0, e.g. 255 for 8-bit), got " +
+            std::to_string(full_scale));
+  check(std::isfinite(amplitude_threshold) && amplitude_threshold >= 0 && amplitude_threshold < 1,
+        where + ": amplitude_threshold is a modulation / full_scale in [0, 1), got " + std::to_string(amplitude_threshold));
+  check(std::isfinite(min_height_mm) && std::isfinite(max_height_mm) && min_height_mm < max_height_mm,
+        where + ": valid_height_mm must be [min, max] with min < max");
+}
+
 void Preprocess::Check(cv::Size frame) const {
   const cv::Rect r = crop.empty() ? cv::Rect(0, 0, frame.width, frame.height) : crop;
   check(r.x >= 0 && r.y >= 0 && r.x + r.width <= frame.width && r.y + r.height <= frame.height,

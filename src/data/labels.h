@@ -25,6 +25,9 @@ struct LabelOptions {
   double full_scale = 255.0;           // a saturated pixel of the raw frames
   double amplitude_threshold = 0.03;   // modulation / full_scale, every frequency
   double min_height_mm = -3.0, max_height_mm = 15.0;
+  // Throws for a non-finite or non-positive full_scale, a threshold outside
+  // [0, 1) or an empty height range; `where` names the source in the message.
+  void Check(const std::string& where) const;
 };
 
 struct SceneLabels {

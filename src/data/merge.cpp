@@ -4,6 +4,7 @@
 #include <memory>
 
 #include "data/dataset.h"
+#include "util/atomic_file.h"
 #include "util/error.h"
 #include "util/progress.h"
 
@@ -31,7 +32,7 @@ MergeSummary merge_shards(const std::vector<std::string>& paths, const std::stri
   check(!paths.empty(), "merge needs the shard files to join");
   std::vector<std::unique_ptr<DatasetReader>> shards;
   for (const auto& p : paths) {
-    check(p != out, "the merged file '" + out + "' cannot also be one of the shards");
+    check_output_is_not_an_input(out, {p});
     shards.push_back(std::make_unique<DatasetReader>(p));
     const DatasetInfo& i = shards.back()->info();
     check(i.shard_count > 1, "'" + p + "' is a whole dataset, not a shard (it has no shard attribute)");

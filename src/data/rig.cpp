@@ -20,6 +20,9 @@ void Radiometry::Check() const {
   check(projector_defocus_px >= 0 && camera_defocus_px >= 0, "defocus sigmas must be >= 0");
   check(background >= 0 && ambient >= 0 && exposure > 0, "background, ambient must be >= 0 and exposure > 0");
   check(full_well_e > 0 && read_noise_dn >= 0, "full_well_e must be > 0 and read_noise_dn >= 0");
+  for (double v : {projector_gamma, projector_defocus_px, camera_defocus_px, background, ambient, exposure, full_well_e,
+                   read_noise_dn})
+    check(std::isfinite(v), "radiometry: every value must be a finite number (one is " + std::to_string(v) + ")");
 }
 
 void RigConfig::Check() const {
@@ -176,6 +179,18 @@ fpp::Calibration RigConfig::calibration() const {
   c.fringe_count = fringes.fringe_counts.front();
   c.Check();
   return c;
+}
+
+void check_calibration_matches(const fpp::FringeSet& fringes, const std::string& fringes_source,
+                               const fpp::Calibration& calib, const std::string& calib_source) {
+  check(!fringes.fringe_counts.empty(), "'" + fringes_source + "' lists no fringe frequencies");
+  check(calib.axis == fringes.axis, "'" + calib_source + "' says the phase encodes projector " +
+                                        fpp::to_string(calib.axis) + " but '" + fringes_source + "' says " +
+                                        fpp::to_string(fringes.axis) + ": make phase_axis agree in both files");
+  check(std::abs(calib.fringe_count - fringes.fringe_counts[0]) < 1e-9,
+        "'" + calib_source + "' has fringe_count " + std::to_string(calib.fringe_count) + " but the highest frequency of '" +
+            fringes_source + "' has " + std::to_string(fringes.fringe_counts[0]) +
+            " periods: make them agree (the calibration's fringe_count is the rig's first fringe count)");
 }
 
 }  // namespace hsure::data

@@ -62,4 +62,11 @@ struct RigConfig {
   fpp::Calibration calibration() const;
 };
 
+// The fringe set (from a rig file or a dataset) and a calibration both say
+// which projector axis the phase encodes and how many periods its highest
+// frequency has; heights are wrong, silently, when they disagree. Throws a
+// message naming both sources.
+void check_calibration_matches(const fpp::FringeSet& fringes, const std::string& fringes_source,
+                               const fpp::Calibration& calib, const std::string& calib_source);
+
 }  // namespace hsure::data

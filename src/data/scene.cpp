@@ -237,8 +237,20 @@ std::uint64_t scene_seed(std::uint64_t global_seed, std::uint64_t index) {
 }
 
 void SceneConfig::Check() const {
+  // Object ids are 8-bit in the truth maps (0 = the plane).
+  constexpr int kMaxObjects = 254;
   check(count >= 1, "scenes.count must be at least 1");
-  check(min_objects >= 0 && max_objects >= min_objects, "objects_per_scene must be [min, max] with 0 <= min <= max");
+  check(min_objects >= 0 && max_objects >= min_objects && max_objects <= kMaxObjects,
+        "objects_per_scene must be [min, max] with 0 <= min <= max <= " + std::to_string(kMaxObjects));
+  for (double v : {min_size, max_size, min_height_mm, max_height_mm, min_albedo, max_albedo, min_valid_height_mm,
+                   max_valid_height_mm, amplitude_threshold, max_plane_tilt_deg, max_texture_amplitude,
+                   min_ambient_scale, max_ambient_scale, min_exposure_scale, max_exposure_scale})
+    check(std::isfinite(v), "scenes: every value must be a finite number (one is " + std::to_string(v) + ")");
+  check(max_texture_amplitude >= 0 && max_texture_amplitude < 1, "max_texture_amplitude must be in [0, 1)");
+  check(min_ambient_scale >= 0 && max_ambient_scale >= min_ambient_scale,
+        "ambient_scale must be [min, max] with 0 <= min <= max");
+  check(min_exposure_scale > 0 && max_exposure_scale >= min_exposure_scale,
+        "exposure_scale must be [min, max] with 0 < min <= max");
   check(weight_freeform >= 0 && weight_sphere >= 0 && weight_cylinder >= 0 && weight_box_steps >= 0 &&
             weight_freeform + weight_sphere + weight_cylinder + weight_box_steps > 0,
         "shape_weights must be >= 0 and not all 0");

@@ -7,7 +7,6 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
-#include <fstream>
 
 #include "data/dataset.h"
 #include "data/labels.h"
@@ -96,8 +95,8 @@ SimulateSummary simulate(const RigConfig& rig, const SceneConfig& sc, const Simu
     manifest["valid_height_mm"].push_back(sc.min_valid_height_mm);
     manifest["valid_height_mm"].push_back(sc.max_valid_height_mm);
   }
-  const std::string log_path = o.out + ".jsonl";
-  std::ofstream log(log_path + ".partial");
+  // The per-scene record beside the dataset, written once the dataset is.
+  std::string log;
   Progress progress("simulate", end - begin, o.progress);
   const auto t0 = std::chrono::steady_clock::now();
   double mask_sum = 0;
@@ -128,16 +127,15 @@ SimulateSummary simulate(const RigConfig& rig, const SceneConfig& sc, const Simu
     const double mask_fraction = cv::countNonZero(labels.mask) / static_cast<double>(labels.mask.total());
     mask_sum += mask_fraction;
     const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - ts).count();
-    log << nlohmann::json{{"scene", i}, {"seed", scene.seed}, {"split", split[i]}, {"objects", scene.num_labels() - 1},
+    log += nlohmann::json{{"scene", i}, {"seed", scene.seed}, {"split", split[i]}, {"objects", scene.num_labels() - 1},
                           {"mask_fraction", mask_fraction}, {"seconds", secs}}
-               .dump()
-        << "\n";
+               .dump() +
+           "\n";
     progress.step();
   }
   progress.finish();
   writer.commit();
-  log.close();
-  std::filesystem::rename(log_path + ".partial", log_path);
+  write_file_atomic(o.out + ".jsonl", log);
   if (!o.dump_frames.empty()) {
     YAML::Emitter e;
     e << manifest;

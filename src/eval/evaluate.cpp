@@ -84,6 +84,28 @@ Reference reference(const data::DatasetReader& ds, int scene) {
   return r;
 }
 
+// A prediction is compared only with the dataset it was inferred on (the
+// same file, however its path is spelled), frame by frame at its size.
+void check_made_on(const infer::PredictionReader& p, const std::string& file, const data::DatasetReader& ds,
+                   const std::string& data) {
+  const std::string stored = p.attributes().value("dataset", "");
+  std::error_code ec;
+  const bool same = !stored.empty() && (fs::equivalent(stored, data, ec) ||
+                                        fs::weakly_canonical(stored, ec) == fs::weakly_canonical(fs::absolute(data), ec));
+  check(same, "'" + file + "' was inferred on '" + (stored.empty() ? std::string("?") : stored) + "', not on '" + data +
+                  "': evaluate it with the dataset it was made from");
+  const cv::Size size = ds.info().size;
+  check(p.frame_size() == size && p.frequencies() == static_cast<int>(ds.info().fringes.num_frequencies()),
+        "'" + file + "' holds " + std::to_string(p.frame_size().width) + "x" + std::to_string(p.frame_size().height) +
+            " maps of " + std::to_string(p.frequencies()) + " frequencies but '" + data + "' has " +
+            std::to_string(size.width) + "x" + std::to_string(size.height) + " frames of " +
+            std::to_string(ds.info().fringes.num_frequencies()) + ": it does not belong to this dataset");
+  for (int r = 0; r < p.size(); ++r)
+    check(p.scene_index(r) >= 0 && p.scene_index(r) < ds.size(),
+          "'" + file + "': frame " + std::to_string(r) + " names scene " + std::to_string(p.scene_index(r)) + " but '" +
+              data + "' has " + std::to_string(ds.size()) + " scenes");
+}
+
 nlohmann::json evaluate_one(const infer::PredictionReader& p, const data::DatasetReader& ds, int ence_bins) {
   const std::size_t nf = ds.info().fringes.num_frequencies();
   const bool unc = p.has("/s2_phi");
@@ -245,6 +267,12 @@ std::string cell(const nlohmann::json& v, const char* fmt) {
 
 nlohmann::json evaluate(const EvalRequest& q) {
   check(!q.predictions.empty(), "hsure-eval needs at least one --pred NAME=FILE");
+  if (!q.out.empty()) {
+    std::vector<std::string> inputs = {q.data};
+    for (const auto& [name, file] : q.predictions) inputs.push_back(file);
+    for (const char* name : {"report.json", "report.md"})
+      check_output_is_not_an_input(q.out + "/" + name, inputs, std::string("--out's ") + name);
+  }
   const data::DatasetReader ds(q.data);
   nlohmann::json report;
   report["dataset"] = fs::absolute(q.data).string();
@@ -253,8 +281,7 @@ nlohmann::json evaluate(const EvalRequest& q) {
   std::vector<int> scenes;
   for (const auto& [name, file] : q.predictions) {
     const infer::PredictionReader p(file);
-    check(p.attributes().value("dataset", "") == fs::absolute(q.data).string(),
-          "'" + file + "' was inferred on '" + p.attributes().value("dataset", "?") + "', not on '" + q.data + "'");
+    check_made_on(p, file, ds, q.data);
     nlohmann::json m = evaluate_one(p, ds, q.ence_bins);
     m["name"] = name;
     m["file"] = file;
@@ -319,6 +346,7 @@ std::string format_report(const nlohmann::json& r) {
 nlohmann::json fit_recalibration(const std::string& prediction, const std::string& data) {
   const infer::PredictionReader p(prediction);
   const data::DatasetReader ds(data);
+  check_made_on(p, prediction, ds, data);
   check(p.has("/s2_phi"), "'" + prediction + "' has no uncertainty to recalibrate");
   const std::size_t nf = ds.info().fringes.num_frequencies();
   std::vector<double> sum(nf, 0.0);

@@ -7,6 +7,7 @@
 
 #include "eval/evaluate.h"
 #include "util/error.h"
+#include "util/main_guard.h"
 #include "util/version.h"
 
 int main(int argc, char** argv) {
@@ -23,7 +24,7 @@ int main(int argc, char** argv) {
   app.add_option("--fit-recalibration", recal,
                  "NAME of a --pred (on the val split) whose phase-variance scale is written to its run directories");
   CLI11_PARSE(app, argc, argv);
-  try {
+  return hsure::guarded_main([&] {
     for (const auto* list : {&baselines, &preds})
       for (const auto& p : *list) {
         // NAME=FILE, or FILE alone (named after its stem) when no '=' precedes an existing file.
@@ -45,9 +46,6 @@ int main(int argc, char** argv) {
     const auto report = hsure::eval::evaluate(q);
     std::printf("%s", hsure::eval::format_report(report).c_str());
     if (!q.out.empty()) spdlog::info("report: {}/report.md, {}/report.json", q.out, q.out);
-  } catch (const std::exception& e) {
-    spdlog::error("{}", e.what());
-    return 1;
-  }
-  return 0;
+    return 0;
+  });
 }

@@ -45,7 +45,7 @@ std::vector<double> sparsification_curve(const std::vector<double>& abs_err, con
 }  // namespace
 
 double pearson(const std::vector<double>& x, const std::vector<double>& y) {
-  if (x.size() != y.size() || x.size() < 2) throw std::invalid_argument("pearson needs two equal-length series of >= 2");
+  if (x.size() != y.size() || x.size() < 2) throw Error("pearson needs two equal-length series of >= 2");
   const double mx = mean(x), my = mean(y);
   double sxy = 0, sxx = 0, syy = 0;
   for (std::size_t i = 0; i < x.size(); ++i) {
@@ -59,7 +59,7 @@ double pearson(const std::vector<double>& x, const std::vector<double>& y) {
 double spearman(const std::vector<double>& x, const std::vector<double>& y) { return pearson(ranks(x), ranks(y)); }
 
 double normal_quantile(double p) {
-  if (!(p > 0 && p < 1)) throw std::invalid_argument("normal_quantile needs 0 < p < 1");
+  if (!(p > 0 && p < 1)) throw Error("normal_quantile needs 0 < p < 1");
   static const double a[] = {-3.969683028665376e+01, 2.209460984245205e+02, -2.759285104469687e+02,
                              1.383577518672690e+02, -3.066479806614716e+01, 2.506628277459239e+00};
   static const double b[] = {-5.447609879822406e+01, 1.615858368580409e+02, -1.556989798598866e+02,
@@ -89,9 +89,9 @@ double normal_quantile(double p) {
 
 UncertaintyMetrics uncertainty_metrics(const std::vector<double>& r, const std::vector<double>& sigma,
                                        const UncertaintyOptions& o) {
-  if (r.size() != sigma.size() || r.size() < 2) throw std::invalid_argument("uncertainty_metrics needs >= 2 pairs");
+  if (r.size() != sigma.size() || r.size() < 2) throw Error("uncertainty_metrics needs >= 2 pairs");
   for (double s : sigma)
-    if (!(s > 0) || !std::isfinite(s)) throw std::invalid_argument("uncertainty_metrics: every sigma must be positive and finite");
+    if (!(s > 0) || !std::isfinite(s)) throw Error("uncertainty_metrics: every sigma must be positive and finite");
   UncertaintyMetrics m;
   const std::size_t n = r.size();
   m.n = n;

@@ -127,8 +127,12 @@ cv::Point2d DeviceModel::project(const cv::Vec3d& X) const {
 }
 
 void DeviceModel::Check(const std::string& name) const {
-  check(size.width > 0 && size.height > 0, name + " resolution must be positive, got " + std::to_string(size.width) +
-                                               "x" + std::to_string(size.height));
+  // Beyond 16384 px per side no map of the pipeline fits in memory.
+  check(size.width > 0 && size.height > 0 && size.width <= 16384 && size.height <= 16384,
+        name + " resolution must be positive and at most 16384 px per side, got " + std::to_string(size.width) + "x" +
+            std::to_string(size.height));
+  for (int i = 0; i < 9; ++i)
+    check(std::isfinite(K.val[i]) && std::isfinite(R.val[i]), name + ".K and " + name + ".R must be finite numbers");
   check(K(0, 0) > 0 && K(1, 1) > 0 && K(2, 2) == 1.0 && K(1, 0) == 0 && K(2, 0) == 0 && K(2, 1) == 0,
         name + ".K must be upper triangular with positive focal lengths and K[2][2] = 1");
   const cv::Matx33d I = R.t() * R;
@@ -140,6 +144,7 @@ void Calibration::Check() const {
   camera.Check("camera");
   projector.Check("projector");
   check(fringe_count > 0 && std::isfinite(fringe_count), "fringe_count must be positive");
+  for (int i = 0; i < 4; ++i) check(std::isfinite(reference_plane[i]), "reference_plane must be finite numbers");
   const double n = cv::norm(cv::Vec3d(reference_plane[0], reference_plane[1], reference_plane[2]));
   check(std::abs(n - 1.0) < 1e-6, "reference_plane normal [nx, ny, nz] must have unit length");
   check(cv::norm(camera.centre() - projector.centre()) > 0, "camera and projector centres coincide: no baseline to triangulate");

@@ -35,17 +35,22 @@ void FringeSet::Check() const {
 }
 
 void FringeSet::CheckPhaseShifting() const {
-  check(projector_width > 0 && projector_height > 0,
+  // Beyond these a pattern or a PSP sequence does not fit in memory, or
+  // describes no projector made: refused before anything is allocated.
+  constexpr int kMaxProjectorPx = 16384, kMaxSteps = 64;
+  check(projector_width > 0 && projector_height > 0 && projector_width <= kMaxProjectorPx &&
+            projector_height <= kMaxProjectorPx,
         "projector size " + std::to_string(projector_width) + "x" + std::to_string(projector_height) +
-            " must be positive");
+            " must be positive and at most " + std::to_string(kMaxProjectorPx) + " px per side");
   check(!fringe_counts.empty(), "fringe_counts is empty: give at least one frequency (e.g. [64, 8, 1])");
   check(psp_steps.size() == fringe_counts.size(),
         "psp_steps has " + std::to_string(psp_steps.size()) + " entries but fringe_counts has " +
             std::to_string(fringe_counts.size()));
   for (std::size_t i = 0; i < fringe_counts.size(); ++i) {
     check(std::isfinite(fringe_counts[i]) && fringe_counts[i] > 0, "fringe_counts must be positive");
-    check(psp_steps[i] >= 3, "psp_steps[" + std::to_string(i) + "] = " + std::to_string(psp_steps[i]) +
-                                 ": phase shifting needs at least 3 steps");
+    check(psp_steps[i] >= 3 && psp_steps[i] <= kMaxSteps,
+          "psp_steps[" + std::to_string(i) + "] = " + std::to_string(psp_steps[i]) +
+              ": phase shifting needs at least 3 steps, and this tool accepts at most " + std::to_string(kMaxSteps));
     if (i > 0) {
       check(fringe_counts[i] < fringe_counts[i - 1],
             "fringe_counts must decrease from high to low frequency (got " + std::to_string(fringe_counts[i - 1]) +

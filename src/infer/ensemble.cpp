@@ -1,12 +1,12 @@
 #include "infer/ensemble.h"
 
 #include <chrono>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <set>
 
-#include "train/amp.h"
-#include "train/trainer.h"
+#include "model/snapshot.h"
 #include "util/error.h"
 
 namespace fs = std::filesystem;
@@ -44,7 +44,7 @@ RunModel load_run(const std::string& dir, int last_snapshots, torch::Device devi
     files.erase(files.begin(), files.end() - last_snapshots);
   }
   for (const auto& f : files) {
-    train::Snapshot s = train::load_snapshot((fs::path(dir) / f).string(), device);
+    model::Snapshot s = model::load_snapshot((fs::path(dir) / f).string(), device);
     check(s.meta.value("kind", "") == r.kind && s.meta.value("frequency", "") == r.frequency &&
               s.meta.value("input_size", std::vector<int64_t>{}) == r.input_size,
           "snapshot '" + f + "' of run '" + dir + "' does not match its run.json (kind, frequency or input size)");
@@ -52,8 +52,17 @@ RunModel load_run(const std::string& dir, int last_snapshots, torch::Device devi
     r.snapshot_files.push_back(f);
   }
   const fs::path recal = fs::path(dir) / "recalibration.json";
-  if (use_recalibration && fs::is_regular_file(recal))
-    r.variance_scale = nlohmann::json::parse(std::ifstream(recal)).value("variance_scale", 1.0);
+  if (use_recalibration && fs::is_regular_file(recal)) {
+    try {
+      r.variance_scale = nlohmann::json::parse(std::ifstream(recal)).value("variance_scale", 1.0);
+    } catch (const nlohmann::json::exception& e) {
+      throw Error("'" + recal.string() + "' is not a recalibration of ours (" + e.what() +
+                  "): refit it with hsure-eval --fit-recalibration, or measure with --no-recalibration");
+    }
+    check(std::isfinite(r.variance_scale) && r.variance_scale > 0,
+          "'" + recal.string() + "' has variance_scale " + std::to_string(r.variance_scale) +
+              "; a variance scale must be a positive number: refit it with hsure-eval --fit-recalibration");
+  }
   return r;
 }
 
@@ -76,20 +85,20 @@ void check_runs(const std::vector<RunModel>& runs, const std::vector<std::string
 namespace {
 
 // The device of the run's networks, x checked against the run.
-torch::Device checked_device(const RunModel& run, const torch::Tensor& x, InferPrecision precision) {
+torch::Device checked_device(const RunModel& run, const torch::Tensor& x, Precision precision) {
   check(x.dim() == 4 && x.size(1) == 1, "network input must be [batch, 1, height, width]");
   check(x.size(2) == run.input_size.at(0) && x.size(3) == run.input_size.at(1),
         "input frames are " + std::to_string(x.size(2)) + "x" + std::to_string(x.size(3)) + " but run '" + run.dir +
             "' was trained on " + std::to_string(run.input_size[0]) + "x" + std::to_string(run.input_size[1]));
   const auto device = run.snapshots.front()->parameters().front().device();
-  check(precision != InferPrecision::Fp16 || device.is_cuda(), "fp16 inference needs a CUDA device: use bf16 or fp32 on a CPU");
+  check(precision != Precision::Fp16 || device.is_cuda(), "fp16 inference needs a CUDA device: use bf16 or fp32 on a CPU");
   return device;
 }
 
 // The folded copies in the precision's dtype, built on first use.
-void ensure_folded(RunModel& run, InferPrecision precision) {
-  const torch::ScalarType dtype = precision == InferPrecision::Bf16   ? torch::kBFloat16
-                                  : precision == InferPrecision::Fp16 ? torch::kHalf
+void ensure_folded(RunModel& run, Precision precision) {
+  const torch::ScalarType dtype = precision == Precision::Bf16   ? torch::kBFloat16
+                                  : precision == Precision::Fp16 ? torch::kHalf
                                                                       : torch::kFloat32;
   if (!run.folded.empty() && run.folded_dtype == dtype) return;
   const auto device = run.snapshots.front()->parameters().front().device();
@@ -117,7 +126,7 @@ NetworkOutputs to_outputs(const RunModel& run, const std::vector<torch::Tensor>&
 // The folded networks of all runs, in order, and x on their device (moved
 // once), each run checked against x.
 std::vector<model::InferenceUNet> folded_networks(std::vector<RunModel>& runs, const torch::Tensor& x,
-                                                  InferPrecision precision, torch::Tensor* input) {
+                                                  Precision precision, torch::Tensor* input) {
   std::vector<model::InferenceUNet> nets;
   torch::Device device = torch::kCPU;
   for (auto& r : runs) {
@@ -131,17 +140,14 @@ std::vector<model::InferenceUNet> folded_networks(std::vector<RunModel>& runs, c
 
 }  // namespace
 
-NetworkOutputs run_networks(RunModel& run, const torch::Tensor& x, InferPrecision precision, int mc_passes,
+NetworkOutputs run_networks(RunModel& run, const torch::Tensor& x, Precision precision, int mc_passes,
                             bool eager) {
   torch::NoGradGuard ng;
   const auto device = checked_device(run, x, precision);
   const auto input = x.to(device);
-  const train::Precision p = precision == InferPrecision::Bf16   ? train::Precision::Bf16
-                             : precision == InferPrecision::Fp16 ? train::Precision::Fp16
-                                                                 : train::Precision::Fp32;
   std::vector<torch::Tensor> outs;
   auto once = [&](model::UNet& net) {
-    train::AutocastGuard ag(device.type(), p);
+    model::AutocastGuard ag(device.type(), precision);
     outs.push_back(net->forward(input));
   };
   if (mc_passes > 0) {
@@ -162,7 +168,7 @@ NetworkOutputs run_networks(RunModel& run, const torch::Tensor& x, InferPrecisio
   return to_outputs(run, outs);
 }
 
-std::vector<NetworkOutputs> run_ensemble(std::vector<RunModel>& runs, const torch::Tensor& x, InferPrecision precision,
+std::vector<NetworkOutputs> run_ensemble(std::vector<RunModel>& runs, const torch::Tensor& x, Precision precision,
                                          int mc_passes, bool eager, int lanes) {
   std::vector<NetworkOutputs> result;
   if (mc_passes > 0 || eager) {
@@ -182,7 +188,7 @@ std::vector<NetworkOutputs> run_ensemble(std::vector<RunModel>& runs, const torc
   return result;
 }
 
-int tune_lanes(std::vector<RunModel>& runs, const torch::Tensor& x, InferPrecision precision) {
+int tune_lanes(std::vector<RunModel>& runs, const torch::Tensor& x, Precision precision) {
   torch::Tensor input;
   const int lanes = model::auto_lanes(folded_networks(runs, x, precision, &input));
   run_ensemble(runs, x, precision, 0, false, lanes);

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "model/inference_unet.h"
+#include "model/precision.h"
 #include "model/unet.h"
 
 namespace hsure::infer {
@@ -42,7 +43,7 @@ struct NetworkOutputs {
   torch::Tensor log_s2;  // [T, B, 2, H, W] bounded log-variance; undefined for the 2-output baseline
 };
 
-enum class InferPrecision { Fp32, Bf16, Fp16 };  // Fp16: CUDA only
+using model::Precision;  // Fp16: CUDA only
 
 // Every snapshot's outputs for a batch x [B, 1, H, W] in [0, 1], through the
 // folded inference networks (model::InferenceUNet) in the chosen precision.
@@ -51,14 +52,14 @@ enum class InferPrecision { Fp32, Bf16, Fp16 };  // Fp16: CUDA only
 // the snapshot axis.
 // eager = true runs the training networks in eval mode (under autocast for
 // bf16) instead of the folded copies: the reference the fast path is judged by.
-NetworkOutputs run_networks(RunModel& run, const torch::Tensor& x, InferPrecision precision, int mc_passes = 0,
+NetworkOutputs run_networks(RunModel& run, const torch::Tensor& x, Precision precision, int mc_passes = 0,
                             bool eager = false);
 
 // run_networks for every run, the folded networks of all runs together
 // through model::forward_concurrently with `lanes` networks side by side
 // (0: auto). The same outputs as run_networks per run, up to
 // oneDNN's rounding for another thread count.
-std::vector<NetworkOutputs> run_ensemble(std::vector<RunModel>& runs, const torch::Tensor& x, InferPrecision precision,
+std::vector<NetworkOutputs> run_ensemble(std::vector<RunModel>& runs, const torch::Tensor& x, Precision precision,
                                          int mc_passes = 0, bool eager = false, int lanes = 0);
 
 // The lanes for the folded networks on inputs shaped like x: model::auto_lanes
@@ -66,6 +67,6 @@ std::vector<NetworkOutputs> run_ensemble(std::vector<RunModel>& runs, const torc
 // networks one after another, else 1 (side by side pays for small per-thread
 // work: on this 2-core machine for one frame per pass, not for four at width
 // 64). Part of the setup: it builds both ways' oneDNN plans.
-int tune_lanes(std::vector<RunModel>& runs, const torch::Tensor& x, InferPrecision precision);
+int tune_lanes(std::vector<RunModel>& runs, const torch::Tensor& x, Precision precision);
 
 }  // namespace hsure::infer

@@ -8,12 +8,15 @@
 #include "infer/reconstruct.h"
 #include "infer/run_measure.h"
 #include "util/error.h"
+#include "util/main_guard.h"
 #include "util/version.h"
 
 int main(int argc, char** argv) {
   CLI::App app{"HSURE inference: 3D measurement with pixel-wise uncertainty"};
   app.set_version_flag("--version", hsure::version_line());
   app.require_subcommand(1);
+  // Options of the tool (--threads) may also follow the subcommand, as the docs write them.
+  app.fallthrough();
   int threads = 0;
   app.add_option("--threads", threads, "CPU threads (default: all cores)")->check(CLI::NonNegativeNumber);
 
@@ -74,7 +77,7 @@ int main(int argc, char** argv) {
   const int n_threads = threads > 0 ? threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   torch::set_num_threads(n_threads);
   cv::setNumThreads(n_threads);
-  try {
+  return hsure::guarded_main([&] {
     if (*rec) {
       if (!axis.empty()) ro.overrides.axis = hsure::fpp::parse_phase_axis(axis);
       if (periods > 0) ro.overrides.fringe_count = periods;
@@ -102,11 +105,11 @@ int main(int argc, char** argv) {
         mq.device = torch::Device(torch::kCUDA);
       }
       // auto: fp16 on CUDA; bf16 where the CPU has native bf16 arithmetic (AVX-512-BF16 or AMX); fp32 elsewhere.
-      using P = hsure::infer::InferPrecision;
+      using P = hsure::model::Precision;
       if (precision == "auto")
         mq.precision = mq.device.is_cuda() ? P::Fp16 : hsure::infer::cpu_has_native_bf16() ? P::Bf16 : P::Fp32;
       else
-        mq.precision = precision == "bf16" ? P::Bf16 : precision == "fp16" ? P::Fp16 : P::Fp32;
+        mq.precision = hsure::model::parse_precision(precision);
       mq.recalibration = !no_recal;
       hsure::check(!mq.data.empty() || !mq.captures.frames.empty(), "measure needs --data or --frames");
       const auto t = hsure::infer::run_measure(mq);
@@ -130,9 +133,6 @@ int main(int argc, char** argv) {
                    t["frames"].get<int>(), ftp_out, 1e3 * t["ftp"].get<double>() / frames,
                    1e3 * t["unwrapping"].get<double>() / frames, 1e3 * t["triangulation"].get<double>() / frames);
     }
-  } catch (const std::exception& e) {
-    spdlog::error("{}", e.what());
-    return 1;
-  }
-  return 0;
+    return 0;
+  });
 }

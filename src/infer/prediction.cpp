@@ -3,6 +3,7 @@
 #include <filesystem>
 
 #include "data/h5_maps.h"
+#include "util/atomic_file.h"
 #include "util/error.h"
 #include "util/version.h"
 
@@ -16,9 +17,10 @@ const std::vector<std::string> kUncertaintyMaps = {"mu_n", "mu_d", "s2_data_n", 
 }
 
 struct PredictionWriter::Impl {
-  std::string path, tmp;
-  H5::H5File file;
-  bool open = false, uncertainty = false;
+  std::string path;
+  std::unique_ptr<AtomicOutput> out;  // declared before the file: removed after it is closed
+  std::unique_ptr<H5::H5File> file;  // null once closed
+  bool uncertainty = false;
   nlohmann::json attributes;
 };
 
@@ -30,14 +32,12 @@ PredictionWriter::PredictionWriter(const std::string& path, int frames, int nf, 
   impl_->path = path;
   impl_->uncertainty = uncertainty;
   impl_->attributes = attributes;
-  const fs::path p(path);
-  if (!p.parent_path().empty()) fs::create_directories(p.parent_path());
-  impl_->tmp = (p.parent_path() / ("." + p.filename().string() + ".partial")).string();
+  impl_->out = std::make_unique<AtomicOutput>(path);
   H5::Exception::dontPrint();
   try {
-    impl_->file = H5::H5File(impl_->tmp, H5F_ACC_TRUNC);
-    impl_->open = true;
-    H5::H5File& f = impl_->file;
+    impl_->file = std::make_unique<H5::H5File>(impl_->out->tmp(), H5F_ACC_TRUNC, H5::FileCreatPropList::DEFAULT,
+                                               data::strict_close());
+    H5::H5File& f = *impl_->file;
     const hsize_t S = frames, F = nf, H = size.height, W = size.width;
     const auto f32 = H5::PredType::IEEE_F32LE;
     // Network outputs are noise-like floats that deflate barely shrinks and
@@ -61,16 +61,13 @@ PredictionWriter::PredictionWriter(const std::string& path, int frames, int nf, 
 
 PredictionWriter::~PredictionWriter() {
   std::lock_guard<std::recursive_mutex> lock(data::h5_lock());
-  if (impl_->open) {
-    impl_->file.close();
-    std::error_code ec;
-    fs::remove(impl_->tmp, ec);
-  }
+  data::abandon(impl_->file);
 }
 
 void PredictionWriter::write(int row, int scene_index, const FrameResult& r) {
   std::lock_guard<std::recursive_mutex> lock(data::h5_lock());
-  H5::H5File& f = impl_->file;
+  check(impl_->file != nullptr, "prediction file '" + impl_->path + "' is no longer open for writing");
+  H5::H5File& f = *impl_->file;
   const auto f32 = H5::PredType::NATIVE_FLOAT;
   try {
     for (std::size_t i = 0; i < r.freq.size(); ++i) {
@@ -95,24 +92,29 @@ void PredictionWriter::write(int row, int scene_index, const FrameResult& r) {
     data::write_slab(f.openDataSet("/mask_pred"), row, 0, r.mask_pred, H5::PredType::NATIVE_UINT8);
     data::write_element(f.openDataSet("/scene_index"), row, scene_index, H5::PredType::NATIVE_INT32);
   } catch (const H5::Exception& e) {
-    throw Error("cannot write frame " + std::to_string(row) + " to '" + impl_->path + "': " + e.getDetailMsg());
+    throw Error("cannot write frame " + std::to_string(row) + " to '" + impl_->path + "': " + e.getDetailMsg() +
+                " (is the disk full?)");
   }
 }
 
 void PredictionWriter::commit(const nlohmann::json& timings) {
   std::lock_guard<std::recursive_mutex> lock(data::h5_lock());
-  H5::Group root = impl_->file.openGroup("/");
+  check(impl_->file != nullptr, "prediction file already committed");
   nlohmann::json a = impl_->attributes;
   a["timings_s"] = timings;
   a["uncertainty"] = impl_->uncertainty;
   a["hsure_version"] = version();
   a["git_commit"] = git_commit();
-  data::write_string_attr(root, "hsure_prediction", a.dump());
-  data::write_string_attr(root, "hsure_version", version());
-  data::write_string_attr(root, "git_commit", git_commit());
-  impl_->file.close();
-  impl_->open = false;
-  fs::rename(impl_->tmp, impl_->path);
+  try {
+    H5::Group root = impl_->file->openGroup("/");
+    data::write_string_attr(root, "hsure_prediction", a.dump());
+    data::write_string_attr(root, "hsure_version", version());
+    data::write_string_attr(root, "git_commit", git_commit());
+  } catch (const H5::Exception& e) {
+    throw Error("cannot write '" + impl_->path + "': " + e.getDetailMsg() + " (is the disk full?)");
+  }
+  data::close_checked(impl_->file, impl_->path);
+  impl_->out->commit();
 }
 
 struct PredictionReader::Impl {
@@ -120,6 +122,8 @@ struct PredictionReader::Impl {
   H5::H5File file;
   nlohmann::json attributes;
   std::vector<int> scenes;
+  cv::Size size;
+  int frequencies = 0;
 };
 
 PredictionReader::PredictionReader(const std::string& path) : impl_(new Impl) {
@@ -132,10 +136,36 @@ PredictionReader::PredictionReader(const std::string& path) : impl_(new Impl) {
     impl_->file = H5::H5File(path, H5F_ACC_RDONLY);
     const H5::Group root = impl_->file.openGroup("/");
     check(root.attrExists("hsure_prediction"), "'" + path + "' is not an hsure-infer prediction file");
-    impl_->attributes = nlohmann::json::parse(data::read_string_attr(root, "hsure_prediction"));
-    H5::DataSet ds = impl_->file.openDataSet("/scene_index");
-    impl_->scenes.resize(static_cast<std::size_t>(ds.getSpace().getSimpleExtentNpoints()));
-    ds.read(impl_->scenes.data(), H5::PredType::NATIVE_INT32);
+    try {
+      impl_->attributes = nlohmann::json::parse(data::read_string_attr(root, "hsure_prediction"));
+    } catch (const nlohmann::json::exception&) {
+      throw Error("'" + path + "': the hsure_prediction attribute is not JSON (a damaged prediction file)");
+    }
+    check(impl_->attributes.is_object(), "'" + path + "': the hsure_prediction attribute is not a JSON object");
+    // Every map is checked against /height_mm and /phase_abs before anything
+    // is read (docs/inference.md lists the layout).
+    const H5::H5File& f = impl_->file;
+    const std::vector<hsize_t> s = data::dims_of(f, path, "/scene_index", H5T_INTEGER);
+    check(s.size() == 1 && s[0] > 0, "'" + path + "': /scene_index must list at least one scene");
+    const std::vector<hsize_t> h = data::dims_of(f, path, "/height_mm", H5T_NO_CLASS);
+    check(h.size() == 3 && h[0] == s[0] && h[1] > 0 && h[2] > 0,
+          "'" + path + "': /height_mm must be [frames, height, width] with one frame per /scene_index entry");
+    const std::vector<hsize_t> a = data::dims_of(f, path, "/phase_abs", H5T_NO_CLASS);
+    check(a.size() == 4 && a[1] > 0, "'" + path + "': /phase_abs must be [frames, frequencies, height, width]");
+    const hsize_t S = s[0], F = a[1], H = h[1], W = h[2];
+    const std::string per_frame = "[frames, height, width] of /height_mm",
+                      per_freq = "[frames, frequencies, height, width] of /phase_abs and /height_mm";
+    for (const char* m : {"/phase_abs", "/phase_wrapped"}) data::check_shape(f, path, m, H5T_NO_CLASS, {S, F, H, W}, per_freq);
+    data::check_shape(f, path, "/fringe_order", H5T_INTEGER, {S, F, H, W}, per_freq);
+    data::check_shape(f, path, "/xyz", H5T_NO_CLASS, {S, 3, H, W}, "[frames, 3, height, width] of /height_mm");
+    for (const char* m : {"/s_height_mm", "/p_order_error"}) data::check_shape(f, path, m, H5T_NO_CLASS, {S, H, W}, per_frame);
+    data::check_shape(f, path, "/mask_pred", H5T_INTEGER, {S, H, W}, per_frame);
+    for (const auto& m : kUncertaintyMaps)
+      if (f.nameExists("/" + m)) data::check_shape(f, path, "/" + m, H5T_NO_CLASS, {S, F, H, W}, per_freq);
+    impl_->size = {static_cast<int>(W), static_cast<int>(H)};
+    impl_->frequencies = static_cast<int>(F);
+    impl_->scenes.resize(static_cast<std::size_t>(S));
+    f.openDataSet("/scene_index").read(impl_->scenes.data(), H5::PredType::NATIVE_INT32);
   } catch (const H5::Exception& e) {
     throw Error("cannot read prediction file '" + path + "': " + e.getDetailMsg());
   }
@@ -149,24 +179,37 @@ PredictionReader::~PredictionReader() {
 int PredictionReader::size() const { return static_cast<int>(impl_->scenes.size()); }
 int PredictionReader::scene_index(int row) const { return impl_->scenes.at(static_cast<std::size_t>(row)); }
 const nlohmann::json& PredictionReader::attributes() const { return impl_->attributes; }
+cv::Size PredictionReader::frame_size() const { return impl_->size; }
+int PredictionReader::frequencies() const { return impl_->frequencies; }
 bool PredictionReader::has(const std::string& name) const {
   std::lock_guard<std::recursive_mutex> lock(data::h5_lock());
   return impl_->file.nameExists(name);
 }
 
-cv::Mat PredictionReader::map(const std::string& name, int row, int freq) const {
+namespace {
+// Reads one map of a prediction file; HDF5's errors become ours.
+cv::Mat read_map(const H5::H5File& f, const std::string& path, const std::string& name, int row, int freq, int type,
+                 const H5::PredType& mem, int frames, cv::Size size) {
   std::lock_guard<std::recursive_mutex> lock(data::h5_lock());
-  return data::read_slab(impl_->file, impl_->path, name, row, freq, CV_32F, H5::PredType::NATIVE_FLOAT, size());
+  try {
+    return data::read_slab(f, path, name, row, freq, type, mem, frames, size);
+  } catch (const H5::Exception& e) {
+    throw Error("cannot read '" + name + "' of frame " + std::to_string(row) + " from '" + path + "': " + e.getDetailMsg());
+  }
+}
+}  // namespace
+
+cv::Mat PredictionReader::map(const std::string& name, int row, int freq) const {
+  return read_map(impl_->file, impl_->path, name, row, freq, CV_32F, H5::PredType::NATIVE_FLOAT, size(), impl_->size);
 }
 
 cv::Mat PredictionReader::order(int row, int freq) const {
-  std::lock_guard<std::recursive_mutex> lock(data::h5_lock());
-  return data::read_slab(impl_->file, impl_->path, "/fringe_order", row, freq, CV_32S, H5::PredType::NATIVE_INT32, size());
+  return read_map(impl_->file, impl_->path, "/fringe_order", row, freq, CV_32S, H5::PredType::NATIVE_INT32, size(),
+                  impl_->size);
 }
 
 cv::Mat PredictionReader::mask(int row) const {
-  std::lock_guard<std::recursive_mutex> lock(data::h5_lock());
-  return data::read_slab(impl_->file, impl_->path, "/mask_pred", row, -1, CV_8U, H5::PredType::NATIVE_UINT8, size());
+  return read_map(impl_->file, impl_->path, "/mask_pred", row, -1, CV_8U, H5::PredType::NATIVE_UINT8, size(), impl_->size);
 }
 
 }  // namespace hsure::infer

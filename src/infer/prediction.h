@@ -32,6 +32,8 @@ class PredictionReader {
   int scene_index(int row) const;
   bool has(const std::string& name) const;
   const nlohmann::json& attributes() const;
+  cv::Size frame_size() const;  // checked against every map when the file is opened
+  int frequencies() const;
   cv::Mat map(const std::string& name, int row, int freq = -1) const;  // CV_32F
   cv::Mat order(int row, int freq) const;                              // CV_32S
   cv::Mat mask(int row) const;                                         // CV_8U

@@ -28,6 +28,12 @@ cv::Mat load_phase_map(const std::string& spec) {
 }
 
 ReconstructSummary reconstruct(const ReconstructOptions& o) {
+  {
+    const std::string phase_file = data::is_h5_path(o.phase) ? data::parse_h5_path(o.phase).file : o.phase;
+    for (const char* name : {"points.ply", "height_mm.tiff", "xyz.tiff", "height.png", "summary.json"})
+      check_output_is_not_an_input(o.out + "/" + name, {phase_file, o.calib, o.mask.value_or("")},
+                                   std::string("--out's ") + name);
+  }
   const fpp::Calibration calib = fpp::load_calibration(o.calib, o.overrides);
   const cv::Mat phase = load_phase_map(o.phase);
   cv::Mat mask;

@@ -20,6 +20,7 @@
 #include "fpp/image_io.h"
 #include "fpp/ply.h"
 #include "infer/prediction.h"
+#include "util/atomic_file.h"
 #include "util/error.h"
 
 namespace fs = std::filesystem;
@@ -174,6 +175,16 @@ nlohmann::json run_measure(const MeasureRequest& q) {
   nlohmann::json t = {{"load", 0.0}, {"network", 0.0}, {"write", 0.0}};
   StageTimes stages;
   auto t0 = Clock::now();
+  {
+    // The output must not replace anything measure reads: the dataset, the
+    // captures and their calibration and rig, or any file of the runs.
+    std::vector<std::string> inputs = {q.data, q.captures.calib, q.captures.rig};
+    inputs.insert(inputs.end(), q.captures.frames.begin(), q.captures.frames.end());
+    for (const auto& r : q.runs)
+      if (fs::is_directory(r))
+        for (const auto& e : fs::recursive_directory_iterator(r)) inputs.push_back(e.path().string());
+    check_output_is_not_an_input(q.out, inputs);
+  }
   std::vector<RunModel> runs;
   for (const auto& r : q.runs) runs.push_back(load_run(r, q.snapshots, q.device, q.recalibration));
   check(!runs.empty(), "measure needs one --run per frequency");
@@ -185,6 +196,7 @@ nlohmann::json run_measure(const MeasureRequest& q) {
     src.size = info.size;
     src.fringes = info.fringes;
     src.calib = fpp::calibration_from_yaml(info.calibration_yaml, q.data + ":calibration_yaml");
+    data::check_calibration_matches(src.fringes, q.data, src.calib, q.data + ":calibration_yaml");
     src.options.amplitude_threshold = info.labels.amplitude_threshold;
     src.options.min_height_mm = info.labels.min_height_mm;
     src.options.max_height_mm = info.labels.max_height_mm;
@@ -202,14 +214,25 @@ nlohmann::json run_measure(const MeasureRequest& q) {
     check(c.crop == "centre" || c.crop == "none", "--crop must be centre or none");
     src.calib = fpp::load_calibration(c.calib);
     src.fringes = data::RigConfig::Load(c.rig).fringes;
+    data::check_calibration_matches(src.fringes, c.rig, src.calib, c.calib);
+    check(std::isfinite(c.full_scale) && c.full_scale > 0,
+          "--full-scale must be the frames' saturation value (> 0, e.g. 255 for 8-bit frames)");
+    check(std::isfinite(c.amplitude_threshold) && c.amplitude_threshold >= 0 && c.amplitude_threshold < 1,
+          "--amplitude-threshold is a modulation / full scale in [0, 1)");
     src.size = src.calib.camera.size;
     src.options.amplitude_threshold = c.amplitude_threshold;
     src.options.min_height_mm = c.min_height_mm;
     src.options.max_height_mm = c.max_height_mm;
     src.files = expand_frames(c.frames);
+    check_output_is_not_an_input(q.out, src.files);
     for (std::size_t i = 0; i < src.files.size(); ++i) src.ids.push_back(static_cast<int>(i));
     src.frame = [&files = src.files, c, size = src.size](int id) {
       const cv::Mat raw = fpp::read_gray_float(files[id]);
+      double max_value = 0;
+      cv::minMaxLoc(raw, nullptr, &max_value);
+      check(max_value <= c.full_scale, "'" + files[id] + "' has values up to " + std::to_string(max_value) +
+                                           ", above --full-scale " + std::to_string(c.full_scale) +
+                                           ": give the sensor's saturation value (e.g. 4095 for 12-bit frames)");
       const data::Preprocess pre = c.crop == "centre" ? data::Preprocess::CentreSquare(raw.size(), size)
                                                       : data::Preprocess{cv::Rect(), size};
       cv::Mat f = pre.apply(raw);
@@ -236,9 +259,7 @@ nlohmann::json run_measure(const MeasureRequest& q) {
                           {"split", q.data.empty() ? "captures" : src.split},
                           {"snapshots", runs[0].snapshots.size()},
                           {"mc_passes", q.mc_passes},
-                          {"precision", q.precision == InferPrecision::Bf16   ? "bf16"
-                                        : q.precision == InferPrecision::Fp16 ? "fp16"
-                                                                              : "fp32"},
+                          {"precision", model::to_string(q.precision)},
                           {"network_path", q.mc_passes > 0 || q.eager ? "eager" : "folded"},
                           {"variance_scale", mo.variance_scale}};
   if (!src.files.empty()) attrs["frames"] = src.files;
@@ -388,9 +409,11 @@ nlohmann::json run_ftp(const std::string& data, const std::string& requested_spl
   nlohmann::json t = {{"load", 0.0}, {"ftp", 0.0}, {"write", 0.0}};
   StageTimes stages;
   auto t0 = Clock::now();
+  check_output_is_not_an_input(out, {data});
   const data::DatasetReader ds(data);
   const auto& info = ds.info();
   const fpp::Calibration calib = fpp::calibration_from_yaml(info.calibration_yaml, data + ":calibration_yaml");
+  data::check_calibration_matches(info.fringes, data, calib, data + ":calibration_yaml");
   const fpp::FtpOptions fo = fpp::FtpOptions::FromCalibration(info.fringes, calib);
   MeasureOptions mo;
   // FTP's modulation-lobe magnitude has no absolute scale comparable to the

@@ -27,7 +27,7 @@ struct MeasureRequest {
   CaptureInput captures;
   int snapshots = kAllSnapshots;  // or the last N
   int mc_passes = 0;              // > 0: MC dropout with the last snapshot
-  InferPrecision precision = InferPrecision::Fp32;
+  Precision precision = Precision::Fp32;
   bool recalibration = true;
   bool eager = false;             // the training networks instead of the folded inference copies
   bool stream = false;            // decode, infer and write in a pipeline (sequences)

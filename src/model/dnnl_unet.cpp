@@ -1,5 +1,7 @@
 #include "model/dnnl_unet.h"
 
+#include "util/error.h"
+
 #include <ATen/Parallel.h>
 
 #include <algorithm>
@@ -341,7 +343,7 @@ DnnlUNet::DnnlUNet(const FoldedUNetWeights& weights) : impl_(new Impl) {
   auto& m = *impl_;
   m.depth = static_cast<int64_t>(weights.enc.size());
   if (m.depth == 0 || weights.dec.size() != weights.enc.size() || weights.up.size() != weights.enc.size())
-    throw std::invalid_argument("DnnlUNet: the encoder, upsampling and decoder lists must have the network's depth");
+    throw Error("DnnlUNet: the encoder, upsampling and decoder lists must have the network's depth");
   // Channels-last, oneDNN's ohwi: InferenceUNet's weights are shared as they are.
   auto bf16 = [](const torch::Tensor& t) {
     return t.detach().to(torch::kBFloat16).contiguous(t.dim() == 4 ? at::MemoryFormat::ChannelsLast
@@ -359,7 +361,7 @@ DnnlUNet::DnnlUNet(const FoldedUNetWeights& weights) : impl_(new Impl) {
     const auto& d = weights.dec[j];
     const int64_t skip = m.widths[m.depth - 1 - j], out = d[0].w.size(0);
     if (d[0].w.size(1) != skip + c || out != skip)
-      throw std::invalid_argument("DnnlUNet: decoder stage " + std::to_string(j) +
+      throw Error("DnnlUNet: decoder stage " + std::to_string(j) +
                                   " does not read the skip and the upsampled channels into the skip's width");
     // The upsampling (a 1x1 convolution to the sub-pixels, no activation)
     // followed by the 3x3 convolution of its output is one linear map. The
@@ -429,7 +431,7 @@ DnnlUNet::DnnlUNet(const FoldedUNetWeights& weights) : impl_(new Impl) {
   {
     auto& first = m.enc[0][0].w;
     if (weights.in_channels > first.size(1))
-      throw std::invalid_argument("DnnlUNet: in_channels exceeds the first convolution's input channels");
+      throw Error("DnnlUNet: in_channels exceeds the first convolution's input channels");
     const int64_t real = weights.in_channels > 0 ? weights.in_channels : first.size(1);
     const int64_t even = std::max<int64_t>(2, (real + 1) / 2 * 2);
     if (even != first.size(1)) {
@@ -452,14 +454,14 @@ torch::Tensor DnnlUNet::forward(const torch::Tensor& x, std::vector<PassStep>* p
   const int64_t mult = int64_t(1) << m.depth;
   if (x.dim() != 4 || !x.is_cpu() || x.scalar_type() != torch::kFloat32 || x.size(1) > m.in_channels ||
       x.size(2) % mult || x.size(3) % mult)
-    throw std::invalid_argument("DnnlUNet needs a float32 CPU input [N, C, H, W] with H and W multiples of " +
+    throw Error("DnnlUNet needs a float32 CPU input [N, C, H, W] with H and W multiples of " +
                                 std::to_string(mult) + " and at most " + std::to_string(m.in_channels) + " channels");
   const int64_t n = x.size(0), h = x.size(2), w = x.size(3);
   const Impl::Plan* plan = nullptr;
   try {
     plan = &m.plan(n, h, w);
   } catch (const dnnl::error& e) {
-    throw std::runtime_error(std::string("oneDNN could not build the bf16 network for this input size: ") + e.what());
+    throw Error(std::string("oneDNN could not build the bf16 network for this input size: ") + e.what());
   }
   if (plan->reference) return {};
   auto& pool = *plan->workspaces;

@@ -1,5 +1,7 @@
 #include "model/inference_unet.h"
 
+#include "util/error.h"
+
 #include <ATen/Parallel.h>
 
 #include <algorithm>
@@ -105,7 +107,7 @@ torch::Tensor InferenceUNetImpl::conv_relu(const torch::Tensor& x, const Conv& c
 
 torch::Tensor InferenceUNetImpl::forward(torch::Tensor x) {
   torch::NoGradGuard ng;
-  if (x.dim() != 4 || x.size(1) != in_channels_) throw std::invalid_argument("InferenceUNet input must be [B, C, H, W]");
+  if (x.dim() != 4 || x.size(1) != in_channels_) throw Error("InferenceUNet input must be [B, C, H, W]");
   const int64_t H = x.size(2), W = x.size(3), m = int64_t(1) << depth_;
   const int64_t ph = (m - H % m) % m, pw = (m - W % m) % m;
   if (ph || pw) x = F::pad(x, F::PadFuncOptions({0, pw, 0, ph}).mode(torch::kReplicate));

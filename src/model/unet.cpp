@@ -1,5 +1,7 @@
 #include "model/unet.h"
 
+#include "util/error.h"
+
 #include <stdexcept>
 
 namespace hsure::model {
@@ -41,8 +43,8 @@ torch::Tensor UpsampleImpl::forward(const torch::Tensor& x) {
 
 UNetImpl::UNetImpl(const UNetOptions& o) : options_(o) {
   if (o.width() < 1 || o.depth() < 1 || o.in_channels() < 1 || o.out_channels() < 1)
-    throw std::invalid_argument("UNet width, depth and channel counts must be positive");
-  if (o.dropout() < 0 || o.dropout() >= 1) throw std::invalid_argument("UNet dropout must be in [0, 1)");
+    throw Error("UNet width, depth and channel counts must be positive");
+  if (o.dropout() < 0 || o.dropout() >= 1) throw Error("UNet dropout must be in [0, 1)");
   enc = register_module("enc", torch::nn::ModuleList());
   up = register_module("up", torch::nn::ModuleList());
   dec = register_module("dec", torch::nn::ModuleList());
@@ -77,7 +79,7 @@ int64_t UNetImpl::num_parameters() const {
 
 torch::Tensor UNetImpl::forward(torch::Tensor x) {
   if (x.dim() != 4 || x.size(1) != options_.in_channels())
-    throw std::invalid_argument("UNet input must be [batch, " + std::to_string(options_.in_channels()) +
+    throw Error("UNet input must be [batch, " + std::to_string(options_.in_channels()) +
                                 ", height, width]");
   const int64_t H = x.size(2), W = x.size(3), m = int64_t(1) << options_.depth();
   const int64_t ph = (m - H % m) % m, pw = (m - W % m) % m;
@@ -101,7 +103,7 @@ torch::Tensor UNetImpl::forward(torch::Tensor x) {
 
 UNet make_network(const std::string& kind, int64_t width, int64_t depth, double dropout) {
   if (kind != "hsunet" && kind != "unet")
-    throw std::invalid_argument("unknown network '" + kind + "': use hsunet or unet");
+    throw Error("unknown network '" + kind + "': use hsunet or unet");
   return UNet(UNetOptions().out_channels(kind == "hsunet" ? 4 : 2).width(width).depth(depth).dropout(dropout));
 }
 
@@ -116,7 +118,7 @@ void set_dropout_active(UNet& net, bool active) {
 }
 
 McDropoutResult mc_dropout_predict(UNet& net, const torch::Tensor& x, int passes) {
-  if (passes < 2) throw std::invalid_argument("MC dropout needs at least 2 passes");
+  if (passes < 2) throw Error("MC dropout needs at least 2 passes");
   torch::NoGradGuard no_grad;
   const bool was_training = net->is_training();
   net->eval();

@@ -1,7 +1,7 @@
 # The training core: LibTorch and header-only libraries only (no OpenCV,
 # HDF5 or yaml-cpp), so it builds against a CUDA LibTorch alone.
 hsure_library(hsure_train_core SOURCES loss.cpp scheduler.cpp amp.cpp distributed.cpp trainer.cpp
-  PUBLIC hsure_model hsure_version nlohmann_json::nlohmann_json)
+  PUBLIC hsure_model hsure_version hsure_files nlohmann_json::nlohmann_json)
 hsure_use_torch(hsure_train_core)
 
 # c10d backends: LibTorch ships the process groups, but their headers need the
@@ -26,5 +26,5 @@ hsure_library(hsure_train SOURCES train_config.cpp PUBLIC hsure_train_core hsure
 hsure_use_torch(hsure_train)
 add_executable(hsure-train hsure_train_main.cpp)
 target_compile_options(hsure-train PRIVATE ${HSURE_WARNINGS})
-target_link_libraries(hsure-train PRIVATE hsure_train hsure_data_torch CLI11::CLI11)
+target_link_libraries(hsure-train PRIVATE hsure_main hsure_train hsure_data_torch CLI11::CLI11)
 hsure_use_torch(hsure-train)

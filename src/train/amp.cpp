@@ -1,14 +1,6 @@
 #include "train/amp.h"
 
-#include <ATen/autocast_mode.h>
-#include <torch/version.h>
-
 #include <cmath>
-#include <stdexcept>
-
-#if TORCH_VERSION_MAJOR > 2 || (TORCH_VERSION_MAJOR == 2 && TORCH_VERSION_MINOR >= 4)
-#define HSURE_AUTOCAST_DEVICE_API 1
-#endif
 
 namespace hsure::train {
 
@@ -60,48 +52,6 @@ void GradScaler::load(torch::serialize::InputArchive& a) {
   a.read("scaler_tracker", t);
   scale_ = s.item<double>();
   tracker_ = t.item<int64_t>();
-}
-
-Precision parse_precision(const std::string& s) {
-  if (s == "fp32") return Precision::Fp32;
-  if (s == "bf16") return Precision::Bf16;
-  if (s == "fp16") return Precision::Fp16;
-  throw std::runtime_error("precision '" + s + "' is not one of: fp32, bf16, fp16");
-}
-
-std::string to_string(Precision p) { return p == Precision::Fp32 ? "fp32" : p == Precision::Bf16 ? "bf16" : "fp16"; }
-
-AutocastGuard::AutocastGuard(torch::DeviceType device, Precision precision) : device_(device) {
-  if (precision == Precision::Fp32) return;
-  const at::ScalarType dtype = precision == Precision::Bf16 ? at::kBFloat16 : at::kHalf;
-  active_ = true;
-#ifdef HSURE_AUTOCAST_DEVICE_API
-  was_enabled_ = at::autocast::is_autocast_enabled(device);
-  at::autocast::set_autocast_dtype(device, dtype);
-  at::autocast::set_autocast_enabled(device, true);
-#else
-  if (device == torch::kCPU) {
-    was_enabled_ = at::autocast::is_cpu_enabled();
-    at::autocast::set_autocast_cpu_dtype(dtype);
-    at::autocast::set_cpu_enabled(true);
-  } else {
-    was_enabled_ = at::autocast::is_enabled();
-    at::autocast::set_autocast_gpu_dtype(dtype);
-    at::autocast::set_enabled(true);
-  }
-#endif
-  at::autocast::increment_nesting();
-}
-
-AutocastGuard::~AutocastGuard() {
-  if (!active_) return;
-  if (at::autocast::decrement_nesting() == 0) at::autocast::clear_cache();
-#ifdef HSURE_AUTOCAST_DEVICE_API
-  at::autocast::set_autocast_enabled(device_, was_enabled_);
-#else
-  if (device_ == torch::kCPU) at::autocast::set_cpu_enabled(was_enabled_);
-  else at::autocast::set_enabled(was_enabled_);
-#endif
 }
 
 }  // namespace hsure::train

@@ -5,6 +5,8 @@
 // the scale), double the scale after `growth_interval` clean steps.
 #include <torch/torch.h>
 
+#include "model/precision.h"
+
 namespace hsure::train {
 
 class GradScaler {
@@ -31,22 +33,9 @@ class GradScaler {
   bool found_inf_ = false, unscaled_ = false;
 };
 
-enum class Precision { Fp32, Bf16, Fp16 };
-Precision parse_precision(const std::string& s);  // fp32 | bf16 | fp16
-std::string to_string(Precision p);
-
-// Enables autocast to `precision` on the device type for its lifetime
-// (nothing for fp32). Compiles against LibTorch 1.13 and 2.x.
-class AutocastGuard {
- public:
-  AutocastGuard(torch::DeviceType device, Precision precision);
-  ~AutocastGuard();
-  AutocastGuard(const AutocastGuard&) = delete;
-  AutocastGuard& operator=(const AutocastGuard&) = delete;
-
- private:
-  torch::DeviceType device_;
-  bool active_ = false, was_enabled_ = false;
-};
+// The precision a step runs at is the model's (model/precision.h).
+using model::AutocastGuard;
+using model::parse_precision;
+using model::Precision;
 
 }  // namespace hsure::train

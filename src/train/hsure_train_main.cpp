@@ -9,7 +9,9 @@
 
 #include "data/torch_dataset.h"
 #include "train/train_config.h"
+#include "util/atomic_file.h"
 #include "util/error.h"
+#include "util/main_guard.h"
 #include "util/version.h"
 
 namespace {
@@ -56,7 +58,7 @@ int main(int argc, char** argv) {
   app.add_flag("--quiet", quiet, "no progress bar");
   CLI11_PARSE(app, argc, argv);
 
-  try {
+  return hsure::guarded_main([&] {
     const auto env = hsure::train::DistEnv::from_environment();
     auto console = std::make_shared<spdlog::sinks::stderr_color_sink_mt>();
     auto logger = std::make_shared<spdlog::logger>("train", console);
@@ -70,8 +72,23 @@ int main(int argc, char** argv) {
     spdlog::set_default_logger(logger);
     const int cores = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
     torch::set_num_threads(threads > 0 ? threads : std::max(1, cores / env.local_world_size));
+    hsure::check_output_is_not_an_input(out, {data, config_path});
+    hsure::check(resume || !std::filesystem::exists(out + "/checkpoints/last.pt"),
+                 "'" + out + "' already holds a run (checkpoints/last.pt): continue it with --resume, or choose another "
+                 "--out");
     hsure::train::TrainConfig config;
     if (resume) {
+      // What may change when a run continues: its length and snapshots, and
+      // the split of a step into micro-batches (checked against the
+      // checkpoint). The network and the objective are the checkpoint's.
+      for (const auto& o : overrides) {
+        const std::string key = o.substr(0, o.find('='));
+        hsure::check(key == "train.epochs" || key == "train.snapshots" || key == "train.early_stopping_patience" ||
+                         key == "train.accumulation",
+                     "--set " + o + " with --resume: a run's " + key +
+                         " is its checkpoint's; only train.epochs, train.snapshots, train.early_stopping_patience "
+                         "and train.accumulation may change on --resume (start a new run for the rest)");
+      }
       // The run's own configuration; --set may still change e.g. train.epochs.
       config = hsure::train::parse_train_config(hsure::train::checkpoint_config(out + "/checkpoints/last.pt"),
                                                 out + "/checkpoints/last.pt", overrides);
@@ -91,8 +108,10 @@ int main(int argc, char** argv) {
     // Rank 0 writes the run directory and its log (appended to on --resume),
     // only once the configuration and the data have been accepted: a run
     // refused for a bad configuration leaves no directory behind.
+    hsure::RunLock run_lock;
     if (env.rank == 0) {
       std::filesystem::create_directories(out);
+      run_lock = hsure::RunLock(out);
       logger->sinks().push_back(std::make_shared<spdlog::sinks::basic_file_sink_mt>(out + "/train.log", !resume));
     }
     std::unique_ptr<hsure::train::Group> group;
@@ -119,9 +138,6 @@ int main(int argc, char** argv) {
     const auto r = hsure::train::train(config, train_data, val_data, o);
     spdlog::info("{} after {} epochs; best validation loss {:.6g} at epoch {}; {} snapshots in {}/snapshots", r.status,
                  r.epochs_run, r.best_val, r.best_epoch, r.snapshots.size(), out);
-  } catch (const std::exception& e) {
-    spdlog::error("{}", e.what());
-    return 1;
-  }
-  return 0;
+    return 0;
+  });
 }

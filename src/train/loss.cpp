@@ -1,5 +1,7 @@
 #include "train/loss.h"
 
+#include "util/error.h"
+
 #include <stdexcept>
 
 #include "model/unet.h"
@@ -8,14 +10,14 @@ namespace hsure::train {
 
 void LossOptions::Check() const {
   if (alpha < 0 || beta_max < 0 || beta_warmup_epochs < 0)
-    throw std::runtime_error("loss.alpha, loss.beta_max and loss.beta_warmup_epochs must be >= 0");
-  if (!(logvar_max > logvar_min)) throw std::runtime_error("loss.logvar_min must be below loss.logvar_max");
+    throw Error("loss.alpha, loss.beta_max and loss.beta_warmup_epochs must be >= 0");
+  if (!(logvar_max > logvar_min)) throw Error("loss.logvar_min must be below loss.logvar_max");
   if (!(logvar_init > logvar_min && logvar_init < logvar_max))
-    throw std::runtime_error("loss.logvar_init must lie between loss.logvar_min and loss.logvar_max");
+    throw Error("loss.logvar_init must lie between loss.logvar_min and loss.logvar_max");
   if (nll != "joint" && nll != "detached_mean" && nll != "beta_nll")
-    throw std::runtime_error("loss.nll must be joint, detached_mean or beta_nll, got '" + nll + "'");
+    throw Error("loss.nll must be joint, detached_mean or beta_nll, got '" + nll + "'");
   if (!(beta_nll_exponent >= 0 && beta_nll_exponent <= 1))
-    throw std::runtime_error("loss.beta_nll_exponent must be in [0, 1]");
+    throw Error("loss.beta_nll_exponent must be in [0, 1]");
 }
 
 double beta_at_epoch(const LossOptions& o, int epoch) {
@@ -28,10 +30,10 @@ LossTerms hsu_loss(const torch::Tensor& pred_in, const torch::Tensor& target_in,
   const auto pred = pred_in.to(torch::kFloat32), target = target_in.to(torch::kFloat32),
              mask = mask_in.to(torch::kFloat32);
   if (pred.dim() != 4 || (pred.size(1) != 4 && pred.size(1) != 2) || target.size(1) != 2 || mask.size(1) != 1)
-    throw std::runtime_error("hsu_loss: expected pred [B, 4|2, H, W], target [B, 2, H, W], mask [B, 1, H, W]");
+    throw Error("hsu_loss: expected pred [B, 4|2, H, W], target [B, 2, H, W], mask [B, 1, H, W]");
   const auto count = mask.sum({1, 2, 3});
   if (count.min().item<float>() < 0.5)
-    throw std::runtime_error("a training image has no valid pixel in its composite mask: check the dataset "
+    throw Error("a training image has no valid pixel in its composite mask: check the dataset "
                              "(hsure-data inspect) or the amplitude and height thresholds");
   const auto mu = pred.slice(1, 0, 2);
   const auto r2 = (mu - target).pow(2);

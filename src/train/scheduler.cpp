@@ -1,5 +1,7 @@
 #include "train/scheduler.h"
 
+#include "util/error.h"
+
 #include <cmath>
 #include <stdexcept>
 
@@ -11,7 +13,7 @@ CosineAnnealingWarmRestarts::CosineAnnealingWarmRestarts(torch::optim::Optimizer
     : LRScheduler(optimizer), opt_(optimizer), T_0_(T_0), T_mult_(T_mult), iters_(iters_per_epoch),
       first_cycle_(first_cycle), eta_min_(eta_min) {
   if (T_0 < 1 || T_mult < 1 || iters_per_epoch < 1 || first_cycle < 0)
-    throw std::invalid_argument("schedule.T_0, schedule.T_mult and the iterations per epoch must be >= 1, "
+    throw Error("schedule.T_0, schedule.T_mult and the iterations per epoch must be >= 1, "
                                 "schedule.first_cycle_epochs >= 0");
   for (const auto& g : optimizer.param_groups()) base_lrs_.push_back(g.options().get_lr());
 }

@@ -9,6 +9,7 @@
 #include <sstream>
 
 #include "train/scheduler.h"
+#include "util/atomic_file.h"
 #include "util/error.h"
 #include "util/hash.h"
 #include "util/progress.h"
@@ -49,7 +50,7 @@ nlohmann::json EpochRecord::to_json() const {
 
 std::vector<std::vector<int64_t>> replica_batches(int64_t n, int64_t batch_size, std::uint64_t seed, int epoch,
                                                   int replicas, int replica) {
-  check(n > 0 && batch_size > 0 && replicas > 0 && replica >= 0 && replica < replicas, "internal: bad replica_batches arguments");
+  HSURE_CHECK(n > 0 && batch_size > 0 && replicas > 0 && replica >= 0 && replica < replicas, "bad replica_batches arguments");
   torch::data::samplers::DistributedRandomSampler sampler(static_cast<std::size_t>(n), static_cast<std::size_t>(replicas),
                                                           static_cast<std::size_t>(replica), true);
   // The sampler seeds std::mt19937 (32 bits) with its epoch number.
@@ -63,10 +64,37 @@ std::vector<std::vector<int64_t>> replica_batches(int64_t n, int64_t batch_size,
 namespace {
 
 void atomic_save(const std::function<void(const std::string&)>& save, const std::string& path) {
-  fs::create_directories(fs::path(path).parent_path());
-  const std::string tmp = path + ".partial";
-  save(tmp);
-  fs::rename(tmp, path);
+  AtomicOutput out(path);
+  try {
+    save(out.tmp());
+  } catch (const c10::Error& e) {
+    throw Error("cannot write '" + path + "': " + e.what_without_backtrace() + " (is the disk full?)");
+  }
+  out.commit();
+}
+
+// Keeps the records of epochs 1..last_epoch: a run killed after an epoch was
+// logged but before its checkpoint was written repeats that epoch on --resume.
+void keep_records_up_to(const fs::path& path, int last_epoch, bool csv) {
+  if (!fs::exists(path)) return;
+  std::ifstream in(path);
+  std::string line, kept;
+  for (bool first = true; std::getline(in, line); first = false) {
+    if (line.empty()) continue;
+    int epoch = 0;
+    if (csv && first) {
+      kept += line + "\n";
+      continue;
+    }
+    try {
+      epoch = csv ? std::stoi(line.substr(0, line.find(','))) : nlohmann::json::parse(line).at("epoch").get<int>();
+    } catch (const std::exception&) {
+      continue;  // a line cut by the kill
+    }
+    if (epoch <= last_epoch) kept += line + "\n";
+  }
+  in.close();
+  write_file_atomic(path.string(), kept);
 }
 
 model::UNet build(const TrainConfig& c) {
@@ -150,8 +178,8 @@ class RunningStatsSync {
     std::vector<torch::Tensor> q, own, all;
     for (const auto& m : net->modules(false))
       if (auto* bn = m->as<torch::nn::BatchNorm2d>()) {
-        check(bn->options.momentum().has_value() && bn->options.track_running_stats(),
-              "internal: data-parallel training needs batch norm with a momentum");
+        HSURE_CHECK(bn->options.momentum().has_value() && bn->options.track_running_stats(),
+              "data-parallel training needs batch norm with a momentum");
         bns_.push_back(bn);
         const double qb = std::pow(1.0 - *bn->options.momentum(), accumulation);
         const auto full = [&](double v) {
@@ -204,47 +232,18 @@ class RunningStatsSync {
 
 }  // namespace
 
-void save_snapshot(const std::string& path, model::UNet& net, const nlohmann::json& meta) {
-  atomic_save(
-      [&](const std::string& tmp) {
-        torch::serialize::OutputArchive a, m;
-        net->save(m);
-        a.write("model", m);
-        a.write("meta", c10::IValue(meta.dump()));
-        a.save_to(tmp);
-      },
-      path);
-}
-
-Snapshot load_snapshot(const std::string& path, torch::Device device) {
-  check(fs::is_regular_file(path), "snapshot '" + path + "' does not exist");
-  Snapshot s;
-  try {
-    torch::serialize::InputArchive a, m;
-    a.load_from(path);
-    c10::IValue meta;
-    a.read("meta", meta);
-    s.meta = nlohmann::json::parse(meta.toStringRef());
-    s.net = model::make_network(s.meta.at("kind"), s.meta.at("width"), s.meta.at("depth"), s.meta.at("dropout"));
-    a.read("model", m);
-    s.net->load(m);
-  } catch (const c10::Error& e) {
-    throw Error("cannot read snapshot '" + path + "': " + e.what_without_backtrace());
-  } catch (const nlohmann::json::exception& e) {
-    throw Error("snapshot '" + path + "' has malformed metadata: " + e.what());
-  }
-  s.net->to(device);
-  s.net->eval();
-  return s;
-}
-
 std::string checkpoint_config(const std::string& path) {
   check(fs::is_regular_file(path), "checkpoint '" + path + "' does not exist: nothing to resume");
-  torch::serialize::InputArchive a;
-  a.load_from(path);
-  c10::IValue v;
-  a.read("config", v);
-  return v.toStringRef();
+  try {
+    torch::serialize::InputArchive a;
+    a.load_from(path);
+    c10::IValue v;
+    a.read("config", v);
+    return v.toStringRef();
+  } catch (const c10::Error& e) {
+    throw Error("cannot resume from '" + path + "': it is truncated or not a checkpoint of ours (" +
+                e.what_without_backtrace() + "); train afresh into another --out");
+  }
 }
 
 TrainResult train(const TrainConfig& c, TrainData& train_data, TrainData& val_data, const TrainOptions& o) {
@@ -286,7 +285,12 @@ TrainResult train(const TrainConfig& c, TrainData& train_data, TrainData& val_da
                                                           " (every rank reads it: put --out on a shared file system)"
                                                     : std::string()));
     torch::serialize::InputArchive a, m, oa;
-    a.load_from(last);
+    try {
+      a.load_from(last);
+    } catch (const c10::Error& e) {
+      throw Error("cannot resume from '" + last + "': it is truncated or not a checkpoint of ours (" +
+                  e.what_without_backtrace() + "); train afresh into another --out");
+    }
     const int64_t saved = read_int(a, "micro_batches_per_step");
     check(saved == replicas, "cannot resume '" + last + "': it was trained with " + std::to_string(saved) +
                                  " micro-batches per step (processes x train.accumulation) but this run has " +
@@ -340,7 +344,11 @@ TrainResult train(const TrainConfig& c, TrainData& train_data, TrainData& val_da
   std::ofstream jsonl, csv;
   if (writer) {
     fs::create_directories(out / "snapshots");
-    std::ofstream(out / "config.yaml") << o.config_yaml;
+    write_file_atomic((out / "config.yaml").string(), o.config_yaml);
+    if (o.resume) {
+      keep_records_up_to(out / "metrics.jsonl", st.next_epoch, false);
+      keep_records_up_to(out / "metrics.csv", st.next_epoch, true);
+    }
     jsonl.open(out / "metrics.jsonl", o.resume ? std::ios::app : std::ios::trunc);
     const bool csv_new = !o.resume || !fs::exists(out / "metrics.csv");
     csv.open(out / "metrics.csv", o.resume ? std::ios::app : std::ios::trunc);
@@ -360,10 +368,7 @@ TrainResult train(const TrainConfig& c, TrainData& train_data, TrainData& val_da
     j["best_epoch"] = st.best_epoch;
     j["best_val"] = std::isfinite(st.best_val) ? nlohmann::json(st.best_val) : nlohmann::json(nullptr);
     j["epochs_run"] = st.next_epoch;
-    std::ofstream tmp(out / "run.json.partial");
-    tmp << j.dump(2) << "\n";
-    tmp.close();
-    fs::rename(out / "run.json.partial", out / "run.json");
+    write_file_atomic((out / "run.json").string(), j.dump(2) + "\n");
   };
   write_run_json("running");
 
@@ -473,6 +478,7 @@ TrainResult train(const TrainConfig& c, TrainData& train_data, TrainData& val_da
           << rec.val_loss << "," << rec.val_mse << "," << rec.val_nll << "," << rec.seconds << ","
           << rec.images_per_second << "," << rec.skipped_steps << "\n"
           << std::flush;
+      check(jsonl.good() && csv.good(), "writing " + (out / "metrics.jsonl").string() + " failed (is the disk full?)");
     }
     log("epoch " + std::to_string(rec.epoch) + ": loss " + std::to_string(rec.loss) + " (mse " +
         std::to_string(rec.mse) + ", nll " + std::to_string(rec.nll) + "), val " + std::to_string(rec.val_loss) +
@@ -499,7 +505,13 @@ TrainResult train(const TrainConfig& c, TrainData& train_data, TrainData& val_da
     }
     if (writer) {
       save_checkpoint(last, net, opt, sched, scaler, st, replicas, o.config_yaml);
-      if (improved) fs::copy_file(last, best, fs::copy_options::overwrite_existing);
+      if (improved) {
+        AtomicOutput copy(best);
+        std::error_code ec;
+        fs::copy_file(last, copy.tmp(), ec);
+        check(!ec, "cannot write '" + best + "': " + ec.message());
+        copy.commit();
+      }
     }
     write_run_json("running");
     if (st.since_best >= c.early_stopping_patience) {

@@ -17,6 +17,7 @@
 #include <string>
 #include <vector>
 
+#include "model/snapshot.h"
 #include "model/unet.h"
 #include "train/amp.h"
 #include "train/distributed.h"
@@ -108,13 +109,10 @@ std::vector<std::vector<int64_t>> replica_batches(int64_t n, int64_t batch_size,
 
 TrainResult train(const TrainConfig& config, TrainData& train_data, TrainData& val_data, const TrainOptions& options);
 
-// Snapshot files (snapshots/epoch_NNNN.pt and the model part of checkpoints).
-struct Snapshot {
-  model::UNet net{nullptr};
-  nlohmann::json meta;  // kind, width, depth, dropout, epoch, frequency, logvar bounds, input_size
-};
-void save_snapshot(const std::string& path, model::UNet& net, const nlohmann::json& meta);
-Snapshot load_snapshot(const std::string& path, torch::Device device = torch::kCPU);
+// Snapshot files are the model's (model/snapshot.h).
+using model::load_snapshot;
+using model::save_snapshot;
+using model::Snapshot;
 
 // Reads the configuration stored in a checkpoint (for --resume).
 std::string checkpoint_config(const std::string& path);

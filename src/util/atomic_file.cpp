@@ -1,5 +1,7 @@
 #include "util/atomic_file.h"
 
+#include <fcntl.h>
+#include <sys/file.h>
 #include <unistd.h>
 
 #include <filesystem>
@@ -11,28 +13,36 @@ namespace fs = std::filesystem;
 
 namespace hsure {
 
-namespace {
-std::string temporary_name(const std::string& path) {
+AtomicOutput::AtomicOutput(const std::string& path) : path_(path) {
   const fs::path p(path);
-  const std::string stem = p.stem().string();
-  const std::string ext = p.extension().string();
-  return (p.parent_path() / ("." + stem + ".tmp" + std::to_string(::getpid()) + ext)).string();
+  check(!p.filename().empty(), "'" + path + "' names a folder, not an output file");
+  if (!p.parent_path().empty()) {
+    std::error_code ec;
+    fs::create_directories(p.parent_path(), ec);
+    check(!ec, "cannot create the folder '" + p.parent_path().string() + "' for '" + path + "': " + ec.message());
+  }
+  tmp_ = (p.parent_path() / ("." + p.stem().string() + ".tmp" + std::to_string(::getpid()) + p.extension().string()))
+             .string();
 }
-}  // namespace
+
+AtomicOutput::~AtomicOutput() {
+  if (committed_) return;
+  std::error_code ec;
+  fs::remove(tmp_, ec);
+}
+
+void AtomicOutput::commit() {
+  std::error_code ec;
+  fs::rename(tmp_, path_, ec);
+  check(!ec, "cannot move the finished '" + path_ + "' into place: " + ec.message());
+  committed_ = true;
+}
 
 void write_atomic_with(const std::string& path,
                        const std::function<void(const std::string& tmp_path)>& write) {
-  const fs::path p(path);
-  if (!p.parent_path().empty()) fs::create_directories(p.parent_path());
-  const std::string tmp = temporary_name(path);
-  try {
-    write(tmp);
-    fs::rename(tmp, path);
-  } catch (...) {
-    std::error_code ec;
-    fs::remove(tmp, ec);
-    throw;
-  }
+  AtomicOutput out(path);
+  write(out.tmp());
+  out.commit();
 }
 
 void write_file_atomic(const std::string& path, const void* data, std::size_t size) {
@@ -53,6 +63,47 @@ std::vector<std::uint8_t> read_file_bytes(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   check(in.good(), "cannot open '" + path + "': check the path");
   return std::vector<std::uint8_t>(std::istreambuf_iterator<char>(in), {});
+}
+
+RunLock::RunLock(const std::string& dir) {
+  const std::string path = (fs::path(dir) / ".lock").string();
+  fd_ = ::open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+  check(fd_ >= 0, "cannot create '" + path + "': check that '" + dir + "' is writable");
+  if (::flock(fd_, LOCK_EX | LOCK_NB) != 0) {
+    ::close(fd_);
+    fd_ = -1;
+    throw Error("'" + dir + "' is in use by another process (it holds " + path +
+                "): wait for it to finish, or choose another output");
+  }
+}
+
+RunLock::RunLock(RunLock&& other) noexcept : fd_(other.fd_) { other.fd_ = -1; }
+
+RunLock& RunLock::operator=(RunLock&& other) noexcept {
+  if (this != &other) {
+    if (fd_ >= 0) ::close(fd_);
+    fd_ = other.fd_;
+    other.fd_ = -1;
+  }
+  return *this;
+}
+
+RunLock::~RunLock() {
+  if (fd_ >= 0) ::close(fd_);
+}
+
+void check_output_is_not_an_input(const std::string& output, const std::vector<std::string>& inputs,
+                                  const std::string& what) {
+  std::error_code ec;
+  const fs::path out = fs::weakly_canonical(fs::absolute(output), ec);
+  for (const auto& in : inputs) {
+    if (in.empty()) continue;
+    std::error_code e1, e2;
+    const bool same_file = fs::exists(output, e1) && fs::exists(in, e2) && fs::equivalent(output, in, e1);
+    const bool same_name = !ec && fs::weakly_canonical(fs::absolute(in), e2) == out && !e2;
+    check(!same_file && !same_name, what + " '" + output + "' is the input '" + in +
+                                        "': it would be overwritten; choose another output path");
+  }
 }
 
 }  // namespace hsure

@@ -1,0 +1,48 @@
+#include "model/snapshot.h"
+
+#include <filesystem>
+
+#include "util/atomic_file.h"
+#include "util/error.h"
+
+namespace fs = std::filesystem;
+
+namespace hsure::model {
+
+void save_snapshot(const std::string& path, model::UNet& net, const nlohmann::json& meta) {
+  AtomicOutput out(path);
+  try {
+    torch::serialize::OutputArchive a, m;
+    net->save(m);
+    a.write("model", m);
+    a.write("meta", c10::IValue(meta.dump()));
+    a.save_to(out.tmp());
+  } catch (const c10::Error& e) {
+    throw Error("cannot write '" + path + "': " + e.what_without_backtrace() + " (is the disk full?)");
+  }
+  out.commit();
+}
+
+Snapshot load_snapshot(const std::string& path, torch::Device device) {
+  check(fs::is_regular_file(path), "snapshot '" + path + "' does not exist");
+  Snapshot s;
+  try {
+    torch::serialize::InputArchive a, m;
+    a.load_from(path);
+    c10::IValue meta;
+    a.read("meta", meta);
+    s.meta = nlohmann::json::parse(meta.toStringRef());
+    s.net = make_network(s.meta.at("kind"), s.meta.at("width"), s.meta.at("depth"), s.meta.at("dropout"));
+    a.read("model", m);
+    s.net->load(m);
+  } catch (const c10::Error& e) {
+    throw Error("cannot read snapshot '" + path + "': " + e.what_without_backtrace());
+  } catch (const nlohmann::json::exception& e) {
+    throw Error("snapshot '" + path + "' has malformed metadata: " + e.what());
+  }
+  s.net->to(device);
+  s.net->eval();
+  return s;
+}
+
+}  // namespace hsure::model
