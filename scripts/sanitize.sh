@@ -12,8 +12,9 @@ BUILD_DIR=${HSURE_SANITIZE_BUILD_DIR:-build-sanitize}
 TESTS=(test_pattern test_design test_psp test_tpu test_uncertainty test_ftp test_calibration test_triangulation
        test_io test_simulator test_dataset test_metrics)
 if [ ! -f "$BUILD_DIR/build.ninja" ]; then
-  cmake -S . -B "$BUILD_DIR" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DHSURE_SANITIZE=address,undefined \
-    -DHSURE_WERROR=ON > /dev/null
+  # Not with HSURE_WERROR: under the sanitizers GCC 12 reports
+  # -Wmaybe-uninitialized inside libstdc++'s own <regex>.
+  cmake -S . -B "$BUILD_DIR" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DHSURE_SANITIZE=address,undefined > /dev/null
 fi
 cmake --build "$BUILD_DIR" -j "$(nproc)" --target hsure-data "${TESTS[@]}"
 # Leak checking needs ptrace, which containers often forbid; the rest does not.
