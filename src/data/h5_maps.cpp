@@ -119,10 +119,15 @@ std::string class_name(H5T_class_t c) {
 }
 }  // namespace
 
-std::vector<hsize_t> dims_of(const H5::H5File& f, const std::string& path, const std::string& name, H5T_class_t cls) {
+namespace {
+H5::DataSet open_checked(const H5::H5File& f, const std::string& path, const std::string& name) {
   check(f.nameExists(name), "'" + path + "' has no '" + name + "' (see docs/dataset.md for the layout)");
   check(f.childObjType(name) == H5O_TYPE_DATASET, "'" + path + "': '" + name + "' is not a dataset");
-  const H5::DataSet ds = f.openDataSet(name);
+  return f.openDataSet(name);
+}
+
+std::vector<hsize_t> dims_of(const H5::DataSet& ds, const std::string& path, const std::string& name,
+                             H5T_class_t cls) {
   const H5T_class_t have = ds.getTypeClass();
   check(class_ok(have, cls), "'" + path + "': '" + name + "' holds " + class_name(have) + " but must hold " +
                                  class_name(cls) + " (see docs/dataset.md)");
@@ -132,6 +137,11 @@ std::vector<hsize_t> dims_of(const H5::H5File& f, const std::string& path, const
   std::vector<hsize_t> d(static_cast<std::size_t>(space.getSimpleExtentNdims()));
   space.getSimpleExtentDims(d.data());
   return d;
+}
+}  // namespace
+
+std::vector<hsize_t> dims_of(const H5::H5File& f, const std::string& path, const std::string& name, H5T_class_t cls) {
+  return dims_of(open_checked(f, path, name), path, name, cls);
 }
 
 void check_shape(const H5::H5File& f, const std::string& path, const std::string& name, H5T_class_t cls,
@@ -146,7 +156,8 @@ cv::Mat read_slab(const H5::H5File& f, const std::string& path, const std::strin
                   const H5::PredType& mem, int scenes, cv::Size size) {
   check(index >= 0 && index < scenes, "scene " + std::to_string(index) + " is out of range (the dataset has " +
                                           std::to_string(scenes) + ")");
-  const std::vector<hsize_t> dims = dims_of(f, path, name, H5T_NO_CLASS);
+  H5::DataSet ds = open_checked(f, path, name);
+  const std::vector<hsize_t> dims = dims_of(ds, path, name, H5T_NO_CLASS);
   const int rank = static_cast<int>(dims.size());
   check(rank == 3 || rank == 4, "'" + path + "': '" + name + "' has " + std::to_string(rank) +
                                     " dimensions but a map must be [scenes, (frequencies,) height, width]");
@@ -157,7 +168,6 @@ cv::Mat read_slab(const H5::H5File& f, const std::string& path, const std::strin
             " pixels: the file is inconsistent (docs/dataset.md)");
   check((rank == 4) == (freq >= 0), "'" + name + "' " + (rank == 4 ? "needs a frequency" : "has no frequency axis"));
   if (rank == 4) check(static_cast<hsize_t>(freq) < dims[1], "frequency index out of range for '" + name + "'");
-  H5::DataSet ds = f.openDataSet(name);
   H5::DataSpace fs = ds.getSpace();
   std::vector<hsize_t> start(rank, 0), count(rank, 1);
   start[0] = index;
