@@ -17,8 +17,7 @@
 #   article  the article's recipe (configs/cpu-demo.yaml) at the same budget:
 #            32 epochs, four 8-epoch cycles, beta warm-up 12 epochs
 #   levers   ours with one setting changed, high frequency only (mid and low
-#            from ours): loss.nll detached_mean; loss.nll beta_nll;
-#            loss.logvar_init 0; uniform cycles
+#            from ours): optim.logvar_lr_multiplier 10 and 1 (the article's)
 # Predictions: ours as an ensemble (raw and recalibrated on the val split),
 # the ensemble of its last two snapshots, each of its snapshots alone, MC dropout (8 passes), the U-Net, the
 # article recipe's ensemble (raw and recalibrated), FTP; on the test split
@@ -71,6 +70,11 @@ train() {  # run-dir freq seed config [--set ...]
       > /dev/null
   fi
 }
+# The log-variance rate of ours (optim.logvar_lr_multiplier 100) against 10
+# and against the article's 1. The levers of the earlier runs (detached-mean
+# NLL, beta-NLL, logvar_init 0, uniform cycles) were each worse than ours on
+# every seed twice over; their figures are kept in docs/accuracy.md.
+LEVER_MULTIPLIERS="10 1"
 ARTICLE=(--set train.epochs=32 --set schedule.T_0=8 --set loss.beta_warmup_epochs=12
          --set "train.snapshots=[8, 16, 24, 32]" --set train.early_stopping_patience=32)
 measure() {  # output data split arguments...
@@ -91,11 +95,9 @@ for seed in $SEEDS; do
     train "$R/unet-$freq" $freq $seed configs/cpu-accuracy.yaml --set model.kind=unet
     train "$R/article-$freq" $freq $seed configs/cpu-demo.yaml "${ARTICLE[@]}"
   done
-  train "$R/lever-detached-high" high $seed configs/cpu-accuracy.yaml --set loss.nll=detached_mean
-  train "$R/lever-betanll-high" high $seed configs/cpu-accuracy.yaml --set loss.nll=beta_nll
-  train "$R/lever-logvar0-high" high $seed configs/cpu-accuracy.yaml --set loss.logvar_init=0
-  train "$R/lever-uniform-high" high $seed configs/cpu-accuracy.yaml --set schedule.first_cycle_epochs=0 \
-    --set schedule.T_0=8 --set "train.snapshots=[8, 16, 24, 32]"
+  for k in $LEVER_MULTIPLIERS; do
+    train "$R/lever-k$k-high" high $seed configs/cpu-accuracy.yaml --set optim.logvar_lr_multiplier=$k
+  done
 
   ours=(--run "$R/ours-high" --run "$R/ours-mid" --run "$R/ours-low")
   unet=(--run "$R/unet-high" --run "$R/unet-mid" --run "$R/unet-low")
@@ -117,8 +119,8 @@ for seed in $SEEDS; do
     measure "$P/$set-article.h5" "$data" $split "${article[@]}"
     measure "$P/$set-article-raw.h5" "$data" $split "${article[@]}" --no-recalibration
     measure "$P/$set-article-single.h5" "$data" $split "${article[@]}" --snapshots last --no-recalibration
-    for lever in detached betanll logvar0 uniform; do
-      measure "$P/$set-lever-$lever.h5" "$data" $split --run "$R/lever-$lever-high" --run "$R/ours-mid" \
+    for k in $LEVER_MULTIPLIERS; do
+      measure "$P/$set-lever-k$k.h5" "$data" $split --run "$R/lever-k$k-high" --run "$R/ours-mid" \
         --run "$R/ours-low" --no-recalibration
     done
     [ -f "$OUT/pred/$set-ftp.h5" ] || "$INFER" ftp --data "$data" --split $split --out "$OUT/pred/$set-ftp.h5" > /dev/null
@@ -129,7 +131,7 @@ for seed in $SEEDS; do
              --pred "article-raw=$P/$set-article-raw.h5" --pred "article-single=$P/$set-article-single.h5"
              --pred "ftp=$OUT/pred/$set-ftp.h5")
       for k in 1 2 3 4; do preds+=(--pred "ours-only$k=$P/$set-ours-only$k.h5"); done
-      for lever in detached betanll logvar0 uniform; do preds+=(--pred "lever-$lever=$P/$set-lever-$lever.h5"); done
+      for k in $LEVER_MULTIPLIERS; do preds+=(--pred "lever-k$k=$P/$set-lever-k$k.h5"); done
       "$EVAL" --data "$data" --out "$report" "${preds[@]}" > /dev/null
     fi
   done

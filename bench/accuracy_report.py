@@ -149,14 +149,11 @@ def uncertainty_table(reports, f):
 
 
 LEVERS = [
-    ("ours (both changes, joint NLL)", "ours-raw"),
-    ("detached-mean NLL (the means from the MSE alone) instead of joint", "lever-detached"),
-    ("beta-NLL (exponent 0.5) instead of the plain NLL", "lever-betanll"),
-    ("log-variance head at its default initialisation (about 0) instead of -5", "lever-logvar0"),
-    ("four uniform 8-epoch cycles instead of 20 + 3 x 4", "lever-uniform"),
-    ("the article's recipe (both undone)", "article-raw"),
+    ("ours (log-variance rows learning 100x faster)", "ours-raw"),
+    ("log-variance rows learning 10x faster instead of 100x", "lever-k10"),
+    ("the article's rate for the log-variance rows (x1: the previous recipe)", "lever-k1"),
+    ("the article's recipe (all undone)", "article-raw"),
 ]
-
 
 def lever_table(reports):
     lines = ["| high-frequency network | wrapped MAE high (rad) | height MAE (mm) | order errors (%) "
@@ -219,12 +216,68 @@ def lever_reading(reports):
     return "\n".join(out)
 
 
+VARIANCE_ROWS = [("ours (x100)", "ours-raw"), ("x10", "lever-k10"), ("x1 (the article's rate)", "lever-k1")]
+
+
+def variance_diagnosis(out, seeds):
+    """Where the raw variance of the high-frequency network stands against the residual it should predict.
+
+    Per seed, on the test split over the composite mask, for the numerator channel: the median squared
+    residual of the ensemble's mean against the label beside the median data variance (a typical pixel),
+    the mean model variance, mean(r2 / s2_total) (what the variance-scale recalibration fits: 1 when
+    calibrated), and the 5-95% spread of log s2_data beside that of log r2 (a variance that tracks the
+    error must spread too)."""
+    try:
+        import h5py
+        import numpy as np
+    except ImportError:
+        return "(h5py or numpy missing: no diagnosis)"
+    ds = h5py.File(os.path.join(out, "data", "test.h5"), "r")
+    rows = ["| high-frequency network | median r^2 (label) | median s2_data | mean s2_model | mean r^2 / s2_total "
+            "| log s2_data, 5-95% | log r^2, 5-95% |", "|---|---|---|---|---|---|---|"]
+    for label, name in VARIANCE_ROWS:
+        cells = {k: [] for k in ("r2", "data", "model", "ratio", "spread", "rspread")}
+        for seed in seeds:
+            path = os.path.join(out, "pred", f"s{seed}", f"test-{name}.h5")
+            if not os.path.exists(path):
+                continue
+            f = h5py.File(path, "r")
+            idx = list(f["scene_index"][:])
+            mask = ds["mask"][idx] > 0
+            r2 = ((f["mu_n"][:, 0] - ds["n_star"][idx][:, 0])[mask]) ** 2
+            data = f["s2_data_n"][:, 0][mask]
+            cells["r2"].append(np.median(r2))
+            cells["data"].append(np.median(data))
+            cells["model"].append(f["s2_model_n"][:, 0][mask].mean())
+            cells["ratio"].append((r2 / f["s2_total_n"][:, 0][mask]).mean())
+            lo, hi = np.percentile(np.log(data), [5, 95])
+            cells["spread"].append(hi - lo)
+            lo, hi = np.percentile(np.log(r2 + 1e-30), [5, 95])
+            cells["rspread"].append(hi - lo)
+        if not cells["r2"]:
+            continue
+        rows.append(f"| {label} | " + " | ".join([
+            stats(cells["r2"], "{:.2e}"), stats(cells["data"], "{:.2e}"), stats(cells["model"], "{:.2e}"),
+            stats(cells["ratio"], "{:.3f}"), stats(cells["spread"], "{:.2f} nats"),
+            stats(cells["rspread"], "{:.2f} nats")]) + " |")
+    return "\n".join(rows)
+
+
+def training_minutes(out):
+    """Minutes of training of every network on this page: the sum of its epochs' seconds (metrics.jsonl)."""
+    total = 0.0
+    for path in glob.glob(os.path.join(out, "runs", "s*", "*", "metrics.jsonl")):
+        for line in open(path):
+            total += json.loads(line).get("seconds", 0.0)
+    return total / 60
+
+
 def learning_curves(out):
     """Validation MSE of each network kind at a few epochs, mean over seeds."""
     lines = ["| network | " + " | ".join(f"epoch {e}" for e in CURVE_EPOCHS) + " |",
              "|---|" + "---|" * len(CURVE_EPOCHS)]
     names = [f"{k}-{f}" for f in FREQS for k in ("ours", "unet", "article")] + \
-            ["lever-detached-high", "lever-betanll-high", "lever-logvar0-high", "lever-uniform-high"]
+            ["lever-k10-high", "lever-k1-high"]
     for name in names:
         per_epoch = {e: [] for e in CURVE_EPOCHS}
         for path in sorted(glob.glob(os.path.join(out, "runs", "s*", name, "metrics.jsonl"))):
@@ -330,9 +383,13 @@ def main():
              "hand). Simulated data: compare orderings and ratios with the article, not absolute numbers "
              "([method.md](method.md) section 10).\n")
     s.append(f"Run: code `{any_report.get('git_commit', commit)}`, CPU {cpu_model()}, seeds {', '.join(map(str, seeds))}"
-             + (f", {seconds / 60:.0f} min of the script in all ({len(runs)} invocation{'s' if len(runs) > 1 else ''}: "
-                + ", ".join(f"{x / 60:.0f}" for x in runs) + " min)" if seconds else "") + ". "
-             "Each cell is the mean over the seeds with the range [min, max] beside it.\n")
+             + (f", {seconds / 60:.0f} min of the script ({len(runs)} invocation{'s' if len(runs) > 1 else ''}: "
+                + ", ".join(f"{x / 60:.0f}" for x in runs) + " min; networks an invocation finds completed and "
+                "unchanged by the settings are reused, not trained again)" if seconds else "") + ". "
+             "Each cell is the mean over the seeds with the range [min, max] beside it. "
+             f"Training time of every network on this page, from a clean start: {training_minutes(out):.0f} min "
+             "(the sum of their epochs' seconds in metrics.jsonl; the script's own time adds the simulation, "
+             "predictions and evaluations, and a resumed run sums its invocations).\n")
     s.append("## Setup\n")
     s.append(f"- Dataset: {inspect['scenes']} simulated scenes of `configs/rigs/cpu-128.yaml` "
              "(`configs/scenes/demo.yaml`, seed 11), split 8:1:1; the test split has "
@@ -341,7 +398,8 @@ def main():
              "(0.6 DN, 8000 e-), no free-form surfaces (spheres, cylinders, stepped boxes) and objects 4-9 mm tall "
              "(1-6 mm): never seen in training.")
     s.append("- **ours**: `configs/cpu-accuracy.yaml` (width 16, 32 epochs; the article's joint NLL; the "
-             "log-variance head starts at -5; one 20-epoch cycle then three 4-epoch cycles, snapshots 20, 24, 28, 32).")
+             "log-variance head starts at -5 and its rows learn 100x faster, `optim.logvar_lr_multiplier: 100`; "
+             "one 20-epoch cycle then three 4-epoch cycles, snapshots 20, 24, 28, 32).")
     s.append("- **article recipe**: `configs/cpu-demo.yaml` at the same budget (32 epochs, four 8-epoch cycles, "
              "snapshots 8, 16, 24, 32, beta warm-up 12 epochs): the article's objective and schedule unchanged "
              "but for their length.")
@@ -374,6 +432,23 @@ def main():
     s.append(lever_table(reports["test"]) + "\n")
     s.append("Against ours, seed by seed (ratio of the means over seeds; below 1: the row's setting does better than ours):\n")
     s.append(lever_reading(reports["test"]) + "\n")
+    s.append("## Why the raw variance is too wide\n")
+    s.append("A network that learns its variance with the NLL should give, on data like its training data, "
+             "variances whose ratio to the squared residual averages 1 (the variance-scale recalibration fits that "
+             "mean; below 1: too wide), spread over the image as its errors are. The table holds the "
+             "high-frequency network's numerator channel on the test split over the composite mask (r: the "
+             "ensemble mean's residual against the PSP label; s2_data: the mean of the snapshots' variances; "
+             "s2_model: the spread of their means). Adam moves each parameter by about lr per step whatever its "
+             "gradient, so in the ~770 steps of this budget the log-variance bias can move by well under one nat "
+             "at the article's rate, while the residual variance falls by more than two from its start near "
+             "e^-5 (the initial variance). Faster log-variance rows (`optim.logvar_lr_multiplier`) move the "
+             "typical variance down and nearer the residuals, and spread it more; but it still spreads over "
+             "about one nat where the squared residuals spread over seven: the variance head, a 1x1 convolution "
+             "of width-16 decoder features trained mostly by the MSE, cannot tell where the large errors will "
+             "be. That bounds the Spearman correlation and leaves the raw coverage high. The training-mode "
+             "residual the variance learns from is also larger than the test residual: dropout is on during "
+             "training (train MSE 2-3x the validation MSE in the learning curves' logs).\n")
+    s.append(variance_diagnosis(out, seeds) + "\n")
     s.append("## Learning curves\n")
     s.append("Validation MSE of the means (`val_mse` of `metrics.jsonl`, full-scale units squared) at a few epochs, "
              "mean [min, max] over seeds: how far each network is from converged when the budget ends, and how "
@@ -382,6 +457,13 @@ def main():
     s.append("## Targets (test split, every seed)\n")
     s.append(verdicts(reports["test"]) + "\n")
     s.append("## What was tried and not kept\n")
+    s.append("- Four levers of the previous recipe (the same as ours but for the log-variance rate, x1), each "
+             "measured on 3 seeds in the benchmark of commit 2f89841 (this page's history) and each worse than "
+             "that recipe on every seed, so not run again: the detached-mean NLL (means from the MSE alone) gave "
+             "x1.43 the high-frequency wrapped MAE and x1.15 the height MAE (an earlier benchmark had found the "
+             "same ordering); beta-NLL (exponent 0.5) x1.24 and x1.05; the log-variance head at its default "
+             "initialisation (about 0) instead of -5 x1.54 and x1.20, with a raw 1-sigma coverage of 1.000; four "
+             "uniform 8-epoch cycles instead of 20 + 3 x 4 x1.19 and x1.03.")
     s.append("- `loss.logvar_init: -8` (near the residual variance a trained network reaches at this budget, "
              "e^-6.9 in the demo), one network, seed 1, stopped at epoch 16: its high-frequency train MSE was "
              "0.035 there, about 4x the demo recipe's at that epoch (another dataset and schedule, so only "

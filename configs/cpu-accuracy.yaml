@@ -8,7 +8,13 @@
 #   shared decoder and the gradient clipping, slow the means' training 4x in
 #   the first epochs;
 # - one long first cycle (20 epochs) and then three short ones (4 epochs),
-#   so that all four snapshots (20, 24, 28, 32) come from a converged network.
+#   so that all four snapshots (20, 24, 28, 32) come from a converged network;
+# - the log-variance rows of the head learn 100x faster
+#   (optim.logvar_lr_multiplier): Adam moves each parameter by about lr per
+#   step, so in the ~770 steps of this budget the log-variance bias could move
+#   by well under one nat, while the residual variance falls by several. With
+#   the article's rate the trained variance stayed at its initial e^-5 (10x
+#   the test residual) and nearly constant over the image.
 # The NLL trains means and variances jointly, as in the article: the
 # detached-mean NLL (the means from the MSE alone), which the first benchmark
 # used, gave a 1.4x larger high-frequency wrapped MAE on every seed.
@@ -30,6 +36,7 @@ optim:
   lr: 5.0e-4
   weight_decay: 1.0e-4
   grad_clip_norm: 1.0
+  logvar_lr_multiplier: 100
 schedule:
   T_0: 4
   T_mult: 1

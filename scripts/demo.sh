@@ -2,7 +2,7 @@
 # The main job. Today: set-up; the article's pattern and design report and
 # the CPU rig's; the CPU-sized demo dataset (simulated) and its inspection;
 # the three frequency HSU-Nets and the enhanced U-Net baseline trained with
-# configs/cpu-demo.yaml; inference on the test split (HSU-Net ensemble, one
+# configs/cpu-accuracy.yaml (our CPU-scale recipe, docs/accuracy.md); inference on the test split (HSU-Net ensemble, one
 # snapshot, MC dropout, the enhanced U-Net, FTP); evaluation and its figures.
 # Each stage skips work whose outputs are already there and valid.
 set -euo pipefail
@@ -37,7 +37,7 @@ for freq in high mid low; do
     completed "$run" && continue
     resume=()
     [ -f "$run/checkpoints/last.pt" ] && resume=(--resume)
-    "$BUILD_DIR/src/train/hsure-train" --config configs/cpu-demo.yaml --data "$OUT/data/demo.h5" --freq "$freq" \
+    "$BUILD_DIR/src/train/hsure-train" --config configs/cpu-accuracy.yaml --data "$OUT/data/demo.h5" --freq "$freq" \
       --out "$run" --set model.kind=$kind "${resume[@]}"
   done
 done

@@ -153,7 +153,7 @@ TEST_F(Reconstruct, TiffPhaseGivesPointsHeightsAndXyz) {
                        "ok = np.isfinite(xyz[..., 2])\n"
                        "assert v.shape[0] == ok.sum() == 128 * 128 - 1\n"
                        "assert np.allclose(v[:, :3], xyz[ok]) and np.allclose(v[:, 2], v[:, 3])\n";
-  EXPECT_EQ(std::system(("/usr/bin/python3 " + py + " " + out.string()).c_str()), 0);
+  EXPECT_EQ(std::system((HSURE_PYTHON " " + py + " " + out.string()).c_str()), 0);
   EXPECT_FALSE(has_temporary_files(out));
 }
 
@@ -258,7 +258,7 @@ TEST(Cli, SimulateShardsMergeIntoTheUnshardedDatasetBitForBit) {
                (dir / "s1.h5").string() + " --out " + merged.string());
   ASSERT_EQ(r.code, 0) << r.output;
   std::ofstream(dir / "h5equal.py") << kH5Equal;
-  r = run("/usr/bin/python3 " + (dir / "h5equal.py").string() + " " + (dir / "whole.h5").string() + " " + merged.string());
+  r = run(HSURE_PYTHON " " + (dir / "h5equal.py").string() + " " + (dir / "whole.h5").string() + " " + merged.string());
   EXPECT_EQ(r.code, 0) << r.output;
   // Our writer records no times, so even the file bytes agree.
   EXPECT_EQ(run("cmp " + (dir / "whole.h5").string() + " " + merged.string()).code, 0);

@@ -15,6 +15,8 @@
 #include "fpp/image_io.h"
 #include "util/atomic_file.h"
 #include "util/error.h"
+#include "fuzz/h5_fuzz_file.h"
+#include "fuzz/layouts.h"
 
 using namespace hsure;
 using namespace hsure::data;
@@ -107,7 +109,7 @@ TEST(Dataset, SchemaRoundTripAndReadableWithH5py) {
                        "assert list(f.attrs['fringe_counts']) == [32, 8, 1]\n"
                        "assert f.attrs['frequency_names'] == 'high,mid,low'\n"
                        "json.loads(f['scene_json'][0])\n";
-  EXPECT_EQ(std::system(("/usr/bin/python3 " + py + " " + (d / "ds.h5").string()).c_str()), 0);
+  EXPECT_EQ(std::system((HSURE_PYTHON " " + py + " " + (d / "ds.h5").string()).c_str()), 0);
   const auto report = inspect_dataset((d / "ds.h5").string());
   EXPECT_EQ(report["scenes"], 10);
   EXPECT_LT(report["frequencies"][0]["psp_wrapped_mae_rad"].get<double>(), 0.05);
@@ -204,6 +206,29 @@ TEST(Dataset, CorruptOrForeignFilesGetClearErrors) {
   std::ofstream(d / "junk.h5") << "junk";
   EXPECT_NE(error_of([&] { DatasetReader((d / "junk.h5").string()); }).find("not an HDF5 file"), std::string::npos);
   EXPECT_NE(error_of([&] { DatasetReader((d / "none.h5").string()); }).find("does not exist"), std::string::npos);
+}
+
+TEST(Dataset, AFileThatDeclaresHugeSizesIsRefusedBeforeAnythingIsRead) {
+  // The generator of the fuzz suite (tests/fuzz): zero bytes write a valid
+  // dataset; the bytes below give /hfcf 2^31 scenes (declared, not written).
+  const std::string path = (fs::temp_directory_path() / ("hsure_huge_" + std::to_string(::getpid()) + ".h5")).string();
+  const std::uint8_t valid[1] = {0}, huge[] = {0, 0, 0, 0, 13, 0, 3};
+  for (const bool is_huge : {false, true}) {
+    fuzz::ByteReader in(is_huge ? huge : valid, is_huge ? sizeof huge : 0);
+    const fuzz::Sizes sizes = fuzz::read_sizes(in);
+    fuzz::write_h5(path, in, sizes, fuzz::dataset_maps(), fuzz::dataset_attrs(sizes));
+    if (!is_huge) {
+      EXPECT_EQ(data::DatasetReader(path).size(), 2);
+      continue;
+    }
+    try {
+      data::DatasetReader r(path);
+      ADD_FAILURE() << "a dataset of 2^31 scenes was accepted";
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find("at most 10000000 scenes"), std::string::npos) << e.what();
+    }
+  }
+  fs::remove(path);
 }
 
 TEST(Dataset, SequenceFramesAreAllTestWithObjectLabels) {

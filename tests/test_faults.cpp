@@ -307,6 +307,30 @@ TEST(Faults, HostilePredictionsAreRefusedByEval) {
                   kEval + " --data " + q(dataset()) + " --pred " + q(bad) + " --out " + q(d / "report"),
                   {bad, dataset()}, d / "report" / "report.json"});
     }
+  // The JSON attribute with a key of the wrong type (found by the prediction
+  // fuzzer, tests/fuzz): refused when the file is opened, naming the key.
+  for (const auto& [key, value] : std::vector<std::pair<std::string, nlohmann::json>>{
+           {"variance_scale", {"x", 1}}, {"timings_s", {{"network", "fast"}}}, {"runs", 3}}) {
+    const fs::path bad = d / ("attribute-" + key + ".h5");
+    fs::copy_file(ftp_prediction(), bad, fs::copy_options::overwrite_existing);
+    {
+      H5::H5File f(bad.string(), H5F_ACC_RDWR);
+      H5::Group root = f.openGroup("/");
+      std::string text;
+      {
+        const H5::Attribute old = root.openAttribute("hsure_prediction");
+        old.read(old.getStrType(), text);
+      }
+      nlohmann::json a = nlohmann::json::parse(text);
+      a[key] = value;
+      root.removeAttr("hsure_prediction");
+      const H5::StrType type(H5::PredType::C_S1, H5T_VARIABLE);
+      root.createAttribute("hsure_prediction", type, H5::DataSpace(H5S_SCALAR)).write(type, a.dump());
+    }
+    check_case({"eval: prediction attribute " + key + " of the wrong type",
+                kEval + " --data " + q(dataset()) + " --pred " + q(bad) + " --out " + q(d / "report"),
+                {bad, dataset()}, d / "report" / "report.json", Expect::Refused, "\"" + key + "\" must be"});
+  }
   const fs::path cut = d / "cut.h5";
   truncate_copy(ftp_prediction(), cut, 0.5);
   check_case({"eval: truncated prediction", kEval + " --data " + q(dataset()) + " --pred " + q(cut), {cut, dataset()}, {}});

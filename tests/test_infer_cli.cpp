@@ -27,7 +27,7 @@ bool same_datasets(const std::string& a, const std::string& b, const std::string
                        "a = h5py.File(sys.argv[1], 'r'); b = h5py.File(sys.argv[2], 'r')\n"
                        "ok = all(np.array_equal(a[k][()], b[k][()], equal_nan=True) for k in sys.argv[3].split())\n"
                        "raise SystemExit(0 if ok else 1)\n";
-  return std::system(("/usr/bin/python3 " + py + " " + a + " " + b + " '" + datasets + "'").c_str()) == 0;
+  return std::system((HSURE_PYTHON " " + py + " " + a + " " + b + " '" + datasets + "'").c_str()) == 0;
 }
 
 const std::string kData = HSURE_DATA_EXE, kTrain = HSURE_TRAIN_EXE, kInfer = HSURE_INFER_EXE, kEval = HSURE_EVAL_EXE;
@@ -112,7 +112,7 @@ TEST(InferCli, InferThenEvaluateATinyTrainedModel) {
                              "  print(f, abs(ea - eb) / n, 100 * abs(oa - ob) / n, rel)\n"
                              "  ok &= abs(ea - eb) / n < 0.002 and 100 * abs(oa - ob) / n < 0.1 and rel < 0.05\n"
                              "raise SystemExit(0 if ok else 1)\n";
-  EXPECT_EQ(std::system(("/usr/bin/python3 " + bound_py + " " + ds + " " + eager + " " + bf16).c_str()), 0);
+  EXPECT_EQ(std::system((HSURE_PYTHON " " + bound_py + " " + ds + " " + eager + " " + bf16).c_str()), 0);
   // The networks side by side (--lanes 2) and one after another (--lanes 1) write the same numbers.
   const std::string one_lane = (kDir / "lanes1.h5").string(), two_lanes = (kDir / "lanes2.h5").string();
   r = run(kInfer + " --threads 2 measure" + runs + " --data " + ds + " --out " + one_lane + " --precision bf16 --lanes 1");
@@ -138,7 +138,7 @@ TEST(InferCli, InferThenEvaluateATinyTrainedModel) {
                        "ok = np.array_equal(a['phase_abs'][i], b['phase_abs'][0], equal_nan=True)\n"
                        "ok &= np.array_equal(a['s2_phi'][i], b['s2_phi'][0], equal_nan=True)\n"
                        "raise SystemExit(0 if ok else 1)\n";
-  EXPECT_EQ(std::system(("/usr/bin/python3 " + py + " " + all + " " + cap).c_str()), 0);
+  EXPECT_EQ(std::system((HSURE_PYTHON " " + py + " " + all + " " + cap).c_str()), 0);
 
   // Captures imported with a rig that gives only what phase shifting needs
   // (no pitches, no camera section, no carriers) are measured whole by
@@ -177,7 +177,7 @@ TEST(InferCli, InferThenEvaluateATinyTrainedModel) {
                                "p = h5py.File(sys.argv[3], 'r')\n"
                                "a = json.loads(p.attrs['hsure_prediction'])\n"
                                "assert a['split'] == 'all' and p['scene_index'].shape[0] == 20, (a['split'], p['scene_index'].shape)\n";
-  EXPECT_EQ(std::system(("/usr/bin/python3 " + version_py + " '" + version.output + "' " + imported + " " + whole).c_str()),
+  EXPECT_EQ(std::system((HSURE_PYTHON " " + version_py + " '" + version.output + "' " + imported + " " + whole).c_str()),
             0);
 
   // Streaming (decode, networks and writing in a pipeline) gives the same file contents.

@@ -26,7 +26,7 @@ std::string tmp(const std::string& name) {
 int python(const std::string& code) {
   const std::string path = tmp("check.py");
   std::ofstream(path) << code;
-  return std::system(("/usr/bin/python3 " + path).c_str());
+  return std::system((HSURE_PYTHON " " + path).c_str());
 }
 }  // namespace
 

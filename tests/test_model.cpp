@@ -94,7 +94,7 @@ TEST(Model, ParityWithThePyTorchReferenceInTrainAndEvalMode) {
     d.insert("seed", seed);
     d.insert("params64", UNet(UNetOptions().width(64))->num_parameters());
     save_case(case_file, d);
-    const std::string cmd = "/usr/bin/python3 " HSURE_SOURCE_DIR "/bench/reference/check_parity.py " +
+    const std::string cmd = HSURE_PYTHON " " HSURE_SOURCE_DIR "/tests/reference/check_parity.py " +
                             weights.string() + " " + case_file.string();
     EXPECT_EQ(std::system(cmd.c_str()), 0) << cmd;
   }

@@ -5,6 +5,10 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <map>
+#include <regex>
+#include <set>
+#include <sstream>
 #include <nlohmann/json.hpp>
 
 #include "model/unet.h"
@@ -176,6 +180,50 @@ TEST(Loss, TheLogVarianceHeadStartsAtItsConfiguredBias) {
   EXPECT_NEAR(bias[3].item<double>(), -7.0, 1e-6);
 }
 
+TEST(Loss, TheLogVarianceMultiplierStartsAsTheSameNetworkAndSnapshotsHoldItFolded) {
+  // lr ~0: the snapshot is the initial network; with k = 37 it must equal the
+  // k = 1 network of the same seed (theta = w / k during training, k theta saved).
+  TrainConfig c = tiny_config();
+  c.loss.logvar_init = -3.0;
+  c.epochs = 1;
+  c.snapshots = {1};
+  c.lr = 1e-12;
+  MemoryData t1(8, 16, 1), v1(4, 16, 2), t2(8, 16, 1), v2(4, 16, 2);
+  const fs::path a = tmp("k1"), b = tmp("k37");
+  train::train(c, t1, v1, options(a));
+  c.logvar_lr_multiplier = 37;
+  train::train(c, t2, v2, options(b));
+  const auto wa = weights_of((a / "snapshots/epoch_0001.pt").string()),
+             wb = weights_of((b / "snapshots/epoch_0001.pt").string());
+  ASSERT_EQ(wa.size(), wb.size());
+  for (std::size_t i = 0; i < wa.size(); ++i) EXPECT_TRUE(torch::allclose(wa[i], wb[i], 1e-5, 1e-7)) << "parameter " << i;
+}
+
+TEST(Loss, TheLogVarianceMultiplierMovesTheLogVarianceFaster) {
+  // From a variance far above the residuals (logvar -1), the log-variance of
+  // the trained network must fall several times further with k = 30 than with
+  // the article's k = 1 (Adam moves each parameter by about lr per step).
+  auto mean_logvar = [](const fs::path& run) {
+    auto s = train::load_snapshot((run / "snapshots/epoch_0004.pt").string());
+    s.net->eval();
+    MemoryData val(4, 16, 2);
+    torch::NoGradGuard ng;
+    return s.net->forward(val.input_).slice(1, 2, 4).mean().item<double>();
+  };
+  TrainConfig c = tiny_config();
+  c.loss.logvar_init = -1.0;
+  c.loss.beta_warmup_epochs = 0;
+  c.lr = 5e-3;
+  MemoryData t1(8, 16, 1), v1(4, 16, 2), t2(8, 16, 1), v2(4, 16, 2);
+  const fs::path a = tmp("fall_k1"), b = tmp("fall_k30");
+  train::train(c, t1, v1, options(a));
+  c.logvar_lr_multiplier = 30;
+  train::train(c, t2, v2, options(b));
+  const double fall1 = -1.0 - mean_logvar(a), fall30 = -1.0 - mean_logvar(b);
+  EXPECT_GT(fall30, 0.5);
+  EXPECT_GT(fall30, 4 * fall1) << "k = 1 fell " << fall1 << ", k = 30 fell " << fall30;
+}
+
 TEST(Loss, RejectsAnImageWithoutValidPixelsAndHandlesTheBaseline) {
   auto mask = torch::ones({2, 1, 4, 4});
   mask[1].zero_();
@@ -197,7 +245,7 @@ TEST(Scheduler, MatchesPyTorchsCosineAnnealingWarmRestarts) {
   for (int T_mult : {1, 2}) {
     const int T_0 = 3, iters = 7, epochs = 10;
     const double eta_min = 1e-5, base = 5e-4;
-    const std::string cmd = "/usr/bin/python3 " HSURE_SOURCE_DIR "/bench/reference/scheduler_values.py " +
+    const std::string cmd = HSURE_PYTHON " " HSURE_SOURCE_DIR "/tests/reference/scheduler_values.py " +
                             std::to_string(T_0) + " " + std::to_string(T_mult) + " 1e-5 5e-4 " +
                             std::to_string(iters) + " " + std::to_string(epochs);
     FILE* pipe = popen(cmd.c_str(), "r");
@@ -233,7 +281,7 @@ TEST(Scheduler, AFirstLongCycleThenPyTorchsCycles) {
   const int F = 4, T_0 = 2, iters = 5, epochs = 10;
   const double eta_min = 1e-5, base = 5e-4;
   auto pytorch = [&](int t0, int t_mult, int n_epochs) {
-    const std::string cmd = "/usr/bin/python3 " HSURE_SOURCE_DIR "/bench/reference/scheduler_values.py " +
+    const std::string cmd = HSURE_PYTHON " " HSURE_SOURCE_DIR "/tests/reference/scheduler_values.py " +
                             std::to_string(t0) + " " + std::to_string(t_mult) + " 1e-5 5e-4 " + std::to_string(iters) +
                             " " + std::to_string(n_epochs);
     std::vector<double> v;
@@ -449,4 +497,68 @@ TEST(Trainer, ClearErrorsForBadConfigurationAndData) {
                                              {"train.epochs=7", "train.snapshots=[5, 7]"});
   EXPECT_EQ(to_yaml(parse_train_config(to_yaml(demo), "round trip")), to_yaml(demo));
   EXPECT_EQ(demo.epochs, 7);
+}
+
+namespace {
+
+// "section.key" -> the line to_yaml writes for it.
+std::map<std::string, std::string> written_keys(const std::string& yaml) {
+  std::map<std::string, std::string> keys;
+  std::istringstream in(yaml);
+  std::string line, section;
+  while (std::getline(in, line)) {
+    if (line.empty()) continue;
+    if (line[0] != ' ') {
+      section = line.substr(0, line.find(':'));
+    } else {
+      const auto start = line.find_first_not_of(' ');
+      keys[section + "." + line.substr(start, line.find(':') - start)] = line;
+    }
+  }
+  return keys;
+}
+
+}  // namespace
+
+TEST(Config, EveryKeyTheWriterWritesIsReadBackAndDocumented) {
+  const TrainConfig defaults;
+  const std::string base = to_yaml(defaults);
+  const auto keys = written_keys(base);
+  // The docs table (docs/training.md) lists exactly the keys of the writer.
+  std::ifstream doc(std::string(HSURE_SOURCE_DIR) + "/docs/training.md");
+  std::set<std::string> documented;
+  const std::regex key("`([a-z_]+\\.[A-Za-z_0-9]+)`");
+  bool in_table = false;  // the table under "| key | default (paper) | meaning |"
+  for (std::string line; std::getline(doc, line);) {
+    if (line.rfind("| key | default", 0) == 0) in_table = true;
+    if (line.rfind("|", 0) != 0) in_table = false;
+    if (!in_table || line.rfind("| `", 0) != 0) continue;
+    const std::string cell = line.substr(0, line.find('|', 1));
+    for (std::sregex_iterator it(cell.begin(), cell.end(), key), end; it != end; ++it) documented.insert((*it)[1]);
+  }
+  std::set<std::string> written;
+  for (const auto& [k, line] : keys) written.insert(k);
+  EXPECT_EQ(written, documented) << "docs/training.md's key table and to_yaml disagree";
+  // Each key changed alone comes back changed, and nothing else does: the
+  // reader reads every key the writer writes (a --resume restores all of them).
+  const std::map<std::string, std::string> other = {
+      {"model.kind", "unet"}, {"model.width", "8"}, {"model.depth", "3"}, {"model.dropout", "0.2"},
+      {"model.upsample", "transposed"}, {"loss.alpha", "0.5"}, {"loss.beta_max", "0.05"},
+      {"loss.beta_warmup_epochs", "7"}, {"loss.logvar_min", "-15"}, {"loss.logvar_max", "3"},
+      {"loss.logvar_init", "-4"}, {"loss.nll", "beta_nll"}, {"loss.beta_nll_exponent", "0.25"},
+      {"optim.lr", "0.001"}, {"optim.weight_decay", "0.001"}, {"optim.grad_clip_norm", "2"},
+      {"optim.logvar_lr_multiplier", "7"}, {"schedule.T_0", "5"}, {"schedule.T_mult", "2"},
+      {"schedule.eta_min", "0.0001"}, {"schedule.first_cycle_epochs", "9"}, {"train.epochs", "81"},
+      {"train.batch_size", "2"}, {"train.accumulation", "3"}, {"train.early_stopping_patience", "9"},
+      {"train.snapshots", "[20, 80]"}, {"train.seed", "9"}, {"precision.cpu", "bf16"}, {"precision.cuda", "bf16"},
+      {"precision.channels_last", "false"}, {"data.input_size", "[64, 96]"}};
+  for (const auto& [k, line] : keys) {
+    ASSERT_TRUE(other.count(k)) << "give the new key " << k << " another valid value in this test";
+    const std::string changed = to_yaml(parse_train_config(base, "base", {k + "=" + other.at(k)}));
+    EXPECT_EQ(to_yaml(parse_train_config(changed, "changed")), changed) << k;
+    const auto back = written_keys(changed);
+    for (const auto& [k2, line2] : keys)
+      if (k2 == k) EXPECT_NE(back.at(k2), line2) << k << " was not read back";
+      else EXPECT_EQ(back.at(k2), line2) << "changing " << k << " changed " << k2;
+  }
 }

@@ -9,7 +9,7 @@ import time
 
 import torch
 
-sys.path.insert(0, __file__.rsplit("/", 1)[0])
+sys.path.insert(0, __file__.rsplit("/", 1)[0] + "/../../tests/reference")  # the network oracle, hsunet.py
 from hsunet import UNet  # noqa: E402
 
 p = argparse.ArgumentParser()

@@ -173,6 +173,13 @@ struct DatasetReader::Impl {
   std::vector<std::uint8_t> split;
 };
 
+cv::Mat network_input(const cv::Mat& hfcf_u8) {
+  check(hfcf_u8.type() == CV_8UC1, "network_input expects an 8-bit single-channel HFCF frame");
+  cv::Mat f;
+  hfcf_u8.convertTo(f, CV_32F, 1.0 / 255.0);
+  return f;
+}
+
 DatasetReader::DatasetReader(const std::string& path) : impl_(new Impl) {
   std::lock_guard<std::recursive_mutex> lock(h5_lock());
   impl_->path = path;
@@ -221,6 +228,13 @@ DatasetReader::DatasetReader(const std::string& path) : impl_(new Impl) {
     const std::vector<hsize_t> d = dims_of(f, path, "/hfcf", H5T_INTEGER);
     check(d.size() == 3 && d[0] > 0 && d[1] > 0 && d[2] > 0,
           "'" + path + "': /hfcf must be [scenes, height, width] with none of them 0");
+    // Sizes a reader allocates for (the split, one frame) are bounded before anything is read.
+    check(d[0] <= kMaxScenes && d[1] <= kMaxFrameSide && d[2] <= kMaxFrameSide,
+          "'" + path + "': /hfcf is " + std::to_string(d[0]) + " x " + std::to_string(d[1]) + " x " +
+              std::to_string(d[2]) + "; at most " + std::to_string(kMaxScenes) + " scenes of " +
+              std::to_string(kMaxFrameSide) + " x " + std::to_string(kMaxFrameSide) + " pixels are read");
+    check(i.fringes.fringe_counts.size() <= kMaxFrequencies,
+          "'" + path + "': more than " + std::to_string(kMaxFrequencies) + " frequencies in fringe_counts");
     check(!i.fringes.fringe_counts.empty() && i.fringes.psp_steps.size() == i.fringes.fringe_counts.size(),
           "'" + path + "': the attributes fringe_counts and psp_steps must list one value per frequency");
     const hsize_t S = d[0], F = i.fringes.fringe_counts.size(), H = d[1], W = d[2];

@@ -60,6 +60,11 @@ class DatasetWriter {
   std::unique_ptr<Impl> impl_;
 };
 
+// The network's input from an HFCF frame stored as CV_8U: HFCF / 255 in
+// CV_32F, the one normalisation of training and inference (captures with
+// another full scale are quantised to 8 bits first, as the datasets are).
+cv::Mat network_input(const cv::Mat& hfcf_u8);
+
 class DatasetReader {
  public:
   explicit DatasetReader(const std::string& path);

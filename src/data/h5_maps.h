@@ -14,6 +14,11 @@
 
 namespace hsure::data {
 
+// What the dataset and prediction readers accept before reading anything (a
+// hostile file may declare any size): at most this many scenes, frequencies
+// and pixels per frame side (the camera bound of fpp::Calibration).
+constexpr unsigned long long kMaxScenes = 10'000'000, kMaxFrequencies = 16, kMaxFrameSide = 16384;
+
 std::recursive_mutex& h5_lock();
 
 // File access for our writers: closing the file closes every object still

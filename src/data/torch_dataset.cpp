@@ -41,7 +41,7 @@ FringeExample FringeDataset::get(std::size_t index) {
   const int s = scenes_[index];
   FringeExample e;
   e.scene = s;
-  e.input = to_tensor(reader_->hfcf(s), 1.0 / 255.0);
+  e.input = to_tensor(network_input(reader_->hfcf(s)));
   e.target = torch::cat({to_tensor(reader_->map("/n_star", s, frequency_)), to_tensor(reader_->map("/d_star", s, frequency_))});
   e.mask = to_tensor(reader_->mask(s));
   return e;

@@ -89,10 +89,7 @@ Reference reference(const data::DatasetReader& ds, int scene) {
 void check_made_on(const infer::PredictionReader& p, const std::string& file, const data::DatasetReader& ds,
                    const std::string& data) {
   const std::string stored = p.attributes().value("dataset", "");
-  std::error_code ec;
-  const bool same = !stored.empty() && (fs::equivalent(stored, data, ec) ||
-                                        fs::weakly_canonical(stored, ec) == fs::weakly_canonical(fs::absolute(data), ec));
-  check(same, "'" + file + "' was inferred on '" + (stored.empty() ? std::string("?") : stored) + "', not on '" + data +
+  check(same_file(stored, data), "'" + file + "' was inferred on '" + (stored.empty() ? std::string("?") : stored) + "', not on '" + data +
                   "': evaluate it with the dataset it was made from");
   const cv::Size size = ds.info().size;
   check(p.frame_size() == size && p.frequencies() == static_cast<int>(ds.info().fringes.num_frequencies()),
@@ -371,7 +368,9 @@ nlohmann::json fit_recalibration(const std::string& prediction, const std::strin
         }
     }
   }
-  const auto& runs = p.attributes().at("runs");
+  check(p.attributes().contains("runs"), "'" + prediction + "' lists no network runs (an FTP prediction, or one from "
+                                         "another tool): there is no run to write a recalibration into");
+  const auto& runs = p.attributes()["runs"];
   check(runs.size() == nf, "'" + prediction + "' does not list one run per frequency");
   nlohmann::json out;
   for (std::size_t i = 0; i < nf; ++i) {

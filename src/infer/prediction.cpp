@@ -126,6 +126,37 @@ struct PredictionReader::Impl {
   int frequencies = 0;
 };
 
+namespace {
+
+// The keys the tools read back must have the types our writer gives them: a
+// file from elsewhere that differs is refused once, here, not deep inside a
+// consumer with a JSON library's message.
+void check_attribute_types(const nlohmann::json& a, const std::string& path) {
+  auto require = [&](bool ok, const std::string& key, const std::string& what) {
+    check(ok, "'" + path + "': the hsure_prediction attribute's \"" + key + "\" must be " + what +
+                  " (a damaged prediction file?)");
+  };
+  if (a.contains("dataset")) require(a["dataset"].is_string(), "dataset", "a path");
+  if (a.contains("variance_scale")) {
+    const auto& v = a["variance_scale"];
+    require(v.is_array(), "variance_scale", "a list of numbers");
+    for (const auto& e : v) require(e.is_number(), "variance_scale", "a list of numbers");
+  }
+  if (a.contains("timings_s")) {
+    const auto& t = a["timings_s"];
+    require(t.is_object(), "timings_s", "an object of numbers (seconds)");
+    for (const auto& e : t) require(e.is_number(), "timings_s", "an object of numbers (seconds)");
+  }
+  if (a.contains("runs")) {
+    const auto& r = a["runs"];
+    require(r.is_array(), "runs", "a list of {\"dir\": path} objects");
+    for (const auto& e : r)
+      require(e.is_object() && e.contains("dir") && e["dir"].is_string(), "runs", "a list of {\"dir\": path} objects");
+  }
+}
+
+}  // namespace
+
 PredictionReader::PredictionReader(const std::string& path) : impl_(new Impl) {
   std::lock_guard<std::recursive_mutex> lock(data::h5_lock());
   impl_->path = path;
@@ -142,6 +173,7 @@ PredictionReader::PredictionReader(const std::string& path) : impl_(new Impl) {
       throw Error("'" + path + "': the hsure_prediction attribute is not JSON (a damaged prediction file)");
     }
     check(impl_->attributes.is_object(), "'" + path + "': the hsure_prediction attribute is not a JSON object");
+    check_attribute_types(impl_->attributes, path);
     // Every map is checked against /height_mm and /phase_abs before anything
     // is read (docs/inference.md lists the layout).
     const H5::H5File& f = impl_->file;
@@ -153,6 +185,11 @@ PredictionReader::PredictionReader(const std::string& path) : impl_(new Impl) {
     const std::vector<hsize_t> a = data::dims_of(f, path, "/phase_abs", H5T_NO_CLASS);
     check(a.size() == 4 && a[1] > 0, "'" + path + "': /phase_abs must be [frames, frequencies, height, width]");
     const hsize_t S = s[0], F = a[1], H = h[1], W = h[2];
+    check(S <= data::kMaxScenes && H <= data::kMaxFrameSide && W <= data::kMaxFrameSide && F <= data::kMaxFrequencies,
+          "'" + path + "': " + std::to_string(S) + " frames of " + std::to_string(F) + " frequencies at " +
+              std::to_string(W) + " x " + std::to_string(H) + " px is beyond what is read (at most " +
+              std::to_string(data::kMaxScenes) + " frames, " + std::to_string(data::kMaxFrequencies) +
+              " frequencies, " + std::to_string(data::kMaxFrameSide) + " px a side)");
     const std::string per_frame = "[frames, height, width] of /height_mm",
                       per_freq = "[frames, frequencies, height, width] of /phase_abs and /height_mm";
     for (const char* m : {"/phase_abs", "/phase_wrapped"}) data::check_shape(f, path, m, H5T_NO_CLASS, {S, F, H, W}, per_freq);

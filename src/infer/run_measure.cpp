@@ -203,11 +203,7 @@ nlohmann::json run_measure(const MeasureRequest& q) {
     src.split = effective_split(q.split, info.kind);
     src.ids = select_split(ds->split(), src.split);
     src.dataset = fs::absolute(q.data).string();
-    src.frame = [&](int id) {
-      cv::Mat f;
-      ds->hfcf(id).convertTo(f, CV_32F, 1.0 / 255.0);
-      return f;
-    };
+    src.frame = [&](int id) { return data::network_input(ds->hfcf(id)); };
   } else {
     const CaptureInput& c = q.captures;
     check(!c.calib.empty() && !c.rig.empty(), "measuring captured frames needs --calib and --rig");
@@ -236,10 +232,8 @@ nlohmann::json run_measure(const MeasureRequest& q) {
       const data::Preprocess pre = c.crop == "centre" ? data::Preprocess::CentreSquare(raw.size(), size)
                                                       : data::Preprocess{cv::Rect(), size};
       cv::Mat f = pre.apply(raw);
-      // The network sees 8-bit frames scaled to [0, 1], as in training.
       f.convertTo(f, CV_8U, 255.0 / c.full_scale);
-      f.convertTo(f, CV_32F, 1.0 / 255.0);
-      return f;
+      return data::network_input(f);
     };
   }
   const std::size_t nf = src.fringes.num_frequencies();

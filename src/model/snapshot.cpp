@@ -9,18 +9,24 @@ namespace fs = std::filesystem;
 
 namespace hsure::model {
 
-void save_snapshot(const std::string& path, model::UNet& net, const nlohmann::json& meta) {
+void save_archive_atomic(const std::string& path, const std::function<void(const std::string& tmp)>& write) {
   AtomicOutput out(path);
   try {
-    torch::serialize::OutputArchive a, m;
-    net->save(m);
-    a.write("model", m);
-    a.write("meta", c10::IValue(meta.dump()));
-    a.save_to(out.tmp());
+    write(out.tmp());
   } catch (const c10::Error& e) {
     throw Error("cannot write '" + path + "': " + e.what_without_backtrace() + " (is the disk full?)");
   }
   out.commit();
+}
+
+void save_snapshot(const std::string& path, model::UNet& net, const nlohmann::json& meta) {
+  save_archive_atomic(path, [&](const std::string& tmp) {
+    torch::serialize::OutputArchive a, m;
+    net->save(m);
+    a.write("model", m);
+    a.write("meta", c10::IValue(meta.dump()));
+    a.save_to(tmp);
+  });
 }
 
 Snapshot load_snapshot(const std::string& path, torch::Device device) {

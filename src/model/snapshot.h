@@ -4,6 +4,7 @@
 // training and read by inference.
 #include <torch/torch.h>
 
+#include <functional>
 #include <nlohmann/json.hpp>
 #include <string>
 
@@ -15,6 +16,9 @@ struct Snapshot {
   UNet net{nullptr};
   nlohmann::json meta;  // kind, width, depth, dropout, epoch, frequency, logvar bounds, input_size
 };
+// Writes an archive to path atomically: write(tmp) saves it under the
+// temporary name; a LibTorch failure (e.g. a full disk) throws hsure::Error.
+void save_archive_atomic(const std::string& path, const std::function<void(const std::string& tmp)>& write);
 // Written atomically; a failed write (e.g. a full disk) throws hsure::Error.
 void save_snapshot(const std::string& path, UNet& net, const nlohmann::json& meta);
 // Throws hsure::Error for a missing, truncated or foreign file.

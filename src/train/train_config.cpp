@@ -36,6 +36,7 @@ TrainConfig from_node(YAML::Node node, const std::string& name) {
     m.get("lr", c.lr);
     m.get("weight_decay", c.weight_decay);
     m.get("grad_clip_norm", c.grad_clip_norm);
+    m.get("logvar_lr_multiplier", c.logvar_lr_multiplier);
     m.finish();
   }
   {
@@ -118,6 +119,7 @@ std::string to_yaml(const TrainConfig& c) {
   n["optim"]["lr"] = c.lr;
   n["optim"]["weight_decay"] = c.weight_decay;
   n["optim"]["grad_clip_norm"] = c.grad_clip_norm;
+  n["optim"]["logvar_lr_multiplier"] = c.logvar_lr_multiplier;
   n["schedule"]["T_0"] = c.T_0;
   n["schedule"]["T_mult"] = c.T_mult;
   n["schedule"]["eta_min"] = c.eta_min;

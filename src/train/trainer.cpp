@@ -25,6 +25,8 @@ void TrainConfig::Check() const {
   check(upsample == "pixel_shuffle" || upsample == "transposed", "model.upsample must be pixel_shuffle or transposed");
   loss.Check();
   check(lr > 0 && weight_decay >= 0 && grad_clip_norm >= 0, "optim.lr > 0, optim.weight_decay >= 0, optim.grad_clip_norm >= 0");
+  check(logvar_lr_multiplier > 0 && std::isfinite(logvar_lr_multiplier),
+        "optim.logvar_lr_multiplier must be a finite number > 0 (1: the article)");
   check(T_0 >= 1 && T_mult >= 1 && eta_min >= 0, "schedule.T_0 >= 1, schedule.T_mult >= 1, schedule.eta_min >= 0");
   check(first_cycle_epochs >= 0, "schedule.first_cycle_epochs must be >= 0 (0: every cycle lasts T_0)");
   check(epochs >= 1 && batch_size >= 1 && early_stopping_patience >= 1 && accumulation >= 1,
@@ -63,16 +65,6 @@ std::vector<std::vector<int64_t>> replica_batches(int64_t n, int64_t batch_size,
 
 namespace {
 
-void atomic_save(const std::function<void(const std::string&)>& save, const std::string& path) {
-  AtomicOutput out(path);
-  try {
-    save(out.tmp());
-  } catch (const c10::Error& e) {
-    throw Error("cannot write '" + path + "': " + e.what_without_backtrace() + " (is the disk full?)");
-  }
-  out.commit();
-}
-
 // Keeps the records of epochs 1..last_epoch: a run killed after an epoch was
 // logged but before its checkpoint was written repeats that epoch on --resume.
 void keep_records_up_to(const fs::path& path, int last_epoch, bool csv) {
@@ -106,7 +98,42 @@ model::UNet build(const TrainConfig& c) {
     torch::NoGradGuard ng;
     net->head->bias.slice(0, 2, 4).fill_(c.loss.logvar_init);
   }
+  // theta = (initial weights) / k: the network starts as the same function.
+  if (net->head->options.out_channels() == 4 && c.logvar_lr_multiplier != 1.0) {
+    torch::NoGradGuard ng;
+    net->head->weight.slice(0, 2, 4).div_(c.logvar_lr_multiplier);
+    net->head->bias.slice(0, 2, 4).div_(c.logvar_lr_multiplier);
+  }
   return net;
+}
+
+// The network's output in the training parametrisation (log-variance rows k * theta).
+torch::Tensor forward_trained(model::UNet& net, const torch::Tensor& x, double logvar_multiplier) {
+  auto y = net->forward(x);
+  if (logvar_multiplier == 1.0 || y.size(1) != 4) return y;
+  auto gain = torch::ones({1, 4, 1, 1}, y.options());
+  gain.slice(1, 2, 4).fill_(logvar_multiplier);
+  return y * gain;
+}
+
+// A snapshot holds the network users run: the head's log-variance rows folded
+// (k * theta), the training parameters restored exactly afterwards.
+void save_folded_snapshot(const std::string& path, model::UNet& net, const nlohmann::json& meta,
+                          double logvar_multiplier) {
+  if (logvar_multiplier == 1.0 || net->head->options.out_channels() != 4) return model::save_snapshot(path, net, meta);
+  torch::NoGradGuard ng;
+  const auto weight = net->head->weight.detach().clone(), bias = net->head->bias.detach().clone();
+  net->head->weight.slice(0, 2, 4).mul_(logvar_multiplier);
+  net->head->bias.slice(0, 2, 4).mul_(logvar_multiplier);
+  struct Restore {
+    model::UNet& net;
+    const torch::Tensor &weight, &bias;
+    ~Restore() {
+      net->head->weight.copy_(weight);
+      net->head->bias.copy_(bias);
+    }
+  } restore{net, weight, bias};
+  model::save_snapshot(path, net, meta);
 }
 
 void to_channels_last(model::UNet& net) {
@@ -125,28 +152,26 @@ struct State {
 void save_checkpoint(const std::string& path, model::UNet& net, torch::optim::Optimizer& opt,
                      const CosineAnnealingWarmRestarts& sched, const GradScaler& scaler, const State& s,
                      int64_t micro_batches_per_step, const std::string& config_yaml) {
-  atomic_save(
-      [&](const std::string& tmp) {
-        torch::serialize::OutputArchive a, m, o;
-        net->save(m);
-        opt.save(o);
-        a.write("model", m);
-        a.write("optimizer", o);
-        a.write("scheduler_steps", torch::tensor(static_cast<int64_t>(sched.steps())));
-        scaler.save(a);
-        a.write("micro_batches_per_step", torch::tensor(micro_batches_per_step));
-        a.write("next_epoch", torch::tensor(static_cast<int64_t>(s.next_epoch)));
-        a.write("best_val", torch::tensor(s.best_val, torch::kFloat64));
-        a.write("best_epoch", torch::tensor(static_cast<int64_t>(s.best_epoch)));
-        a.write("since_best", torch::tensor(static_cast<int64_t>(s.since_best)));
-        std::string snaps;
-        for (const auto& p : s.snapshots) snaps += p + "\n";
-        a.write("snapshots", c10::IValue(snaps));
-        a.write("config", c10::IValue(config_yaml));
-        a.write("hsure_version", c10::IValue(version_line()));
-        a.save_to(tmp);
-      },
-      path);
+  model::save_archive_atomic(path, [&](const std::string& tmp) {
+    torch::serialize::OutputArchive a, m, o;
+    net->save(m);
+    opt.save(o);
+    a.write("model", m);
+    a.write("optimizer", o);
+    a.write("scheduler_steps", torch::tensor(static_cast<int64_t>(sched.steps())));
+    scaler.save(a);
+    a.write("micro_batches_per_step", torch::tensor(micro_batches_per_step));
+    a.write("next_epoch", torch::tensor(static_cast<int64_t>(s.next_epoch)));
+    a.write("best_val", torch::tensor(s.best_val, torch::kFloat64));
+    a.write("best_epoch", torch::tensor(static_cast<int64_t>(s.best_epoch)));
+    a.write("since_best", torch::tensor(static_cast<int64_t>(s.since_best)));
+    std::string snaps;
+    for (const auto& p : s.snapshots) snaps += p + "\n";
+    a.write("snapshots", c10::IValue(snaps));
+    a.write("config", c10::IValue(config_yaml));
+    a.write("hsure_version", c10::IValue(version_line()));
+    a.save_to(tmp);
+  });
 }
 
 int64_t read_int(torch::serialize::InputArchive& a, const std::string& key) {
@@ -389,7 +414,7 @@ TrainResult train(const TrainConfig& c, TrainData& train_data, TrainData& val_da
       torch::Tensor pred;
       {
         AutocastGuard ag(dev.type(), precision);
-        pred = net->forward(to_dev(b.input));
+        pred = forward_trained(net, to_dev(b.input), c.logvar_lr_multiplier);
       }
       const LossTerms t = hsu_loss(pred, b.target.to(dev), b.mask.to(dev), c.loss, beta);
       sums[0] += t.loss.item<double>() * idx.size();
@@ -429,7 +454,7 @@ TrainResult train(const TrainConfig& c, TrainData& train_data, TrainData& val_da
         torch::Tensor pred;
         {
           AutocastGuard ag(dev.type(), precision);
-          pred = net->forward(to_dev(b.input));
+          pred = forward_trained(net, to_dev(b.input), c.logvar_lr_multiplier);
         }
         const LossTerms t = hsu_loss(pred, b.target.to(dev), b.mask.to(dev), c.loss, beta);
         const double lv = t.loss.item<double>();
@@ -492,7 +517,7 @@ TrainResult train(const TrainConfig& c, TrainData& train_data, TrainData& val_da
       std::snprintf(name, sizeof name, "epoch_%04d.pt", epoch + 1);
       nlohmann::json sm = meta;
       sm["epoch"] = epoch + 1;
-      if (writer) save_snapshot((out / "snapshots" / name).string(), net, sm);
+      if (writer) save_folded_snapshot((out / "snapshots" / name).string(), net, sm, c.logvar_lr_multiplier);
       st.snapshots.push_back(std::string("snapshots/") + name);
     }
     const bool improved = rec.val_loss < st.best_val;

@@ -34,6 +34,11 @@ struct TrainConfig {
   LossOptions loss;
   // optimiser (AdamW)
   double lr = 5e-4, weight_decay = 1e-4, grad_clip_norm = 1.0;
+  // The two log-variance rows of the head are trained as k * theta: Adam moves
+  // each parameter by about lr per step whatever its gradient, so with k > 1
+  // the log-variance can follow the residual as it falls (1 in the article).
+  // Snapshots store the folded weights k * theta; checkpoints store theta.
+  double logvar_lr_multiplier = 1.0;
   // schedule (cosine annealing with warm restarts, per iteration)
   int64_t T_0 = 20, T_mult = 1;
   double eta_min = 0.0;

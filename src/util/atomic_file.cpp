@@ -92,18 +92,19 @@ RunLock::~RunLock() {
   if (fd_ >= 0) ::close(fd_);
 }
 
+bool same_file(const std::string& a, const std::string& b) {
+  if (a.empty() || b.empty()) return false;
+  std::error_code e1, e2, e3;
+  if (fs::exists(a, e1) && fs::exists(b, e2) && fs::equivalent(a, b, e3)) return true;
+  const fs::path ca = fs::weakly_canonical(fs::absolute(a), e1), cb = fs::weakly_canonical(fs::absolute(b), e2);
+  return !e1 && !e2 && ca == cb;
+}
+
 void check_output_is_not_an_input(const std::string& output, const std::vector<std::string>& inputs,
                                   const std::string& what) {
-  std::error_code ec;
-  const fs::path out = fs::weakly_canonical(fs::absolute(output), ec);
-  for (const auto& in : inputs) {
-    if (in.empty()) continue;
-    std::error_code e1, e2;
-    const bool same_file = fs::exists(output, e1) && fs::exists(in, e2) && fs::equivalent(output, in, e1);
-    const bool same_name = !ec && fs::weakly_canonical(fs::absolute(in), e2) == out && !e2;
-    check(!same_file && !same_name, what + " '" + output + "' is the input '" + in +
-                                        "': it would be overwritten; choose another output path");
-  }
+  for (const auto& in : inputs)
+    check(!same_file(output, in),
+          what + " '" + output + "' is the input '" + in + "': it would be overwritten; choose another output path");
 }
 
 }  // namespace hsure

@@ -56,6 +56,11 @@ class RunLock {
   int fd_ = -1;
 };
 
+// Whether two paths name one file: the same existing file under any
+// spelling ("./a.h5", "a/../a.h5", a link), or, for a file not yet there,
+// the same normalised absolute path.
+bool same_file(const std::string& a, const std::string& b);
+
 // Refuses an output path that names one of the inputs (the same file under
 // another spelling, "./a.h5" or a link, included), before anything is written:
 // `what` names the output's flag in the message (e.g. "--out").
