@@ -110,6 +110,24 @@ TEST(Calibration, MalformedFilesGetClearErrors) {
   EXPECT_NE(zero_count.find("fringe_count must be positive"), std::string::npos) << zero_count;
 }
 
+TEST(Calibration, AMatrixSizeThatIsNotASmallIntegerIsRefusedBeforeOpenCvReadsIt) {
+  // Found by the fuzzer (tests/fuzz): "rows:" followed by a stray byte made
+  // OpenCV's parser allocate tens of GB.
+  const std::string good = calibration_to_yaml(test::make_rig());
+  ASSERT_NE(good.find("rows: 3"), std::string::npos);
+  EXPECT_NO_THROW(calibration_from_yaml(good, "good"));
+  for (const std::string bad : {"rows:\xb03", "rows: 300", "rows: -1", "rows: 3e9", "rows: "}) {
+    std::string text = good;
+    text.replace(text.find("rows: 3"), 7, bad);
+    try {
+      calibration_from_yaml(text, "bad");
+      ADD_FAILURE() << "accepted " << bad;
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find("1 to 16 rows and columns"), std::string::npos) << e.what();
+    }
+  }
+}
+
 TEST(Calibration, RejectsNonRotationAndBadMatrixShapes) {
   Calibration c = test::make_rig();
   c.projector.R(0, 0) += 0.1;

@@ -132,4 +132,12 @@ TEST(Config, UnknownKeysAreRejectedAndOverridesApply) {
   EXPECT_THROW(data::RigConfig::Load(rig, {"nokey"}), Error);
   EXPECT_THROW(data::RigConfig::Load(rig, {"fringes.fringe_counts=[32, 8, 2]"}), Error);
   EXPECT_THROW(data::RigConfig::Load(tmp("missing.yaml")), Error);
+  // A list as a key (found by the fuzzer, tests/fuzz) is our error, not yaml-cpp's.
+  std::ofstream(tmp("listkey.yaml")) << "camera:\n  ? [width, height]\n  : 5\n";
+  try {
+    data::RigConfig::Load(tmp("listkey.yaml"));
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("is a list or a mapping, not a name"), std::string::npos) << e.what();
+  }
 }

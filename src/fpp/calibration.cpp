@@ -2,8 +2,14 @@
 
 #include <opencv2/calib3d.hpp>
 
+#include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <regex>
+#include <stdexcept>
 #include <set>
 
 #include "util/atomic_file.h"
@@ -166,6 +172,22 @@ double Calibration::height(const cv::Vec3d& X) const {
 
 namespace {
 
+// OpenCV's YAML parser trusts a matrix's declared size: "rows:" followed by a
+// stray byte was read as a size of tens of GB (found by the fuzzer,
+// tests/fuzz). A calibration holds only small matrices, so every rows/cols
+// value must be a plain integer of at most 16 before OpenCV sees the text.
+void check_calibration_text(const std::string& text, const std::string& name) {
+  check(text.size() <= (1u << 20), "calibration '" + name + "' is larger than 1 MB: not a calibration file");
+  static const std::regex size_key(R"((^|[\s{,])(rows|cols)\s*:([^\n,}]*))");
+  for (std::sregex_iterator it(text.begin(), text.end(), size_key), end; it != end; ++it) {
+    const std::string value = std::regex_replace((*it)[3].str(), std::regex(R"(^\s+|\s+$)"), "");
+    const bool ok = !value.empty() && value.size() <= 2 && std::all_of(value.begin(), value.end(), [](unsigned char ch) { return std::isdigit(ch) != 0; }) &&
+                    std::stoi(value) >= 1 && std::stoi(value) <= 16;
+    check(ok, "calibration '" + name + "': a matrix declares " + (*it)[2].str() + ": '" + value +
+                  "'; the matrices of a calibration have 1 to 16 rows and columns (a damaged file?)");
+  }
+}
+
 Calibration parse_calibration(cv::FileStorage& fs, const std::string& path, const CalibrationOverrides& overrides) {
   const cv::FileNode root = fs.root();
   check(root.isMap(), "calibration '" + path + "' must be a mapping");
@@ -217,25 +239,38 @@ Calibration parse_calibration(cv::FileStorage& fs, const std::string& path, cons
 
 Calibration load_calibration(const std::string& path, const CalibrationOverrides& overrides) {
   check(std::filesystem::is_regular_file(path), "calibration file '" + path + "' does not exist");
+  std::string text;
+  {
+    std::ifstream in(path, std::ios::binary);
+    text.assign(std::istreambuf_iterator<char>(in), {});
+  }
+  check_calibration_text(text, path);
   cv::FileStorage fs;
+  // OpenCV's parser throws cv::Exception and, on some malformed files (found
+  // by the fuzzer, tests/fuzz), std::length_error from inside.
   try {
     fs.open(path, cv::FileStorage::READ);
+    check(fs.isOpened(), "cannot open calibration '" + path + "' as OpenCV YAML/XML");
+    return parse_calibration(fs, path, overrides);
   } catch (const cv::Exception& e) {
     throw Error("cannot parse calibration '" + path + "' as OpenCV YAML: " + std::string(e.what()));
+  } catch (const std::length_error&) {
+    throw Error("cannot parse calibration '" + path + "' as OpenCV YAML (malformed)");
   }
-  check(fs.isOpened(), "cannot open calibration '" + path + "' as OpenCV YAML/XML");
-  return parse_calibration(fs, path, overrides);
 }
 
 Calibration calibration_from_yaml(const std::string& text, const std::string& name) {
+  check_calibration_text(text, name);
   cv::FileStorage fs;
   try {
     fs.open(text, cv::FileStorage::READ | cv::FileStorage::MEMORY | cv::FileStorage::FORMAT_YAML);
+    check(fs.isOpened(), "cannot parse calibration '" + name + "'");
+    return parse_calibration(fs, name, {});
   } catch (const cv::Exception& e) {
     throw Error("cannot parse calibration '" + name + "': " + std::string(e.what()));
+  } catch (const std::length_error&) {
+    throw Error("cannot parse calibration '" + name + "' (malformed OpenCV YAML)");
   }
-  check(fs.isOpened(), "cannot parse calibration '" + name + "'");
-  return parse_calibration(fs, name, {});
 }
 
 std::string calibration_to_yaml(const Calibration& c) {

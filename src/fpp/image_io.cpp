@@ -5,6 +5,7 @@
 
 #include <cmath>
 #include <filesystem>
+#include <fstream>
 #include <limits>
 #include <sstream>
 
@@ -44,8 +45,24 @@ std::string fmt(double v) {
 
 }  // namespace
 
+// OpenCV picks a decoder by the file's content, not its name, and some
+// decoders behind it abort the process on a malformed file (a DICOM file
+// named .png reached GDCM's assert: found by the fuzzer, tests/fuzz). Only
+// the formats a fringe capture comes in reach OpenCV: PNG, TIFF, PGM/PPM,
+// BMP and JPEG, recognised by their first bytes.
+static bool is_frame_format(const std::string& path) {
+  char b[4] = {0, 0, 0, 0};
+  std::ifstream(path, std::ios::binary).read(b, 4);
+  const std::string head(b, 4);
+  return head == "\x89PNG" || head == std::string("II*\0", 4) || head == std::string("MM\0*", 4) ||
+         (b[0] == 'P' && b[1] >= '1' && b[1] <= '6') || (b[0] == 'B' && b[1] == 'M') ||
+         head.compare(0, 3, "\xff\xd8\xff") == 0;
+}
+
 cv::Mat read_image(const std::string& path) {
   check(std::filesystem::is_regular_file(path), "image '" + path + "' does not exist");
+  check(is_frame_format(path), "cannot decode image '" + path +
+                                   "': not a PNG, TIFF, PGM/PPM, BMP or JPEG file (corrupt, or another format)");
   cv::Mat img;
   try {
     img = cv::imread(path, cv::IMREAD_UNCHANGED);

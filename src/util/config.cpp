@@ -38,6 +38,9 @@ void YamlMap::finish() const {
   if (!node_.IsMap()) return;
   std::vector<std::string> unknown;
   for (const auto& kv : node_) {
+    // YAML allows a list or a mapping as a key ("? [a, b]: 1"); ours are names.
+    check(kv.first.IsScalar(), located("a key " + (where_.empty() ? std::string("at the top level") : "under '" + where_ + "'") +
+                                       " is a list or a mapping, not a name (see docs/configs.md)"));
     const std::string key = kv.first.as<std::string>();
     if (!read_.count(key)) unknown.push_back(qualified(key));
   }
