@@ -89,8 +89,8 @@ inline std::vector<double> dnnl_conv_times(int64_t b, const Layer& l, int repeat
   dnnl::stream stream(engine);
   const int64_t before = l.pad_before < 0 ? l.k / 2 : l.pad_before;
   const int64_t after = l.pad_after < 0 ? l.k / 2 : l.pad_after;
-  const dnnl::memory::desc src({b, l.ci, l.hw, l.hw}, dt::bf16, tag::nhwc), dst({b, l.co, l.hw, l.hw}, dt::bf16, tag::nhwc),
-      weights({l.co, l.ci, l.k, l.k}, dt::bf16, tag::any);
+  const dnnl::memory::desc src({b, l.ci, l.hw, l.hw}, dt::bf16, tag::nhwc),
+      dst({b, l.co, l.hw, l.hw}, dt::bf16, tag::nhwc), weights({l.co, l.ci, l.k, l.k}, dt::bf16, tag::any);
   const dnnl::convolution_forward::desc desc(dnnl::prop_kind::forward_inference, dnnl::algorithm::convolution_direct,
                                              src, weights, dst, {1, 1}, {before, before}, {after, after});
   const dnnl::convolution_forward::primitive_desc pd(desc, engine);

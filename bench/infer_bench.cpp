@@ -103,9 +103,12 @@ int main(int argc, char** argv) {
   const auto x = torch::rand({frames, 1, size, size});
   // The skipped paths are reported as null.
   const double skipped = std::numeric_limits<double>::quiet_NaN();
-  const double eager = plans_only ? skipped : seconds([&] {
-    for (auto& n : nets) n->forward(x);
-  }, repeats);
+  const double eager = plans_only ? skipped
+                                  : seconds(
+                                        [&] {
+                                          for (auto& n : nets) n->forward(x);
+                                        },
+                                        repeats);
   std::vector<hsure::model::InferenceUNet> fp32, bf16, bf16_aten;
   // One-time cost of the bf16 path: folding, and on the first pass of an
   // input size the oneDNN primitives and their reordered weights, for both
@@ -121,9 +124,12 @@ int main(int argc, char** argv) {
       bf16_aten.emplace_back(n, torch::kBFloat16, false);
     }
   }
-  const double folded = plans_only ? skipped : seconds([&] {
-    for (auto& n : fp32) n->forward(x);
-  }, repeats);
+  const double folded = plans_only ? skipped
+                                   : seconds(
+                                         [&] {
+                                           for (auto& n : fp32) n->forward(x);
+                                         },
+                                         repeats);
   // Interleaved, so that a slower phase of this shared machine hits both.
   // "One network": the first network 12 times, its weights then warm in
   // the cache, against 12 networks each streaming its own.
@@ -142,15 +148,21 @@ int main(int argc, char** argv) {
   for (int r = 0; r < 4; ++r) {
     side = std::min(side, seconds([&] { hsure::model::forward_concurrently(bf16, x, lanes); }, repeats));
     if (!plans_only)
-      aten = std::min(aten, seconds([&] {
-        for (auto& n : bf16_aten) n->forward(x);
-      }, repeats));
-    sequential = std::min(sequential, seconds([&] {
-      for (auto& n : bf16) n->forward(x);
-    }, repeats));
-    one = std::min(one, seconds([&] {
-      for (int i = 0; i < 12; ++i) bf16.front()->forward(x);
-    }, repeats));
+      aten = std::min(aten, seconds(
+                                [&] {
+                                  for (auto& n : bf16_aten) n->forward(x);
+                                },
+                                repeats));
+    sequential = std::min(sequential, seconds(
+                                          [&] {
+                                            for (auto& n : bf16) n->forward(x);
+                                          },
+                                          repeats));
+    one = std::min(one, seconds(
+                            [&] {
+                              for (int i = 0; i < 12; ++i) bf16.front()->forward(x);
+                            },
+                            repeats));
     measure_roofline();
     measure_bare_layers();
   }

@@ -58,7 +58,7 @@ int main(int argc, char** argv) {
   for (int p = 0; p < passes; ++p) nets[p % 12]->dnnl()->forward(x);
   const double pass = std::chrono::duration<double>(Clock::now() - t0).count() / passes;
   std::map<std::pair<std::string, int64_t>, double> in_pass;
-  std::vector<std::pair<std::string, int64_t>> order;
+  std::vector<std::pair<std::string, int64_t> > order;
   double profiled = 0;
   for (int p = 0; p < passes; ++p) {
     std::vector<hsure::model::PassStep> steps;
@@ -72,7 +72,7 @@ int main(int argc, char** argv) {
   }
   // Each of the plan's convolutions alone (the first reads 2 channels, as the plan's).
   const int repeats = 15;
-  std::map<std::pair<std::string, int64_t>, std::pair<double, double>> alone;
+  std::map<std::pair<std::string, int64_t>, std::pair<double, double> > alone;
   std::map<std::pair<std::string, int64_t>, double> gflop;
   auto median = [](const std::vector<double>& t) { return t[t.size() / 2]; };
   for (const Layer& l : hsure::bench::unet_layers(width, 4, size, 2, true)) {

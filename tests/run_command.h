@@ -3,11 +3,11 @@
 // and combined output (a log file per test process, since ctest runs tests in parallel).
 #include <unistd.h>
 
+#include <sys/wait.h>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <string>
-#include <sys/wait.h>
 
 namespace hsure::test {
 

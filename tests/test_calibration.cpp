@@ -61,9 +61,10 @@ TEST(Calibration, ReadsOpenCvStereoKeysWithTheCameraAsWorld) {
   {
     cv::FileStorage fs(path, cv::FileStorage::WRITE);
     fs << "M1" << cv::Mat(rig.camera.K) << "D1" << cv::Mat::zeros(1, 5, CV_64F) << "K2" << cv::Mat(rig.projector.K)
-       << "D2" << cv::Mat::zeros(1, 5, CV_64F) << "R" << cv::Mat(R) << "T" << cv::Mat(T)
-       << "E" << cv::Mat::eye(3, 3, CV_64F) << "size1" << std::vector<int>{128, 128}
-       << "size2" << std::vector<int>{160, 200} << "phase_axis" << "rows";
+       << "D2" << cv::Mat::zeros(1, 5, CV_64F) << "R" << cv::Mat(R) << "T" << cv::Mat(T) << "E"
+       << cv::Mat::eye(3, 3, CV_64F) << "size1" << std::vector<int>{128, 128} << "size2" << std::vector<int>{160, 200}
+       << "phase_axis"
+       << "rows";
   }
   EXPECT_NE(error_of(path).find("fringe_count"), std::string::npos);
   CalibrationOverrides o;
@@ -116,7 +117,9 @@ TEST(Calibration, AMatrixSizeThatIsNotASmallIntegerIsRefusedBeforeOpenCvReadsIt)
   const std::string good = calibration_to_yaml(test::make_rig());
   ASSERT_NE(good.find("rows: 3"), std::string::npos);
   EXPECT_NO_THROW(calibration_from_yaml(good, "good"));
-  for (const std::string bad : {"rows:\xb03", "rows: 300", "rows: -1", "rows: 3e9", "rows: "}) {
+  for (const std::string bad : {"rows:\xb0"
+                                "3",
+                                "rows: 300", "rows: -1", "rows: 3e9", "rows: "}) {
     std::string text = good;
     text.replace(text.find("rows: 3"), 7, bad);
     try {
@@ -136,8 +139,8 @@ TEST(Calibration, RejectsNonRotationAndBadMatrixShapes) {
   {
     cv::FileStorage fs(path, cv::FileStorage::WRITE);
     fs << "K1" << cv::Mat::eye(2, 2, CV_64F) << "K2" << cv::Mat::eye(3, 3, CV_64F) << "R" << cv::Mat::eye(3, 3, CV_64F)
-       << "T" << cv::Mat::zeros(3, 1, CV_64F) << "size1" << std::vector<int>{8, 8} << "size2"
-       << std::vector<int>{8, 8} << "fringe_count" << 8;
+       << "T" << cv::Mat::zeros(3, 1, CV_64F) << "size1" << std::vector<int>{8, 8} << "size2" << std::vector<int>{8, 8}
+       << "fringe_count" << 8;
   }
   EXPECT_NE(error_of(path).find("'K1' must be 3x3, got 2x2"), std::string::npos) << error_of(path);
 }

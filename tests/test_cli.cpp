@@ -92,7 +92,7 @@ TEST(Cli, ConfigurationMistakesNameTheFileAndWhatIsValid) {
 TEST(Cli, PatternRejectsAnAliasingDesignAndBadKeys) {
   const fs::path out = fresh_dir("aliased");
   const CommandResult r = run(kData + " pattern --rig " + kRig + " --out " + out.string() +
-                    " --set 'fringes.carrier_periods_px=[1.25, 5, 10]'");
+                              " --set 'fringes.carrier_periods_px=[1.25, 5, 10]'");
   EXPECT_NE(r.code, 0);
   EXPECT_NE(r.output.find("lobe separation bound"), std::string::npos) << r.output;
   EXPECT_FALSE(fs::exists(out / "hfcf.png"));
@@ -131,7 +131,7 @@ TEST_F(Reconstruct, TiffPhaseGivesPointsHeightsAndXyz) {
   fpp::write_tiff_f32((dir / "phase.tiff").string(), phase);
   const fs::path out = dir / "out";
   const CommandResult r = run(kInfer + " reconstruct --phase " + (dir / "phase.tiff").string() + " --calib " +
-                    (dir / "calib.yaml").string() + " --out " + out.string());
+                              (dir / "calib.yaml").string() + " --out " + out.string());
   ASSERT_EQ(r.code, 0) << r.output;
   const cv::Mat h = fpp::read_gray_float((out / "height_mm.tiff").string());
   ASSERT_EQ(h.size(), cv::Size(128, 128));
@@ -165,9 +165,9 @@ TEST_F(Reconstruct, Hdf5PhaseWithMaskAndPeriodsOverride) {
   mask(cv::Rect(0, 0, 10, 128)).setTo(0);
   fpp::write_png8((dir / "mask.png").string(), mask);
   const fs::path out = dir / "out_h5";
-  const CommandResult r = run(kInfer + " reconstruct --phase " + (dir / "pred.h5").string() + ":/absolute_phase/high --calib " +
-                    (dir / "calib.yaml").string() + " --out " + out.string() + " --periods 16 --axis rows --mask " +
-                    (dir / "mask.png").string());
+  const CommandResult r = run(kInfer + " reconstruct --phase " + (dir / "pred.h5").string() +
+                              ":/absolute_phase/high --calib " + (dir / "calib.yaml").string() + " --out " +
+                              out.string() + " --periods 16 --axis rows --mask " + (dir / "mask.png").string());
   ASSERT_EQ(r.code, 0) << r.output;
   const auto s = nlohmann::json::parse(std::ifstream(out / "summary.json"));
   EXPECT_EQ(s["num_points"].get<int>(), 118 * 128);
@@ -178,7 +178,7 @@ TEST_F(Reconstruct, Hdf5PhaseWithMaskAndPeriodsOverride) {
 TEST_F(Reconstruct, BadInputFailsWithAMessageAndWritesNothing) {
   fpp::write_tiff_f32((dir / "small.tiff").string(), cv::Mat::zeros(64, 64, CV_32F));
   CommandResult r = run(kInfer + " reconstruct --phase " + (dir / "small.tiff").string() + " --calib " +
-              (dir / "calib.yaml").string() + " --out " + (dir / "bad1").string());
+                        (dir / "calib.yaml").string() + " --out " + (dir / "bad1").string());
   EXPECT_NE(r.code, 0);
   EXPECT_NE(r.output.find("64x64 but the calibrated camera is 128x128"), std::string::npos) << r.output;
   EXPECT_FALSE(fs::exists(dir / "bad1" / "points.ply"));
@@ -236,7 +236,8 @@ TEST(Cli, SimulateShardsMergeIntoTheUnshardedDatasetBitForBit) {
   const std::string sim = kData + " simulate --quiet --rig " + kRig + " --scenes " + kScenes + " --scene-set count=7";
   ASSERT_EQ(run(sim + " --out " + (dir / "whole.h5").string()).code, 0);
   for (int i = 0; i < 3; ++i) {
-    const auto r = run(sim + " --shard " + std::to_string(i) + "/3 --out " + (dir / ("s" + std::to_string(i) + ".h5")).string());
+    const auto r =
+        run(sim + " --shard " + std::to_string(i) + "/3 --out " + (dir / ("s" + std::to_string(i) + ".h5")).string());
     ASSERT_EQ(r.code, 0) << r.output;
   }
   {
@@ -284,7 +285,10 @@ TEST(Cli, SimulateShardsMergeIntoTheUnshardedDatasetBitForBit) {
   const std::string seq = kData + " simulate --quiet --rig " + kRig + " --scenes " + kScenes + " --sequence 5";
   ASSERT_EQ(run(seq + " --out " + (dir / "seq.h5").string()).code, 0);
   for (int i = 0; i < 2; ++i)
-    ASSERT_EQ(run(seq + " --shard " + std::to_string(i) + "/2 --out " + (dir / ("q" + std::to_string(i) + ".h5")).string()).code, 0);
+    ASSERT_EQ(
+        run(seq + " --shard " + std::to_string(i) + "/2 --out " + (dir / ("q" + std::to_string(i) + ".h5")).string())
+            .code,
+        0);
   ASSERT_EQ(run(kData + " merge --quiet " + (dir / "q1.h5").string() + " " + (dir / "q0.h5").string() + " --out " +
                 (dir / "seq_merged.h5").string())
                 .code,

@@ -1,22 +1,22 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <yaml-cpp/yaml.h>
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <opencv2/core.hpp>
-#include <yaml-cpp/yaml.h>
 
 #include "data/dataset.h"
 #include "data/import.h"
 #include "data/inspect.h"
 #include "data/simulate.h"
 #include "fpp/image_io.h"
-#include "util/atomic_file.h"
-#include "util/error.h"
 #include "fuzz/h5_fuzz_file.h"
 #include "fuzz/layouts.h"
+#include "util/atomic_file.h"
+#include "util/error.h"
 
 using namespace hsure;
 using namespace hsure::data;

@@ -78,8 +78,8 @@ TEST(Design, OverlappingCarriersAreRejectedEvenWhenSampledWell) {
 
 TEST(Design, PMinTermsFollowTheArticle) {
   auto rig = data::RigConfig::Load(kConfigs + "cpu-128.yaml");
-  rig.sampling.camera_pitch_mm = 0.36;  // 2 dx_c / dx_p = 4
-  rig.sampling.mtf_cycles_per_mm = 1.0;  // 1 / (0.18 * 1) = 5.56 px
+  rig.sampling.camera_pitch_mm = 0.36;         // 2 dx_c / dx_p = 4
+  rig.sampling.mtf_cycles_per_mm = 1.0;        // 1 / (0.18 * 1) = 5.56 px
   rig.sampling.max_phase_gradient = 2 * M_PI;  // 3 px
   const DesignReport r = analyse_design(rig.fringes, rig.sampling);
   EXPECT_DOUBLE_EQ(r.p_term_camera_nyquist, 4.0);

@@ -55,8 +55,12 @@ TEST(DistEnv, ReadsTorchrunAndSlurmVariables) {
   EXPECT_FALSE(e.distributed());
   EXPECT_EQ(e.launcher, "single");
 
-  e = parse({{"RANK", "3"}, {"WORLD_SIZE", "4"}, {"LOCAL_RANK", "1"}, {"LOCAL_WORLD_SIZE", "2"},
-             {"MASTER_ADDR", "10.0.0.7"}, {"MASTER_PORT", "1234"}});
+  e = parse({{"RANK", "3"},
+             {"WORLD_SIZE", "4"},
+             {"LOCAL_RANK", "1"},
+             {"LOCAL_WORLD_SIZE", "2"},
+             {"MASTER_ADDR", "10.0.0.7"},
+             {"MASTER_PORT", "1234"}});
   EXPECT_EQ(e.launcher, "torchrun");
   EXPECT_EQ(e.rank, 3);
   EXPECT_EQ(e.world_size, 4);
@@ -65,7 +69,10 @@ TEST(DistEnv, ReadsTorchrunAndSlurmVariables) {
   EXPECT_EQ(e.master_addr, "10.0.0.7");
   EXPECT_EQ(e.master_port, 1234);
 
-  e = parse({{"SLURM_PROCID", "5"}, {"SLURM_NTASKS", "8"}, {"SLURM_LOCALID", "1"}, {"SLURM_NTASKS_PER_NODE", "4"},
+  e = parse({{"SLURM_PROCID", "5"},
+             {"SLURM_NTASKS", "8"},
+             {"SLURM_LOCALID", "1"},
+             {"SLURM_NTASKS_PER_NODE", "4"},
              {"SLURM_LAUNCH_NODE_IPADDR", "10.1.2.3"}});
   EXPECT_EQ(e.launcher, "slurm");
   EXPECT_EQ(e.rank, 5);
@@ -75,8 +82,11 @@ TEST(DistEnv, ReadsTorchrunAndSlurmVariables) {
   EXPECT_EQ(e.master_addr, "10.1.2.3");
   EXPECT_EQ(e.master_port, 29500);
   // MASTER_ADDR wins over the launch node; a heterogeneous task count does not divide the cores.
-  e = parse({{"SLURM_PROCID", "0"}, {"SLURM_NTASKS", "3"}, {"SLURM_NTASKS_PER_NODE", "2(x1),1"},
-             {"MASTER_ADDR", "node01"}, {"SLURM_LAUNCH_NODE_IPADDR", "10.1.2.3"}});
+  e = parse({{"SLURM_PROCID", "0"},
+             {"SLURM_NTASKS", "3"},
+             {"SLURM_NTASKS_PER_NODE", "2(x1),1"},
+             {"MASTER_ADDR", "node01"},
+             {"SLURM_LAUNCH_NODE_IPADDR", "10.1.2.3"}});
   EXPECT_EQ(e.master_addr, "node01");
   EXPECT_EQ(e.local_world_size, 1);
   // One task needs no master.
@@ -98,9 +108,9 @@ TEST(DistEnv, RejectsPartialOrInconsistentEnvironments) {
   EXPECT_NE(message({{"RANK", "0"}, {"WORLD_SIZE", "2"}}).find("needs MASTER_ADDR"), std::string::npos);
   EXPECT_NE(message({{"RANK", "x"}, {"WORLD_SIZE", "2"}}).find("RANK='x' is not a non-negative integer"),
             std::string::npos);
-  EXPECT_NE(message({{"RANK", "0"}, {"WORLD_SIZE", "2"}, {"MASTER_ADDR", "h"}, {"MASTER_PORT", "70000"}})
-                .find("MASTER_PORT"),
-            std::string::npos);
+  EXPECT_NE(
+      message({{"RANK", "0"}, {"WORLD_SIZE", "2"}, {"MASTER_ADDR", "h"}, {"MASTER_PORT", "70000"}}).find("MASTER_PORT"),
+      std::string::npos);
 }
 
 TEST(ReplicaBatches, EqualSharesCoverTheSetAndReshufflePerEpoch) {
@@ -121,8 +131,10 @@ TEST(ReplicaBatches, EqualSharesCoverTheSetAndReshufflePerEpoch) {
       // Deterministic in (seed, epoch): what a resumed run and every rank rely on.
       EXPECT_EQ(batches, replica_batches(n, b, 7, 0, replicas, r));
     }
-    for (int64_t i = 0; i < n; ++i) EXPECT_GE(seen.count(i), 1u) << "image " << i << " with " << replicas << " replicas";
-    EXPECT_EQ(static_cast<int64_t>(seen.size()), (n + replicas - 1) / replicas * replicas) << "padding only to equal shares";
+    for (int64_t i = 0; i < n; ++i)
+      EXPECT_GE(seen.count(i), 1u) << "image " << i << " with " << replicas << " replicas";
+    EXPECT_EQ(static_cast<int64_t>(seen.size()), (n + replicas - 1) / replicas * replicas)
+        << "padding only to equal shares";
   }
   EXPECT_NE(replica_batches(n, b, 7, 0, 1, 0), replica_batches(n, b, 7, 1, 1, 0));
   EXPECT_NE(replica_batches(n, b, 7, 0, 1, 0), replica_batches(n, b, 8, 0, 1, 0));

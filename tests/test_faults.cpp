@@ -10,10 +10,10 @@
 // every tool instead of a sample (scripts/faults.sh).
 #include <gtest/gtest.h>
 
-#include "run_command.h"
 #include <H5Cpp.h>
 #include <sys/mount.h>
 #include <unistd.h>
+#include "run_command.h"
 
 #include <cstdlib>
 #include <filesystem>
@@ -87,13 +87,17 @@ enum class Expect { Refused, Either };
 struct Case {
   Case(std::string name_, std::string command_, std::vector<fs::path> inputs_ = {}, fs::path output_ = {},
        Expect expect_ = Expect::Refused, std::string message_ = {})
-      : name(std::move(name_)), command(std::move(command_)), inputs(std::move(inputs_)), output(std::move(output_)),
-        expect(expect_), message(std::move(message_)) {}
+      : name(std::move(name_)),
+        command(std::move(command_)),
+        inputs(std::move(inputs_)),
+        output(std::move(output_)),
+        expect(expect_),
+        message(std::move(message_)) {}
   std::string name, command;
   std::vector<fs::path> inputs;  // must be unchanged afterwards
   fs::path output;               // a file or folder; on failure absent, or unchanged if it existed
   Expect expect;
-  std::string message;           // a part of the refusal, when given
+  std::string message;  // a part of the refusal, when given
 };
 
 // Runs one case and checks every guarantee; returns the command's result.
@@ -120,8 +124,7 @@ CommandResult check_case(const Case& c) {
   if (!c.output.empty()) {
     const fs::path parent = fs::is_directory(c.output) ? c.output : c.output.parent_path();
     if (has_temporary_files(parent)) ++t.partial, problem("temporary file left in " + parent.string());
-    if (r.code != 0 && !fs::is_directory(c.output) &&
-        (existed ? digest(c.output) != out_before : fs::exists(c.output)))
+    if (r.code != 0 && !fs::is_directory(c.output) && (existed ? digest(c.output) != out_before : fs::exists(c.output)))
       ++t.partial, problem("failed, but '" + c.output.string() + "' was written");
   }
   if (!crashed && r.code != 0) {
@@ -159,9 +162,9 @@ const fs::path& ftp_prediction() {
   return p;
 }
 
-const std::string kTiny =
-    " --config " HSURE_SOURCE_DIR "/configs/cpu-demo.yaml --set model.width=4 --set model.depth=2 "
-    "--set schedule.T_0=2 --set 'train.snapshots=[2]' --set train.epochs=2 --quiet --threads 1";
+const std::string kTiny = " --config " HSURE_SOURCE_DIR
+                          "/configs/cpu-demo.yaml --set model.width=4 --set model.depth=2 "
+                          "--set schedule.T_0=2 --set 'train.snapshots=[2]' --set train.epochs=2 --quiet --threads 1";
 
 // One tiny run per frequency, for measure and --resume.
 const std::vector<fs::path>& runs() {
@@ -189,12 +192,18 @@ std::string run_flags() {
 enum class Mutation { Missing, Scalar, OneD, Longer, Smaller, OtherType };
 const char* mutation_name(Mutation m) {
   switch (m) {
-    case Mutation::Missing: return "missing";
-    case Mutation::Scalar: return "scalar";
-    case Mutation::OneD: return "1-D";
-    case Mutation::Longer: return "longer";
-    case Mutation::Smaller: return "smaller";
-    case Mutation::OtherType: return "other-type";
+    case Mutation::Missing:
+      return "missing";
+    case Mutation::Scalar:
+      return "scalar";
+    case Mutation::OneD:
+      return "1-D";
+    case Mutation::Longer:
+      return "longer";
+    case Mutation::Smaller:
+      return "smaller";
+    case Mutation::OtherType:
+      return "other-type";
   }
   return "?";
 }
@@ -254,9 +263,9 @@ void truncate_copy(const fs::path& src, const fs::path& out, double fraction) {
 
 TEST(Faults, HostileDatasetsAreRefusedByEveryReader) {
   const fs::path d = dir("datasets");
-  const std::vector<std::string> names = {"/hfcf",  "/mask",          "/n_star", "/d_star",     "/modulation",
-                                          "/phase_psp", "/height_psp_mm", "/split", "/seed", "/scene_json",
-                                          "/truth/phase", "/truth/height_mm", "/truth/object_id"};
+  const std::vector<std::string> names = {
+      "/hfcf",  "/mask", "/n_star",     "/d_star",      "/modulation",      "/phase_psp",      "/height_psp_mm",
+      "/split", "/seed", "/scene_json", "/truth/phase", "/truth/height_mm", "/truth/object_id"};
   const std::vector<Mutation> mutations = {Mutation::Missing, Mutation::Scalar,  Mutation::OneD,
                                            Mutation::Longer,  Mutation::Smaller, Mutation::OtherType};
   int k = 0;
@@ -269,33 +278,46 @@ TEST(Faults, HostileDatasetsAreRefusedByEveryReader) {
       check_case({"inspect: " + what, kData + " inspect " + q(bad), {bad}, {}});
       // A sample through the LibTorch tools (every case in the long mode).
       if (long_mode() || k++ % 7 == 0) {
-        check_case({"ftp: " + what, kInfer + " ftp --data " + q(bad) + " --split all --out " + q(d / "p.h5"), {bad},
+        check_case({"ftp: " + what,
+                    kInfer + " ftp --data " + q(bad) + " --split all --out " + q(d / "p.h5"),
+                    {bad},
                     d / "p.h5"});
-        check_case({"train: " + what, kTrain + " --data " + q(bad) + " --freq high --out " + q(d / "run") + kTiny,
-                    {bad}, d / "run" / "checkpoints" / "last.pt"});
+        check_case({"train: " + what,
+                    kTrain + " --data " + q(bad) + " --freq high --out " + q(d / "run") + kTiny,
+                    {bad},
+                    d / "run" / "checkpoints" / "last.pt"});
       }
     }
   // The hostile shapes of the issue that first showed the faults.
   const fs::path longer = mutate(dataset(), "/split", Mutation::Longer, d / "split40.h5");
-  check_case({"measure: /split longer than /hfcf", kInfer + " measure" + run_flags() + " --data " + q(longer) +
-                                                       " --out " + q(d / "m.h5"),
-              {longer}, d / "m.h5", Expect::Refused, "/split"});
+  check_case({"measure: /split longer than /hfcf",
+              kInfer + " measure" + run_flags() + " --data " + q(longer) + " --out " + q(d / "m.h5"),
+              {longer},
+              d / "m.h5",
+              Expect::Refused,
+              "/split"});
   const fs::path smaller = mutate(dataset(), "/n_star", Mutation::Smaller, d / "small.h5");
-  check_case({"eval: maps smaller than /hfcf", kEval + " --data " + q(smaller) + " --pred " + q(ftp_prediction()),
-              {smaller, ftp_prediction()}, {}, Expect::Refused, "inconsistent"});
+  check_case({"eval: maps smaller than /hfcf",
+              kEval + " --data " + q(smaller) + " --pred " + q(ftp_prediction()),
+              {smaller, ftp_prediction()},
+              {},
+              Expect::Refused,
+              "inconsistent"});
   for (double fraction : {0.0, 0.01, 0.5, 0.99}) {
     const fs::path cut = d / ("cut" + std::to_string(static_cast<int>(fraction * 100)) + ".h5");
     truncate_copy(dataset(), cut, fraction);
     check_case({"inspect: truncated to " + std::to_string(fraction), kData + " inspect " + q(cut), {cut}, {}});
     check_case({"ftp: truncated to " + std::to_string(fraction),
-                kInfer + " ftp --data " + q(cut) + " --out " + q(d / "p.h5"), {cut}, d / "p.h5"});
+                kInfer + " ftp --data " + q(cut) + " --out " + q(d / "p.h5"),
+                {cut},
+                d / "p.h5"});
   }
 }
 
 TEST(Faults, HostilePredictionsAreRefusedByEval) {
   const fs::path d = dir("predictions");
-  const std::vector<std::string> names = {"/height_mm", "/phase_abs", "/phase_wrapped", "/scene_index",
-                                          "/mask_pred", "/fringe_order", "/xyz"};
+  const std::vector<std::string> names = {"/height_mm",    "/phase_abs", "/phase_wrapped", "/scene_index", "/mask_pred",
+                                          "/fringe_order", "/xyz"};
   int k = 0;
   for (const auto& name : names)
     for (const Mutation m : {Mutation::Missing, Mutation::Scalar, Mutation::OneD, Mutation::Longer, Mutation::Smaller,
@@ -305,7 +327,8 @@ TEST(Faults, HostilePredictionsAreRefusedByEval) {
       mutate(ftp_prediction(), name, m, bad);
       check_case({"eval: prediction " + name + " " + mutation_name(m),
                   kEval + " --data " + q(dataset()) + " --pred " + q(bad) + " --out " + q(d / "report"),
-                  {bad, dataset()}, d / "report" / "report.json"});
+                  {bad, dataset()},
+                  d / "report" / "report.json"});
     }
   // The JSON attribute with a key of the wrong type (found by the prediction
   // fuzzer, tests/fuzz): refused when the file is opened, naming the key.
@@ -329,16 +352,23 @@ TEST(Faults, HostilePredictionsAreRefusedByEval) {
     }
     check_case({"eval: prediction attribute " + key + " of the wrong type",
                 kEval + " --data " + q(dataset()) + " --pred " + q(bad) + " --out " + q(d / "report"),
-                {bad, dataset()}, d / "report" / "report.json", Expect::Refused, "\"" + key + "\" must be"});
+                {bad, dataset()},
+                d / "report" / "report.json",
+                Expect::Refused,
+                "\"" + key + "\" must be"});
   }
   const fs::path cut = d / "cut.h5";
   truncate_copy(ftp_prediction(), cut, 0.5);
-  check_case({"eval: truncated prediction", kEval + " --data " + q(dataset()) + " --pred " + q(cut), {cut, dataset()}, {}});
+  check_case(
+      {"eval: truncated prediction", kEval + " --data " + q(dataset()) + " --pred " + q(cut), {cut, dataset()}, {}});
   // The dataset path stored in a prediction, spelled another way, is the same dataset.
   const fs::path link = d / "ds-link.h5";
   fs::create_symlink(dataset(), link);
-  check_case({"eval: the dataset through a link", kEval + " --data " + q(link) + " --pred " + q(ftp_prediction()),
-              {dataset(), ftp_prediction()}, {}, Expect::Either});
+  check_case({"eval: the dataset through a link",
+              kEval + " --data " + q(link) + " --pred " + q(ftp_prediction()),
+              {dataset(), ftp_prediction()},
+              {},
+              Expect::Either});
   EXPECT_EQ(run(kEval + " --data " + q(link) + " --pred " + q(ftp_prediction())).code, 0);
 }
 
@@ -349,24 +379,36 @@ TEST(Faults, CorruptConfigurationsImagesAndCheckpointsGiveOneMessage) {
     return d / name;
   };
   const std::vector<std::pair<std::string, std::string>> texts = {
-      {"empty", ""}, {"binary", std::string("\x89PNG\r\n\x1a\n\0\0\xff\xfe", 14)}, {"list", "- 1\n- 2\n"},
-      {"unclosed", "projector: {width: 160\n"}, {"tabs", "projector:\n\twidth: 160\n"}, {"scalar", "42\n"}};
+      {"empty", ""},
+      {"binary", std::string("\x89PNG\r\n\x1a\n\0\0\xff\xfe", 14)},
+      {"list", "- 1\n- 2\n"},
+      {"unclosed", "projector: {width: 160\n"},
+      {"tabs", "projector:\n\twidth: 160\n"},
+      {"scalar", "42\n"}};
   for (const auto& [tag, text] : texts) {
     const fs::path f = write(tag + ".yaml", text);
-    check_case({"simulate --rig " + tag, kData + " simulate --quiet --rig " + q(f) + " --scenes " + kScenes +
-                                             " --out " + q(d / "x.h5"),
-                {f}, d / "x.h5"});
-    check_case({"simulate --scenes " + tag, kData + " simulate --quiet --rig " + kRig + " --scenes " + q(f) +
-                                                " --out " + q(d / "x.h5"),
-                {f}, d / "x.h5"});
-    check_case({"train --config " + tag, kTrain + " --config " + q(f) + " --data " + q(dataset()) +
-                                             " --freq high --out " + q(d / ("run-" + tag)) + " --quiet",
-                {f, dataset()}, d / ("run-" + tag) / "checkpoints" / "last.pt"});
-    check_case({"import --manifest " + tag, kData + " import --quiet --manifest " + q(f) + " --out " + q(d / "x.h5"),
-                {f}, d / "x.h5"});
-    check_case({"reconstruct --calib " + tag, kInfer + " reconstruct --phase " + q(dataset()) + ":/phase_psp --calib " +
-                                                  q(f) + " --out " + q(d / "rec"),
-                {f, dataset()}, {}});
+    check_case({"simulate --rig " + tag,
+                kData + " simulate --quiet --rig " + q(f) + " --scenes " + kScenes + " --out " + q(d / "x.h5"),
+                {f},
+                d / "x.h5"});
+    check_case({"simulate --scenes " + tag,
+                kData + " simulate --quiet --rig " + kRig + " --scenes " + q(f) + " --out " + q(d / "x.h5"),
+                {f},
+                d / "x.h5"});
+    check_case({"train --config " + tag,
+                kTrain + " --config " + q(f) + " --data " + q(dataset()) + " --freq high --out " +
+                    q(d / ("run-" + tag)) + " --quiet",
+                {f, dataset()},
+                d / ("run-" + tag) / "checkpoints" / "last.pt"});
+    check_case({"import --manifest " + tag,
+                kData + " import --quiet --manifest " + q(f) + " --out " + q(d / "x.h5"),
+                {f},
+                d / "x.h5"});
+    check_case(
+        {"reconstruct --calib " + tag,
+         kInfer + " reconstruct --phase " + q(dataset()) + ":/phase_psp --calib " + q(f) + " --out " + q(d / "rec"),
+         {f, dataset()},
+         {}});
   }
   // Images: corrupt and truncated PNG and TIFF frames of an import, and a phase map.
   const fs::path frames = dataset().parent_path() / "frames";
@@ -376,17 +418,21 @@ TEST(Faults, CorruptConfigurationsImagesAndCheckpointsGiveOneMessage) {
   const fs::path hfcf = copy / "scene_00000" / "hfcf.png";
   ASSERT_TRUE(fs::exists(hfcf)) << "the dumped frames moved: update the fault suite";
   truncate_file(hfcf, 0.5);
-  check_case({"import: a truncated PNG", kData + " import --quiet --manifest " + q(copy / "manifest.yaml") + " --out " +
-                                             q(d / "imp.h5"),
-              {copy}, d / "imp.h5"});
+  check_case({"import: a truncated PNG",
+              kData + " import --quiet --manifest " + q(copy / "manifest.yaml") + " --out " + q(d / "imp.h5"),
+              {copy},
+              d / "imp.h5"});
   std::ofstream(hfcf, std::ios::binary) << "not an image";
-  check_case({"import: a text file named .png", kData + " import --quiet --manifest " + q(copy / "manifest.yaml") +
-                                                    " --out " + q(d / "imp.h5"),
-              {copy}, d / "imp.h5"});
+  check_case({"import: a text file named .png",
+              kData + " import --quiet --manifest " + q(copy / "manifest.yaml") + " --out " + q(d / "imp.h5"),
+              {copy},
+              d / "imp.h5"});
   const fs::path tiff = write("phase.tiff", "II*\0garbage");
-  check_case({"reconstruct: a corrupt TIFF", kInfer + " reconstruct --phase " + q(tiff) + " --calib " +
-                                                 q(frames / "calibration.yaml") + " --out " + q(d / "rec"),
-              {tiff}, d / "rec" / "points.ply"});
+  check_case({"reconstruct: a corrupt TIFF",
+              kInfer + " reconstruct --phase " + q(tiff) + " --calib " + q(frames / "calibration.yaml") + " --out " +
+                  q(d / "rec"),
+              {tiff},
+              d / "rec" / "points.ply"});
   // Checkpoints and snapshots: truncated, empty and foreign .pt files.
   const fs::path run = d / "run";
   fs::remove_all(run);
@@ -395,17 +441,26 @@ TEST(Faults, CorruptConfigurationsImagesAndCheckpointsGiveOneMessage) {
   truncate_file(last, 0.5);
   check_case({"train --resume: a truncated last.pt",
               kTrain + " --data " + q(dataset()) + " --freq high --out " + q(run) + " --resume --quiet --threads 1",
-              {dataset()}, {}, Expect::Refused, "cannot resume"});
+              {dataset()},
+              {},
+              Expect::Refused,
+              "cannot resume"});
   std::ofstream(last, std::ios::binary) << "";
   check_case({"train --resume: an empty last.pt",
               kTrain + " --data " + q(dataset()) + " --freq high --out " + q(run) + " --resume --quiet --threads 1",
-              {dataset()}, {}, Expect::Refused, "cannot resume"});
+              {dataset()},
+              {},
+              Expect::Refused,
+              "cannot resume"});
   const fs::path snap = run / "snapshots" / "epoch_0002.pt";
   truncate_file(snap, 0.3);
-  check_case({"measure: a truncated snapshot", kInfer + " measure --run " + q(run) + " --run " + q(runs()[1]) +
-                                                   " --run " + q(runs()[2]) + " --data " + q(dataset()) + " --out " +
-                                                   q(d / "m.h5"),
-              {dataset(), run}, d / "m.h5", Expect::Refused, "snapshot"});
+  check_case({"measure: a truncated snapshot",
+              kInfer + " measure --run " + q(run) + " --run " + q(runs()[1]) + " --run " + q(runs()[2]) + " --data " +
+                  q(dataset()) + " --out " + q(d / "m.h5"),
+              {dataset(), run},
+              d / "m.h5",
+              Expect::Refused,
+              "snapshot"});
 }
 
 TEST(Faults, AnOutputThatNamesAnInputIsRefusedBeforeAnythingIsWritten) {
@@ -414,57 +469,98 @@ TEST(Faults, AnOutputThatNamesAnInputIsRefusedBeforeAnythingIsWritten) {
   fs::copy_file(dataset(), ds, fs::copy_options::overwrite_existing);
   const std::string cd = "cd " + q(d) + " && ";
   for (const std::string& spelling : {ds.string(), std::string("./ds.h5"), (d / "." / "ds.h5").string()}) {
-    check_case({"ftp --out " + spelling, cd + kInfer + " ftp --data ds.h5 --out " + spelling, {ds}, ds,
-                Expect::Refused, "is the input"});
-    check_case({"measure --out " + spelling, cd + kInfer + " measure" + run_flags() + " --data ds.h5 --out " + spelling,
-                {ds}, ds, Expect::Refused, "is the input"});
+    check_case({"ftp --out " + spelling,
+                cd + kInfer + " ftp --data ds.h5 --out " + spelling,
+                {ds},
+                ds,
+                Expect::Refused,
+                "is the input"});
+    check_case({"measure --out " + spelling,
+                cd + kInfer + " measure" + run_flags() + " --data ds.h5 --out " + spelling,
+                {ds},
+                ds,
+                Expect::Refused,
+                "is the input"});
   }
   fs::create_symlink(ds, d / "link.h5");
-  check_case({"ftp --out a link to the input", cd + kInfer + " ftp --data ds.h5 --out link.h5", {ds}, ds,
-              Expect::Refused, "is the input"});
+  check_case({"ftp --out a link to the input",
+              cd + kInfer + " ftp --data ds.h5 --out link.h5",
+              {ds},
+              ds,
+              Expect::Refused,
+              "is the input"});
   const fs::path snapshot = runs()[0] / "snapshots" / "epoch_0002.pt";
   check_case({"measure --out a snapshot of its run",
-              kInfer + " measure" + run_flags() + " --data " + q(ds) + " --out " + q(snapshot), {runs()[0]}, snapshot,
-              Expect::Refused, "is the input"});
+              kInfer + " measure" + run_flags() + " --data " + q(ds) + " --out " + q(snapshot),
+              {runs()[0]},
+              snapshot,
+              Expect::Refused,
+              "is the input"});
   const fs::path rig = d / "rig.yaml";
   fs::copy_file(kRig, rig, fs::copy_options::overwrite_existing);
-  check_case({"simulate --out the rig", kData + " simulate --quiet --rig " + q(rig) + " --scenes " + kScenes +
-                                            " --out " + q(rig),
-              {rig}, rig, Expect::Refused, "is the input"});
+  check_case({"simulate --out the rig",
+              kData + " simulate --quiet --rig " + q(rig) + " --scenes " + kScenes + " --out " + q(rig),
+              {rig},
+              rig,
+              Expect::Refused,
+              "is the input"});
   const fs::path frames = d / "frames";
   fs::remove_all(frames);
   fs::copy(dataset().parent_path() / "frames", frames, fs::copy_options::recursive);
-  check_case({"import --out the manifest", kData + " import --quiet --manifest " + q(frames / "manifest.yaml") +
-                                               " --out " + q(frames / "manifest.yaml"),
-              {frames}, frames / "manifest.yaml", Expect::Refused, "is the input"});
-  check_case({"import --out a frame", kData + " import --quiet --manifest " + q(frames / "manifest.yaml") + " --out " +
-                                          q(frames / "scene_00000" / "hfcf.png"),
-              {frames}, frames / "scene_00000" / "hfcf.png", Expect::Refused, "is the input"});
+  check_case(
+      {"import --out the manifest",
+       kData + " import --quiet --manifest " + q(frames / "manifest.yaml") + " --out " + q(frames / "manifest.yaml"),
+       {frames},
+       frames / "manifest.yaml",
+       Expect::Refused,
+       "is the input"});
+  check_case({"import --out a frame",
+              kData + " import --quiet --manifest " + q(frames / "manifest.yaml") + " --out " +
+                  q(frames / "scene_00000" / "hfcf.png"),
+              {frames},
+              frames / "scene_00000" / "hfcf.png",
+              Expect::Refused,
+              "is the input"});
   // Shards, merged into one of themselves under another spelling.
   for (int i = 0; i < 2; ++i)
     ASSERT_EQ(run(kData + " simulate --quiet --rig " + kRig + " --scenes " + kScenes + " --scene-set count=4 --shard " +
                   std::to_string(i) + "/2 --out " + q(d / ("s" + std::to_string(i) + ".h5")))
                   .code,
               0);
-  check_case({"merge --out ./s0.h5", cd + kData + " merge --quiet s0.h5 s1.h5 --out ./s0.h5",
-              {d / "s0.h5", d / "s1.h5"}, d / "s0.h5", Expect::Refused, "is the input"});
+  check_case({"merge --out ./s0.h5",
+              cd + kData + " merge --quiet s0.h5 s1.h5 --out ./s0.h5",
+              {d / "s0.h5", d / "s1.h5"},
+              d / "s0.h5",
+              Expect::Refused,
+              "is the input"});
   // reconstruct writing height_mm.tiff over its input phase.
   const fs::path rec = d / "rec";
   fs::create_directories(rec);
   fs::copy_file(fs::path(HSURE_SOURCE_DIR) / "configs" / "rigs" / "cpu-128.yaml", rec / "height_mm.tiff",
                 fs::copy_options::overwrite_existing);
-  check_case({"reconstruct over its input", kInfer + " reconstruct --phase " + q(rec / "height_mm.tiff") + " --calib " +
-                                                q(dataset().parent_path() / "frames" / "calibration.yaml") +
-                                                " --out " + q(rec),
-              {rec / "height_mm.tiff"}, rec / "height_mm.tiff", Expect::Refused, "is the input"});
+  check_case({"reconstruct over its input",
+              kInfer + " reconstruct --phase " + q(rec / "height_mm.tiff") + " --calib " +
+                  q(dataset().parent_path() / "frames" / "calibration.yaml") + " --out " + q(rec),
+              {rec / "height_mm.tiff"},
+              rec / "height_mm.tiff",
+              Expect::Refused,
+              "is the input"});
   // A finished run is continued with --resume, never overwritten by a new one.
   const fs::path done = d / "done";
   fs::remove_all(done);
   fs::copy(runs()[0], done, fs::copy_options::recursive);
-  check_case({"train --out a finished run", kTrain + " --data " + q(dataset()) + " --freq high --out " + q(done) + kTiny,
-              {done}, {}, Expect::Refused, "--resume"});
-  check_case({"train --out the dataset", kTrain + " --data " + q(ds) + " --freq high --out " + q(ds) + kTiny, {ds}, {},
-              Expect::Refused, "is the input"});
+  check_case({"train --out a finished run",
+              kTrain + " --data " + q(dataset()) + " --freq high --out " + q(done) + kTiny,
+              {done},
+              {},
+              Expect::Refused,
+              "--resume"});
+  check_case({"train --out the dataset",
+              kTrain + " --data " + q(ds) + " --freq high --out " + q(ds) + kTiny,
+              {ds},
+              {},
+              Expect::Refused,
+              "is the input"});
 }
 
 TEST(Faults, BadValuesAreRefusedWithWhatToDo) {
@@ -485,13 +581,19 @@ TEST(Faults, BadValuesAreRefusedWithWhatToDo) {
   for (const auto& e : fs::recursive_directory_iterator(deep))
     if (e.path().extension() == ".png") to_16bit(e.path());
   check_case({"import: 16-bit frames, full_scale 255",
-              kData + " import --quiet --manifest " + q(deep / "manifest.yaml") + " --out " + q(d / "x.h5"), {deep},
-              d / "x.h5", Expect::Refused, "full_scale"});
+              kData + " import --quiet --manifest " + q(deep / "manifest.yaml") + " --out " + q(d / "x.h5"),
+              {deep},
+              d / "x.h5",
+              Expect::Refused,
+              "full_scale"});
   const fs::path mixed = frames_copy("mixed");
   to_16bit(mixed / "scene_00000" / "high_01.png");
   check_case({"import: mixed 8/16-bit frames",
-              kData + " import --quiet --manifest " + q(mixed / "manifest.yaml") + " --out " + q(d / "x.h5"), {mixed},
-              d / "x.h5", Expect::Refused, "bit depth"});
+              kData + " import --quiet --manifest " + q(mixed / "manifest.yaml") + " --out " + q(d / "x.h5"),
+              {mixed},
+              d / "x.h5",
+              Expect::Refused,
+              "bit depth"});
   // Manifest values and a calibration that disagrees with the rig.
   auto edit = [&](const fs::path& folder, const std::string& pattern, const std::string& replacement) {
     std::ifstream in(folder / "manifest.yaml");
@@ -502,13 +604,19 @@ TEST(Faults, BadValuesAreRefusedWithWhatToDo) {
   const fs::path nan = frames_copy("nan");
   edit(nan, "amplitude_threshold: [^\\n]*", "amplitude_threshold: .nan");
   check_case({"import: amplitude_threshold .nan",
-              kData + " import --quiet --manifest " + q(nan / "manifest.yaml") + " --out " + q(d / "x.h5"), {nan},
-              d / "x.h5", Expect::Refused, "amplitude_threshold"});
+              kData + " import --quiet --manifest " + q(nan / "manifest.yaml") + " --out " + q(d / "x.h5"),
+              {nan},
+              d / "x.h5",
+              Expect::Refused,
+              "amplitude_threshold"});
   const fs::path zero = frames_copy("zero");
   edit(zero, "full_scale: [^\\n]*", "full_scale: 0");
   check_case({"import: full_scale 0",
-              kData + " import --quiet --manifest " + q(zero / "manifest.yaml") + " --out " + q(d / "x.h5"), {zero},
-              d / "x.h5", Expect::Refused, "full_scale"});
+              kData + " import --quiet --manifest " + q(zero / "manifest.yaml") + " --out " + q(d / "x.h5"),
+              {zero},
+              d / "x.h5",
+              Expect::Refused,
+              "full_scale"});
   const fs::path other = frames_copy("other_rig");
   {
     std::ifstream in(kRig);
@@ -519,20 +627,32 @@ TEST(Faults, BadValuesAreRefusedWithWhatToDo) {
   }
   edit(other, "rig: [^\\n]*", "rig: rig16.yaml");
   check_case({"import: calibration fringe_count 32, rig 16",
-              kData + " import --quiet --manifest " + q(other / "manifest.yaml") + " --out " + q(d / "x.h5"), {other},
-              d / "x.h5", Expect::Refused, "rig16.yaml"});
+              kData + " import --quiet --manifest " + q(other / "manifest.yaml") + " --out " + q(d / "x.h5"),
+              {other},
+              d / "x.h5",
+              Expect::Refused,
+              "rig16.yaml"});
   check_case({"measure --frames: rig and calibration disagree",
               kInfer + " measure" + run_flags() + " --frames " + q(other / "scene_00000" / "hfcf.png") + " --rig " +
                   q(other / "rig16.yaml") + " --calib " + q(other / "calibration.yaml") + " --out " + q(d / "m.h5"),
-              {other}, d / "m.h5", Expect::Refused, "calibration.yaml"});
+              {other},
+              d / "m.h5",
+              Expect::Refused,
+              "calibration.yaml"});
   check_case({"measure --frames: --full-scale 0",
               kInfer + " measure" + run_flags() + " --frames " + q(other / "scene_00000" / "hfcf.png") + " --rig " +
                   kRig + " --calib " + q(other / "calibration.yaml") + " --full-scale 0 --out " + q(d / "m.h5"),
-              {other}, d / "m.h5", Expect::Refused, "--full-scale"});
+              {other},
+              d / "m.h5",
+              Expect::Refused,
+              "--full-scale"});
   check_case({"measure --frames: 16-bit frames, --full-scale 255",
-              kInfer + " measure" + run_flags() + " --frames " + q(deep / "scene_00000" / "hfcf.png") + " --rig " + kRig +
-                  " --calib " + q(deep / "calibration.yaml") + " --out " + q(d / "m.h5"),
-              {deep}, d / "m.h5", Expect::Refused, "--full-scale"});
+              kInfer + " measure" + run_flags() + " --frames " + q(deep / "scene_00000" / "hfcf.png") + " --rig " +
+                  kRig + " --calib " + q(deep / "calibration.yaml") + " --out " + q(d / "m.h5"),
+              {deep},
+              d / "m.h5",
+              Expect::Refused,
+              "--full-scale"});
   // Simulator values: NaN, negative, infinite, and sizes beyond memory or sense.
   const std::vector<std::pair<std::string, std::string>> sets = {
       {"--scene-set 'exposure_scale=[.nan, 1]'", "finite"},
@@ -544,9 +664,13 @@ TEST(Faults, BadValuesAreRefusedWithWhatToDo) {
       {"--set projector.width=2000000000", "at most 16384"},
       {"--set 'fringes.psp_steps=[200000, 6, 6]'", "at most 64"}};
   for (const auto& [set, message] : sets)
-    check_case({"simulate " + set, kData + " simulate --quiet --rig " + kRig + " --scenes " + kScenes +
-                                       " --scene-set count=2 " + set + " --out " + q(d / "sim.h5"),
-                {}, d / "sim.h5", Expect::Refused, message});
+    check_case({"simulate " + set,
+                kData + " simulate --quiet --rig " + kRig + " --scenes " + kScenes + " --scene-set count=2 " + set +
+                    " --out " + q(d / "sim.h5"),
+                {},
+                d / "sim.h5",
+                Expect::Refused,
+                message});
   // A recalibration with a negative variance scale, and a run's network changed on --resume.
   const fs::path run = d / "run";
   fs::remove_all(run);
@@ -555,12 +679,18 @@ TEST(Faults, BadValuesAreRefusedWithWhatToDo) {
   check_case({"measure: negative variance scale",
               kInfer + " measure --run " + q(run) + " --run " + q(runs()[1]) + " --run " + q(runs()[2]) + " --data " +
                   q(dataset()) + " --out " + q(d / "m.h5"),
-              {run}, d / "m.h5", Expect::Refused, "variance_scale"});
+              {run},
+              d / "m.h5",
+              Expect::Refused,
+              "variance_scale"});
   fs::remove(run / "recalibration.json");
   check_case({"train --resume --set model.width=8",
               kTrain + " --data " + q(dataset()) + " --freq high --out " + q(run) +
                   " --resume --quiet --threads 1 --set model.width=8 --set train.epochs=3",
-              {}, {}, Expect::Refused, "model.width"});
+              {},
+              {},
+              Expect::Refused,
+              "model.width"});
 }
 
 TEST(Faults, AFullDiskFailsLoudlyAndLeavesNothingBehind) {
@@ -572,25 +702,35 @@ TEST(Faults, AFullDiskFailsLoudlyAndLeavesNothingBehind) {
     ~Unmount() { ::umount(p.c_str()); }
   } unmount{disk};
   const std::vector<Case> cases = {
-      {"simulate onto a full disk", kData + " simulate --quiet --rig " + kRig + " --scenes " + kScenes +
-                                        " --scene-set count=12 --out " + q(disk / "ds.h5"),
-       {}, disk / "ds.h5"},
-      {"ftp onto a full disk", kInfer + " ftp --data " + q(dataset()) + " --split all --out " + q(disk / "p.h5"),
-       {dataset()}, disk / "p.h5"},
+      {"simulate onto a full disk",
+       kData + " simulate --quiet --rig " + kRig + " --scenes " + kScenes + " --scene-set count=12 --out " +
+           q(disk / "ds.h5"),
+       {},
+       disk / "ds.h5"},
+      {"ftp onto a full disk",
+       kInfer + " ftp --data " + q(dataset()) + " --split all --out " + q(disk / "p.h5"),
+       {dataset()},
+       disk / "p.h5"},
       {"measure onto a full disk",
        kInfer + " measure" + run_flags() + " --data " + q(dataset()) + " --split all --out " + q(disk / "m.h5"),
-       {dataset()}, disk / "m.h5"},
+       {dataset()},
+       disk / "m.h5"},
       {"measure --maps onto a full disk",
        kInfer + " measure" + run_flags() + " --data " + q(dataset()) + " --maps 12 --split all --out " +
            q(disk / "m.h5"),
-       {dataset()}, disk / "m.h5"},
-      {"merge onto a full disk", kData + " merge --quiet " + q(dir("same_path") / "s0.h5") + " " +
-                                     q(dir("same_path") / "s1.h5") + " --out " + q(disk / "merged.h5"),
-       {}, disk / "merged.h5", Expect::Either},
+       {dataset()},
+       disk / "m.h5"},
+      {"merge onto a full disk",
+       kData + " merge --quiet " + q(dir("same_path") / "s0.h5") + " " + q(dir("same_path") / "s1.h5") + " --out " +
+           q(disk / "merged.h5"),
+       {},
+       disk / "merged.h5",
+       Expect::Either},
       {"train onto a full disk",
        kTrain + " --data " + q(dataset()) + " --freq high --out " + q(disk / "run") +
            " --config " HSURE_SOURCE_DIR "/configs/cpu-demo.yaml --set train.epochs=3 --quiet --threads 1",
-       {dataset()}, disk / "run" / "checkpoints" / "best.pt"},
+       {dataset()},
+       disk / "run" / "checkpoints" / "best.pt"},
   };
   for (const Case& c : cases) {
     const CommandResult r = check_case(c);
@@ -616,15 +756,16 @@ TEST(Faults, ConcurrentWritersAndInterruptedRecords) {
   // Two trainers of one run directory: the second is turned away at once.
   const fs::path out = d / "run";
   const std::string train = kTrain + " --data " + q(dataset()) + " --freq high --out " + q(out) +
-                            " --config " HSURE_SOURCE_DIR "/configs/cpu-demo.yaml --set model.width=4 "
+                            " --config " HSURE_SOURCE_DIR
+                            "/configs/cpu-demo.yaml --set model.width=4 "
                             "--set model.depth=2 --set train.epochs=400 --quiet --threads 1";
   const fs::path pid = d / "first.pid";
   std::system(("(" + train + " > " + q(d / "first.log") + " 2>&1 & echo $! > " + q(pid) + ")").c_str());
   for (int i = 0; i < 1200 && !fs::exists(out / "checkpoints" / "last.pt"); ++i)
     std::this_thread::sleep_for(std::chrono::milliseconds(50));
   ASSERT_TRUE(fs::exists(out / "checkpoints" / "last.pt"));
-  const std::string resume = kTrain + " --data " + q(dataset()) + " --freq high --out " + q(out) +
-                             " --resume --quiet --threads 1";
+  const std::string resume =
+      kTrain + " --data " + q(dataset()) + " --freq high --out " + q(out) + " --resume --quiet --threads 1";
   check_case({"a second trainer on a run in progress", resume, {}, {}, Expect::Refused, "in use by another process"});
   int first_pid = 0;
   std::ifstream(pid) >> first_pid;
@@ -635,7 +776,8 @@ TEST(Faults, ConcurrentWritersAndInterruptedRecords) {
   const int epochs_run = nlohmann::json::parse(std::ifstream(out / "run.json"))["epochs_run"].get<int>();
   std::ofstream(out / "metrics.jsonl", std::ios::app) << "{\"epoch\": 99999, \"loss\": 1}\n{\"epo";
   const std::string epochs = std::to_string(epochs_run + 2);
-  const CommandResult resumed = run(resume + " --set train.epochs=" + epochs + " --set 'train.snapshots=[" + epochs + "]'");
+  const CommandResult resumed =
+      run(resume + " --set train.epochs=" + epochs + " --set 'train.snapshots=[" + epochs + "]'");
   ASSERT_EQ(resumed.code, 0) << resumed.output;
   std::ifstream in(out / "metrics.jsonl");
   int expected = 1;
@@ -646,12 +788,19 @@ TEST(Faults, ConcurrentWritersAndInterruptedRecords) {
 
 TEST(Faults, ZzSummary) {
   const Tally& t = tally();
-  const nlohmann::json j = {{"cases", t.cases},       {"crashes", t.crashes},       {"backtraces", t.backtraces},
-                            {"partial_outputs", t.partial}, {"harmed_inputs", t.harmed}, {"accepted_bad_inputs", t.accepted_bad},
-                            {"unreadable_errors", t.unreadable}, {"long_mode", long_mode()}, {"problems", t.problems}};
-  std::printf("fault suite: %d cases, %d crashes, %d backtraces, %d partial outputs, %d harmed inputs, %d bad inputs "
-              "accepted, %d unreadable errors\n",
-              t.cases, t.crashes, t.backtraces, t.partial, t.harmed, t.accepted_bad, t.unreadable);
+  const nlohmann::json j = {{"cases", t.cases},
+                            {"crashes", t.crashes},
+                            {"backtraces", t.backtraces},
+                            {"partial_outputs", t.partial},
+                            {"harmed_inputs", t.harmed},
+                            {"accepted_bad_inputs", t.accepted_bad},
+                            {"unreadable_errors", t.unreadable},
+                            {"long_mode", long_mode()},
+                            {"problems", t.problems}};
+  std::printf(
+      "fault suite: %d cases, %d crashes, %d backtraces, %d partial outputs, %d harmed inputs, %d bad inputs "
+      "accepted, %d unreadable errors\n",
+      t.cases, t.crashes, t.backtraces, t.partial, t.harmed, t.accepted_bad, t.unreadable);
   if (const char* p = std::getenv("HSURE_FAULTS_SUMMARY")) std::ofstream(p) << j.dump(2) << "\n";
   // ctest runs each test in a process of its own: the tally is that of a
   // whole run of this binary (scripts/faults.sh); each case failed its own

@@ -17,8 +17,8 @@ constexpr double kHighMaeBoundRad = 0.015;
 constexpr double kMidMaeBoundRad = 0.06;
 
 struct Scene {
-  cv::Mat hfcf;                      // camera frame, CV_32F
-  std::vector<cv::Mat> true_phase;   // absolute phase per frequency
+  cv::Mat hfcf;                     // camera frame, CV_32F
+  std::vector<cv::Mat> true_phase;  // absolute phase per frequency
   FtpOptions options;
 };
 

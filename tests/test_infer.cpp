@@ -6,8 +6,8 @@
 #include <fstream>
 #include <random>
 
-#include "infer/ensemble.h"
 #include "fpp/uncertainty.h"
+#include "infer/ensemble.h"
 #include "infer/measure.h"
 #include "model/snapshot.h"
 #include "util/error.h"
@@ -30,8 +30,9 @@ std::string fake_run(const std::string& name, const std::string& freq, int copie
   const fs::path d = tmp(name);
   torch::manual_seed(3);
   model::UNet net = model::make_network(kind, 4, 2, 0.1);
-  nlohmann::json meta = {{"kind", kind},   {"width", 4},         {"depth", 2},        {"dropout", 0.1},
-                         {"frequency", freq}, {"input_size", {size, size}}, {"logvar_min", -16.0}, {"logvar_max", 2.0}};
+  nlohmann::json meta = {{"kind", kind},        {"width", 4},        {"depth", 2},
+                         {"dropout", 0.1},      {"frequency", freq}, {"input_size", {size, size}},
+                         {"logvar_min", -16.0}, {"logvar_max", 2.0}};
   nlohmann::json run = meta;
   for (int i = 0; i < copies; ++i) {
     const std::string f = "snapshots/epoch_000" + std::to_string(i + 1) + ".pt";
@@ -48,7 +49,8 @@ std::vector<cv::Mat> maps_of(const torch::Tensor& t) {  // [T, H, W]
   std::vector<cv::Mat> out;
   for (int64_t i = 0; i < t.size(0); ++i) {
     const auto c = t[i].contiguous();
-    out.push_back(cv::Mat(static_cast<int>(c.size(0)), static_cast<int>(c.size(1)), CV_32F, c.data_ptr<float>()).clone());
+    out.push_back(
+        cv::Mat(static_cast<int>(c.size(0)), static_cast<int>(c.size(1)), CV_32F, c.data_ptr<float>()).clone());
   }
   return out;
 }
@@ -148,8 +150,8 @@ TEST(Infer, FrameStatisticsMatchAFloat64Reference) {
 
 TEST(Infer, OrderErrorProbabilityIsTheGaussianTail) {
   const double s2_low = 0.02, s2_high = 0.01;  // ratio 4: sigma_e^2 = 16 * 0.02 + 0.01
-  const cv::Mat p = order_error_probability({cv::Mat(1, 1, CV_32F, cv::Scalar(s2_high)), cv::Mat(1, 1, CV_32F, cv::Scalar(s2_low))},
-                                            {4, 1});
+  const cv::Mat p = order_error_probability(
+      {cv::Mat(1, 1, CV_32F, cv::Scalar(s2_high)), cv::Mat(1, 1, CV_32F, cv::Scalar(s2_low))}, {4, 1});
   EXPECT_NEAR(p.at<float>(0), std::erfc(M_PI / std::sqrt(2 * (16 * s2_low + s2_high))), 1e-6);
 }
 

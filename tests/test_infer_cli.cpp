@@ -1,14 +1,14 @@
 // Simulate, train tiny networks, infer, evaluate: the whole chain through the executables.
 #include <gtest/gtest.h>
 
-#include "run_command.h"
 #include <unistd.h>
+#include "run_command.h"
 
+#include <yaml-cpp/yaml.h>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
-#include <yaml-cpp/yaml.h>
 
 namespace fs = std::filesystem;
 using namespace hsure;
@@ -37,13 +37,16 @@ TEST(InferCli, InferThenEvaluateATinyTrainedModel) {
   fs::remove_all(kDir);
   fs::create_directories(kDir);
   const std::string ds = (kDir / "ds.h5").string();
-  auto r = run(kData + " simulate --quiet --rig " HSURE_SOURCE_DIR "/configs/rigs/cpu-128.yaml --scenes " HSURE_SOURCE_DIR
-               "/configs/scenes/demo.yaml --scene-set count=20 --out " + ds + " --dump-frames " + (kDir / "frames").string());
+  auto r = run(kData +
+               " simulate --quiet --rig " HSURE_SOURCE_DIR "/configs/rigs/cpu-128.yaml --scenes " HSURE_SOURCE_DIR
+               "/configs/scenes/demo.yaml --scene-set count=20 --out " +
+               ds + " --dump-frames " + (kDir / "frames").string());
   ASSERT_EQ(r.code, 0) << r.output;
   std::string runs;
   for (const char* f : {"high", "mid", "low"}) {
     const std::string out = (kDir / (std::string("run-") + f)).string();
-    r = run(kTrain + " --data " + ds + " --freq " + f + " --out " + out + " --config " HSURE_SOURCE_DIR
+    r = run(kTrain + " --data " + ds + " --freq " + f + " --out " + out +
+            " --config " HSURE_SOURCE_DIR
             "/configs/cpu-demo.yaml --set model.width=4 --set model.depth=2 --set train.epochs=2 --set schedule.T_0=1 "
             "--set 'train.snapshots=[1, 2]' --quiet");
     ASSERT_EQ(r.code, 0) << r.output;
@@ -63,7 +66,8 @@ TEST(InferCli, InferThenEvaluateATinyTrainedModel) {
   EXPECT_FALSE(same_datasets(single, only1, "mu_n"));
   for (const char* bad : {"only:3", "only:x", "only:0", "2x"})
     EXPECT_NE(run(kInfer + " measure" + runs + " --data " + ds + " --out " + (kDir / "bad.h5").string() +
-                  " --snapshots " + bad).code,
+                  " --snapshots " + bad)
+                  .code,
               0)
         << bad;
   ASSERT_EQ(run(kInfer + " measure" + runs + " --data " + ds + " --out " + mc + " --mc-dropout 3").code, 0);
@@ -93,32 +97,37 @@ TEST(InferCli, InferThenEvaluateATinyTrainedModel) {
 
   // The bf16 fast path against the fp32 eager networks: the accuracy bound of docs/performance.md.
   const std::string eager = (kDir / "eager.h5").string(), bf16 = (kDir / "bf16.h5").string();
-  ASSERT_EQ(run(kInfer + " measure" + runs + " --data " + ds + " --out " + eager + " --eager --precision fp32").code, 0);
+  ASSERT_EQ(run(kInfer + " measure" + runs + " --data " + ds + " --out " + eager + " --eager --precision fp32").code,
+            0);
   ASSERT_EQ(run(kInfer + " measure" + runs + " --data " + ds + " --out " + bf16 + " --precision bf16").code, 0);
   const std::string bound_py = (kDir / "bound.py").string();
-  std::ofstream(bound_py) << "import h5py, numpy as np, sys\n"
-                             "d = h5py.File(sys.argv[1], 'r'); a = h5py.File(sys.argv[2], 'r'); b = h5py.File(sys.argv[3], 'r')\n"
-                             "ok = True\n"
-                             "for f in range(3):\n"
-                             "  ea, eb, oa, ob, n = 0, 0, 0, 0, 0\n"
-                             "  for r, s in enumerate(a['scene_index'][()]):\n"
-                             "    m = (d['mask'][s] > 0) & np.isfinite(d['truth/phase'][s, f]); t = d['truth/phase'][s, f][m]\n"
-                             "    ea += np.abs(np.angle(np.exp(1j * (a['phase_wrapped'][r, f][m] - t)))).sum()\n"
-                             "    eb += np.abs(np.angle(np.exp(1j * (b['phase_wrapped'][r, f][m] - t)))).sum()\n"
-                             "    oa += (np.abs(a['phase_abs'][r, f][m] - t) > np.pi).sum(); ob += (np.abs(b['phase_abs'][r, f][m] - t) > np.pi).sum()\n"
-                             "    n += m.sum()\n"
-                             "  sa, sb = np.sqrt(a['s2_phi'][:, f]), np.sqrt(b['s2_phi'][:, f])\n"
-                             "  rel = np.nanmedian(np.abs(sb - sa) / sa)\n"
-                             "  print(f, abs(ea - eb) / n, 100 * abs(oa - ob) / n, rel)\n"
-                             "  ok &= abs(ea - eb) / n < 0.002 and 100 * abs(oa - ob) / n < 0.1 and rel < 0.05\n"
-                             "raise SystemExit(0 if ok else 1)\n";
+  std::ofstream(bound_py)
+      << "import h5py, numpy as np, sys\n"
+         "d = h5py.File(sys.argv[1], 'r'); a = h5py.File(sys.argv[2], 'r'); b = h5py.File(sys.argv[3], 'r')\n"
+         "ok = True\n"
+         "for f in range(3):\n"
+         "  ea, eb, oa, ob, n = 0, 0, 0, 0, 0\n"
+         "  for r, s in enumerate(a['scene_index'][()]):\n"
+         "    m = (d['mask'][s] > 0) & np.isfinite(d['truth/phase'][s, f]); t = d['truth/phase'][s, f][m]\n"
+         "    ea += np.abs(np.angle(np.exp(1j * (a['phase_wrapped'][r, f][m] - t)))).sum()\n"
+         "    eb += np.abs(np.angle(np.exp(1j * (b['phase_wrapped'][r, f][m] - t)))).sum()\n"
+         "    oa += (np.abs(a['phase_abs'][r, f][m] - t) > np.pi).sum(); ob += (np.abs(b['phase_abs'][r, f][m] - t) > "
+         "np.pi).sum()\n"
+         "    n += m.sum()\n"
+         "  sa, sb = np.sqrt(a['s2_phi'][:, f]), np.sqrt(b['s2_phi'][:, f])\n"
+         "  rel = np.nanmedian(np.abs(sb - sa) / sa)\n"
+         "  print(f, abs(ea - eb) / n, 100 * abs(oa - ob) / n, rel)\n"
+         "  ok &= abs(ea - eb) / n < 0.002 and 100 * abs(oa - ob) / n < 0.1 and rel < 0.05\n"
+         "raise SystemExit(0 if ok else 1)\n";
   EXPECT_EQ(std::system((HSURE_PYTHON " " + bound_py + " " + ds + " " + eager + " " + bf16).c_str()), 0);
   // The networks side by side (--lanes 2) and one after another (--lanes 1) write the same numbers.
   const std::string one_lane = (kDir / "lanes1.h5").string(), two_lanes = (kDir / "lanes2.h5").string();
-  r = run(kInfer + " --threads 2 measure" + runs + " --data " + ds + " --out " + one_lane + " --precision bf16 --lanes 1");
+  r = run(kInfer + " --threads 2 measure" + runs + " --data " + ds + " --out " + one_lane +
+          " --precision bf16 --lanes 1");
   ASSERT_EQ(r.code, 0) << r.output;
   EXPECT_NE(r.output.find("networks one after another"), std::string::npos) << r.output;
-  r = run(kInfer + " --threads 2 measure" + runs + " --data " + ds + " --out " + two_lanes + " --precision bf16 --lanes 2");
+  r = run(kInfer + " --threads 2 measure" + runs + " --data " + ds + " --out " + two_lanes +
+          " --precision bf16 --lanes 2");
   ASSERT_EQ(r.code, 0) << r.output;
   EXPECT_TRUE(same_datasets(one_lane, two_lanes, "mu_n s2_phi phase_abs height_mm"));
   EXPECT_NE(run(kInfer + " measure" + runs + " --data " + ds + " --out " + two_lanes + " --lanes -1").code, 0);
@@ -128,8 +137,8 @@ TEST(InferCli, InferThenEvaluateATinyTrainedModel) {
   // One frame per network pass in both runs, so the convolutions see the same batch shape.
   ASSERT_EQ(run(kInfer + " measure" + runs + " --data " + ds + " --split all --batch 1 --out " + all).code, 0);
   r = run(kInfer + " measure" + runs + " --frames " + (kDir / "frames" / "scene_00000" / "hfcf.png").string() +
-          " --calib " + (kDir / "frames" / "calibration.yaml").string() + " --rig " + (kDir / "frames" / "rig.yaml").string() +
-          " --crop none --out " + cap);
+          " --calib " + (kDir / "frames" / "calibration.yaml").string() + " --rig " +
+          (kDir / "frames" / "rig.yaml").string() + " --crop none --out " + cap);
   ASSERT_EQ(r.code, 0) << r.output;
   const std::string py = (kDir / "same.py").string();
   std::ofstream(py) << "import h5py, numpy as np, sys\n"
@@ -166,19 +175,21 @@ TEST(InferCli, InferThenEvaluateATinyTrainedModel) {
   // commit that --version prints from a dataset and a prediction.
   const auto version = run(kInfer + " --version");
   ASSERT_EQ(version.code, 0);
-  for (const std::string& exe : {kData, kTrain, kEval}) EXPECT_EQ(run(exe + " --version").output, version.output) << exe;
+  for (const std::string& exe : {kData, kTrain, kEval})
+    EXPECT_EQ(run(exe + " --version").output, version.output) << exe;
   const std::string version_py = (kDir / "version.py").string();
-  std::ofstream(version_py) << "import h5py, json, sys\n"
-                               "line = sys.argv[1].strip()\n"
-                               "for path in sys.argv[2:]:\n"
-                               "    f = h5py.File(path, 'r')\n"
-                               "    got = 'hsure %s (commit %s)' % (f.attrs['hsure_version'], f.attrs['git_commit'])\n"
-                               "    assert got == line, (path, got, line)\n"
-                               "p = h5py.File(sys.argv[3], 'r')\n"
-                               "a = json.loads(p.attrs['hsure_prediction'])\n"
-                               "assert a['split'] == 'all' and p['scene_index'].shape[0] == 20, (a['split'], p['scene_index'].shape)\n";
-  EXPECT_EQ(std::system((HSURE_PYTHON " " + version_py + " '" + version.output + "' " + imported + " " + whole).c_str()),
-            0);
+  std::ofstream(version_py)
+      << "import h5py, json, sys\n"
+         "line = sys.argv[1].strip()\n"
+         "for path in sys.argv[2:]:\n"
+         "    f = h5py.File(path, 'r')\n"
+         "    got = 'hsure %s (commit %s)' % (f.attrs['hsure_version'], f.attrs['git_commit'])\n"
+         "    assert got == line, (path, got, line)\n"
+         "p = h5py.File(sys.argv[3], 'r')\n"
+         "a = json.loads(p.attrs['hsure_prediction'])\n"
+         "assert a['split'] == 'all' and p['scene_index'].shape[0] == 20, (a['split'], p['scene_index'].shape)\n";
+  EXPECT_EQ(
+      std::system((HSURE_PYTHON " " + version_py + " '" + version.output + "' " + imported + " " + whole).c_str()), 0);
 
   // Streaming (decode, networks and writing in a pipeline) gives the same file contents.
   const std::string streamed = (kDir / "streamed.h5").string();
@@ -195,8 +206,8 @@ TEST(InferCli, InferThenEvaluateATinyTrainedModel) {
   EXPECT_TRUE(fs::exists(kDir / "run-high" / "recalibration.json"));
 
   // Refusals: runs in the wrong order, a prediction from another dataset.
-  r = run(kInfer + " measure --run " + (kDir / "run-mid").string() + " --run " + (kDir / "run-high").string() + " --run " +
-          (kDir / "run-low").string() + " --data " + ds + " --out " + (kDir / "bad.h5").string());
+  r = run(kInfer + " measure --run " + (kDir / "run-mid").string() + " --run " + (kDir / "run-high").string() +
+          " --run " + (kDir / "run-low").string() + " --data " + ds + " --out " + (kDir / "bad.h5").string());
   EXPECT_NE(r.code, 0);
   EXPECT_NE(r.output.find("expected 'high'"), std::string::npos) << r.output;
   EXPECT_FALSE(fs::exists(kDir / "bad.h5"));

@@ -7,12 +7,12 @@
 #include <filesystem>
 #include <fstream>
 
+#include <opencv2/imgproc.hpp>
 #include "data/h5_io.h"
 #include "data/rig.h"
 #include "fpp/image_io.h"
 #include "util/config.h"
 #include "util/error.h"
-#include <opencv2/imgproc.hpp>
 
 using namespace hsure;
 namespace fs = std::filesystem;
@@ -36,9 +36,9 @@ TEST(ImageIo, PngAndTiffRoundTrips) {
   fpp::write_png8(tmp("a.png"), f);
   const cv::Mat a = fpp::read_image(tmp("a.png"));
   ASSERT_EQ(a.type(), CV_8U);
-  EXPECT_EQ(a.at<uchar>(0), 0);      // clamped
-  EXPECT_EQ(a.at<uchar>(2), 16);     // 16.4 rounded
-  EXPECT_EQ(a.at<uchar>(34), 255);   // clamped
+  EXPECT_EQ(a.at<uchar>(0), 0);     // clamped
+  EXPECT_EQ(a.at<uchar>(2), 16);    // 16.4 rounded
+  EXPECT_EQ(a.at<uchar>(34), 255);  // clamped
   cv::Mat w(3, 3, CV_16U, cv::Scalar(60000));
   fpp::write_png16(tmp("b.png"), w);
   EXPECT_EQ(fpp::read_gray_float(tmp("b.png")).at<float>(1, 1), 60000.0f);
@@ -56,7 +56,9 @@ TEST(ImageIo, ThreeChannelTiffIsLosslessAndInChannelOrderForOtherReaders) {
   fpp::write_tiff_f32(tmp("xyz.tiff"), xyz);
   // tifffile, an independent reader: samples must be X, Y, Z exactly.
   EXPECT_EQ(python("import tifffile, numpy as np\n"
-                   "a = tifffile.imread('" + tmp("xyz.tiff") + "')\n"
+                   "a = tifffile.imread('" +
+                   tmp("xyz.tiff") +
+                   "')\n"
                    "i = np.arange(24, dtype=np.float32).reshape(4, 6)\n"
                    "ok = a.shape == (4, 6, 3) and a.dtype == np.float32\n"
                    "ok = ok and np.array_equal(a[..., 0], np.float32(0.001) * i)\n"
@@ -88,7 +90,7 @@ TEST(ImageIo, ColormapPngHasLegendAndHandlesNan) {
   EXPECT_DOUBLE_EQ(range.second, 2999.0);
   const cv::Mat img = fpp::read_image(tmp("map.png"));
   EXPECT_EQ(img.type(), CV_8UC3);
-  EXPECT_GT(img.rows, 50);   // legend below
+  EXPECT_GT(img.rows, 50);  // legend below
   EXPECT_GE(img.cols, 60);
   EXPECT_EQ(img.at<cv::Vec3b>(0, 7), cv::Vec3b(128, 128, 128));
 }
@@ -99,7 +101,9 @@ TEST(H5Io, MapRoundTripAndErrors) {
   data::write_h5_map(tmp("m.h5"), "/pred/phase", m);
   EXPECT_EQ(cv::norm(data::read_h5_map(tmp("m.h5"), "/pred/phase"), m, cv::NORM_INF), 0.0);
   EXPECT_EQ(python("import h5py, numpy as np\n"
-                   "a = h5py.File('" + tmp("m.h5") + "', 'r')['/pred/phase'][()]\n"
+                   "a = h5py.File('" +
+                   tmp("m.h5") +
+                   "', 'r')['/pred/phase'][()]\n"
                    "raise SystemExit(0 if a.shape == (3, 4) and a[2, 3] == 2.75 else 1)\n"),
             0);
   EXPECT_THROW(data::read_h5_map(tmp("m.h5"), "/nope"), Error);
@@ -133,7 +137,10 @@ TEST(Config, UnknownKeysAreRejectedAndOverridesApply) {
   EXPECT_THROW(data::RigConfig::Load(rig, {"fringes.fringe_counts=[32, 8, 2]"}), Error);
   EXPECT_THROW(data::RigConfig::Load(tmp("missing.yaml")), Error);
   // A list as a key (found by the fuzzer, tests/fuzz) is our error, not yaml-cpp's.
-  std::ofstream(tmp("listkey.yaml")) << "camera:\n  ? [width, height]\n  : 5\n";
+  {
+    std::ifstream in(rig);
+    std::ofstream(tmp("listkey.yaml")) << in.rdbuf() << "\n? [width, height]\n: 5\n";
+  }
   try {
     data::RigConfig::Load(tmp("listkey.yaml"));
     FAIL();

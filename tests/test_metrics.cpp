@@ -3,8 +3,8 @@
 #include <cmath>
 #include <random>
 
-#include "util/error.h"
 #include "eval/metrics.h"
+#include "util/error.h"
 
 using namespace hsure::eval;
 

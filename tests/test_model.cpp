@@ -7,9 +7,9 @@
 #include <fstream>
 #include <thread>
 
-#include "util/error.h"
 #include "model/inference_unet.h"
 #include "model/unet.h"
+#include "util/error.h"
 
 using namespace hsure::model;
 namespace fs = std::filesystem;
@@ -94,8 +94,8 @@ TEST(Model, ParityWithThePyTorchReferenceInTrainAndEvalMode) {
     d.insert("seed", seed);
     d.insert("params64", UNet(UNetOptions().width(64))->num_parameters());
     save_case(case_file, d);
-    const std::string cmd = HSURE_PYTHON " " HSURE_SOURCE_DIR "/tests/reference/check_parity.py " +
-                            weights.string() + " " + case_file.string();
+    const std::string cmd = HSURE_PYTHON " " HSURE_SOURCE_DIR "/tests/reference/check_parity.py " + weights.string() +
+                            " " + case_file.string();
     EXPECT_EQ(std::system(cmd.c_str()), 0) << cmd;
   }
 }
@@ -191,8 +191,12 @@ TEST(Model, DnnlPlanComputesWhatAtenComputes) {
   const auto ya = fast_a->forward(x), yb = fast_b->forward(x);
   EXPECT_GT((ya - yb).abs().max().item<double>(), 1e-3);
   torch::Tensor ta, tb;
-  std::thread first([&] { for (int i = 0; i < 5; ++i) ta = fast_a->forward(x); });
-  std::thread second([&] { for (int i = 0; i < 5; ++i) tb = fast_b->forward(x); });
+  std::thread first([&] {
+    for (int i = 0; i < 5; ++i) ta = fast_a->forward(x);
+  });
+  std::thread second([&] {
+    for (int i = 0; i < 5; ++i) tb = fast_b->forward(x);
+  });
   first.join();
   second.join();
   EXPECT_TRUE(torch::equal(ta, ya));

@@ -29,7 +29,8 @@ Fringes make(int M, double A = 120.0) {
     cv::Mat I(H, W, CV_32F);
     for (int y = 0; y < H; ++y)
       for (int x = 0; x < W; ++x)
-        I.at<float>(y, x) = static_cast<float>(A + f.B.at<double>(y, x) * std::cos(f.phi.at<double>(y, x) - 2 * M_PI * m / M));
+        I.at<float>(y, x) =
+            static_cast<float>(A + f.B.at<double>(y, x) * std::cos(f.phi.at<double>(y, x) - 2 * M_PI * m / M));
     f.frames.push_back(I);
   }
   return f;

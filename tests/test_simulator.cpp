@@ -34,7 +34,8 @@ Rendered render(const Scene& scene, const RigConfig& rig) {
   Rendered out;
   out.r = render_scene(scene, SceneLighting{}, rig, calib, make_projector_images(rig));
   LabelOptions lo;
-  out.labels = make_labels(out.r.frames.hfcf, out.r.frames.psp, {cv::Rect(), calib.camera.size}, rig.fringes, calib, lo);
+  out.labels =
+      make_labels(out.r.frames.hfcf, out.r.frames.psp, {cv::Rect(), calib.camera.size}, rig.fringes, calib, lo);
   return out;
 }
 
@@ -44,7 +45,8 @@ double wrapped_mae(const cv::Mat& n, const cv::Mat& d, const cv::Mat& truth, con
   for (int y = 0; y < truth.rows; ++y)
     for (int x = 0; x < truth.cols; ++x) {
       if (!mask.at<uchar>(y, x) || !std::isfinite(truth.at<float>(y, x))) continue;
-      sum += std::abs(std::remainder(std::atan2(n.at<float>(y, x), d.at<float>(y, x)) - truth.at<float>(y, x), 2 * M_PI));
+      sum +=
+          std::abs(std::remainder(std::atan2(n.at<float>(y, x), d.at<float>(y, x)) - truth.at<float>(y, x), 2 * M_PI));
       ++count;
     }
   return sum / std::max(count, 1);
@@ -202,7 +204,8 @@ TEST(Simulator, SequenceKeepsOneObjectStillAndMovesTheOther) {
   const auto proj = make_projector_images(rig);
   const GroundTruth g0 = render_scene(frames[0], l, rig, calib, proj).truth;
   const GroundTruth g2 = render_scene(frames[2], l, rig, calib, proj).truth;
-  cv::Mat still0 = g0.object_id == 1, still2 = g2.object_id == 1, moving0 = g0.object_id == 2, moving2 = g2.object_id == 2;
+  cv::Mat still0 = g0.object_id == 1, still2 = g2.object_id == 1, moving0 = g0.object_id == 2,
+          moving2 = g2.object_id == 2;
   ASSERT_GT(cv::countNonZero(still0), 50);
   ASSERT_GT(cv::countNonZero(moving0), 50);
   // Occlusion by the moving object may hide part of the still one, never move it.

@@ -36,11 +36,11 @@ TEST(TorchDataset, ExamplesMatchTheFileAndWorkersSeeEverySceneOnce) {
   const cv::Mat hfcf = reader.hfcf(static_cast<int>(e.scene));
   EXPECT_FLOAT_EQ(e.input[0][5][7].item<float>(), hfcf.at<uchar>(5, 7) / 255.0f);
   EXPECT_FLOAT_EQ(e.target[1][9][3].item<float>(), reader.map("/d_star", static_cast<int>(e.scene), 1).at<float>(9, 3));
-  EXPECT_FLOAT_EQ(e.mask.sum().item<float>(), static_cast<float>(cv::countNonZero(reader.mask(static_cast<int>(e.scene)))));
+  EXPECT_FLOAT_EQ(e.mask.sum().item<float>(),
+                  static_cast<float>(cv::countNonZero(reader.mask(static_cast<int>(e.scene)))));
 
-  auto loader = torch::data::make_data_loader(
-      train, torch::data::samplers::RandomSampler(train.size().value()),
-      torch::data::DataLoaderOptions().batch_size(3).workers(2));
+  auto loader = torch::data::make_data_loader(train, torch::data::samplers::RandomSampler(train.size().value()),
+                                              torch::data::DataLoaderOptions().batch_size(3).workers(2));
   std::multiset<std::int64_t> seen;
   for (auto& batch : *loader) {
     const FringeBatch b = collate(batch);

@@ -6,10 +6,10 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <nlohmann/json.hpp>
 #include <regex>
 #include <set>
 #include <sstream>
-#include <nlohmann/json.hpp>
 
 #include "model/unet.h"
 #include "train/amp.h"
@@ -129,7 +129,8 @@ TEST(Loss, ValueAndGradientMatchAFloat64Reference) {
           if (M[b][0][y][x].item<double>() == 0) continue;
           for (int v = 0; v < 2; ++v) {
             const double mu = P[b][v][y][x].item<double>(), raw = P[b][2 + v][y][x].item<double>();
-            const double ls = bound(raw, lo.logvar_min, lo.logvar_max), s2 = std::exp(ls), r = T[b][v][y][x].item<double>() - mu;
+            const double ls = bound(raw, lo.logvar_min, lo.logvar_max), s2 = std::exp(ls),
+                         r = T[b][v][y][x].item<double>() - mu;
             // beta-NLL's per-pixel weight s2^exponent, a constant to the gradient.
             const double w = mode == "beta_nll" ? std::pow(s2, lo.beta_nll_exponent) : 1.0;
             mse += r * r;
@@ -196,7 +197,8 @@ TEST(Loss, TheLogVarianceMultiplierStartsAsTheSameNetworkAndSnapshotsHoldItFolde
   const auto wa = weights_of((a / "snapshots/epoch_0001.pt").string()),
              wb = weights_of((b / "snapshots/epoch_0001.pt").string());
   ASSERT_EQ(wa.size(), wb.size());
-  for (std::size_t i = 0; i < wa.size(); ++i) EXPECT_TRUE(torch::allclose(wa[i], wb[i], 1e-5, 1e-7)) << "parameter " << i;
+  for (std::size_t i = 0; i < wa.size(); ++i)
+    EXPECT_TRUE(torch::allclose(wa[i], wb[i], 1e-5, 1e-7)) << "parameter " << i;
 }
 
 TEST(Loss, TheLogVarianceMultiplierMovesTheLogVarianceFaster) {
@@ -246,8 +248,8 @@ TEST(Scheduler, MatchesPyTorchsCosineAnnealingWarmRestarts) {
     const int T_0 = 3, iters = 7, epochs = 10;
     const double eta_min = 1e-5, base = 5e-4;
     const std::string cmd = HSURE_PYTHON " " HSURE_SOURCE_DIR "/tests/reference/scheduler_values.py " +
-                            std::to_string(T_0) + " " + std::to_string(T_mult) + " 1e-5 5e-4 " +
-                            std::to_string(iters) + " " + std::to_string(epochs);
+                            std::to_string(T_0) + " " + std::to_string(T_mult) + " 1e-5 5e-4 " + std::to_string(iters) +
+                            " " + std::to_string(epochs);
     FILE* pipe = popen(cmd.c_str(), "r");
     ASSERT_NE(pipe, nullptr);
     std::vector<double> expected;
@@ -259,7 +261,8 @@ TEST(Scheduler, MatchesPyTorchsCosineAnnealingWarmRestarts) {
     torch::optim::AdamW opt({p}, torch::optim::AdamWOptions(base));
     CosineAnnealingWarmRestarts sched(opt, T_0, T_mult, eta_min, iters);
     for (std::size_t k = 0; k < expected.size(); ++k) {
-      EXPECT_NEAR(opt.param_groups()[0].options().get_lr(), expected[k], 1e-12 * base) << "step " << k << " T_mult " << T_mult;
+      EXPECT_NEAR(opt.param_groups()[0].options().get_lr(), expected[k], 1e-12 * base)
+          << "step " << k << " T_mult " << T_mult;
       sched.step();
     }
     // Restoring the step count reproduces the rate.
@@ -417,12 +420,15 @@ TEST(Trainer, KilledAndResumedEqualsUninterruptedAndIsDeterministic) {
   ro.resume = true;
   const TrainResult rb = train::train(tiny_config(), b_train, b_val, ro);
   EXPECT_EQ(rb.snapshots.size(), 2u);
-  EXPECT_TRUE(same(weights_of((a / "snapshots/epoch_0004.pt").string()), weights_of((b / "snapshots/epoch_0004.pt").string())));
-  EXPECT_TRUE(same(weights_of((a / "snapshots/epoch_0002.pt").string()), weights_of((b / "snapshots/epoch_0002.pt").string())));
+  EXPECT_TRUE(
+      same(weights_of((a / "snapshots/epoch_0004.pt").string()), weights_of((b / "snapshots/epoch_0004.pt").string())));
+  EXPECT_TRUE(
+      same(weights_of((a / "snapshots/epoch_0002.pt").string()), weights_of((b / "snapshots/epoch_0002.pt").string())));
   // Same seed, same data: bitwise the same network.
   MemoryData c_train(8, 16, 1), c_val(4, 16, 2);
   train::train(tiny_config(), c_train, c_val, options(c2));
-  EXPECT_TRUE(same(weights_of((a / "snapshots/epoch_0004.pt").string()), weights_of((c2 / "snapshots/epoch_0004.pt").string())));
+  EXPECT_TRUE(same(weights_of((a / "snapshots/epoch_0004.pt").string()),
+                   weights_of((c2 / "snapshots/epoch_0004.pt").string())));
 }
 
 TEST(Trainer, DivergenceStopsWithAMessageAndKeepsTheLastGoodCheckpoint) {
@@ -493,8 +499,8 @@ TEST(Trainer, ClearErrorsForBadConfigurationAndData) {
   EXPECT_EQ(paper.snapshots, (std::vector<int>{20, 40, 60, 80}));
   EXPECT_EQ(paper.input_size, (std::vector<int>{912, 912}));
   // The YAML written with a run reads back to the same configuration.
-  const TrainConfig demo = load_train_config(HSURE_SOURCE_DIR "/configs/cpu-demo.yaml",
-                                             {"train.epochs=7", "train.snapshots=[5, 7]"});
+  const TrainConfig demo =
+      load_train_config(HSURE_SOURCE_DIR "/configs/cpu-demo.yaml", {"train.epochs=7", "train.snapshots=[5, 7]"});
   EXPECT_EQ(to_yaml(parse_train_config(to_yaml(demo), "round trip")), to_yaml(demo));
   EXPECT_EQ(demo.epochs, 7);
 }
@@ -541,24 +547,46 @@ TEST(Config, EveryKeyTheWriterWritesIsReadBackAndDocumented) {
   EXPECT_EQ(written, documented) << "docs/training.md's key table and to_yaml disagree";
   // Each key changed alone comes back changed, and nothing else does: the
   // reader reads every key the writer writes (a --resume restores all of them).
-  const std::map<std::string, std::string> other = {
-      {"model.kind", "unet"}, {"model.width", "8"}, {"model.depth", "3"}, {"model.dropout", "0.2"},
-      {"model.upsample", "transposed"}, {"loss.alpha", "0.5"}, {"loss.beta_max", "0.05"},
-      {"loss.beta_warmup_epochs", "7"}, {"loss.logvar_min", "-15"}, {"loss.logvar_max", "3"},
-      {"loss.logvar_init", "-4"}, {"loss.nll", "beta_nll"}, {"loss.beta_nll_exponent", "0.25"},
-      {"optim.lr", "0.001"}, {"optim.weight_decay", "0.001"}, {"optim.grad_clip_norm", "2"},
-      {"optim.logvar_lr_multiplier", "7"}, {"schedule.T_0", "5"}, {"schedule.T_mult", "2"},
-      {"schedule.eta_min", "0.0001"}, {"schedule.first_cycle_epochs", "9"}, {"train.epochs", "81"},
-      {"train.batch_size", "2"}, {"train.accumulation", "3"}, {"train.early_stopping_patience", "9"},
-      {"train.snapshots", "[20, 80]"}, {"train.seed", "9"}, {"precision.cpu", "bf16"}, {"precision.cuda", "bf16"},
-      {"precision.channels_last", "false"}, {"data.input_size", "[64, 96]"}};
+  const std::map<std::string, std::string> other = {{"model.kind", "unet"},
+                                                    {"model.width", "8"},
+                                                    {"model.depth", "3"},
+                                                    {"model.dropout", "0.2"},
+                                                    {"model.upsample", "transposed"},
+                                                    {"loss.alpha", "0.5"},
+                                                    {"loss.beta_max", "0.05"},
+                                                    {"loss.beta_warmup_epochs", "7"},
+                                                    {"loss.logvar_min", "-15"},
+                                                    {"loss.logvar_max", "3"},
+                                                    {"loss.logvar_init", "-4"},
+                                                    {"loss.nll", "beta_nll"},
+                                                    {"loss.beta_nll_exponent", "0.25"},
+                                                    {"optim.lr", "0.001"},
+                                                    {"optim.weight_decay", "0.001"},
+                                                    {"optim.grad_clip_norm", "2"},
+                                                    {"optim.logvar_lr_multiplier", "7"},
+                                                    {"schedule.T_0", "5"},
+                                                    {"schedule.T_mult", "2"},
+                                                    {"schedule.eta_min", "0.0001"},
+                                                    {"schedule.first_cycle_epochs", "9"},
+                                                    {"train.epochs", "81"},
+                                                    {"train.batch_size", "2"},
+                                                    {"train.accumulation", "3"},
+                                                    {"train.early_stopping_patience", "9"},
+                                                    {"train.snapshots", "[20, 80]"},
+                                                    {"train.seed", "9"},
+                                                    {"precision.cpu", "bf16"},
+                                                    {"precision.cuda", "bf16"},
+                                                    {"precision.channels_last", "false"},
+                                                    {"data.input_size", "[64, 96]"}};
   for (const auto& [k, line] : keys) {
     ASSERT_TRUE(other.count(k)) << "give the new key " << k << " another valid value in this test";
     const std::string changed = to_yaml(parse_train_config(base, "base", {k + "=" + other.at(k)}));
     EXPECT_EQ(to_yaml(parse_train_config(changed, "changed")), changed) << k;
     const auto back = written_keys(changed);
     for (const auto& [k2, line2] : keys)
-      if (k2 == k) EXPECT_NE(back.at(k2), line2) << k << " was not read back";
-      else EXPECT_EQ(back.at(k2), line2) << "changing " << k << " changed " << k2;
+      if (k2 == k)
+        EXPECT_NE(back.at(k2), line2) << k << " was not read back";
+      else
+        EXPECT_EQ(back.at(k2), line2) << "changing " << k << " changed " << k2;
   }
 }

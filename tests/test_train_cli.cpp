@@ -1,8 +1,8 @@
 // hsure-train end to end, as a user runs it, including a real kill and --resume.
 #include <gtest/gtest.h>
 
-#include "run_command.h"
 #include <unistd.h>
+#include "run_command.h"
 
 #include <chrono>
 #include <cstdlib>
@@ -35,8 +35,11 @@ fs::path dir() {
 std::string dataset() {
   static const std::string path = [] {
     const std::string p = (dir() / "ds.h5").string();
-    const auto r = run(kData + " simulate --quiet --rig " HSURE_SOURCE_DIR "/configs/rigs/cpu-128.yaml --scenes " HSURE_SOURCE_DIR
-                       "/configs/scenes/demo.yaml --scene-set count=12 --out " + p);
+    const auto r =
+        run(kData +
+            " simulate --quiet --rig " HSURE_SOURCE_DIR "/configs/rigs/cpu-128.yaml --scenes " HSURE_SOURCE_DIR
+            "/configs/scenes/demo.yaml --scene-set count=12 --out " +
+            p);
     EXPECT_EQ(r.code, 0) << r.output;
     return p;
   }();
@@ -48,9 +51,9 @@ std::string slurp(const fs::path& p) {
   return std::string((std::istreambuf_iterator<char>(in)), {});
 }
 
-const std::string kTiny =
-    " --config " HSURE_SOURCE_DIR "/configs/cpu-demo.yaml --set model.width=4 --set model.depth=2 --set schedule.T_0=2 "
-    "--set 'train.snapshots=[2, 4, 6]' --set train.epochs=6 --quiet";
+const std::string kTiny = " --config " HSURE_SOURCE_DIR
+                          "/configs/cpu-demo.yaml --set model.width=4 --set model.depth=2 --set schedule.T_0=2 "
+                          "--set 'train.snapshots=[2, 4, 6]' --set train.epochs=6 --quiet";
 
 std::vector<torch::Tensor> weights(const fs::path& p) {
   std::vector<torch::Tensor> w;
@@ -63,8 +66,9 @@ TEST(TrainCli, TrainsAndWritesTheDocumentedRunDirectory) {
   const fs::path out = dir() / "run";
   const auto r = run(kTrain + " --data " + dataset() + " --freq mid --out " + out.string() + kTiny + " --threads 1");
   ASSERT_EQ(r.code, 0) << r.output;
-  for (const char* f : {"config.yaml", "run.json", "metrics.jsonl", "metrics.csv", "train.log", "checkpoints/last.pt",
-                        "checkpoints/best.pt", "snapshots/epoch_0002.pt", "snapshots/epoch_0004.pt", "snapshots/epoch_0006.pt"})
+  for (const char* f :
+       {"config.yaml", "run.json", "metrics.jsonl", "metrics.csv", "train.log", "checkpoints/last.pt",
+        "checkpoints/best.pt", "snapshots/epoch_0002.pt", "snapshots/epoch_0004.pt", "snapshots/epoch_0006.pt"})
     EXPECT_TRUE(fs::exists(out / f)) << f;
   const auto run_json = nlohmann::json::parse(std::ifstream(out / "run.json"));
   EXPECT_EQ(run_json["frequency"], "mid");
@@ -85,7 +89,8 @@ TEST(TrainCli, TrainsAndWritesTheDocumentedRunDirectory) {
 
 TEST(TrainCli, KilledRunResumesToTheSameSnapshots) {
   const fs::path whole = dir() / "whole", killed = dir() / "killed";
-  ASSERT_EQ(run(kTrain + " --data " + dataset() + " --freq high --out " + whole.string() + kTiny + " --threads 1").code, 0);
+  ASSERT_EQ(run(kTrain + " --data " + dataset() + " --freq high --out " + whole.string() + kTiny + " --threads 1").code,
+            0);
   const fs::path pid_file = dir() / "pid";
   std::system((kTrain + " --data " + dataset() + " --freq high --out " + killed.string() + kTiny +
                " --threads 1 > /dev/null 2>&1 & echo $! > " + pid_file.string())
@@ -99,7 +104,8 @@ TEST(TrainCli, KilledRunResumesToTheSameSnapshots) {
   // Each log record reached the disk when it was written.
   const std::string before = slurp(killed / "train.log");
   EXPECT_NE(before.find("epoch 1: loss"), std::string::npos) << before;
-  const auto r = run(kTrain + " --data " + dataset() + " --freq high --out " + killed.string() + " --resume --quiet --threads 1");
+  const auto r =
+      run(kTrain + " --data " + dataset() + " --freq high --out " + killed.string() + " --resume --quiet --threads 1");
   ASSERT_EQ(r.code, 0) << r.output;
   // --resume appends to the log: the killed part is still there.
   const std::string after = slurp(killed / "train.log");
@@ -120,7 +126,8 @@ TEST(TrainCli, BadRequestsFailWithClearMessages) {
   r = run(kTrain + " --data " + dataset() + " --freq high --out " + out.string() + kTiny + " --set train.epoch=3");
   EXPECT_NE(r.code, 0);
   EXPECT_NE(r.output.find("unknown configuration key: 'train.epoch'"), std::string::npos) << r.output;
-  r = run(kTrain + " --data " + dataset() + " --freq high --out " + out.string() + kTiny + " --set 'data.input_size=[912, 912]'");
+  r = run(kTrain + " --data " + dataset() + " --freq high --out " + out.string() + kTiny +
+          " --set 'data.input_size=[912, 912]'");
   EXPECT_NE(r.code, 0);
   EXPECT_NE(r.output.find("data.input_size"), std::string::npos) << r.output;
   // A refused configuration leaves no run directory behind.
@@ -164,7 +171,6 @@ int wait_rc(const fs::path& tag, double seconds) {
   return -1;
 }
 
-
 std::vector<torch::Tensor> state_of(const fs::path& snapshot) {
   std::vector<torch::Tensor> s;
   auto net = hsure::train::load_snapshot(snapshot.string()).net;
@@ -174,7 +180,8 @@ std::vector<torch::Tensor> state_of(const fs::path& snapshot) {
 }
 
 const std::string kDistTiny =
-    kTiny + " --set train.epochs=3 --set 'train.snapshots=[2, 3]' --set precision.cpu=fp32 --threads 1 --dist-timeout 60";
+    kTiny +
+    " --set train.epochs=3 --set 'train.snapshots=[2, 3]' --set precision.cpu=fp32 --threads 1 --dist-timeout 60";
 
 }  // namespace
 
@@ -184,8 +191,8 @@ TEST(TrainCli, TwoGlooProcessesEqualOneProcessAccumulatingTheSameMicroBatches) {
   // Rank 1 gets another --out: it must write nothing there.
   start(rank_env(1, 2, port), kTrain + " --data " + dataset() + " --freq high --out " + other.string() + kDistTiny,
         dir() / "two_r1");
-  const auto r0 = run(rank_env(0, 2, port) + kTrain + " --data " + dataset() + " --freq high --out " + two.string() +
-                      kDistTiny);
+  const auto r0 =
+      run(rank_env(0, 2, port) + kTrain + " --data " + dataset() + " --freq high --out " + two.string() + kDistTiny);
   ASSERT_EQ(r0.code, 0) << r0.output;
   ASSERT_EQ(wait_rc(dir() / "two_r1", 60), 0) << slurp(dir() / "two_r1.log");
   EXPECT_FALSE(fs::exists(other)) << "only rank 0 writes";
@@ -220,13 +227,15 @@ TEST(TrainCli, TwoGlooProcessesEqualOneProcessAccumulatingTheSameMicroBatches) {
   EXPECT_NE(bad.output.find("--set train.accumulation=2"), std::string::npos) << bad.output;
   // The group resumes too, and either way across: the 2-process run continued by one accumulating
   // process equals the accumulating run continued by 2 processes.
-  const std::string more = " --resume --quiet --threads 1 --dist-timeout 60 --set train.epochs=4 "
-                           "--set 'train.snapshots=[2, 3, 4]'";
+  const std::string more =
+      " --resume --quiet --threads 1 --dist-timeout 60 --set train.epochs=4 "
+      "--set 'train.snapshots=[2, 3, 4]'";
   const auto good = run(kTrain + " --data " + dataset() + " --freq high --out " + two.string() + more +
                         " --set train.accumulation=2");
   ASSERT_EQ(good.code, 0) << good.output;
-  start(rank_env(1, 2, port + 1), kTrain + " --data " + dataset() + " --freq high --out " + one.string() + more +
-                                     " --set train.accumulation=1", dir() / "resume_r1");
+  start(rank_env(1, 2, port + 1),
+        kTrain + " --data " + dataset() + " --freq high --out " + one.string() + more + " --set train.accumulation=1",
+        dir() / "resume_r1");
   const auto g0 = run(rank_env(0, 2, port + 1) + kTrain + " --data " + dataset() + " --freq high --out " +
                       one.string() + more + " --set train.accumulation=1");
   ASSERT_EQ(g0.code, 0) << g0.output;
@@ -279,8 +288,8 @@ TEST(TrainCli, ALoneRankGivesUpWithinTheTimeoutWithOneMessage) {
     // the process) and the old once-per-phase waits (2 S + 1) fall apart.
     const double timeout_s = 6;
     start(rank_env(rank, 2, port_for(10 + rank)),
-          kTrain + " --data " + dataset() + " --freq low --out " + out.string() + kTiny + " --threads 1 --dist-timeout " +
-              std::to_string(timeout_s),
+          kTrain + " --data " + dataset() + " --freq low --out " + out.string() + kTiny +
+              " --threads 1 --dist-timeout " + std::to_string(timeout_s),
           tag);
     const int rc = wait_rc(tag, 4 * timeout_s + 10);
     const std::string log = slurp(tag.string() + ".log");
@@ -306,8 +315,8 @@ TEST(TrainCli, RanksWithDifferentConfigurationsRefuseToTrain) {
   start(rank_env(1, 2, port),
         kTrain + " --data " + dataset() + " --freq mid --out " + out.string() + kDistTiny + " --set model.width=8",
         dir() / "mismatch_r1");
-  const auto r0 = run(rank_env(0, 2, port) + kTrain + " --data " + dataset() + " --freq mid --out " + out.string() +
-                      kDistTiny);
+  const auto r0 =
+      run(rank_env(0, 2, port) + kTrain + " --data " + dataset() + " --freq mid --out " + out.string() + kDistTiny);
   EXPECT_NE(r0.code, 0);
   EXPECT_NE(wait_rc(dir() / "mismatch_r1", 60), 0);
   const std::string log1 = slurp(dir() / "mismatch_r1.log");

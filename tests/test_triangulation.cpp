@@ -30,8 +30,7 @@ double round_trip_error(const Calibration& c, const std::vector<cv::Vec3d>& pts)
   for (const auto& X : pts) {
     const cv::Point2d uv = c.camera.project(X), pp = c.projector.project(X);
     const double phase = c.absolute_phase(c.axis == PhaseAxis::Rows ? pp.y : pp.x);
-    const cv::Vec3d Y =
-        triangulate_point(Pc, Pp, c.axis == PhaseAxis::Rows, uv.x, uv.y, c.projector_coordinate(phase));
+    const cv::Vec3d Y = triangulate_point(Pc, Pp, c.axis == PhaseAxis::Rows, uv.x, uv.y, c.projector_coordinate(phase));
     worst = std::max(worst, cv::norm(Y - X));
   }
   return worst;

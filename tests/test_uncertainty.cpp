@@ -52,9 +52,11 @@ TEST(Uncertainty, EnsembleWorksOnImageStacks) {
 
 TEST(Uncertainty, PropagatedPhaseVarianceMatchesMonteCarloWithin5Percent) {
   // Several operating points: different angles, radii and anisotropic variances.
-  struct Case { double N, D, sN, sD; };
-  const std::vector<Case> cases = {{0.3, 0.1, 0.01, 0.02}, {-0.2, -0.25, 0.015, 0.005}, {0.05, -0.4, 0.02, 0.02},
-                                   {0.4, 0.0, 0.005, 0.03}};
+  struct Case {
+    double N, D, sN, sD;
+  };
+  const std::vector<Case> cases = {
+      {0.3, 0.1, 0.01, 0.02}, {-0.2, -0.25, 0.015, 0.005}, {0.05, -0.4, 0.02, 0.02}, {0.4, 0.0, 0.005, 0.03}};
   cv::Mat N(1, 4, CV_64F), D(1, 4, CV_64F), s2N(1, 4, CV_64F), s2D(1, 4, CV_64F);
   for (int i = 0; i < 4; ++i) {
     N.at<double>(i) = cases[i].N;

@@ -54,8 +54,8 @@ DatasetWriter::DatasetWriter(const std::string& path, const DatasetInfo& info) :
   impl_->out = std::make_unique<AtomicOutput>(path);
   H5::Exception::dontPrint();
   try {
-    impl_->file = std::make_unique<H5::H5File>(impl_->out->tmp(), H5F_ACC_TRUNC, H5::FileCreatPropList::DEFAULT,
-                                               strict_close());
+    impl_->file =
+        std::make_unique<H5::H5File>(impl_->out->tmp(), H5F_ACC_TRUNC, H5::FileCreatPropList::DEFAULT, strict_close());
     H5::H5File& f = *impl_->file;
     const hsize_t S = info.num_scenes, F = info.fringes.num_frequencies(), H = info.size.height, W = info.size.width;
     auto create = [&](const std::string& name, const H5::PredType& type, const std::vector<hsize_t>& dims) {
@@ -97,7 +97,8 @@ DatasetWriter::DatasetWriter(const std::string& path, const DatasetInfo& info) :
     write_array_attr(root, "fringe_counts", info.fringes.fringe_counts, H5::PredType::NATIVE_DOUBLE);
     write_array_attr(root, "carrier_periods_px", info.fringes.carrier_periods_px, H5::PredType::NATIVE_DOUBLE);
     write_array_attr(root, "psp_steps", info.fringes.psp_steps, H5::PredType::NATIVE_INT);
-    write_array_attr(root, "projector_size", std::vector<int>{info.fringes.projector_width, info.fringes.projector_height},
+    write_array_attr(root, "projector_size",
+                     std::vector<int>{info.fringes.projector_width, info.fringes.projector_height},
                      H5::PredType::NATIVE_INT);
     write_scalar_attr(root, "fringe_a", info.fringes.a);
     write_scalar_attr(root, "fringe_b", info.fringes.b);
@@ -190,7 +191,8 @@ DatasetReader::DatasetReader(const std::string& path) : impl_(new Impl) {
     impl_->file = H5::H5File(path, H5F_ACC_RDONLY);
     const H5::Group root = impl_->file.openGroup("/");
     for (const char* key : {"hfcf", "mask", "n_star", "d_star", "split"})
-      check(impl_->file.nameExists(key), "'" + path + "' is not an HSURE dataset (no /" + key + "): see docs/dataset.md");
+      check(impl_->file.nameExists(key),
+            "'" + path + "' is not an HSURE dataset (no /" + key + "): see docs/dataset.md");
     check(root.attrExists("kind"), "'" + path + "' is not an HSURE dataset (no 'kind' attribute): see docs/dataset.md");
     DatasetInfo& i = impl_->info;
     i.kind = read_string_attr(root, "kind");
@@ -208,7 +210,8 @@ DatasetReader::DatasetReader(const std::string& path) : impl_(new Impl) {
     i.fringes.a = read_array_attr<double>(root, "fringe_a", H5::PredType::NATIVE_DOUBLE).at(0);
     i.fringes.b = read_array_attr<double>(root, "fringe_b", H5::PredType::NATIVE_DOUBLE).at(0);
     i.labels.full_scale = read_array_attr<double>(root, "full_scale", H5::PredType::NATIVE_DOUBLE).at(0);
-    i.labels.amplitude_threshold = read_array_attr<double>(root, "amplitude_threshold", H5::PredType::NATIVE_DOUBLE).at(0);
+    i.labels.amplitude_threshold =
+        read_array_attr<double>(root, "amplitude_threshold", H5::PredType::NATIVE_DOUBLE).at(0);
     const auto vh = read_array_attr<double>(root, "valid_height_mm", H5::PredType::NATIVE_DOUBLE);
     i.labels.min_height_mm = vh.at(0);
     i.labels.max_height_mm = vh.at(1);
@@ -250,7 +253,8 @@ DatasetReader::DatasetReader(const std::string& path) : impl_(new Impl) {
       check_shape(f, path, "/truth/phase", H5T_NO_CLASS, {S, F, H, W}, per_freq);
       for (const char* m : {"/truth/projector_coord", "/truth/height_mm"})
         check_shape(f, path, m, H5T_NO_CLASS, {S, H, W}, scenes);
-      for (const char* m : {"/truth/object_id", "/truth/shadow"}) check_shape(f, path, m, H5T_INTEGER, {S, H, W}, scenes);
+      for (const char* m : {"/truth/object_id", "/truth/shadow"})
+        check_shape(f, path, m, H5T_INTEGER, {S, H, W}, scenes);
     }
     i.num_scenes = static_cast<int>(S);
     i.size = {static_cast<int>(W), static_cast<int>(H)};
@@ -259,7 +263,8 @@ DatasetReader::DatasetReader(const std::string& path) : impl_(new Impl) {
     impl_->file.openDataSet("/split").read(impl_->split.data(), H5::PredType::NATIVE_UINT8);
     for (int k = 0; k < i.num_scenes; ++k)
       check(impl_->split[k] <= kTest, "'" + path + "': /split[" + std::to_string(k) + "] is " +
-                                          std::to_string(impl_->split[k]) + "; the codes are 0 = train, 1 = val, 2 = test");
+                                          std::to_string(impl_->split[k]) +
+                                          "; the codes are 0 = train, 1 = val, 2 = test");
   } catch (const H5::Exception& e) {
     throw Error("cannot read dataset '" + path + "': " + e.getDetailMsg() + " (corrupt or not an HSURE dataset?)");
   } catch (const std::out_of_range&) {
@@ -346,8 +351,8 @@ std::uint64_t DatasetReader::seed(int scene) const {
   try {
     return read_element<std::uint64_t>(impl_->file.openDataSet("/seed"), scene, H5::PredType::NATIVE_UINT64);
   } catch (const H5::Exception& e) {
-    throw Error("cannot read /seed of scene " + std::to_string(scene) + " from '" + impl_->path + "': " +
-                e.getDetailMsg());
+    throw Error("cannot read /seed of scene " + std::to_string(scene) + " from '" + impl_->path +
+                "': " + e.getDetailMsg());
   }
 }
 

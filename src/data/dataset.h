@@ -4,9 +4,9 @@
 // object modification times are not recorded, so the same inputs give a
 // bitwise-identical file. The library is HDF5's serial build: every call
 // goes through one process-wide lock, so readers may be shared by threads.
-#include <opencv2/core.hpp>
 #include <cstdint>
 #include <memory>
+#include <opencv2/core.hpp>
 #include <string>
 #include <utility>
 #include <vector>
@@ -24,11 +24,11 @@ struct DatasetInfo {
   std::string kind = "simulated";  // or "imported"
   std::string generator_version = kGeneratorVersion;
   int num_scenes = 0;
-  cv::Size size;                   // output (camera) resolution
+  cv::Size size;  // output (camera) resolution
   fpp::FringeSet fringes;
   std::string rig_yaml, calibration_yaml, scene_config_yaml;
   LabelOptions labels;
-  int sequence_frames = 0;         // > 0 for a dynamic sequence
+  int sequence_frames = 0;  // > 0 for a dynamic sequence
   bool has_truth = true;
   std::uint64_t seed = 0;
   // A shard of a larger dataset (hsure-data simulate --shard): it holds global

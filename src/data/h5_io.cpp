@@ -27,9 +27,8 @@ cv::Mat read_h5_map(const std::string& file, const std::string& dataset) {
     check(f.nameExists(dataset), "HDF5 file '" + file + "' has no dataset '" + dataset + "'");
     H5::DataSet ds = f.openDataSet(dataset);
     H5::DataSpace space = ds.getSpace();
-    check(space.getSimpleExtentNdims() == 2,
-          "dataset '" + file + ":" + dataset + "' must be 2-D, it has " + std::to_string(space.getSimpleExtentNdims()) +
-              " dimensions");
+    check(space.getSimpleExtentNdims() == 2, "dataset '" + file + ":" + dataset + "' must be 2-D, it has " +
+                                                 std::to_string(space.getSimpleExtentNdims()) + " dimensions");
     hsize_t dims[2];
     space.getSimpleExtentDims(dims);
     cv::Mat m(static_cast<int>(dims[0]), static_cast<int>(dims[1]), CV_32F);

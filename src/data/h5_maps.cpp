@@ -110,11 +110,16 @@ bool class_ok(H5T_class_t have, H5T_class_t want) {
 
 std::string class_name(H5T_class_t c) {
   switch (c) {
-    case H5T_INTEGER: return "integers";
-    case H5T_FLOAT: return "floating-point numbers";
-    case H5T_STRING: return "strings";
-    case H5T_NO_CLASS: return "numbers";
-    default: return "values of another HDF5 type class";
+    case H5T_INTEGER:
+      return "integers";
+    case H5T_FLOAT:
+      return "floating-point numbers";
+    case H5T_STRING:
+      return "strings";
+    case H5T_NO_CLASS:
+      return "numbers";
+    default:
+      return "values of another HDF5 type class";
   }
 }
 }  // namespace
@@ -126,8 +131,7 @@ H5::DataSet open_checked(const H5::H5File& f, const std::string& path, const std
   return f.openDataSet(name);
 }
 
-std::vector<hsize_t> dims_of(const H5::DataSet& ds, const std::string& path, const std::string& name,
-                             H5T_class_t cls) {
+std::vector<hsize_t> dims_of(const H5::DataSet& ds, const std::string& path, const std::string& name, H5T_class_t cls) {
   const H5T_class_t have = ds.getTypeClass();
   check(class_ok(have, cls), "'" + path + "': '" + name + "' holds " + class_name(have) + " but must hold " +
                                  class_name(cls) + " (see docs/dataset.md)");
@@ -148,14 +152,15 @@ void check_shape(const H5::H5File& f, const std::string& path, const std::string
                  const std::vector<hsize_t>& expected, const std::string& meaning) {
   const std::vector<hsize_t> d = dims_of(f, path, name, cls);
   check(d == expected, "'" + path + "': '" + name + "' is " + shape_string(d) + " but must be " +
-                           shape_string(expected) + " (" + meaning + "): the file is inconsistent; was it written or "
+                           shape_string(expected) + " (" + meaning +
+                           "): the file is inconsistent; was it written or "
                            "edited by another tool? (docs/dataset.md)");
 }
 
 cv::Mat read_slab(const H5::H5File& f, const std::string& path, const std::string& name, int index, int freq, int type,
                   const H5::PredType& mem, int scenes, cv::Size size) {
-  check(index >= 0 && index < scenes, "scene " + std::to_string(index) + " is out of range (the dataset has " +
-                                          std::to_string(scenes) + ")");
+  check(index >= 0 && index < scenes,
+        "scene " + std::to_string(index) + " is out of range (the dataset has " + std::to_string(scenes) + ")");
   H5::DataSet ds = open_checked(f, path, name);
   const std::vector<hsize_t> dims = dims_of(ds, path, name, H5T_NO_CLASS);
   const int rank = static_cast<int>(dims.size());

@@ -1,7 +1,7 @@
 // hsure-data: projector patterns, simulated datasets, imported captures, inspection.
+#include <spdlog/spdlog.h>
 #include <CLI/CLI.hpp>
 #include <opencv2/core.hpp>
-#include <spdlog/spdlog.h>
 
 #include <cstdio>
 #include <thread>
@@ -32,15 +32,20 @@ int main(int argc, char** argv) {
   bool quiet = false, as_json = false;
 
   auto* pattern = app.add_subcommand("pattern", "write the HFCF, PSP sequences, spectrum and design report of a rig");
-  pattern->add_option("--rig", rig_path, "rig configuration (configs/rigs/*.yaml)")->required()->check(CLI::ExistingFile);
+  pattern->add_option("--rig", rig_path, "rig configuration (configs/rigs/*.yaml)")
+      ->required()
+      ->check(CLI::ExistingFile);
   pattern->add_option("--out", out, "output folder")->required();
   pattern->add_option("--set", rig_overrides, "override a rig value, e.g. --set fringes.carrier_periods_px=[4,6,9]");
 
   auto* sim = app.add_subcommand("simulate", "render scenes with the virtual rig into an HDF5 dataset");
   sim->add_option("--rig", rig_path, "rig configuration")->required()->check(CLI::ExistingFile);
-  sim->add_option("--scenes", scenes_path, "scene configuration (configs/scenes/*.yaml)")->required()->check(CLI::ExistingFile);
+  sim->add_option("--scenes", scenes_path, "scene configuration (configs/scenes/*.yaml)")
+      ->required()
+      ->check(CLI::ExistingFile);
   sim->add_option("--out", out, "dataset file (.h5)")->required();
-  sim->add_option("--sequence", sequence, "render one dynamic sequence of K frames instead")->check(CLI::PositiveNumber);
+  sim->add_option("--sequence", sequence, "render one dynamic sequence of K frames instead")
+      ->check(CLI::PositiveNumber);
   sim->add_option("--set", rig_overrides, "override a rig value (rig.key=value)");
   sim->add_option("--scene-set", scene_overrides, "override a scene value, e.g. --scene-set count=20");
   sim->add_option("--dump-frames", dump_frames, "also write the sensor frames and an import manifest here");

@@ -1,7 +1,7 @@
 #include "data/import.h"
 
-#include <nlohmann/json.hpp>
 #include <yaml-cpp/yaml.h>
+#include <nlohmann/json.hpp>
 
 #include <filesystem>
 
@@ -41,7 +41,8 @@ cv::Mat read_frame(const std::string& path, cv::Size expected, int expected_dept
   check(img.depth() == CV_8U || img.depth() == CV_16U, "import: '" + path + "' must be 8- or 16-bit");
   check(expected.area() == 0 || img.size() == expected,
         "import: '" + path + "' is " + std::to_string(img.cols) + "x" + std::to_string(img.rows) +
-            " but the scene's other frames are " + std::to_string(expected.width) + "x" + std::to_string(expected.height));
+            " but the scene's other frames are " + std::to_string(expected.width) + "x" +
+            std::to_string(expected.height));
   const auto bits = [](int depth) { return depth == CV_8U ? std::string("8-bit") : std::string("16-bit"); };
   check(expected_depth < 0 || img.depth() == expected_depth,
         "import: '" + path + "' is " + bits(img.depth()) + " but the scene's HFCF frame is " + bits(expected_depth) +
@@ -49,8 +50,8 @@ cv::Mat read_frame(const std::string& path, cv::Size expected, int expected_dept
   double max_value = 0;
   cv::minMaxLoc(img, nullptr, &max_value);
   check(max_value <= full_scale,
-        "import: '" + path + "' (" + bits(img.depth()) + ") has values up to " + std::to_string(static_cast<int>(max_value)) +
-            ", above full_scale " + std::to_string(full_scale) +
+        "import: '" + path + "' (" + bits(img.depth()) + ") has values up to " +
+            std::to_string(static_cast<int>(max_value)) + ", above full_scale " + std::to_string(full_scale) +
             ": set full_scale in the manifest to the sensor's saturation value (e.g. 4095 for 12-bit, 65535 for "
             "16-bit frames)");
   return img;
@@ -94,7 +95,8 @@ ImportSummary import_captures(const std::string& manifest_path, const std::strin
     p.get("output", output);
     p.finish();
   }
-  check(crop == "centre" || crop == "none" || crop == "rect", "import: preprocess.crop must be centre, none or [x, y, w, h]");
+  check(crop == "centre" || crop == "none" || crop == "rect",
+        "import: preprocess.crop must be centre, none or [x, y, w, h]");
   check(output.size() == 2, "import: preprocess.output must be [width, height]");
 
   const std::size_t nf = rig.fringes.num_frequencies();

@@ -22,7 +22,9 @@ nlohmann::json inspect_dataset(const std::string& path) {
   j["psp_steps"] = info.fringes.psp_steps;
   j["sequence_frames"] = info.sequence_frames;
   if (info.shard_count > 1)
-    j["shard"] = {{"index", info.shard_index}, {"count", info.shard_count}, {"first_scene", info.first_scene},
+    j["shard"] = {{"index", info.shard_index},
+                  {"count", info.shard_count},
+                  {"first_scene", info.first_scene},
                   {"total_scenes", info.total_scenes}};
   int counts[3] = {0, 0, 0};
   for (auto s : ds.split()) counts[std::min<int>(s, 2)]++;
@@ -39,7 +41,8 @@ nlohmann::json inspect_dataset(const std::string& path) {
     mask_pixels += cv::countNonZero(mask);
     total_pixels += static_cast<double>(mask.total());
     for (std::size_t i = 0; i < nf; ++i) {
-      const cv::Mat n = ds.map("/n_star", s, int(i)), d = ds.map("/d_star", s, int(i)), m = ds.map("/modulation", s, int(i));
+      const cv::Mat n = ds.map("/n_star", s, int(i)), d = ds.map("/d_star", s, int(i)),
+                    m = ds.map("/modulation", s, int(i));
       cv::Mat truth, psp_abs;
       if (info.has_truth) {
         truth = ds.map("/truth/phase", s, int(i));

@@ -17,7 +17,8 @@ void LabelOptions::Check(const std::string& where) const {
         where + ": full_scale must be the frames' saturation value (> 0, e.g. 255 for 8-bit), got " +
             std::to_string(full_scale));
   check(std::isfinite(amplitude_threshold) && amplitude_threshold >= 0 && amplitude_threshold < 1,
-        where + ": amplitude_threshold is a modulation / full_scale in [0, 1), got " + std::to_string(amplitude_threshold));
+        where + ": amplitude_threshold is a modulation / full_scale in [0, 1), got " +
+            std::to_string(amplitude_threshold));
   check(std::isfinite(min_height_mm) && std::isfinite(max_height_mm) && min_height_mm < max_height_mm,
         where + ": valid_height_mm must be [min, max] with min < max");
 }
@@ -51,8 +52,8 @@ SceneLabels make_labels(const cv::Mat& hfcf_raw, const std::vector<std::vector<c
                         const Preprocess& pre, const fpp::FringeSet& fringes, const fpp::Calibration& calib,
                         const LabelOptions& o) {
   const std::size_t nf = fringes.num_frequencies();
-  check(psp_raw.size() == nf, "got PSP frames for " + std::to_string(psp_raw.size()) + " frequencies, the fringe set has " +
-                                  std::to_string(nf));
+  check(psp_raw.size() == nf, "got PSP frames for " + std::to_string(psp_raw.size()) +
+                                  " frequencies, the fringe set has " + std::to_string(nf));
   check(pre.output == calib.camera.size, "the output size " + std::to_string(pre.output.width) + "x" +
                                              std::to_string(pre.output.height) +
                                              " differs from the calibrated camera resolution");

@@ -130,7 +130,8 @@ RenderOutput render_scene(const Scene& scene, const SceneLighting& lighting, con
         g.shadow.at<uchar>(v, u) = 0;
         const double c = rows ? t.yp : t.xp;
         g.projector_coord.at<float>(v, u) = static_cast<float>(c);
-        for (std::size_t k = 0; k < nf; ++k) g.phase[k].at<float>(v, u) = static_cast<float>(rig.fringes.phase_at(k, c));
+        for (std::size_t k = 0; k < nf; ++k)
+          g.phase[k].at<float>(v, u) = static_cast<float>(rig.fringes.phase_at(k, c));
       }
   });
 

@@ -167,12 +167,12 @@ fpp::Calibration RigConfig::calibration() const {
   c.camera.R = cv::Matx33d(1, 0, 0, 0, -1, 0, 0, 0, -1);
   c.camera.t = -(c.camera.R * cv::Vec3d(0, 0, wd));
   // The baseline lies along the world axis the phase varies along in the camera.
-  const cv::Vec3d eye = rows ? cv::Vec3d(0, -pd * std::sin(th), pd * std::cos(th))
-                             : cv::Vec3d(pd * std::sin(th), 0, pd * std::cos(th));
+  const cv::Vec3d eye =
+      rows ? cv::Vec3d(0, -pd * std::sin(th), pd * std::cos(th)) : cv::Vec3d(pd * std::sin(th), 0, pd * std::cos(th));
   c.projector.size = {fringes.projector_width, fringes.projector_height};
   const double fp = pd / sampling.projector_pitch_mm;
-  c.projector.K = cv::Matx33d(fp, 0, 0.5 * (c.projector.size.width - 1), 0, fp, 0.5 * (c.projector.size.height - 1),
-                              0, 0, 1);
+  c.projector.K =
+      cv::Matx33d(fp, 0, 0.5 * (c.projector.size.width - 1), 0, fp, 0.5 * (c.projector.size.height - 1), 0, 0, 1);
   c.projector.R = fpp::look_at(eye, {0, 0, 0}, cv::Vec3d(1, 0, 0));
   c.projector.t = -(c.projector.R * eye);
   c.axis = fringes.axis;
@@ -188,8 +188,8 @@ void check_calibration_matches(const fpp::FringeSet& fringes, const std::string&
                                         fpp::to_string(calib.axis) + " but '" + fringes_source + "' says " +
                                         fpp::to_string(fringes.axis) + ": make phase_axis agree in both files");
   check(std::abs(calib.fringe_count - fringes.fringe_counts[0]) < 1e-9,
-        "'" + calib_source + "' has fringe_count " + std::to_string(calib.fringe_count) + " but the highest frequency of '" +
-            fringes_source + "' has " + std::to_string(fringes.fringe_counts[0]) +
+        "'" + calib_source + "' has fringe_count " + std::to_string(calib.fringe_count) +
+            " but the highest frequency of '" + fringes_source + "' has " + std::to_string(fringes.fringe_counts[0]) +
             " periods: make them agree (the calibration's fringe_count is the rig's first fringe count)");
 }
 

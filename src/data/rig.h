@@ -26,7 +26,7 @@ struct VirtualGeometry {
 // Image formation, docs/method.md section 3: I_c = R (P + b1) + b2 with
 // P = (I_pattern / 255)^gamma blurred by the projector's defocus.
 struct Radiometry {
-  int supersample = 2;               // sensor pixels per output pixel (the article: 4)
+  int supersample = 2;  // sensor pixels per output pixel (the article: 4)
   double projector_gamma = 1.0;
   double projector_defocus_px = 0.5;  // Gaussian sigma, projector pixels
   double camera_defocus_px = 0.5;     // Gaussian sigma, output camera pixels

@@ -155,8 +155,10 @@ bool Primitive::intersect(const Ray& ray, double t_max, Hit& hit) const {
           if (accept(th, t_max, best)) {
             const cv::Vec3d p = o + th * d;
             const double e = 1e-4 * std::min(size[0], size[1]);
-            const double fx = (freeform_height(*this, p[0] + e, p[1]) - freeform_height(*this, p[0] - e, p[1])) / (2 * e);
-            const double fy = (freeform_height(*this, p[0], p[1] + e) - freeform_height(*this, p[0], p[1] - e)) / (2 * e);
+            const double fx =
+                (freeform_height(*this, p[0] + e, p[1]) - freeform_height(*this, p[0] - e, p[1])) / (2 * e);
+            const double fy =
+                (freeform_height(*this, p[0], p[1] + e) - freeform_height(*this, p[0], p[1] - e)) / (2 * e);
             n_local = cv::normalize(cv::Vec3d(-fx, -fy, 1.0));
             found = true;
           }
@@ -254,7 +256,8 @@ void SceneConfig::Check() const {
   check(weight_freeform >= 0 && weight_sphere >= 0 && weight_cylinder >= 0 && weight_box_steps >= 0 &&
             weight_freeform + weight_sphere + weight_cylinder + weight_box_steps > 0,
         "shape_weights must be >= 0 and not all 0");
-  check(min_size > 0 && max_size >= min_size && max_size < 1.5, "object_size must be [min, max] fractions of the field");
+  check(min_size > 0 && max_size >= min_size && max_size < 1.5,
+        "object_size must be [min, max] fractions of the field");
   check(min_height_mm > 0 && max_height_mm >= min_height_mm, "object_height_mm must be [min, max] > 0");
   check(min_albedo > 0 && max_albedo <= 1 && max_albedo >= min_albedo, "albedo must be [min, max] in (0, 1]");
   check(max_valid_height_mm > min_valid_height_mm, "valid_height_mm must be [min, max]");
@@ -373,8 +376,8 @@ void dress(Primitive& p, const SceneConfig& c, Draw& r, double extent) {
   p.albedo = r.uniform(c.min_albedo, c.max_albedo);
   const int n = r.integer(0, std::max(0, c.max_albedo_patches));
   for (int k = 0; k < n; ++k)
-    p.patches.push_back({r.uniform(-extent, extent), r.uniform(-extent, extent), r.uniform(0.1, 0.4) * extent,
-                         r.uniform(-0.3, 0.3)});
+    p.patches.push_back(
+        {r.uniform(-extent, extent), r.uniform(-extent, extent), r.uniform(0.1, 0.4) * extent, r.uniform(-0.3, 0.3)});
   p.texture_amplitude = r.uniform(0.0, c.max_texture_amplitude);
   const double ang = r.uniform(0, 2 * M_PI), k = r.uniform(0.3, 2.0);
   p.texture_k = {k * std::cos(ang), k * std::sin(ang), r.uniform(-0.5, 0.5)};
@@ -491,8 +494,7 @@ std::vector<Scene> generate_sequence(const SceneConfig& c, double field_mm, std:
     s.frame = k;
     const cv::Matx33d spin = plane_R * rot_z(k * c.sequence_rotation_deg * M_PI / 180.0) * plane_R.t();
     const cv::Vec3d pivot = plane_R * placements[1].first;
-    const cv::Vec3d shift =
-        plane_R * cv::Vec3d(std::cos(dir), std::sin(dir), 0) * (k * c.sequence_translation_mm);
+    const cv::Vec3d shift = plane_R * cv::Vec3d(std::cos(dir), std::sin(dir), 0) * (k * c.sequence_translation_mm);
     for (auto& o : s.objects) {
       if (o.label != 2) continue;
       o.R = spin * o.R;

@@ -1,10 +1,10 @@
 #pragma once
 // Scenes of the virtual rig: analytic objects on a reference plane, ray-cast
 // from the camera. World units mm, z up; the reference plane is z = 0 unless tilted.
-#include <nlohmann/json.hpp>
-#include <opencv2/core.hpp>
 #include <cstdint>
 #include <limits>
+#include <nlohmann/json.hpp>
+#include <opencv2/core.hpp>
 #include <string>
 #include <vector>
 
@@ -35,7 +35,7 @@ struct AlbedoPatch {
 
 struct Primitive {
   Shape shape = Shape::Plane;
-  int label = 0;                     // object label in masks: 0 = reference plane, 1.. = objects
+  int label = 0;                       // object label in masks: 0 = reference plane, 1.. = objects
   cv::Matx33d R = cv::Matx33d::eye();  // local -> world rotation
   cv::Vec3d t = {0, 0, 0};             // local origin in world
   // sphere: (r, -, -); cylinder: (r, half length, -) along local z;
@@ -69,7 +69,7 @@ struct SceneConfig {
   std::uint64_t seed = 1;
   int min_objects = 1, max_objects = 4;
   double weight_freeform = 4, weight_sphere = 1, weight_cylinder = 1, weight_box_steps = 1;
-  double min_size = 0.15, max_size = 0.45;           // footprint, fraction of the camera field
+  double min_size = 0.15, max_size = 0.45;  // footprint, fraction of the camera field
   double min_height_mm = 1.0, max_height_mm = 6.0;
   double max_plane_tilt_deg = 6.0;
   double min_albedo = 0.35, max_albedo = 0.95;

@@ -1,7 +1,7 @@
 #include "data/simulate.h"
 
-#include <nlohmann/json.hpp>
 #include <yaml-cpp/yaml.h>
+#include <nlohmann/json.hpp>
 
 #include <chrono>
 #include <cmath>
@@ -127,8 +127,12 @@ SimulateSummary simulate(const RigConfig& rig, const SceneConfig& sc, const Simu
     const double mask_fraction = cv::countNonZero(labels.mask) / static_cast<double>(labels.mask.total());
     mask_sum += mask_fraction;
     const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - ts).count();
-    log += nlohmann::json{{"scene", i}, {"seed", scene.seed}, {"split", split[i]}, {"objects", scene.num_labels() - 1},
-                          {"mask_fraction", mask_fraction}, {"seconds", secs}}
+    log += nlohmann::json{{"scene", i},
+                          {"seed", scene.seed},
+                          {"split", split[i]},
+                          {"objects", scene.num_labels() - 1},
+                          {"mask_fraction", mask_fraction},
+                          {"seconds", secs}}
                .dump() +
            "\n";
     progress.step();

@@ -8,11 +8,11 @@
 namespace hsure::data {
 
 struct SimulateOptions {
-  std::string out;             // dataset path (.h5)
-  int sequence = 0;            // > 0: one dynamic sequence of this many frames
-  std::string dump_frames;     // optional folder: sensor frames as PNG plus an import manifest
-  bool progress = true;        // progress bar on stderr
-  std::string rig_yaml;        // effective configurations, stored in the file
+  std::string out;          // dataset path (.h5)
+  int sequence = 0;         // > 0: one dynamic sequence of this many frames
+  std::string dump_frames;  // optional folder: sensor frames as PNG plus an import manifest
+  bool progress = true;     // progress bar on stderr
+  std::string rig_yaml;     // effective configurations, stored in the file
   std::string scene_yaml;
   // Shard shard_index of shard_count: global scenes shard_range(n, I, N),
   // each from its global seed, so merged shards equal the whole dataset.

@@ -42,7 +42,8 @@ FringeExample FringeDataset::get(std::size_t index) {
   FringeExample e;
   e.scene = s;
   e.input = to_tensor(network_input(reader_->hfcf(s)));
-  e.target = torch::cat({to_tensor(reader_->map("/n_star", s, frequency_)), to_tensor(reader_->map("/d_star", s, frequency_))});
+  e.target = torch::cat(
+      {to_tensor(reader_->map("/n_star", s, frequency_)), to_tensor(reader_->map("/d_star", s, frequency_))});
   e.mask = to_tensor(reader_->mask(s));
   return e;
 }

@@ -89,8 +89,8 @@ Reference reference(const data::DatasetReader& ds, int scene) {
 void check_made_on(const infer::PredictionReader& p, const std::string& file, const data::DatasetReader& ds,
                    const std::string& data) {
   const std::string stored = p.attributes().value("dataset", "");
-  check(same_file(stored, data), "'" + file + "' was inferred on '" + (stored.empty() ? std::string("?") : stored) + "', not on '" + data +
-                  "': evaluate it with the dataset it was made from");
+  check(same_file(stored, data), "'" + file + "' was inferred on '" + (stored.empty() ? std::string("?") : stored) +
+                                     "', not on '" + data + "': evaluate it with the dataset it was made from");
   const cv::Size size = ds.info().size;
   check(p.frame_size() == size && p.frequencies() == static_cast<int>(ds.info().fringes.num_frequencies()),
         "'" + file + "' holds " + std::to_string(p.frame_size().width) + "x" + std::to_string(p.frame_size().height) +
@@ -182,11 +182,11 @@ nlohmann::json evaluate_one(const infer::PredictionReader& p, const data::Datase
   const std::vector<double> applied = variance_scales(p, nf);
   const auto intervals = interval_recalibrations(p, nf);
   for (std::size_t i = 0; i < nf; ++i) {
-    nlohmann::json f = {{"name", fpp::FringeSet::frequency_name(i, nf)},
-                        {"wrapped_phase_mae_rad", num(wrapped[i].mae())},
-                        {"unwrapped_phase_mae_rad", num(unwrapped[i].mae())},
-                        {"fringe_order_error_rate",
-                         unwrapped[i].n ? static_cast<double>(order_err[i]) / unwrapped[i].n : 0.0}};
+    nlohmann::json f = {
+        {"name", fpp::FringeSet::frequency_name(i, nf)},
+        {"wrapped_phase_mae_rad", num(wrapped[i].mae())},
+        {"unwrapped_phase_mae_rad", num(unwrapped[i].mae())},
+        {"fringe_order_error_rate", unwrapped[i].n ? static_cast<double>(order_err[i]) / unwrapped[i].n : 0.0}};
     if (unc && r_phi[i].size() >= 2) {
       f["uncertainty"]["phi"] = uncertainty_metrics(r_phi[i], s_phi[i], uo).to_json();
       if (intervals[i]) {
@@ -194,7 +194,8 @@ nlohmann::json evaluate_one(const infer::PredictionReader& p, const data::Datase
         // variance scale divided out.
         std::vector<double> s_raw(s_phi[i].size());
         for (std::size_t k = 0; k < s_raw.size(); ++k) s_raw[k] = s_phi[i][k] / std::sqrt(applied[i]);
-        f["uncertainty"]["phi_interval_recalibrated"] = recalibrated_interval_metrics(*intervals[i], r_phi[i], s_raw, uo);
+        f["uncertainty"]["phi_interval_recalibrated"] =
+            recalibrated_interval_metrics(*intervals[i], r_phi[i], s_raw, uo);
       }
       if (r_n[i].size() >= 2) {
         f["uncertainty"]["n"] = uncertainty_metrics(r_n[i], s_n[i], uo).to_json();
@@ -249,7 +250,8 @@ nlohmann::json psp_floor(const data::DatasetReader& ds, const std::vector<int>& 
                       {"fringe_order_error_rate", unwrapped.n ? static_cast<double>(order) / unwrapped.n : 0.0},
                       {"coverage", 1.0}};
   for (std::size_t i = 0; i < nf; ++i)
-    j["frequencies"].push_back({{"name", fpp::FringeSet::frequency_name(i, nf)}, {"wrapped_phase_mae_rad", num(wrapped[i].mae())}});
+    j["frequencies"].push_back(
+        {{"name", fpp::FringeSet::frequency_name(i, nf)}, {"wrapped_phase_mae_rad", num(wrapped[i].mae())}});
   return j;
 }
 
@@ -303,38 +305,44 @@ nlohmann::json evaluate(const EvalRequest& q) {
 
 std::string format_report(const nlohmann::json& r) {
   std::ostringstream s;
-  s << "# Evaluation\n\nDataset `" << r["dataset"].get<std::string>() << "`; reference: " << r["reference"].get<std::string>()
+  s << "# Evaluation\n\nDataset `" << r["dataset"].get<std::string>()
+    << "`; reference: " << r["reference"].get<std::string>()
     << "; metrics over the composite mask (docs/metrics.md).\n\n";
-  s << "## Accuracy\n\n| method | wrapped MAE high / mid / low (rad) | unwrapped MAE (rad) | height MAE (mm) | height RMSE (mm) "
+  s << "## Accuracy\n\n| method | wrapped MAE high / mid / low (rad) | unwrapped MAE (rad) | height MAE (mm) | height "
+       "RMSE (mm) "
        "| fringe-order errors | coverage | ms/frame (network) |\n|---|---|---|---|---|---|---|---|\n";
   std::vector<nlohmann::json> rows(r["methods"].begin(), r["methods"].end());
   if (r.contains("label_floor")) rows.push_back(r["label_floor"]);
   for (const auto& m : rows) {
     std::string w;
     for (const auto& f : m["frequencies"]) w += (w.empty() ? "" : " / ") + cell(f["wrapped_phase_mae_rad"], "%.4f");
-    s << "| " << m["name"].get<std::string>() << " | " << w << " | " << cell(m["unwrapped_phase_mae_rad"], "%.4f") << " | "
-      << cell(m["height_mae_mm"], "%.4f") << " | " << cell(m["height_rmse_mm"], "%.4f") << " | "
+    s << "| " << m["name"].get<std::string>() << " | " << w << " | " << cell(m["unwrapped_phase_mae_rad"], "%.4f")
+      << " | " << cell(m["height_mae_mm"], "%.4f") << " | " << cell(m["height_rmse_mm"], "%.4f") << " | "
       << cell(nlohmann::json(100.0 * m["fringe_order_error_rate"].get<double>()), "%.3f%%") << " | "
       << cell(m["coverage"], "%.3f") << " | "
       << (m.contains("network_ms_per_frame") ? cell(m["network_ms_per_frame"], "%.1f") : "-") << " |\n";
   }
-  s << "\n## Phase uncertainty (s_phi against |wrapped-phase error|)\n\n| method | frequency | Spearman | Pearson | NLL | "
-       "1-sigma cov. | 2-sigma cov. | MACE | miscal. area | ENCE (" << r["ence_bins"] << " bins) | AUSE |\n"
+  s << "\n## Phase uncertainty (s_phi against |wrapped-phase error|)\n\n| method | frequency | Spearman | Pearson | "
+       "NLL | "
+       "1-sigma cov. | 2-sigma cov. | MACE | miscal. area | ENCE ("
+    << r["ence_bins"]
+    << " bins) | AUSE |\n"
        "|---|---|---|---|---|---|---|---|---|---|---|\n";
   for (const auto& m : r["methods"])
     for (const auto& f : m["frequencies"]) {
       if (!f.contains("uncertainty")) continue;
       const auto& u = f["uncertainty"]["phi"];
       s << "| " << m["name"].get<std::string>() << " | " << f["name"].get<std::string>() << " | "
-        << cell(u["spearman"], "%.3f") << " | " << cell(u["pearson"], "%.3f") << " | " << cell(u["nll"], "%.3f") << " | "
-        << cell(u["coverage_1sigma"], "%.3f") << " | " << cell(u["coverage_2sigma"], "%.3f") << " | "
-        << cell(u["mace"], "%.3f") << " | " << cell(u["miscalibration_area"], "%.3f") << " | " << cell(u["ence"], "%.3f")
-        << " | " << cell(u["ause"], "%.4f") << " |\n";
+        << cell(u["spearman"], "%.3f") << " | " << cell(u["pearson"], "%.3f") << " | " << cell(u["nll"], "%.3f")
+        << " | " << cell(u["coverage_1sigma"], "%.3f") << " | " << cell(u["coverage_2sigma"], "%.3f") << " | "
+        << cell(u["mace"], "%.3f") << " | " << cell(u["miscalibration_area"], "%.3f") << " | "
+        << cell(u["ence"], "%.3f") << " | " << cell(u["ause"], "%.4f") << " |\n";
     }
   for (const auto& m : r["methods"])
     if (m.contains("height_mae_mm_by_object")) {
       s << "\nHeight MAE by object (" << m["name"].get<std::string>() << "):";
-      for (const auto& [k, v] : m["height_mae_mm_by_object"].items()) s << " object " << k << ": " << cell(v, "%.4f") << " mm;";
+      for (const auto& [k, v] : m["height_mae_mm_by_object"].items())
+        s << " object " << k << ": " << cell(v, "%.4f") << " mm;";
       s << "\n";
     }
   return s.str();
@@ -355,7 +363,8 @@ nlohmann::json fit_recalibration(const std::string& prediction, const std::strin
   for (int row = 0; row < p.size(); ++row) {
     const Reference ref = reference(ds, p.scene_index(row));
     for (std::size_t i = 0; i < nf; ++i) {
-      const cv::Mat pw = p.map("/phase_wrapped", row, static_cast<int>(i)), s2 = p.map("/s2_phi", row, static_cast<int>(i));
+      const cv::Mat pw = p.map("/phase_wrapped", row, static_cast<int>(i)),
+                    s2 = p.map("/s2_phi", row, static_cast<int>(i));
       for (int y = 0; y < pw.rows; ++y)
         for (int x = 0; x < pw.cols; ++x) {
           const double t = ref.phase[i].at<float>(y, x), v = s2.at<float>(y, x) / applied[i];
@@ -368,24 +377,26 @@ nlohmann::json fit_recalibration(const std::string& prediction, const std::strin
         }
     }
   }
-  check(p.attributes().contains("runs"), "'" + prediction + "' lists no network runs (an FTP prediction, or one from "
-                                         "another tool): there is no run to write a recalibration into");
+  check(p.attributes().contains("runs"), "'" + prediction +
+                                             "' lists no network runs (an FTP prediction, or one from "
+                                             "another tool): there is no run to write a recalibration into");
   const auto& runs = p.attributes()["runs"];
   check(runs.size() == nf, "'" + prediction + "' does not list one run per frequency");
   nlohmann::json out;
   for (std::size_t i = 0; i < nf; ++i) {
-    check(n[i] > 0, "no valid pixel to fit the recalibration of the " + fpp::FringeSet::frequency_name(i, nf) + " frequency");
+    check(n[i] > 0,
+          "no valid pixel to fit the recalibration of the " + fpp::FringeSet::frequency_name(i, nf) + " frequency");
     const double scale = sum[i] / n[i];
-    const nlohmann::json j = {
-        {"variance_scale", scale},
-        {"fitted_on", prediction},
-        {"pixels", n[i]},
-        {"definition", "mean(r_phi^2 / s2_phi) over the composite mask; multiplies s2_total"},
-        {"interval", IntervalRecalibration::Fit(residual[i], sigma_raw[i]).to_json()},
-        {"interval_definition", "quantiles of |r_phi| / s_phi (raw) at the levels: the interval of probability p is "
-                                "+- z(p) s_phi (raw); hsure-eval reports its coverage"},
-        {"hsure_version", version()},
-        {"git_commit", git_commit()}};
+    const nlohmann::json j = {{"variance_scale", scale},
+                              {"fitted_on", prediction},
+                              {"pixels", n[i]},
+                              {"definition", "mean(r_phi^2 / s2_phi) over the composite mask; multiplies s2_total"},
+                              {"interval", IntervalRecalibration::Fit(residual[i], sigma_raw[i]).to_json()},
+                              {"interval_definition",
+                               "quantiles of |r_phi| / s_phi (raw) at the levels: the interval of probability p is "
+                               "+- z(p) s_phi (raw); hsure-eval reports its coverage"},
+                              {"hsure_version", version()},
+                              {"git_commit", git_commit()}};
     const std::string dir = runs[i].at("dir").get<std::string>();
     write_file_atomic(dir + "/recalibration.json", j.dump(2) + "\n");
     out[fpp::FringeSet::frequency_name(i, nf)] = j;

@@ -1,6 +1,6 @@
 // hsure-eval: accuracy and uncertainty quality of predictions on a dataset.
-#include <CLI/CLI.hpp>
 #include <spdlog/spdlog.h>
+#include <CLI/CLI.hpp>
 
 #include <cstdio>
 #include <filesystem>
@@ -40,7 +40,8 @@ int main(int argc, char** argv) {
         if (name == recal) file = f;
       hsure::check(!file.empty(), "--fit-recalibration: no --pred named '" + recal + "'");
       const auto j = hsure::eval::fit_recalibration(file, q.data);
-      for (const auto& [freq, v] : j.items()) spdlog::info("recalibration {}: variance x {:.4f}", freq, v["variance_scale"].get<double>());
+      for (const auto& [freq, v] : j.items())
+        spdlog::info("recalibration {}: variance x {:.4f}", freq, v["variance_scale"].get<double>());
       return 0;
     }
     const auto report = hsure::eval::evaluate(q);

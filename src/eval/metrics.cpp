@@ -60,12 +60,12 @@ double spearman(const std::vector<double>& x, const std::vector<double>& y) { re
 
 double normal_quantile(double p) {
   if (!(p > 0 && p < 1)) throw Error("normal_quantile needs 0 < p < 1");
-  static const double a[] = {-3.969683028665376e+01, 2.209460984245205e+02, -2.759285104469687e+02,
-                             1.383577518672690e+02, -3.066479806614716e+01, 2.506628277459239e+00};
+  static const double a[] = {-3.969683028665376e+01, 2.209460984245205e+02,  -2.759285104469687e+02,
+                             1.383577518672690e+02,  -3.066479806614716e+01, 2.506628277459239e+00};
   static const double b[] = {-5.447609879822406e+01, 1.615858368580409e+02, -1.556989798598866e+02,
                              6.680131188771972e+01, -1.328068155288572e+01};
   static const double c[] = {-7.784894002430293e-03, -3.223964580411365e-01, -2.400758277161838e+00,
-                             -2.549732539343734e+00, 4.374664141464968e+00, 2.938163982698783e+00};
+                             -2.549732539343734e+00, 4.374664141464968e+00,  2.938163982698783e+00};
   static const double d[] = {7.784695709041462e-03, 3.224671290700398e-01, 2.445134137142996e+00,
                              3.754408661907416e+00};
   double x;
@@ -131,7 +131,8 @@ UncertaintyMetrics uncertainty_metrics(const std::vector<double>& r, const std::
   m.observed.push_back(1.0);
   m.mace = sum_abs / o.calibration_levels;
   for (std::size_t k = 1; k < m.levels.size(); ++k)
-    m.miscalibration_area += 0.5 * (std::abs(m.observed[k] - m.levels[k]) + std::abs(m.observed[k - 1] - m.levels[k - 1])) *
+    m.miscalibration_area += 0.5 *
+                             (std::abs(m.observed[k] - m.levels[k]) + std::abs(m.observed[k - 1] - m.levels[k - 1])) *
                              (m.levels[k] - m.levels[k - 1]);
 
   // ENCE over equal-count bins of sigma.
@@ -155,8 +156,10 @@ UncertaintyMetrics uncertainty_metrics(const std::vector<double>& r, const std::
   // Sparsification: remove the most uncertain (model) or the largest errors (oracle) first.
   std::vector<std::size_t> model_order(by_sigma.rbegin(), by_sigma.rend()), oracle_order(n);
   std::iota(oracle_order.begin(), oracle_order.end(), 0);
-  std::sort(oracle_order.begin(), oracle_order.end(), [&](std::size_t a, std::size_t b) { return abs_err[a] > abs_err[b]; });
-  for (int k = 0; k < o.sparsification_steps; ++k) m.fractions.push_back(static_cast<double>(k) / o.sparsification_steps);
+  std::sort(oracle_order.begin(), oracle_order.end(),
+            [&](std::size_t a, std::size_t b) { return abs_err[a] > abs_err[b]; });
+  for (int k = 0; k < o.sparsification_steps; ++k)
+    m.fractions.push_back(static_cast<double>(k) / o.sparsification_steps);
   m.sparsification = sparsification_curve(abs_err, model_order, m.fractions);
   m.oracle = sparsification_curve(abs_err, oracle_order, m.fractions);
   for (std::size_t k = 1; k < m.fractions.size(); ++k)
@@ -187,7 +190,8 @@ IntervalRecalibration IntervalRecalibration::Fit(const std::vector<double>& resi
   std::vector<double> z;
   z.reserve(residual.size());
   for (std::size_t i = 0; i < residual.size(); ++i)
-    if (sigma[i] > 0 && std::isfinite(sigma[i]) && std::isfinite(residual[i])) z.push_back(std::abs(residual[i]) / sigma[i]);
+    if (sigma[i] > 0 && std::isfinite(sigma[i]) && std::isfinite(residual[i]))
+      z.push_back(std::abs(residual[i]) / sigma[i]);
   check(!z.empty(), "interval recalibration: no finite residual with a positive sigma");
   std::sort(z.begin(), z.end());
   IntervalRecalibration r;

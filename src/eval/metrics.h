@@ -13,9 +13,9 @@ double pearson(const std::vector<double>& x, const std::vector<double>& y);
 double spearman(const std::vector<double>& x, const std::vector<double>& y);
 
 struct UncertaintyOptions {
-  int ence_bins = 10;               // equal-count sigma bins
-  int calibration_levels = 19;      // centred intervals at p = 0.05, 0.10, ..., 0.95
-  int sparsification_steps = 20;    // fractions removed: 0, 1/20, ..., 19/20
+  int ence_bins = 10;             // equal-count sigma bins
+  int calibration_levels = 19;    // centred intervals at p = 0.05, 0.10, ..., 0.95
+  int sparsification_steps = 20;  // fractions removed: 0, 1/20, ..., 19/20
 };
 
 struct UncertaintyMetrics {
@@ -23,12 +23,12 @@ struct UncertaintyMetrics {
   double pearson = 0, spearman = 0;  // of sigma with |residual|
   double nll = 0;                    // mean Gaussian NLL, 0.5 log(2 pi s2) + r^2 / (2 s2)
   double coverage_1sigma = 0, coverage_2sigma = 0;
-  double mace = 0;                   // mean |observed - expected| over the levels
-  double miscalibration_area = 0;    // integral of |observed(p) - p| over p in [0, 1]
+  double mace = 0;                 // mean |observed - expected| over the levels
+  double miscalibration_area = 0;  // integral of |observed(p) - p| over p in [0, 1]
   double ence = 0;
-  std::vector<double> levels, observed;                       // reliability diagram
-  std::vector<double> fractions, sparsification, oracle;      // normalised MAE after removing a fraction
-  double ause = 0;                                            // area between the two curves
+  std::vector<double> levels, observed;                   // reliability diagram
+  std::vector<double> fractions, sparsification, oracle;  // normalised MAE after removing a fraction
+  double ause = 0;                                        // area between the two curves
   nlohmann::json to_json() const;
 };
 

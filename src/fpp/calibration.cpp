@@ -9,8 +9,8 @@
 #include <fstream>
 #include <iterator>
 #include <regex>
-#include <stdexcept>
 #include <set>
+#include <stdexcept>
 
 #include "util/atomic_file.h"
 #include "util/error.h"
@@ -56,8 +56,9 @@ cv::Mat read_dist(const cv::FileNode& node, const std::string& key, const std::s
   if (node.empty() || node.isNone()) return cv::Mat();
   cv::Mat m = read_matrix(node, key, file).reshape(1, 1);
   const std::set<int> ok = {4, 5, 8, 12, 14};
-  check(ok.count(static_cast<int>(m.total())), "calibration '" + file + "': '" + key + "' must have 4, 5, 8, 12 or 14 coefficients, got " +
-                                                 std::to_string(m.total()));
+  check(ok.count(static_cast<int>(m.total())), "calibration '" + file + "': '" + key +
+                                                   "' must have 4, 5, 8, 12 or 14 coefficients, got " +
+                                                   std::to_string(m.total()));
   return m;
 }
 
@@ -153,7 +154,8 @@ void Calibration::Check() const {
   for (int i = 0; i < 4; ++i) check(std::isfinite(reference_plane[i]), "reference_plane must be finite numbers");
   const double n = cv::norm(cv::Vec3d(reference_plane[0], reference_plane[1], reference_plane[2]));
   check(std::abs(n - 1.0) < 1e-6, "reference_plane normal [nx, ny, nz] must have unit length");
-  check(cv::norm(camera.centre() - projector.centre()) > 0, "camera and projector centres coincide: no baseline to triangulate");
+  check(cv::norm(camera.centre() - projector.centre()) > 0,
+        "camera and projector centres coincide: no baseline to triangulate");
 }
 
 double Calibration::projector_coordinate(double absolute_phase) const {
@@ -181,7 +183,8 @@ void check_calibration_text(const std::string& text, const std::string& name) {
   static const std::regex size_key(R"((^|[\s{,])(rows|cols)\s*:([^\n,}]*))");
   for (std::sregex_iterator it(text.begin(), text.end(), size_key), end; it != end; ++it) {
     const std::string value = std::regex_replace((*it)[3].str(), std::regex(R"(^\s+|\s+$)"), "");
-    const bool ok = !value.empty() && value.size() <= 2 && std::all_of(value.begin(), value.end(), [](unsigned char ch) { return std::isdigit(ch) != 0; }) &&
+    const bool ok = !value.empty() && value.size() <= 2 &&
+                    std::all_of(value.begin(), value.end(), [](unsigned char ch) { return std::isdigit(ch) != 0; }) &&
                     std::stoi(value) >= 1 && std::stoi(value) <= 16;
     check(ok, "calibration '" + name + "': a matrix declares " + (*it)[2].str() + ": '" + value +
                   "'; the matrices of a calibration have 1 to 16 rows and columns (a damaged file?)");
@@ -195,8 +198,30 @@ Calibration parse_calibration(cv::FileStorage& fs, const std::string& path, cons
   const bool stereo = !root["K1"].empty() || !root["M1"].empty();
   if (stereo) {
     // Extra matrices that stereo calibration tools write next to the needed ones.
-    reject_unknown(root, {"K1", "M1", "D1", "K2", "M2", "D2", "R", "T", "size1", "size2", "phase_axis", "fringe_count",
-                          "reference_plane", "E", "F", "R1", "R2", "P1", "P2", "Q", "rms", "image_width", "image_height"},
+    reject_unknown(root,
+                   {"K1",
+                    "M1",
+                    "D1",
+                    "K2",
+                    "M2",
+                    "D2",
+                    "R",
+                    "T",
+                    "size1",
+                    "size2",
+                    "phase_axis",
+                    "fringe_count",
+                    "reference_plane",
+                    "E",
+                    "F",
+                    "R1",
+                    "R2",
+                    "P1",
+                    "P2",
+                    "Q",
+                    "rms",
+                    "image_width",
+                    "image_height"},
                    "", path);
     auto pick = [&](const char* a, const char* b) { return !root[a].empty() ? root[a] : root[b]; };
     check(!pick("K2", "M2").empty() && !root["R"].empty() && !root["T"].empty(),
@@ -217,9 +242,12 @@ Calibration parse_calibration(cv::FileStorage& fs, const std::string& path, cons
     c.projector = read_device(root["projector"], "projector", path);
   }
   if (!root["phase_axis"].empty()) c.axis = parse_phase_axis(static_cast<std::string>(root["phase_axis"]));
-  if (!root["fringe_count"].empty()) c.fringe_count = root["fringe_count"].real();
-  else check(overrides.fringe_count.has_value(),
-             "calibration '" + path + "': missing 'fringe_count' (periods of the highest frequency); add it or pass --periods");
+  if (!root["fringe_count"].empty())
+    c.fringe_count = root["fringe_count"].real();
+  else
+    check(overrides.fringe_count.has_value(),
+          "calibration '" + path +
+              "': missing 'fringe_count' (periods of the highest frequency); add it or pass --periods");
   if (!root["reference_plane"].empty()) {
     cv::Mat p = read_matrix(root["reference_plane"], "reference_plane", path);
     check(p.total() == 4, "calibration '" + path + "': reference_plane must be [nx, ny, nz, d]");
@@ -280,11 +308,13 @@ std::string calibration_to_yaml(const Calibration& c) {
   write_device(fs, "projector", c.projector);
   fs << "phase_axis" << to_string(c.axis);
   fs << "fringe_count" << c.fringe_count;
-  fs << "reference_plane" << std::vector<double>{c.reference_plane[0], c.reference_plane[1], c.reference_plane[2],
-                                                 c.reference_plane[3]};
+  fs << "reference_plane"
+     << std::vector<double>{c.reference_plane[0], c.reference_plane[1], c.reference_plane[2], c.reference_plane[3]};
   return fs.releaseAndGetString();
 }
 
-void save_calibration(const Calibration& c, const std::string& path) { write_file_atomic(path, calibration_to_yaml(c)); }
+void save_calibration(const Calibration& c, const std::string& path) {
+  write_file_atomic(path, calibration_to_yaml(c));
+}
 
 }  // namespace hsure::fpp

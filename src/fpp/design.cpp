@@ -85,8 +85,9 @@ DesignReport analyse_design(const FringeSet& set, const SamplingModel& sm) {
   }
   r.finest_modulation_period_projector_px = set.phase_length() / set.fringe_counts.front();
   r.finest_carrier_period_projector_px = set.carrier_periods_px.front();
-  for (const auto& [what, period] : {std::pair<std::string, double>{"modulation", r.finest_modulation_period_projector_px},
-                                     {"carrier", r.finest_carrier_period_projector_px}}) {
+  for (const auto& [what, period] :
+       {std::pair<std::string, double>{"modulation", r.finest_modulation_period_projector_px},
+        {"carrier", r.finest_carrier_period_projector_px}}) {
     if (period < r.p_min_projector_px)
       r.failures.push_back("p_min bound: the finest " + what + " period " + fmt(period) +
                            " projector px is below p_min = " + fmt(r.p_min_projector_px) + " px by " +
@@ -99,7 +100,10 @@ DesignReport analyse_design(const FringeSet& set, const SamplingModel& sm) {
   const int bins_carrier = rows ? sm.camera_width : sm.camera_height;
   const int bins_phase = rows ? sm.camera_height : sm.camera_width;
   const std::size_t n = set.num_frequencies();
-  struct Lobe { double fc, fm; int group; };
+  struct Lobe {
+    double fc, fm;
+    int group;
+  };
   std::vector<Lobe> lobes = {{0.0, 0.0, -1}};
   r.groups.resize(n);
   r.finest_period_camera_px = std::numeric_limits<double>::infinity();
@@ -114,8 +118,7 @@ DesignReport analyse_design(const FringeSet& set, const SamplingModel& sm) {
     g.sideband_offset_bins = std::abs(g.modulation_cycles_per_px) * bins_phase;
     r.finest_period_camera_px = std::min(r.finest_period_camera_px, g.finest_period_camera_px);
     for (double sx : {1.0, -1.0})
-      for (double sy : {0.0, 1.0, -1.0})
-        lobes.push_back({alias(sx * fc_raw), alias(sy * fm_raw), static_cast<int>(i)});
+      for (double sy : {0.0, 1.0, -1.0}) lobes.push_back({alias(sx * fc_raw), alias(sy * fm_raw), static_cast<int>(i)});
   }
   if (r.finest_period_camera_px < kMinCameraPeriodPx)
     r.failures.push_back("camera sampling bound: the finest fringe period is " + fmt(r.finest_period_camera_px) +
@@ -143,10 +146,11 @@ DesignReport analyse_design(const FringeSet& set, const SamplingModel& sm) {
   // Measured: spectrum of the camera-sampled pattern and of each term alone.
   const Hfcf hfcf(set);
   const cv::Mat window = hann2d(sm.camera_height, sm.camera_width);
-  const cv::Mat total = windowed_dft(sample_at_camera(set, sm, [&](double x, double y) { return hfcf.at(x, y); }), window);
+  const cv::Mat total =
+      windowed_dft(sample_at_camera(set, sm, [&](double x, double y) { return hfcf.at(x, y); }), window);
   for (std::size_t i = 0; i < n; ++i) {
-    const cv::Mat own = windowed_dft(
-        sample_at_camera(set, sm, [&](double x, double y) { return hfcf.term(i, x, y); }), window);
+    const cv::Mat own =
+        windowed_dft(sample_at_camera(set, sm, [&](double x, double y) { return hfcf.term(i, x, y); }), window);
     // Band of group i: carrier-axis frequencies within half the distance to
     // the nearest other carrier (or DC), all phase-axis frequencies; both signs.
     const double fc = std::abs(r.groups[i].carrier_cycles_per_px);
@@ -172,9 +176,10 @@ DesignReport analyse_design(const FringeSet& set, const SamplingModel& sm) {
       }
     r.groups[i].crosstalk_db = 10.0 * std::log10(std::max(e_other, 1e-300) / std::max(e_own, 1e-300));
     if (r.groups[i].crosstalk_db > kMaxCrosstalkDb)
-      r.failures.push_back("measured crosstalk bound: " + fmt(r.groups[i].crosstalk_db) + " dB of foreign energy in the " +
-                           r.groups[i].name + " band, above the " + fmt(kMaxCrosstalkDb) + " dB limit by " +
-                           fmt(r.groups[i].crosstalk_db - kMaxCrosstalkDb) + " dB");
+      r.failures.push_back("measured crosstalk bound: " + fmt(r.groups[i].crosstalk_db) +
+                           " dB of foreign energy in the " + r.groups[i].name + " band, above the " +
+                           fmt(kMaxCrosstalkDb) + " dB limit by " + fmt(r.groups[i].crosstalk_db - kMaxCrosstalkDb) +
+                           " dB");
   }
   cv::Mat planes[2], mag;
   cv::split(total, planes);
@@ -204,10 +209,11 @@ nlohmann::json DesignReport::to_json() const {
   j["ok"] = ok();
   j["failures"] = failures;
   j["p_min_projector_px"] = p_min_projector_px;
-  j["p_min_terms"] = {{"projector_nyquist", p_term_projector_nyquist},
-                      {"camera_nyquist", p_term_camera_nyquist},
-                      {"mtf", p_term_mtf ? nlohmann::json(*p_term_mtf) : nlohmann::json(nullptr)},
-                      {"phase_gradient", p_term_phase_gradient ? nlohmann::json(*p_term_phase_gradient) : nlohmann::json(nullptr)}};
+  j["p_min_terms"] = {
+      {"projector_nyquist", p_term_projector_nyquist},
+      {"camera_nyquist", p_term_camera_nyquist},
+      {"mtf", p_term_mtf ? nlohmann::json(*p_term_mtf) : nlohmann::json(nullptr)},
+      {"phase_gradient", p_term_phase_gradient ? nlohmann::json(*p_term_phase_gradient) : nlohmann::json(nullptr)}};
   j["finest_modulation_period_projector_px"] = finest_modulation_period_projector_px;
   j["finest_carrier_period_projector_px"] = finest_carrier_period_projector_px;
   j["finest_period_camera_px"] = finest_period_camera_px;

@@ -31,8 +31,8 @@ struct SamplingModel {
   double projector_pitch_mm = 0.025;  // projector pixel footprint on the object
   int camera_width = 912;             // camera field analysed, pixels
   int camera_height = 912;
-  double mtf_cycles_per_mm = 0.0;     // f_MTF; 0 leaves the MTF term out of p_min
-  double max_phase_gradient = 0.0;    // the article's |grad phi|_max; 0 leaves its term out
+  double mtf_cycles_per_mm = 0.0;   // f_MTF; 0 leaves the MTF term out of p_min
+  double max_phase_gradient = 0.0;  // the article's |grad phi|_max; 0 leaves its term out
   void Check() const;
   // Projector pixels covered by one camera pixel.
   double projector_px_per_camera_px() const { return camera_pitch_mm / projector_pitch_mm; }
@@ -46,7 +46,7 @@ struct LobeGroupReport {
   std::string name;                  // high, mid, low
   double carrier_cycles_per_px = 0;  // camera sampling, after aliasing into (-0.5, 0.5]
   double modulation_cycles_per_px = 0;
-  double finest_period_camera_px = 0;  // 1 / |(f_car, f_mod)|
+  double finest_period_camera_px = 0;   // 1 / |(f_car, f_mod)|
   double gap_to_other_groups_bins = 0;  // smallest lobe distance to another group or DC
   double sideband_offset_bins = 0;      // f_mod in bins: FTP can isolate the sidebands when >= kMinLobeGapBins
   double crosstalk_db = 0;              // measured

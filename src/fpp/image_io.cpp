@@ -61,8 +61,8 @@ static bool is_frame_format(const std::string& path) {
 
 cv::Mat read_image(const std::string& path) {
   check(std::filesystem::is_regular_file(path), "image '" + path + "' does not exist");
-  check(is_frame_format(path), "cannot decode image '" + path +
-                                   "': not a PNG, TIFF, PGM/PPM, BMP or JPEG file (corrupt, or another format)");
+  check(is_frame_format(path),
+        "cannot decode image '" + path + "': not a PNG, TIFF, PGM/PPM, BMP or JPEG file (corrupt, or another format)");
   cv::Mat img;
   try {
     img = cv::imread(path, cv::IMREAD_UNCHANGED);
@@ -94,8 +94,7 @@ void write_tiff_f32(const std::string& path, const cv::Mat& img) {
   write_encoded(path, out, ".tiff", {cv::IMWRITE_TIFF_COMPRESSION, 5});
 }
 
-std::pair<double, double> write_colormap_png(const std::string& path, const cv::Mat& values,
-                                             const ColormapOptions& o) {
+std::pair<double, double> write_colormap_png(const std::string& path, const cv::Mat& values, const ColormapOptions& o) {
   check(values.type() == CV_32F, "write_colormap_png needs a CV_32F map");
   double lo = o.lo, hi = o.hi;
   if (!(hi > lo)) {

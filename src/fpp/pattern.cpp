@@ -23,8 +23,8 @@ std::string FringeSet::frequency_name(std::size_t i, std::size_t count) {
 void FringeSet::Check() const {
   CheckPhaseShifting();
   check(carrier_periods_px.size() == fringe_counts.size(),
-        "carrier_periods_px has " + std::to_string(carrier_periods_px.size()) +
-            " entries but fringe_counts has " + std::to_string(fringe_counts.size()) + ": give one carrier per frequency");
+        "carrier_periods_px has " + std::to_string(carrier_periods_px.size()) + " entries but fringe_counts has " +
+            std::to_string(fringe_counts.size()) + ": give one carrier per frequency");
   for (std::size_t i = 0; i < carrier_periods_px.size(); ++i) {
     check(std::isfinite(carrier_periods_px[i]) && carrier_periods_px[i] > 0,
           "carrier_periods_px must be positive (a dataset imported without the composite's carriers cannot be "
@@ -43,18 +43,18 @@ void FringeSet::CheckPhaseShifting() const {
         "projector size " + std::to_string(projector_width) + "x" + std::to_string(projector_height) +
             " must be positive and at most " + std::to_string(kMaxProjectorPx) + " px per side");
   check(!fringe_counts.empty(), "fringe_counts is empty: give at least one frequency (e.g. [64, 8, 1])");
-  check(psp_steps.size() == fringe_counts.size(),
-        "psp_steps has " + std::to_string(psp_steps.size()) + " entries but fringe_counts has " +
-            std::to_string(fringe_counts.size()));
+  check(psp_steps.size() == fringe_counts.size(), "psp_steps has " + std::to_string(psp_steps.size()) +
+                                                      " entries but fringe_counts has " +
+                                                      std::to_string(fringe_counts.size()));
   for (std::size_t i = 0; i < fringe_counts.size(); ++i) {
     check(std::isfinite(fringe_counts[i]) && fringe_counts[i] > 0, "fringe_counts must be positive");
     check(psp_steps[i] >= 3 && psp_steps[i] <= kMaxSteps,
           "psp_steps[" + std::to_string(i) + "] = " + std::to_string(psp_steps[i]) +
               ": phase shifting needs at least 3 steps, and this tool accepts at most " + std::to_string(kMaxSteps));
     if (i > 0) {
-      check(fringe_counts[i] < fringe_counts[i - 1],
-            "fringe_counts must decrease from high to low frequency (got " + std::to_string(fringe_counts[i - 1]) +
-                " then " + std::to_string(fringe_counts[i]) + ")");
+      check(fringe_counts[i] < fringe_counts[i - 1], "fringe_counts must decrease from high to low frequency (got " +
+                                                         std::to_string(fringe_counts[i - 1]) + " then " +
+                                                         std::to_string(fringe_counts[i]) + ")");
     }
   }
   check(fringe_counts.back() == 1.0,
@@ -64,9 +64,7 @@ void FringeSet::CheckPhaseShifting() const {
         "fringe offset a and amplitude b must satisfy 0 < b <= a and a + b <= 1");
 }
 
-double FringeSet::phase_at(std::size_t i, double c) const {
-  return 2.0 * M_PI * fringe_counts[i] * c / phase_length();
-}
+double FringeSet::phase_at(std::size_t i, double c) const { return 2.0 * M_PI * fringe_counts[i] * c / phase_length(); }
 
 Hfcf::Hfcf(const FringeSet& set) : set_(set) {
   set_.Check();

@@ -23,7 +23,7 @@ struct FringeSet {
   int projector_width = 912;
   int projector_height = 1140;
   PhaseAxis axis = PhaseAxis::Rows;
-  std::vector<double> fringe_counts = {64, 8, 1};          // high -> low; the last must be 1
+  std::vector<double> fringe_counts = {64, 8, 1};            // high -> low; the last must be 1
   std::vector<double> carrier_periods_px = {4.0, 6.0, 9.0};  // projector px, high -> low carrier
   std::vector<int> psp_steps = {9, 6, 6};
   double a = 0.5;  // offset of each modulated fringe

@@ -13,10 +13,11 @@ PspResult psp(const std::vector<cv::Mat>& frames, double full_scale) {
   const cv::Size size = frames[0].size();
   cv::Mat N = cv::Mat::zeros(size, CV_64F), D = cv::Mat::zeros(size, CV_64F), f;
   for (int m = 0; m < M; ++m) {
-    check(!frames[m].empty() && frames[m].channels() == 1, "PSP frame " + std::to_string(m) + " must be a single-channel image");
+    check(!frames[m].empty() && frames[m].channels() == 1,
+          "PSP frame " + std::to_string(m) + " must be a single-channel image");
     check(frames[m].size() == size, "PSP frame " + std::to_string(m) + " is " + std::to_string(frames[m].cols) + "x" +
-                                        std::to_string(frames[m].rows) + " but frame 0 is " + std::to_string(size.width) +
-                                        "x" + std::to_string(size.height));
+                                        std::to_string(frames[m].rows) + " but frame 0 is " +
+                                        std::to_string(size.width) + "x" + std::to_string(size.height));
     frames[m].convertTo(f, CV_64F);
     check(cv::checkRange(f), "PSP frame " + std::to_string(m) + " contains NaN or infinite values");
     const double delta = 2.0 * M_PI * m / M;

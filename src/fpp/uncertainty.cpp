@@ -6,8 +6,7 @@ namespace hsure::fpp {
 
 namespace {
 bool same_layout(const cv::Mat& a, const cv::Mat& b) {
-  return a.type() == b.type() && a.dims == b.dims &&
-         std::equal(a.size.p, a.size.p + a.dims, b.size.p);
+  return a.type() == b.type() && a.dims == b.dims && std::equal(a.size.p, a.size.p + a.dims, b.size.p);
 }
 }  // namespace
 
@@ -40,9 +39,9 @@ EnsembleStats ensemble(const std::vector<cv::Mat>& mu, const std::vector<cv::Mat
 }
 
 cv::Mat phase_variance(const cv::Mat& N, const cv::Mat& D, const cv::Mat& s2_N, const cv::Mat& s2_D, double eps) {
-  check(same_layout(N, D) && same_layout(N, s2_N) && same_layout(N, s2_D) &&
-            (N.depth() == CV_32F || N.depth() == CV_64F),
-        "phase_variance inputs must share one shape and a float type");
+  check(
+      same_layout(N, D) && same_layout(N, s2_N) && same_layout(N, s2_D) && (N.depth() == CV_32F || N.depth() == CV_64F),
+      "phase_variance inputs must share one shape and a float type");
   check(eps > 0, "phase_variance eps must be a small positive number");
   cv::Mat N2, D2, num, tmp, den;
   cv::multiply(N, N, N2);

@@ -68,16 +68,17 @@ RunModel load_run(const std::string& dir, int last_snapshots, torch::Device devi
 
 void check_runs(const std::vector<RunModel>& runs, const std::vector<std::string>& frequencies) {
   check(runs.size() == frequencies.size(), "a measurement needs one run per frequency (" +
-                                               std::to_string(frequencies.size()) + "), got " + std::to_string(runs.size()));
+                                               std::to_string(frequencies.size()) + "), got " +
+                                               std::to_string(runs.size()));
   std::set<std::string> seen;
   for (std::size_t i = 0; i < runs.size(); ++i) {
     check(runs[i].frequency == frequencies[i],
           "run '" + runs[i].dir + "' was trained on the '" + runs[i].frequency + "' frequency, expected '" +
               frequencies[i] + "': give the runs in the order " + frequencies.front() + ", ..., " + frequencies.back());
-    check(runs[i].kind == runs[0].kind, "runs '" + runs[0].dir + "' (" + runs[0].kind + ") and '" + runs[i].dir + "' (" +
-                                            runs[i].kind + ") are different networks");
-    check(runs[i].input_size == runs[0].input_size, "runs '" + runs[0].dir + "' and '" + runs[i].dir +
-                                                        "' were trained on different input sizes");
+    check(runs[i].kind == runs[0].kind, "runs '" + runs[0].dir + "' (" + runs[0].kind + ") and '" + runs[i].dir +
+                                            "' (" + runs[i].kind + ") are different networks");
+    check(runs[i].input_size == runs[0].input_size,
+          "runs '" + runs[0].dir + "' and '" + runs[i].dir + "' were trained on different input sizes");
     check(seen.insert(runs[i].frequency).second, "frequency '" + runs[i].frequency + "' is given twice");
   }
 }
@@ -91,7 +92,8 @@ torch::Device checked_device(const RunModel& run, const torch::Tensor& x, Precis
         "input frames are " + std::to_string(x.size(2)) + "x" + std::to_string(x.size(3)) + " but run '" + run.dir +
             "' was trained on " + std::to_string(run.input_size[0]) + "x" + std::to_string(run.input_size[1]));
   const auto device = run.snapshots.front()->parameters().front().device();
-  check(precision != Precision::Fp16 || device.is_cuda(), "fp16 inference needs a CUDA device: use bf16 or fp32 on a CPU");
+  check(precision != Precision::Fp16 || device.is_cuda(),
+        "fp16 inference needs a CUDA device: use bf16 or fp32 on a CPU");
   return device;
 }
 
@@ -99,7 +101,7 @@ torch::Device checked_device(const RunModel& run, const torch::Tensor& x, Precis
 void ensure_folded(RunModel& run, Precision precision) {
   const torch::ScalarType dtype = precision == Precision::Bf16   ? torch::kBFloat16
                                   : precision == Precision::Fp16 ? torch::kHalf
-                                                                      : torch::kFloat32;
+                                                                 : torch::kFloat32;
   if (!run.folded.empty() && run.folded_dtype == dtype) return;
   const auto device = run.snapshots.front()->parameters().front().device();
   run.folded.clear();
@@ -140,8 +142,7 @@ std::vector<model::InferenceUNet> folded_networks(std::vector<RunModel>& runs, c
 
 }  // namespace
 
-NetworkOutputs run_networks(RunModel& run, const torch::Tensor& x, Precision precision, int mc_passes,
-                            bool eager) {
+NetworkOutputs run_networks(RunModel& run, const torch::Tensor& x, Precision precision, int mc_passes, bool eager) {
   torch::NoGradGuard ng;
   const auto device = checked_device(run, x, precision);
   const auto input = x.to(device);

@@ -20,7 +20,7 @@ struct RunModel {
   std::string dir, frequency, kind;
   std::vector<int64_t> input_size;  // [H, W]
   double logvar_min = -16, logvar_max = 2;
-  double variance_scale = 1.0;      // from recalibration.json (applied to s2_total), 1 when absent or disabled
+  double variance_scale = 1.0;  // from recalibration.json (applied to s2_total), 1 when absent or disabled
   std::vector<model::UNet> snapshots;
   std::vector<std::string> snapshot_files;
   // BatchNorm-folded, dropout-free copies for plain inference, built on first use per dtype.

@@ -1,7 +1,7 @@
 // hsure-infer: measurement with uncertainty (measure), the FTP baseline (ftp),
 // and 3D from a user's phase map (reconstruct).
-#include <CLI/CLI.hpp>
 #include <spdlog/spdlog.h>
+#include <CLI/CLI.hpp>
 
 #include <thread>
 
@@ -40,17 +40,20 @@ int main(int argc, char** argv) {
   auto* mea = app.add_subcommand("measure", "run the three frequency networks on a dataset split");
   mea->add_option("--run", mq.runs, "run directory per frequency, high then mid then low")->required()->expected(1, 8);
   auto* data_opt = mea->add_option("--data", mq.data, "dataset (.h5)")->check(CLI::ExistingFile);
-  auto* frames_opt = mea->add_option("--frames", mq.captures.frames, "captured HFCF frames (PNG/TIFF) or folders of them");
+  auto* frames_opt =
+      mea->add_option("--frames", mq.captures.frames, "captured HFCF frames (PNG/TIFF) or folders of them");
   data_opt->excludes(frames_opt);
   mea->add_option("--calib", mq.captures.calib, "calibration for --frames (camera at the network's resolution)");
   mea->add_option("--rig", mq.captures.rig, "rig configuration for --frames (the fringe set)");
   mea->add_option("--crop", mq.captures.crop, "ROI of --frames before INTER_AREA downsampling: centre or none");
   mea->add_option("--full-scale", mq.captures.full_scale, "saturation value of --frames (255 for 8-bit)");
   mea->add_option("--amplitude-threshold", mq.captures.amplitude_threshold, "mask threshold for --frames");
-  mea->add_option("--split", mq.split, "auto, train, val, test or all (auto: all of an imported dataset, test of a simulated one)")
+  mea->add_option("--split", mq.split,
+                  "auto, train, val, test or all (auto: all of an imported dataset, test of a simulated one)")
       ->check(CLI::IsMember({"auto", "train", "val", "test", "all"}));
   mea->add_option("--out", mq.out, "prediction file (.h5)")->required();
-  mea->add_option("--snapshots", snapshots, "all (the ensemble), last (a single snapshot), N (the last N) or only:K (the K-th snapshot alone)");
+  mea->add_option("--snapshots", snapshots,
+                  "all (the ensemble), last (a single snapshot), N (the last N) or only:K (the K-th snapshot alone)");
   mea->add_option("--mc-dropout", mq.mc_passes, "MC dropout: T stochastic passes of the last snapshot");
   mea->add_option("--precision", precision, "fp32, bf16, fp16 (CUDA) or auto")
       ->check(CLI::IsMember({"fp32", "bf16", "fp16", "auto"}));
@@ -86,7 +89,8 @@ int main(int argc, char** argv) {
       spdlog::info("{} points ({} pixels skipped), height {:.4f} .. {:.4f} mm, mean {:.4f} mm; wrote {}/points.ply",
                    s.num_points, s.num_skipped, s.height_min_mm, s.height_max_mm, s.height_mean_mm, ro.out);
     } else if (*mea) {
-      if (snapshots == "last") mq.snapshots = 1;
+      if (snapshots == "last")
+        mq.snapshots = 1;
       else if (snapshots != "all") {
         const bool only = snapshots.rfind("only:", 0) == 0;
         try {
@@ -114,12 +118,13 @@ int main(int argc, char** argv) {
       hsure::check(!mq.data.empty() || !mq.captures.frames.empty(), "measure needs --data or --frames");
       const auto t = hsure::infer::run_measure(mq);
       const double frames = t["frames"].get<double>();
-      spdlog::info("{} frames -> {}; per frame: load {:.1f} ms, network {:.1f} ms, uncertainty {:.1f} ms, "
-                   "unwrapping {:.1f} ms, triangulation {:.1f} ms, write {:.1f} ms",
-                   t["frames"].get<int>(), mq.out, 1e3 * t["load"].get<double>() / frames,
-                   1e3 * t["network"].get<double>() / frames, 1e3 * t["uncertainty"].get<double>() / frames,
-                   1e3 * t["unwrapping"].get<double>() / frames, 1e3 * t["triangulation"].get<double>() / frames,
-                   1e3 * t["write"].get<double>() / frames);
+      spdlog::info(
+          "{} frames -> {}; per frame: load {:.1f} ms, network {:.1f} ms, uncertainty {:.1f} ms, "
+          "unwrapping {:.1f} ms, triangulation {:.1f} ms, write {:.1f} ms",
+          t["frames"].get<int>(), mq.out, 1e3 * t["load"].get<double>() / frames,
+          1e3 * t["network"].get<double>() / frames, 1e3 * t["uncertainty"].get<double>() / frames,
+          1e3 * t["unwrapping"].get<double>() / frames, 1e3 * t["triangulation"].get<double>() / frames,
+          1e3 * t["write"].get<double>() / frames);
       spdlog::info("network setup (folding, first passes of the input size; once per run) {:.0f} ms; networks {}",
                    1e3 * t["setup"].get<double>(),
                    t["lanes"].get<int>() > 1 ? std::to_string(t["lanes"].get<int>()) + " side by side"

@@ -4,8 +4,8 @@
 #include <cmath>
 #include <limits>
 
-#include "fpp/triangulation.h"
 #include "fpp/tpu.h"
+#include "fpp/triangulation.h"
 #include "fpp/uncertainty.h"
 #include "util/error.h"
 

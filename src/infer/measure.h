@@ -12,12 +12,12 @@
 namespace hsure::infer {
 
 struct FrequencyMaps {
-  cv::Mat mu_n, mu_d;               // ensemble means
-  cv::Mat s2_data_n, s2_data_d;     // mean predicted variance (0 for the 2-output baseline)
-  cv::Mat s2_model_n, s2_model_d;   // variance across snapshots (or MC passes)
-  cv::Mat s2_total_n, s2_total_d;   // (data + model) x variance_scale
-  cv::Mat s2_phi;                   // first-order phase variance
-  cv::Mat phase_wrapped;            // atan2(mu_n, mu_d)
+  cv::Mat mu_n, mu_d;              // ensemble means
+  cv::Mat s2_data_n, s2_data_d;    // mean predicted variance (0 for the 2-output baseline)
+  cv::Mat s2_model_n, s2_model_d;  // variance across snapshots (or MC passes)
+  cv::Mat s2_total_n, s2_total_d;  // (data + model) x variance_scale
+  cv::Mat s2_phi;                  // first-order phase variance
+  cv::Mat phase_wrapped;           // atan2(mu_n, mu_d)
 };
 
 struct FrameResult {
@@ -54,8 +54,8 @@ FrameResult measure_frame(const std::vector<std::vector<cv::Mat>>& mu_n, const s
 
 // The same chain from given wrapped phases (FTP): no uncertainty maps.
 FrameResult measure_from_phases(const std::vector<cv::Mat>& wrapped, const std::vector<cv::Mat>& amplitude,
-                                const fpp::FringeSet& fringes, const fpp::Calibration& calib, const MeasureOptions& options,
-                                StageTimes* times = nullptr);
+                                const fpp::FringeSet& fringes, const fpp::Calibration& calib,
+                                const MeasureOptions& options, StageTimes* times = nullptr);
 
 // P(fringe-order error) from the wrapped-phase variances (high -> low): step j
 // fails when |(F_j / F_(j+1)) e_(j+1) - e_j| > pi, e ~ N(0, s2_phi).

@@ -12,14 +12,14 @@ namespace fs = std::filesystem;
 namespace hsure::infer {
 
 namespace {
-const std::vector<std::string> kUncertaintyMaps = {"mu_n", "mu_d", "s2_data_n", "s2_data_d", "s2_model_n",
+const std::vector<std::string> kUncertaintyMaps = {"mu_n",       "mu_d",       "s2_data_n",  "s2_data_d", "s2_model_n",
                                                    "s2_model_d", "s2_total_n", "s2_total_d", "s2_phi"};
 }
 
 struct PredictionWriter::Impl {
   std::string path;
   std::unique_ptr<AtomicOutput> out;  // declared before the file: removed after it is closed
-  std::unique_ptr<H5::H5File> file;  // null once closed
+  std::unique_ptr<H5::H5File> file;   // null once closed
   bool uncertainty = false;
   nlohmann::json attributes;
 };
@@ -74,9 +74,11 @@ void PredictionWriter::write(int row, int scene_index, const FrameResult& r) {
       const FrequencyMaps& m = r.freq[i];
       const int fi = static_cast<int>(i);
       if (impl_->uncertainty) {
-        const std::vector<const cv::Mat*> maps = {&m.mu_n,       &m.mu_d,       &m.s2_data_n, &m.s2_data_d, &m.s2_model_n,
-                                                  &m.s2_model_d, &m.s2_total_n, &m.s2_total_d, &m.s2_phi};
-        for (std::size_t k = 0; k < maps.size(); ++k) data::write_slab(f.openDataSet("/" + kUncertaintyMaps[k]), row, fi, *maps[k], f32);
+        const std::vector<const cv::Mat*> maps = {&m.mu_n,       &m.mu_d,       &m.s2_data_n,
+                                                  &m.s2_data_d,  &m.s2_model_n, &m.s2_model_d,
+                                                  &m.s2_total_n, &m.s2_total_d, &m.s2_phi};
+        for (std::size_t k = 0; k < maps.size(); ++k)
+          data::write_slab(f.openDataSet("/" + kUncertaintyMaps[k]), row, fi, *maps[k], f32);
       }
       data::write_slab(f.openDataSet("/phase_wrapped"), row, fi, m.phase_wrapped, f32);
       data::write_slab(f.openDataSet("/phase_abs"), row, fi, r.phase_abs[i], f32);
@@ -144,8 +146,10 @@ void check_attribute_types(const nlohmann::json& a, const std::string& path) {
   }
   if (a.contains("timings_s")) {
     const auto& t = a["timings_s"];
-    require(t.is_object(), "timings_s", "an object of numbers (seconds)");
-    for (const auto& e : t) require(e.is_number(), "timings_s", "an object of numbers (seconds)");
+    require(t.is_object(), "timings_s", "an object of timings");
+    for (const char* key : {"network", "ftp"})
+      if (t.contains(key))
+        require(t[key].is_number(), "timings_s", std::string("an object whose \"") + key + "\" is seconds");
   }
   if (a.contains("runs")) {
     const auto& r = a["runs"];
@@ -192,10 +196,12 @@ PredictionReader::PredictionReader(const std::string& path) : impl_(new Impl) {
               " frequencies, " + std::to_string(data::kMaxFrameSide) + " px a side)");
     const std::string per_frame = "[frames, height, width] of /height_mm",
                       per_freq = "[frames, frequencies, height, width] of /phase_abs and /height_mm";
-    for (const char* m : {"/phase_abs", "/phase_wrapped"}) data::check_shape(f, path, m, H5T_NO_CLASS, {S, F, H, W}, per_freq);
+    for (const char* m : {"/phase_abs", "/phase_wrapped"})
+      data::check_shape(f, path, m, H5T_NO_CLASS, {S, F, H, W}, per_freq);
     data::check_shape(f, path, "/fringe_order", H5T_INTEGER, {S, F, H, W}, per_freq);
     data::check_shape(f, path, "/xyz", H5T_NO_CLASS, {S, 3, H, W}, "[frames, 3, height, width] of /height_mm");
-    for (const char* m : {"/s_height_mm", "/p_order_error"}) data::check_shape(f, path, m, H5T_NO_CLASS, {S, H, W}, per_frame);
+    for (const char* m : {"/s_height_mm", "/p_order_error"})
+      data::check_shape(f, path, m, H5T_NO_CLASS, {S, H, W}, per_frame);
     data::check_shape(f, path, "/mask_pred", H5T_INTEGER, {S, H, W}, per_frame);
     for (const auto& m : kUncertaintyMaps)
       if (f.nameExists("/" + m)) data::check_shape(f, path, "/" + m, H5T_NO_CLASS, {S, F, H, W}, per_freq);
@@ -231,7 +237,8 @@ cv::Mat read_map(const H5::H5File& f, const std::string& path, const std::string
   try {
     return data::read_slab(f, path, name, row, freq, type, mem, frames, size);
   } catch (const H5::Exception& e) {
-    throw Error("cannot read '" + name + "' of frame " + std::to_string(row) + " from '" + path + "': " + e.getDetailMsg());
+    throw Error("cannot read '" + name + "' of frame " + std::to_string(row) + " from '" + path +
+                "': " + e.getDetailMsg());
   }
 }
 }  // namespace
@@ -246,7 +253,8 @@ cv::Mat PredictionReader::order(int row, int freq) const {
 }
 
 cv::Mat PredictionReader::mask(int row) const {
-  return read_map(impl_->file, impl_->path, "/mask_pred", row, -1, CV_8U, H5::PredType::NATIVE_UINT8, size(), impl_->size);
+  return read_map(impl_->file, impl_->path, "/mask_pred", row, -1, CV_8U, H5::PredType::NATIVE_UINT8, size(),
+                  impl_->size);
 }
 
 }  // namespace hsure::infer

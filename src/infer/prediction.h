@@ -1,9 +1,9 @@
 #pragma once
 // Prediction files of hsure-infer (docs/inference.md): the same per-scene
 // layout as datasets, one row per inferred frame.
+#include <memory>
 #include <nlohmann/json.hpp>
 #include <opencv2/core.hpp>
-#include <memory>
 #include <string>
 
 #include "infer/measure.h"

@@ -41,8 +41,8 @@ ReconstructSummary reconstruct(const ReconstructOptions& o) {
     const cv::Mat m = fpp::read_image(*o.mask);
     check(m.channels() == 1, "mask '" + *o.mask + "' must be a single-channel image");
     check(m.size() == phase.size(), "mask '" + *o.mask + "' is " + std::to_string(m.cols) + "x" +
-                                        std::to_string(m.rows) + " but the phase map is " +
-                                        std::to_string(phase.cols) + "x" + std::to_string(phase.rows));
+                                        std::to_string(m.rows) + " but the phase map is " + std::to_string(phase.cols) +
+                                        "x" + std::to_string(phase.rows));
     cv::compare(m, 0, mask, cv::CMP_NE);
   }
   const fpp::TriangulationResult tri = fpp::triangulate(calib, phase, mask);
@@ -66,8 +66,7 @@ ReconstructSummary reconstruct(const ReconstructOptions& o) {
   s.height_mean_mm = sum / tri.num_valid;
 
   std::filesystem::create_directories(o.out);
-  fpp::write_ply(o.out + "/points.ply", tri.xyz, tri.valid,
-                 {{"height_mm", tri.height_mm}, {"phase", phase}});
+  fpp::write_ply(o.out + "/points.ply", tri.xyz, tri.valid, {{"height_mm", tri.height_mm}, {"phase", phase}});
   fpp::write_tiff_f32(o.out + "/height_mm.tiff", tri.height_mm);
   fpp::write_tiff_f32(o.out + "/xyz.tiff", tri.xyz);
   fpp::ColormapOptions cm;
@@ -75,17 +74,18 @@ ReconstructSummary reconstruct(const ReconstructOptions& o) {
   cm.hi = s.height_max_mm;
   cm.label = "height (mm)";
   fpp::write_colormap_png(o.out + "/height.png", tri.height_mm, cm);
-  const nlohmann::json j = {{"phase", o.phase},
-                            {"calibration", o.calib},
-                            {"phase_axis", fpp::to_string(calib.axis)},
-                            {"fringe_count", calib.fringe_count},
-                            {"width", s.width},
-                            {"height", s.height},
-                            {"num_points", s.num_points},
-                            {"num_skipped", s.num_skipped},
-                            {"height_mm", {{"min", s.height_min_mm}, {"max", s.height_max_mm}, {"mean", s.height_mean_mm}}},
-                            {"hsure_version", version()},
-                            {"git_commit", git_commit()}};
+  const nlohmann::json j = {
+      {"phase", o.phase},
+      {"calibration", o.calib},
+      {"phase_axis", fpp::to_string(calib.axis)},
+      {"fringe_count", calib.fringe_count},
+      {"width", s.width},
+      {"height", s.height},
+      {"num_points", s.num_points},
+      {"num_skipped", s.num_skipped},
+      {"height_mm", {{"min", s.height_min_mm}, {"max", s.height_max_mm}, {"mean", s.height_mean_mm}}},
+      {"hsure_version", version()},
+      {"git_commit", git_commit()}};
   write_file_atomic(o.out + "/summary.json", j.dump(2) + "\n");
   return s;
 }

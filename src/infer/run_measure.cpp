@@ -2,16 +2,16 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <condition_variable>
 #include <deque>
 #include <exception>
-#include <mutex>
-#include <thread>
-#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <functional>
 #include <memory>
+#include <mutex>
+#include <thread>
 
 #include "data/dataset.h"
 #include "data/labels.h"
@@ -111,7 +111,8 @@ std::string maps_dir(const std::string& out, int scene) {
 bool cpu_has_native_bf16() {
   std::ifstream in("/proc/cpuinfo");
   for (std::string line; std::getline(in, line);)
-    if (line.rfind("flags", 0) == 0) return line.find("avx512_bf16") != std::string::npos || line.find("amx_bf16") != std::string::npos;
+    if (line.rfind("flags", 0) == 0)
+      return line.find("avx512_bf16") != std::string::npos || line.find("amx_bf16") != std::string::npos;
   return false;
 }
 
@@ -122,10 +123,14 @@ std::string effective_split(const std::string& requested, const std::string& dat
 
 std::vector<int> select_split(const std::vector<std::uint8_t>& split, const std::string& name) {
   int code = -1;
-  if (name == "train") code = data::kTrain;
-  else if (name == "val") code = data::kVal;
-  else if (name == "test") code = data::kTest;
-  else check(name == "all", "split must be train, val, test or all, got '" + name + "'");
+  if (name == "train")
+    code = data::kTrain;
+  else if (name == "val")
+    code = data::kVal;
+  else if (name == "test")
+    code = data::kTest;
+  else
+    check(name == "all", "split must be train, val, test or all, got '" + name + "'");
   std::vector<int> rows;
   for (std::size_t i = 0; i < split.size(); ++i)
     if (code < 0 || split[i] == code) rows.push_back(static_cast<int>(i));
@@ -229,8 +234,8 @@ nlohmann::json run_measure(const MeasureRequest& q) {
       check(max_value <= c.full_scale, "'" + files[id] + "' has values up to " + std::to_string(max_value) +
                                            ", above --full-scale " + std::to_string(c.full_scale) +
                                            ": give the sensor's saturation value (e.g. 4095 for 12-bit frames)");
-      const data::Preprocess pre = c.crop == "centre" ? data::Preprocess::CentreSquare(raw.size(), size)
-                                                      : data::Preprocess{cv::Rect(), size};
+      const data::Preprocess pre =
+          c.crop == "centre" ? data::Preprocess::CentreSquare(raw.size(), size) : data::Preprocess{cv::Rect(), size};
       cv::Mat f = pre.apply(raw);
       f.convertTo(f, CV_8U, 255.0 / c.full_scale);
       return data::network_input(f);
@@ -241,8 +246,9 @@ nlohmann::json run_measure(const MeasureRequest& q) {
   for (std::size_t i = 0; i < nf; ++i) freqs.push_back(fpp::FringeSet::frequency_name(i, nf));
   check_runs(runs, freqs);
   check(runs[0].input_size == std::vector<int64_t>{src.size.height, src.size.width},
-        "the runs were trained on " + std::to_string(runs[0].input_size[0]) + "x" + std::to_string(runs[0].input_size[1]) +
-            " frames but the input frames are " + std::to_string(src.size.height) + "x" + std::to_string(src.size.width));
+        "the runs were trained on " + std::to_string(runs[0].input_size[0]) + "x" +
+            std::to_string(runs[0].input_size[1]) + " frames but the input frames are " +
+            std::to_string(src.size.height) + "x" + std::to_string(src.size.width));
   check(q.mc_passes == 0 || q.mc_passes >= 2, "MC dropout needs at least 2 passes");
   MeasureOptions& mo = src.options;
   for (const auto& r : runs) mo.variance_scale.push_back(r.variance_scale);
@@ -257,7 +263,8 @@ nlohmann::json run_measure(const MeasureRequest& q) {
                           {"network_path", q.mc_passes > 0 || q.eager ? "eager" : "folded"},
                           {"variance_scale", mo.variance_scale}};
   if (!src.files.empty()) attrs["frames"] = src.files;
-  for (const auto& r : runs) attrs["runs"].push_back({{"dir", fs::absolute(r.dir).string()}, {"snapshot_files", r.snapshot_files}});
+  for (const auto& r : runs)
+    attrs["runs"].push_back({{"dir", fs::absolute(r.dir).string()}, {"snapshot_files", r.snapshot_files}});
   const bool uncertainty = runs[0].heteroscedastic() || runs[0].snapshots.size() > 1 || q.mc_passes > 0;
   PredictionWriter writer(q.out, static_cast<int>(rows.size()), static_cast<int>(nf), src.size, uncertainty, attrs);
   t["load"] = since(t0);
@@ -328,8 +335,8 @@ nlohmann::json run_measure(const MeasureRequest& q) {
   // the random stream its masks come from.
   const auto setup0 = Clock::now();
   if (q.mc_passes == 0 && !rows.empty()) {
-    const auto zeros = torch::zeros({static_cast<int64_t>(std::min<std::size_t>(q.batch, rows.size())), 1,
-                                     src.size.height, src.size.width});
+    const auto zeros = torch::zeros(
+        {static_cast<int64_t>(std::min<std::size_t>(q.batch, rows.size())), 1, src.size.height, src.size.width});
     if (q.lanes == 0 && !q.eager)
       lanes = tune_lanes(runs, zeros, q.precision);
     else
@@ -419,8 +426,9 @@ nlohmann::json run_ftp(const std::string& data, const std::string& requested_spl
   mo.max_height_mm = info.labels.max_height_mm;
   const std::string split = effective_split(requested_split, info.kind);
   const std::vector<int> rows = select_split(ds.split(), split);
-  PredictionWriter writer(out, static_cast<int>(rows.size()), static_cast<int>(info.fringes.num_frequencies()), info.size,
-                          false, {{"method", "ftp"}, {"kind", "ftp"}, {"dataset", fs::absolute(data).string()}, {"split", split}});
+  PredictionWriter writer(
+      out, static_cast<int>(rows.size()), static_cast<int>(info.fringes.num_frequencies()), info.size, false,
+      {{"method", "ftp"}, {"kind", "ftp"}, {"dataset", fs::absolute(data).string()}, {"split", split}});
   t["load"] = since(t0);
   for (std::size_t k = 0; k < rows.size(); ++k) {
     t0 = Clock::now();

@@ -22,20 +22,20 @@ struct CaptureInput {
 };
 
 struct MeasureRequest {
-  std::vector<std::string> runs;  // run directories, high -> low
+  std::vector<std::string> runs;          // run directories, high -> low
   std::string data, split = "auto", out;  // data empty: use `captures`; split: see effective_split
   CaptureInput captures;
   int snapshots = kAllSnapshots;  // or the last N
   int mc_passes = 0;              // > 0: MC dropout with the last snapshot
   Precision precision = Precision::Fp32;
   bool recalibration = true;
-  bool eager = false;             // the training networks instead of the folded inference copies
-  bool stream = false;            // decode, infer and write in a pipeline (sequences)
-  int maps = 0;                   // colour-mapped PNGs and a PLY for the first `maps` frames
+  bool eager = false;   // the training networks instead of the folded inference copies
+  bool stream = false;  // decode, infer and write in a pipeline (sequences)
+  int maps = 0;         // colour-mapped PNGs and a PLY for the first `maps` frames
   int batch = 4;
-  int lanes = 0;                  // networks side by side (0: auto, one per thread for the oneDNN plans)
+  int lanes = 0;  // networks side by side (0: auto, one per thread for the oneDNN plans)
   torch::Device device = torch::kCPU;
-  std::string name;               // method name stored in the file ("hsunet-ensemble", ...)
+  std::string name;  // method name stored in the file ("hsunet-ensemble", ...)
 };
 
 // Returns the per-stage timings (seconds) and frame counts.

@@ -257,7 +257,7 @@ struct DnnlUNet::Impl {
   std::vector<torch::Tensor> border;
   std::vector<std::array<FoldedConv, 2>> dec;
   FoldedConv head;
-  std::vector<int64_t> widths;                  // channels of level k
+  std::vector<int64_t> widths;  // channels of level k
   int64_t depth = 0, in_channels = 0, out_channels = 0;
   mutable std::map<const FoldedConv*, WeightCache> weight_cache;
 
@@ -346,8 +346,9 @@ DnnlUNet::DnnlUNet(const FoldedUNetWeights& weights) : impl_(new Impl) {
     throw Error("DnnlUNet: the encoder, upsampling and decoder lists must have the network's depth");
   // Channels-last, oneDNN's ohwi: InferenceUNet's weights are shared as they are.
   auto bf16 = [](const torch::Tensor& t) {
-    return t.detach().to(torch::kBFloat16).contiguous(t.dim() == 4 ? at::MemoryFormat::ChannelsLast
-                                                                   : at::MemoryFormat::Contiguous);
+    return t.detach()
+        .to(torch::kBFloat16)
+        .contiguous(t.dim() == 4 ? at::MemoryFormat::ChannelsLast : at::MemoryFormat::Contiguous);
   };
   auto copy = [&](const FoldedConv& f) { return FoldedConv{bf16(f.w), f.b.defined() ? bf16(f.b) : torch::Tensor()}; };
   for (const auto& b : weights.enc) {
@@ -362,7 +363,7 @@ DnnlUNet::DnnlUNet(const FoldedUNetWeights& weights) : impl_(new Impl) {
     const int64_t skip = m.widths[m.depth - 1 - j], out = d[0].w.size(0);
     if (d[0].w.size(1) != skip + c || out != skip)
       throw Error("DnnlUNet: decoder stage " + std::to_string(j) +
-                                  " does not read the skip and the upsampled channels into the skip's width");
+                  " does not read the skip and the upsampled channels into the skip's width");
     // The upsampling (a 1x1 convolution to the sub-pixels, no activation)
     // followed by the 3x3 convolution of its output is one linear map. The
     // output sub-pixel (dy, dx) of high-resolution pixel (2y + dy, 2x + dx)
@@ -377,7 +378,7 @@ DnnlUNet::DnnlUNet(const FoldedUNetWeights& weights) : impl_(new Impl) {
     // width-64 network in all, where ATen's float32 mm took 4.4 s here),
     // rounded to bf16 once.
     const auto f32 = torch::kFloat32;
-    const auto w_up = u.w.detach().to(torch::kBFloat16).reshape({c, 4, in});  // channel o * 4 + dy * 2 + dx
+    const auto w_up = u.w.detach().to(torch::kBFloat16).reshape({c, 4, in});           // channel o * 4 + dy * 2 + dx
     const auto b_up = u.b.detach().to(torch::kBFloat16).reshape({c, 4}).contiguous();  // [o, sub-pixel]
     const auto w_dec = d[0].w.detach().to(torch::kBFloat16).narrow(1, skip, c);
     const auto w_dec_taps = w_dec.permute({2, 3, 0, 1}).contiguous();  // [ty][tx] -> [out, c]
@@ -454,8 +455,8 @@ torch::Tensor DnnlUNet::forward(const torch::Tensor& x, std::vector<PassStep>* p
   const int64_t mult = int64_t(1) << m.depth;
   if (x.dim() != 4 || !x.is_cpu() || x.scalar_type() != torch::kFloat32 || x.size(1) > m.in_channels ||
       x.size(2) % mult || x.size(3) % mult)
-    throw Error("DnnlUNet needs a float32 CPU input [N, C, H, W] with H and W multiples of " +
-                                std::to_string(mult) + " and at most " + std::to_string(m.in_channels) + " channels");
+    throw Error("DnnlUNet needs a float32 CPU input [N, C, H, W] with H and W multiples of " + std::to_string(mult) +
+                " and at most " + std::to_string(m.in_channels) + " channels");
   const int64_t n = x.size(0), h = x.size(2), w = x.size(3);
   const Impl::Plan* plan = nullptr;
   try {
@@ -491,10 +492,11 @@ torch::Tensor DnnlUNet::forward(const torch::Tensor& x, std::vector<PassStep>* p
   ws.input.narrow(3, 0, x.size(1)).copy_(x.permute({0, 2, 3, 1}));
   step("input", 0);
   auto run = [&](const Conv& c, const torch::Tensor& src, const torch::Tensor& dst) {
-    std::unordered_map<int, dnnl::memory> args{{DNNL_ARG_SRC, dnnl::memory(c.src, engine, src.data_ptr())},
-                                               {DNNL_ARG_WEIGHTS, c.weights},
-                                               {DNNL_ARG_DST, dnnl::memory(c.dst, engine, dst.data_ptr())},
-                                               {DNNL_ARG_SCRATCHPAD, dnnl::memory(c.scratchpad, engine, ws.scratch.data_ptr())}};
+    std::unordered_map<int, dnnl::memory> args{
+        {DNNL_ARG_SRC, dnnl::memory(c.src, engine, src.data_ptr())},
+        {DNNL_ARG_WEIGHTS, c.weights},
+        {DNNL_ARG_DST, dnnl::memory(c.dst, engine, dst.data_ptr())},
+        {DNNL_ARG_SCRATCHPAD, dnnl::memory(c.scratchpad, engine, ws.scratch.data_ptr())}};
     if (c.bias_storage.defined()) args.emplace(DNNL_ARG_BIAS, dnnl::memory(c.bias, engine, c.bias_storage.data_ptr()));
     c.prim.execute(stream, args);
   };

@@ -117,7 +117,8 @@ torch::Tensor InferenceUNetImpl::forward(torch::Tensor x) {
   }
   x = x.to(dtype_);
   if (padded_channels_ > in_channels_)
-    x = torch::cat({x, torch::zeros({x.size(0), padded_channels_ - in_channels_, x.size(2), x.size(3)}, x.options())}, 1);
+    x = torch::cat({x, torch::zeros({x.size(0), padded_channels_ - in_channels_, x.size(2), x.size(3)}, x.options())},
+                   1);
   x = x.contiguous(at::MemoryFormat::ChannelsLast);
   auto run_block = [&](const torch::Tensor& t, const std::array<Conv, 2>& b) {
     return conv_relu(conv_relu(t, b[0]), b[1]);
@@ -245,9 +246,8 @@ class LanePool {
 
 int auto_lanes(const std::vector<InferenceUNet>& nets) {
 #ifdef HSURE_HAVE_DNNL
-  const bool plans = !nets.empty() && std::all_of(nets.begin(), nets.end(), [](const InferenceUNet& n) {
-    return n->uses_dnnl();
-  });
+  const bool plans =
+      !nets.empty() && std::all_of(nets.begin(), nets.end(), [](const InferenceUNet& n) { return n->uses_dnnl(); });
   return plans ? at::get_num_threads() : 1;
 #else
   (void)nets;

@@ -48,8 +48,10 @@ AutocastGuard::~AutocastGuard() {
 #ifdef HSURE_AUTOCAST_DEVICE_API
   at::autocast::set_autocast_enabled(device_, was_enabled_);
 #else
-  if (device_ == torch::kCPU) at::autocast::set_cpu_enabled(was_enabled_);
-  else at::autocast::set_enabled(was_enabled_);
+  if (device_ == torch::kCPU)
+    at::autocast::set_cpu_enabled(was_enabled_);
+  else
+    at::autocast::set_enabled(was_enabled_);
 #endif
 }
 

@@ -32,7 +32,8 @@ UpsampleImpl::UpsampleImpl(int64_t in, int64_t out, UpsampleMode mode_) : mode(m
 }
 
 torch::Tensor UpsampleImpl::forward(const torch::Tensor& x) {
-  if (mode == UpsampleMode::Transposed) return F::conv_transpose2d(x, weight, F::ConvTranspose2dFuncOptions().bias(bias).stride(2));
+  if (mode == UpsampleMode::Transposed)
+    return F::conv_transpose2d(x, weight, F::ConvTranspose2dFuncOptions().bias(bias).stride(2));
   // out[c, 2y+i, 2x+j] = sum_k x[k, y, x] W[k, c, i, j] + b[c]: a 1x1 conv whose
   // output channel c*4 + i*2 + j holds W[:, c, i, j], then pixel shuffle.
   const int64_t in = weight.size(0), out = weight.size(1);
@@ -79,8 +80,7 @@ int64_t UNetImpl::num_parameters() const {
 
 torch::Tensor UNetImpl::forward(torch::Tensor x) {
   if (x.dim() != 4 || x.size(1) != options_.in_channels())
-    throw Error("UNet input must be [batch, " + std::to_string(options_.in_channels()) +
-                                ", height, width]");
+    throw Error("UNet input must be [batch, " + std::to_string(options_.in_channels()) + ", height, width]");
   const int64_t H = x.size(2), W = x.size(3), m = int64_t(1) << options_.depth();
   const int64_t ph = (m - H % m) % m, pw = (m - W % m) % m;
   if (ph || pw) x = F::pad(x, F::PadFuncOptions({0, pw, 0, ph}).mode(torch::kReplicate));
@@ -102,8 +102,7 @@ torch::Tensor UNetImpl::forward(torch::Tensor x) {
 }
 
 UNet make_network(const std::string& kind, int64_t width, int64_t depth, double dropout) {
-  if (kind != "hsunet" && kind != "unet")
-    throw Error("unknown network '" + kind + "': use hsunet or unet");
+  if (kind != "hsunet" && kind != "unet") throw Error("unknown network '" + kind + "': use hsunet or unet");
   return UNet(UNetOptions().out_channels(kind == "hsunet" ? 4 : 2).width(width).depth(depth).dropout(dropout));
 }
 

@@ -6,7 +6,10 @@ namespace hsure::train {
 
 GradScaler::GradScaler(bool enabled, double init_scale, double growth_factor, double backoff_factor,
                        int64_t growth_interval)
-    : enabled_(enabled), scale_(enabled ? init_scale : 1.0), growth_(growth_factor), backoff_(backoff_factor),
+    : enabled_(enabled),
+      scale_(enabled ? init_scale : 1.0),
+      growth_(growth_factor),
+      backoff_(backoff_factor),
       interval_(growth_interval) {}
 
 torch::Tensor GradScaler::scale(const torch::Tensor& loss) const { return enabled_ ? loss * scale_ : loss; }

@@ -125,8 +125,8 @@ struct Group::Impl {
       collectives();
     } catch (const std::exception& e) {
       throw Error("rank " + std::to_string(rank) + " of " + std::to_string(size) + ": " + what +
-                  " failed: another rank died, or did not reach it within the " +
-                  seconds(timeout) + " timeout (--dist-timeout): " + message_of(e));
+                  " failed: another rank died, or did not reach it within the " + seconds(timeout) +
+                  " timeout (--dist-timeout): " + message_of(e));
     }
   }
 };
@@ -191,8 +191,9 @@ Group::Group(const DistEnv& env, torch::Device device, std::chrono::milliseconds
     impl_->allreduce = [pg](std::vector<at::Tensor>& t) { return pg->allreduce(t); };
     impl_->broadcast = [pg](std::vector<at::Tensor>& t) { return pg->broadcast(t); };
 #else
-    throw Error("this build has no NCCL process group: rebuild against a LibTorch with NCCL (docs/distributed.md) or "
-                "train with --device cpu");
+    throw Error(
+        "this build has no NCCL process group: rebuild against a LibTorch with NCCL (docs/distributed.md) or "
+        "train with --device cpu");
 #endif
   } else {
 #ifdef HSURE_HAVE_GLOO
@@ -216,8 +217,9 @@ Group::Group(const DistEnv& env, torch::Device device, std::chrono::milliseconds
                   " (did every rank start, with the same MASTER_ADDR and MASTER_PORT?): " + message_of(e));
     }
 #else
-    throw Error("this build has no Gloo process group (install libgloo-dev and rebuild): multi-process CPU training "
-                "is unavailable");
+    throw Error(
+        "this build has no Gloo process group (install libgloo-dev and rebuild): multi-process CPU training "
+        "is unavailable");
 #endif
   }
 }
@@ -271,7 +273,8 @@ GradBuckets::GradBuckets(std::vector<torch::Tensor> parameters, int64_t bucket_b
   int64_t bytes = bucket_bytes;
   for (std::size_t i = 0; i < params_.size(); ++i) {
     const int64_t b = params_[i].numel() * params_[i].element_size();
-    if (buckets_.empty() || bytes + b > bucket_bytes || params_[i].scalar_type() != params_[buckets_.back()[0]].scalar_type()) {
+    if (buckets_.empty() || bytes + b > bucket_bytes ||
+        params_[i].scalar_type() != params_[buckets_.back()[0]].scalar_type()) {
       buckets_.emplace_back();
       bytes = 0;
     }

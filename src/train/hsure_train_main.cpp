@@ -1,8 +1,8 @@
 // hsure-train: one network for one fringe frequency.
-#include <CLI/CLI.hpp>
 #include <spdlog/sinks/basic_file_sink.h>
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
+#include <CLI/CLI.hpp>
 
 #include <filesystem>
 #include <thread>
@@ -74,8 +74,9 @@ int main(int argc, char** argv) {
     torch::set_num_threads(threads > 0 ? threads : std::max(1, cores / env.local_world_size));
     hsure::check_output_is_not_an_input(out, {data, config_path});
     hsure::check(resume || !std::filesystem::exists(out + "/checkpoints/last.pt"),
-                 "'" + out + "' already holds a run (checkpoints/last.pt): continue it with --resume, or choose another "
-                 "--out");
+                 "'" + out +
+                     "' already holds a run (checkpoints/last.pt): continue it with --resume, or choose another "
+                     "--out");
     hsure::train::TrainConfig config;
     if (resume) {
       // What may change when a run continues: its length and snapshots, and
@@ -125,16 +126,20 @@ int main(int argc, char** argv) {
     o.out_dir = out;
     o.device = dev;
     o.config_yaml = hsure::train::to_yaml(config);
-    o.run_meta = {{"frequency", freq}, {"dataset", std::filesystem::absolute(data).string()},
-                  {"device", dev.str()}, {"threads", torch::get_num_threads()}, {"launcher", env.launcher}};
+    o.run_meta = {{"frequency", freq},
+                  {"dataset", std::filesystem::absolute(data).string()},
+                  {"device", dev.str()},
+                  {"threads", torch::get_num_threads()},
+                  {"launcher", env.launcher}};
     o.resume = resume;
     o.group = group.get();
     o.progress = !quiet;
     o.log = [](const std::string& s) { spdlog::info("{}", s); };
-    spdlog::info("training {} ({} x {}, depth {}) on the {} frequency of {}: {} train / {} val images, device {}, "
-                 "{} process(es) x {} micro-batch(es) of {} per step",
-                 config.kind, config.width, config.input_size[1], config.depth, freq, data, train_data.size(),
-                 val_data.size(), dev.str(), env.world_size, config.accumulation, config.batch_size);
+    spdlog::info(
+        "training {} ({} x {}, depth {}) on the {} frequency of {}: {} train / {} val images, device {}, "
+        "{} process(es) x {} micro-batch(es) of {} per step",
+        config.kind, config.width, config.input_size[1], config.depth, freq, data, train_data.size(), val_data.size(),
+        dev.str(), env.world_size, config.accumulation, config.batch_size);
     const auto r = hsure::train::train(config, train_data, val_data, o);
     spdlog::info("{} after {} epochs; best validation loss {:.6g} at epoch {}; {} snapshots in {}/snapshots", r.status,
                  r.epochs_run, r.best_val, r.best_epoch, r.snapshots.size(), out);

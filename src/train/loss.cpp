@@ -16,8 +16,7 @@ void LossOptions::Check() const {
     throw Error("loss.logvar_init must lie between loss.logvar_min and loss.logvar_max");
   if (nll != "joint" && nll != "detached_mean" && nll != "beta_nll")
     throw Error("loss.nll must be joint, detached_mean or beta_nll, got '" + nll + "'");
-  if (!(beta_nll_exponent >= 0 && beta_nll_exponent <= 1))
-    throw Error("loss.beta_nll_exponent must be in [0, 1]");
+  if (!(beta_nll_exponent >= 0 && beta_nll_exponent <= 1)) throw Error("loss.beta_nll_exponent must be in [0, 1]");
 }
 
 double beta_at_epoch(const LossOptions& o, int epoch) {
@@ -33,8 +32,9 @@ LossTerms hsu_loss(const torch::Tensor& pred_in, const torch::Tensor& target_in,
     throw Error("hsu_loss: expected pred [B, 4|2, H, W], target [B, 2, H, W], mask [B, 1, H, W]");
   const auto count = mask.sum({1, 2, 3});
   if (count.min().item<float>() < 0.5)
-    throw Error("a training image has no valid pixel in its composite mask: check the dataset "
-                             "(hsure-data inspect) or the amplitude and height thresholds");
+    throw Error(
+        "a training image has no valid pixel in its composite mask: check the dataset "
+        "(hsure-data inspect) or the amplitude and height thresholds");
   const auto mu = pred.slice(1, 0, 2);
   const auto r2 = (mu - target).pow(2);
   LossTerms t;

@@ -10,11 +10,17 @@ namespace hsure::train {
 CosineAnnealingWarmRestarts::CosineAnnealingWarmRestarts(torch::optim::Optimizer& optimizer, int64_t T_0,
                                                          int64_t T_mult, double eta_min, int64_t iters_per_epoch,
                                                          int64_t first_cycle)
-    : LRScheduler(optimizer), opt_(optimizer), T_0_(T_0), T_mult_(T_mult), iters_(iters_per_epoch),
-      first_cycle_(first_cycle), eta_min_(eta_min) {
+    : LRScheduler(optimizer),
+      opt_(optimizer),
+      T_0_(T_0),
+      T_mult_(T_mult),
+      iters_(iters_per_epoch),
+      first_cycle_(first_cycle),
+      eta_min_(eta_min) {
   if (T_0 < 1 || T_mult < 1 || iters_per_epoch < 1 || first_cycle < 0)
-    throw Error("schedule.T_0, schedule.T_mult and the iterations per epoch must be >= 1, "
-                                "schedule.first_cycle_epochs >= 0");
+    throw Error(
+        "schedule.T_0, schedule.T_mult and the iterations per epoch must be >= 1, "
+        "schedule.first_cycle_epochs >= 0");
   for (const auto& g : optimizer.param_groups()) base_lrs_.push_back(g.options().get_lr());
 }
 

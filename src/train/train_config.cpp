@@ -85,7 +85,8 @@ TrainConfig load_train_config(const std::string& path, const std::vector<std::st
   return from_node(load_yaml_with_overrides(path, overrides), path);
 }
 
-TrainConfig parse_train_config(const std::string& text, const std::string& name, const std::vector<std::string>& overrides) {
+TrainConfig parse_train_config(const std::string& text, const std::string& name,
+                               const std::vector<std::string>& overrides) {
   YAML::Node node;
   try {
     node = YAML::Load(text);

@@ -21,10 +21,12 @@ namespace hsure::train {
 
 void TrainConfig::Check() const {
   check(kind == "hsunet" || kind == "unet", "model.kind must be hsunet or unet, got '" + kind + "'");
-  check(width >= 1 && depth >= 1 && dropout >= 0 && dropout < 1, "model.width, model.depth >= 1 and 0 <= model.dropout < 1");
+  check(width >= 1 && depth >= 1 && dropout >= 0 && dropout < 1,
+        "model.width, model.depth >= 1 and 0 <= model.dropout < 1");
   check(upsample == "pixel_shuffle" || upsample == "transposed", "model.upsample must be pixel_shuffle or transposed");
   loss.Check();
-  check(lr > 0 && weight_decay >= 0 && grad_clip_norm >= 0, "optim.lr > 0, optim.weight_decay >= 0, optim.grad_clip_norm >= 0");
+  check(lr > 0 && weight_decay >= 0 && grad_clip_norm >= 0,
+        "optim.lr > 0, optim.weight_decay >= 0, optim.grad_clip_norm >= 0");
   check(logvar_lr_multiplier > 0 && std::isfinite(logvar_lr_multiplier),
         "optim.logvar_lr_multiplier must be a finite number > 0 (1: the article)");
   check(T_0 >= 1 && T_mult >= 1 && eta_min >= 0, "schedule.T_0 >= 1, schedule.T_mult >= 1, schedule.eta_min >= 0");
@@ -34,7 +36,8 @@ void TrainConfig::Check() const {
   for (int s : snapshots) {
     check(s >= 1, "train.snapshots are 1-based epoch numbers");
     check(s <= epochs, "train.snapshots lists epoch " + std::to_string(s) + " but train.epochs is " +
-                           std::to_string(epochs) + ": that snapshot would never be taken; raise train.epochs or "
+                           std::to_string(epochs) +
+                           ": that snapshot would never be taken; raise train.epochs or "
                            "list only epochs up to it");
   }
   parse_precision(precision_cpu);
@@ -44,17 +47,26 @@ void TrainConfig::Check() const {
 }
 
 nlohmann::json EpochRecord::to_json() const {
-  return {{"epoch", epoch},     {"lr", lr},           {"beta", beta},       {"loss", loss},
-          {"mse", mse},         {"nll", nll},         {"val_loss", val_loss}, {"val_mse", val_mse},
-          {"val_nll", val_nll}, {"seconds", seconds}, {"images_per_second", images_per_second},
+  return {{"epoch", epoch},
+          {"lr", lr},
+          {"beta", beta},
+          {"loss", loss},
+          {"mse", mse},
+          {"nll", nll},
+          {"val_loss", val_loss},
+          {"val_mse", val_mse},
+          {"val_nll", val_nll},
+          {"seconds", seconds},
+          {"images_per_second", images_per_second},
           {"skipped_steps", skipped_steps}};
 }
 
 std::vector<std::vector<int64_t>> replica_batches(int64_t n, int64_t batch_size, std::uint64_t seed, int epoch,
                                                   int replicas, int replica) {
-  HSURE_CHECK(n > 0 && batch_size > 0 && replicas > 0 && replica >= 0 && replica < replicas, "bad replica_batches arguments");
-  torch::data::samplers::DistributedRandomSampler sampler(static_cast<std::size_t>(n), static_cast<std::size_t>(replicas),
-                                                          static_cast<std::size_t>(replica), true);
+  HSURE_CHECK(n > 0 && batch_size > 0 && replicas > 0 && replica >= 0 && replica < replicas,
+              "bad replica_batches arguments");
+  torch::data::samplers::DistributedRandomSampler sampler(
+      static_cast<std::size_t>(n), static_cast<std::size_t>(replicas), static_cast<std::size_t>(replica), true);
   // The sampler seeds std::mt19937 (32 bits) with its epoch number.
   sampler.set_epoch(static_cast<std::uint32_t>(mix64(seed ^ mix64(static_cast<std::uint64_t>(epoch) + 0x5eed))));
   sampler.reset();
@@ -204,7 +216,7 @@ class RunningStatsSync {
     for (const auto& m : net->modules(false))
       if (auto* bn = m->as<torch::nn::BatchNorm2d>()) {
         HSURE_CHECK(bn->options.momentum().has_value() && bn->options.track_running_stats(),
-              "data-parallel training needs batch norm with a momentum");
+                    "data-parallel training needs batch norm with a momentum");
         bns_.push_back(bn);
         const double qb = std::pow(1.0 - *bn->options.momentum(), accumulation);
         const auto full = [&](double v) {
@@ -276,8 +288,8 @@ TrainResult train(const TrainConfig& c, TrainData& train_data, TrainData& val_da
   const auto size = train_data.image_size();
   check(size == std::vector<int64_t>{c.input_size[0], c.input_size[1]} && val_data.image_size() == size,
         "the dataset's images are " + std::to_string(size[0]) + "x" + std::to_string(size[1]) +
-            " (H x W) but data.input_size is " + std::to_string(c.input_size[0]) + "x" + std::to_string(c.input_size[1]) +
-            ": use a configuration for this dataset or override data.input_size");
+            " (H x W) but data.input_size is " + std::to_string(c.input_size[0]) + "x" +
+            std::to_string(c.input_size[1]) + ": use a configuration for this dataset or override data.input_size");
   check(train_data.size() > 0 && val_data.size() > 0, "training needs at least one training and one validation image");
   Group single;
   Group& group = o.group ? *o.group : single;
@@ -302,7 +314,8 @@ TrainResult train(const TrainConfig& c, TrainData& train_data, TrainData& val_da
   GradScaler scaler(dev.is_cuda() && precision == Precision::Fp16);
 
   const fs::path out(o.out_dir);
-  const std::string last = (out / "checkpoints" / "last.pt").string(), best = (out / "checkpoints" / "best.pt").string();
+  const std::string last = (out / "checkpoints" / "last.pt").string(),
+                    best = (out / "checkpoints" / "best.pt").string();
   State st;
   if (o.resume) {
     check(fs::is_regular_file(last), "cannot resume: '" + last + "' does not exist" +
@@ -381,10 +394,17 @@ TrainResult train(const TrainConfig& c, TrainData& train_data, TrainData& val_da
   }
 
   nlohmann::json meta = o.run_meta;
-  meta.update({{"kind", c.kind}, {"width", c.width}, {"depth", c.depth}, {"dropout", c.dropout},
-               {"logvar_min", c.loss.logvar_min}, {"logvar_max", c.loss.logvar_max},
-               {"input_size", c.input_size}, {"world_size", world}, {"accumulation", A},
-               {"hsure_version", version()}, {"git_commit", git_commit()}});
+  meta.update({{"kind", c.kind},
+               {"width", c.width},
+               {"depth", c.depth},
+               {"dropout", c.dropout},
+               {"logvar_min", c.loss.logvar_min},
+               {"logvar_max", c.loss.logvar_max},
+               {"input_size", c.input_size},
+               {"world_size", world},
+               {"accumulation", A},
+               {"hsure_version", version()},
+               {"git_commit", git_commit()}});
   auto write_run_json = [&](const std::string& status) {
     if (!writer) return;
     nlohmann::json j = meta;
@@ -434,7 +454,8 @@ TrainResult train(const TrainConfig& c, TrainData& train_data, TrainData& val_da
     const auto t0 = std::chrono::steady_clock::now();
     const double beta = beta_at_epoch(c.loss, epoch);
     std::vector<std::vector<std::vector<int64_t>>> batches;  // [accumulation][step] -> images
-    for (int k = 0; k < A; ++k) batches.push_back(replica_batches(n, c.batch_size, c.seed, epoch, replicas, rank * A + k));
+    for (int k = 0; k < A; ++k)
+      batches.push_back(replica_batches(n, c.batch_size, c.seed, epoch, replicas, rank * A + k));
     net->train();
     EpochRecord rec;
     rec.epoch = epoch + 1;
@@ -449,7 +470,8 @@ TrainResult train(const TrainConfig& c, TrainData& train_data, TrainData& val_da
       for (int k = 0; k < A; ++k) {
         const int replica = rank * A + k;
         // Dropout masks from (seed, step, replica): the same whichever process runs the micro-batch.
-        torch::manual_seed(mix64(c.seed ^ mix64(static_cast<std::uint64_t>((epoch * iters + it) * replicas + replica))));
+        torch::manual_seed(
+            mix64(c.seed ^ mix64(static_cast<std::uint64_t>((epoch * iters + it) * replicas + replica))));
         const Batch b = train_data.get(batches[k][it]);
         torch::Tensor pred;
         {
@@ -473,9 +495,11 @@ TrainResult train(const TrainConfig& c, TrainData& train_data, TrainData& val_da
       reduce_sums(group, sums, "the loss reduction");
       if (sums[4] > 0 && !scaler.enabled())
         throw Error("training diverged: the loss became inf/NaN at epoch " + std::to_string(epoch + 1) + ", step " +
-                    std::to_string(it + 1) + "; the last good checkpoint is kept in " + last + " (try a lower optim.lr)");
+                    std::to_string(it + 1) + "; the last good checkpoint is kept in " + last +
+                    " (try a lower optim.lr)");
       scaler.unscale(opt);
-      if (!scaler.found_inf() && c.grad_clip_norm > 0) torch::nn::utils::clip_grad_norm_(net->parameters(), c.grad_clip_norm);
+      if (!scaler.found_inf() && c.grad_clip_norm > 0)
+        torch::nn::utils::clip_grad_norm_(net->parameters(), c.grad_clip_norm);
       if (!scaler.step(opt)) ++rec.skipped_steps;
       scaler.update();
       sched.step();

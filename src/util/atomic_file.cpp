@@ -38,8 +38,7 @@ void AtomicOutput::commit() {
   committed_ = true;
 }
 
-void write_atomic_with(const std::string& path,
-                       const std::function<void(const std::string& tmp_path)>& write) {
+void write_atomic_with(const std::string& path, const std::function<void(const std::string& tmp_path)>& write) {
   AtomicOutput out(path);
   write(out.tmp());
   out.commit();

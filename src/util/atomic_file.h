@@ -32,8 +32,7 @@ class AtomicOutput {
 
 // Calls write(tmp_path) and renames tmp_path to path if it returns without
 // throwing; removes tmp_path otherwise.
-void write_atomic_with(const std::string& path,
-                       const std::function<void(const std::string& tmp_path)>& write);
+void write_atomic_with(const std::string& path, const std::function<void(const std::string& tmp_path)>& write);
 
 // Writes bytes to path atomically; a short write (full disk) throws.
 void write_file_atomic(const std::string& path, const void* data, std::size_t size);

@@ -7,9 +7,8 @@ namespace hsure {
 
 YamlMap::YamlMap(YAML::Node node, std::string where, std::string source)
     : node_(std::move(node)), where_(std::move(where)), source_(std::move(source)) {
-  check(node_.IsMap() || node_.IsNull(),
-        located("'" + (where_.empty() ? std::string("the document") : where_) +
-                "' must be a mapping of keys to values"));
+  check(node_.IsMap() || node_.IsNull(), located("'" + (where_.empty() ? std::string("the document") : where_) +
+                                                 "' must be a mapping of keys to values"));
 }
 
 std::string YamlMap::located(const std::string& message) const {
@@ -23,9 +22,7 @@ bool YamlMap::has(const std::string& key) const {
 
 bool YamlMap::has_child(const std::string& key) const { return has(key) && node_[key].IsMap(); }
 
-std::string YamlMap::qualified(const std::string& key) const {
-  return where_.empty() ? key : where_ + "." + key;
-}
+std::string YamlMap::qualified(const std::string& key) const { return where_.empty() ? key : where_ + "." + key; }
 
 YamlMap YamlMap::child(const std::string& key) {
   read_.insert(key);
@@ -39,8 +36,9 @@ void YamlMap::finish() const {
   std::vector<std::string> unknown;
   for (const auto& kv : node_) {
     // YAML allows a list or a mapping as a key ("? [a, b]: 1"); ours are names.
-    check(kv.first.IsScalar(), located("a key " + (where_.empty() ? std::string("at the top level") : "under '" + where_ + "'") +
-                                       " is a list or a mapping, not a name (see docs/configs.md)"));
+    check(kv.first.IsScalar(),
+          located("a key " + (where_.empty() ? std::string("at the top level") : "under '" + where_ + "'") +
+                  " is a list or a mapping, not a name (see docs/configs.md)"));
     const std::string key = kv.first.as<std::string>();
     if (!read_.count(key)) unknown.push_back(qualified(key));
   }
@@ -55,8 +53,7 @@ void YamlMap::finish() const {
 }
 
 YAML::Node load_yaml(const std::string& path) {
-  check(std::filesystem::is_regular_file(path),
-        "configuration file '" + path + "' does not exist: check the path");
+  check(std::filesystem::is_regular_file(path), "configuration file '" + path + "' does not exist: check the path");
   YAML::Node root;
   try {
     root = YAML::LoadFile(path);
@@ -72,8 +69,7 @@ YAML::Node load_yaml(const std::string& path) {
 
 void apply_override(YAML::Node& root, const std::string& assignment) {
   const auto eq = assignment.find('=');
-  check(eq != std::string::npos && eq > 0,
-        "override '" + assignment + "' must look like key.subkey=value");
+  check(eq != std::string::npos && eq > 0, "override '" + assignment + "' must look like key.subkey=value");
   const std::string key = assignment.substr(0, eq);
   YAML::Node value;
   try {
@@ -104,8 +100,7 @@ void apply_override(YAML::Node& root, const std::string& assignment) {
   node[parts.back()] = value;
 }
 
-YAML::Node load_yaml_with_overrides(const std::string& path,
-                                    const std::vector<std::string>& overrides) {
+YAML::Node load_yaml_with_overrides(const std::string& path, const std::vector<std::string>& overrides) {
   YAML::Node root = load_yaml(path);
   for (const auto& o : overrides) apply_override(root, o);
   return root;

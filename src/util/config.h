@@ -49,8 +49,8 @@ class YamlMap {
     try {
       return node_[key].as<T>();
     } catch (const YAML::Exception&) {
-      throw Error(located("key '" + qualified(key) + "' has the wrong type or shape (value: " +
-                          YAML::Dump(node_[key]) + "): see docs/configs.md"));
+      throw Error(located("key '" + qualified(key) + "' has the wrong type or shape (value: " + YAML::Dump(node_[key]) +
+                          "): see docs/configs.md"));
     }
   }
 
@@ -68,7 +68,6 @@ YAML::Node load_yaml(const std::string& path);
 // creating intermediate maps as needed.
 void apply_override(YAML::Node& root, const std::string& assignment);
 
-YAML::Node load_yaml_with_overrides(const std::string& path,
-                                    const std::vector<std::string>& overrides);
+YAML::Node load_yaml_with_overrides(const std::string& path, const std::vector<std::string>& overrides);
 
 }  // namespace hsure

@@ -27,6 +27,4 @@ inline void check_internal(bool cond, const std::string& message, const char* fi
 
 #define HSURE_CHECK(cond, message) ::hsure::check_internal((cond), (message), __FILE__, __LINE__)
 
-namespace hsure {
-
-}  // namespace hsure
+namespace hsure {}  // namespace hsure

@@ -21,15 +21,19 @@ class Progress {
       : Progress(std::move(label), total, enabled, isatty(fileno(stderr)) != 0) {}
   // `terminal` chooses the bar (true) or the plain lines (false); tests use it.
   Progress(std::string label, long total, bool enabled, bool terminal)
-      : label_(std::move(label)), total_(total), enabled_(enabled), terminal_(terminal),
-        start_(std::chrono::steady_clock::now()), last_draw_(start_) {}
+      : label_(std::move(label)),
+        total_(total),
+        enabled_(enabled),
+        terminal_(terminal),
+        start_(std::chrono::steady_clock::now()),
+        last_draw_(start_) {}
 
   void step(long n = 1, const std::string& note = "") {
     done_ += n;
     if (!enabled_) return;
     const auto now = std::chrono::steady_clock::now();
-    const auto interval = terminal_ ? std::chrono::duration<double>(0.25)
-                                    : std::chrono::duration<double>(kPlainIntervalS);
+    const auto interval =
+        terminal_ ? std::chrono::duration<double>(0.25) : std::chrono::duration<double>(kPlainIntervalS);
     if (now - last_draw_ > interval || done_ == total_) {
       last_draw_ = now;
       draw(note);
@@ -51,8 +55,8 @@ class Progress {
       const int width = 30, filled = total_ > 0 ? static_cast<int>(width * done_ / total_) : width;
       std::string bar(filled, '#');
       bar.resize(width, '.');
-      std::fprintf(stderr, "\r%s [%s] %ld/%ld  %.2f/s  ETA %.0fs %s", label_.c_str(), bar.c_str(), done_, total_,
-                   rate, eta, note.c_str());
+      std::fprintf(stderr, "\r%s [%s] %ld/%ld  %.2f/s  ETA %.0fs %s", label_.c_str(), bar.c_str(), done_, total_, rate,
+                   eta, note.c_str());
     } else {
       const int percent = total_ > 0 ? static_cast<int>(100 * done_ / total_) : 100;
       std::fprintf(stderr, "%s: %ld/%ld (%d%%), %.2f/s, ETA %.0fs%s%s\n", label_.c_str(), done_, total_, percent, rate,

@@ -15,8 +15,6 @@ const char* version();
 const char* git_commit();
 
 // "hsure 0.1.0 (commit 0123abcd...)": what --version prints.
-inline std::string version_line() {
-  return std::string("hsure ") + version() + " (commit " + git_commit() + ")";
-}
+inline std::string version_line() { return std::string("hsure ") + version() + " (commit " + git_commit() + ")"; }
 
 }  // namespace hsure

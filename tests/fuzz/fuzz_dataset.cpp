@@ -1,8 +1,8 @@
 // Fuzz harness of the dataset reader (data::DatasetReader and hsure-data
 // inspect): a generated, possibly damaged dataset file must be read or
 // refused with hsure::Error; anything else escaping is a finding.
-#include <cstdint>
 #include <algorithm>
+#include <cstdint>
 
 #include "data/dataset.h"
 #include "data/inspect.h"

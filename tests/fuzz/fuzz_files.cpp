@@ -27,9 +27,15 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
         fpp::read_image(path);
         fpp::read_gray_float(path);
         break;
-      case 3: fpp::load_calibration(path); break;
-      case 4: data::RigConfig::Load(path); break;
-      default: data::SceneConfig::Load(path); break;
+      case 3:
+        fpp::load_calibration(path);
+        break;
+      case 4:
+        data::RigConfig::Load(path);
+        break;
+      default:
+        data::SceneConfig::Load(path);
+        break;
     }
   } catch (const Error&) {
   }

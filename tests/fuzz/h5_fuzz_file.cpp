@@ -14,20 +14,29 @@ namespace {
 
 hid_t native(char type) {
   switch (type) {
-    case 'u': return H5T_NATIVE_UINT8;
-    case 'i': return H5T_NATIVE_INT32;
-    case 'U': return H5T_NATIVE_UINT64;
-    default: return H5T_NATIVE_FLOAT;
+    case 'u':
+      return H5T_NATIVE_UINT8;
+    case 'i':
+      return H5T_NATIVE_INT32;
+    case 'U':
+      return H5T_NATIVE_UINT64;
+    default:
+      return H5T_NATIVE_FLOAT;
   }
 }
 
 unsigned long long size_of(char letter, const Sizes& s) {
   switch (letter) {
-    case 'S': return s.S;
-    case 'F': return s.F;
-    case 'H': return s.H;
-    case 'W': return s.W;
-    default: return 3;
+    case 'S':
+      return s.S;
+    case 'F':
+      return s.F;
+    case 'H':
+      return s.H;
+    case 'W':
+      return s.W;
+    default:
+      return 3;
   }
 }
 
@@ -57,11 +66,16 @@ void write_map(hid_t file, ByteReader& in, const Sizes& sizes, const MapSpec& m)
   double value = m.value;
   std::string text = m.text;
   switch (in.pick(16)) {
-    case 10: return;  // absent
-    case 11: type = type == 's' ? 'f' : (type == 'f' ? 'i' : (in.pick(2) ? 'f' : 's')); break;
+    case 10:
+      return;  // absent
+    case 11:
+      type = type == 's' ? 'f' : (type == 'f' ? 'i' : (in.pick(2) ? 'f' : 's'));
+      break;
     case 12:
-      if (!dims.empty() && in.pick(2)) dims.pop_back();
-      else dims.push_back(1 + in.pick(3));
+      if (!dims.empty() && in.pick(2))
+        dims.pop_back();
+      else
+        dims.push_back(1 + in.pick(3));
       break;
     case 13:
       if (!dims.empty()) {
@@ -70,13 +84,19 @@ void write_map(hid_t file, ByteReader& in, const Sizes& sizes, const MapSpec& m)
         d = how == 0 ? 0 : how == 1 ? d + 1 : how == 2 ? (d > 0 ? d - 1 : 0) : hsize_t(1) << 31;
       }
       break;
-    case 14: value = in.pick(2) ? std::nan("") : std::numeric_limits<double>::infinity(); break;
-    case 15: value = in.pick(2) ? 255 : -1e30; text = "{\"not\": "; break;
-    default: break;
+    case 14:
+      value = in.pick(2) ? std::nan("") : std::numeric_limits<double>::infinity();
+      break;
+    case 15:
+      value = in.pick(2) ? 255 : -1e30;
+      text = "{\"not\": ";
+      break;
+    default:
+      break;
   }
   if (type == 's') return write_string_data(file, m.name, dims, text);
-  const hid_t space = dims.empty() ? H5Screate(H5S_SCALAR)
-                                   : H5Screate_simple(static_cast<int>(dims.size()), dims.data(), nullptr);
+  const hid_t space =
+      dims.empty() ? H5Screate(H5S_SCALAR) : H5Screate_simple(static_cast<int>(dims.size()), dims.data(), nullptr);
   const hid_t lcpl = H5Pcreate(H5P_LINK_CREATE);
   H5Pset_create_intermediate_group(lcpl, 1);
   const hid_t set = H5Dcreate2(file, m.name.c_str(), native(type), space, lcpl, H5P_DEFAULT, H5P_DEFAULT);
@@ -99,18 +119,24 @@ void write_attr(hid_t root, ByteReader& in, const AttrSpec& a) {
   std::vector<double> values = a.values;
   std::string text = a.text;
   switch (in.pick(12)) {
-    case 8: return;  // absent
-    case 9: type = type == 's' ? 'd' : 's'; break;
+    case 8:
+      return;  // absent
+    case 9:
+      type = type == 's' ? 'd' : 's';
+      break;
     case 10:
-      if (in.pick(2) && !values.empty()) values.pop_back();
-      else values.push_back(values.empty() ? 1 : values.back());
+      if (in.pick(2) && !values.empty())
+        values.pop_back();
+      else
+        values.push_back(values.empty() ? 1 : values.back());
       text = text.substr(0, text.size() / 2);
       break;
     case 11:
       for (double& v : values) v = in.pick(2) ? std::nan("") : -static_cast<double>(in.u32());
       text = std::string(1 + in.pick(8), static_cast<char>(in.u8()));
       break;
-    default: break;
+    default:
+      break;
   }
   if (type == 's') {
     const hid_t t = H5Tcopy(H5T_C_S1);

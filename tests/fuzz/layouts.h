@@ -53,14 +53,10 @@ inline std::vector<AttrSpec> dataset_attrs(const Sizes& s) {
 }
 
 inline std::vector<MapSpec> prediction_maps() {
-  std::vector<MapSpec> m = {{"/scene_index", 'i', "S", 0, ""},
-                            {"/height_mm", 'f', "SHW", 2.0, ""},
-                            {"/phase_abs", 'f', "SFHW", 1.0, ""},
-                            {"/phase_wrapped", 'f', "SFHW", 1.0, ""},
-                            {"/fringe_order", 'i', "SFHW", 0, ""},
-                            {"/xyz", 'f', "S3HW", 1.0, ""},
-                            {"/s_height_mm", 'f', "SHW", 0.01, ""},
-                            {"/p_order_error", 'f', "SHW", 0.001, ""},
+  std::vector<MapSpec> m = {{"/scene_index", 'i', "S", 0, ""},      {"/height_mm", 'f', "SHW", 2.0, ""},
+                            {"/phase_abs", 'f', "SFHW", 1.0, ""},   {"/phase_wrapped", 'f', "SFHW", 1.0, ""},
+                            {"/fringe_order", 'i', "SFHW", 0, ""},  {"/xyz", 'f', "S3HW", 1.0, ""},
+                            {"/s_height_mm", 'f', "SHW", 0.01, ""}, {"/p_order_error", 'f', "SHW", 0.001, ""},
                             {"/mask_pred", 'u', "SHW", 1, ""}};
   for (const char* u : {"/mu_n", "/mu_d", "/s2_data_n", "/s2_data_d", "/s2_model_n", "/s2_model_d", "/s2_total_n",
                         "/s2_total_d", "/s2_phi"})
@@ -71,7 +67,8 @@ inline std::vector<MapSpec> prediction_maps() {
 // The prediction's JSON attribute; dataset is the file it claims to be made from.
 inline std::vector<AttrSpec> prediction_attrs(const std::string& dataset, ByteReader& in) {
   const std::vector<std::string> variants = {
-      "{\"dataset\": \"" + dataset + "\", \"variance_scale\": [1, 1, 1], \"timings_s\": {\"network\": 0.5}}",
+      "{\"dataset\": \"" + dataset +
+          "\", \"variance_scale\": [1, 1, 1], \"timings_s\": {\"network\": 0.5, \"streaming\": false}}",
       "{\"dataset\": \"" + dataset + "\", \"variance_scale\": [\"x\", 1, 1]}",
       "{\"dataset\": \"" + dataset + "\", \"timings_s\": {\"network\": \"fast\"}}",
       "{\"dataset\": \"" + dataset + "\", \"runs\": [{\"dir\": 5}, 2, \"x\"]}",
