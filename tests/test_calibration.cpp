@@ -106,7 +106,11 @@ TEST(Calibration, MalformedFilesGetClearErrors) {
   EXPECT_NE(variant("fringe_count:", "fringe_cuont:").find("unknown key 'fringe_cuont'"), std::string::npos);
   EXPECT_NE(variant("phase_axis: rows", "phase_axis: diagonal").find("rows, cols"), std::string::npos);
   const std::string negative = variant("width: 128", "width: -128");
-  EXPECT_NE(negative.find("resolution must be positive"), std::string::npos) << negative;
+  EXPECT_NE(negative.find("'camera.width' must be a whole number of pixels from 1 to 16384"), std::string::npos)
+      << negative;
+  // Beyond int: refused before the cast (found by the fuzzer, tests/fuzz).
+  const std::string huge = variant("width: 128", "width: 1.0e+300");
+  EXPECT_NE(huge.find("'camera.width' must be a whole number of pixels"), std::string::npos) << huge;
   const std::string zero_count = variant("fringe_count: 32", "fringe_count: 0");
   EXPECT_NE(zero_count.find("fringe_count must be positive"), std::string::npos) << zero_count;
 }

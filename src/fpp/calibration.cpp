@@ -91,7 +91,15 @@ DeviceModel read_device(const cv::FileNode& node, const std::string& name, const
   d.dist = read_dist(node["dist"], name + ".dist", file);
   d.R = read_33(node["R"], name + ".R", file);
   d.t = read_3(node["t"], name + ".t", file);
-  d.size = {static_cast<int>(node["width"].real()), static_cast<int>(node["height"].real())};
+  // Checked as a double before the cast: a value beyond int is undefined
+  // behaviour in the cast itself (found by the fuzzer, tests/fuzz).
+  auto side = [&](const char* key) {
+    const double v = node[key].real();
+    check(std::isfinite(v) && v >= 1 && v <= 16384 && v == std::floor(v),
+          "calibration '" + file + "': '" + name + "." + key + "' must be a whole number of pixels from 1 to 16384");
+    return static_cast<int>(v);
+  };
+  d.size = {side("width"), side("height")};
   return d;
 }
 

@@ -62,6 +62,8 @@ PlyCloud read_ply(const std::string& path) {
     if (w == "format") binary_le = a == "binary_little_endian";
     if (w == "element") {
       check(a == "vertex", "'" + path + "': only vertex elements are supported");
+      check(!b.empty() && b.size() <= 12 && b.find_first_not_of("0123456789") == std::string::npos,
+            "'" + path + "': the vertex count '" + b + "' is not a number");
       n = std::stoul(b);
     }
     if (w == "property") {
@@ -71,7 +73,10 @@ PlyCloud read_ply(const std::string& path) {
   }
   check(binary_le, "'" + path + "' is not binary little-endian");
   const std::size_t stride = c.properties.size(), offset = end + std::strlen("end_header\n");
-  check(bytes.size() == offset + n * stride * sizeof(float), "'" + path + "' is truncated or has trailing data");
+  check(stride >= 3, "'" + path + "' declares fewer than the x, y, z properties");
+  // n is bounded by the file's size before it multiplies anything.
+  check(n <= bytes.size() && bytes.size() == offset + n * stride * sizeof(float),
+        "'" + path + "' is truncated or has trailing data");
   c.vertices.assign(n, std::vector<float>(stride));
   for (std::size_t i = 0; i < n; ++i)
     std::memcpy(c.vertices[i].data(), bytes.data() + offset + i * stride * sizeof(float), stride * sizeof(float));
