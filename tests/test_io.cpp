@@ -79,6 +79,15 @@ TEST(ImageIo, MissingAndCorruptFilesGetClearErrors) {
   }
   fpp::write_png8(tmp("rgb.png"), cv::Mat(2, 2, CV_8UC3, cv::Scalar(1, 2, 3)));
   EXPECT_THROW(fpp::read_gray_float(tmp("rgb.png")), Error);
+  // A DICOM file named .png (found by the fuzzer, tests/fuzz) never reaches
+  // OpenCV, which would pick GDCM by the content and GDCM may abort.
+  std::ofstream(tmp("dicom.png"), std::ios::binary) << std::string(128, '\0') << "DICM";
+  try {
+    fpp::read_image(tmp("dicom.png"));
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("not a PNG, TIFF, PGM/PPM, BMP or JPEG file"), std::string::npos) << e.what();
+  }
 }
 
 TEST(ImageIo, ColormapPngHasLegendAndHandlesNan) {
