@@ -24,6 +24,7 @@
 #include "model/inference_unet.h"
 #include "model/unet.h"
 #include "util/version.h"
+#include "util/malloc_tuning.h"
 
 namespace {
 using Clock = std::chrono::steady_clock;
@@ -45,6 +46,7 @@ double seconds(const std::function<void()>& f, int repeats) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  hsure::keep_freed_memory();  // as the tools do (guarded_main)
   CLI::App app{"inference cost of the 12-network ensemble"};
   app.set_version_flag("--version", hsure::version_line());
   int width = 64, size = 256, frames = 1, threads = 0, repeats = 2;

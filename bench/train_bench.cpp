@@ -14,6 +14,7 @@
 
 #include "train/trainer.h"
 #include "util/version.h"
+#include "util/malloc_tuning.h"
 
 namespace {
 class RandomData : public hsure::train::TrainData {
@@ -38,6 +39,7 @@ class RandomData : public hsure::train::TrainData {
 }  // namespace
 
 int main(int argc, char** argv) {
+  hsure::keep_freed_memory();  // as the tools do (guarded_main)
   CLI::App app{"training throughput of hsure's trainer"};
   app.set_version_flag("--version", hsure::version_line());
   int width = 64, size = 256, batch = 4, steps = 3, threads = 0;

@@ -14,6 +14,7 @@
 #include "model/inference_unet.h"
 #include "train/trainer.h"
 #include "util/version.h"
+#include "util/malloc_tuning.h"
 
 namespace {
 class RandomData : public hsure::train::TrainData {
@@ -34,6 +35,7 @@ class RandomData : public hsure::train::TrainData {
 }  // namespace
 
 int main(int argc, char** argv) {
+  hsure::keep_freed_memory();  // as the tools do (guarded_main)
   CLI::App app{"HSURE GPU check"};
   app.set_version_flag("--version", hsure::version_line());
   std::string device = "cuda";

@@ -1,5 +1,7 @@
 #include "util/main_guard.h"
 
+#include "util/malloc_tuning.h"
+
 #include <H5Cpp.h>
 #include <spdlog/spdlog.h>
 
@@ -21,6 +23,7 @@ std::string without_backtrace(const std::string& message) {
 }
 
 int guarded_main(const std::function<int()>& body) {
+  keep_freed_memory();
   H5::Exception::dontPrint();
   try {
     return body();
