@@ -2,6 +2,7 @@
 // one frame, our paths against each other, and the bf16 convolution roofline
 // of this machine measured in the same run:
 //   infer_bench --width W --size S [--frames F] [--threads T] [--plans-only]
+//   infer_bench --startup new|old --width W --size S --frames F [--threads T]
 // prints JSON: ms per frame for eager fp32, folded fp32, folded bf16 on
 // ATen's convolutions, folded bf16 (the oneDNN plans where the build has
 // them) one network after another and side by side, and the faster of the
@@ -10,21 +11,32 @@
 // the achieved bf16 FLOP/s (the network's FLOPs over the time) and the
 // roofline: one large bf16 convolution through ATen and through a bare
 // oneDNN primitive.
+// --startup measures only the one-time work of the bf16 ensemble in a fresh
+// process, as hsure-infer measure does it: loading the 12 snapshots (saved
+// to a temporary folder first), folding, preparing the input size, and the
+// first pass (the first result's latency), then the per-frame time. "new"
+// is today's setup (model::fold_concurrently, model::prepare_concurrently,
+// no pass); "old" the setup before it (folding one network after another,
+// then two passes each way to choose the lanes, infer::tune_lanes).
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
 #include <algorithm>
 #include <chrono>
 #include <cstring>
+#include <filesystem>
 #include <iostream>
 #include <limits>
 #include <thread>
 
+#include <unistd.h>
+
 #include "conv_probe.h"
 #include "model/inference_unet.h"
+#include "model/snapshot.h"
 #include "model/unet.h"
-#include "util/version.h"
 #include "util/malloc_tuning.h"
+#include "util/version.h"
 
 namespace {
 using Clock = std::chrono::steady_clock;
@@ -43,10 +55,84 @@ double seconds(const std::function<void()>& f, int repeats) {
   return best;
 }
 
+double since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
+
+int startup_figures(bool today, int width, int size, int frames) {
+  namespace model = hsure::model;
+  torch::NoGradGuard ng;
+  const auto dir = std::filesystem::temp_directory_path() / ("hsure-startup-" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  torch::manual_seed(0);
+  for (int i = 0; i < 12; ++i) {
+    model::UNet net(model::UNetOptions().width(width).depth(4));
+    model::save_snapshot((dir / (std::to_string(i) + ".pt")).string(), net,
+                         {{"kind", "hsunet"}, {"width", width}, {"depth", 4}, {"dropout", 0.1}});
+  }
+  auto t0 = Clock::now();
+  std::vector<model::UNet> trained;
+  for (int i = 0; i < 12; ++i)
+    trained.push_back(model::load_snapshot((dir / (std::to_string(i) + ".pt")).string()).net);
+  const double load = since(t0);
+  std::filesystem::remove_all(dir);
+  const auto x = torch::rand({frames, 1, size, size});
+  t0 = Clock::now();
+  std::vector<model::InferenceUNet> nets;
+  int lanes = 1;
+  double fold = 0, prepare = 0;
+  if (today) {
+    nets = model::fold_concurrently(trained, torch::kBFloat16);
+    fold = since(t0);
+    lanes = model::auto_lanes(nets);
+    const auto t1 = Clock::now();
+    model::prepare_concurrently(nets, {frames, 1, size, size}, lanes);
+    prepare = since(t1);
+  } else {
+    for (auto& n : trained) {
+      n->eval();
+      nets.emplace_back(n, torch::kBFloat16);
+    }
+    fold = since(t0);
+    const auto t1 = Clock::now();
+    // infer::tune_lanes: a pass side by side, one after another, then one
+    // timed pass each way.
+    const int side = model::auto_lanes(nets);
+    model::forward_concurrently(nets, x, side);
+    model::forward_concurrently(nets, x, 1);
+    const auto t2 = Clock::now();
+    model::forward_concurrently(nets, x, side);
+    const double side_s = since(t2);
+    const auto t3 = Clock::now();
+    model::forward_concurrently(nets, x, 1);
+    lanes = side_s < since(t3) ? side : 1;
+    prepare = since(t1);
+  }
+  const double setup = since(t0);
+  const auto t4 = Clock::now();
+  model::forward_concurrently(nets, x, lanes);
+  const double first = since(t4);
+  const double steady = seconds([&] { model::forward_concurrently(nets, x, lanes); }, 2);
+  std::cout << nlohmann::json{{"setup", today ? "new" : "old"},
+                              {"width", width},
+                              {"size", size},
+                              {"frames", frames},
+                              {"lanes", lanes},
+                              {"load_s", load},
+                              {"fold_s", fold},
+                              {"prepare_s", prepare},
+                              {"setup_s", setup},
+                              {"first_pass_s", first},
+                              {"first_result_after_s", load + setup + first},
+                              {"steady_ms_per_frame", 1e3 * steady / frames},
+                              {"allocator", hsure::allocator_description()}}
+                   .dump()
+            << std::endl;
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
-  hsure::keep_freed_memory();  // as the tools do (guarded_main)
+  hsure::configure_allocator();  // as the tools do (guarded_main)
   CLI::App app{"inference cost of the 12-network ensemble"};
   app.set_version_flag("--version", hsure::version_line());
   int width = 64, size = 256, frames = 1, threads = 0, repeats = 2;
@@ -57,8 +143,12 @@ int main(int argc, char** argv) {
   app.add_option("--repeats", repeats);
   bool plans_only = false;
   app.add_flag("--plans-only", plans_only, "only the bf16 plans and the roofline (no eager, folded fp32 or ATen bf16)");
+  std::string startup;
+  app.add_option("--startup", startup, "only the one-time work, today's (new) or the previous (old) setup")
+      ->check(CLI::IsMember({"new", "old"}));
   CLI11_PARSE(app, argc, argv);
   torch::set_num_threads(threads > 0 ? threads : static_cast<int>(std::thread::hardware_concurrency()));
+  if (!startup.empty()) return startup_figures(startup == "new", width, size, frames);
   torch::NoGradGuard ng;
   // The roofline: one large bf16 channels-last 3x3 convolution, through
   // ATen and as a bare oneDNN primitive; the faster is the bar. Measured

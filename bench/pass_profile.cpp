@@ -24,7 +24,7 @@
 #include "util/malloc_tuning.h"
 
 int main(int argc, char** argv) {
-  hsure::keep_freed_memory();  // as the tools do (guarded_main)
+  hsure::configure_allocator();  // as the tools do (guarded_main)
   CLI::App app{"per-step profile of the bf16 oneDNN plan of a UNet pass"};
   app.set_version_flag("--version", hsure::version_line());
   int width = 64, size = 256, frames = 1, threads = 1, passes = 48;

@@ -6,6 +6,7 @@
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
+#include <sys/resource.h>
 #include <unistd.h>
 
 #include <filesystem>
@@ -13,8 +14,8 @@
 #include <thread>
 
 #include "train/trainer.h"
-#include "util/version.h"
 #include "util/malloc_tuning.h"
+#include "util/version.h"
 
 namespace {
 class RandomData : public hsure::train::TrainData {
@@ -39,7 +40,7 @@ class RandomData : public hsure::train::TrainData {
 }  // namespace
 
 int main(int argc, char** argv) {
-  hsure::keep_freed_memory();  // as the tools do (guarded_main)
+  hsure::configure_allocator();  // as the tools do (guarded_main)
   CLI::App app{"training throughput of hsure's trainer"};
   app.set_version_flag("--version", hsure::version_line());
   int width = 64, size = 256, batch = 4, steps = 3, threads = 0;
@@ -68,10 +69,22 @@ int main(int argc, char** argv) {
   hsure::train::TrainOptions o;
   o.out_dir = (std::filesystem::temp_directory_path() / ("hsure_train_bench_" + std::to_string(::getpid()))).string();
   o.progress = false;
+  rusage usage{};
+  getrusage(RUSAGE_SELF, &usage);
+  const long faults0 = usage.ru_minflt;
   const auto r = hsure::train::train(c, train, val, o);
+  getrusage(RUSAGE_SELF, &usage);
   std::filesystem::remove_all(o.out_dir);
   const double ms = 1000.0 * batch / r.history.back().images_per_second;
-  std::cout << nlohmann::json{{"ms_per_step", ms}, {"precision", precision}, {"width", width}, {"size", size}}.dump()
+  // Minor page faults (first touches of memory) per step over both epochs.
+  const double faults = static_cast<double>(usage.ru_minflt - faults0) / (2.0 * steps);
+  std::cout << nlohmann::json{{"ms_per_step", ms},
+                              {"precision", precision},
+                              {"width", width},
+                              {"size", size},
+                              {"page_faults_per_step", faults},
+                              {"allocator", hsure::allocator_description()}}
+                   .dump()
             << std::endl;
   return 0;
 }

@@ -35,7 +35,7 @@ class RandomData : public hsure::train::TrainData {
 }  // namespace
 
 int main(int argc, char** argv) {
-  hsure::keep_freed_memory();  // as the tools do (guarded_main)
+  hsure::configure_allocator();  // as the tools do (guarded_main)
   CLI::App app{"HSURE GPU check"};
   app.set_version_flag("--version", hsure::version_line());
   std::string device = "cuda";

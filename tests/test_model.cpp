@@ -319,3 +319,38 @@ TEST(Model, NetworksSideBySideComputeWhatTheyComputeOneAfterAnother) {
   EXPECT_TRUE(torch::equal(forward_concurrently(fp32, x, 2)[1], fp32[1]->forward(x)));
   torch::set_num_threads(threads);
 }
+
+TEST(Model, FoldedAndPreparedConcurrentlyComputeWhatFoldedAloneComputes) {
+  if (!DnnlUNet::available()) GTEST_SKIP() << "this build has no shared oneDNN";
+  const int threads = at::get_num_threads();
+  torch::set_num_threads(2);
+  torch::manual_seed(9);
+  std::vector<UNet> trained;
+  for (int i = 0; i < 5; ++i) {
+    trained.emplace_back(UNetOptions().width(8).depth(3));
+    // Not yet in eval mode: folding must use the running statistics anyway.
+    for (auto& b : trained.back()->buffers())
+      if (b.is_floating_point()) b.uniform_(0.5, 1.5);
+  }
+  // A shape whose width is not a multiple of 2^depth (padded like forward's).
+  const auto x = torch::rand({2, 1, 32, 20});
+  auto together = fold_concurrently(trained, torch::kBFloat16);
+  ASSERT_EQ(together.size(), trained.size());
+  prepare_concurrently(together, {2, 1, 32, 20}, 2);
+  const auto outs = forward_concurrently(together, x, 2);
+  for (std::size_t i = 0; i < trained.size(); ++i) {
+    EXPECT_FALSE(trained[i]->is_training());
+    InferenceUNet alone(trained[i], torch::kBFloat16);
+    ASSERT_TRUE(alone->uses_dnnl());
+    const auto a = alone->named_buffers(), b = together[i]->named_buffers();
+    ASSERT_EQ(a.size(), b.size());
+    for (const auto& item : a) EXPECT_TRUE(torch::equal(item.value(), b[item.key()])) << item.key();
+  }
+  // Prepared and unprepared networks side by side give the same bits.
+  std::vector<InferenceUNet> fresh;
+  for (auto& t : trained) fresh.emplace_back(t, torch::kBFloat16);
+  const auto unprepared = forward_concurrently(fresh, x, 2);
+  for (std::size_t i = 0; i < trained.size(); ++i) EXPECT_TRUE(torch::equal(outs[i], unprepared[i])) << i;
+  EXPECT_THROW(prepare_concurrently(together, {2, 1, 32}, 2), hsure::Error);
+  torch::set_num_threads(threads);
+}

@@ -118,6 +118,24 @@ TEST(TrainCli, KilledRunResumesToTheSameSnapshots) {
   }
 }
 
+// The allocator (util/malloc_tuning.h) changes where memory comes from, never
+// a result: with jemalloc filling every new block with junk and giving every
+// freed page back at once (MALLOC_CONF), the snapshots are bitwise those of
+// the linked-in settings; no computation reads memory it did not write.
+TEST(TrainCli, TheAllocatorsSettingsDoNotChangeTheSnapshots) {
+  const fs::path kept = dir() / "alloc_kept", junk = dir() / "alloc_junk";
+  ASSERT_EQ(run(kTrain + " --data " + dataset() + " --freq high --out " + kept.string() + kTiny + " --threads 2").code,
+            0);
+  const auto r = run("MALLOC_CONF=junk:true,dirty_decay_ms:0,muzzy_decay_ms:0,thp:never " + kTrain + " --data " +
+                     dataset() + " --freq high --out " + junk.string() + kTiny + " --threads 2");
+  ASSERT_EQ(r.code, 0) << r.output;
+  for (const char* s : {"snapshots/epoch_0002.pt", "snapshots/epoch_0006.pt"}) {
+    const auto a = weights(kept / s), b = weights(junk / s);
+    ASSERT_EQ(a.size(), b.size());
+    for (std::size_t i = 0; i < a.size(); ++i) ASSERT_TRUE(torch::equal(a[i], b[i])) << s << " parameter " << i;
+  }
+}
+
 TEST(TrainCli, BadRequestsFailWithClearMessages) {
   const fs::path out = dir() / "bad";
   auto r = run(kTrain + " --data " + dataset() + " --freq ultra --out " + out.string() + kTiny);

@@ -2,8 +2,11 @@
 fp32, torch.nn.ConvTranspose2d upsampling, the same objective, optimiser and
 schedule as hsure-train.
 
-  train_reference.py speed --width W --size S --batch B --steps N --threads T
-      random data; prints {"ms_per_step": ...} over N steps after one warm-up step
+  train_reference.py speed --width W --size S --batch B --steps N --threads T [--skilled]
+      random data; prints {"ms_per_step": ...} over N steps after one warm-up step.
+      --skilled: what a skilled PyTorch user writes for a CPU with bf16: the
+      upsampling as a 1x1 convolution + PixelShuffle, channels-last network
+      and input, bf16 autocast
   train_reference.py fit --data ds.h5 --freq high --width W --epochs E --threads T
       trains on the dataset's train split like configs/cpu-demo.yaml and
       prints the validation loss/MSE after each epoch
@@ -37,14 +40,26 @@ def loss_fn(pred, target, mask, beta):
 def speed(a):
     torch.manual_seed(0)
     net = UNet(1, 4, a.width, 4, 0.1)
-    opt = torch.optim.AdamW(net.parameters(), lr=5e-4, weight_decay=1e-4)
     x = torch.rand(a.batch, 1, a.size, a.size)
     t = torch.randn(a.batch, 2, a.size, a.size) * 0.2
     m = torch.ones(a.batch, 1, a.size, a.size)
+    if a.skilled:
+        for i, up in enumerate(net.up):
+            net.up[i] = torch.nn.Sequential(torch.nn.Conv2d(up.in_channels, 4 * up.out_channels, 1),
+                                            torch.nn.PixelShuffle(2))
+        net = net.to(memory_format=torch.channels_last)
+        x = x.contiguous(memory_format=torch.channels_last)
+    opt = torch.optim.AdamW(net.parameters(), lr=5e-4, weight_decay=1e-4)
+
+    def forward():
+        if not a.skilled:
+            return net(x)
+        with torch.autocast("cpu", dtype=torch.bfloat16):
+            return net(x).float()
 
     def step():
         opt.zero_grad()
-        loss, _, _ = loss_fn(net(x), t, m, 0.04)
+        loss, _, _ = loss_fn(forward(), t, m, 0.04)
         loss.backward()
         torch.nn.utils.clip_grad_norm_(net.parameters(), 1.0)
         opt.step()
@@ -110,6 +125,7 @@ p.add_argument("--data")
 p.add_argument("--freq", default="high")
 p.add_argument("--epochs", type=int, default=3)
 p.add_argument("--seed", type=int, default=0)
+p.add_argument("--skilled", action="store_true")
 a = p.parse_args()
 if a.threads:
     torch.set_num_threads(a.threads)

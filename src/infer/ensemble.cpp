@@ -97,20 +97,33 @@ torch::Device checked_device(const RunModel& run, const torch::Tensor& x, Precis
   return device;
 }
 
-// The folded copies in the precision's dtype, built on first use.
-void ensure_folded(RunModel& run, Precision precision) {
-  const torch::ScalarType dtype = precision == Precision::Bf16   ? torch::kBFloat16
-                                  : precision == Precision::Fp16 ? torch::kHalf
-                                                                 : torch::kFloat32;
-  if (!run.folded.empty() && run.folded_dtype == dtype) return;
-  const auto device = run.snapshots.front()->parameters().front().device();
-  run.folded.clear();
-  for (auto& net : run.snapshots) {
-    net->eval();
-    run.folded.emplace_back(net, dtype);
-    run.folded.back()->to(device);
+torch::ScalarType folded_dtype(Precision precision) {
+  return precision == Precision::Bf16   ? torch::kBFloat16
+         : precision == Precision::Fp16 ? torch::kHalf
+                                        : torch::kFloat32;
+}
+
+// The folded copies in the precision's dtype, built on first use, those of
+// all runs given together (model::fold_concurrently).
+void ensure_folded(const std::vector<RunModel*>& runs, Precision precision) {
+  const torch::ScalarType dtype = folded_dtype(precision);
+  std::vector<model::UNet> trained;
+  std::vector<RunModel*> todo;
+  for (auto* run : runs)
+    if (run->folded.empty() || run->folded_dtype != dtype) {
+      todo.push_back(run);
+      trained.insert(trained.end(), run->snapshots.begin(), run->snapshots.end());
+    }
+  if (todo.empty()) return;
+  auto folded = model::fold_concurrently(trained, dtype);
+  std::size_t k = 0;
+  for (auto* run : todo) {
+    const auto device = run->snapshots.front()->parameters().front().device();
+    run->folded.assign(folded.begin() + k, folded.begin() + k + run->snapshots.size());
+    k += run->snapshots.size();
+    for (auto& f : run->folded) f->to(device);
+    run->folded_dtype = dtype;
   }
-  run.folded_dtype = dtype;
 }
 
 NetworkOutputs to_outputs(const RunModel& run, const std::vector<torch::Tensor>& outs) {
@@ -131,11 +144,13 @@ std::vector<model::InferenceUNet> folded_networks(std::vector<RunModel>& runs, c
                                                   Precision precision, torch::Tensor* input) {
   std::vector<model::InferenceUNet> nets;
   torch::Device device = torch::kCPU;
+  std::vector<RunModel*> all;
   for (auto& r : runs) {
     device = checked_device(r, x, precision);
-    ensure_folded(r, precision);
-    nets.insert(nets.end(), r.folded.begin(), r.folded.end());
+    all.push_back(&r);
   }
+  ensure_folded(all, precision);
+  for (auto& r : runs) nets.insert(nets.end(), r.folded.begin(), r.folded.end());
   *input = x.to(device);
   return nets;
 }
@@ -163,7 +178,7 @@ NetworkOutputs run_networks(RunModel& run, const torch::Tensor& x, Precision pre
       once(net);
     }
   } else {
-    ensure_folded(run, precision);
+    ensure_folded({&run}, precision);
     for (auto& net : run.folded) outs.push_back(net->forward(input));
   }
   return to_outputs(run, outs);
@@ -187,6 +202,16 @@ std::vector<NetworkOutputs> run_ensemble(std::vector<RunModel>& runs, const torc
     k += r.folded.size();
   }
   return result;
+}
+
+int prepare_ensemble(std::vector<RunModel>& runs, const std::vector<int64_t>& shape, Precision precision, int lanes) {
+  torch::NoGradGuard ng;
+  check(lanes >= 0, "the number of lanes must be positive (or 0 for auto)");
+  torch::Tensor input;
+  auto nets = folded_networks(runs, torch::zeros(shape), precision, &input);
+  if (lanes == 0) lanes = model::auto_lanes(nets);
+  model::prepare_concurrently(nets, shape, lanes);
+  return lanes;
 }
 
 int tune_lanes(std::vector<RunModel>& runs, const torch::Tensor& x, Precision precision) {

@@ -62,6 +62,15 @@ NetworkOutputs run_networks(RunModel& run, const torch::Tensor& x, Precision pre
 std::vector<NetworkOutputs> run_ensemble(std::vector<RunModel>& runs, const torch::Tensor& x, Precision precision,
                                          int mc_passes = 0, bool eager = false, int lanes = 0);
 
+// The one-time work of run_ensemble(runs, x, precision, 0, false, lanes) for
+// x of this shape [B, 1, H, W], without a pass: the folded networks
+// (several at a time), their oneDNN primitives and reordered weights for
+// the thread count each will run with, and the activation buffers. Returns
+// the lanes: `lanes`, or for 0 model::auto_lanes, the networks side by side
+// (faster on the CPUs measured in docs/performance.md, or within a few
+// percent; tune_lanes times both where asked).
+int prepare_ensemble(std::vector<RunModel>& runs, const std::vector<int64_t>& shape, Precision precision, int lanes);
+
 // The lanes for the folded networks on inputs shaped like x: model::auto_lanes
 // where one timed pass of the ensemble side by side beats one with the
 // networks one after another, else 1 (side by side pays for small per-thread

@@ -61,6 +61,9 @@ int main(int argc, char** argv) {
   mea->add_option("--batch", mq.batch, "frames per network pass")->check(CLI::PositiveNumber);
   mea->add_option("--lanes", mq.lanes, "networks run side by side, the threads split between them (0: auto)")
       ->check(CLI::NonNegativeNumber);
+  mea->add_flag("--tune-lanes", mq.tune_lanes,
+                "time the networks side by side and one after another in the setup and keep the faster "
+                "(two ensemble passes each way; without it, --lanes 0 runs them side by side)");
   mea->add_option("--device", device, "auto, cpu or cuda")->check(CLI::IsMember({"auto", "cpu", "cuda"}));
   mea->add_option("--name", mq.name, "method name stored with the predictions");
   mea->add_flag("--no-recalibration", no_recal, "ignore a run's recalibration.json");
@@ -125,10 +128,12 @@ int main(int argc, char** argv) {
           1e3 * t["network"].get<double>() / frames, 1e3 * t["uncertainty"].get<double>() / frames,
           1e3 * t["unwrapping"].get<double>() / frames, 1e3 * t["triangulation"].get<double>() / frames,
           1e3 * t["write"].get<double>() / frames);
-      spdlog::info("network setup (folding, first passes of the input size; once per run) {:.0f} ms; networks {}",
-                   1e3 * t["setup"].get<double>(),
-                   t["lanes"].get<int>() > 1 ? std::to_string(t["lanes"].get<int>()) + " side by side"
-                                             : std::string("one after another"));
+      spdlog::info(
+          "loading the runs {:.0f} ms; network setup (folding, oneDNN primitives and weights for the input size) "
+          "{:.0f} ms; first frame after {:.0f} ms; networks {}",
+          1e3 * t["load_runs"].get<double>(), 1e3 * t["setup"].get<double>(), 1e3 * t.value("first_frame_latency", 0.0),
+          t["lanes"].get<int>() > 1 ? std::to_string(t["lanes"].get<int>()) + " side by side"
+                                    : std::string("one after another"));
       spdlog::info("{:.2f} frames per second{}", t["frames_per_second"].get<double>(),
                    t["streaming"].get<bool>() ? " (streaming: decode, networks and writing overlap)" : "");
     } else if (*ftp) {

@@ -179,7 +179,8 @@ std::vector<std::string> expand_frames(const std::vector<std::string>& inputs) {
 nlohmann::json run_measure(const MeasureRequest& q) {
   nlohmann::json t = {{"load", 0.0}, {"network", 0.0}, {"write", 0.0}};
   StageTimes stages;
-  auto t0 = Clock::now();
+  const auto start0 = Clock::now();
+  auto t0 = start0;
   {
     // The output must not replace anything measure reads: the dataset, the
     // captures and their calibration and rig, or any file of the runs.
@@ -193,6 +194,7 @@ nlohmann::json run_measure(const MeasureRequest& q) {
   std::vector<RunModel> runs;
   for (const auto& r : q.runs) runs.push_back(load_run(r, q.snapshots, q.device, q.recalibration));
   check(!runs.empty(), "measure needs one --run per frequency");
+  t["load_runs"] = since(t0);
   Source src;
   std::unique_ptr<data::DatasetReader> ds;
   if (!q.data.empty()) {
@@ -297,13 +299,14 @@ nlohmann::json run_measure(const MeasureRequest& q) {
     load_s += since(t1);
     return b;
   };
-  // 0 (auto) until the setup's timing picks the folded networks' lanes.
+  // 0 (auto) until the setup picks the folded networks' lanes.
   int lanes = q.lanes;
   auto infer = [&](Batch& b) {
     const auto t1 = Clock::now();
     b.outs = run_ensemble(runs, b.x, q.precision, q.mc_passes, q.eager, lanes);
     network_s += since(t1);
   };
+  bool first_done = false;
   auto finish = [&](const Batch& batch) {
     const auto& outs = batch.outs;
     for (std::size_t k = batch.start; k < batch.end; ++k) {
@@ -327,20 +330,28 @@ nlohmann::json run_measure(const MeasureRequest& q) {
       writer.write(static_cast<int>(k), rows[k], r);
       if (static_cast<int>(k) < q.maps) write_maps(maps_dir(q.out, rows[k]), r);
       write_s += since(t1);
+      if (!first_done) {
+        // From the command's start: what a user waits for the first result.
+        t["first_frame_latency"] = since(start0);
+        first_done = true;
+      }
     }
   };
-  // One-time work kept out of the per-frame figures: folding the networks
-  // and the first pass of the input size (oneDNN builds its primitives and
-  // reorders the weights then). MC dropout is left out: a pass would move
-  // the random stream its masks come from.
+  // One-time work kept out of the per-frame figures: folding the networks,
+  // their oneDNN primitives and reordered weights for the input size, the
+  // activation buffers (prepare_ensemble, no pass); for --eager one pass
+  // (ATen's kernels are built then). MC dropout is left out: a pass would
+  // move the random stream its masks come from.
   const auto setup0 = Clock::now();
   if (q.mc_passes == 0 && !rows.empty()) {
-    const auto zeros = torch::zeros(
-        {static_cast<int64_t>(std::min<std::size_t>(q.batch, rows.size())), 1, src.size.height, src.size.width});
-    if (q.lanes == 0 && !q.eager)
-      lanes = tune_lanes(runs, zeros, q.precision);
+    const std::vector<int64_t> shape{static_cast<int64_t>(std::min<std::size_t>(q.batch, rows.size())), 1,
+                                     src.size.height, src.size.width};
+    if (q.eager)
+      run_ensemble(runs, torch::zeros(shape), q.precision, 0, true, q.lanes);
+    else if (q.tune_lanes)
+      lanes = tune_lanes(runs, torch::zeros(shape), q.precision);
     else
-      run_ensemble(runs, zeros, q.precision, 0, q.eager, q.lanes);
+      lanes = prepare_ensemble(runs, shape, q.precision, q.lanes);
   }
   t["setup"] = since(setup0);
   t["lanes"] = lanes;

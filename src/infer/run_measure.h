@@ -33,7 +33,8 @@ struct MeasureRequest {
   bool stream = false;  // decode, infer and write in a pipeline (sequences)
   int maps = 0;         // colour-mapped PNGs and a PLY for the first `maps` frames
   int batch = 4;
-  int lanes = 0;  // networks side by side (0: auto, one per thread for the oneDNN plans)
+  int lanes = 0;            // networks side by side (0: auto, one per thread for the oneDNN plans)
+  bool tune_lanes = false;  // time one ensemble pass each way in the setup and keep the faster (infer::tune_lanes)
   torch::Device device = torch::kCPU;
   std::string name;  // method name stored in the file ("hsunet-ensemble", ...)
 };

@@ -134,6 +134,7 @@ struct Workspace {
   // The real channels of the last input; the others are kept zero (the
   // padded weights are zero too, but 0 x NaN is not).
   int64_t input_channels = 0;
+  bool touched = false;  // every buffer written once (WorkspacePool::reserve)
 };
 
 // The workspaces of one shape, shared by all networks of that shape: a pass
@@ -157,6 +158,22 @@ class WorkspacePool {
   void release(std::unique_ptr<Workspace> ws) {
     std::lock_guard<std::mutex> lock(mutex_);
     free_.push_back(std::move(ws));
+  }
+  // At least k free workspaces, each with a scratchpad of at least
+  // `scratchpad` bytes and every buffer's pages touched (a first touch is a
+  // page fault per page, which would otherwise fall on the first pass).
+  void reserve(std::size_t k, size_t scratchpad) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    while (free_.size() < k) free_.push_back(make_());
+    for (auto& ws : free_) {
+      if (ws->scratch.numel() < static_cast<int64_t>(scratchpad))
+        ws->scratch = torch::zeros({static_cast<int64_t>(scratchpad)}, torch::kUInt8);
+      if (ws->touched) continue;
+      for (auto& t : ws->s) t.zero_();
+      for (auto& t : ws->stage) t.zero_();
+      for (auto* t : {&ws->bottleneck_a, &ws->bottleneck_y, &ws->out}) t->zero_();
+      ws->touched = true;
+    }
   }
 
  private:
@@ -542,6 +559,23 @@ torch::Tensor DnnlUNet::forward(const torch::Tensor& x, std::vector<PassStep>* p
   return y;
 }
 
+bool DnnlUNet::prepare(int64_t n, int64_t h, int64_t w, int workspaces) const {
+  auto& m = *impl_;
+  const int64_t mult = int64_t(1) << m.depth;
+  if (n < 1 || h < mult || w < mult || h % mult || w % mult || workspaces < 1)
+    throw Error("DnnlUNet::prepare needs n >= 1, H and W multiples of " + std::to_string(mult) +
+                " and at least one workspace");
+  const Impl::Plan* plan = nullptr;
+  try {
+    plan = &m.plan(n, h, w);
+  } catch (const dnnl::error& e) {
+    throw Error(std::string("oneDNN could not build the bf16 network for this input size: ") + e.what());
+  }
+  if (plan->reference) return false;
+  plan->workspaces->reserve(static_cast<std::size_t>(workspaces), plan->scratchpad);
+  return true;
+}
+
 #else
 
 struct DnnlUNet::Impl {};
@@ -551,6 +585,9 @@ DnnlUNet::DnnlUNet(const FoldedUNetWeights&) {
 DnnlUNet::~DnnlUNet() = default;
 bool DnnlUNet::available() { return false; }
 torch::Tensor DnnlUNet::forward(const torch::Tensor&, std::vector<PassStep>*) const {
+  throw std::logic_error("DnnlUNet: not available in this build");
+}
+bool DnnlUNet::prepare(int64_t, int64_t, int64_t, int) const {
   throw std::logic_error("DnnlUNet: not available in this build");
 }
 

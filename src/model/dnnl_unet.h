@@ -68,6 +68,12 @@ class DnnlUNet {
   // With profile, each step is waited for, timed and appended to it
   // (bench/pass_profile.cpp); without, the steps are not waited for.
   torch::Tensor forward(const torch::Tensor& x, std::vector<PassStep>* profile = nullptr) const;
+  // The one-time work of forward() for inputs [n, *, h, w] on the calling
+  // thread's OpenMP thread count, without running a pass: the primitives,
+  // the weights reordered, and `workspaces` sets of activation buffers for
+  // the networks of this shape, their pages touched. Returns false where
+  // forward() would fall back to ATen (reference kernels for these shapes).
+  bool prepare(int64_t n, int64_t h, int64_t w, int workspaces = 1) const;
   static bool available();
 
  private:

@@ -105,6 +105,13 @@ torch::Tensor InferenceUNetImpl::conv_relu(const torch::Tensor& x, const Conv& c
   return conv(x, c, 1).relu_();
 }
 
+void InferenceUNetImpl::prepare(const std::vector<int64_t>& shape, int workspaces) const {
+  if (shape.size() != 4 || shape[1] != in_channels_) throw Error("InferenceUNet::prepare needs a shape [B, C, H, W]");
+  if (!dnnl_) return;
+  const int64_t m = int64_t(1) << depth_;
+  dnnl_->prepare(shape[0], (shape[2] + m - 1) / m * m, (shape[3] + m - 1) / m * m, workspaces);
+}
+
 torch::Tensor InferenceUNetImpl::forward(torch::Tensor x) {
   torch::NoGradGuard ng;
   if (x.dim() != 4 || x.size(1) != in_channels_) throw Error("InferenceUNet input must be [B, C, H, W]");
@@ -255,41 +262,77 @@ int auto_lanes(const std::vector<InferenceUNet>& nets) {
 #endif
 }
 
-std::vector<torch::Tensor> forward_concurrently(std::vector<InferenceUNet>& nets, const torch::Tensor& x, int lanes) {
-  torch::NoGradGuard ng;
-  std::vector<torch::Tensor> out(nets.size());
-  const int threads = at::get_num_threads();
-  // Only the oneDNN plans follow a per-thread OpenMP thread count (the
-  // system libgomp that this build shares with LibTorch and oneDNN).
-  const int most = auto_lanes(nets);
-  lanes = std::max(1, std::min({lanes == 0 ? most : lanes, most, static_cast<int>(nets.size())}));
+namespace {
+
+// Runs job(k) for k in [0, count) with up to `lanes` at the same time, the
+// calling thread's OpenMP threads split between them (only the oneDNN plans
+// and ATen's own operators follow a per-thread OpenMP thread count: the
+// system libgomp that this build shares with LibTorch and oneDNN). Lanes
+// take the next k as they finish one, not in fixed groups: passes vary by
+// 5-10% on a shared machine and no lane waits for another. A remainder
+// smaller than the lanes runs with the threads split among it (one: all of
+// them). forward_concurrently and prepare_concurrently share it, so that
+// each network is prepared on the thread count it runs with.
+void in_lanes(std::size_t count, int lanes, const std::function<void(std::size_t)>& job) {
+  lanes = std::max(1, std::min(lanes, static_cast<int>(count)));
 #ifdef HSURE_HAVE_DNNL
-  // Lanes take the next network as they finish one, not in fixed groups:
-  // passes vary by 5-10% on this shared machine and no lane waits for
-  // another. A remainder smaller than the lanes runs with the threads
-  // split among it (one network: all of them).
-  auto side_by_side = [&](std::size_t first, std::size_t count, int n) {
+  const int threads = at::get_num_threads();
+  auto side_by_side = [&](std::size_t first, std::size_t n_jobs, int n) {
     std::atomic<std::size_t> next{first};
     std::vector<std::function<void()>> jobs;
     std::vector<int> shares;
     for (int g = 0; g < n; ++g) {
       shares.push_back(threads / n + (g < threads % n));
       jobs.push_back([&] {
-        for (std::size_t k; (k = next++) < first + count;) out[k] = nets[k]->forward(x);
+        for (std::size_t k; (k = next++) < first + n_jobs;) job(k);
       });
     }
     LanePool::instance().run(jobs, shares);
   };
   if (lanes > 1) {
-    const std::size_t full = nets.size() - nets.size() % lanes, rest = nets.size() - full;
+    const std::size_t full = count - count % lanes, rest = count - full;
     side_by_side(0, full, lanes);
     if (rest > 1) side_by_side(full, rest, static_cast<int>(rest));
-    if (rest == 1) out.back() = nets.back()->forward(x);
-    return out;
+    if (rest == 1) job(count - 1);
+    return;
   }
 #endif
-  for (std::size_t i = 0; i < nets.size(); ++i) out[i] = nets[i]->forward(x);
+  for (std::size_t k = 0; k < count; ++k) job(k);
+}
+
+int clamp_lanes(const std::vector<InferenceUNet>& nets, int lanes) {
+  const int most = auto_lanes(nets);
+  return std::max(1, std::min({lanes == 0 ? most : lanes, most, static_cast<int>(nets.size())}));
+}
+
+}  // namespace
+
+std::vector<torch::Tensor> forward_concurrently(std::vector<InferenceUNet>& nets, const torch::Tensor& x, int lanes) {
+  torch::NoGradGuard ng;
+  std::vector<torch::Tensor> out(nets.size());
+  in_lanes(nets.size(), clamp_lanes(nets, lanes), [&](std::size_t k) { out[k] = nets[k]->forward(x); });
   return out;
+}
+
+void prepare_concurrently(std::vector<InferenceUNet>& nets, const std::vector<int64_t>& shape, int lanes) {
+  torch::NoGradGuard ng;
+  lanes = clamp_lanes(nets, lanes);
+  in_lanes(nets.size(), lanes, [&](std::size_t k) { nets[k]->prepare(shape, lanes); });
+}
+
+std::vector<InferenceUNet> fold_concurrently(std::vector<UNet>& trained, torch::ScalarType dtype) {
+  torch::NoGradGuard ng;
+  std::vector<InferenceUNet> nets(trained.size(), nullptr);
+  const bool cpu =
+      std::all_of(trained.begin(), trained.end(), [](UNet& n) { return n->parameters().front().device().is_cpu(); });
+  // Folding is mostly first touches of new memory (page faults), which two
+  // cores take in parallel; only where the lanes exist (the oneDNN build).
+  const int lanes = cpu && dtype == torch::kBFloat16 && DnnlUNet::available() ? at::get_num_threads() : 1;
+  in_lanes(trained.size(), lanes, [&](std::size_t k) {
+    trained[k]->eval();
+    nets[k] = InferenceUNet(trained[k], dtype);
+  });
+  return nets;
 }
 
 }  // namespace hsure::model

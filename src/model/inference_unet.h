@@ -23,6 +23,10 @@ class InferenceUNetImpl : public torch::nn::Module {
   InferenceUNetImpl(UNet& trained, torch::ScalarType dtype = torch::kFloat32, bool use_dnnl = true);
   // x: [B, in, H, W] float32; returns float32 outputs like UNet::forward in eval mode.
   torch::Tensor forward(torch::Tensor x);
+  // The one-time work of the first forward() of inputs of this shape
+  // [B, C, H, W] on the calling thread's thread count, without running it
+  // (DnnlUNet::prepare, with `workspaces` sets of buffers); nothing on ATen.
+  void prepare(const std::vector<int64_t>& shape, int workspaces = 1) const;
   bool uses_dnnl() const { return dnnl_ != nullptr; }
   // The oneDNN plan, or null where the pass runs on ATen.
   const DnnlUNet* dnnl() const { return dnnl_.get(); }
@@ -49,6 +53,15 @@ TORCH_MODULE(InferenceUNet);
 // (docs/performance.md). Otherwise one after another with all threads.
 // Exceptions of any network are rethrown.
 std::vector<torch::Tensor> forward_concurrently(std::vector<InferenceUNet>& nets, const torch::Tensor& x, int lanes);
+
+// The one-time work of forward_concurrently(nets, x, lanes) for x of this
+// shape, without running it: each network prepared on the thread count it
+// will run with, and a set of buffers per lane.
+void prepare_concurrently(std::vector<InferenceUNet>& nets, const std::vector<int64_t>& shape, int lanes);
+
+// InferenceUNet(trained[k], dtype) for every k, in eval mode; two or more at
+// the same time where the networks will run as oneDNN plans.
+std::vector<InferenceUNet> fold_concurrently(std::vector<UNet>& trained, torch::ScalarType dtype);
 
 // The lanes forward_concurrently uses when asked for 0 (auto), and the
 // most it uses: one per thread where the networks run as oneDNN plans,

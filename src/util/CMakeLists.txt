@@ -1,9 +1,22 @@
 # Atomic outputs: the standard library only, so that the training core, which
 # must build against a CUDA LibTorch alone (HSURE_GPU_CHECK), can use it.
 hsure_library(hsure_files SOURCES atomic_file.cpp)
-# glibc's malloc kept from returning freed memory (util/malloc_tuning.h):
-# the C library only, for every executable, the GPU check's included.
+# The allocator of every executable, the GPU check's included
+# (util/malloc_tuning.h): jemalloc (Debian's libjemalloc-dev) where found,
+# except in sanitizer builds, whose runtime brings its own; else glibc's
+# malloc told to keep freed memory.
 hsure_library(hsure_malloc SOURCES malloc_tuning.cpp)
+find_path(HSURE_JEMALLOC_INCLUDE_DIR jemalloc/jemalloc.h)
+find_library(HSURE_JEMALLOC_LIBRARY NAMES jemalloc)
+option(HSURE_JEMALLOC "link jemalloc into the executables where it is found" ON)
+if(HSURE_JEMALLOC AND HSURE_JEMALLOC_INCLUDE_DIR AND HSURE_JEMALLOC_LIBRARY AND NOT HSURE_SANITIZE)
+  target_compile_definitions(hsure_malloc PRIVATE HSURE_HAVE_JEMALLOC)
+  target_include_directories(hsure_malloc SYSTEM PRIVATE ${HSURE_JEMALLOC_INCLUDE_DIR})
+  target_link_libraries(hsure_malloc PUBLIC ${HSURE_JEMALLOC_LIBRARY})
+  message(STATUS "HSURE: jemalloc ${HSURE_JEMALLOC_LIBRARY}")
+else()
+  message(STATUS "HSURE: glibc malloc (no jemalloc found, HSURE_JEMALLOC off, or a sanitizer build)")
+endif()
 if(HSURE_GPU_CHECK)
   return()
 endif()

@@ -23,7 +23,7 @@ std::string without_backtrace(const std::string& message) {
 }
 
 int guarded_main(const std::function<int()>& body) {
-  keep_freed_memory();
+  configure_allocator();
   H5::Exception::dontPrint();
   try {
     return body();

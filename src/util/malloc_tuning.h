@@ -1,20 +1,31 @@
 #pragma once
-// glibc's malloc returns large blocks to the kernel when they are freed
-// (blocks over the dynamic mmap threshold are unmapped, the heap's top is
-// trimmed), so a LibTorch program that allocates the same activations every
-// step page-faults them in again every step. On a virtual machine a page
-// fault is expensive (about 10 us per 4 KiB page on the 2-core machines of
-// docs/performance.md, where training steps ran 1.7-2.3x faster without
-// it). keep_freed_memory() makes the process keep what it frees for reuse:
-// no mmap for large blocks and no trimming. The process's peak memory is
-// unchanged (the blocks are those it had at its peak); it is simply not
-// given back before the exit.
+// The allocator of every executable. LibTorch allocates and frees the same
+// large activations every training step; glibc's malloc returns such blocks
+// to the kernel when they are freed, so each step page-faults them in again,
+// and on a virtual machine a page fault is expensive (about 10 us per 4 KiB
+// page on the 2-core machines of docs/performance.md, where training steps
+// ran 1.7-2.3x faster without it, and the one-time preparation of inference
+// networks, mostly first touches of new memory, 5-15x faster with huge
+// pages). Where the build found jemalloc (Debian's libjemalloc-dev), the
+// executables use it, configured at link time (malloc_conf) to keep freed
+// memory and to back its memory with transparent huge pages; otherwise
+// glibc's malloc is told to keep freed memory (no mmap for large blocks, no
+// trimming). Either way peak memory is what the program needs at its peak;
+// it is simply not given back before the exit. The sanitizer builds use
+// their own allocator and get neither.
+#include <string>
+
 namespace hsure {
 
-// Called first thing in every executable's main. Does nothing where the C
-// library is not glibc, or where the user set malloc tunables of their own
-// (GLIBC_TUNABLES naming glibc.malloc.*: theirs win). Returns whether it
-// changed the settings.
-bool keep_freed_memory();
+// Called first thing in every executable's main. With glibc's malloc:
+// mallopt as above, unless the user set malloc tunables of their own
+// (GLIBC_TUNABLES naming glibc.malloc.*: theirs win). With jemalloc,
+// nothing (its settings are linked in; MALLOC_CONF still overrides them).
+void configure_allocator();
+
+// The allocator in use and its settings, for benchmark records, e.g.
+// "jemalloc 5.3.0 (thp always, dirty_decay_ms -1)" or "glibc malloc
+// (freed memory kept)".
+std::string allocator_description();
 
 }  // namespace hsure

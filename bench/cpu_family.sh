@@ -1,0 +1,109 @@
+#!/usr/bin/env bash
+# One CPU family's figures, each a ratio of two measurements in this run:
+# the one-time start-up of the 12-network ensemble (3 frequencies x 4
+# width-64 snapshots at 256 x 256) before and after this change, per-frame
+# network time against the skilled PyTorch path and the bf16 roofline, and
+# training steps against the previous build and the skilled PyTorch path.
+# "Before" is the same code built without jemalloc (HSURE_JEMALLOC=OFF, in
+# build-glibc/) and run with glibc's default malloc, and the previous
+# start-up (infer_bench --startup old); the Python paths run with glibc's
+# malloc as installed and with the executables' jemalloc settings preloaded
+# (a skilled user may do that too). Writes the section cpu-<family> of
+# docs/performance.md (one per CPU family) and keeps the JSON under
+# <build>/bench/results/. About 15 minutes on 2 cores; run it alone.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+BUILD=${1:-build}
+BEFORE=${HSURE_BEFORE_BUILD:-build-glibc}
+[ -f "$BEFORE/build.ninja" ] ||
+  cmake -S . -B "$BEFORE" -G Ninja -DCMAKE_BUILD_TYPE=Release -DHSURE_JEMALLOC=OFF > /dev/null
+cmake --build "$BEFORE" --target infer_bench train_bench > /dev/null
+cmake --build "$BUILD" --target infer_bench train_bench > /dev/null
+TMP=$(mktemp -d)
+trap 'rm -rf "$TMP"' EXIT
+CORES=$(nproc)
+GLIBC_DEFAULTS=(env GLIBC_TUNABLES=glibc.malloc.check=0)  # any malloc tunable: configure_allocator steps aside
+JEMALLOC=/usr/lib/x86_64-linux-gnu/libjemalloc.so.2
+PY_JEMALLOC=(env LD_PRELOAD=$JEMALLOC MALLOC_CONF=thp:always,metadata_thp:auto,dirty_decay_ms:-1,muzzy_decay_ms:-1)
+PY=/usr/bin/python3
+
+for f in 4 1; do
+  "${GLIBC_DEFAULTS[@]}" "$BEFORE/bench/infer_bench" --startup old --width 64 --size 256 --frames $f --threads "$CORES" \
+    > "$TMP/startup-before-$f.json"
+  "$BUILD/bench/infer_bench" --startup new --width 64 --size 256 --frames $f --threads "$CORES" > "$TMP/startup-after-$f.json"
+  $PY bench/reference/infer_reference.py --width 64 --size 256 --frames $f --threads "$CORES" --skilled \
+    > "$TMP/skilled-glibc-$f.json"
+  "${PY_JEMALLOC[@]}" $PY bench/reference/infer_reference.py --width 64 --size 256 --frames $f --threads "$CORES" \
+    --skilled > "$TMP/skilled-jemalloc-$f.json"
+done
+# The roofline and our plan's per-frame time in one process (bench/infer_throughput.sh has the full table).
+"$BUILD/bench/infer_bench" --plans-only --width 64 --size 256 --frames 4 --repeats 1 --threads "$CORES" > "$TMP/plans.json"
+for spec in "16 128 20" "32 256 6"; do
+  set -- $spec
+  "${GLIBC_DEFAULTS[@]}" "$BEFORE/bench/train_bench" --width $1 --size $2 --batch 4 --steps $3 --threads "$CORES" \
+    > "$TMP/train-before-$1.json"
+  "$BUILD/bench/train_bench" --width $1 --size $2 --batch 4 --steps $3 --threads "$CORES" > "$TMP/train-after-$1.json"
+  $PY bench/reference/train_reference.py speed --width $1 --size $2 --batch 4 --steps $3 --threads "$CORES" --skilled \
+    > "$TMP/train-skilled-glibc-$1.json"
+  "${PY_JEMALLOC[@]}" $PY bench/reference/train_reference.py speed --width $1 --size $2 --batch 4 --steps $3 \
+    --threads "$CORES" --skilled > "$TMP/train-skilled-jemalloc-$1.json"
+done
+MODEL=$(lscpu | sed -n 's/^Model name: *//p')
+FLAGS=$(grep -m1 '^flags' /proc/cpuinfo | tr ' ' '\n' | grep -xE 'avx2|avx512f|avx512_bf16|amx_bf16|amx_tile' | tr '\n' ' ')
+SLUG=$(echo "$MODEL" | tr 'A-Z' 'a-z' | sed 's/([^)]*)//g; s/[^a-z0-9]\+/-/g; s/^-//; s/-$//')
+$PY - "$TMP" "$MODEL" "$FLAGS" "$CORES" "$SLUG" "$(date +%F)" > "$TMP/section.md" <<'PY'
+import json, os, sys
+tmp, model, flags, cores, slug, day = sys.argv[1:7]
+j = lambda name: json.load(open(os.path.join(tmp, name + ".json")))
+print(f"<!-- cpu-{slug}:begin -->")
+print(f"## {model}\n")
+print(f"`bench/cpu_family.sh`, {day}, {model}, {cores} threads; ISA flags: {flags.strip() or 'none of avx2/avx512/amx'}. "
+      f"Allocator of our executables: {j('startup-after-4')['allocator']}; before: glibc malloc, its defaults.\n")
+print("**Start-up of 12 width-64 networks at 256 x 256** (random weights saved as snapshots; seconds). Before: "
+      "folding one network after another, then two ensemble passes each way to choose the lanes, glibc's malloc. "
+      "After: folding two at a time, oneDNN primitives, reordered weights and buffers prepared without a pass, "
+      "jemalloc with huge pages.\n")
+print("| frames per pass | | load 12 snapshots | fold | prepare | setup (fold + prepare) | first pass | first result after | per frame after that (ms) |")
+print("|---|---|---|---|---|---|---|---|---|")
+for f in ("4", "1"):
+    for tag in ("before", "after"):
+        r = j(f"startup-{tag}-{f}")
+        print(f"| {f} | {tag} | {r['load_s']:.2f} | {r['fold_s']:.2f} | {r['prepare_s']:.2f} | **{r['setup_s']:.2f}** | "
+              f"{r['first_pass_s']:.2f} | {r['first_result_after_s']:.2f} | {r['steady_ms_per_frame']:.0f} |")
+    b, a = j(f"startup-before-{f}"), j(f"startup-after-{f}")
+    print(f"| {f} | after vs before | {b['load_s'] / a['load_s']:.1f}x | {b['fold_s'] / a['fold_s']:.1f}x | "
+          f"{b['prepare_s'] / a['prepare_s']:.1f}x | **{b['setup_s'] / a['setup_s']:.1f}x** | | "
+          f"{b['first_result_after_s'] / a['first_result_after_s']:.1f}x | |")
+print("\n**Per frame, 12 networks (ms)**, against the skilled PyTorch path (BatchNorm folded, pixel shuffle, bf16 "
+      "weights, channels-last; `bench/reference/infer_reference.py --skilled`), with glibc's malloc and with "
+      "jemalloc preloaded:\n")
+print("| frames per pass | skilled PyTorch, glibc | skilled PyTorch, jemalloc | hsure (oneDNN plans) | vs the better skilled | skilled first result after (s) |")
+print("|---|---|---|---|---|---|")
+for f in ("4", "1"):
+    g, je, a = j(f"skilled-glibc-{f}"), j(f"skilled-jemalloc-{f}"), j(f"startup-after-{f}")
+    best = min(g["ms_per_frame"], je["ms_per_frame"])
+    print(f"| {f} | {g['ms_per_frame']:.0f} | {je['ms_per_frame']:.0f} | {a['steady_ms_per_frame']:.0f} | "
+          f"**{best / a['steady_ms_per_frame']:.2f}x** | {min(g['first_result_after_s'], je['first_result_after_s']):.1f} |")
+p = j("plans")
+skilled_tflops = p["gflop_per_frame"] / min(j("skilled-glibc-4")["ms_per_frame"], j("skilled-jemalloc-4")["ms_per_frame"])
+print(f"\nRoofline (one large bf16 3x3 convolution as a bare oneDNN primitive, this run): "
+      f"{p['roofline_bf16_tflops']:.3f} TFLOP/s. Four frames per pass, the network's FLOPs over the time: hsure "
+      f"{p['achieved_bf16_tflops']:.3f} TFLOP/s (**{100 * p['achieved_bf16_tflops'] / p['roofline_bf16_tflops']:.0f}%**, "
+      f"{p['folded_bf16_ms_per_frame']:.0f} ms per frame in that process), the skilled path "
+      f"{skilled_tflops:.3f} TFLOP/s ({100 * skilled_tflops / p['roofline_bf16_tflops']:.0f}%).\n")
+print("**Training step** (batch 4, bf16, channels-last, pixel shuffle; ms; minor page faults per step):\n")
+print("| width, input | skilled PyTorch, glibc | skilled PyTorch, jemalloc | hsure before (glibc) | faults/step | hsure after | faults/step | after vs before | vs the better skilled |")
+print("|---|---|---|---|---|---|---|---|---|")
+for w, s in (("16", 128), ("32", 256)):
+    g, je = j(f"train-skilled-glibc-{w}"), j(f"train-skilled-jemalloc-{w}")
+    b, a = j(f"train-before-{w}"), j(f"train-after-{w}")
+    best = min(g["ms_per_step"], je["ms_per_step"])
+    print(f"| {w}, {s}x{s} | {g['ms_per_step']:.0f} | {je['ms_per_step']:.0f} | {b['ms_per_step']:.0f} | "
+          f"{b['page_faults_per_step']:.0f} | {a['ms_per_step']:.0f} | {a['page_faults_per_step']:.0f} | "
+          f"**{b['ms_per_step'] / a['ms_per_step']:.2f}x** | {best / a['ms_per_step']:.2f}x |")
+print(f"<!-- cpu-{slug}:end -->")
+PY
+$PY bench/doc_section.py docs/performance.md "cpu-$SLUG" "$TMP/section.md"
+mkdir -p "$BUILD/bench/results"
+cp "$TMP"/*.json "$BUILD/bench/results/"
+cat "$TMP/section.md"
