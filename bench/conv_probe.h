@@ -80,8 +80,8 @@ inline double unet_flops(const std::vector<Layer>& layers) {
 // b frames: random data in buffers allocated once, weights reordered once,
 // nothing else in the loop; the times of `repeats` runs after a warm-up,
 // sorted. With cold_weights, each run takes the next of enough copies of
-// the weights (together over 512 MB) that they come from memory, as in a
-// pass of twelve networks.
+// the weights (together over 512 MB, or 4096 copies) that they come from
+// memory, as in a pass of twelve networks.
 inline std::vector<double> dnnl_conv_times(int64_t b, const Layer& l, int repeats, bool cold_weights = false) {
   using dt = dnnl::memory::data_type;
   using tag = dnnl::memory::format_tag;
@@ -102,7 +102,10 @@ inline std::vector<double> dnnl_conv_times(int64_t b, const Layer& l, int repeat
   dnnl::reorder(user, mw).execute(stream, user, mw);
   std::vector<dnnl::memory> copies{mw};
   const std::size_t bytes = pd.weights_desc().get_size();
-  while (cold_weights && copies.size() * bytes < (std::size_t(512) << 20)) {
+  // At most 4096 copies: the weights of the smallest layers (a few KB) stay
+  // small against the pass anyway, and millions of tiny copies would only
+  // measure the allocator.
+  while (cold_weights && copies.size() * bytes < (std::size_t(512) << 20) && copies.size() < 4096) {
     copies.emplace_back(pd.weights_desc(), engine);
     std::memcpy(copies.back().get_data_handle(), mw.get_data_handle(), bytes);
   }

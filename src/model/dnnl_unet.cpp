@@ -162,22 +162,41 @@ class WorkspacePool {
   // At least k free workspaces, each with a scratchpad of at least
   // `scratchpad` bytes and every buffer's pages touched (a first touch is a
   // page fault per page, which would otherwise fall on the first pass).
+  // Callers on other threads (prepare_concurrently's lanes) each make one
+  // at the same time: only the count is taken under the lock.
   void reserve(std::size_t k, size_t scratchpad) {
-    std::lock_guard<std::mutex> lock(mutex_);
-    while (free_.size() < k) free_.push_back(make_());
-    for (auto& ws : free_) {
-      if (ws->scratch.numel() < static_cast<int64_t>(scratchpad))
-        ws->scratch = torch::zeros({static_cast<int64_t>(scratchpad)}, torch::kUInt8);
-      if (ws->touched) continue;
-      for (auto& t : ws->s) t.zero_();
-      for (auto& t : ws->stage) t.zero_();
-      for (auto* t : {&ws->bottleneck_a, &ws->bottleneck_y, &ws->out}) t->zero_();
-      ws->touched = true;
+    std::unique_lock<std::mutex> lock(mutex_);
+    while (free_.size() + pending_ < k) {
+      ++pending_;
+      lock.unlock();
+      std::unique_ptr<Workspace> ws;
+      try {
+        ws = make_();
+        touch(*ws, scratchpad);
+      } catch (...) {
+        lock.lock();
+        --pending_;
+        throw;
+      }
+      lock.lock();
+      --pending_;
+      free_.push_back(std::move(ws));
     }
+    for (auto& ws : free_) touch(*ws, scratchpad);
   }
 
  private:
+  static void touch(Workspace& ws, size_t scratchpad) {
+    if (ws.scratch.numel() < static_cast<int64_t>(scratchpad))
+      ws.scratch = torch::zeros({static_cast<int64_t>(scratchpad)}, torch::kUInt8);
+    if (ws.touched) return;
+    for (auto& t : ws.s) t.zero_();
+    for (auto& t : ws.stage) t.zero_();
+    for (auto* t : {&ws.bottleneck_a, &ws.bottleneck_y, &ws.out}) t->zero_();
+    ws.touched = true;
+  }
   std::mutex mutex_;
+  std::size_t pending_ = 0;
   std::vector<std::unique_ptr<Workspace>> free_;
   std::function<std::unique_ptr<Workspace>()> make_;
 };
