@@ -80,8 +80,8 @@ inline double unet_flops(const std::vector<Layer>& layers) {
 // b frames: random data in buffers allocated once, weights reordered once,
 // nothing else in the loop; the times of `repeats` runs after a warm-up,
 // sorted. With cold_weights, each run takes the next of enough copies of
-// the weights (together over 512 MB, or 4096 copies) that they come from
-// memory, as in a pass of twelve networks.
+// the weights (together over 512 MB) that they come from memory, as in a
+// pass of twelve networks.
 inline std::vector<double> dnnl_conv_times(int64_t b, const Layer& l, int repeats, bool cold_weights = false) {
   using dt = dnnl::memory::data_type;
   using tag = dnnl::memory::format_tag;
@@ -102,12 +102,22 @@ inline std::vector<double> dnnl_conv_times(int64_t b, const Layer& l, int repeat
   dnnl::reorder(user, mw).execute(stream, user, mw);
   std::vector<dnnl::memory> copies{mw};
   const std::size_t bytes = pd.weights_desc().get_size();
-  // At most 4096 copies: the weights of the smallest layers (a few KB) stay
-  // small against the pass anyway, and millions of tiny copies would only
-  // measure the allocator.
-  while (cold_weights && copies.size() * bytes < (std::size_t(512) << 20) && copies.size() < 4096) {
-    copies.emplace_back(pd.weights_desc(), engine);
-    std::memcpy(copies.back().get_data_handle(), mw.get_data_handle(), bytes);
+  // The copies in one buffer (each at a 4 KiB boundary): many allocations of
+  // sizes that change from layer to layer would measure the allocator
+  // (jemalloc, which keeps freed memory, held on to each size).
+  torch::Tensor copy_storage;
+  if (cold_weights) {
+    // The same size for every layer, so that each call reuses the last one's
+    // buffer (512 MB: enough copies that they come from memory).
+    const std::size_t stride = (bytes + 4095) / 4096 * 4096, total = std::max(std::size_t(512) << 20, stride);
+    const std::size_t count = total / stride;
+    copy_storage = torch::empty({static_cast<int64_t>(total + 4096)}, torch::kUInt8);
+    auto* base = reinterpret_cast<std::uint8_t*>((reinterpret_cast<std::uintptr_t>(copy_storage.data_ptr()) + 4095) /
+                                                 4096 * 4096);
+    for (std::size_t k = 0; k < count; ++k) {
+      std::memcpy(base + k * stride, mw.get_data_handle(), bytes);
+      copies.emplace_back(pd.weights_desc(), engine, base + k * stride);
+    }
   }
   const dnnl::convolution_forward conv(pd);
   std::size_t next = 0;

@@ -54,6 +54,11 @@ for spec in "16 128 20" "32 256 6"; do
     > "$TMP/train-skilled-glibc-$1.json"
   "${PY_JEMALLOC[@]}" $PY bench/reference/train_reference.py speed --width $1 --size $2 --batch 4 --steps $3 \
     --threads "$CORES" --skilled > "$TMP/train-skilled-jemalloc-$1.json"
+  # Where the time goes, in separate runs (the profiler costs time itself).
+  "${GLIBC_DEFAULTS[@]}" "$BEFORE/bench/train_bench" --width $1 --size $2 --batch 4 --steps $3 --threads "$CORES" \
+    --profile > "$TMP/profile-before-$1.json"
+  "$BUILD/bench/train_bench" --width $1 --size $2 --batch 4 --steps $3 --threads "$CORES" --profile \
+    > "$TMP/profile-after-$1.json"
 done
 }
 MODEL=$(lscpu | sed -n 's/^Model name: *//p')
@@ -116,6 +121,17 @@ for w, s in (("16", 128), ("32", 256)):
     print(f"| {w}, {s}x{s} | {g['ms_per_step']:.0f} | {je['ms_per_step']:.0f} | {b['ms_per_step']:.0f} | "
           f"{b['page_faults_per_step']:.0f} | {a['ms_per_step']:.0f} | {a['page_faults_per_step']:.0f} | "
           f"**{b['ms_per_step'] / a['ms_per_step']:.2f}x** | {best / a['ms_per_step']:.2f}x |")
+print("\n**Where a training step's time goes** (`train_bench --profile`: LibTorch's profiler, each operator's own "
+      "time grouped by the trainer's scopes; ms per step, the profiler's cost included; the page faults fall inside "
+      "the operators that first touch new memory):\n")
+rows = sorted({k for w in ("16", "32") for t in ("before", "after") for k in j(f"profile-{t}-{w}")["profile_ms_per_step"]})
+print("| part of the step | 16, 128x128 before | after | 32, 256x256 before | after |")
+print("|---|---|---|---|---|")
+for k in rows:
+    cells = [j(f"profile-{t}-{w}")["profile_ms_per_step"].get(k, 0.0) for w in ("16", "32") for t in ("before", "after")]
+    print(f"| {k} | " + " | ".join(f"{c:.1f}" for c in cells) + " |")
+tot = [sum(j(f"profile-{t}-{w}")["profile_ms_per_step"].values()) for w in ("16", "32") for t in ("before", "after")]
+print("| total | " + " | ".join(f"**{c:.1f}**" for c in tot) + " |")
 print(f"<!-- cpu-{slug}:end -->")
 PY
 $PY bench/doc_section.py docs/performance.md "cpu-$SLUG" "$TMP/section.md"

@@ -35,6 +35,7 @@
 #include "model/inference_unet.h"
 #include "model/snapshot.h"
 #include "model/unet.h"
+#include "util/cli_options.h"
 #include "util/malloc_tuning.h"
 #include "util/version.h"
 
@@ -134,7 +135,7 @@ int startup_figures(bool today, int width, int size, int frames) {
 int main(int argc, char** argv) {
   hsure::configure_allocator();  // as the tools do (guarded_main)
   CLI::App app{"inference cost of the 12-network ensemble"};
-  app.set_version_flag("--version", hsure::version_line());
+  hsure::cli::add_version(app);
   int width = 64, size = 256, frames = 1, threads = 0, repeats = 2;
   app.add_option("--width", width);
   app.add_option("--size", size);

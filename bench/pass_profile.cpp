@@ -20,13 +20,14 @@
 #include "conv_probe.h"
 #include "model/inference_unet.h"
 #include "model/unet.h"
-#include "util/version.h"
+#include "util/cli_options.h"
 #include "util/malloc_tuning.h"
+#include "util/version.h"
 
 int main(int argc, char** argv) {
   hsure::configure_allocator();  // as the tools do (guarded_main)
   CLI::App app{"per-step profile of the bf16 oneDNN plan of a UNet pass"};
-  app.set_version_flag("--version", hsure::version_line());
+  hsure::cli::add_version(app);
   int width = 64, size = 256, frames = 1, threads = 1, passes = 48;
   app.add_option("--width", width);
   app.add_option("--size", size);

@@ -2,7 +2,13 @@
 //   train_bench --width W --size S --batch B --steps N --precision fp32|bf16
 //               [--transposed] [--no-channels-last] [--threads T]
 // prints {"ms_per_step": ...}, measured over the second of two epochs of N
-// steps (the first warms up oneDNN's kernels).
+// steps (the first warms up oneDNN's kernels). With --profile, also where a
+// step's time goes: LibTorch's profiler over both epochs, each operator's
+// own time (its children's taken out) grouped by the trainer's scopes
+// (hsure::data, forward, loss, backward, optimizer) and, inside forward and
+// backward, by operator: convolutions, batch norm, dropout, the rest
+// (element-wise ops, pooling, copies). The profiler's own cost inflates the
+// total; the shares are what to read.
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
@@ -13,7 +19,13 @@
 #include <iostream>
 #include <thread>
 
+#include <torch/csrc/autograd/profiler_legacy.h>
+
+#include <map>
+#include <regex>
+
 #include "train/trainer.h"
+#include "util/cli_options.h"
 #include "util/malloc_tuning.h"
 #include "util/version.h"
 
@@ -37,12 +49,53 @@ class RandomData : public hsure::train::TrainData {
   int64_t n_, size_;
   torch::Tensor x_, t_, m_;
 };
+// Each operator's own time (ms) grouped as described above, per step.
+nlohmann::json profile_categories(const torch::autograd::profiler::thread_event_lists& lists, int steps) {
+  using torch::autograd::profiler::EventKind;
+  std::map<std::string, double> ms;
+  const std::regex conv("conv|mkldnn"), bn("batch_norm"), dropout("dropout|bernoulli");
+  auto category = [&](const std::string& scope, const std::string& op) -> std::string {
+    if (scope.empty()) return "other (outside the step: validation, records, schedule)";
+    if (scope == "hsure::data" || scope == "hsure::loss" || scope == "hsure::optimizer") return scope.substr(7);
+    const std::string pass = scope.substr(7);
+    if (std::regex_search(op, conv)) return pass + ": convolutions";
+    if (std::regex_search(op, bn)) return pass + ": batch norm";
+    if (std::regex_search(op, dropout)) return pass + ": dropout";
+    return pass + ": element-wise, pooling, copies";
+  };
+  for (const auto& events : lists) {
+    struct Open {
+      const torch::autograd::profiler::LegacyEvent* e;
+      double children_us;
+      std::string scope;
+    };
+    std::vector<Open> stack;
+    for (const auto& e : events) {
+      if (e.kind() == EventKind::PushRange) {
+        const std::string name = e.name();
+        std::string scope = stack.empty() ? "" : stack.back().scope;
+        if (name.rfind("hsure::", 0) == 0) scope = name;
+        stack.push_back({&e, 0.0, scope});
+      } else if (e.kind() == EventKind::PopRange && !stack.empty()) {
+        const Open o = stack.back();
+        stack.pop_back();
+        const double total = o.e->cpuElapsedUs(e);
+        if (!stack.empty()) stack.back().children_us += total;
+        const std::string name = o.e->name();
+        if (name.rfind("hsure::", 0) == 0) continue;
+        ms[category(o.scope, name)] += (total - o.children_us) / 1e3 / steps;
+      }
+    }
+  }
+  return ms;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   hsure::configure_allocator();  // as the tools do (guarded_main)
   CLI::App app{"training throughput of hsure's trainer"};
-  app.set_version_flag("--version", hsure::version_line());
+  hsure::cli::add_version(app);
   int width = 64, size = 256, batch = 4, steps = 3, threads = 0;
   std::string precision = "bf16";
   bool transposed = false, no_cl = false;
@@ -54,6 +107,8 @@ int main(int argc, char** argv) {
   app.add_option("--precision", precision);
   app.add_flag("--transposed", transposed, "use the direct ConvTranspose2d (the slow path)");
   app.add_flag("--no-channels-last", no_cl);
+  bool profile = false;
+  app.add_flag("--profile", profile, "also where a step's time goes (LibTorch's profiler)");
   CLI11_PARSE(app, argc, argv);
   torch::set_num_threads(threads > 0 ? threads : static_cast<int>(std::thread::hardware_concurrency()));
   hsure::train::TrainConfig c;
@@ -72,8 +127,13 @@ int main(int argc, char** argv) {
   rusage usage{};
   getrusage(RUSAGE_SELF, &usage);
   const long faults0 = usage.ru_minflt;
+  if (profile)
+    torch::autograd::profiler::enableProfilerLegacy(
+        torch::profiler::impl::ProfilerConfig(torch::profiler::impl::ProfilerState::CPU));
   const auto r = hsure::train::train(c, train, val, o);
   getrusage(RUSAGE_SELF, &usage);
+  const nlohmann::json categories =
+      profile ? profile_categories(torch::autograd::profiler::disableProfilerLegacy(), 2 * steps) : nlohmann::json();
   std::filesystem::remove_all(o.out_dir);
   const double ms = 1000.0 * batch / r.history.back().images_per_second;
   // Minor page faults (first touches of memory) per step over both epochs.
@@ -83,7 +143,8 @@ int main(int argc, char** argv) {
                               {"width", width},
                               {"size", size},
                               {"page_faults_per_step", faults},
-                              {"allocator", hsure::allocator_description()}}
+                              {"allocator", hsure::allocator_description()},
+                              {"profile_ms_per_step", categories}}
                    .dump()
             << std::endl;
   return 0;

@@ -13,8 +13,9 @@
 
 #include "model/inference_unet.h"
 #include "train/trainer.h"
-#include "util/version.h"
+#include "util/cli_options.h"
 #include "util/malloc_tuning.h"
+#include "util/version.h"
 
 namespace {
 class RandomData : public hsure::train::TrainData {
@@ -37,7 +38,7 @@ class RandomData : public hsure::train::TrainData {
 int main(int argc, char** argv) {
   hsure::configure_allocator();  // as the tools do (guarded_main)
   CLI::App app{"HSURE GPU check"};
-  app.set_version_flag("--version", hsure::version_line());
+  hsure::cli::add_version(app);
   std::string device = "cuda";
   int width = 64, size = 256, train_size = 128;
   app.add_option("--device", device)->check(CLI::IsMember({"cpu", "cuda"}));

@@ -110,9 +110,16 @@ add_test(NAME edges_no_training_headers WORKING_DIRECTORY ${PROJECT_SOURCE_DIR} 
     echo "training headers included outside src/train"; exit 1
   fi]])
 
+# Every flag the documentation (docs/*.md, README.md) shows for a tool is one
+# its parser knows (each tool's --help).
+add_test(NAME docs_flags COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/tests/docs_flags.py
+  ${PROJECT_SOURCE_DIR}/docs hsure-data=$<TARGET_FILE:hsure-data> hsure-train=$<TARGET_FILE:hsure-train>
+  hsure-infer=$<TARGET_FILE:hsure-infer> hsure-eval=$<TARGET_FILE:hsure-eval>)
+
 # The C++ sources follow .clang-format (clang-format-14 is in the setup list).
 add_test(NAME format_clean WORKING_DIRECTORY ${PROJECT_SOURCE_DIR} COMMAND sh -c [[
   command -v clang-format-14 > /dev/null || { echo "clang-format-14 is missing: run scripts/setup.sh"; exit 1; }
   find src tests bench gpu \( -name '*.cpp' -o -name '*.h' \) -print0 | xargs -0 clang-format-14 --dry-run --Werror
   ]])
 set_tests_properties(check_packages edges_no_libtorch edges_no_training_headers format_clean PROPERTIES LABELS unit)
+set_tests_properties(docs_flags PROPERTIES LABELS "e2e;python")

@@ -12,18 +12,19 @@
 #include "data/pattern_export.h"
 #include "data/simulate.h"
 #include "util/atomic_file.h"
+#include "util/cli_options.h"
 #include "util/error.h"
 #include "util/main_guard.h"
 #include "util/version.h"
 
 int main(int argc, char** argv) {
   CLI::App app{"HSURE data tool: patterns, simulation, capture import, inspection"};
-  app.set_version_flag("--version", hsure::version_line());
+  hsure::cli::add_version(app);
   app.require_subcommand(1);
   // Options of the tool (--threads) may also follow the subcommand, as the docs write them.
   app.fallthrough();
   int threads = 0;
-  app.add_option("--threads", threads, "worker threads (default: all cores)")->check(CLI::NonNegativeNumber);
+  hsure::cli::add_threads(app, threads);
 
   std::string rig_path, scenes_path, out, manifest, dump_frames, dataset, shard;
   std::vector<std::string> shard_files;
@@ -36,7 +37,8 @@ int main(int argc, char** argv) {
       ->required()
       ->check(CLI::ExistingFile);
   pattern->add_option("--out", out, "output folder")->required();
-  pattern->add_option("--set", rig_overrides, "override a rig value, e.g. --set fringes.carrier_periods_px=[4,6,9]");
+  hsure::cli::add_overrides(*pattern, rig_overrides,
+                            "override a rig value, e.g. --set fringes.carrier_periods_px=[4,6,9]");
 
   auto* sim = app.add_subcommand("simulate", "render scenes with the virtual rig into an HDF5 dataset");
   sim->add_option("--rig", rig_path, "rig configuration")->required()->check(CLI::ExistingFile);
@@ -46,21 +48,21 @@ int main(int argc, char** argv) {
   sim->add_option("--out", out, "dataset file (.h5)")->required();
   sim->add_option("--sequence", sequence, "render one dynamic sequence of K frames instead")
       ->check(CLI::PositiveNumber);
-  sim->add_option("--set", rig_overrides, "override a rig value (rig.key=value)");
-  sim->add_option("--scene-set", scene_overrides, "override a scene value, e.g. --scene-set count=20");
+  hsure::cli::add_overrides(*sim, rig_overrides, "override a rig value (rig.key=value)");
+  hsure::cli::add_overrides(*sim, scene_overrides, "override a scene value, e.g. --scene-set count=20", "--scene-set");
   sim->add_option("--dump-frames", dump_frames, "also write the sensor frames and an import manifest here");
   sim->add_option("--shard", shard, "write only shard I of N (I/N, 0-based), to be joined by `merge`");
-  sim->add_flag("--quiet", quiet, "no progress bar");
+  hsure::cli::add_quiet(*sim, quiet);
 
   auto* merge = app.add_subcommand("merge", "join the shards of a `simulate --shard` run into one dataset");
   merge->add_option("shards", shard_files, "the N shard files, in any order")->required()->check(CLI::ExistingFile);
   merge->add_option("--out", out, "merged dataset file (.h5)")->required();
-  merge->add_flag("--quiet", quiet, "no progress bar");
+  hsure::cli::add_quiet(*merge, quiet);
 
   auto* imp = app.add_subcommand("import", "build a dataset from real captures listed in a manifest");
   imp->add_option("--manifest", manifest, "capture manifest (docs/dataset.md)")->required()->check(CLI::ExistingFile);
   imp->add_option("--out", out, "dataset file (.h5)")->required();
-  imp->add_flag("--quiet", quiet, "no progress bar");
+  hsure::cli::add_quiet(*imp, quiet);
 
   auto* ins = app.add_subcommand("inspect", "summarise a dataset and the quality of its labels");
   ins->add_option("dataset", dataset, "dataset file")->required();

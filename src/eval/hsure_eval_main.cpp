@@ -6,13 +6,14 @@
 #include <filesystem>
 
 #include "eval/evaluate.h"
+#include "util/cli_options.h"
 #include "util/error.h"
 #include "util/main_guard.h"
 #include "util/version.h"
 
 int main(int argc, char** argv) {
   CLI::App app{"HSURE evaluation: accuracy and uncertainty calibration against a dataset"};
-  app.set_version_flag("--version", hsure::version_line());
+  hsure::cli::add_version(app);
   std::vector<std::string> preds, baselines;
   hsure::eval::EvalRequest q;
   std::string recal;

@@ -15,5 +15,5 @@ hsure_use_torch(hsure_infer)
 
 add_executable(hsure-infer hsure_infer_main.cpp)
 target_compile_options(hsure-infer PRIVATE ${HSURE_WARNINGS})
-target_link_libraries(hsure-infer PRIVATE hsure_main hsure_infer CLI11::CLI11)
+target_link_libraries(hsure-infer PRIVATE hsure_main hsure_jemalloc hsure_infer CLI11::CLI11)
 hsure_use_torch(hsure-infer)

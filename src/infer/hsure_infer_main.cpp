@@ -7,18 +7,19 @@
 
 #include "infer/reconstruct.h"
 #include "infer/run_measure.h"
+#include "util/cli_options.h"
 #include "util/error.h"
 #include "util/main_guard.h"
 #include "util/version.h"
 
 int main(int argc, char** argv) {
   CLI::App app{"HSURE inference: 3D measurement with pixel-wise uncertainty"};
-  app.set_version_flag("--version", hsure::version_line());
+  hsure::cli::add_version(app);
   app.require_subcommand(1);
   // Options of the tool (--threads) may also follow the subcommand, as the docs write them.
   app.fallthrough();
   int threads = 0;
-  app.add_option("--threads", threads, "CPU threads (default: all cores)")->check(CLI::NonNegativeNumber);
+  hsure::cli::add_threads(app, threads);
 
   hsure::infer::ReconstructOptions ro;
   std::string axis, mask;
@@ -48,15 +49,13 @@ int main(int argc, char** argv) {
   mea->add_option("--crop", mq.captures.crop, "ROI of --frames before INTER_AREA downsampling: centre or none");
   mea->add_option("--full-scale", mq.captures.full_scale, "saturation value of --frames (255 for 8-bit)");
   mea->add_option("--amplitude-threshold", mq.captures.amplitude_threshold, "mask threshold for --frames");
-  mea->add_option("--split", mq.split,
-                  "auto, train, val, test or all (auto: all of an imported dataset, test of a simulated one)")
-      ->check(CLI::IsMember({"auto", "train", "val", "test", "all"}));
+  hsure::cli::add_split(*mea, mq.split,
+                        "auto, train, val, test or all (auto: all of an imported dataset, test of a simulated one)");
   mea->add_option("--out", mq.out, "prediction file (.h5)")->required();
   mea->add_option("--snapshots", snapshots,
                   "all (the ensemble), last (a single snapshot), N (the last N) or only:K (the K-th snapshot alone)");
   mea->add_option("--mc-dropout", mq.mc_passes, "MC dropout: T stochastic passes of the last snapshot");
-  mea->add_option("--precision", precision, "fp32, bf16, fp16 (CUDA) or auto")
-      ->check(CLI::IsMember({"fp32", "bf16", "fp16", "auto"}));
+  hsure::cli::add_precision(*mea, precision);
   mea->add_option("--maps", mq.maps, "colour-mapped PNGs and a PLY for the first N frames");
   mea->add_option("--batch", mq.batch, "frames per network pass")->check(CLI::PositiveNumber);
   mea->add_option("--lanes", mq.lanes, "networks run side by side, the threads split between them (0: auto)")
@@ -64,7 +63,7 @@ int main(int argc, char** argv) {
   mea->add_flag("--tune-lanes", mq.tune_lanes,
                 "time the networks side by side and one after another in the setup and keep the faster "
                 "(two ensemble passes each way; without it, --lanes 0 runs them side by side)");
-  mea->add_option("--device", device, "auto, cpu or cuda")->check(CLI::IsMember({"auto", "cpu", "cuda"}));
+  hsure::cli::add_device(*mea, device);
   mea->add_option("--name", mq.name, "method name stored with the predictions");
   mea->add_flag("--no-recalibration", no_recal, "ignore a run's recalibration.json");
   mea->add_flag("--eager", mq.eager, "run the training networks instead of the BatchNorm-folded inference copies");
@@ -74,8 +73,7 @@ int main(int argc, char** argv) {
   int ftp_maps = 0;
   auto* ftp = app.add_subcommand("ftp", "the FTP baseline on a dataset split's HFCF frames");
   ftp->add_option("--data", ftp_data, "dataset (.h5)")->required()->check(CLI::ExistingFile);
-  ftp->add_option("--split", ftp_split, "auto, train, val, test or all (as for measure)")
-      ->check(CLI::IsMember({"auto", "train", "val", "test", "all"}));
+  hsure::cli::add_split(*ftp, ftp_split, "auto, train, val, test or all (as for measure)");
   ftp->add_option("--out", ftp_out, "prediction file (.h5)")->required();
   ftp->add_option("--maps", ftp_maps, "colour-mapped PNGs and a PLY for the first N frames");
 

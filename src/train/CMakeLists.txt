@@ -26,5 +26,5 @@ hsure_library(hsure_train SOURCES train_config.cpp PUBLIC hsure_train_core hsure
 hsure_use_torch(hsure_train)
 add_executable(hsure-train hsure_train_main.cpp)
 target_compile_options(hsure-train PRIVATE ${HSURE_WARNINGS})
-target_link_libraries(hsure-train PRIVATE hsure_main hsure_train hsure_data_torch CLI11::CLI11)
+target_link_libraries(hsure-train PRIVATE hsure_main hsure_jemalloc hsure_train hsure_data_torch CLI11::CLI11)
 hsure_use_torch(hsure-train)

@@ -10,6 +10,7 @@
 #include "data/torch_dataset.h"
 #include "train/train_config.h"
 #include "util/atomic_file.h"
+#include "util/cli_options.h"
 #include "util/error.h"
 #include "util/main_guard.h"
 #include "util/version.h"
@@ -37,7 +38,7 @@ class H5Data : public hsure::train::TrainData {
 
 int main(int argc, char** argv) {
   CLI::App app{"HSURE training: one HSU-Net (or baseline) per fringe frequency"};
-  app.set_version_flag("--version", hsure::version_line());
+  hsure::cli::add_version(app);
   std::string config_path, data, freq, out, device = "auto";
   std::vector<std::string> overrides;
   int threads = 0;
@@ -47,15 +48,14 @@ int main(int argc, char** argv) {
   app.add_option("--data", data, "dataset (.h5)")->required()->check(CLI::ExistingFile);
   app.add_option("--freq", freq, "fringe frequency to learn: high, mid or low")->required();
   app.add_option("--out", out, "run directory")->required();
-  app.add_option("--device", device, "auto, cpu or cuda")->check(CLI::IsMember({"auto", "cpu", "cuda"}));
-  app.add_option("--threads", threads, "CPU threads (default: the cores divided among this node's processes)")
-      ->check(CLI::NonNegativeNumber);
+  hsure::cli::add_device(app, device);
+  hsure::cli::add_threads(app, threads, "the cores divided among this node's processes");
   app.add_option("--dist-timeout", dist_timeout_s,
                  "seconds a rank waits for the others (rendezvous, each collective) before failing")
       ->check(CLI::PositiveNumber);
-  app.add_option("--set", overrides, "override a configuration value, e.g. --set train.epochs=10");
+  hsure::cli::add_overrides(app, overrides, "override a configuration value, e.g. --set train.epochs=10");
   app.add_flag("--resume", resume, "continue the run in --out from checkpoints/last.pt");
-  app.add_flag("--quiet", quiet, "no progress bar");
+  hsure::cli::add_quiet(app, quiet);
   CLI11_PARSE(app, argc, argv);
 
   return hsure::guarded_main([&] {

@@ -1,5 +1,7 @@
 #include "train/trainer.h"
 
+#include <ATen/record_function.h>
+
 #include <array>
 #include <chrono>
 #include <cmath>
@@ -472,13 +474,24 @@ TrainResult train(const TrainConfig& c, TrainData& train_data, TrainData& val_da
         // Dropout masks from (seed, step, replica): the same whichever process runs the micro-batch.
         torch::manual_seed(
             mix64(c.seed ^ mix64(static_cast<std::uint64_t>((epoch * iters + it) * replicas + replica))));
-        const Batch b = train_data.get(batches[k][it]);
+        // The named scopes are what bench/train_bench --profile groups a
+        // step's time by (free unless a profiler is on).
+        Batch b;
+        {
+          RECORD_USER_SCOPE("hsure::data");
+          b = train_data.get(batches[k][it]);
+        }
         torch::Tensor pred;
         {
+          RECORD_USER_SCOPE("hsure::forward");
           AutocastGuard ag(dev.type(), precision);
           pred = forward_trained(net, to_dev(b.input), c.logvar_lr_multiplier);
         }
-        const LossTerms t = hsu_loss(pred, b.target.to(dev), b.mask.to(dev), c.loss, beta);
+        LossTerms t;
+        {
+          RECORD_USER_SCOPE("hsure::loss");
+          t = hsu_loss(pred, b.target.to(dev), b.mask.to(dev), c.loss, beta);
+        }
         const double lv = t.loss.item<double>();
         if (std::isfinite(lv)) {
           sums[0] += lv;
@@ -488,6 +501,7 @@ TrainResult train(const TrainConfig& c, TrainData& train_data, TrainData& val_da
         } else {
           sums[4] += 1;
         }
+        RECORD_USER_SCOPE("hsure::backward");
         scaler.scale(t.loss / A).backward();
       }
       buckets.all_reduce_mean(group);
@@ -497,12 +511,15 @@ TrainResult train(const TrainConfig& c, TrainData& train_data, TrainData& val_da
         throw Error("training diverged: the loss became inf/NaN at epoch " + std::to_string(epoch + 1) + ", step " +
                     std::to_string(it + 1) + "; the last good checkpoint is kept in " + last +
                     " (try a lower optim.lr)");
-      scaler.unscale(opt);
-      if (!scaler.found_inf() && c.grad_clip_norm > 0)
-        torch::nn::utils::clip_grad_norm_(net->parameters(), c.grad_clip_norm);
-      if (!scaler.step(opt)) ++rec.skipped_steps;
-      scaler.update();
-      sched.step();
+      {
+        RECORD_USER_SCOPE("hsure::optimizer");
+        scaler.unscale(opt);
+        if (!scaler.found_inf() && c.grad_clip_norm > 0)
+          torch::nn::utils::clip_grad_norm_(net->parameters(), c.grad_clip_norm);
+        if (!scaler.step(opt)) ++rec.skipped_steps;
+        scaler.update();
+        sched.step();
+      }
       for (std::size_t k = 0; k < sums.size(); ++k) epoch_sums[k] += sums[k];
       bar.step(1, "epoch " + std::to_string(epoch + 1) + "/" + std::to_string(c.epochs) + " loss " +
                       std::to_string(sums[3] > 0 ? sums[0] / sums[3] : NAN));

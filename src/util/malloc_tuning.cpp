@@ -1,16 +1,13 @@
 #include "util/malloc_tuning.h"
 
+#include <dlfcn.h>
+
+#include <sys/types.h>
 #include <climits>
 #include <cstdlib>
 #include <cstring>
 
-#if defined(HSURE_HAVE_JEMALLOC)
-#include <jemalloc/jemalloc.h>
-
-// Read by jemalloc when it starts (before main): transparent huge pages for
-// its memory and its metadata, and freed pages never purged (decay -1).
-extern "C" JEMALLOC_EXPORT const char* malloc_conf = "thp:always,metadata_thp:auto,dirty_decay_ms:-1,muzzy_decay_ms:-1";
-#elif defined(__GLIBC__)
+#if defined(__GLIBC__)
 #include <malloc.h>
 #endif
 
@@ -18,10 +15,16 @@ namespace hsure {
 
 namespace {
 bool glibc_tuned = false;
-}
+
+using Mallctl = int (*)(const char*, void*, size_t*, void*, size_t);
+// jemalloc's control function where the executable links jemalloc
+// (hsure_jemalloc), else null.
+Mallctl jemalloc_mallctl() { return reinterpret_cast<Mallctl>(dlsym(RTLD_DEFAULT, "mallctl")); }
+}  // namespace
 
 void configure_allocator() {
-#if !defined(HSURE_HAVE_JEMALLOC) && defined(__GLIBC__)
+#if defined(__GLIBC__)
+  if (jemalloc_mallctl()) return;
   const char* tunables = std::getenv("GLIBC_TUNABLES");
   if (tunables && std::strstr(tunables, "glibc.malloc.")) return;
   // M_MMAP_MAX 0: every block from the heap, which freed blocks return to;
@@ -31,22 +34,21 @@ void configure_allocator() {
 }
 
 std::string allocator_description() {
-#if defined(HSURE_HAVE_JEMALLOC)
-  const char* version = "?";
-  const char* thp = "?";
-  ssize_t dirty = 0;
-  size_t n = sizeof(version);
-  mallctl("version", &version, &n, nullptr, 0);
-  n = sizeof(thp);
-  mallctl("opt.thp", &thp, &n, nullptr, 0);
-  n = sizeof(dirty);
-  mallctl("opt.dirty_decay_ms", &dirty, &n, nullptr, 0);
-  std::string v = version;
-  v = v.substr(0, v.find('-'));
-  return "jemalloc " + v + " (thp " + thp + ", dirty_decay_ms " + std::to_string(dirty) + ")";
-#else
+  if (const Mallctl mallctl = jemalloc_mallctl()) {
+    const char* version = "?";
+    const char* thp = "?";
+    ssize_t dirty = 0;
+    size_t n = sizeof(version);
+    mallctl("version", &version, &n, nullptr, 0);
+    n = sizeof(thp);
+    mallctl("opt.thp", &thp, &n, nullptr, 0);
+    n = sizeof(dirty);
+    mallctl("opt.dirty_decay_ms", &dirty, &n, nullptr, 0);
+    std::string v = version;
+    v = v.substr(0, v.find('-'));
+    return "jemalloc " + v + " (thp " + thp + ", dirty_decay_ms " + std::to_string(dirty) + ")";
+  }
   return glibc_tuned ? "glibc malloc (freed memory kept)" : "glibc malloc (its defaults)";
-#endif
 }
 
 }  // namespace hsure
