@@ -131,6 +131,14 @@ TEST(InferCli, InferThenEvaluateATinyTrainedModel) {
   ASSERT_EQ(r.code, 0) << r.output;
   EXPECT_TRUE(same_datasets(one_lane, two_lanes, "mu_n s2_phi phase_abs height_mm"));
   EXPECT_NE(run(kInfer + " measure" + runs + " --data " + ds + " --out " + two_lanes + " --lanes -1").code, 0);
+  // --tune-lanes times both ways in the setup and keeps the faster: the same
+  // numbers either way. The log gives the setup and the first frame's latency.
+  const std::string tuned = (kDir / "tuned.h5").string();
+  r = run(kInfer + " --threads 2 measure" + runs + " --data " + ds + " --out " + tuned +
+          " --precision bf16 --tune-lanes");
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("first frame after"), std::string::npos) << r.output;
+  EXPECT_TRUE(same_datasets(one_lane, tuned, "mu_n s2_phi phase_abs height_mm"));
 
   // A captured frame (the sensor image of scene 0) measures exactly like its dataset row.
   const std::string all = (kDir / "all.h5").string(), cap = (kDir / "capture.h5").string();

@@ -346,6 +346,25 @@ TEST(GradScaler, SkipsStepsWithInfOrNanGradientsAndAdaptsTheScale) {
   EXPECT_DOUBLE_EQ(scaler.scale(), 512.0);
   GradScaler off(false);
   EXPECT_DOUBLE_EQ(off.scale(), 1.0);
+  // Disabled (bf16, fp32), it still skips a step whose gradients are not
+  // finite: one inf or NaN element among several parameters, or finite
+  // elements whose sum leaves float's range.
+  auto a = torch::ones({4}, torch::requires_grad()), b = torch::ones({2, 3}, torch::requires_grad());
+  torch::optim::SGD two({a, b}, torch::optim::SGDOptions(0.1));
+  const float inf = std::numeric_limits<float>::infinity(), nan = std::nanf(""), huge = 3e38f;
+  for (const float bad : {inf, -inf, nan, huge}) {
+    two.zero_grad();
+    const auto g = torch::ones({2, 3});
+    g[1][2] = bad;
+    g[0][0] = bad == huge ? huge : 1.f;
+    ((a * 2).sum() + (b * g).sum()).backward();
+    EXPECT_FALSE(off.step(two)) << bad;
+  }
+  two.zero_grad();
+  ((a * 2).sum() + (b * 3).sum()).backward();
+  EXPECT_TRUE(off.step(two));
+  EXPECT_NEAR(a[0].item<double>(), 0.8, 1e-7);
+  EXPECT_NEAR(b[0][0].item<double>(), 0.7, 1e-7);
 }
 
 TEST(Trainer, SnapshotsAtTheConfiguredEpochsAndARunDirectory) {

@@ -339,19 +339,21 @@ nlohmann::json run_measure(const MeasureRequest& q) {
   };
   // One-time work kept out of the per-frame figures: folding the networks,
   // their oneDNN primitives and reordered weights for the input size, the
-  // activation buffers (prepare_ensemble, no pass); for --eager one pass
-  // (ATen's kernels are built then). MC dropout is left out: a pass would
+  // activation buffers (prepare_ensemble, no pass); for --eager and on CUDA
+  // one pass over zeros. MC dropout is left out: a pass would
   // move the random stream its masks come from.
   const auto setup0 = Clock::now();
   if (q.mc_passes == 0 && !rows.empty()) {
     const std::vector<int64_t> shape{static_cast<int64_t>(std::min<std::size_t>(q.batch, rows.size())), 1,
                                      src.size.height, src.size.width};
-    if (q.eager)
-      run_ensemble(runs, torch::zeros(shape), q.precision, 0, true, q.lanes);
-    else if (q.tune_lanes)
+    if (q.eager || q.device.is_cuda()) {
+      // ATen's and cuDNN's kernels are chosen on the first pass.
+      run_ensemble(runs, torch::zeros(shape), q.precision, 0, q.eager, q.lanes);
+    } else if (q.tune_lanes) {
       lanes = tune_lanes(runs, torch::zeros(shape), q.precision);
-    else
+    } else {
       lanes = prepare_ensemble(runs, shape, q.precision, q.lanes);
+    }
   }
   t["setup"] = since(setup0);
   t["lanes"] = lanes;

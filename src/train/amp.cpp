@@ -15,13 +15,18 @@ GradScaler::GradScaler(bool enabled, double init_scale, double growth_factor, do
 torch::Tensor GradScaler::scale(const torch::Tensor& loss) const { return enabled_ ? loss * scale_ : loss; }
 
 void GradScaler::unscale(torch::optim::Optimizer& optimizer) {
-  found_inf_ = false;
+  // One pass over each gradient (its sum) and one synchronisation for all:
+  // a sum is inf or NaN when an element is, and also when finite elements
+  // sum beyond float's range, a step worth skipping too (isfinite and all
+  // per gradient took three passes and a synchronisation each).
+  std::vector<torch::Tensor> sums;
   for (auto& group : optimizer.param_groups())
     for (auto& p : group.params()) {
       if (!p.grad().defined()) continue;
       if (enabled_) p.mutable_grad().div_(scale_);
-      if (!torch::isfinite(p.grad()).all().item<bool>()) found_inf_ = true;
+      sums.push_back(p.grad().sum().to(torch::kFloat32));
     }
+  found_inf_ = !sums.empty() && !torch::isfinite(torch::stack(sums)).all().item<bool>();
   unscaled_ = true;
 }
 
