@@ -97,16 +97,10 @@ torch::Device checked_device(const RunModel& run, const torch::Tensor& x, Precis
   return device;
 }
 
-torch::ScalarType folded_dtype(Precision precision) {
-  return precision == Precision::Bf16   ? torch::kBFloat16
-         : precision == Precision::Fp16 ? torch::kHalf
-                                        : torch::kFloat32;
-}
-
 // The folded copies in the precision's dtype, built on first use, those of
 // all runs given together (model::fold_concurrently).
 void ensure_folded(const std::vector<RunModel*>& runs, Precision precision) {
-  const torch::ScalarType dtype = folded_dtype(precision);
+  const torch::ScalarType dtype = model::dtype_of(precision);
   std::vector<model::UNet> trained;
   std::vector<RunModel*> todo;
   for (auto* run : runs)

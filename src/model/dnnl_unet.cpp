@@ -312,7 +312,17 @@ struct DnnlUNet::Impl {
   // primitive's work split when it is created.
   mutable std::map<std::tuple<int64_t, int64_t, int64_t, int>, std::unique_ptr<Plan>> plans;
 
+  // The plan of this input size for the calling thread's thread count,
+  // built on first use; oneDNN's failures become our error.
   const Plan& plan(int64_t n, int64_t h, int64_t w) const {
+    try {
+      return build_plan(n, h, w);
+    } catch (const dnnl::error& e) {
+      throw Error(std::string("oneDNN could not build the bf16 network for this input size: ") + e.what());
+    }
+  }
+
+  const Plan& build_plan(int64_t n, int64_t h, int64_t w) const {
     std::lock_guard<std::mutex> lock(mutex);
     auto& slot = plans[std::make_tuple(n, h, w, at::get_num_threads())];
     if (slot) return *slot;
@@ -494,12 +504,7 @@ torch::Tensor DnnlUNet::forward(const torch::Tensor& x, std::vector<PassStep>* p
     throw Error("DnnlUNet needs a float32 CPU input [N, C, H, W] with H and W multiples of " + std::to_string(mult) +
                 " and at most " + std::to_string(m.in_channels) + " channels");
   const int64_t n = x.size(0), h = x.size(2), w = x.size(3);
-  const Impl::Plan* plan = nullptr;
-  try {
-    plan = &m.plan(n, h, w);
-  } catch (const dnnl::error& e) {
-    throw Error(std::string("oneDNN could not build the bf16 network for this input size: ") + e.what());
-  }
+  const Impl::Plan* plan = &m.plan(n, h, w);
   if (plan->reference) return {};
   auto& pool = *plan->workspaces;
   std::unique_ptr<Workspace> lease = pool.acquire();
@@ -584,12 +589,7 @@ bool DnnlUNet::prepare(int64_t n, int64_t h, int64_t w, int workspaces) const {
   if (n < 1 || h < mult || w < mult || h % mult || w % mult || workspaces < 1)
     throw Error("DnnlUNet::prepare needs n >= 1, H and W multiples of " + std::to_string(mult) +
                 " and at least one workspace");
-  const Impl::Plan* plan = nullptr;
-  try {
-    plan = &m.plan(n, h, w);
-  } catch (const dnnl::error& e) {
-    throw Error(std::string("oneDNN could not build the bf16 network for this input size: ") + e.what());
-  }
+  const Impl::Plan* plan = &m.plan(n, h, w);
   if (plan->reference) return false;
   plan->workspaces->reserve(static_cast<std::size_t>(workspaces), plan->scratchpad);
   return true;

@@ -108,15 +108,19 @@ torch::Tensor InferenceUNetImpl::conv_relu(const torch::Tensor& x, const Conv& c
 void InferenceUNetImpl::prepare(const std::vector<int64_t>& shape, int workspaces) const {
   if (shape.size() != 4 || shape[1] != in_channels_) throw Error("InferenceUNet::prepare needs a shape [B, C, H, W]");
   if (!dnnl_) return;
+  dnnl_->prepare(shape[0], padded_size(shape[2]), padded_size(shape[3]), workspaces);
+}
+
+int64_t InferenceUNetImpl::padded_size(int64_t size) const {
   const int64_t m = int64_t(1) << depth_;
-  dnnl_->prepare(shape[0], (shape[2] + m - 1) / m * m, (shape[3] + m - 1) / m * m, workspaces);
+  return (size + m - 1) / m * m;
 }
 
 torch::Tensor InferenceUNetImpl::forward(torch::Tensor x) {
   torch::NoGradGuard ng;
   if (x.dim() != 4 || x.size(1) != in_channels_) throw Error("InferenceUNet input must be [B, C, H, W]");
-  const int64_t H = x.size(2), W = x.size(3), m = int64_t(1) << depth_;
-  const int64_t ph = (m - H % m) % m, pw = (m - W % m) % m;
+  const int64_t H = x.size(2), W = x.size(3);
+  const int64_t ph = padded_size(H) - H, pw = padded_size(W) - W;
   if (ph || pw) x = F::pad(x, F::PadFuncOptions({0, pw, 0, ph}).mode(torch::kReplicate));
   if (dnnl_ && x.is_cpu()) {
     auto y = dnnl_->forward(x.to(torch::kFloat32));

@@ -33,6 +33,8 @@ class InferenceUNetImpl : public torch::nn::Module {
 
  private:
   using Conv = FoldedConv;
+  // H or W padded (replicated) up to a multiple of 2^depth.
+  int64_t padded_size(int64_t size) const;
   torch::Tensor conv(const torch::Tensor& x, const Conv& c, int64_t padding) const;
   torch::Tensor conv_relu(const torch::Tensor& x, const Conv& c) const;
   std::vector<std::array<Conv, 2>> enc_, dec_;

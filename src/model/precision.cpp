@@ -20,9 +20,13 @@ Precision parse_precision(const std::string& s) {
 
 std::string to_string(Precision p) { return p == Precision::Fp32 ? "fp32" : p == Precision::Bf16 ? "bf16" : "fp16"; }
 
+torch::ScalarType dtype_of(Precision p) {
+  return p == Precision::Bf16 ? torch::kBFloat16 : p == Precision::Fp16 ? torch::kHalf : torch::kFloat32;
+}
+
 AutocastGuard::AutocastGuard(torch::DeviceType device, Precision precision) : device_(device) {
   if (precision == Precision::Fp32) return;
-  const at::ScalarType dtype = precision == Precision::Bf16 ? at::kBFloat16 : at::kHalf;
+  const at::ScalarType dtype = dtype_of(precision);
   active_ = true;
 #ifdef HSURE_AUTOCAST_DEVICE_API
   was_enabled_ = at::autocast::is_autocast_enabled(device);

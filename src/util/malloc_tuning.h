@@ -6,11 +6,12 @@
 // page on the 2-core machines of docs/performance.md, where training steps
 // ran 1.7-2.3x faster without it, and the one-time preparation of inference
 // networks, mostly first touches of new memory, 5-15x faster with huge
-// pages). Where the build found jemalloc (Debian's libjemalloc-dev), the
-// executables use it, configured at link time (malloc_conf) to keep freed
-// memory and to back its memory with transparent huge pages; otherwise
-// glibc's malloc is told to keep freed memory (no mmap for large blocks, no
-// trimming). Either way peak memory is what the program needs at its peak;
+// pages). The executables that train and run networks (hsure-train,
+// hsure-infer, the benchmarks, the GPU check) link jemalloc where the build
+// found it (Debian's libjemalloc-dev; src/util/jemalloc_conf.cpp configures
+// it at link time to keep freed memory and to back its memory with
+// transparent huge pages); everywhere else glibc's malloc is told to keep
+// freed memory (no mmap for large blocks, no trimming). Either way peak memory is what the program needs at its peak;
 // it is simply not given back before the exit. The sanitizer builds use
 // their own allocator and get neither.
 #include <string>
