@@ -4,8 +4,8 @@
 #
 #   bench/accuracy.sh [OUT]        (default out/accuracy; resumable: rerun to continue)
 #
-# Data: 120 simulated scenes (configs/rigs/cpu-128.yaml, configs/scenes/demo.yaml
-# with its own seed; 96 train, 12 val, 12 test) and a shifted test set of 30
+# Data: 180 simulated scenes (configs/rigs/cpu-128.yaml, configs/scenes/demo.yaml
+# with its own seed; 144 train, 18 val, 18 test) and a shifted test set of 30
 # scenes the networks never see: projector gamma 1.2 instead of 1.0, more
 # sensor noise (read noise 1.5 DN, full well 4000 e-), no free-form surfaces
 # (spheres, cylinders and stepped boxes only) and taller objects (4-9 mm
@@ -15,9 +15,10 @@
 #   ours     configs/cpu-accuracy.yaml, the three frequencies
 #   unet     the enhanced U-Net, same recipe, data, budget and seed
 #   article  the article's recipe (configs/cpu-demo.yaml) at the same budget:
-#            32 epochs, four 8-epoch cycles, beta warm-up 12 epochs
+#            44 epochs, four 11-epoch cycles, beta warm-up 16 epochs
 #   levers   ours with one setting changed, high frequency only (mid and low
-#            from ours): optim.logvar_lr_multiplier 10 and 1 (the article's)
+#            from ours): no dropout (model.dropout 0); width 24 for 23 epochs
+#            instead of width 16 for 44 (about the same training time)
 # Predictions: ours as an ensemble (raw and recalibrated on the val split),
 # the ensemble of its last two snapshots, each of its snapshots alone, MC dropout (8 passes), the U-Net, the
 # article recipe's ensemble (raw and recalibrated), FTP; on the test split
@@ -43,7 +44,7 @@ ID="$OUT/data/test.h5"
 SHIFTED="$OUT/data/shifted.h5"
 if ! "$DATA_EXE" inspect "$ID" > /dev/null 2>&1; then
   log "simulating the benchmark dataset"
-  "$DATA_EXE" simulate --quiet --rig "$RIG" --scenes "$SCENES" --scene-set count=120 --scene-set seed=11 --out "$ID"
+  "$DATA_EXE" simulate --quiet --rig "$RIG" --scenes "$SCENES" --scene-set count=180 --scene-set seed=11 --out "$ID"
 fi
 if ! "$DATA_EXE" inspect "$SHIFTED" > /dev/null 2>&1; then
   log "simulating the shifted test set"
@@ -70,13 +71,20 @@ train() {  # run-dir freq seed config [--set ...]
       > /dev/null
   fi
 }
-# The log-variance rate of ours (optim.logvar_lr_multiplier 100) against 10
-# and against the article's 1. The levers of the earlier runs (detached-mean
-# NLL, beta-NLL, logvar_init 0, uniform cycles) were each worse than ours on
-# every seed twice over; their figures are kept in docs/accuracy.md.
-LEVER_MULTIPLIERS="10 1"
-ARTICLE=(--set train.epochs=32 --set schedule.T_0=8 --set loss.beta_warmup_epochs=12
-         --set "train.snapshots=[8, 16, 24, 32]" --set train.early_stopping_patience=32)
+# Levers, each one setting of ours changed on the high-frequency network:
+# dropout off (is the training-mode residual, with dropout on, what makes the
+# raw variance too wide?) and the budget spent on width instead of epochs.
+# The levers of the earlier runs (log-variance rate x10 and x1, detached-mean
+# NLL, beta-NLL, logvar_init 0, uniform cycles) are kept in docs/accuracy.md.
+LEVERS="dropout0 width24"
+lever_settings() {
+  case $1 in
+    dropout0) echo "--set model.dropout=0" ;;
+    width24) echo "--set model.width=24 --set train.epochs=23 --set schedule.first_cycle_epochs=11 --set train.snapshots=[11,15,19,23]" ;;
+  esac
+}
+ARTICLE=(--set train.epochs=44 --set schedule.T_0=11 --set loss.beta_warmup_epochs=16
+         --set "train.snapshots=[11, 22, 33, 44]" --set train.early_stopping_patience=44)
 measure() {  # output data split arguments...
   local out=$1 data=$2 split=$3
   shift 3
@@ -95,8 +103,9 @@ for seed in $SEEDS; do
     train "$R/unet-$freq" $freq $seed configs/cpu-accuracy.yaml --set model.kind=unet
     train "$R/article-$freq" $freq $seed configs/cpu-demo.yaml "${ARTICLE[@]}"
   done
-  for k in $LEVER_MULTIPLIERS; do
-    train "$R/lever-k$k-high" high $seed configs/cpu-accuracy.yaml --set optim.logvar_lr_multiplier=$k
+  for lever in $LEVERS; do
+    # shellcheck disable=SC2046  # the settings are words
+    train "$R/lever-$lever-high" high $seed configs/cpu-accuracy.yaml $(lever_settings $lever)
   done
 
   ours=(--run "$R/ours-high" --run "$R/ours-mid" --run "$R/ours-low")
@@ -119,8 +128,8 @@ for seed in $SEEDS; do
     measure "$P/$set-article.h5" "$data" $split "${article[@]}"
     measure "$P/$set-article-raw.h5" "$data" $split "${article[@]}" --no-recalibration
     measure "$P/$set-article-single.h5" "$data" $split "${article[@]}" --snapshots last --no-recalibration
-    for k in $LEVER_MULTIPLIERS; do
-      measure "$P/$set-lever-k$k.h5" "$data" $split --run "$R/lever-k$k-high" --run "$R/ours-mid" \
+    for lever in $LEVERS; do
+      measure "$P/$set-lever-$lever.h5" "$data" $split --run "$R/lever-$lever-high" --run "$R/ours-mid" \
         --run "$R/ours-low" --no-recalibration
     done
     [ -f "$OUT/pred/$set-ftp.h5" ] || "$INFER" ftp --data "$data" --split $split --out "$OUT/pred/$set-ftp.h5" > /dev/null
@@ -131,12 +140,12 @@ for seed in $SEEDS; do
              --pred "article-raw=$P/$set-article-raw.h5" --pred "article-single=$P/$set-article-single.h5"
              --pred "ftp=$OUT/pred/$set-ftp.h5")
       for k in 1 2 3 4; do preds+=(--pred "ours-only$k=$P/$set-ours-only$k.h5"); done
-      for k in $LEVER_MULTIPLIERS; do preds+=(--pred "lever-k$k=$P/$set-lever-k$k.h5"); done
+      for lever in $LEVERS; do preds+=(--pred "lever-$lever=$P/$set-lever-$lever.h5"); done
       "$EVAL" --data "$data" --out "$report" "${preds[@]}" > /dev/null
     fi
   done
   # Added after the first full run: the ensemble of the last two snapshots
-  # only (28 and 32), in a report of its own that accuracy_report.py joins
+  # only (40 and 44), in a report of its own that accuracy_report.py joins
   # to the seed's.
   for set in test shifted; do
     data=$ID split=test

@@ -1,11 +1,14 @@
 """Writes docs/accuracy.md from the reports of bench/accuracy.sh.
 
-Usage: accuracy_report.py OUT DOC
+Usage: accuracy_report.py OUT DOC [EARLIER]
 
-Reads OUT/report/s<seed>-<set>/report.json (set: test, shifted) and the
-inspections of the two datasets; every figure is the mean over the seeds
+Reads OUT/report/s<seed>-<set>/report.json (set: test, shifted), the
+inspections of the two datasets and the effective config of each run
+(OUT/runs/s<seed>/<run>/config.yaml); every figure is the mean over the seeds
 found, with the range [min, max] beside it. The verdicts are computed here,
-from the same numbers, per seed where the target says "every seed".
+from the same numbers, per seed where the target says "every seed". EARLIER,
+when given, is the OUT folder of an earlier run of the benchmark at a smaller
+budget: its figures are set beside this run's (what the budget buys).
 """
 import glob
 import json
@@ -16,6 +19,28 @@ import subprocess
 import sys
 
 FREQS = ["high", "mid", "low"]
+
+
+def run_config(out, run):
+    """The effective config of a run of seed 1 (the seeds differ only in train.seed), as nested dicts."""
+    import yaml
+    for path in sorted(glob.glob(os.path.join(out, "runs", "s*", run, "config.yaml"))):
+        return yaml.safe_load(open(path))
+    return None
+
+
+def recipe(out, run):
+    """The budget and schedule of a run in words, from its effective config."""
+    c = run_config(out, run)
+    if not c:
+        return "(not run)"
+    t, sch = c["train"], c["schedule"]
+    first = sch.get("first_cycle_epochs", 0) or sch["T_0"]
+    cycles = f"one {first}-epoch cycle then {sch['T_0']}-epoch cycles" if first != sch["T_0"] else \
+        f"{sch['T_0']}-epoch cycles"
+    return (f"width {c['model']['width']}, {t['epochs']} epochs, {cycles}, snapshots "
+            + ", ".join(str(e) for e in t["snapshots"]) + f", dropout {c['model']['dropout']:g}, "
+            f"beta warm-up {c['loss']['beta_warmup_epochs']} epochs")
 
 
 def load(out):
@@ -149,9 +174,9 @@ def uncertainty_table(reports, f):
 
 
 LEVERS = [
-    ("ours (log-variance rows learning 100x faster)", "ours-raw"),
-    ("log-variance rows learning 10x faster instead of 100x", "lever-k10"),
-    ("the article's rate for the log-variance rows (x1: the previous recipe)", "lever-k1"),
+    ("ours (dropout 0.1, width 16)", "ours-raw"),
+    ("no dropout (model.dropout 0)", "lever-dropout0"),
+    ("width 24 for 23 epochs instead of width 16 for 44 (about the same training time)", "lever-width24"),
     ("the article's recipe (all undone)", "article-raw"),
 ]
 
@@ -170,21 +195,20 @@ def lever_table(reports):
     return "\n".join(lines)
 
 
-CURVE_EPOCHS = [4, 8, 12, 16, 20, 24, 28, 32]
+def snapshot_rows(snapshots):
+    return [(f"snapshot {k} (epoch {e}) alone", f"ours-only{k}") for k, e in enumerate(snapshots, 1)] + [
+        (f"ensemble of the last 2 (epochs {snapshots[-2]}, {snapshots[-1]})", "ours-last2"),
+        ("ensemble of all 4", "ours-raw"),
+        ("MC dropout of snapshot 4 (8 passes)", "ours-mc")]
 
-SNAPSHOT_ROWS = [(f"snapshot {k} (epoch {16 + 4 * k}) alone", f"ours-only{k}") for k in range(1, 5)] + [
-    ("ensemble of the last 2 (epochs 28, 32)", "ours-last2"),
-    ("ensemble of all 4", "ours-raw"),
-    ("MC dropout of snapshot 4 (8 passes)", "ours-mc")]
 
-
-def snapshot_table(reports):
+def snapshot_table(reports, snapshots):
     """Each snapshot of ours alone beside the ensembles made of them: which snapshots an ensemble should hold."""
     lines = ["| ours, high-frequency network | wrapped MAE high (rad) | order errors (%) | height MAE (mm) "
              "| ensemble or snapshot / best snapshot, height MAE |", "|---|---|---|---|---|"]
     rs = [r for _, r in sorted(reports.items())]
     best = [best_snapshot(r, lambda m: get(m, "height_mae_mm")) for r in rs]
-    for label, name in SNAPSHOT_ROWS:
+    for label, name in snapshot_rows(snapshots):
         ms = [method(r, name) for r in rs]
         if not any(ms):
             continue
@@ -216,7 +240,8 @@ def lever_reading(reports):
     return "\n".join(out)
 
 
-VARIANCE_ROWS = [("ours (x100)", "ours-raw"), ("x10", "lever-k10"), ("x1 (the article's rate)", "lever-k1")]
+VARIANCE_ROWS = [("ours (dropout 0.1)", "ours-raw"), ("no dropout", "lever-dropout0"),
+                 ("width 24", "lever-width24")]
 
 
 def variance_diagnosis(out, seeds):
@@ -272,14 +297,15 @@ def training_minutes(out):
     return total / 60
 
 
-def learning_curves(out):
+def learning_curves(out, epochs):
     """Validation MSE of each network kind at a few epochs, mean over seeds."""
-    lines = ["| network | " + " | ".join(f"epoch {e}" for e in CURVE_EPOCHS) + " |",
-             "|---|" + "---|" * len(CURVE_EPOCHS)]
+    curve_epochs = sorted({*range(4, epochs + 1, 8), epochs})
+    lines = ["| network | " + " | ".join(f"epoch {e}" for e in curve_epochs) + " |",
+             "|---|" + "---|" * len(curve_epochs)]
     names = [f"{k}-{f}" for f in FREQS for k in ("ours", "unet", "article")] + \
-            ["lever-k10-high", "lever-k1-high"]
+            [f"{name}-high" for _, name in LEVERS if name.startswith("lever-")]
     for name in names:
-        per_epoch = {e: [] for e in CURVE_EPOCHS}
+        per_epoch = {e: [] for e in curve_epochs}
         for path in sorted(glob.glob(os.path.join(out, "runs", "s*", name, "metrics.jsonl"))):
             for line in open(path):
                 row = json.loads(line)
@@ -287,7 +313,171 @@ def learning_curves(out):
                     per_epoch[row["epoch"]].append(row["val_mse"])
         if not any(per_epoch.values()):
             continue
-        lines.append(f"| {name} | " + " | ".join(stats(per_epoch[e], "{:.5f}") for e in CURVE_EPOCHS) + " |")
+        lines.append(f"| {name} | " + " | ".join(stats(per_epoch[e], "{:.5f}") for e in curve_epochs) + " |")
+    return "\n".join(lines)
+
+
+def order_error_location(out, seeds, edge_px=2):
+    """Where the fringe-order errors are: within edge_px of an object's or the mask's edge, or inside.
+
+    From the predictions on the test split (final order errors: |absolute phase - truth| > pi at the
+    high frequency; the mid column: the same at the mid frequency, an error of the low-to-mid step)."""
+    try:
+        import h5py
+        import numpy as np
+        from scipy import ndimage
+    except ImportError:
+        return "(h5py, numpy or scipy missing: no analysis)"
+    ds = h5py.File(os.path.join(out, "data", "test.h5"), "r")
+    rows = [f"| method | pixels within {edge_px} px of an edge | order errors there (%) | order errors elsewhere (%) "
+            "| share of all order errors near edges | mid-frequency order errors (%) |",
+            "|---|---|---|---|---|---|"]
+    for label, name in [("ours, ensemble", "ours-raw"), ("enhanced U-Net", "unet")]:
+        cells = {k: [] for k in ("near", "rate_near", "rate_far", "share", "mid")}
+        for seed in seeds:
+            path = os.path.join(out, "pred", f"s{seed}", f"test-{name}.h5")
+            if not os.path.exists(path):
+                continue
+            f = h5py.File(path, "r")
+            idx = list(f["scene_index"][:])
+            truth = ds["truth/phase"][idx]
+            mask = ds["mask"][idx] > 0
+            obj = ds["truth/object_id"][idx].astype(int)
+            near = np.zeros_like(mask)
+            for i in range(len(idx)):
+                edge = (ndimage.morphological_gradient(obj[i], size=3) > 0) | \
+                       (ndimage.morphological_gradient(mask[i].astype(int), size=3) > 0)
+                near[i] = ndimage.distance_transform_edt(~edge) < edge_px
+            pa = f["phase_abs"][:]
+            ok = mask & np.isfinite(truth[:, 0])
+            err = (np.abs(pa[:, 0] - truth[:, 0]) > np.pi) & ok
+            okm = mask & np.isfinite(truth[:, 1])
+            cells["near"].append((near & ok).sum() / ok.sum())
+            cells["rate_near"].append(100 * err[near & ok].mean())
+            cells["rate_far"].append(100 * err[~near & ok].mean())
+            cells["share"].append(err[near].sum() / max(1, err.sum()))
+            cells["mid"].append(100 * ((np.abs(pa[:, 1] - truth[:, 1]) > np.pi) & okm).sum() / okm.sum())
+        if not cells["near"]:
+            continue
+        rows.append(f"| {label} | " + " | ".join([
+            stats(cells["near"], "{:.3f}"), stats(cells["rate_near"], "{:.2f}"), stats(cells["rate_far"], "{:.2f}"),
+            stats(cells["share"], "{:.2f}"), stats(cells["mid"], "{:.2f}")]) + " |")
+    return "\n".join(rows)
+
+
+BUDGET_ROWS = [("ours, ensemble", "ours-raw"), ("ours, last 2 snapshots", "ours-last2"), ("enhanced U-Net", "unet"),
+               ("article recipe, ensemble", "article-raw")]
+
+
+def budget_table(runs):
+    """The same figures for each run of the benchmark given: (label, reports) pairs."""
+    lines = ["| budget | method | wrapped MAE high (rad) | order errors (%) | height MAE (mm) | Spearman high "
+             "| raw 1-sigma coverage high |", "|---|---|---|---|---|---|---|"]
+    for budget, reports in runs:
+        for label, name in BUDGET_ROWS:
+            ms = per_seed(reports, lambda r: method(r, name))
+            if not any(ms):
+                continue
+            lines.append(f"| {budget} | {label} | " + " | ".join([
+                stats([wrapped(m, 0) for m in ms], "{:.4f}"),
+                stats([100 * get(m, "fringe_order_error_rate") if m else None for m in ms], "{:.2f}"),
+                stats([get(m, "height_mae_mm") for m in ms], "{:.4f}"),
+                stats([unc(m, 0, "spearman") for m in ms], "{:.3f}"),
+                stats([unc(m, 0, "coverage_1sigma") for m in ms], "{:.3f}")]) + " |")
+    return "\n".join(lines)
+
+
+def budget_label(out):
+    inspect = json.load(open(os.path.join(out, "data", "test.inspect.json")))
+    c = run_config(out, "ours-high")
+    train = inspect.get("split", {}).get("train", "?")
+    return f"{train} training scenes x {c['train']['epochs']} epochs ({training_minutes(out):.0f} min of training)"
+
+
+def wrapped_second_moment(s2):
+    """E[wrap(e)^2] for e ~ N(0, s2) wrapped to (-pi, pi]: pi^2/3 + 4 sum_k (-1)^k exp(-k^2 s2 / 2) / k^2.
+
+    Equal to s2 while s2 << 1 and tends to pi^2 / 3 (a uniform phase) as s2 grows: the variance a wrapped
+    residual can have."""
+    import numpy as np
+    k = np.arange(1, 40, dtype=np.float64)
+    s2 = np.asarray(s2, dtype=np.float64)
+    out = np.pi ** 2 / 3 + 4 * (np.exp(-np.multiply.outer(s2, k ** 2) / 2) * ((-1.0) ** k / k ** 2)).sum(-1)
+    return np.where(s2 < 1e-3, s2, out)  # the series cancels to rounding error for tiny s2
+
+
+def recalibration_probe(out, seeds):
+    """Variants of the variance recalibration, fitted on the val split and judged on the test split: ENCE and
+    1-/2-sigma coverage of ours from its raw predictions.
+
+    linear: one scale c = mean(r^2 / s2), sigma = sqrt(c s2) (what hsure-eval did before it judged the phase
+    through the wrapped moment). power: s2' = c (s2 / g)^b (g the geometric mean of s2 on val), c and b by
+    maximum likelihood (the NLL is convex in b; c then has a closed form). wrapped: what hsure-eval does, the
+    scale c with mean(r^2 / m(c s2)) = 1, m the wrapped second moment, and sigma = sqrt(m(c s2))."""
+    try:
+        import h5py
+        import numpy as np
+        from scipy.optimize import brentq, minimize_scalar
+    except ImportError:
+        return "(h5py, numpy or scipy missing: no probe)"
+    ds = h5py.File(os.path.join(out, "data", "test.h5"), "r")
+
+    def pixels(path):
+        f = h5py.File(path, "r")
+        idx = list(f["scene_index"][:])
+        truth, mask = ds["truth/phase"][idx], ds["mask"][idx] > 0
+        pw, s2 = f["phase_wrapped"][:], f["s2_phi"][:]
+        res = []
+        for i in range(3):
+            e = np.angle(np.exp(1j * (pw[:, i] - truth[:, i])))
+            ok = mask & np.isfinite(truth[:, i]) & (s2[:, i] > 0)
+            res.append((e[ok].astype(np.float64), s2[:, i][ok].astype(np.float64)))
+        return res
+
+    def ence(e, v, bins=10):
+        o = np.argsort(v, kind="stable")
+        return float(np.mean([abs(np.sqrt(vb.mean()) - np.sqrt((eb ** 2).mean())) / np.sqrt(vb.mean())
+                              for vb, eb in zip(np.array_split(v[o], bins), np.array_split(e[o], bins))]))
+
+    def cover(e, v, k):
+        return float(np.mean(np.abs(e) <= k * np.sqrt(v)))
+
+    cells = {(v, f, m): [] for v in ("scale", "power", "wrapped") for f in range(3) for m in ("ence", "c1", "c2")}
+    exponents = {f: [] for f in range(3)}
+    for seed in seeds:
+        val_path = os.path.join(out, "pred", f"s{seed}", "ours-val.h5")
+        test_path = os.path.join(out, "pred", f"s{seed}", "test-ours-raw.h5")
+        if not (os.path.exists(val_path) and os.path.exists(test_path)):
+            continue
+        val, test = pixels(val_path), pixels(test_path)
+        for f in range(3):
+            (ev, vv), (et, vt) = val[f], test[f]
+            scale = np.mean(ev ** 2 / vv)
+            g = np.exp(np.mean(np.log(vv)))
+            lv = np.log(vv / g)
+            b = minimize_scalar(lambda b: np.mean(b * lv) + np.log(np.mean(ev ** 2 * np.exp(-b * lv))),
+                                bounds=(0.0, 4.0), method="bounded").x
+            c = np.mean(ev ** 2 * np.exp(-b * lv))
+            exponents[f].append(b)
+            cw = brentq(lambda c: np.mean(ev ** 2 / wrapped_second_moment(c * vv)) - 1, 1e-4, 1e2)
+            for variant, v in (("scale", scale * vt), ("power", c * (vt / g) ** b),
+                               ("wrapped", wrapped_second_moment(cw * vt))):
+                cells[(variant, f, "ence")].append(ence(et, v))
+                cells[(variant, f, "c1")].append(cover(et, v, 1))
+                cells[(variant, f, "c2")].append(cover(et, v, 2))
+    if not exponents[0]:
+        return "(no val and test predictions of ours)"
+    lines = ["| recalibration (fitted on val) | frequency | ENCE | 1-sigma coverage | 2-sigma coverage "
+             "| ENCE lower than the linear scale's |", "|---|---|---|---|---|---|"]
+    names = {"scale": "one linear scale, sigma = sqrt(c s2)", "power": "power law c (s2/g)^b",
+             "wrapped": "one scale, wrapped second moment (hsure-eval)"}
+    for variant in ("scale", "power", "wrapped"):
+        for f in range(3):
+            better = sum(a < b for a, b in zip(cells[(variant, f, "ence")], cells[("scale", f, "ence")]))
+            extra = f", b = {stats(exponents[f], '{:.2f}')}" if variant == "power" else ""
+            lines.append(f"| {names[variant]}{extra} | {FREQS[f]} | " + " | ".join(
+                stats(cells[(variant, f, m)], "{:.3f}") for m in ("ence", "c1", "c2")) +
+                (f" | {better} of {len(cells[('scale', f, 'ence')])} seeds |" if variant != "scale" else " | - |"))
     return "\n".join(lines)
 
 
@@ -361,6 +551,7 @@ def cpu_model():
 
 def main():
     out, doc = sys.argv[1], sys.argv[2]
+    earlier = sys.argv[3] if len(sys.argv) > 3 else None
     reports = load(out)
     if "test" not in reports:
         sys.exit("accuracy_report: no report under " + out + "/report: run bench/accuracy.sh first")
@@ -397,12 +588,14 @@ def main():
              "scenes (seed 12) with projector gamma 1.2 (training: 1.0), read noise 1.5 DN and a 4000 e- full well "
              "(0.6 DN, 8000 e-), no free-form surfaces (spheres, cylinders, stepped boxes) and objects 4-9 mm tall "
              "(1-6 mm): never seen in training.")
-    s.append("- **ours**: `configs/cpu-accuracy.yaml` (width 16, 32 epochs; the article's joint NLL; the "
-             "log-variance head starts at -5 and its rows learn 100x faster, `optim.logvar_lr_multiplier: 100`; "
-             "one 20-epoch cycle then three 4-epoch cycles, snapshots 20, 24, 28, 32).")
-    s.append("- **article recipe**: `configs/cpu-demo.yaml` at the same budget (32 epochs, four 8-epoch cycles, "
-             "snapshots 8, 16, 24, 32, beta warm-up 12 epochs): the article's objective and schedule unchanged "
-             "but for their length.")
+    ours_config = run_config(out, "ours-high")
+    snapshots = ours_config["train"]["snapshots"]
+    epochs = ours_config["train"]["epochs"]
+    steps = epochs * int(inspect.get("split", {}).get("train", 0)) // ours_config["train"]["batch_size"]
+    s.append(f"- **ours**: `configs/cpu-accuracy.yaml` ({recipe(out, 'ours-high')}; the article's joint NLL; the "
+             "log-variance head starts at -5 and its rows learn 100x faster, `optim.logvar_lr_multiplier: 100`).")
+    s.append(f"- **article recipe**: `configs/cpu-demo.yaml` at the same budget ({recipe(out, 'article-high')}): "
+             "the article's objective and schedule unchanged but for their length.")
     s.append("- **enhanced U-Net**: ours with `model.kind=unet` (2 outputs, MSE only), its last snapshot.")
     s.append("- Reference: the exact simulated phase and height, over the composite mask.\n")
     for name, title in [("test", "In-distribution test split"), ("shifted", "Shifted test set")]:
@@ -411,8 +604,9 @@ def main():
         s.append(f"## Accuracy: {title.lower()}\n")
         s.append(accuracy_table(reports[name]) + "\n")
     s.append("## Uncertainty of the phase (test split)\n")
-    s.append("Raw: the variances as the networks give them. Variance scale: one factor per frequency fitted on the "
-             "validation split (`hsure-eval --fit-recalibration`). Recalibrated intervals: the same fit also stores "
+    s.append("Raw: the variances as the networks give them. Every phase sigma is judged against the wrapped "
+             "residual through the wrapped normal's second moment ([metrics.md](metrics.md)). Variance scale: one "
+             "factor per frequency fitted on the validation split (`hsure-eval --fit-recalibration`). Recalibrated intervals: the same fit also stores "
              "the quantiles of |error| / s_phi on the validation split, and an interval of probability p is "
              "+- z(p) s_phi (isotonic recalibration of centred intervals, Kuleshov et al. 2018); Spearman, NLL, ENCE "
              "and AUSE are those of the variance-scaled sigma.\n")
@@ -422,13 +616,13 @@ def main():
         s.append("On the shifted set (ours ensemble, variance scale from the in-distribution validation split):\n")
         s.append(uncertainty_table({k: v for k, v in reports["shifted"].items()}, 0) + "\n")
     s.append("## The snapshots and the ensembles made of them (test split)\n")
-    s.append("The article's ensemble averages every snapshot. Here the first snapshot, at the end of the long first "
-             "cycle, is still far from the last one, so averaging it in costs accuracy; the last column divides by "
-             "the best snapshot of the same seed (below 1: the row beats every snapshot alone).\n")
-    s.append(snapshot_table(reports["test"]) + "\n")
+    s.append("The article's ensemble averages every snapshot, so it can only help when every snapshot is about as "
+             "good as the best; the last column divides by the best snapshot of the same seed (below 1: the row "
+             "beats every snapshot alone).\n")
+    s.append(snapshot_table(reports["test"], snapshots) + "\n")
     s.append("## What each lever buys (test split)\n")
     s.append("Each row changes one setting of ours for the high-frequency network (mid and low from ours); the last "
-             "row undoes both on every frequency. Raw uncertainties.\n")
+             "row is the article's recipe on every frequency. Raw uncertainties.\n")
     s.append(lever_table(reports["test"]) + "\n")
     s.append("Against ours, seed by seed (ratio of the means over seeds; below 1: the row's setting does better than ours):\n")
     s.append(lever_reading(reports["test"]) + "\n")
@@ -439,7 +633,7 @@ def main():
              "high-frequency network's numerator channel on the test split over the composite mask (r: the "
              "ensemble mean's residual against the PSP label; s2_data: the mean of the snapshots' variances; "
              "s2_model: the spread of their means). Adam moves each parameter by about lr per step whatever its "
-             "gradient, so in the ~770 steps of this budget the log-variance bias can move by well under one nat "
+             f"gradient, so in the ~{steps} steps of this budget the log-variance bias can move by well under one nat "
              "at the article's rate, while the residual variance falls by more than two from its start near "
              "e^-5 (the initial variance). Faster log-variance rows (`optim.logvar_lr_multiplier`) move the "
              "typical variance down and nearer the residuals, and spread it more; but it still spreads over "
@@ -447,16 +641,46 @@ def main():
              "of width-16 decoder features trained mostly by the MSE, cannot tell where the large errors will "
              "be. That bounds the Spearman correlation and leaves the raw coverage high. The training-mode "
              "residual the variance learns from is also larger than the test residual: dropout is on during "
-             "training (train MSE 2-3x the validation MSE in the learning curves' logs).\n")
+             "training (train MSE 2-3x the validation MSE in the learning curves' logs); the no-dropout lever "
+             "measures how much of the excess width that explains.\n")
     s.append(variance_diagnosis(out, seeds) + "\n")
     s.append("## Learning curves\n")
     s.append("Validation MSE of the means (`val_mse` of `metrics.jsonl`, full-scale units squared) at a few epochs, "
              "mean [min, max] over seeds: how far each network is from converged when the budget ends, and how "
              "fast the heteroscedastic networks learn their means next to the plain U-Net.\n")
-    s.append(learning_curves(out) + "\n")
+    s.append(learning_curves(out, epochs) + "\n")
+    s.append("## Where the order errors are (test split)\n")
+    s.append("An order error is a pixel whose absolute phase is off by more than pi, a whole fringe. Near an edge "
+             "(an object's outline or the mask's, where the phase jumps) the networks blur the jump; elsewhere an "
+             "error comes from the tail of the lower frequency's phase error, multiplied by the ratio of the "
+             "fringe counts at each step.\n")
+    s.append(order_error_location(out, seeds) + "\n")
+    if earlier:
+        s.append("## What the budget buys (test split)\n")
+        s.append(f"The same benchmark at the earlier, smaller budget (`{os.path.basename(os.path.normpath(earlier))}`, "
+                 "code " + str(load(earlier)["test"][1].get("git_commit", "?"))[:7] + ", the same scene "
+                 "generator and seed but fewer scenes, so its test split holds other scenes) beside this run: what "
+                 "more scenes and epochs change at otherwise equal settings.\n")
+        s.append(budget_table([(budget_label(earlier), load(earlier)["test"]), (budget_label(out), reports["test"])])
+                 + "\n")
+    s.append("## Recalibration variants (test split)\n")
+    s.append("ENCE compares, in ten equal-count bins of sigma, the root mean variance with the root mean squared "
+             "error: it asks the variance to be right where it is large as well as where it is small. Three "
+             "one-scale-like fits, each fitted on val and judged on test from this run's raw predictions "
+             "(computed here from the prediction files): the linear scale that hsure-eval fitted before this "
+             "run's code; a power law, which lets the scale depend on sigma; and the wrapped second moment that "
+             "hsure-eval now uses, which accounts for the residual being wrapped to (-pi, pi] (a Gaussian sigma "
+             "of 2 rad predicts a mean squared residual of 4, but a wrapped residual's is at most pi^2/3 = 3.3; "
+             "[metrics.md](metrics.md)). The wrapped rows are the figures of the uncertainty tables above.\n")
+    s.append(recalibration_probe(out, seeds) + "\n")
     s.append("## Targets (test split, every seed)\n")
     s.append(verdicts(reports["test"]) + "\n")
     s.append("## What was tried and not kept\n")
+    s.append("- The log-variance rows' rate (`optim.logvar_lr_multiplier`), measured on 3 seeds in the benchmark of "
+             "commit a405ab8 (120 scenes, 32 epochs): 10x instead of ours 100x gave x0.99 the high-frequency "
+             "wrapped MAE and x1.00 the height MAE, with a raw 1-sigma coverage of 0.943 against 0.925; the "
+             "article's 1x gave x1.08 and x1.03 (worse on every seed), with a raw coverage of 0.973 and a mean "
+             "r^2 / s2_total of 0.13 against 0.37. 100x kept, not run again.")
     s.append("- Four levers of the previous recipe (the same as ours but for the log-variance rate, x1), each "
              "measured on 3 seeds in the benchmark of commit 2f89841 (this page's history) and each worse than "
              "that recipe on every seed, so not run again: the detached-mean NLL (means from the MSE alone) gave "

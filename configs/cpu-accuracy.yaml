@@ -1,17 +1,17 @@
 # Our CPU-scale recipe (bench/accuracy.sh measures it against the article's
 # recipe at the same budget, docs/accuracy.md): the article's network and
-# objective at 128 x 128, width 16, 32 epochs, with two changes:
+# objective at 128 x 128, width 16, 44 epochs, with three changes:
 # - the log-variance head starts at a variance near the early residuals
 #   (loss.logvar_init: -5, a standard deviation of 0.08 full-scale units)
 #   instead of near 1. Not lower: a first try at -8 (near the residual a
 #   trained network reaches) made the NLL's variance gradient, through the
 #   shared decoder and the gradient clipping, slow the means' training 4x in
 #   the first epochs;
-# - one long first cycle (20 epochs) and then three short ones (4 epochs),
-#   so that all four snapshots (20, 24, 28, 32) come from a converged network;
+# - one long first cycle (32 epochs) and then three short ones (4 epochs),
+#   so that all four snapshots (32, 36, 40, 44) come from a converged network;
 # - the log-variance rows of the head learn 100x faster
 #   (optim.logvar_lr_multiplier): Adam moves each parameter by about lr per
-#   step, so in the ~770 steps of this budget the log-variance bias could move
+#   step, so in the ~1,600 steps of this budget the log-variance bias could move
 #   by well under one nat, while the residual variance falls by several. With
 #   the article's rate the trained variance stayed at its initial e^-5 (10x
 #   the test residual) and nearly constant over the image.
@@ -41,13 +41,13 @@ schedule:
   T_0: 4
   T_mult: 1
   eta_min: 0.0
-  first_cycle_epochs: 20
+  first_cycle_epochs: 32
 train:
-  epochs: 32
+  epochs: 44
   batch_size: 4
   accumulation: 1
-  early_stopping_patience: 32
-  snapshots: [20, 24, 28, 32]
+  early_stopping_patience: 44
+  snapshots: [32, 36, 40, 44]
   seed: 0
 precision:
   cpu: bf16

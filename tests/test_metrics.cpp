@@ -128,3 +128,55 @@ TEST(Metrics, IntervalRecalibrationFixesEveryLevelOfHeavyTailedErrors) {
   // The 1-sigma multiplier of a unit-variance Laplace: -ln(1 - 0.6827) / sqrt 2.
   EXPECT_NEAR(recal.multiplier(0.682689492137), -std::log(1 - 0.682689492137) / std::sqrt(2.0), 0.01);
 }
+
+TEST(Metrics, WrappedSecondMomentMatchesQuadratureOfTheWrappedNormal) {
+  // Independent truth: Simpson's rule over (-pi, pi] of theta^2 times the
+  // wrapped normal density, summed over 61 images (beyond 9 sigma at s2 = 400).
+  const auto quadrature = [](double s2) {
+    const double sigma = std::sqrt(s2);
+    const int n = 20000;
+    const double h = 2 * M_PI / n;
+    double sum = 0;
+    for (int i = 0; i <= n; ++i) {
+      const double t = -M_PI + i * h;
+      double density = 0;
+      for (int k = -30; k <= 30; ++k) {
+        const double x = (t + 2 * M_PI * k) / sigma;
+        density += std::exp(-0.5 * x * x) / (sigma * std::sqrt(2 * M_PI));
+      }
+      sum += (i == 0 || i == n ? 1 : (i % 2 ? 4 : 2)) * t * t * density;
+    }
+    return sum * h / 3;
+  };
+  for (double s2 : {0.05, 0.3, 0.999, 1.0, 2.0, 10.0, 400.0})
+    EXPECT_NEAR(wrapped_second_moment(s2), quadrature(s2), 1e-9 * quadrature(s2)) << s2;
+  // Limits: the plain variance for small s2 (the images are ~e^-(pi^2/2 s2)
+  // away), a uniform phase's pi^2/3 for large.
+  for (double s2 : {1e-8, 1e-4, 1e-2}) EXPECT_NEAR(wrapped_second_moment(s2), s2, 1e-12 * s2) << s2;
+  EXPECT_EQ(wrapped_second_moment(0), 0);
+  EXPECT_NEAR(wrapped_second_moment(1e4), M_PI * M_PI / 3, 1e-12);
+  EXPECT_THROW(wrapped_second_moment(-1), hsure::Error);
+}
+
+TEST(Metrics, VarianceScaleIsExactOnAKnownSet) {
+  // r_i^2 = m(c0 s2_i) for every pixel: mean(r^2 / m(c0 s2)) = 1 exactly, so
+  // the fit is c0, from variances well below 1 rad^2 to near-uniform ones.
+  const double c0 = 0.37;
+  std::vector<double> r, s2;
+  for (int k = 0; k < 200; ++k) {
+    s2.push_back(1e-4 * std::pow(10.0, 5.0 * k / 199));
+    r.push_back((k % 2 ? 1.0 : -1.0) * std::sqrt(wrapped_second_moment(c0 * s2.back())));
+  }
+  EXPECT_NEAR(fit_variance_scale(r, s2), c0, 1e-9);
+  // Small variances: the linear fit mean(r^2 / s2).
+  std::vector<double> rs, s2s;
+  double linear = 0;
+  for (int k = 1; k <= 100; ++k) {
+    s2s.push_back(1e-5 * k);
+    rs.push_back(0.001 * std::sin(k));
+    linear += rs.back() * rs.back() / s2s.back() / 100;
+  }
+  EXPECT_NEAR(fit_variance_scale(rs, s2s), linear, 1e-6 * linear);
+  // Residuals of a uniform phase or worse: no scale describes them.
+  EXPECT_THROW(fit_variance_scale({M_PI, -M_PI, 3.0}, {0.1, 0.1, 0.1}), hsure::Error);
+}

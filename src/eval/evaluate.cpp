@@ -111,7 +111,10 @@ nlohmann::json evaluate_one(const infer::PredictionReader& p, const data::Datase
   Acc height;
   std::map<int, Acc> height_by_object;
   std::size_t mask_px = 0, valid_px = 0;
-  std::vector<std::vector<double>> r_phi(nf), s_phi(nf), r_n(nf), s_n(nf), r_d(nf), s_d(nf);
+  // s_phi: the sigma judged against the wrapped residual (the root of the wrapped
+  // second moment of s2_phi); s_phi_gauss: sqrt(s2_phi), whose multiples the
+  // recalibrated intervals are.
+  std::vector<std::vector<double>> r_phi(nf), s_phi(nf), s_phi_gauss(nf), r_n(nf), s_n(nf), r_d(nf), s_d(nf);
   for (int row = 0; row < p.size(); ++row) {
     const int scene = p.scene_index(row);
     const Reference ref = reference(ds, scene);
@@ -146,7 +149,8 @@ nlohmann::json evaluate_one(const infer::PredictionReader& p, const data::Datase
             const double v = s2[i].at<float>(y, x);
             if (v > 0 && std::isfinite(v)) {
               r_phi[i].push_back(ew);
-              s_phi[i].push_back(std::sqrt(v));
+              s_phi[i].push_back(std::sqrt(wrapped_second_moment(v)));
+              s_phi_gauss[i].push_back(std::sqrt(v));
             }
             const double vn = sn[i].at<float>(y, x), vd = sd[i].at<float>(y, x);
             if (vn > 0 && vd > 0) {
@@ -192,8 +196,8 @@ nlohmann::json evaluate_one(const infer::PredictionReader& p, const data::Datase
       if (intervals[i]) {
         // Intervals +- z(p) s_raw, s_raw the prediction's sigma with its
         // variance scale divided out.
-        std::vector<double> s_raw(s_phi[i].size());
-        for (std::size_t k = 0; k < s_raw.size(); ++k) s_raw[k] = s_phi[i][k] / std::sqrt(applied[i]);
+        std::vector<double> s_raw(s_phi_gauss[i].size());
+        for (std::size_t k = 0; k < s_raw.size(); ++k) s_raw[k] = s_phi_gauss[i][k] / std::sqrt(applied[i]);
         f["uncertainty"]["phi_interval_recalibrated"] =
             recalibrated_interval_metrics(*intervals[i], r_phi[i], s_raw, uo);
       }
@@ -354,12 +358,10 @@ nlohmann::json fit_recalibration(const std::string& prediction, const std::strin
   check_made_on(p, prediction, ds, data);
   check(p.has("/s2_phi"), "'" + prediction + "' has no uncertainty to recalibrate");
   const std::size_t nf = ds.info().fringes.num_frequencies();
-  std::vector<double> sum(nf, 0.0);
-  std::vector<std::size_t> n(nf, 0);
   // Both fits are relative to the raw variance: a prediction made with an
   // earlier recalibration carries its scales, which are divided out.
   const std::vector<double> applied = variance_scales(p, nf);
-  std::vector<std::vector<double>> residual(nf), sigma_raw(nf);
+  std::vector<std::vector<double>> residual(nf), s2_raw(nf), sigma_raw(nf);
   for (int row = 0; row < p.size(); ++row) {
     const Reference ref = reference(ds, p.scene_index(row));
     for (std::size_t i = 0; i < nf; ++i) {
@@ -369,10 +371,8 @@ nlohmann::json fit_recalibration(const std::string& prediction, const std::strin
         for (int x = 0; x < pw.cols; ++x) {
           const double t = ref.phase[i].at<float>(y, x), v = s2.at<float>(y, x) / applied[i];
           if (!ref.mask.at<uchar>(y, x) || !std::isfinite(t) || !(v > 0) || !std::isfinite(v)) continue;
-          const double e = wrap(pw.at<float>(y, x) - t);
-          sum[i] += e * e / v;
-          ++n[i];
-          residual[i].push_back(e);
+          residual[i].push_back(wrap(pw.at<float>(y, x) - t));
+          s2_raw[i].push_back(v);
           sigma_raw[i].push_back(std::sqrt(v));
         }
     }
@@ -384,13 +384,21 @@ nlohmann::json fit_recalibration(const std::string& prediction, const std::strin
   check(runs.size() == nf, "'" + prediction + "' does not list one run per frequency");
   nlohmann::json out;
   for (std::size_t i = 0; i < nf; ++i) {
-    check(n[i] > 0,
-          "no valid pixel to fit the recalibration of the " + fpp::FringeSet::frequency_name(i, nf) + " frequency");
-    const double scale = sum[i] / n[i];
+    const std::string name = fpp::FringeSet::frequency_name(i, nf);
+    check(!residual[i].empty(), "no valid pixel to fit the recalibration of the " + name + " frequency");
+    double scale = 0;
+    try {
+      scale = fit_variance_scale(residual[i], s2_raw[i]);
+    } catch (const Error& e) {
+      throw Error("the " + name + " frequency of '" + prediction + "': " + e.what());
+    }
     const nlohmann::json j = {{"variance_scale", scale},
                               {"fitted_on", prediction},
-                              {"pixels", n[i]},
-                              {"definition", "mean(r_phi^2 / s2_phi) over the composite mask; multiplies s2_total"},
+                              {"pixels", residual[i].size()},
+                              {"definition",
+                               "c with mean(r_phi^2 / m(c s2_phi)) = 1 over the composite mask, m the wrapped "
+                               "normal's second moment (about mean(r_phi^2 / s2_phi) for small variances); "
+                               "multiplies s2_total"},
                               {"interval", IntervalRecalibration::Fit(residual[i], sigma_raw[i]).to_json()},
                               {"interval_definition",
                                "quantiles of |r_phi| / s_phi (raw) at the levels: the interval of probability p is "

@@ -183,6 +183,69 @@ nlohmann::json UncertaintyMetrics::to_json() const {
           {"sparsification", {{"fraction_removed", fractions}, {"model", sparsification}, {"oracle", oracle}}}};
 }
 
+namespace {
+// Mass of the standard normal in [l, u], from the tail on the side where
+// both ends lie so that far images keep their precision.
+double normal_mass(double l, double u) {
+  if (l >= 0) return 0.5 * (std::erfc(l / M_SQRT2) - std::erfc(u / M_SQRT2));
+  if (u <= 0) return 0.5 * (std::erfc(-u / M_SQRT2) - std::erfc(-l / M_SQRT2));
+  return 1.0 - 0.5 * (std::erfc(-l / M_SQRT2) + std::erfc(u / M_SQRT2));
+}
+double normal_density(double t) { return std::exp(-0.5 * t * t) / std::sqrt(2 * M_PI); }
+}  // namespace
+
+double wrapped_second_moment(double s2) {
+  if (!(s2 >= 0) || !std::isfinite(s2)) throw Error("wrapped_second_moment needs a finite variance >= 0");
+  if (s2 < 1.0) {
+    // sum over images n of the integral over (-pi, pi] of theta^2 phi_sigma(theta + 2 pi n):
+    // with x = theta + 2 pi n = sigma t, (sigma t - c)^2 integrated against phi(t) over [l, u],
+    // using int phi = Phi, int t phi = -phi, int t^2 phi = Phi - t phi. |n| > 2 lies beyond 9 sigma.
+    const double sigma = std::sqrt(s2);
+    if (sigma == 0) return 0;
+    double m = 0;
+    for (int n = -2; n <= 2; ++n) {
+      const double c = 2 * M_PI * n, l = (c - M_PI) / sigma, u = (c + M_PI) / sigma;
+      const double mass = normal_mass(l, u), pl = normal_density(l), pu = normal_density(u);
+      m += s2 * (mass - (u * pu - l * pl)) - 2 * sigma * c * (pl - pu) + c * c * mass;
+    }
+    return m;
+  }
+  // exp(-k^2 / 2) < 1e-31 beyond k = 12.
+  double m = M_PI * M_PI / 3;
+  for (int k = 1; k <= 12; ++k) m += 4 * ((k % 2) ? -1.0 : 1.0) * std::exp(-0.5 * k * k * s2) / (k * k);
+  return m;
+}
+
+double fit_variance_scale(const std::vector<double>& residual, const std::vector<double>& s2) {
+  if (residual.size() != s2.size() || residual.empty())
+    throw Error("fit_variance_scale needs one variance per residual and at least one of each");
+  const auto excess = [&](double c) {  // mean(r^2 / m(c s2)) - 1, decreasing in c
+    double sum = 0;
+    for (std::size_t i = 0; i < s2.size(); ++i) sum += residual[i] * residual[i] / wrapped_second_moment(c * s2[i]);
+    return sum / s2.size() - 1;
+  };
+  // m(x) <= x, so the linear fit mean(r^2 / s2) is a lower bound of the root;
+  // as c grows every m(c s2) tends to pi^2 / 3.
+  double lo = 0;
+  for (std::size_t i = 0; i < s2.size(); ++i) lo += residual[i] * residual[i] / s2[i];
+  lo /= s2.size();
+  if (!(lo > 0) || !std::isfinite(lo)) throw Error("fit_variance_scale needs positive, finite variances and a non-zero residual");
+  double hi = lo;
+  for (int i = 0; excess(hi) > 0; ++i) {
+    if (i == 60)
+      throw Error("the phase residuals are as large as a uniform phase's (mean square >= pi^2/3): no variance "
+                  "scale describes them; the networks did not learn this frequency");
+    lo = hi;
+    hi *= 2;
+  }
+  // Bisection in log c to a relative 1e-12.
+  while (hi / lo > 1 + 1e-12) {
+    const double mid = std::sqrt(lo * hi);
+    (excess(mid) > 0 ? lo : hi) = mid;
+  }
+  return std::sqrt(lo * hi);
+}
+
 IntervalRecalibration IntervalRecalibration::Fit(const std::vector<double>& residual, const std::vector<double>& sigma,
                                                  int levels) {
   check(residual.size() == sigma.size() && !residual.empty(), "interval recalibration needs one sigma per residual");

@@ -65,6 +65,22 @@ double recalibrated_coverage(const IntervalRecalibration& recal, const std::vect
 nlohmann::json recalibrated_interval_metrics(const IntervalRecalibration& recal, const std::vector<double>& residual,
                                              const std::vector<double>& sigma, const UncertaintyOptions& options = {});
 
+// The mean square of a zero-mean normal error of variance s2 once wrapped to
+// (-pi, pi] (the wrapped normal): s2 while s2 << 1, tending to pi^2 / 3, a
+// uniform phase, as s2 grows. A wrapped phase residual cannot have a larger
+// mean square, so a phase variance is judged against wrapped residuals
+// through this moment (a Gaussian sigma of 2 rad would otherwise predict a
+// mean square of 4 where at most 3.3 is possible). Exact to rounding: the
+// images of the normal density within (-pi, pi] for s2 < 1, its Fourier
+// series, pi^2/3 + 4 sum_k (-1)^k exp(-k^2 s2 / 2) / k^2, above.
+double wrapped_second_moment(double s2);
+
+// The variance scale c that calibrates phase variances s2 on average against
+// wrapped residuals: mean(r^2 / wrapped_second_moment(c s2)) = 1, which is
+// mean(r^2 / s2) while every c s2 << 1. Throws when the residuals are as
+// large as a uniform phase's (no scale can describe them).
+double fit_variance_scale(const std::vector<double>& residual, const std::vector<double>& s2);
+
 // Inverse of the standard normal CDF (Acklam's rational approximation refined by one Halley step).
 double normal_quantile(double p);
 
