@@ -148,13 +148,6 @@ TEST(Infer, FrameStatisticsMatchAFloat64Reference) {
   }
 }
 
-TEST(Infer, OrderErrorProbabilityIsTheGaussianTail) {
-  const double s2_low = 0.02, s2_high = 0.01;  // ratio 4: sigma_e^2 = 16 * 0.02 + 0.01
-  const cv::Mat p = order_error_probability(
-      {cv::Mat(1, 1, CV_32F, cv::Scalar(s2_high)), cv::Mat(1, 1, CV_32F, cv::Scalar(s2_low))}, {4, 1});
-  EXPECT_NEAR(p.at<float>(0), std::erfc(M_PI / std::sqrt(2 * (16 * s2_low + s2_high))), 1e-6);
-}
-
 TEST(Infer, MismatchedRunsAreRefused) {
   std::vector<RunModel> runs = {load_run(fake_run("h", "high", 1), kAllSnapshots, torch::kCPU),
                                 load_run(fake_run("m", "mid", 1), kAllSnapshots, torch::kCPU),

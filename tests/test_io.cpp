@@ -134,6 +134,14 @@ TEST(Config, UnknownKeysAreRejectedAndOverridesApply) {
   const auto e = data::RigConfig::Load(tmp("eff.yaml"));
   EXPECT_EQ(e.fringes.carrier_periods_px, r.fringes.carrier_periods_px);
   EXPECT_EQ(e.sampling.camera_width, 96);
+  // A heterodyne set (close periods, beats of 3 and 1 periods) round-trips too.
+  const auto h =
+      data::RigConfig::Load(rig, {"fringes.unwrapping=heterodyne", "fringes.fringe_counts=[32, 29, 27]"});
+  EXPECT_EQ(h.fringes.unwrapping, fpp::Unwrapping::Heterodyne);
+  std::ofstream(tmp("het.yaml")) << h.ToYaml();
+  EXPECT_EQ(data::RigConfig::Load(tmp("het.yaml")).fringes.unwrapping, fpp::Unwrapping::Heterodyne);
+  EXPECT_THROW(data::RigConfig::Load(rig, {"fringes.fringe_counts=[32, 29, 27]"}), Error);  // not hierarchical
+  EXPECT_THROW(data::RigConfig::Load(rig, {"fringes.unwrapping=beats"}), Error);
 
   try {
     data::RigConfig::Load(rig, {"fringes.carier_periods=[1]"});

@@ -217,3 +217,38 @@ TEST(Simulator, SequenceKeepsOneObjectStillAndMovesTheOther) {
       ASSERT_EQ(g0.height_mm.at<float>(i), g2.height_mm.at<float>(i));
     }
 }
+
+TEST(Simulator, HeterodyneSetsAreLabelledWithTheirAbsolutePhases) {
+  // Close fringe counts 32, 29 and 27 on the 200 px phase axis (periods of
+  // 6.25, 6.90 and 7.41 px): beats of 3 periods and then 1.
+  RigConfig rig = RigConfig::Load(kRig);
+  rig.fringes.unwrapping = fpp::Unwrapping::Heterodyne;
+  rig.fringes.fringe_counts = {32, 29, 27};
+  const fpp::Calibration calib = rig.calibration();
+  Scene scene;
+  scene.seed = 6;
+  scene.objects.push_back(plane_at(1.0));
+  Primitive sphere;
+  sphere.shape = Shape::Sphere;
+  sphere.label = 1;
+  sphere.size = {3, 3, 3};
+  sphere.t = {1, -1, 1.0};
+  sphere.albedo = 0.7;
+  scene.objects.push_back(sphere);
+  const Rendered out = render(scene, rig);
+  const GroundTruth& g = out.r.truth;
+  // Every frequency's absolute phase from PSP + heterodyne TPU, against the
+  // geometry, away from the sphere's outline (mixed pixels).
+  cv::Mat edge;
+  cv::morphologyEx(g.object_id, edge, cv::MORPH_GRADIENT, cv::Mat::ones(5, 5, CV_8U));
+  for (std::size_t i = 0; i < 3; ++i) {
+    int n = 0, errors = 0;
+    for (int k = 0; k < 128 * 128; ++k) {
+      if (!out.labels.mask.at<uchar>(k) || edge.at<uchar>(k)) continue;
+      ++n;
+      errors += !(std::abs(out.labels.phase_psp[i].at<float>(k) - g.phase[i].at<float>(k)) < M_PI);
+    }
+    EXPECT_GT(n, 128 * 128 * 0.8) << i;
+    EXPECT_EQ(errors, 0) << "frequency " << i;
+  }
+}

@@ -94,6 +94,7 @@ DatasetWriter::DatasetWriter(const std::string& path, const DatasetInfo& info) :
     for (std::size_t i = 0; i < F; ++i) names += (i ? "," : "") + fpp::FringeSet::frequency_name(i, F);
     write_string_attr(root, "frequency_names", names);
     write_string_attr(root, "phase_axis", fpp::to_string(info.fringes.axis));
+    write_string_attr(root, "unwrapping", fpp::to_string(info.fringes.unwrapping));
     write_array_attr(root, "fringe_counts", info.fringes.fringe_counts, H5::PredType::NATIVE_DOUBLE);
     write_array_attr(root, "carrier_periods_px", info.fringes.carrier_periods_px, H5::PredType::NATIVE_DOUBLE);
     write_array_attr(root, "psp_steps", info.fringes.psp_steps, H5::PredType::NATIVE_INT);
@@ -207,6 +208,9 @@ DatasetReader::DatasetReader(const std::string& path) : impl_(new Impl) {
     i.fringes.projector_width = ps.at(0);
     i.fringes.projector_height = ps.at(1);
     i.fringes.axis = fpp::parse_phase_axis(read_string_attr(root, "phase_axis"));
+    // Datasets written before heterodyne sets were supported are hierarchical.
+    if (root.attrExists("unwrapping"))
+      i.fringes.unwrapping = fpp::parse_unwrapping(read_string_attr(root, "unwrapping"));
     i.fringes.a = read_array_attr<double>(root, "fringe_a", H5::PredType::NATIVE_DOUBLE).at(0);
     i.fringes.b = read_array_attr<double>(root, "fringe_b", H5::PredType::NATIVE_DOUBLE).at(0);
     i.labels.full_scale = read_array_attr<double>(root, "full_scale", H5::PredType::NATIVE_DOUBLE).at(0);

@@ -19,6 +19,7 @@ nlohmann::json inspect_dataset(const std::string& path) {
   j["width"] = info.size.width;
   j["height"] = info.size.height;
   j["fringe_counts"] = info.fringes.fringe_counts;
+  j["unwrapping"] = fpp::to_string(info.fringes.unwrapping);
   j["psp_steps"] = info.fringes.psp_steps;
   j["sequence_frames"] = info.sequence_frames;
   if (info.shard_count > 1)

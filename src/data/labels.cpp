@@ -76,7 +76,7 @@ SceneLabels make_labels(const cv::Mat& hfcf_raw, const std::vector<std::vector<c
     wrapped.push_back(r.phase);
     cv::bitwise_and(amplitude_ok, fpp::amplitude_mask(r, o.amplitude_threshold, o.full_scale), amplitude_ok);
   }
-  const fpp::TpuResult t = fpp::tpu(wrapped, fringes.fringe_counts, amplitude_ok);
+  const fpp::TpuResult t = fpp::unwrap(fringes, wrapped, amplitude_ok);
   L.phase_psp = t.absolute;
   const float nan = std::numeric_limits<float>::quiet_NaN();
   L.height_psp_mm = cv::Mat(pre.output, CV_32F, cv::Scalar(nan));

@@ -62,6 +62,9 @@ RigConfig RigConfig::Load(const std::string& path, const std::vector<std::string
     std::string axis = "rows";
     f.get("axis", axis);
     r.fringes.axis = fpp::parse_phase_axis(axis);
+    std::string unwrapping = "hierarchical";
+    f.get("unwrapping", unwrapping);
+    r.fringes.unwrapping = fpp::parse_unwrapping(unwrapping);
     f.require("fringe_counts", r.fringes.fringe_counts);
     if (render || f.has("carrier_periods_px"))
       f.require("carrier_periods_px", r.fringes.carrier_periods_px);
@@ -129,6 +132,7 @@ std::string RigConfig::ToYaml() const {
   n["camera"]["height"] = sampling.camera_height;
   n["camera"]["pitch_mm"] = sampling.camera_pitch_mm;
   n["fringes"]["axis"] = fpp::to_string(fringes.axis);
+  n["fringes"]["unwrapping"] = fpp::to_string(fringes.unwrapping);
   n["fringes"]["fringe_counts"] = flow(fringes.fringe_counts);
   n["fringes"]["carrier_periods_px"] = flow(fringes.carrier_periods_px);
   n["fringes"]["psp_steps"] = flow(fringes.psp_steps);

@@ -6,6 +6,7 @@
 #include <functional>
 #include <sstream>
 
+#include "fpp/tpu.h"
 #include "util/error.h"
 
 namespace hsure::fpp {
@@ -83,6 +84,9 @@ DesignReport analyse_design(const FringeSet& set, const SamplingModel& sm) {
     r.p_term_phase_gradient = 3.0 * sm.max_phase_gradient / (2.0 * M_PI);
     r.p_min_projector_px = std::max(r.p_min_projector_px, *r.p_term_phase_gradient);
   }
+  r.unwrapping = set.unwrapping;
+  r.unwrap_chain_counts = set.unwrap_chain().counts;
+  r.unwrap_error_bound_rad = unwrap_error_bound(set);
   r.finest_modulation_period_projector_px = set.phase_length() / set.fringe_counts.front();
   r.finest_carrier_period_projector_px = set.carrier_periods_px.front();
   for (const auto& [what, period] :
@@ -217,6 +221,9 @@ nlohmann::json DesignReport::to_json() const {
   j["finest_modulation_period_projector_px"] = finest_modulation_period_projector_px;
   j["finest_carrier_period_projector_px"] = finest_carrier_period_projector_px;
   j["finest_period_camera_px"] = finest_period_camera_px;
+  j["unwrapping"] = {{"scheme", to_string(unwrapping)},
+                     {"chain_fringe_counts", unwrap_chain_counts},
+                     {"error_bound_rad", unwrap_error_bound_rad}};
   j["limits"] = {{"min_camera_period_px", kMinCameraPeriodPx},
                  {"min_lobe_gap_bins", kMinLobeGapBins},
                  {"max_crosstalk_db", kMaxCrosstalkDb}};

@@ -62,6 +62,12 @@ struct DesignReport {
   double finest_modulation_period_projector_px = 0;
   double finest_carrier_period_projector_px = 0;
   double finest_period_camera_px = 0;
+  // Temporal unwrapping: the scheme, the fringe counts of the phases it
+  // climbs and the largest error per wrapped phase that can never cause an
+  // order error (unwrap_error_bound, src/fpp/tpu.h).
+  Unwrapping unwrapping = Unwrapping::Hierarchical;
+  std::vector<double> unwrap_chain_counts;
+  double unwrap_error_bound_rad = 0;
   std::vector<LobeGroupReport> groups;
   std::vector<std::string> failures;  // one line per failed bound, with the amount
   cv::Mat spectrum;                   // CV_32F log10(1 + |F|), DC centred, camera field size

@@ -15,6 +15,38 @@ PhaseAxis parse_phase_axis(const std::string& s) {
 
 std::string to_string(PhaseAxis axis) { return axis == PhaseAxis::Rows ? "rows" : "cols"; }
 
+Unwrapping parse_unwrapping(const std::string& s) {
+  if (s == "hierarchical") return Unwrapping::Hierarchical;
+  if (s == "heterodyne") return Unwrapping::Heterodyne;
+  throw Error("unwrapping '" + s + "' is not one of: hierarchical, heterodyne");
+}
+
+std::string to_string(Unwrapping unwrapping) {
+  return unwrapping == Unwrapping::Hierarchical ? "hierarchical" : "heterodyne";
+}
+
+UnwrapChain FringeSet::unwrap_chain() const {
+  const std::size_t n = fringe_counts.size();
+  UnwrapChain c;
+  for (std::size_t m = 0; m < n; ++m) {
+    std::vector<double> w(n, 0.0);
+    if (unwrapping == Unwrapping::Hierarchical) {
+      w[m] = 1;
+    } else {
+      double binomial = 1;  // binomial(m, i), built up term by term
+      for (std::size_t i = 0; i <= m; ++i) {
+        w[i] = (i % 2 ? -1.0 : 1.0) * binomial;
+        binomial = binomial * static_cast<double>(m - i) / static_cast<double>(i + 1);
+      }
+    }
+    double count = 0;
+    for (std::size_t i = 0; i < n; ++i) count += w[i] * fringe_counts[i];
+    c.weights.push_back(w);
+    c.counts.push_back(count);
+  }
+  return c;
+}
+
 std::string FringeSet::frequency_name(std::size_t i, std::size_t count) {
   if (count == 3) return i == 0 ? "high" : i == 1 ? "mid" : "low";
   return "f" + std::to_string(i + 1);
@@ -57,9 +89,26 @@ void FringeSet::CheckPhaseShifting() const {
                                                          std::to_string(fringe_counts[i]) + ")");
     }
   }
-  check(fringe_counts.back() == 1.0,
-        "the lowest frequency must have exactly one period over the phase axis (fringe_counts last = 1, got " +
-            std::to_string(fringe_counts.back()) + ") so that it is absolute without unwrapping");
+  if (unwrapping == Unwrapping::Hierarchical) {
+    check(fringe_counts.back() == 1.0,
+          "the lowest frequency must have exactly one period over the phase axis (fringe_counts last = 1, got " +
+              std::to_string(fringe_counts.back()) +
+              ") so that it is absolute without unwrapping; a set of close periods unwrapped by their beats "
+              "is fringes.unwrapping: heterodyne");
+  } else {
+    check(fringe_counts.size() >= 2, "heterodyne unwrapping needs at least two frequencies");
+    const std::vector<double> beats = unwrap_chain().counts;
+    std::string listed;
+    for (double b : beats) listed += (listed.empty() ? "" : ", ") + std::to_string(b);
+    for (std::size_t m = 1; m < beats.size(); ++m)
+      check(beats[m] > 0 && beats[m] < beats[m - 1],
+            "heterodyne fringe_counts give beats of " + listed +
+                " periods over the phase axis: each beat must have fewer periods than the one before it and more "
+                "than 0; choose periods closer together and evenly spaced (e.g. 42, 45, 48 px)");
+    check(beats.back() <= 1.0 + 1e-9, "heterodyne fringe_counts give beats of " + listed +
+                                          " periods over the phase axis: the last must be at most 1 so that it "
+                                          "is absolute; choose periods closer together");
+  }
   check(a >= b && b > 0 && a + b <= 1.0 + 1e-12,
         "fringe offset a and amplitude b must satisfy 0 < b <= a and a + b <= 1");
 }

@@ -8,7 +8,9 @@
 //  - the phase axis is the projector axis the fringe phase encodes: rows
 //    (phase varies with y, the article's choice) or cols (with x);
 //  - fringe_counts are the periods over the whole phase axis (e.g. 64, 8, 1),
-//    so phi_i(y) = 2 pi F_i y / L with L the projector's length on that axis.
+//    so phi_i(y) = 2 pi F_i y / L with L the projector's length on that axis;
+//    they need not be integers (a heterodyne set of 42, 45 and 48 px periods
+//    on a 1920 px axis has 45.71, 42.67 and 40).
 #include <opencv2/core.hpp>
 #include <string>
 #include <vector>
@@ -19,11 +21,35 @@ enum class PhaseAxis { Rows, Cols };
 PhaseAxis parse_phase_axis(const std::string& s);  // "rows" | "cols"
 std::string to_string(PhaseAxis axis);
 
+// How the absolute phase is recovered from the wrapped phases (docs/method.md
+// section 5 and docs/calibration.md):
+//  - hierarchical, the article's: the lowest frequency has one period over
+//    the field, and each higher one is unwrapped with the one below it;
+//  - heterodyne (multi-wavelength): close fringe counts F_1 > F_2 > ... whose
+//    successive beats, phi_1 - phi_2, then (phi_1 - phi_2) - (phi_2 - phi_3),
+//    ..., have fewer and fewer periods, the last at most one over the field
+//    (periods of 42, 45 and 48 px on a 1920 px axis: beats of 630 and 5040 px).
+enum class Unwrapping { Hierarchical, Heterodyne };
+Unwrapping parse_unwrapping(const std::string& s);  // "hierarchical" | "heterodyne"
+std::string to_string(Unwrapping unwrapping);
+
+// The phases that temporal unwrapping climbs, from the finest (phi_1 itself)
+// to the coarsest, each a signed sum of the wrapped phases (weights[m][i]
+// multiplies phi_i) with counts[m] = sum_i weights[m][i] F_i periods over
+// the field. Hierarchical: the frequencies themselves. Heterodyne: the m-th
+// successive difference, weights (-1)^i binomial(m, i).
+struct UnwrapChain {
+  std::vector<std::vector<double>> weights;
+  std::vector<double> counts;
+};
+
 struct FringeSet {
   int projector_width = 912;
   int projector_height = 1140;
   PhaseAxis axis = PhaseAxis::Rows;
-  std::vector<double> fringe_counts = {64, 8, 1};            // high -> low; the last must be 1
+  Unwrapping unwrapping = Unwrapping::Hierarchical;
+  // high -> low; hierarchical: the last must be 1; heterodyne: the last beat at most 1
+  std::vector<double> fringe_counts = {64, 8, 1};
   std::vector<double> carrier_periods_px = {4.0, 6.0, 9.0};  // projector px, high -> low carrier
   std::vector<int> psp_steps = {9, 6, 6};
   double a = 0.5;  // offset of each modulated fringe
@@ -40,6 +66,7 @@ struct FringeSet {
   int carrier_length() const { return axis == PhaseAxis::Rows ? projector_width : projector_height; }
   // Absolute phase of frequency i at projector coordinate c along the phase axis.
   double phase_at(std::size_t i, double c) const;
+  UnwrapChain unwrap_chain() const;
   static std::string frequency_name(std::size_t i, std::size_t count);  // "high", "mid", "low", "f3".
 };
 

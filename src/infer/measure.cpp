@@ -32,7 +32,7 @@ void finish(FrameResult& r, const std::vector<cv::Mat>& amplitude, const fpp::Fr
     }
     wrapped.push_back(r.freq[i].phase_wrapped);
   }
-  const fpp::TpuResult t = fpp::tpu(wrapped, fringes.fringe_counts, amp_ok);
+  const fpp::TpuResult t = fpp::unwrap(fringes, wrapped, amp_ok);
   r.phase_abs = t.absolute;
   r.order = t.order;
   if (times) times->unwrapping += since(t0);
@@ -69,21 +69,6 @@ void finish(FrameResult& r, const std::vector<cv::Mat>& amplitude, const fpp::Fr
 }
 
 }  // namespace
-
-cv::Mat order_error_probability(const std::vector<cv::Mat>& s2_phi, const std::vector<double>& F) {
-  check(s2_phi.size() == F.size() && !s2_phi.empty(), "order_error_probability needs one variance map per frequency");
-  cv::Mat ok(s2_phi[0].size(), CV_32F, cv::Scalar(1.0f));
-  for (std::size_t j = 0; j + 1 < F.size(); ++j) {
-    const double ratio = F[j] / F[j + 1];
-    for (int y = 0; y < ok.rows; ++y)
-      for (int x = 0; x < ok.cols; ++x) {
-        const double v = ratio * ratio * s2_phi[j + 1].at<float>(y, x) + s2_phi[j].at<float>(y, x);
-        const double p = v > 0 ? std::erfc(M_PI / std::sqrt(2.0 * v)) : 0.0;
-        ok.at<float>(y, x) *= static_cast<float>(1.0 - p);
-      }
-  }
-  return 1.0 - ok;
-}
 
 FrameResult measure_frame(const std::vector<std::vector<cv::Mat>>& mu_n, const std::vector<std::vector<cv::Mat>>& mu_d,
                           const std::vector<std::vector<cv::Mat>>& ls_n, const std::vector<std::vector<cv::Mat>>& ls_d,
@@ -126,7 +111,7 @@ FrameResult measure_frame(const std::vector<std::vector<cv::Mat>>& mu_n, const s
     s2_phi.push_back(f.s2_phi);
     r.freq.push_back(f);
   }
-  r.p_order_error = order_error_probability(s2_phi, fringes.fringe_counts);
+  r.p_order_error = fpp::order_error_probability(s2_phi, fringes);
   if (times) times->uncertainty += since(t0);
   finish(r, amplitude, fringes, calib, o, times);
   return r;

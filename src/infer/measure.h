@@ -57,8 +57,4 @@ FrameResult measure_from_phases(const std::vector<cv::Mat>& wrapped, const std::
                                 const fpp::FringeSet& fringes, const fpp::Calibration& calib,
                                 const MeasureOptions& options, StageTimes* times = nullptr);
 
-// P(fringe-order error) from the wrapped-phase variances (high -> low): step j
-// fails when |(F_j / F_(j+1)) e_(j+1) - e_j| > pi, e ~ N(0, s2_phi).
-cv::Mat order_error_probability(const std::vector<cv::Mat>& s2_phi, const std::vector<double>& fringe_counts);
-
 }  // namespace hsure::infer
