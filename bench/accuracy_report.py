@@ -205,7 +205,8 @@ def snapshot_rows(snapshots):
 def snapshot_table(reports, snapshots):
     """Each snapshot of ours alone beside the ensembles made of them: which snapshots an ensemble should hold."""
     lines = ["| ours, high-frequency network | wrapped MAE high (rad) | order errors (%) | height MAE (mm) "
-             "| ensemble or snapshot / best snapshot, height MAE |", "|---|---|---|---|---|"]
+             "| ensemble or snapshot / best snapshot, height MAE | Spearman high | raw 1-sigma coverage high |",
+             "|---|---|---|---|---|---|---|"]
     rs = [r for _, r in sorted(reports.items())]
     best = [best_snapshot(r, lambda m: get(m, "height_mae_mm")) for r in rs]
     for label, name in snapshot_rows(snapshots):
@@ -217,7 +218,9 @@ def snapshot_table(reports, snapshots):
             stats([wrapped(m, 0) for m in ms], "{:.4f}"),
             stats([100 * get(m, "fringe_order_error_rate") if m else None for m in ms], "{:.2f}"),
             stats([get(m, "height_mae_mm") for m in ms], "{:.4f}"),
-            stats(rel, "{:.3f}")]) + " |")
+            stats(rel, "{:.3f}"),
+            stats([unc(m, 0, "spearman") for m in ms], "{:.3f}"),
+            stats([unc(m, 0, "coverage_1sigma") for m in ms], "{:.3f}")]) + " |")
     return "\n".join(lines)
 
 
@@ -259,9 +262,9 @@ def variance_diagnosis(out, seeds):
         return "(h5py or numpy missing: no diagnosis)"
     ds = h5py.File(os.path.join(out, "data", "test.h5"), "r")
     rows = ["| high-frequency network | median r^2 (label) | median s2_data | mean s2_model | mean r^2 / s2_total "
-            "| log s2_data, 5-95% | log r^2, 5-95% |", "|---|---|---|---|---|---|---|"]
+            "| mean r^2 / s2_data | log s2_data, 5-95% | log r^2, 5-95% |", "|---|---|---|---|---|---|---|---|"]
     for label, name in VARIANCE_ROWS:
-        cells = {k: [] for k in ("r2", "data", "model", "ratio", "spread", "rspread")}
+        cells = {k: [] for k in ("r2", "data", "model", "ratio", "ratio_data", "spread", "rspread")}
         for seed in seeds:
             path = os.path.join(out, "pred", f"s{seed}", f"test-{name}.h5")
             if not os.path.exists(path):
@@ -275,6 +278,7 @@ def variance_diagnosis(out, seeds):
             cells["data"].append(np.median(data))
             cells["model"].append(f["s2_model_n"][:, 0][mask].mean())
             cells["ratio"].append((r2 / f["s2_total_n"][:, 0][mask]).mean())
+            cells["ratio_data"].append((r2 / data).mean())
             lo, hi = np.percentile(np.log(data), [5, 95])
             cells["spread"].append(hi - lo)
             lo, hi = np.percentile(np.log(r2 + 1e-30), [5, 95])
@@ -283,7 +287,7 @@ def variance_diagnosis(out, seeds):
             continue
         rows.append(f"| {label} | " + " | ".join([
             stats(cells["r2"], "{:.2e}"), stats(cells["data"], "{:.2e}"), stats(cells["model"], "{:.2e}"),
-            stats(cells["ratio"], "{:.3f}"), stats(cells["spread"], "{:.2f} nats"),
+            stats(cells["ratio"], "{:.3f}"), stats(cells["ratio_data"], "{:.3f}"), stats(cells["spread"], "{:.2f} nats"),
             stats(cells["rspread"], "{:.2f} nats")]) + " |")
     return "\n".join(rows)
 
@@ -617,8 +621,10 @@ def main():
         s.append(uncertainty_table({k: v for k, v in reports["shifted"].items()}, 0) + "\n")
     s.append("## The snapshots and the ensembles made of them (test split)\n")
     s.append("The article's ensemble averages every snapshot, so it can only help when every snapshot is about as "
-             "good as the best; the last column divides by the best snapshot of the same seed (below 1: the row "
-             "beats every snapshot alone).\n")
+             "good as the best; the fifth column divides by the best snapshot of the same seed (below 1: the row "
+             "beats every snapshot alone). The last columns show what the ensemble does to the raw uncertainty: "
+             "its variance is the mean of the snapshots' variances plus the spread of their means, so it is "
+             "wider than any one snapshot's.\n")
     s.append(snapshot_table(reports["test"], snapshots) + "\n")
     s.append("## What each lever buys (test split)\n")
     s.append("Each row changes one setting of ours for the high-frequency network (mid and low from ours); the last "
