@@ -54,7 +54,7 @@ hsure_test(test_train PYTHON TORCH LIBS hsure_train)
 hsure_test(test_distributed TORCH LIBS hsure_train_core)
 hsure_test(test_train_cli TORCH LIBS hsure_train EXES hsure-data hsure-train)
 hsure_test(test_infer TORCH LIBS hsure_infer)
-hsure_test(test_infer_cli PYTHON LIBS hsure_util EXES hsure-data hsure-train hsure-infer hsure-eval)
+hsure_test(test_infer_cli PYTHON LIBS hsure_util hsure_measure EXES hsure-data hsure-train hsure-infer hsure-eval)
 # The fault suite (docs/reliability.md): hostile inputs, same-path outputs, full disks, concurrent writers.
 hsure_test(test_faults LIBS hsure_data EXES hsure-data hsure-train hsure-infer hsure-eval)
 

@@ -143,17 +143,10 @@ TEST_F(Reconstruct, TiffPhaseGivesPointsHeightsAndXyz) {
   EXPECT_EQ(cloud.vertices.size(), 128u * 128u - 1);
   EXPECT_EQ(cloud.properties, (std::vector<std::string>{"x", "y", "z", "height_mm", "phase"}));
   // numpy, an independent reader of the PLY layout and of the XYZ TIFF.
-  const std::string py = (dir / "check.py").string();
-  std::ofstream(py) << "import numpy as np, tifffile, sys\n"
-                       "d = open(sys.argv[1] + '/points.ply', 'rb').read()\n"
-                       "head, body = d.split(b'end_header\\n', 1)\n"
-                       "assert b'binary_little_endian' in head\n"
-                       "v = np.frombuffer(body, dtype='<f4').reshape(-1, 5)\n"
-                       "xyz = tifffile.imread(sys.argv[1] + '/xyz.tiff')\n"
-                       "ok = np.isfinite(xyz[..., 2])\n"
-                       "assert v.shape[0] == ok.sum() == 128 * 128 - 1\n"
-                       "assert np.allclose(v[:, :3], xyz[ok]) and np.allclose(v[:, 2], v[:, 3])\n";
-  EXPECT_EQ(std::system((HSURE_PYTHON " " + py + " " + out.string()).c_str()), 0);
+  EXPECT_EQ(std::system((HSURE_PYTHON " " HSURE_SOURCE_DIR "/tests/reference/ply_tiff_agree.py " + out.string() + " " +
+                         std::to_string(128 * 128 - 1))
+                            .c_str()),
+            0);
   EXPECT_FALSE(has_temporary_files(out));
 }
 
@@ -204,31 +197,6 @@ TEST_F(Reconstruct, BadInputFailsWithAMessageAndWritesNothing) {
 namespace {
 const std::string kScenes = HSURE_SOURCE_DIR "/configs/scenes/demo.yaml";
 
-// Compares every dataset (values, bit for bit, NaN included) and attribute
-// of two HDF5 files with h5py, independently of our reader.
-const char* kH5Equal = R"(
-import sys, h5py, numpy as np
-a, b = h5py.File(sys.argv[1], 'r'), h5py.File(sys.argv[2], 'r')
-def items(f):
-    out = {}
-    f.visititems(lambda n, o: out.__setitem__(n, o))
-    return out
-ia, ib = items(a), items(b)
-assert sorted(ia) == sorted(ib), (sorted(ia), sorted(ib))
-for n, o in ia.items():
-    if isinstance(o, h5py.Dataset):
-        x, y = o[()], ib[n][()]
-        assert x.dtype == y.dtype and x.shape == y.shape, n
-        if x.dtype == object:
-            assert list(x) == list(y), n
-        else:
-            assert x.tobytes() == y.tobytes(), n
-    assert sorted(o.attrs) == sorted(ib[n].attrs), n
-assert sorted(a.attrs) == sorted(b.attrs), (sorted(a.attrs), sorted(b.attrs))
-for k in a.attrs:
-    assert np.array_equal(np.asarray(a.attrs[k]), np.asarray(b.attrs[k])), k
-print('equal', len(ia))
-)";
 }  // namespace
 
 TEST(Cli, SimulateShardsMergeIntoTheUnshardedDatasetBitForBit) {
@@ -258,8 +226,9 @@ TEST(Cli, SimulateShardsMergeIntoTheUnshardedDatasetBitForBit) {
   auto r = run(kData + " merge --quiet " + (dir / "s2.h5").string() + " " + (dir / "s0.h5").string() + " " +
                (dir / "s1.h5").string() + " --out " + merged.string());
   ASSERT_EQ(r.code, 0) << r.output;
-  std::ofstream(dir / "h5equal.py") << kH5Equal;
-  r = run(HSURE_PYTHON " " + (dir / "h5equal.py").string() + " " + (dir / "whole.h5").string() + " " + merged.string());
+  // Every dataset and attribute compared by h5py, independently of our reader.
+  r = run(HSURE_PYTHON " " HSURE_SOURCE_DIR "/tests/reference/h5_equal.py " + (dir / "whole.h5").string() + " " +
+          merged.string());
   EXPECT_EQ(r.code, 0) << r.output;
   // Our writer records no times, so even the file bytes agree.
   EXPECT_EQ(run("cmp " + (dir / "whole.h5").string() + " " + merged.string()).code, 0);

@@ -98,18 +98,10 @@ TEST(Dataset, SchemaRoundTripAndReadableWithH5py) {
   EXPECT_NE(r.scene_json(3).find("\"objects\""), std::string::npos);
   EXPECT_EQ(r.seed(3), scene_seed(1, 3));
 
-  const std::string py = (d / "check.py").string();
-  std::ofstream(py) << "import h5py, numpy as np, sys, json\n"
-                       "f = h5py.File(sys.argv[1], 'r')\n"
-                       "assert f['hfcf'].dtype == np.uint8 and f['hfcf'].shape == (10, 128, 128)\n"
-                       "assert f['n_star'].dtype == np.float32 and f['n_star'].shape == (10, 3, 128, 128)\n"
-                       "assert f['n_star'].chunks == (1, 3, 128, 128) and f['n_star'].compression == 'gzip'\n"
-                       "assert f['truth/height_mm'].shape == (10, 128, 128)\n"
-                       "assert sorted(np.bincount(f['split'][()])) == [1, 1, 8]\n"
-                       "assert list(f.attrs['fringe_counts']) == [32, 8, 1]\n"
-                       "assert f.attrs['frequency_names'] == 'high,mid,low'\n"
-                       "json.loads(f['scene_json'][0])\n";
-  EXPECT_EQ(std::system((HSURE_PYTHON " " + py + " " + (d / "ds.h5").string()).c_str()), 0);
+  EXPECT_EQ(std::system((HSURE_PYTHON " " HSURE_SOURCE_DIR "/tests/reference/dataset_layout.py " +
+                         (d / "ds.h5").string() + " 10")
+                            .c_str()),
+            0);
   const auto report = inspect_dataset((d / "ds.h5").string());
   EXPECT_EQ(report["scenes"], 10);
   EXPECT_LT(report["frequencies"][0]["psp_wrapped_mae_rad"].get<double>(), 0.05);

@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include <unistd.h>
+#include "infer/prediction.h"
 #include "run_command.h"
 
 #include <yaml-cpp/yaml.h>
@@ -22,12 +23,9 @@ const fs::path kDir = fs::temp_directory_path() / ("hsure_infer_cli_" + std::to_
 // True when two prediction files hold the same values (NaN equal to NaN) in
 // the space-separated datasets.
 bool same_datasets(const std::string& a, const std::string& b, const std::string& datasets) {
-  const std::string py = (kDir / "same_datasets.py").string();
-  std::ofstream(py) << "import h5py, numpy as np, sys\n"
-                       "a = h5py.File(sys.argv[1], 'r'); b = h5py.File(sys.argv[2], 'r')\n"
-                       "ok = all(np.array_equal(a[k][()], b[k][()], equal_nan=True) for k in sys.argv[3].split())\n"
-                       "raise SystemExit(0 if ok else 1)\n";
-  return std::system((HSURE_PYTHON " " + py + " " + a + " " + b + " '" + datasets + "'").c_str()) == 0;
+  return std::system((HSURE_PYTHON " " HSURE_SOURCE_DIR "/tests/reference/h5_equal.py " + a + " " + b + " '" +
+                      datasets + "'")
+                         .c_str()) == 0;
 }
 
 const std::string kData = HSURE_DATA_EXE, kTrain = HSURE_TRAIN_EXE, kInfer = HSURE_INFER_EXE, kEval = HSURE_EVAL_EXE;
@@ -100,26 +98,10 @@ TEST(InferCli, InferThenEvaluateATinyTrainedModel) {
   ASSERT_EQ(run(kInfer + " measure" + runs + " --data " + ds + " --out " + eager + " --eager --precision fp32").code,
             0);
   ASSERT_EQ(run(kInfer + " measure" + runs + " --data " + ds + " --out " + bf16 + " --precision bf16").code, 0);
-  const std::string bound_py = (kDir / "bound.py").string();
-  std::ofstream(bound_py)
-      << "import h5py, numpy as np, sys\n"
-         "d = h5py.File(sys.argv[1], 'r'); a = h5py.File(sys.argv[2], 'r'); b = h5py.File(sys.argv[3], 'r')\n"
-         "ok = True\n"
-         "for f in range(3):\n"
-         "  ea, eb, oa, ob, n = 0, 0, 0, 0, 0\n"
-         "  for r, s in enumerate(a['scene_index'][()]):\n"
-         "    m = (d['mask'][s] > 0) & np.isfinite(d['truth/phase'][s, f]); t = d['truth/phase'][s, f][m]\n"
-         "    ea += np.abs(np.angle(np.exp(1j * (a['phase_wrapped'][r, f][m] - t)))).sum()\n"
-         "    eb += np.abs(np.angle(np.exp(1j * (b['phase_wrapped'][r, f][m] - t)))).sum()\n"
-         "    oa += (np.abs(a['phase_abs'][r, f][m] - t) > np.pi).sum(); ob += (np.abs(b['phase_abs'][r, f][m] - t) > "
-         "np.pi).sum()\n"
-         "    n += m.sum()\n"
-         "  sa, sb = np.sqrt(a['s2_phi'][:, f]), np.sqrt(b['s2_phi'][:, f])\n"
-         "  rel = np.nanmedian(np.abs(sb - sa) / sa)\n"
-         "  print(f, abs(ea - eb) / n, 100 * abs(oa - ob) / n, rel)\n"
-         "  ok &= abs(ea - eb) / n < 0.002 and 100 * abs(oa - ob) / n < 0.1 and rel < 0.05\n"
-         "raise SystemExit(0 if ok else 1)\n";
-  EXPECT_EQ(std::system((HSURE_PYTHON " " + bound_py + " " + ds + " " + eager + " " + bf16).c_str()), 0);
+  EXPECT_EQ(std::system((HSURE_PYTHON " " HSURE_SOURCE_DIR "/tests/reference/bf16_bound.py " + ds + " " + eager + " " +
+                         bf16)
+                            .c_str()),
+            0);
   // The networks side by side (--lanes 2) and one after another (--lanes 1) write the same numbers.
   const std::string one_lane = (kDir / "lanes1.h5").string(), two_lanes = (kDir / "lanes2.h5").string();
   r = run(kInfer + " --threads 2 measure" + runs + " --data " + ds + " --out " + one_lane +
@@ -148,14 +130,8 @@ TEST(InferCli, InferThenEvaluateATinyTrainedModel) {
           " --calib " + (kDir / "frames" / "calibration.yaml").string() + " --rig " +
           (kDir / "frames" / "rig.yaml").string() + " --crop none --out " + cap);
   ASSERT_EQ(r.code, 0) << r.output;
-  const std::string py = (kDir / "same.py").string();
-  std::ofstream(py) << "import h5py, numpy as np, sys\n"
-                       "a = h5py.File(sys.argv[1], 'r'); b = h5py.File(sys.argv[2], 'r')\n"
-                       "i = list(a['scene_index'][()]).index(0)\n"
-                       "ok = np.array_equal(a['phase_abs'][i], b['phase_abs'][0], equal_nan=True)\n"
-                       "ok &= np.array_equal(a['s2_phi'][i], b['s2_phi'][0], equal_nan=True)\n"
-                       "raise SystemExit(0 if ok else 1)\n";
-  EXPECT_EQ(std::system((HSURE_PYTHON " " + py + " " + all + " " + cap).c_str()), 0);
+  EXPECT_EQ(std::system((HSURE_PYTHON " " HSURE_SOURCE_DIR "/tests/reference/same_frame.py " + all + " " + cap).c_str()),
+            0);
 
   // Captures imported with a rig that gives only what phase shifting needs
   // (no pitches, no camera section, no carriers) are measured whole by
@@ -185,19 +161,14 @@ TEST(InferCli, InferThenEvaluateATinyTrainedModel) {
   ASSERT_EQ(version.code, 0);
   for (const std::string& exe : {kData, kTrain, kEval})
     EXPECT_EQ(run(exe + " --version").output, version.output) << exe;
-  const std::string version_py = (kDir / "version.py").string();
-  std::ofstream(version_py)
-      << "import h5py, json, sys\n"
-         "line = sys.argv[1].strip()\n"
-         "for path in sys.argv[2:]:\n"
-         "    f = h5py.File(path, 'r')\n"
-         "    got = 'hsure %s (commit %s)' % (f.attrs['hsure_version'], f.attrs['git_commit'])\n"
-         "    assert got == line, (path, got, line)\n"
-         "p = h5py.File(sys.argv[3], 'r')\n"
-         "a = json.loads(p.attrs['hsure_prediction'])\n"
-         "assert a['split'] == 'all' and p['scene_index'].shape[0] == 20, (a['split'], p['scene_index'].shape)\n";
-  EXPECT_EQ(
-      std::system((HSURE_PYTHON " " + version_py + " '" + version.output + "' " + imported + " " + whole).c_str()), 0);
+  EXPECT_EQ(std::system((HSURE_PYTHON " " HSURE_SOURCE_DIR "/tests/reference/file_version.py '" + version.output +
+                         "' " + imported + " " + whole)
+                            .c_str()),
+            0);
+  // An imported dataset is measured whole by default (--split auto).
+  const infer::PredictionReader measured_whole(whole);
+  EXPECT_EQ(measured_whole.attributes().value("split", ""), "all");
+  EXPECT_EQ(measured_whole.size(), 20);
 
   // Streaming (decode, networks and writing in a pipeline) gives the same file contents.
   const std::string streamed = (kDir / "streamed.h5").string();

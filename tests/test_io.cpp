@@ -23,11 +23,6 @@ std::string tmp(const std::string& name) {
   fs::create_directories(dir);
   return (dir / name).string();
 }
-int python(const std::string& code) {
-  const std::string path = tmp("check.py");
-  std::ofstream(path) << code;
-  return std::system((HSURE_PYTHON " " + path).c_str());
-}
 }  // namespace
 
 TEST(ImageIo, PngAndTiffRoundTrips) {
@@ -55,17 +50,8 @@ TEST(ImageIo, ThreeChannelTiffIsLosslessAndInChannelOrderForOtherReaders) {
   for (int i = 0; i < 24; ++i) xyz.at<cv::Vec3f>(i) = cv::Vec3f(0.001f * i, -12.5f + i, 400.25f + i);
   fpp::write_tiff_f32(tmp("xyz.tiff"), xyz);
   // tifffile, an independent reader: samples must be X, Y, Z exactly.
-  EXPECT_EQ(python("import tifffile, numpy as np\n"
-                   "a = tifffile.imread('" +
-                   tmp("xyz.tiff") +
-                   "')\n"
-                   "i = np.arange(24, dtype=np.float32).reshape(4, 6)\n"
-                   "ok = a.shape == (4, 6, 3) and a.dtype == np.float32\n"
-                   "ok = ok and np.array_equal(a[..., 0], np.float32(0.001) * i)\n"
-                   "ok = ok and np.array_equal(a[..., 1], np.float32(-12.5) + i)\n"
-                   "ok = ok and np.array_equal(a[..., 2], np.float32(400.25) + i)\n"
-                   "raise SystemExit(0 if ok else 1)\n"),
-            0);
+  EXPECT_EQ(
+      std::system((HSURE_PYTHON " " HSURE_SOURCE_DIR "/tests/reference/xyz_tiff.py " + tmp("xyz.tiff")).c_str()), 0);
 }
 
 TEST(ImageIo, MissingAndCorruptFilesGetClearErrors) {
@@ -109,11 +95,9 @@ TEST(H5Io, MapRoundTripAndErrors) {
   for (int i = 0; i < 12; ++i) m.at<float>(i) = 0.25f * i;
   data::write_h5_map(tmp("m.h5"), "/pred/phase", m);
   EXPECT_EQ(cv::norm(data::read_h5_map(tmp("m.h5"), "/pred/phase"), m, cv::NORM_INF), 0.0);
-  EXPECT_EQ(python("import h5py, numpy as np\n"
-                   "a = h5py.File('" +
-                   tmp("m.h5") +
-                   "', 'r')['/pred/phase'][()]\n"
-                   "raise SystemExit(0 if a.shape == (3, 4) and a[2, 3] == 2.75 else 1)\n"),
+  EXPECT_EQ(std::system((HSURE_PYTHON " " HSURE_SOURCE_DIR "/tests/reference/h5_value.py " + tmp("m.h5") +
+                         " /pred/phase 3,4 2,3 2.75")
+                            .c_str()),
             0);
   EXPECT_THROW(data::read_h5_map(tmp("m.h5"), "/nope"), Error);
   EXPECT_THROW(data::read_h5_map(tmp("nope.h5"), "/pred/phase"), Error);
