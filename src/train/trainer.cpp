@@ -7,6 +7,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <optional>
 #include <set>
 #include <sstream>
 
@@ -269,6 +270,102 @@ class RunningStatsSync {
   torch::Tensor q_, q_own_, q_all_, x0_;
 };
 
+// The state of a run continued from its last checkpoint: network,
+// optimiser, schedule, scaler and the epoch counters, refused when the
+// checkpoint was made with another number of micro-batches per step.
+State restore_checkpoint(const std::string& last, model::UNet& net, torch::optim::Optimizer& opt,
+                         CosineAnnealingWarmRestarts& sched, GradScaler& scaler, int64_t micro_batches_per_step,
+                         const Group& group) {
+  check(fs::is_regular_file(last), "cannot resume: '" + last + "' does not exist" +
+                                       (group.size() > 1 ? " on rank " + std::to_string(group.rank()) +
+                                                               " (every rank reads it: put --out on a shared file "
+                                                               "system)"
+                                                         : std::string()));
+  torch::serialize::InputArchive a, m, oa;
+  try {
+    a.load_from(last);
+  } catch (const c10::Error& e) {
+    throw Error("cannot resume from '" + last + "': it is truncated or not a checkpoint of ours (" +
+                e.what_without_backtrace() + "); train afresh into another --out");
+  }
+  const int64_t saved = read_int(a, "micro_batches_per_step");
+  check(saved == micro_batches_per_step,
+        "cannot resume '" + last + "': it was trained with " + std::to_string(saved) +
+            " micro-batches per step (processes x train.accumulation) but this run has " +
+            std::to_string(group.size()) + " x " + std::to_string(micro_batches_per_step / group.size()) +
+            "; keep the product, e.g. --set train.accumulation=" +
+            std::to_string(std::max<int64_t>(1, saved / group.size())));
+  a.read("model", m);
+  net->load(m);
+  a.read("optimizer", oa);
+  opt.load(oa);
+  sched.restore(static_cast<unsigned>(read_int(a, "scheduler_steps")));
+  scaler.load(a);
+  State st;
+  torch::Tensor bv;
+  st.next_epoch = static_cast<int>(read_int(a, "next_epoch"));
+  a.read("best_val", bv);
+  st.best_val = bv.item<double>();
+  st.best_epoch = static_cast<int>(read_int(a, "best_epoch"));
+  st.since_best = static_cast<int>(read_int(a, "since_best"));
+  c10::IValue snaps;
+  a.read("snapshots", snaps);
+  std::string line;
+  std::istringstream ss(snaps.toStringRef());
+  while (std::getline(ss, line))
+    if (!line.empty()) st.snapshots.push_back(line);
+  return st;
+}
+
+// Every rank must train one configuration on one dataset split, from rank 0's weights.
+void start_ranks_alike(model::UNet& net, Group& group, const std::string& config_yaml, int64_t train_images,
+                       int64_t val_images) {
+  if (group.distributed()) {
+    std::uint64_t digest = 0;
+    for (unsigned char ch : config_yaml) digest = mix64(digest ^ ch);
+    const auto mine = torch::tensor({static_cast<int64_t>(digest), train_images, val_images}, torch::kInt64);
+    std::vector<torch::Tensor> rank0 = {mine.clone()};
+    group.broadcast(rank0, "the configuration check");
+    check(torch::equal(rank0[0], mine),
+          "rank " + std::to_string(group.rank()) + ": the configuration or the dataset differs from rank 0's (" +
+              std::to_string(train_images) + " train / " + std::to_string(val_images) + " val images here, " +
+              std::to_string(rank0[0][1].item<int64_t>()) + " / " + std::to_string(rank0[0][2].item<int64_t>()) +
+              " on rank 0): start every rank with the same command line and dataset");
+  }
+  std::vector<torch::Tensor> state;
+  for (const auto& p : net->parameters()) state.push_back(p.data());
+  for (const auto& b : net->buffers()) state.push_back(b);
+  group.broadcast(state, "the initial weight broadcast");
+}
+
+// metrics.jsonl and metrics.csv of a run, one line per epoch, flushed as
+// written; a resumed run first drops the records after its checkpoint.
+class MetricFiles {
+ public:
+  MetricFiles(const fs::path& out, bool resume, int next_epoch) : out_(out) {
+    if (resume) {
+      keep_records_up_to(out / "metrics.jsonl", next_epoch, false);
+      keep_records_up_to(out / "metrics.csv", next_epoch, true);
+    }
+    jsonl_.open(out / "metrics.jsonl", resume ? std::ios::app : std::ios::trunc);
+    const bool csv_new = !resume || !fs::exists(out / "metrics.csv");
+    csv_.open(out / "metrics.csv", resume ? std::ios::app : std::ios::trunc);
+    if (csv_new) csv_ << "epoch,lr,beta,loss,mse,nll,val_loss,val_mse,val_nll,seconds,images_per_second,skipped_steps\n";
+  }
+  void write(const EpochRecord& r) {
+    jsonl_ << r.to_json().dump() << "\n" << std::flush;
+    csv_ << r.epoch << "," << r.lr << "," << r.beta << "," << r.loss << "," << r.mse << "," << r.nll << ","
+         << r.val_loss << "," << r.val_mse << "," << r.val_nll << "," << r.seconds << "," << r.images_per_second << ","
+         << r.skipped_steps << "\n"
+         << std::flush;
+    check(jsonl_.good() && csv_.good(), "writing " + (out_ / "metrics.jsonl").string() + " failed (is the disk full?)");
+  }
+
+ private:
+  fs::path out_;
+  std::ofstream jsonl_, csv_;
+};
+
 }  // namespace
 
 std::string checkpoint_config(const std::string& path) {
@@ -320,79 +417,19 @@ TrainResult train(const TrainConfig& c, TrainData& train_data, TrainData& val_da
                     best = (out / "checkpoints" / "best.pt").string();
   State st;
   if (o.resume) {
-    check(fs::is_regular_file(last), "cannot resume: '" + last + "' does not exist" +
-                                         (world > 1 ? " on rank " + std::to_string(rank) +
-                                                          " (every rank reads it: put --out on a shared file system)"
-                                                    : std::string()));
-    torch::serialize::InputArchive a, m, oa;
-    try {
-      a.load_from(last);
-    } catch (const c10::Error& e) {
-      throw Error("cannot resume from '" + last + "': it is truncated or not a checkpoint of ours (" +
-                  e.what_without_backtrace() + "); train afresh into another --out");
-    }
-    const int64_t saved = read_int(a, "micro_batches_per_step");
-    check(saved == replicas, "cannot resume '" + last + "': it was trained with " + std::to_string(saved) +
-                                 " micro-batches per step (processes x train.accumulation) but this run has " +
-                                 std::to_string(world) + " x " + std::to_string(A) +
-                                 "; keep the product, e.g. --set train.accumulation=" +
-                                 std::to_string(std::max<int64_t>(1, saved / world)));
-    a.read("model", m);
-    net->load(m);
-    a.read("optimizer", oa);
-    opt.load(oa);
-    sched.restore(static_cast<unsigned>(read_int(a, "scheduler_steps")));
-    scaler.load(a);
-    torch::Tensor bv;
-    st.next_epoch = static_cast<int>(read_int(a, "next_epoch"));
-    a.read("best_val", bv);
-    st.best_val = bv.item<double>();
-    st.best_epoch = static_cast<int>(read_int(a, "best_epoch"));
-    st.since_best = static_cast<int>(read_int(a, "since_best"));
-    c10::IValue snaps;
-    a.read("snapshots", snaps);
-    std::string line;
-    std::istringstream ss(snaps.toStringRef());
-    while (std::getline(ss, line))
-      if (!line.empty()) st.snapshots.push_back(line);
+    st = restore_checkpoint(last, net, opt, sched, scaler, replicas, group);
     log("resumed from " + last + " at epoch " + std::to_string(st.next_epoch + 1));
   }
-  if (group.distributed()) {
-    // The ranks must train one configuration on one dataset split.
-    std::uint64_t digest = 0;
-    for (unsigned char ch : o.config_yaml) digest = mix64(digest ^ ch);
-    const auto mine = torch::tensor({static_cast<int64_t>(digest), n, val_data.size()}, torch::kInt64);
-    std::vector<torch::Tensor> rank0 = {mine.clone()};
-    group.broadcast(rank0, "the configuration check");
-    check(torch::equal(rank0[0], mine),
-          "rank " + std::to_string(rank) + ": the configuration or the dataset differs from rank 0's (" +
-              std::to_string(n) + " train / " + std::to_string(val_data.size()) + " val images here, " +
-              std::to_string(rank0[0][1].item<int64_t>()) + " / " + std::to_string(rank0[0][2].item<int64_t>()) +
-              " on rank 0): start every rank with the same command line and dataset");
-  }
-  {
-    // Rank 0's weights for all: the ranks must start from one model.
-    std::vector<torch::Tensor> state;
-    for (const auto& p : net->parameters()) state.push_back(p.data());
-    for (const auto& b : net->buffers()) state.push_back(b);
-    group.broadcast(state, "the initial weight broadcast");
-  }
+  start_ranks_alike(net, group, o.config_yaml, n, val_data.size());
   if (channels_last) to_channels_last(net);
   GradBuckets buckets(net->parameters());
   RunningStatsSync bn_sync(net, group, A);
 
-  std::ofstream jsonl, csv;
+  std::optional<MetricFiles> metrics;
   if (writer) {
     fs::create_directories(out / "snapshots");
     write_file_atomic((out / "config.yaml").string(), o.config_yaml);
-    if (o.resume) {
-      keep_records_up_to(out / "metrics.jsonl", st.next_epoch, false);
-      keep_records_up_to(out / "metrics.csv", st.next_epoch, true);
-    }
-    jsonl.open(out / "metrics.jsonl", o.resume ? std::ios::app : std::ios::trunc);
-    const bool csv_new = !o.resume || !fs::exists(out / "metrics.csv");
-    csv.open(out / "metrics.csv", o.resume ? std::ios::app : std::ios::trunc);
-    if (csv_new) csv << "epoch,lr,beta,loss,mse,nll,val_loss,val_mse,val_nll,seconds,images_per_second,skipped_steps\n";
+    metrics.emplace(out, o.resume, st.next_epoch);
   }
 
   nlohmann::json meta = o.run_meta;
@@ -538,14 +575,7 @@ TrainResult train(const TrainConfig& c, TrainData& train_data, TrainData& val_da
     rec.images_per_second = static_cast<double>(per_replica * replicas) / rec.seconds;
     check(std::isfinite(rec.val_loss), "training diverged: the validation loss is not finite at epoch " +
                                            std::to_string(epoch + 1) + "; the last good checkpoint is kept in " + last);
-    if (writer) {
-      jsonl << rec.to_json().dump() << "\n" << std::flush;
-      csv << rec.epoch << "," << rec.lr << "," << rec.beta << "," << rec.loss << "," << rec.mse << "," << rec.nll << ","
-          << rec.val_loss << "," << rec.val_mse << "," << rec.val_nll << "," << rec.seconds << ","
-          << rec.images_per_second << "," << rec.skipped_steps << "\n"
-          << std::flush;
-      check(jsonl.good() && csv.good(), "writing " + (out / "metrics.jsonl").string() + " failed (is the disk full?)");
-    }
+    if (metrics) metrics->write(rec);
     log("epoch " + std::to_string(rec.epoch) + ": loss " + std::to_string(rec.loss) + " (mse " +
         std::to_string(rec.mse) + ", nll " + std::to_string(rec.nll) + "), val " + std::to_string(rec.val_loss) +
         " (mse " + std::to_string(rec.val_mse) + "), lr " + std::to_string(rec.lr) + ", beta " + std::to_string(beta) +
