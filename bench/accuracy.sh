@@ -22,7 +22,9 @@
 # Predictions: ours as an ensemble (raw and recalibrated on the val split),
 # the ensemble of its last two snapshots, each of its snapshots alone, MC dropout (8 passes), the U-Net, the
 # article recipe's ensemble (raw and recalibrated), FTP; on the test split
-# and on the shifted set. Then bench/accuracy_report.py writes docs/accuracy.md.
+# and on the shifted set. Then bench/accuracy_report.py writes docs/accuracy.md
+# (with HSURE_ACCURACY_EARLIER=DIR, the OUT of an earlier run at a smaller
+# budget, its figures beside this run's).
 # Run it alone: two heavy jobs on 2 cores slow each other several times.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -122,7 +124,10 @@ for seed in $SEEDS; do
     [ $set = shifted ] && data=$SHIFTED split=all
     measure "$P/$set-ours.h5" "$data" $split "${ours[@]}"
     measure "$P/$set-ours-raw.h5" "$data" $split "${ours[@]}" --no-recalibration
-    for k in 1 2 3 4; do measure "$P/$set-ours-only$k.h5" "$data" $split "${ours[@]}" --snapshots only:$k; done
+    # Raw, like the ensembles they are compared with in the snapshot table.
+    for k in 1 2 3 4; do
+      measure "$P/$set-ours-only$k.h5" "$data" $split "${ours[@]}" --snapshots only:$k --no-recalibration
+    done
     measure "$P/$set-ours-mc.h5" "$data" $split "${ours[@]}" --mc-dropout 8 --no-recalibration
     measure "$P/$set-unet.h5" "$data" $split "${unet[@]}" --snapshots last
     measure "$P/$set-article.h5" "$data" $split "${article[@]}"
@@ -159,5 +164,6 @@ for seed in $SEEDS; do
 done
 # One line per invocation: a resumed benchmark reports the sum.
 echo $(( $(date +%s) - start_s )) >> "$OUT/report/seconds_per_invocation"
-/usr/bin/python3 bench/accuracy_report.py "$OUT" docs/accuracy.md
+# HSURE_ACCURACY_EARLIER: the OUT of an earlier run at a smaller budget, set beside this one.
+/usr/bin/python3 bench/accuracy_report.py "$OUT" docs/accuracy.md ${HSURE_ACCURACY_EARLIER:+"$HSURE_ACCURACY_EARLIER"}
 log "wrote docs/accuracy.md"

@@ -23,9 +23,9 @@ const fs::path kDir = fs::temp_directory_path() / ("hsure_infer_cli_" + std::to_
 // True when two prediction files hold the same values (NaN equal to NaN) in
 // the space-separated datasets.
 bool same_datasets(const std::string& a, const std::string& b, const std::string& datasets) {
-  return std::system((HSURE_PYTHON " " HSURE_SOURCE_DIR "/tests/reference/h5_equal.py " + a + " " + b + " '" +
-                      datasets + "'")
-                         .c_str()) == 0;
+  return std::system(
+             (HSURE_PYTHON " " HSURE_SOURCE_DIR "/tests/reference/h5_equal.py " + a + " " + b + " '" + datasets + "'")
+                 .c_str()) == 0;
 }
 
 const std::string kData = HSURE_DATA_EXE, kTrain = HSURE_TRAIN_EXE, kInfer = HSURE_INFER_EXE, kEval = HSURE_EVAL_EXE;
@@ -98,10 +98,10 @@ TEST(InferCli, InferThenEvaluateATinyTrainedModel) {
   ASSERT_EQ(run(kInfer + " measure" + runs + " --data " + ds + " --out " + eager + " --eager --precision fp32").code,
             0);
   ASSERT_EQ(run(kInfer + " measure" + runs + " --data " + ds + " --out " + bf16 + " --precision bf16").code, 0);
-  EXPECT_EQ(std::system((HSURE_PYTHON " " HSURE_SOURCE_DIR "/tests/reference/bf16_bound.py " + ds + " " + eager + " " +
-                         bf16)
-                            .c_str()),
-            0);
+  EXPECT_EQ(
+      std::system((HSURE_PYTHON " " HSURE_SOURCE_DIR "/tests/reference/bf16_bound.py " + ds + " " + eager + " " + bf16)
+                      .c_str()),
+      0);
   // The networks side by side (--lanes 2) and one after another (--lanes 1) write the same numbers.
   const std::string one_lane = (kDir / "lanes1.h5").string(), two_lanes = (kDir / "lanes2.h5").string();
   r = run(kInfer + " --threads 2 measure" + runs + " --data " + ds + " --out " + one_lane +
@@ -130,8 +130,8 @@ TEST(InferCli, InferThenEvaluateATinyTrainedModel) {
           " --calib " + (kDir / "frames" / "calibration.yaml").string() + " --rig " +
           (kDir / "frames" / "rig.yaml").string() + " --crop none --out " + cap);
   ASSERT_EQ(r.code, 0) << r.output;
-  EXPECT_EQ(std::system((HSURE_PYTHON " " HSURE_SOURCE_DIR "/tests/reference/same_frame.py " + all + " " + cap).c_str()),
-            0);
+  EXPECT_EQ(
+      std::system((HSURE_PYTHON " " HSURE_SOURCE_DIR "/tests/reference/same_frame.py " + all + " " + cap).c_str()), 0);
 
   // Captures imported with a rig that gives only what phase shifting needs
   // (no pitches, no camera section, no carriers) are measured whole by

@@ -50,8 +50,8 @@ TEST(ImageIo, ThreeChannelTiffIsLosslessAndInChannelOrderForOtherReaders) {
   for (int i = 0; i < 24; ++i) xyz.at<cv::Vec3f>(i) = cv::Vec3f(0.001f * i, -12.5f + i, 400.25f + i);
   fpp::write_tiff_f32(tmp("xyz.tiff"), xyz);
   // tifffile, an independent reader: samples must be X, Y, Z exactly.
-  EXPECT_EQ(
-      std::system((HSURE_PYTHON " " HSURE_SOURCE_DIR "/tests/reference/xyz_tiff.py " + tmp("xyz.tiff")).c_str()), 0);
+  EXPECT_EQ(std::system((HSURE_PYTHON " " HSURE_SOURCE_DIR "/tests/reference/xyz_tiff.py " + tmp("xyz.tiff")).c_str()),
+            0);
 }
 
 TEST(ImageIo, MissingAndCorruptFilesGetClearErrors) {
@@ -119,8 +119,7 @@ TEST(Config, UnknownKeysAreRejectedAndOverridesApply) {
   EXPECT_EQ(e.fringes.carrier_periods_px, r.fringes.carrier_periods_px);
   EXPECT_EQ(e.sampling.camera_width, 96);
   // A heterodyne set (close periods, beats of 3 and 1 periods) round-trips too.
-  const auto h =
-      data::RigConfig::Load(rig, {"fringes.unwrapping=heterodyne", "fringes.fringe_counts=[32, 29, 27]"});
+  const auto h = data::RigConfig::Load(rig, {"fringes.unwrapping=heterodyne", "fringes.fringe_counts=[32, 29, 27]"});
   EXPECT_EQ(h.fringes.unwrapping, fpp::Unwrapping::Heterodyne);
   std::ofstream(tmp("het.yaml")) << h.ToYaml();
   EXPECT_EQ(data::RigConfig::Load(tmp("het.yaml")).fringes.unwrapping, fpp::Unwrapping::Heterodyne);

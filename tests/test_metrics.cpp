@@ -177,6 +177,8 @@ TEST(Metrics, VarianceScaleIsExactOnAKnownSet) {
     linear += rs.back() * rs.back() / s2s.back() / 100;
   }
   EXPECT_NEAR(fit_variance_scale(rs, s2s), linear, 1e-6 * linear);
-  // Residuals of a uniform phase or worse: no scale describes them.
-  EXPECT_THROW(fit_variance_scale({M_PI, -M_PI, 3.0}, {0.1, 0.1, 0.1}), hsure::Error);
+  // Residuals of a uniform phase or worse: no scale reaches them, and every
+  // variance is scaled to a uniform phase's.
+  EXPECT_GE(fit_variance_scale({M_PI, -M_PI, 3.0}, {0.1, 0.1, 0.1}) * 0.1, 200.0);
+  EXPECT_THROW(fit_variance_scale({0.1}, {0.0}), hsure::Error);
 }

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numeric>
 #include <stdexcept>
 
@@ -216,6 +217,11 @@ double wrapped_second_moment(double s2) {
   return m;
 }
 
+namespace {
+// m(s) is within 1e-40 of pi^2/3 here: the variance of a uniform phase.
+constexpr double kSaturatedVariance = 200.0;
+}  // namespace
+
 double fit_variance_scale(const std::vector<double>& residual, const std::vector<double>& s2) {
   if (residual.size() != s2.size() || residual.empty())
     throw Error("fit_variance_scale needs one variance per residual and at least one of each");
@@ -226,15 +232,20 @@ double fit_variance_scale(const std::vector<double>& residual, const std::vector
   };
   // m(x) <= x, so the linear fit mean(r^2 / s2) is a lower bound of the root;
   // as c grows every m(c s2) tends to pi^2 / 3.
-  double lo = 0;
-  for (std::size_t i = 0; i < s2.size(); ++i) lo += residual[i] * residual[i] / s2[i];
+  double lo = 0, smallest = std::numeric_limits<double>::infinity();
+  for (std::size_t i = 0; i < s2.size(); ++i) {
+    lo += residual[i] * residual[i] / s2[i];
+    smallest = std::min(smallest, s2[i]);
+  }
   lo /= s2.size();
-  if (!(lo > 0) || !std::isfinite(lo)) throw Error("fit_variance_scale needs positive, finite variances and a non-zero residual");
+  if (!(lo > 0) || !std::isfinite(lo) || !(smallest > 0))
+    throw Error("fit_variance_scale needs positive, finite variances and a non-zero residual");
   double hi = lo;
-  for (int i = 0; excess(hi) > 0; ++i) {
-    if (i == 60)
-      throw Error("the phase residuals are as large as a uniform phase's (mean square >= pi^2/3): no variance "
-                  "scale describes them; the networks did not learn this frequency");
+  while (excess(hi) > 0) {
+    // Residuals as large as a uniform phase's (mean square >= pi^2/3, a
+    // network that did not learn): no scale reaches them, and the answer is
+    // the scale at which every variance is that of a uniform phase.
+    if (hi * smallest >= kSaturatedVariance) return hi;
     lo = hi;
     hi *= 2;
   }

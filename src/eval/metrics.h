@@ -77,8 +77,10 @@ double wrapped_second_moment(double s2);
 
 // The variance scale c that calibrates phase variances s2 on average against
 // wrapped residuals: mean(r^2 / wrapped_second_moment(c s2)) = 1, which is
-// mean(r^2 / s2) while every c s2 << 1. Throws when the residuals are as
-// large as a uniform phase's (no scale can describe them).
+// mean(r^2 / s2) while every c s2 << 1. When the residuals are as large as
+// a uniform phase's (mean square >= pi^2/3), no scale reaches them: the
+// result is then the first power-of-two multiple of the linear fit at which
+// every c s2 >= 200, i.e. every variance says "uniform phase".
 double fit_variance_scale(const std::vector<double>& residual, const std::vector<double>& s2);
 
 // Inverse of the standard normal CDF (Acklam's rational approximation refined by one Halley step).

@@ -105,8 +105,8 @@ TpuResult tpu(const std::vector<cv::Mat>& wrapped, const std::vector<double>& F,
 
 TpuResult unwrap(const FringeSet& set, const std::vector<cv::Mat>& wrapped, const cv::Mat& mask) {
   check(wrapped.size() == set.num_frequencies(), "unwrapping got " + std::to_string(wrapped.size()) +
-                                                     " wrapped phases for " +
-                                                     std::to_string(set.num_frequencies()) + " frequencies");
+                                                     " wrapped phases for " + std::to_string(set.num_frequencies()) +
+                                                     " frequencies");
   if (set.unwrapping == Unwrapping::Hierarchical) return tpu(wrapped, set.fringe_counts, mask);
   const UnwrapChain c = set.unwrap_chain();
   const std::size_t n = wrapped.size();

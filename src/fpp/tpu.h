@@ -27,8 +27,7 @@ struct TpuResult {
 
 // wrapped: CV_32F wrapped phases of one size, any range (only phi mod 2 pi
 // matters); counts: C_m, strictly decreasing, 0 < last <= 1; mask: optional CV_8U.
-TpuResult tpu(const std::vector<cv::Mat>& wrapped, const std::vector<double>& counts,
-              const cv::Mat& mask = cv::Mat());
+TpuResult tpu(const std::vector<cv::Mat>& wrapped, const std::vector<double>& counts, const cv::Mat& mask = cv::Mat());
 
 // The absolute phase of every frequency of the set, by its unwrapping scheme.
 TpuResult unwrap(const FringeSet& set, const std::vector<cv::Mat>& wrapped, const cv::Mat& mask = cv::Mat());

@@ -350,7 +350,8 @@ class MetricFiles {
     jsonl_.open(out / "metrics.jsonl", resume ? std::ios::app : std::ios::trunc);
     const bool csv_new = !resume || !fs::exists(out / "metrics.csv");
     csv_.open(out / "metrics.csv", resume ? std::ios::app : std::ios::trunc);
-    if (csv_new) csv_ << "epoch,lr,beta,loss,mse,nll,val_loss,val_mse,val_nll,seconds,images_per_second,skipped_steps\n";
+    if (csv_new)
+      csv_ << "epoch,lr,beta,loss,mse,nll,val_loss,val_mse,val_nll,seconds,images_per_second,skipped_steps\n";
   }
   void write(const EpochRecord& r) {
     jsonl_ << r.to_json().dump() << "\n" << std::flush;

@@ -12,9 +12,10 @@ import numpy as np
 
 a, b = h5py.File(sys.argv[1], "r"), h5py.File(sys.argv[2], "r")
 if len(sys.argv) > 3:
-    for k in sys.argv[3].split():
-        assert np.array_equal(a[k][()], b[k][()], equal_nan=True), k
-    sys.exit(0)
+    differ = [k for k in sys.argv[3].split() if not np.array_equal(a[k][()], b[k][()], equal_nan=True)]
+    if differ:
+        print("differ:", " ".join(differ))
+    sys.exit(1 if differ else 0)
 
 
 def items(f):
