@@ -247,6 +247,16 @@ VARIANCE_ROWS = [("ours (dropout 0.1)", "ours-raw"), ("no dropout", "lever-dropo
                  ("width 24", "lever-width24")]
 
 
+def seed_predictions(out, seeds, name):
+    """(prediction file, its scene indices) of each seed's test-split prediction called name, where it exists."""
+    import h5py
+    for seed in seeds:
+        path = os.path.join(out, "pred", f"s{seed}", f"test-{name}.h5")
+        if os.path.exists(path):
+            f = h5py.File(path, "r")
+            yield f, list(f["scene_index"][:])
+
+
 def variance_diagnosis(out, seeds):
     """Where the raw variance of the high-frequency network stands against the residual it should predict.
 
@@ -265,12 +275,7 @@ def variance_diagnosis(out, seeds):
             "| mean r^2 / s2_data | log s2_data, 5-95% | log r^2, 5-95% |", "|---|---|---|---|---|---|---|---|"]
     for label, name in VARIANCE_ROWS:
         cells = {k: [] for k in ("r2", "data", "model", "ratio", "ratio_data", "spread", "rspread")}
-        for seed in seeds:
-            path = os.path.join(out, "pred", f"s{seed}", f"test-{name}.h5")
-            if not os.path.exists(path):
-                continue
-            f = h5py.File(path, "r")
-            idx = list(f["scene_index"][:])
+        for f, idx in seed_predictions(out, seeds, name):
             mask = ds["mask"][idx] > 0
             r2 = ((f["mu_n"][:, 0] - ds["n_star"][idx][:, 0])[mask]) ** 2
             data = f["s2_data_n"][:, 0][mask]
@@ -338,12 +343,7 @@ def order_error_location(out, seeds, edge_px=2):
             "|---|---|---|---|---|---|"]
     for label, name in [("ours, ensemble", "ours-raw"), ("enhanced U-Net", "unet")]:
         cells = {k: [] for k in ("near", "rate_near", "rate_far", "share", "mid")}
-        for seed in seeds:
-            path = os.path.join(out, "pred", f"s{seed}", f"test-{name}.h5")
-            if not os.path.exists(path):
-                continue
-            f = h5py.File(path, "r")
-            idx = list(f["scene_index"][:])
+        for f, idx in seed_predictions(out, seeds, name):
             truth = ds["truth/phase"][idx]
             mask = ds["mask"][idx] > 0
             obj = ds["truth/object_id"][idx].astype(int)
