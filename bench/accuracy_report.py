@@ -666,12 +666,14 @@ def main():
              "fringe counts at each step.\n")
     s.append(order_error_location(out, seeds) + "\n")
     if earlier:
+        earlier_test = load(earlier)["test"]
+        earlier_commit = str(earlier_test[min(earlier_test)].get("git_commit", "?"))[:7]
         s.append("## What the budget buys (test split)\n")
         s.append(f"The same benchmark at the earlier, smaller budget (`{os.path.basename(os.path.normpath(earlier))}`, "
-                 "code " + str(load(earlier)["test"][1].get("git_commit", "?"))[:7] + ", the same scene "
+                 f"code {earlier_commit}, the same scene "
                  "generator and seed but fewer scenes, so its test split holds other scenes) beside this run: what "
                  "more scenes and epochs change at otherwise equal settings.\n")
-        s.append(budget_table([(budget_label(earlier), load(earlier)["test"]), (budget_label(out), reports["test"])])
+        s.append(budget_table([(budget_label(earlier), earlier_test), (budget_label(out), reports["test"])])
                  + "\n")
     s.append("## Recalibration variants (test split)\n")
     s.append("ENCE compares, in ten equal-count bins of sigma, the root mean variance with the root mean squared "

@@ -1,5 +1,6 @@
 #include "eval/evaluate.h"
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -112,9 +113,10 @@ nlohmann::json evaluate_one(const infer::PredictionReader& p, const data::Datase
   std::map<int, Acc> height_by_object;
   std::size_t mask_px = 0, valid_px = 0;
   // s_phi: the sigma judged against the wrapped residual (the root of the wrapped
-  // second moment of s2_phi); s_phi_gauss: sqrt(s2_phi), whose multiples the
-  // recalibrated intervals are.
-  std::vector<std::vector<double>> r_phi(nf), s_phi(nf), s_phi_gauss(nf), r_n(nf), s_n(nf), r_d(nf), s_d(nf);
+  // second moment of s2_phi); s_phi_raw: sqrt(s2_phi) with the prediction's
+  // variance scale divided out, whose multiples the recalibrated intervals are.
+  std::vector<std::vector<double>> r_phi(nf), s_phi(nf), s_phi_raw(nf), r_n(nf), s_n(nf), r_d(nf), s_d(nf);
+  const std::vector<double> applied = variance_scales(p, nf);
   for (int row = 0; row < p.size(); ++row) {
     const int scene = p.scene_index(row);
     const Reference ref = reference(ds, scene);
@@ -150,7 +152,7 @@ nlohmann::json evaluate_one(const infer::PredictionReader& p, const data::Datase
             if (v > 0 && std::isfinite(v)) {
               r_phi[i].push_back(ew);
               s_phi[i].push_back(std::sqrt(wrapped_second_moment(v)));
-              s_phi_gauss[i].push_back(std::sqrt(v));
+              s_phi_raw[i].push_back(std::sqrt(v) / std::sqrt(applied[i]));
             }
             const double vn = sn[i].at<float>(y, x), vd = sd[i].at<float>(y, x);
             if (vn > 0 && vd > 0) {
@@ -183,7 +185,6 @@ nlohmann::json evaluate_one(const infer::PredictionReader& p, const data::Datase
     if (label != 255) j["height_mae_mm_by_object"][std::to_string(label)] = num(a.mae());
   UncertaintyOptions uo;
   uo.ence_bins = ence_bins;
-  const std::vector<double> applied = variance_scales(p, nf);
   const auto intervals = interval_recalibrations(p, nf);
   for (std::size_t i = 0; i < nf; ++i) {
     nlohmann::json f = {
@@ -193,14 +194,9 @@ nlohmann::json evaluate_one(const infer::PredictionReader& p, const data::Datase
         {"fringe_order_error_rate", unwrapped[i].n ? static_cast<double>(order_err[i]) / unwrapped[i].n : 0.0}};
     if (unc && r_phi[i].size() >= 2) {
       f["uncertainty"]["phi"] = uncertainty_metrics(r_phi[i], s_phi[i], uo).to_json();
-      if (intervals[i]) {
-        // Intervals +- z(p) s_raw, s_raw the prediction's sigma with its
-        // variance scale divided out.
-        std::vector<double> s_raw(s_phi_gauss[i].size());
-        for (std::size_t k = 0; k < s_raw.size(); ++k) s_raw[k] = s_phi_gauss[i][k] / std::sqrt(applied[i]);
+      if (intervals[i])
         f["uncertainty"]["phi_interval_recalibrated"] =
-            recalibrated_interval_metrics(*intervals[i], r_phi[i], s_raw, uo);
-      }
+            recalibrated_interval_metrics(*intervals[i], r_phi[i], s_phi_raw[i], uo);
       if (r_n[i].size() >= 2) {
         f["uncertainty"]["n"] = uncertainty_metrics(r_n[i], s_n[i], uo).to_json();
         f["uncertainty"]["d"] = uncertainty_metrics(r_d[i], s_d[i], uo).to_json();
@@ -361,7 +357,7 @@ nlohmann::json fit_recalibration(const std::string& prediction, const std::strin
   // Both fits are relative to the raw variance: a prediction made with an
   // earlier recalibration carries its scales, which are divided out.
   const std::vector<double> applied = variance_scales(p, nf);
-  std::vector<std::vector<double>> residual(nf), s2_raw(nf), sigma_raw(nf);
+  std::vector<std::vector<double>> residual(nf), s2_raw(nf);
   for (int row = 0; row < p.size(); ++row) {
     const Reference ref = reference(ds, p.scene_index(row));
     for (std::size_t i = 0; i < nf; ++i) {
@@ -373,7 +369,6 @@ nlohmann::json fit_recalibration(const std::string& prediction, const std::strin
           if (!ref.mask.at<uchar>(y, x) || !std::isfinite(t) || !(v > 0) || !std::isfinite(v)) continue;
           residual[i].push_back(wrap(pw.at<float>(y, x) - t));
           s2_raw[i].push_back(v);
-          sigma_raw[i].push_back(std::sqrt(v));
         }
     }
   }
@@ -392,6 +387,8 @@ nlohmann::json fit_recalibration(const std::string& prediction, const std::strin
     } catch (const Error& e) {
       throw Error("the " + name + " frequency of '" + prediction + "': " + e.what());
     }
+    std::vector<double> sigma_raw(s2_raw[i].size());
+    std::transform(s2_raw[i].begin(), s2_raw[i].end(), sigma_raw.begin(), [](double v) { return std::sqrt(v); });
     const nlohmann::json j = {{"variance_scale", scale},
                               {"fitted_on", prediction},
                               {"pixels", residual[i].size()},
@@ -399,7 +396,7 @@ nlohmann::json fit_recalibration(const std::string& prediction, const std::strin
                                "c with mean(r_phi^2 / m(c s2_phi)) = 1 over the composite mask, m the wrapped "
                                "normal's second moment (about mean(r_phi^2 / s2_phi) for small variances); "
                                "multiplies s2_total"},
-                              {"interval", IntervalRecalibration::Fit(residual[i], sigma_raw[i]).to_json()},
+                              {"interval", IntervalRecalibration::Fit(residual[i], sigma_raw).to_json()},
                               {"interval_definition",
                                "quantiles of |r_phi| / s_phi (raw) at the levels: the interval of probability p is "
                                "+- z(p) s_phi (raw); hsure-eval reports its coverage"},

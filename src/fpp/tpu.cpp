@@ -15,6 +15,15 @@ void check_counts(const std::vector<double>& F) {
   check(F.back() > 0 && F.back() <= 1.0 + 1e-9,
         "TPU needs its coarsest phase to have at most one period over the field (fringe count <= 1)");
 }
+
+// The size the wrapped phases share, once each is checked to be CV_32F of it.
+cv::Size phase_map_size(const std::vector<cv::Mat>& wrapped) {
+  check(!wrapped.empty(), "TPU needs at least one wrapped phase");
+  const cv::Size size = wrapped[0].size();
+  for (const auto& w : wrapped)
+    check(w.type() == CV_32F && w.size() == size, "TPU wrapped phases must be CV_32F maps of one size");
+  return size;
+}
 }  // namespace
 
 double unwrap_error_bound(const FringeSet& set) {
@@ -55,9 +64,7 @@ TpuResult tpu(const std::vector<cv::Mat>& wrapped, const std::vector<double>& F,
   check_counts(F);
   check(wrapped.size() == F.size(), "TPU got " + std::to_string(wrapped.size()) + " wrapped phases for " +
                                         std::to_string(F.size()) + " fringe counts");
-  const cv::Size size = wrapped[0].size();
-  for (const auto& w : wrapped)
-    check(w.type() == CV_32F && w.size() == size, "TPU wrapped phases must be CV_32F maps of one size");
+  const cv::Size size = phase_map_size(wrapped);
   check(mask.empty() || (mask.type() == CV_8U && mask.size() == size), "TPU mask must be CV_8U of the phase size");
   const std::size_t n = F.size();
   TpuResult r;
@@ -110,9 +117,7 @@ TpuResult unwrap(const FringeSet& set, const std::vector<cv::Mat>& wrapped, cons
   if (set.unwrapping == Unwrapping::Hierarchical) return tpu(wrapped, set.fringe_counts, mask);
   const UnwrapChain c = set.unwrap_chain();
   const std::size_t n = wrapped.size();
-  const cv::Size size = wrapped[0].size();
-  for (const auto& w : wrapped)
-    check(w.type() == CV_32F && w.size() == size, "TPU wrapped phases must be CV_32F maps of one size");
+  const cv::Size size = phase_map_size(wrapped);
   // The beat phases, wrapped to [0, 2 pi) (NaN where any phase is).
   std::vector<cv::Mat> chain{wrapped[0]};
   for (std::size_t m = 1; m < n; ++m) {
