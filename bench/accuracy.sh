@@ -17,10 +17,12 @@
 #   article  the article's recipe (configs/cpu-demo.yaml) at the same budget:
 #            44 epochs, four 11-epoch cycles, beta warm-up 16 epochs
 #   levers   ours with one setting changed, high frequency only (mid and low
-#            from ours): no dropout (model.dropout 0); width 24 for 23 epochs
-#            instead of width 16 for 44 (about the same training time)
+#            from ours): dropout 0.1 (the article's, and our recipe's until
+#            commit bbc76ff); the flip along the fringes (train.flip_along_fringes)
 # Predictions: ours as an ensemble (raw and recalibrated on the val split),
-# the ensemble of its last two snapshots, each of its snapshots alone, MC dropout (8 passes), the U-Net, the
+# the ensemble of its last two snapshots, each of its snapshots alone, MC
+# dropout (8 passes of the dropout-0.1 high-frequency network; ours, without
+# dropout, for mid and low), the U-Net, the
 # article recipe's ensemble (raw and recalibrated), FTP; on the test split
 # and on the shifted set. Then bench/accuracy_report.py writes docs/accuracy.md
 # (with HSURE_ACCURACY_EARLIER=DIR, the OUT of an earlier run at a smaller
@@ -74,15 +76,18 @@ train() {  # run-dir freq seed config [--set ...]
   fi
 }
 # Levers, each one setting of ours changed on the high-frequency network:
-# dropout off (is the training-mode residual, with dropout on, what makes the
-# raw variance too wide?) and the budget spent on width instead of epochs.
-# The levers of the earlier runs (log-variance rate x10 and x1, detached-mean
-# NLL, beta-NLL, logvar_init 0, uniform cycles) are kept in docs/accuracy.md.
-LEVERS="dropout0 width24"
+# dropout 0.1, which our recipe dropped after the run of commit bbc76ff (does
+# it still cost accuracy, and how wide does it make the raw variance?; the
+# network also gives the MC dropout row), and the flip along the fringes,
+# which doubles the distinct training images at no cost per step.
+# The levers of the earlier runs (width 24 for half the epochs, log-variance
+# rate x10 and x1, detached-mean NLL, beta-NLL, logvar_init 0, uniform
+# cycles) are kept in docs/accuracy.md.
+LEVERS="dropout01 flip"
 lever_settings() {
   case $1 in
-    dropout0) echo "--set model.dropout=0" ;;
-    width24) echo "--set model.width=24 --set train.epochs=23 --set schedule.first_cycle_epochs=11 --set train.snapshots=[11,15,19,23]" ;;
+    dropout01) echo "--set model.dropout=0.1" ;;
+    flip) echo "--set train.flip_along_fringes=true" ;;
   esac
 }
 ARTICLE=(--set train.epochs=44 --set schedule.T_0=11 --set loss.beta_warmup_epochs=16
@@ -128,7 +133,8 @@ for seed in $SEEDS; do
     for k in 1 2 3 4; do
       measure "$P/$set-ours-only$k.h5" "$data" $split "${ours[@]}" --snapshots only:$k --no-recalibration
     done
-    measure "$P/$set-ours-mc.h5" "$data" $split "${ours[@]}" --mc-dropout 8 --no-recalibration
+    measure "$P/$set-ours-mc.h5" "$data" $split --run "$R/lever-dropout01-high" --run "$R/ours-mid" \
+      --run "$R/ours-low" --mc-dropout 8 --no-recalibration
     measure "$P/$set-unet.h5" "$data" $split "${unet[@]}" --snapshots last
     measure "$P/$set-article.h5" "$data" $split "${article[@]}"
     measure "$P/$set-article-raw.h5" "$data" $split "${article[@]}" --no-recalibration

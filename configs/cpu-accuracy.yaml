@@ -1,6 +1,6 @@
 # Our CPU-scale recipe (bench/accuracy.sh measures it against the article's
 # recipe at the same budget, docs/accuracy.md): the article's network and
-# objective at 128 x 128, width 16, 44 epochs, with three changes:
+# objective at 128 x 128, width 16, 44 epochs, with four changes:
 # - the log-variance head starts at a variance near the early residuals
 #   (loss.logvar_init: -5, a standard deviation of 0.08 full-scale units)
 #   instead of near 1. Not lower: a first try at -8 (near the residual a
@@ -15,6 +15,13 @@
 #   by well under one nat, while the residual variance falls by several. With
 #   the article's rate the trained variance stayed at its initial e^-5 (10x
 #   the test residual) and nearly constant over the image.
+# - no dropout (model.dropout: 0; the article's 0.1): measured on 3 seeds in
+#   the benchmark of commit bbc76ff, dropout 0 gave x0.93 the high-frequency
+#   wrapped MAE and x0.96 the height MAE, lower on every seed, and a raw
+#   1-sigma coverage of 0.85 against 0.92: with dropout on while the variance
+#   learns, it learns the larger residuals of the training-mode network.
+#   MC dropout needs a network trained with dropout (bench/accuracy.sh trains
+#   one for that row).
 # The NLL trains means and variances jointly, as in the article: the
 # detached-mean NLL (the means from the MSE alone), which the first benchmark
 # used, gave a 1.4x larger high-frequency wrapped MAE on every seed.
@@ -22,7 +29,7 @@ model:
   kind: hsunet
   width: 16
   depth: 4
-  dropout: 0.1
+  dropout: 0
 loss:
   alpha: 1.0
   beta_max: 0.04

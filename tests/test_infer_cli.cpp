@@ -69,6 +69,24 @@ TEST(InferCli, InferThenEvaluateATinyTrainedModel) {
               0)
         << bad;
   ASSERT_EQ(run(kInfer + " measure" + runs + " --data " + ds + " --out " + mc + " --mc-dropout 3").code, 0);
+  {
+    // Networks trained without dropout have nothing for MC dropout to sample.
+    std::string plain;
+    for (const char* f : {"high", "mid", "low"}) {
+      const std::string out = (kDir / (std::string("plain-") + f)).string();
+      r = run(kTrain + " --data " + ds + " --freq " + f + " --out " + out +
+              " --config " HSURE_SOURCE_DIR
+              "/configs/cpu-demo.yaml --set model.width=4 --set model.depth=2 --set model.dropout=0 --set "
+              "train.epochs=1 --set 'train.snapshots=[1]' --quiet");
+      ASSERT_EQ(r.code, 0) << r.output;
+      plain += " --run " + out;
+    }
+    r = run(kInfer + " measure" + plain + " --data " + ds + " --out " + (kDir / "plain-mc.h5").string() +
+            " --mc-dropout 3");
+    EXPECT_NE(r.code, 0);
+    EXPECT_NE(r.output.find("trained with dropout"), std::string::npos) << r.output;
+    EXPECT_FALSE(fs::exists(kDir / "plain-mc.h5"));
+  }
   ASSERT_EQ(run(kInfer + " ftp --data " + ds + " --out " + ftp).code, 0);
   bool png = false, ply = false;
   for (const auto& e : fs::recursive_directory_iterator(kDir / "ens_frames")) {

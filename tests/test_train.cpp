@@ -7,6 +7,7 @@
 #include <fstream>
 #include <map>
 #include <nlohmann/json.hpp>
+#include <numeric>
 #include <regex>
 #include <set>
 #include <sstream>
@@ -524,6 +525,45 @@ TEST(Trainer, ClearErrorsForBadConfigurationAndData) {
   EXPECT_EQ(demo.epochs, 7);
 }
 
+TEST(Trainer, TheFlipAlongTheFringesMirrorsAboutHalfTheExamplesWholeAndKeepsThePhase) {
+  // Phase down the image (rows): the fringes run along the width (dim 3).
+  MemoryData data(64, 16, 3);
+  std::vector<int64_t> all(64);
+  std::iota(all.begin(), all.end(), 0);
+  const Batch original = data.get(all);
+  Batch b = original;
+  torch::manual_seed(11);
+  flip_along_fringes(b, 3);
+  int flipped = 0;
+  for (int64_t i = 0; i < 64; ++i) {
+    const bool same = torch::equal(b.input[i], original.input[i]);
+    const bool mirrored = torch::equal(b.input[i], original.input[i].flip({2}));
+    ASSERT_TRUE(same != mirrored) << "example " << i << " is neither itself nor its mirror image";
+    // Targets and mask follow their input.
+    EXPECT_TRUE(torch::equal(b.target[i], mirrored ? original.target[i].flip({2}) : original.target[i]));
+    EXPECT_TRUE(torch::equal(b.mask[i], mirrored ? original.mask[i].flip({2}) : original.mask[i]));
+    flipped += mirrored;
+  }
+  // Binomial(64, 1/2): 32 +- 4; outside [16, 48] has probability below 1e-4.
+  EXPECT_GT(flipped, 16);
+  EXPECT_LT(flipped, 48);
+  // Along the fringes the phase of each row is unchanged: atan2 of the
+  // mirrored targets equals the original phase row by row.
+  const auto phase = [](const torch::Tensor& t) { return torch::atan2(t.select(1, 0), t.select(1, 1)); };
+  const auto row_phase = [&](const torch::Tensor& t) { return phase(t).mean(2); };
+  EXPECT_TRUE(torch::allclose(row_phase(b.target), row_phase(original.target), 1e-5, 1e-5));
+  // Data that cannot say where its fringes run refuse the option.
+  MemoryData val(4, 16, 2);
+  TrainConfig c = tiny_config();
+  c.flip_along_fringes = true;
+  try {
+    train::train(c, data, val, options(tmp("flip")));
+    ADD_FAILURE() << "a flip with an unknown fringe direction was accepted";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("train.flip_along_fringes"), std::string::npos) << e.what();
+  }
+}
+
 namespace {
 
 // "section.key" -> the line to_yaml writes for it.
@@ -593,6 +633,7 @@ TEST(Config, EveryKeyTheWriterWritesIsReadBackAndDocumented) {
                                                     {"train.early_stopping_patience", "9"},
                                                     {"train.snapshots", "[20, 80]"},
                                                     {"train.seed", "9"},
+                                                    {"train.flip_along_fringes", "true"},
                                                     {"precision.cpu", "bf16"},
                                                     {"precision.cuda", "bf16"},
                                                     {"precision.channels_last", "false"},

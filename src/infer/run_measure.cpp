@@ -252,6 +252,12 @@ nlohmann::json run_measure(const MeasureRequest& q) {
             std::to_string(runs[0].input_size[1]) + " frames but the input frames are " +
             std::to_string(src.size.height) + "x" + std::to_string(src.size.width));
   check(q.mc_passes == 0 || q.mc_passes >= 2, "MC dropout needs at least 2 passes");
+  // A run trained without dropout gives the same output on every pass (no
+  // model variance), which is allowed beside others that have it.
+  check(q.mc_passes == 0 || std::any_of(runs.begin(), runs.end(),
+                                        [](const RunModel& r) { return r.snapshots.back()->options().dropout() > 0; }),
+        "--mc-dropout needs networks trained with dropout (model.dropout > 0), but every run given was trained "
+        "without: measure without --mc-dropout, or train with dropout");
   MeasureOptions& mo = src.options;
   for (const auto& r : runs) mo.variance_scale.push_back(r.variance_scale);
   const std::vector<int>& rows = src.ids;
@@ -266,7 +272,9 @@ nlohmann::json run_measure(const MeasureRequest& q) {
                           {"variance_scale", mo.variance_scale}};
   if (!src.files.empty()) attrs["frames"] = src.files;
   for (const auto& r : runs)
-    attrs["runs"].push_back({{"dir", fs::absolute(r.dir).string()}, {"snapshot_files", r.snapshot_files}});
+    attrs["runs"].push_back({{"dir", fs::absolute(r.dir).string()},
+                             {"snapshot_files", r.snapshot_files},
+                             {"dropout", r.snapshots.back()->options().dropout()}});
   const bool uncertainty = runs[0].heteroscedastic() || runs[0].snapshots.size() > 1 || q.mc_passes > 0;
   PredictionWriter writer(q.out, static_cast<int>(rows.size()), static_cast<int>(nf), src.size, uncertainty, attrs);
   t["load"] = since(t0);

@@ -23,6 +23,7 @@ class H5Data : public hsure::train::TrainData {
   H5Data(const std::string& path, const std::string& freq, hsure::data::Split split) : ds_(path, freq, split) {}
   int64_t size() const override { return static_cast<int64_t>(*ds_.size()); }
   std::vector<int64_t> image_size() const override { return {ds_.info().size.height, ds_.info().size.width}; }
+  int64_t fringe_dim() const override { return ds_.info().fringes.axis == hsure::fpp::PhaseAxis::Rows ? 3 : 2; }
   hsure::train::Batch get(const std::vector<int64_t>& indices) override {
     std::vector<hsure::data::FringeExample> ex;
     for (auto i : indices) ex.push_back(ds_.get(static_cast<std::size_t>(i)));

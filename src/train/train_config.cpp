@@ -55,6 +55,7 @@ TrainConfig from_node(YAML::Node node, const std::string& name) {
     m.get("early_stopping_patience", c.early_stopping_patience);
     m.get("snapshots", c.snapshots);
     m.get("seed", c.seed);
+    m.get("flip_along_fringes", c.flip_along_fringes);
     m.finish();
   }
   {
@@ -131,6 +132,7 @@ std::string to_yaml(const TrainConfig& c) {
   n["train"]["early_stopping_patience"] = c.early_stopping_patience;
   n["train"]["snapshots"] = flow(c.snapshots);
   n["train"]["seed"] = c.seed;
+  n["train"]["flip_along_fringes"] = c.flip_along_fringes;
   n["precision"]["cpu"] = c.precision_cpu;
   n["precision"]["cuda"] = c.precision_cuda;
   n["precision"]["channels_last"] = c.channels_last;

@@ -78,6 +78,12 @@ std::vector<std::vector<int64_t>> replica_batches(int64_t n, int64_t batch_size,
   return out;
 }
 
+void flip_along_fringes(Batch& b, int64_t dim) {
+  HSURE_CHECK(dim == 2 || dim == 3, "flip_along_fringes needs dim 2 or 3");
+  const auto flip = (torch::rand({b.input.size(0)}) < 0.5).view({-1, 1, 1, 1});
+  for (torch::Tensor* t : {&b.input, &b.target, &b.mask}) *t = torch::where(flip, t->flip({dim}), *t);
+}
+
 namespace {
 
 // Keeps the records of epochs 1..last_epoch: a run killed after an epoch was
@@ -391,6 +397,9 @@ TrainResult train(const TrainConfig& c, TrainData& train_data, TrainData& val_da
             " (H x W) but data.input_size is " + std::to_string(c.input_size[0]) + "x" +
             std::to_string(c.input_size[1]) + ": use a configuration for this dataset or override data.input_size");
   check(train_data.size() > 0 && val_data.size() > 0, "training needs at least one training and one validation image");
+  check(!c.flip_along_fringes || train_data.fringe_dim() == 2 || train_data.fringe_dim() == 3,
+        "train.flip_along_fringes needs to know the fringe direction of the data, which this data source does not "
+        "say: set it to false");
   Group single;
   Group& group = o.group ? *o.group : single;
   const int world = group.size(), rank = group.rank(), A = c.accumulation, replicas = world * A;
@@ -518,6 +527,7 @@ TrainResult train(const TrainConfig& c, TrainData& train_data, TrainData& val_da
         {
           RECORD_USER_SCOPE("hsure::data");
           b = train_data.get(batches[k][it]);
+          if (c.flip_along_fringes) flip_along_fringes(b, train_data.fringe_dim());
         }
         torch::Tensor pred;
         {

@@ -52,6 +52,10 @@ struct TrainConfig {
   int accumulation = 1;
   std::vector<int> snapshots = {20, 40, 60, 80};
   std::uint64_t seed = 0;
+  // Mirror each training image along its fringes with probability 1/2: the
+  // flip keeps the phase of every pixel, so image and labels stay a valid
+  // pair (a flip across the fringes would reverse the phase; docs/training.md).
+  bool flip_along_fringes = false;
   // precision: autocast dtype per device type; fp16 on CUDA uses the GradScaler
   std::string precision_cpu = "fp32", precision_cuda = "fp16";
   bool channels_last = true;
@@ -71,7 +75,15 @@ class TrainData {
   virtual int64_t size() const = 0;
   virtual Batch get(const std::vector<int64_t>& indices) = 0;
   virtual std::vector<int64_t> image_size() const = 0;  // [H, W]
+  // The batch dimension along which the fringes run (the phase is constant
+  // along it): 3 when the phase varies down the image, 2 when across it;
+  // -1 when unknown, which train.flip_along_fringes refuses.
+  virtual int64_t fringe_dim() const { return -1; }
 };
+
+// Mirrors each example of b along dim with probability 1/2 (drawn from
+// LibTorch's default generator), its input, targets and mask alike.
+void flip_along_fringes(Batch& b, int64_t dim);
 
 struct EpochRecord {
   int epoch = 0;  // 1-based
