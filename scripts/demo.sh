@@ -3,7 +3,7 @@
 # the CPU rig's; the CPU-sized demo dataset (simulated) and its inspection;
 # the three frequency HSU-Nets and the enhanced U-Net baseline trained with
 # configs/cpu-accuracy.yaml (our CPU-scale recipe, docs/accuracy.md); inference on the test split (HSU-Net ensemble, one
-# snapshot, MC dropout, the enhanced U-Net, FTP); evaluation and its figures.
+# snapshot, MC dropout of a high-frequency network trained with dropout, the enhanced U-Net, FTP); evaluation and its figures.
 # Each stage skips work whose outputs are already there and valid.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -41,6 +41,17 @@ for freq in high mid low; do
       --out "$run" --set model.kind=$kind "${resume[@]}"
   done
 done
+# MC dropout needs a network trained with dropout, which our recipe is not:
+# the high-frequency HSU-Net again with the article's dropout 0.1 (mid and
+# low from the recipe's, as in bench/accuracy.sh).
+if ! completed "$OUT/runs/mc-high"; then
+  if [ -f "$OUT/runs/mc-high/checkpoints/last.pt" ]; then
+    "$BUILD_DIR/src/train/hsure-train" --data "$OUT/data/demo.h5" --freq high --out "$OUT/runs/mc-high" --resume
+  else
+    "$BUILD_DIR/src/train/hsure-train" --config configs/cpu-accuracy.yaml --data "$OUT/data/demo.h5" --freq high \
+      --out "$OUT/runs/mc-high" --set model.dropout=0.1
+  fi
+fi
 
 INFER="$BUILD_DIR/src/infer/hsure-infer"
 PRED="$OUT/pred"
@@ -55,7 +66,8 @@ infer() {  # output, arguments...
 }
 infer "$PRED/hsunet-ensemble.h5" "${hsu[@]}" --name "HSU-Net ensemble" --no-recalibration
 infer "$PRED/hsunet-single.h5" "${hsu[@]}" --snapshots last --name "HSU-Net single snapshot" --no-recalibration
-infer "$PRED/mc-dropout.h5" "${hsu[@]}" --mc-dropout 8 --name "MC dropout (8 passes)" --no-recalibration
+infer "$PRED/mc-dropout.h5" --run "$OUT/runs/mc-high" --run "$OUT/runs/hsunet-mid" --run "$OUT/runs/hsunet-low" \
+  --mc-dropout 8 --name "MC dropout (8 passes)" --no-recalibration
 infer "$PRED/unet.h5" "${unet[@]}" --snapshots last --name "enhanced U-Net"
 [ -f "$PRED/ftp.h5" ] || "$INFER" ftp --data "$OUT/data/demo.h5" --out "$PRED/ftp.h5" --maps 2
 # Beyond the article: the ensemble's variance scale fitted on the validation split, then applied.
