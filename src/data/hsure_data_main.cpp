@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <thread>
 
+#include "data/board.h"
 #include "data/import.h"
 #include "data/inspect.h"
 #include "data/merge.h"
@@ -29,8 +30,10 @@ int main(int argc, char** argv) {
   std::string rig_path, scenes_path, out, manifest, dump_frames, dataset, shard;
   std::vector<std::string> shard_files;
   std::vector<std::string> rig_overrides, scene_overrides;
-  int sequence = 0;
-  bool quiet = false, as_json = false;
+  int sequence = 0, poses = 12;
+  std::uint64_t seed = 1;
+  double max_tilt_deg = 30;
+  bool quiet = false, as_json = false, calibration = false;
 
   auto* pattern = app.add_subcommand("pattern", "write the HFCF, PSP sequences, spectrum and design report of a rig");
   pattern->add_option("--rig", rig_path, "rig configuration (configs/rigs/*.yaml)")
@@ -39,6 +42,21 @@ int main(int argc, char** argv) {
   pattern->add_option("--out", out, "output folder")->required();
   hsure::cli::add_overrides(*pattern, rig_overrides,
                             "override a rig value, e.g. --set fringes.carrier_periods_px=[4,6,9]");
+  pattern->add_flag("--calibration", calibration,
+                    "also write the calibration sequence (white, fringes along rows and columns) to OUT/calibration");
+
+  std::string board_path;
+  auto* board = app.add_subcommand("board", "capture a calibration board at random poses with the virtual rig");
+  board->add_option("--rig", rig_path, "rig configuration")->required()->check(CLI::ExistingFile);
+  board->add_option("--board", board_path, "board description (configs/boards/*.yaml)")
+      ->required()
+      ->check(CLI::ExistingFile);
+  board->add_option("--poses", poses, "number of board poses")->check(CLI::PositiveNumber);
+  board->add_option("--seed", seed, "seed of the poses and the noise");
+  board->add_option("--max-tilt-deg", max_tilt_deg, "largest tilt of the board from the reference plane")
+      ->check(CLI::Range(0.0, 60.0));
+  board->add_option("--out", out, "captures folder (one folder per pose)")->required();
+  hsure::cli::add_overrides(*board, rig_overrides, "override a rig value (rig.key=value)");
 
   auto* sim = app.add_subcommand("simulate", "render scenes with the virtual rig into an HDF5 dataset");
   sim->add_option("--rig", rig_path, "rig configuration")->required()->check(CLI::ExistingFile);
@@ -80,6 +98,16 @@ int main(int argc, char** argv) {
         spdlog::info("  {:>4}: carrier {:.4f} cyc/px, gap {:.1f} bins, crosstalk {:.1f} dB", g.name,
                      g.carrier_cycles_per_px, g.gap_to_other_groups_bins, g.crosstalk_db);
       spdlog::info("wrote {}/hfcf.png, psp/, spectrum.png, design.json", out);
+      if (calibration) {
+        hsure::data::export_calibration_patterns(rig.fringes, out + "/calibration");
+        spdlog::info("wrote the calibration sequence to {}/calibration (white.png, rows/, cols/)", out);
+      }
+    } else if (*board) {
+      hsure::check_output_is_not_an_input(out, {rig_path, board_path});
+      const auto rig = hsure::data::RigConfig::Load(rig_path, rig_overrides);
+      const auto b = hsure::data::BoardConfig::Load(board_path);
+      hsure::data::simulate_board_captures(rig, b, poses, seed, max_tilt_deg, out);
+      spdlog::info("wrote {} board poses to {} (truth.yaml: the virtual rig's calibration)", poses, out);
     } else if (*sim) {
       hsure::check_output_is_not_an_input(out, {rig_path, scenes_path});
       const auto rig = hsure::data::RigConfig::Load(rig_path, rig_overrides);

@@ -13,6 +13,12 @@ namespace {
 
 double to_unit(std::uint64_t x) { return (static_cast<double>(x >> 11) + 0.5) * (1.0 / 9007199254740992.0); }
 
+cv::Vec3d ray_direction(const fpp::Calibration& c, double u, double v) {
+  return cv::normalize(c.camera.R.t() * (c.camera.K.inv() * cv::Vec3d(u, v, 1.0)));
+}
+
+}  // namespace
+
 cv::Mat projector_radiance(const cv::Mat& pattern_0_255, const Radiometry& q) {
   cv::Mat p;
   pattern_0_255.convertTo(p, CV_32F, 1.0 / 255.0);
@@ -24,16 +30,50 @@ cv::Mat projector_radiance(const cv::Mat& pattern_0_255, const Radiometry& q) {
   return p;
 }
 
-struct Samples {
-  cv::Mat map_x, map_y;  // projector coordinates (CV_32F), -1 where unlit
-  cv::Mat gain;          // albedo * cos(incidence), 0 where unlit
-};
-
-cv::Vec3d ray_direction(const fpp::Calibration& c, double u, double v) {
-  return cv::normalize(c.camera.R.t() * (c.camera.K.inv() * cv::Vec3d(u, v, 1.0)));
+cv::Mat expose(const cv::Mat& radiance, const LightTransport& s, const Radiometry& q, const SceneLighting& lighting,
+               std::uint64_t key) {
+  const cv::Size sensor_size = s.gain.size();
+  const int S = q.supersample;
+  const double exposure = 255.0 * q.exposure * lighting.exposure_scale;
+  const double ambient_dn = 255.0 * q.ambient * lighting.ambient_scale;
+  const double e_per_dn = q.full_well_e / 255.0;
+  cv::Mat P;
+  cv::remap(radiance, P, s.map_x, s.map_y, cv::INTER_LINEAR, cv::BORDER_CONSTANT, cv::Scalar(0));
+  cv::Mat dn(sensor_size, CV_32F);
+  for (int j = 0; j < sensor_size.height; ++j)
+    for (int i = 0; i < sensor_size.width; ++i)
+      dn.at<float>(j, i) =
+          static_cast<float>(exposure * s.gain.at<float>(j, i) * (P.at<float>(j, i) + q.background) + ambient_dn);
+  if (q.camera_defocus_px > 0) cv::GaussianBlur(dn, dn, cv::Size(), q.camera_defocus_px * S, 0, cv::BORDER_REPLICATE);
+  cv::Mat frame(sensor_size, CV_8U);
+  cv::parallel_for_(cv::Range(0, sensor_size.height), [&](const cv::Range& r) {
+    for (int j = r.start; j < r.end; ++j)
+      for (int i = 0; i < sensor_size.width; ++i) {
+        const std::uint64_t c = mix64(key ^ static_cast<std::uint64_t>(j * sensor_size.width + i));
+        const double u1 = to_unit(c), u2 = to_unit(mix64(c)), u3 = to_unit(mix64(c ^ 0xabcdefULL)),
+                     u4 = to_unit(mix64(mix64(c)));
+        const double lambda = std::max(0.0, double(dn.at<float>(j, i))) * e_per_dn;
+        double electrons;
+        if (lambda < 30.0) {
+          // Inversion of the Poisson CDF.
+          double p = std::exp(-lambda), F = p;
+          int k = 0;
+          while (u1 > F && k < 200) {
+            ++k;
+            p *= lambda / k;
+            F += p;
+          }
+          electrons = k;
+        } else {
+          electrons = lambda + std::sqrt(lambda) * std::sqrt(-2.0 * std::log(u1)) * std::cos(2 * M_PI * u2);
+        }
+        const double read = q.read_noise_dn * std::sqrt(-2.0 * std::log(u3)) * std::cos(2 * M_PI * u4);
+        const double value = electrons / e_per_dn + read;
+        frame.at<uchar>(j, i) = cv::saturate_cast<uchar>(std::round(value));
+      }
+  });
+  return frame;
 }
-
-}  // namespace
 
 ProjectorImages make_projector_images(const RigConfig& rig) {
   rig.Check();
@@ -87,7 +127,7 @@ RenderOutput render_scene(const Scene& scene, const SceneLighting& lighting, con
     return tr;
   };
 
-  Samples s;
+  LightTransport s;
   s.map_x = cv::Mat(sensor_size, CV_32F);
   s.map_y = cv::Mat(sensor_size, CV_32F);
   s.gain = cv::Mat(sensor_size, CV_32F);
@@ -135,53 +175,14 @@ RenderOutput render_scene(const Scene& scene, const SceneLighting& lighting, con
       }
   });
 
-  const double exposure = 255.0 * q.exposure * lighting.exposure_scale;
-  const double ambient_dn = 255.0 * q.ambient * lighting.ambient_scale;
-  const double e_per_dn = q.full_well_e / 255.0;
   std::uint64_t frame_index = 0;
-  auto expose = [&](const cv::Mat& radiance) {
-    cv::Mat P;
-    cv::remap(radiance, P, s.map_x, s.map_y, cv::INTER_LINEAR, cv::BORDER_CONSTANT, cv::Scalar(0));
-    cv::Mat dn(sensor_size, CV_32F);
-    for (int j = 0; j < sensor_size.height; ++j)
-      for (int i = 0; i < sensor_size.width; ++i)
-        dn.at<float>(j, i) =
-            static_cast<float>(exposure * s.gain.at<float>(j, i) * (P.at<float>(j, i) + q.background) + ambient_dn);
-    if (q.camera_defocus_px > 0) cv::GaussianBlur(dn, dn, cv::Size(), q.camera_defocus_px * S, 0, cv::BORDER_REPLICATE);
-    cv::Mat frame(sensor_size, CV_8U);
-    const std::uint64_t key = mix64(scene.seed ^ mix64(0xf00dULL + frame_index++));
-    cv::parallel_for_(cv::Range(0, sensor_size.height), [&](const cv::Range& r) {
-      for (int j = r.start; j < r.end; ++j)
-        for (int i = 0; i < sensor_size.width; ++i) {
-          const std::uint64_t c = mix64(key ^ static_cast<std::uint64_t>(j * sensor_size.width + i));
-          const double u1 = to_unit(c), u2 = to_unit(mix64(c)), u3 = to_unit(mix64(c ^ 0xabcdefULL)),
-                       u4 = to_unit(mix64(mix64(c)));
-          const double lambda = std::max(0.0, double(dn.at<float>(j, i))) * e_per_dn;
-          double electrons;
-          if (lambda < 30.0) {
-            // Inversion of the Poisson CDF.
-            double p = std::exp(-lambda), F = p;
-            int k = 0;
-            while (u1 > F && k < 200) {
-              ++k;
-              p *= lambda / k;
-              F += p;
-            }
-            electrons = k;
-          } else {
-            electrons = lambda + std::sqrt(lambda) * std::sqrt(-2.0 * std::log(u1)) * std::cos(2 * M_PI * u2);
-          }
-          const double read = q.read_noise_dn * std::sqrt(-2.0 * std::log(u3)) * std::cos(2 * M_PI * u4);
-          const double value = electrons / e_per_dn + read;
-          frame.at<uchar>(j, i) = cv::saturate_cast<uchar>(std::round(value));
-        }
-    });
-    return frame;
+  auto expose_next = [&](const cv::Mat& radiance) {
+    return expose(radiance, s, q, lighting, mix64(scene.seed ^ mix64(0xf00dULL + frame_index++)));
   };
-  out.frames.hfcf = expose(projector.hfcf);
+  out.frames.hfcf = expose_next(projector.hfcf);
   for (const auto& frames : projector.psp) {
     std::vector<cv::Mat> f;
-    for (const auto& r : frames) f.push_back(expose(r));
+    for (const auto& r : frames) f.push_back(expose_next(r));
     out.frames.psp.push_back(f);
   }
   return out;

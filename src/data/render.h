@@ -46,6 +46,22 @@ struct RenderOutput {
   cv::Mat fully_lit;
 };
 
+// Where each sensor sample's light comes from (sensor resolution, CV_32F):
+// projector coordinates, -1 where the sample is unlit, and the gain albedo *
+// cos(incidence), 0 where unlit.
+struct LightTransport {
+  cv::Mat map_x, map_y, gain;
+};
+
+// One 8-bit sensor frame (sensor resolution) of a projector radiance image
+// through the light transport: image formation, camera defocus,
+// Poisson-Gaussian noise keyed by noise_key (one key per frame), saturation.
+cv::Mat expose(const cv::Mat& radiance, const LightTransport& transport, const Radiometry& q,
+               const SceneLighting& lighting, std::uint64_t noise_key);
+
+// The projector's radiance for an 8-bit pattern (CV_32F in [0, 255]): gamma, then defocus.
+cv::Mat projector_radiance(const cv::Mat& pattern_0_255, const Radiometry& q);
+
 RenderOutput render_scene(const Scene& scene, const SceneLighting& lighting, const RigConfig& rig,
                           const fpp::Calibration& calib, const ProjectorImages& projector);
 

@@ -1,0 +1,285 @@
+#include "data/board.h"
+
+#include <opencv2/calib3d.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include <cmath>
+#include <filesystem>
+#include <nlohmann/json.hpp>
+#include <random>
+#include <sstream>
+
+#include "data/render.h"
+#include "fpp/image_io.h"
+#include "util/atomic_file.h"
+#include "util/config.h"
+#include "util/hash.h"
+
+namespace hsure::data {
+
+BoardPattern parse_board_pattern(const std::string& s) {
+  if (s == "chessboard") return BoardPattern::Chessboard;
+  if (s == "circles") return BoardPattern::Circles;
+  if (s == "asymmetric_circles") return BoardPattern::AsymmetricCircles;
+  throw Error("board pattern '" + s + "' is not one of chessboard, circles, asymmetric_circles");
+}
+
+std::string to_string(BoardPattern p) {
+  switch (p) {
+    case BoardPattern::Chessboard:
+      return "chessboard";
+    case BoardPattern::Circles:
+      return "circles";
+    case BoardPattern::AsymmetricCircles:
+      return "asymmetric_circles";
+  }
+  return "?";
+}
+
+void BoardConfig::Check() const {
+  const int min_features = pattern == BoardPattern::Chessboard ? 3 : 2;
+  check(cols >= min_features && rows >= min_features, "board cols and rows must be at least " +
+                                                          std::to_string(min_features) + " (they are " +
+                                                          std::to_string(cols) + " and " + std::to_string(rows) + ")");
+  check(spacing_mm > 0 && std::isfinite(spacing_mm), "board spacing_mm must be positive");
+  check(margin_mm >= 0 && std::isfinite(margin_mm), "board margin_mm must be >= 0");
+  check(dark_albedo >= 0 && light_albedo <= 1 && dark_albedo < light_albedo,
+        "board albedos must satisfy 0 <= dark_albedo < light_albedo <= 1");
+  if (pattern != BoardPattern::Chessboard)
+    check(circle_diameter_mm > 0 && circle_diameter_mm < spacing_mm,
+          "board circle_diameter_mm must be positive and smaller than spacing_mm (circles would touch)");
+}
+
+BoardConfig BoardConfig::Load(const std::string& path, const std::vector<std::string>& overrides) {
+  YamlMap m(load_yaml_with_overrides(path, overrides), "", path);
+  BoardConfig b;
+  std::string pattern = to_string(b.pattern);
+  m.get("pattern", pattern);
+  b.pattern = parse_board_pattern(pattern);
+  m.get("cols", b.cols);
+  m.get("rows", b.rows);
+  m.get("spacing_mm", b.spacing_mm);
+  m.get("circle_diameter_mm", b.circle_diameter_mm);
+  m.get("margin_mm", b.margin_mm);
+  m.get("dark_albedo", b.dark_albedo);
+  m.get("light_albedo", b.light_albedo);
+  m.finish();
+  try {
+    b.Check();
+  } catch (const Error& e) {
+    throw Error("board '" + path + "': " + e.what());
+  }
+  return b;
+}
+
+std::string BoardConfig::ToYaml() const {
+  std::ostringstream o;
+  o << "pattern: " << to_string(pattern) << "\ncols: " << cols << "\nrows: " << rows << "\nspacing_mm: " << spacing_mm
+    << "\ncircle_diameter_mm: " << circle_diameter_mm << "\nmargin_mm: " << margin_mm
+    << "\ndark_albedo: " << dark_albedo << "\nlight_albedo: " << light_albedo << "\n";
+  return o.str();
+}
+
+std::vector<cv::Point3f> BoardConfig::object_points() const {
+  std::vector<cv::Point3f> p;
+  const double s = spacing_mm;
+  for (int i = 0; i < rows; ++i)
+    for (int j = 0; j < cols; ++j) {
+      const double x = pattern == BoardPattern::AsymmetricCircles ? (2 * j + i % 2) * s : j * s;
+      p.emplace_back(static_cast<float>(x), static_cast<float>(i * s), 0.f);
+    }
+  return p;
+}
+
+cv::Rect2d BoardConfig::extent() const {
+  const double s = spacing_mm, m = margin_mm;
+  if (pattern == BoardPattern::Chessboard) return {-s - m, -s - m, (cols + 1) * s + 2 * m, (rows + 1) * s + 2 * m};
+  const double r = 0.5 * circle_diameter_mm;
+  const double width = (pattern == BoardPattern::AsymmetricCircles ? 2 * (cols - 1) + 1 : cols - 1) * s;
+  return {-r - m, -r - m, width + 2 * (r + m), (rows - 1) * s + 2 * (r + m)};
+}
+
+double BoardConfig::albedo(double x, double y) const {
+  const double s = spacing_mm;
+  if (pattern == BoardPattern::Chessboard) {
+    const double a = std::floor(x / s) + 1, b = std::floor(y / s) + 1;
+    const bool on_squares = a >= 0 && a <= cols && b >= 0 && b <= rows;
+    return on_squares && static_cast<long>(a + b) % 2 == 0 ? dark_albedo : light_albedo;
+  }
+  const int i = static_cast<int>(std::lround(y / s));
+  if (i < 0 || i >= rows) return light_albedo;
+  const int shift = pattern == BoardPattern::AsymmetricCircles ? i % 2 : 0;
+  const double step = pattern == BoardPattern::AsymmetricCircles ? 2 : 1;
+  const int j = static_cast<int>(std::lround((x / s - shift) / step));
+  if (j < 0 || j >= cols) return light_albedo;
+  const double cx = (step * j + shift) * s, cy = i * s;
+  return std::hypot(x - cx, y - cy) < 0.5 * circle_diameter_mm ? dark_albedo : light_albedo;
+}
+
+fpp::FringeSet fringes_along(const fpp::FringeSet& fringes, fpp::PhaseAxis axis) {
+  fpp::FringeSet f = fringes;
+  f.axis = axis;
+  return f;
+}
+
+std::string calibration_frame_name(fpp::PhaseAxis axis, std::size_t frequency, std::size_t count, int step) {
+  char name[64];
+  std::snprintf(name, sizeof name, "%s/%s_%02d.png", fpp::to_string(axis).c_str(),
+                fpp::FringeSet::frequency_name(frequency, count).c_str(), step);
+  return name;
+}
+
+std::vector<NamedImage> calibration_patterns(const fpp::FringeSet& fringes) {
+  fringes.CheckPhaseShifting();
+  std::vector<NamedImage> out;
+  out.push_back({"white.png", cv::Mat(fringes.projector_height, fringes.projector_width, CV_32F, cv::Scalar(255))});
+  for (const auto axis : {fpp::PhaseAxis::Rows, fpp::PhaseAxis::Cols}) {
+    const fpp::FringeSet f = fringes_along(fringes, axis);
+    for (std::size_t i = 0; i < f.num_frequencies(); ++i) {
+      const auto frames = fpp::render_psp(f, i);
+      for (std::size_t m = 0; m < frames.size(); ++m)
+        out.push_back({calibration_frame_name(axis, i, f.num_frequencies(), static_cast<int>(m)), frames[m]});
+    }
+  }
+  return out;
+}
+
+namespace {
+
+bool in_image(const cv::Point2d& p, const cv::Size& size, double margin) {
+  return p.x >= margin && p.y >= margin && p.x <= size.width - 1 - margin && p.y <= size.height - 1 - margin;
+}
+
+// The board seen whole by both devices and facing both.
+bool pose_is_usable(const BoardConfig& board, const BoardPose& pose, const fpp::Calibration& calib) {
+  const cv::Rect2d e = board.extent();
+  const cv::Vec3d n = pose.R * cv::Vec3d(0, 0, 1);
+  const cv::Vec3d centre = pose.R * cv::Vec3d(e.x + 0.5 * e.width, e.y + 0.5 * e.height, 0) + pose.t;
+  if (n.dot(calib.camera.centre() - centre) <= 0 || n.dot(calib.projector.centre() - centre) <= 0) return false;
+  for (const double x : {e.x, e.x + e.width})
+    for (const double y : {e.y, e.y + e.height}) {
+      const cv::Vec3d X = pose.R * cv::Vec3d(x, y, 0) + pose.t;
+      if (!in_image(calib.camera.project(X), calib.camera.size, 2) ||
+          !in_image(calib.projector.project(X), calib.projector.size, 2))
+        return false;
+    }
+  return true;
+}
+
+}  // namespace
+
+std::vector<BoardPose> random_board_poses(const BoardConfig& board, const fpp::Calibration& calib, int count,
+                                          std::uint64_t seed, double max_tilt_deg) {
+  board.Check();
+  check(count >= 1, "the number of board poses must be at least 1");
+  std::mt19937_64 rng(mix64(seed ^ 0xb0a4dULL));
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  const cv::Rect2d e = board.extent();
+  const cv::Vec3d local_centre(e.x + 0.5 * e.width, e.y + 0.5 * e.height, 0);
+  // The camera's field on the reference plane, half width.
+  const double half_field = 0.5 * calib.camera.size.width * std::abs(calib.camera.centre()[2]) / calib.camera.K(0, 0);
+  std::vector<BoardPose> poses;
+  for (int attempt = 0; attempt < 2000 * count && static_cast<int>(poses.size()) < count; ++attempt) {
+    const double tilt = max_tilt_deg * M_PI / 180.0 * unit(rng), azimuth = 2 * M_PI * unit(rng);
+    const double turn = (40.0 * unit(rng) - 20.0) * M_PI / 180.0;
+    cv::Matx33d tilt_R, turn_R;
+    cv::Rodrigues(cv::Vec3d(std::cos(azimuth), std::sin(azimuth), 0) * tilt, tilt_R);
+    cv::Rodrigues(cv::Vec3d(0, 0, turn), turn_R);
+    BoardPose p;
+    p.R = tilt_R * turn_R;
+    // Off-centre by up to 30% of the field and 10% nearer or farther than
+    // the reference plane: different distances are what separate focal
+    // length from distance.
+    const double depth = 0.1 * std::abs(calib.camera.centre()[2]) * (2 * unit(rng) - 1);
+    const cv::Vec3d centre(0.3 * half_field * (2 * unit(rng) - 1), 0.3 * half_field * (2 * unit(rng) - 1), depth);
+    p.t = centre - p.R * local_centre;
+    if (pose_is_usable(board, p, calib)) poses.push_back(p);
+  }
+  check(static_cast<int>(poses.size()) == count,
+        "found only " + std::to_string(poses.size()) + " of " + std::to_string(count) +
+            " board poses seen whole by the camera and the projector: the board is too large for the rig's field "
+            "(make spacing_mm or margin_mm smaller, or the tilt smaller)");
+  return poses;
+}
+
+std::vector<NamedImage> render_board_captures(const BoardConfig& board, const BoardPose& pose, const RigConfig& rig,
+                                              const fpp::Calibration& calib, std::uint64_t seed) {
+  board.Check();
+  const Radiometry& q = rig.radiometry;
+  const int S = q.supersample;
+  const cv::Size out_size = calib.camera.size, sensor_size(out_size.width * S, out_size.height * S);
+  const cv::Vec3d o = calib.camera.centre(), proj_centre = calib.projector.centre();
+  const cv::Vec3d n = pose.R * cv::Vec3d(0, 0, 1);
+  const cv::Rect2d e = board.extent();
+  const cv::Matx33d ray_R = calib.camera.R.t() * calib.camera.K.inv();
+  const cv::Size proj_size = calib.projector.size;
+
+  LightTransport lt{cv::Mat(sensor_size, CV_32F, cv::Scalar(-1)), cv::Mat(sensor_size, CV_32F, cv::Scalar(-1)),
+                    cv::Mat(sensor_size, CV_32F, cv::Scalar(0))};
+  cv::parallel_for_(cv::Range(0, sensor_size.height), [&](const cv::Range& r) {
+    for (int j = r.start; j < r.end; ++j)
+      for (int i = 0; i < sensor_size.width; ++i) {
+        const cv::Vec3d d = cv::normalize(ray_R * cv::Vec3d((i + 0.5) / S - 0.5, (j + 0.5) / S - 0.5, 1.0));
+        const double along = n.dot(d);
+        if (std::abs(along) < 1e-12) continue;
+        const double t = n.dot(pose.t - o) / along;
+        if (t <= 0) continue;
+        const cv::Vec3d X = o + t * d;
+        const cv::Vec3d local = pose.R.t() * (X - pose.t);
+        if (!e.contains(cv::Point2d(local[0], local[1]))) continue;
+        cv::Vec3d l = proj_centre - X;
+        l /= cv::norm(l);
+        // Lit only when the projector is on the camera's side of the board.
+        if ((n.dot(o - X) > 0) != (n.dot(l) > 0)) continue;
+        const cv::Point2d p = calib.projector.project(X);
+        if (p.x < 0 || p.y < 0 || p.x > proj_size.width - 1 || p.y > proj_size.height - 1) continue;
+        lt.map_x.at<float>(j, i) = static_cast<float>(p.x);
+        lt.map_y.at<float>(j, i) = static_cast<float>(p.y);
+        lt.gain.at<float>(j, i) = static_cast<float>(board.albedo(local[0], local[1]) * std::abs(n.dot(l)));
+      }
+  });
+  std::vector<NamedImage> out;
+  std::uint64_t frame = 0;
+  for (const auto& pattern : calibration_patterns(rig.fringes)) {
+    const cv::Mat sensor =
+        expose(projector_radiance(pattern.image, q), lt, q, SceneLighting{}, mix64(seed ^ mix64(0xca1bULL + frame++)));
+    cv::Mat image;
+    cv::resize(sensor, image, out_size, 0, 0, cv::INTER_AREA);
+    out.push_back({pattern.name, image});
+  }
+  return out;
+}
+
+void export_calibration_patterns(const fpp::FringeSet& fringes, const std::string& out_dir) {
+  for (const auto& p : calibration_patterns(fringes)) {
+    const std::filesystem::path path = std::filesystem::path(out_dir) / p.name;
+    std::filesystem::create_directories(path.parent_path());
+    fpp::write_png8(path.string(), p.image);
+  }
+}
+
+void simulate_board_captures(const RigConfig& rig, const BoardConfig& board, int count, std::uint64_t seed,
+                             double max_tilt_deg, const std::string& out_dir) {
+  rig.Check();
+  const fpp::Calibration calib = rig.calibration();
+  const auto poses = random_board_poses(board, calib, count, seed, max_tilt_deg);
+  nlohmann::json record = nlohmann::json::array();
+  for (std::size_t k = 0; k < poses.size(); ++k) {
+    char name[32];
+    std::snprintf(name, sizeof name, "pose_%02zu", k);
+    const std::filesystem::path dir = std::filesystem::path(out_dir) / name;
+    for (const auto& image : render_board_captures(board, poses[k], rig, calib, mix64(seed ^ mix64(k + 1)))) {
+      std::filesystem::create_directories((dir / image.name).parent_path());
+      fpp::write_png8((dir / image.name).string(), image.image);
+    }
+    nlohmann::json R = nlohmann::json::array();
+    for (int r = 0; r < 3; ++r) R.push_back({poses[k].R(r, 0), poses[k].R(r, 1), poses[k].R(r, 2)});
+    record.push_back({{"pose", name}, {"R", R}, {"t", {poses[k].t[0], poses[k].t[1], poses[k].t[2]}}});
+  }
+  write_file_atomic(out_dir + "/poses.json", record.dump(2) + "\n");
+  write_file_atomic(out_dir + "/truth.yaml", fpp::calibration_to_yaml(calib));
+  write_file_atomic(out_dir + "/board.yaml", board.ToYaml());
+  write_file_atomic(out_dir + "/rig.yaml", rig.ToYaml());
+}
+
+}  // namespace hsure::data

@@ -1,0 +1,93 @@
+#pragma once
+// A calibration board (board.yaml, docs/calibration.md), the projector
+// sequence that calibration captures per board pose, and the virtual rig's
+// captures of a board, so that every step of hsure-calib can be tested
+// against the rig's exact geometry.
+//
+// Capture layout, one folder per pose, each image under the name its
+// projector image has in `hsure-data pattern --calibration`:
+//   white.png                  the projector all white (the board's features are found here)
+//   rows/<freq>_<mm>.png       phase-shifted fringes whose phase encodes the projector row
+//   cols/<freq>_<mm>.png       the same along the projector columns
+// with the rig's fringe counts, phase steps and unwrapping along each axis.
+#include <cstdint>
+#include <opencv2/core.hpp>
+#include <string>
+#include <vector>
+
+#include "data/rig.h"
+
+namespace hsure::data {
+
+enum class BoardPattern { Chessboard, Circles, AsymmetricCircles };
+BoardPattern parse_board_pattern(const std::string& s);  // "chessboard" | "circles" | "asymmetric_circles"
+std::string to_string(BoardPattern p);
+
+struct BoardConfig {
+  BoardPattern pattern = BoardPattern::Chessboard;
+  // Chessboard: inner corners per row and per column. Circle grids: circles
+  // per row and rows of circles (OpenCV's pattern size).
+  int cols = 7, rows = 5;
+  // Chessboard: the side of a square. Circles: the distance between
+  // neighbouring centres of a row (asymmetric: between a circle and the next
+  // one of the same row is twice this, OpenCV's convention).
+  double spacing_mm = 1.8;
+  double circle_diameter_mm = 0.9;
+  double margin_mm = 1.8;  // light border around the outermost features' squares or circles
+  double dark_albedo = 0.15, light_albedo = 0.85;
+
+  void Check() const;
+  static BoardConfig Load(const std::string& path, const std::vector<std::string>& overrides = {});
+  std::string ToYaml() const;
+  cv::Size pattern_size() const { return {cols, rows}; }
+  // Feature centres on the board plane (z = 0, mm) in the order OpenCV's detectors return them.
+  std::vector<cv::Point3f> object_points() const;
+  // The printed area [x0, x1) x [y0, y1) in board coordinates (mm).
+  cv::Rect2d extent() const;
+  double albedo(double x_mm, double y_mm) const;
+};
+
+struct NamedImage {
+  std::string name;  // relative path, e.g. "rows/high_03.png"
+  cv::Mat image;
+};
+
+// The fringe set with its phase along `axis` (counts and steps unchanged).
+fpp::FringeSet fringes_along(const fpp::FringeSet& fringes, fpp::PhaseAxis axis);
+// "white.png" and "<rows|cols>/<freq>_<mm>.png".
+std::string calibration_frame_name(fpp::PhaseAxis axis, std::size_t frequency, std::size_t count, int step);
+// The projector images of the calibration sequence, CV_32F in [0, 255] at projector resolution.
+std::vector<NamedImage> calibration_patterns(const fpp::FringeSet& fringes);
+
+// Board -> world: X = R x + t.
+struct BoardPose {
+  cv::Matx33d R = cv::Matx33d::eye();
+  cv::Vec3d t = {0, 0, 0};
+};
+
+// Random poses near the reference plane (off centre by up to 30% of the
+// field, up to 10% nearer or farther), tilted by up to max_tilt_deg about
+// a random axis and turned in plane by up to 20 degrees, each keeping the
+// whole printed area in the camera's view and the projector's field and
+// facing both. Throws when the board cannot be placed (too large for the field).
+std::vector<BoardPose> random_board_poses(const BoardConfig& board, const fpp::Calibration& calib, int count,
+                                          std::uint64_t seed, double max_tilt_deg = 30.0);
+
+// The calibration sequence of one pose as the rig's camera records it:
+// CV_8U at camera resolution, named as in calibration_patterns(). The rays
+// that miss the board see only the ambient light.
+std::vector<NamedImage> render_board_captures(const BoardConfig& board, const BoardPose& pose, const RigConfig& rig,
+                                              const fpp::Calibration& calib, std::uint64_t seed);
+
+// `hsure-data pattern --calibration`: calibration_patterns() as 8-bit PNGs under out_dir.
+void export_calibration_patterns(const fpp::FringeSet& fringes, const std::string& out_dir);
+
+// `hsure-data board`: `count` random poses of the board captured by the
+// virtual rig, in the capture layout above (out_dir/pose_NN/...), with what
+// hsure-calib must recover beside them: truth.yaml (the virtual rig's
+// calibration, world frame) and poses.json (each pose's R and t, board to
+// world), and the board and rig files used.
+void simulate_board_captures(const RigConfig& rig, const BoardConfig& board, int count, std::uint64_t seed,
+                             double max_tilt_deg, const std::string& out_dir);
+
+}  // namespace hsure::data

@@ -1,0 +1,182 @@
+// hsure-calib against the virtual rig's exact geometry: boards rendered at
+// random poses by `hsure-data board`, calibrated, and compared with the
+// rig's K, R, T and the reference pose's board plane.
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <opencv2/calib3d.hpp>
+#include <opencv2/imgcodecs.hpp>
+
+#include "calib/calibrate.h"
+#include "run_command.h"
+#include "util/error.h"
+
+using namespace hsure;
+namespace fs = std::filesystem;
+using hsure::test::run_command;
+
+namespace {
+
+const fs::path kDir = fs::temp_directory_path() / ("hsure_calib_" + std::to_string(::getpid()));
+const std::string kRig = HSURE_SOURCE_DIR "/configs/rigs/calib-256.yaml";
+const std::string kBoard = HSURE_SOURCE_DIR "/configs/boards/calib-256.yaml";
+
+double rotation_deg(const cv::Matx33d& a, const cv::Matx33d& b) {
+  cv::Vec3d r;
+  cv::Rodrigues(a * b.t(), r);
+  return cv::norm(r) * 180.0 / M_PI;
+}
+
+}  // namespace
+
+TEST(Board, FeaturesAndAlbedoFollowOpenCVsLayout) {
+  data::BoardConfig b;  // 7 x 5 chessboard
+  const auto p = b.object_points();
+  ASSERT_EQ(p.size(), 35u);
+  EXPECT_FLOAT_EQ(p[1].x, static_cast<float>(b.spacing_mm));  // row by row, x along a row
+  EXPECT_FLOAT_EQ(p[7].y, static_cast<float>(b.spacing_mm));
+  // Squares around an inner corner alternate; the border is light.
+  const double h = 0.5 * b.spacing_mm;
+  EXPECT_NE(b.albedo(h, h), b.albedo(-h, h));
+  EXPECT_EQ(b.albedo(h, h), b.albedo(-h, -h));
+  EXPECT_EQ(b.albedo(b.extent().x + 0.1, 0), b.light_albedo);
+  b.pattern = data::BoardPattern::AsymmetricCircles;
+  const auto q = b.object_points();
+  EXPECT_FLOAT_EQ(q[1].x, static_cast<float>(2 * b.spacing_mm));  // OpenCV's asymmetric grid
+  EXPECT_FLOAT_EQ(q[7].x, static_cast<float>(b.spacing_mm));      // the second row shifted by one spacing
+  EXPECT_EQ(b.albedo(q[8].x, q[8].y), b.dark_albedo);
+  EXPECT_EQ(b.albedo(q[8].x + 0.5 * b.spacing_mm, q[8].y), b.light_albedo);
+  b.circle_diameter_mm = 2 * b.spacing_mm;
+  EXPECT_THROW(b.Check(), Error);
+}
+
+TEST(Calib, ProjectorPointsAreExactOnASmoothMapAndMissingWithoutPhase) {
+  // An affine camera -> projector map, with a hole: the plane fit is exact.
+  calib::ProjectorMaps m{cv::Mat(40, 50, CV_32F), cv::Mat(40, 50, CV_32F)};
+  for (int v = 0; v < 40; ++v)
+    for (int u = 0; u < 50; ++u) {
+      m.x.at<float>(v, u) = static_cast<float>(10 + 1.3 * u + 0.2 * v);
+      m.y.at<float>(v, u) = static_cast<float>(-4 + 0.1 * u + 1.7 * v);
+    }
+  m.x(cv::Rect(20, 20, 3, 3)).setTo(std::nanf(""));
+  calib::CalibOptions o;
+  const auto p = calib::projector_points(m, {{21.3f, 20.6f}, {5.5f, 30.25f}, {0.f, 0.f}}, o);
+  EXPECT_NEAR(p[0].x, 10 + 1.3 * 21.3 + 0.2 * 20.6, 1e-3);
+  EXPECT_NEAR(p[0].y, -4 + 0.1 * 21.3 + 1.7 * 20.6, 1e-3);
+  EXPECT_NEAR(p[1].x, 10 + 1.3 * 5.5 + 0.2 * 30.25, 1e-3);
+  EXPECT_TRUE(std::isfinite(p[2].x));  // a corner: a quarter window, still 12+ pixels
+  m.x.setTo(std::nanf(""));
+  EXPECT_FALSE(std::isfinite(calib::projector_points(m, {{21.3f, 20.6f}}, o)[0].x));
+}
+
+TEST(Calib, RecoversTheVirtualRigFromBoardCaptures) {
+  fs::remove_all(kDir);
+  fs::create_directories(kDir);
+  const std::string caps = (kDir / "captures").string(), out = (kDir / "calib.yaml").string();
+  auto r = run_command(std::string(HSURE_DATA_EXE) + " board --rig " + kRig + " --board " + kBoard +
+                       " --poses 8 --seed 3 --out " + caps);
+  ASSERT_EQ(r.code, 0) << r.output;
+  // A pose the board is not in: listed and skipped.
+  fs::create_directories(kDir / "captures" / "pose_99");
+  fs::copy_file(kDir / "captures" / "pose_00" / "white.png", kDir / "captures" / "pose_99" / "white.png");
+  {
+    cv::Mat blank(256, 256, CV_8U, cv::Scalar(8));
+    ASSERT_TRUE(cv::imwrite((kDir / "captures" / "pose_99" / "white.png").string(), blank));
+  }
+  const std::string calib_cmd = std::string(HSURE_CALIB_EXE) + " --captures " + caps + " --board " + kBoard +
+                                " --rig " + kRig + " --distortion k1k2 --out " + out;
+  r = run_command(calib_cmd);
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("pose_99 skipped"), std::string::npos) << r.output;
+
+  const fpp::Calibration got = fpp::load_calibration(out);
+  const fpp::Calibration truth = fpp::load_calibration(caps + "/truth.yaml");
+  // Intrinsics: focal lengths within 0.5%, principal points within 1 px.
+  for (const auto& [g, t] : {std::pair{got.camera, truth.camera}, std::pair{got.projector, truth.projector}}) {
+    EXPECT_NEAR(g.K(0, 0), t.K(0, 0), 0.005 * t.K(0, 0));
+    EXPECT_NEAR(g.K(1, 1), t.K(1, 1), 0.005 * t.K(1, 1));
+    EXPECT_NEAR(g.K(0, 2), t.K(0, 2), 1.0);
+    EXPECT_NEAR(g.K(1, 2), t.K(1, 2), 1.0);
+    EXPECT_EQ(g.size, t.size);
+    // No distortion in the virtual rig: the k1 k2 found displace a point by
+    // under 0.1 px half way to the field's corner, where the boards were (the
+    // outer field is extrapolation: the boards fill its central part).
+    const double r2 = std::pow(t.size.width / (4 * t.K(0, 0)), 2) * 2;
+    EXPECT_LT(std::abs(g.dist.at<double>(0) * r2 + g.dist.at<double>(1) * r2 * r2) * std::sqrt(r2) * t.K(0, 0), 0.1);
+  }
+  // Extrinsics: the projector relative to the camera.
+  const cv::Matx33d R_truth = truth.projector.R * truth.camera.R.t();
+  const cv::Vec3d T_truth = truth.projector.t - R_truth * truth.camera.t;
+  EXPECT_LT(rotation_deg(got.projector.R, R_truth), 0.1);
+  EXPECT_LT(cv::norm(got.projector.t - T_truth), 0.005 * cv::norm(T_truth)) << got.projector.t << " vs " << T_truth;
+  EXPECT_EQ(got.axis, truth.axis);
+  EXPECT_EQ(got.fringe_count, truth.fringe_count);
+  // The reference plane is pose_00's board plane, in the camera frame.
+  const auto poses = nlohmann::json::parse(std::ifstream(caps + "/poses.json"));
+  cv::Matx33d Rb;
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j) Rb(i, j) = poses[0]["R"][i][j];
+  const cv::Vec3d tb(poses[0]["t"][0], poses[0]["t"][1], poses[0]["t"][2]);
+  const cv::Vec3d n_cam = truth.camera.R * (Rb * cv::Vec3d(0, 0, 1)), p_cam = truth.camera.R * tb + truth.camera.t;
+  const cv::Vec3d n(got.reference_plane[0], got.reference_plane[1], got.reference_plane[2]);
+  EXPECT_LT(std::acos(std::min(1.0, std::abs(n.dot(n_cam)))) * 180 / M_PI, 0.1);
+  EXPECT_NEAR(n.dot(p_cam) + got.reference_plane[3], 0.0, 0.2);  // pose_00's origin lies on it
+  EXPECT_GT(got.reference_plane[3], 0);                          // the camera is above the plane
+
+  // The report, the OpenCV stereo file (read back the same) and the residual images.
+  const auto rep = nlohmann::json::parse(std::ifstream(kDir / "calib.report.json"));
+  EXPECT_EQ(rep["poses_used"], 8);
+  EXPECT_LT(rep["joint_rms_px"].get<double>(), 0.2);
+  EXPECT_EQ(rep["poses"].back()["used"], false);
+  EXPECT_NE(rep["poses"].back()["skipped_because"].get<std::string>().find("not found"), std::string::npos);
+  EXPECT_EQ(rep["poses"][0]["camera_errors_px"].size(), 35u);
+  const fpp::Calibration cv_file = fpp::load_calibration((kDir / "calib.opencv.yaml").string());
+  EXPECT_LT(rotation_deg(cv_file.projector.R, got.projector.R), 1e-9);
+  EXPECT_LT(cv::norm(cv_file.projector.t - got.projector.t), 1e-9);
+  EXPECT_TRUE(fs::exists(kDir / "calib.residuals" / "pose_00.png"));
+
+  // Too few usable poses: an error that says what to recapture.
+  r = run_command(calib_cmd + " --min-poses 9");
+  EXPECT_NE(r.code, 0);
+  EXPECT_NE(r.output.find("only 8 of 9 poses are usable"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("pose_99: the chessboard"), std::string::npos) << r.output;
+  // All poses alike (the same pose four times): refused, with what to do.
+  const fs::path same = kDir / "same";
+  fs::create_directories(same);
+  for (int k = 0; k < 4; ++k)
+    fs::copy(kDir / "captures" / "pose_01", same / ("pose_" + std::to_string(k)), fs::copy_options::recursive);
+  r = run_command(std::string(HSURE_CALIB_EXE) + " --captures " + same.string() + " --board " + kBoard + " --rig " +
+                  kRig + " --out " + (kDir / "same.yaml").string());
+  EXPECT_NE(r.code, 0);
+  EXPECT_NE(r.output.find("recapture with the board tilted"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(kDir / "same.yaml"));
+  // A missing frame skips its pose by name.
+  fs::remove(same / "pose_2" / "cols" / "mid_03.png");
+  r = run_command(std::string(HSURE_CALIB_EXE) + " --captures " + same.string() + " --board " + kBoard + " --rig " +
+                  kRig + " --out " + (kDir / "same.yaml").string());
+  EXPECT_NE(r.output.find("missing cols/mid_03.png"), std::string::npos) << r.output;
+  fs::remove_all(kDir);
+}
+
+TEST(Calib, ThePatternExportHoldsTheCalibrationSequence) {
+  const fs::path out = kDir / "pattern";
+  const auto r =
+      run_command(std::string(HSURE_DATA_EXE) + " pattern --rig " + kRig + " --calibration --out " + out.string());
+  ASSERT_EQ(r.code, 0) << r.output;
+  // White, then 9 + 6 + 6 phase steps along each projector axis.
+  int n = 0;
+  for (const auto& e : fs::recursive_directory_iterator(out / "calibration")) n += e.is_regular_file();
+  EXPECT_EQ(n, 1 + 2 * (9 + 6 + 6));
+  const cv::Mat rows = cv::imread((out / "calibration" / "rows" / "high_00.png").string(), cv::IMREAD_GRAYSCALE);
+  const cv::Mat cols = cv::imread((out / "calibration" / "cols" / "high_00.png").string(), cv::IMREAD_GRAYSCALE);
+  ASSERT_EQ(rows.size(), cv::Size(320, 400));
+  // Along rows the image is constant across a row; along cols, down a column.
+  EXPECT_EQ(cv::countNonZero(rows.row(10) != rows.at<uchar>(10, 0)), 0);
+  EXPECT_EQ(cv::countNonZero(cols.col(10) != cols.at<uchar>(0, 10)), 0);
+  EXPECT_GT(cv::countNonZero(rows.col(10) != rows.at<uchar>(0, 10)), 0);
+  fs::remove_all(out);
+}
