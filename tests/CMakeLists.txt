@@ -105,9 +105,9 @@ add_test(NAME edges_no_libtorch COMMAND sh -c [[
     if ldd "$e" | grep libtorch; then echo "$e links LibTorch"; exit 1; fi
   done
   echo "no LibTorch in: $*"]] sh $<TARGET_FILE:hsure-infer> $<TARGET_FILE:hsure-eval> $<TARGET_FILE:hsure-data>
-  $<TARGET_FILE:test_psp> $<TARGET_FILE:test_faults>)
+  $<TARGET_FILE:hsure-calib> $<TARGET_FILE:test_psp> $<TARGET_FILE:test_faults>)
 add_test(NAME edges_no_training_headers WORKING_DIRECTORY ${PROJECT_SOURCE_DIR} COMMAND sh -c [[
-  if grep -rn '#include "train/' src/util src/fpp src/data src/model src/infer src/eval; then
+  if grep -rn '#include "train/' src/util src/fpp src/data src/calib src/model src/infer src/eval; then
     echo "training headers included outside src/train"; exit 1
   fi]])
 
@@ -115,7 +115,7 @@ add_test(NAME edges_no_training_headers WORKING_DIRECTORY ${PROJECT_SOURCE_DIR} 
 # its parser knows (each tool's --help).
 add_test(NAME docs_flags COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/tests/docs_flags.py
   ${PROJECT_SOURCE_DIR}/docs hsure-data=$<TARGET_FILE:hsure-data> hsure-train=$<TARGET_FILE:hsure-train>
-  hsure-infer=$<TARGET_FILE:hsure-infer> hsure-eval=$<TARGET_FILE:hsure-eval>)
+  hsure-infer=$<TARGET_FILE:hsure-infer> hsure-eval=$<TARGET_FILE:hsure-eval> hsure-calib=$<TARGET_FILE:hsure-calib>)
 
 # The C++ sources follow .clang-format (clang-format-14 is in the setup list).
 add_test(NAME format_clean WORKING_DIRECTORY ${PROJECT_SOURCE_DIR} COMMAND sh -c [[

@@ -42,7 +42,7 @@ for path in sorted(glob.glob(os.path.join(docs, "*.md"))) + [os.path.join(docs, 
             continue
         if not in_block:
             # Commands quoted in the text: `hsure-infer measure --snapshots 2`.
-            for span in re.findall(r"`(hsure-(?:data|train|infer|eval)\s[^`]*)`", line):
+            for span in re.findall(r"`(hsure-(?:data|train|infer|eval|calib)\s[^`]*)`", line):
                 tool, _, rest = span.partition(" ")
                 if tool in exes:
                     commands.append([f"{os.path.basename(path)}:{no}", tool, rest])
@@ -55,7 +55,7 @@ for path in sorted(glob.glob(os.path.join(docs, "*.md"))) + [os.path.join(docs, 
                 pending = None
             continue
         # A command may follow a path, environment settings or a launcher (srun).
-        m = re.search(r"(?:^|[\s/])(hsure-(?:data|train|infer|eval))(?![\w.-])(.*)", text)
+        m = re.search(r"(?:^|[\s/])(hsure-(?:data|train|infer|eval|calib))(?![\w.-])(.*)", text)
         if m and m.group(1) in exes:
             pending = [f"{os.path.basename(path)}:{no}", m.group(1), m.group(2).rstrip("\\")]
             if not text.endswith("\\"):
