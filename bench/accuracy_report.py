@@ -7,8 +7,8 @@ inspections of the two datasets and the effective config of each run
 (OUT/runs/s<seed>/<run>/config.yaml); every figure is the mean over the seeds
 found, with the range [min, max] beside it. The verdicts are computed here,
 from the same numbers, per seed where the target says "every seed". EARLIER,
-when given, is the OUT folder of an earlier run of the benchmark at a smaller
-budget: its figures are set beside this run's (what the budget buys).
+when given, is the OUT folder of an earlier run of the benchmark: its
+figures are set beside this run's (what the changes between the runs buy).
 """
 import glob
 import json
@@ -118,7 +118,7 @@ ROWS = [
     ("ours, last snapshot alone", lambda r: method(r, "ours-only4")),
     ("ours, ensemble (4 snapshots)", lambda r: method(r, "ours-raw")),
     ("ours, ensemble of the last 2 snapshots", lambda r: method(r, "ours-last2")),
-    ("ours, MC dropout (8 passes)", lambda r: method(r, "ours-mc")),
+    ("MC dropout (8 passes; high: ours with dropout 0.1, mid and low: ours)", lambda r: method(r, "ours-mc")),
 ]
 
 
@@ -174,9 +174,9 @@ def uncertainty_table(reports, f):
 
 
 LEVERS = [
-    ("ours (dropout 0.1, width 16)", "ours-raw"),
-    ("no dropout (model.dropout 0)", "lever-dropout0"),
-    ("width 24 for 23 epochs instead of width 16 for 44 (about the same training time)", "lever-width24"),
+    ("ours (no dropout, width 16)", "ours-raw"),
+    ("dropout 0.1 (model.dropout 0.1: the article's, and ours until commit bbc76ff)", "lever-dropout01"),
+    ("flip along the fringes (train.flip_along_fringes)", "lever-flip"),
     ("the article's recipe (all undone)", "article-raw"),
 ]
 
@@ -199,7 +199,7 @@ def snapshot_rows(snapshots):
     return [(f"snapshot {k} (epoch {e}) alone", f"ours-only{k}") for k, e in enumerate(snapshots, 1)] + [
         (f"ensemble of the last 2 (epochs {snapshots[-2]}, {snapshots[-1]})", "ours-last2"),
         ("ensemble of all 4", "ours-raw"),
-        ("MC dropout of snapshot 4 (8 passes)", "ours-mc")]
+        ("MC dropout (8 passes) of the last snapshot of the dropout-0.1 network", "ours-mc")]
 
 
 def snapshot_table(reports, snapshots):
@@ -243,8 +243,8 @@ def lever_reading(reports):
     return "\n".join(out)
 
 
-VARIANCE_ROWS = [("ours (dropout 0.1)", "ours-raw"), ("no dropout", "lever-dropout0"),
-                 ("width 24", "lever-width24")]
+VARIANCE_ROWS = [("ours (no dropout)", "ours-raw"), ("dropout 0.1", "lever-dropout01"),
+                 ("flip along the fringes", "lever-flip")]
 
 
 def seed_predictions(out, seeds, name):
@@ -375,7 +375,7 @@ BUDGET_ROWS = [("ours, ensemble", "ours-raw"), ("ours, last 2 snapshots", "ours-
 
 def budget_table(runs):
     """The same figures for each run of the benchmark given: (label, reports) pairs."""
-    lines = ["| budget | method | wrapped MAE high (rad) | order errors (%) | height MAE (mm) | Spearman high "
+    lines = ["| run | method | wrapped MAE high (rad) | order errors (%) | height MAE (mm) | Spearman high "
              "| raw 1-sigma coverage high |", "|---|---|---|---|---|---|---|"]
     for budget, reports in runs:
         for label, name in BUDGET_ROWS:
@@ -395,7 +395,8 @@ def budget_label(out):
     inspect = json.load(open(os.path.join(out, "data", "test.inspect.json")))
     c = run_config(out, "ours-high")
     train = inspect.get("split", {}).get("train", "?")
-    return f"{train} training scenes x {c['train']['epochs']} epochs ({training_minutes(out):.0f} min of training)"
+    return (f"{train} training scenes x {c['train']['epochs']} epochs, ours with dropout {c['model']['dropout']:g} "
+            f"({training_minutes(out):.0f} min of training)")
 
 
 def wrapped_second_moment(s2):
@@ -638,8 +639,9 @@ def main():
              "mean; below 1: too wide). The table holds the high-frequency network's numerator channel on the test "
              "split over the composite mask (r: the ensemble mean's residual against the PSP label; s2_data: the "
              "mean of the snapshots' variances; s2_model: the spread of their means). Three causes, each with its "
-             "measurement on this page: (1) dropout is on while the variance learns, so it learns training-mode "
-             "residuals, larger than those of the network that measures (the no-dropout row); (2) the ensemble "
+             "measurement on this page: (1) with dropout on while the variance learns, it learns training-mode "
+             "residuals, larger than those of the network that measures (the dropout-0.1 row; ours has none "
+             "since this was measured); (2) the ensemble "
              "adds the spread of the snapshots' means to the mean of their variances, while at this budget most "
              "of the residual is the networks' own error (the high-frequency wrapped MAE is several times the "
              "label floor), which each snapshot's variance has already learnt from its residuals, so that error "
@@ -668,11 +670,15 @@ def main():
     if earlier:
         earlier_test = load(earlier)["test"]
         earlier_commit = str(earlier_test[min(earlier_test)].get("git_commit", "?"))[:7]
-        s.append("## What the budget buys (test split)\n")
-        s.append(f"The same benchmark at the earlier, smaller budget (`{os.path.basename(os.path.normpath(earlier))}`, "
-                 f"code {earlier_commit}, the same scene "
-                 "generator and seed but fewer scenes, so its test split holds other scenes) beside this run: what "
-                 "more scenes and epochs change at otherwise equal settings.\n")
+        earlier_inspect = json.load(open(os.path.join(earlier, "data", "test.inspect.json")))
+        same_data = earlier_inspect["scenes"] == inspect["scenes"]
+        s.append("## Against an earlier run (test split)\n")
+        s.append(f"The same benchmark in an earlier run (`{os.path.basename(os.path.normpath(earlier))}`, code "
+                 f"{earlier_commit}; ours there: {recipe(earlier, 'ours-high')}) beside this run: what the changes "
+                 "between the two buy. "
+                 + ("Both used the same scenes, so the test splits are the same." if same_data else
+                    "The same scene generator and seed but fewer scenes, so its test split holds other scenes.")
+                 + "\n")
         s.append(budget_table([(budget_label(earlier), earlier_test), (budget_label(out), reports["test"])])
                  + "\n")
     s.append("## Recalibration variants (test split)\n")
@@ -693,6 +699,11 @@ def main():
              "wrapped MAE and x1.00 the height MAE, with a raw 1-sigma coverage of 0.943 against 0.925; the "
              "article's 1x gave x1.08 and x1.03 (worse on every seed), with a raw coverage of 0.973 and a mean "
              "r^2 / s2_total of 0.13 against 0.37. 100x kept, not run again.")
+    s.append("- The budget spent on width instead of epochs, measured on 3 seeds in the benchmark of commit bbc76ff "
+             "(180 scenes, 44 epochs, the recipe with dropout 0.1): width 24 for 23 epochs instead of width 16 for "
+             "44 (about the same training time) gave x1.13 the high-frequency wrapped MAE (lower on 0 of 3 seeds) "
+             "and x1.03 the height MAE (lower on 1 of 3), with a raw 1-sigma coverage of 0.940 against 0.916. "
+             "Width 16 kept, not run again.")
     s.append("- Four levers of the previous recipe (the same as ours but for the log-variance rate, x1), each "
              "measured on 3 seeds in the benchmark of commit 2f89841 (this page's history) and each worse than "
              "that recipe on every seed, so not run again: the detached-mean NLL (means from the MSE alone) gave "
