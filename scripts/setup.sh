@@ -10,6 +10,8 @@ PACKAGES=(
   libtorch-dev libopencv-dev libopencv-contrib-dev libeigen3-dev libhdf5-dev
   libspdlog-dev libyaml-cpp-dev libcli11-dev nlohmann-json3-dev
   libgloo-dev libdnnl-dev libgtest-dev
+  # Meshes in the simulator (src/data/mesh.h): ray casting and mesh files.
+  libembree-dev libassimp-dev
   # The executables' allocator (src/util/malloc_tuning.h).
   libjemalloc-dev
   # GTestConfig.cmake includes the GMock targets when they are there: listed so

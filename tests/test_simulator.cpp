@@ -1,6 +1,10 @@
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
 
 #include <opencv2/imgproc.hpp>
 
@@ -8,6 +12,7 @@
 #include "data/render.h"
 #include "data/rig.h"
 #include "data/scene.h"
+#include "util/error.h"
 
 using namespace hsure;
 using namespace hsure::data;
@@ -251,4 +256,121 @@ TEST(Simulator, HeterodyneSetsAreLabelledWithTheirAbsolutePhases) {
     EXPECT_GT(n, 128 * 128 * 0.8) << i;
     EXPECT_EQ(errors, 0) << "frequency " << i;
   }
+}
+
+namespace {
+
+// The 12 triangles of the box [-a, a] x [-b, b] x [0, h], outward normals, as ASCII STL.
+std::string box_stl(double a, double b, double h) {
+  const cv::Vec3d c[8] = {{-a, -b, 0}, {a, -b, 0}, {a, b, 0}, {-a, b, 0},
+                          {-a, -b, h}, {a, -b, h}, {a, b, h}, {-a, b, h}};
+  const int f[12][3] = {{0, 2, 1}, {0, 3, 2}, {4, 5, 6}, {4, 6, 7}, {0, 1, 5}, {0, 5, 4},
+                        {1, 2, 6}, {1, 6, 5}, {2, 3, 7}, {2, 7, 6}, {3, 0, 4}, {3, 4, 7}};
+  std::ostringstream s;
+  s << "solid box\n";
+  for (const auto& t : f) {
+    const cv::Vec3d n = cv::normalize((c[t[1]] - c[t[0]]).cross(c[t[2]] - c[t[0]]));
+    s << "facet normal " << n[0] << " " << n[1] << " " << n[2] << "\nouter loop\n";
+    for (int k : t) s << "vertex " << c[k][0] << " " << c[k][1] << " " << c[k][2] << "\n";
+    s << "endloop\nendfacet\n";
+  }
+  s << "endsolid box\n";
+  return s.str();
+}
+
+std::string write_temp(const std::string& name, const std::string& text) {
+  const auto path = std::filesystem::temp_directory_path() / ("hsure_sim_" + std::to_string(::getpid()) + "_" + name);
+  std::ofstream(path) << text;
+  return path.string();
+}
+
+}  // namespace
+
+TEST(Simulator, AMeshRendersLikeTheAnalyticShapeItTriangulates) {
+  // A box as 12 triangles (Embree) against the analytic box, turned by 30
+  // degrees: the same heights, objects and shadows, but for pixels whose
+  // centre falls within float rounding of an edge.
+  const RigConfig rig = RigConfig::Load(kRig);
+  const std::string stl = write_temp("box.stl", box_stl(4, 3, 4));
+  const cv::Matx33d yaw(std::cos(0.5), -std::sin(0.5), 0, std::sin(0.5), std::cos(0.5), 0, 0, 0, 1);
+  Scene analytic, meshed;
+  analytic.seed = meshed.seed = 4;
+  analytic.objects.push_back(plane_at(0.0));
+  meshed.objects.push_back(plane_at(0.0));
+  Primitive box;
+  box.shape = Shape::Box;
+  box.label = 1;
+  box.size = {4, 3, 2};
+  box.R = yaw;
+  box.t = {1, -1, 2};
+  box.albedo = 0.7;
+  analytic.objects.push_back(box);
+  Primitive mesh = box;
+  mesh.shape = Shape::Mesh;
+  mesh.mesh = TriangleMesh::Load(stl, 1.0);
+  mesh.t = {1, -1, 0};  // the mesh frame rests on its lowest point
+  meshed.objects.push_back(mesh);
+  EXPECT_EQ(mesh.mesh->triangles(), 12u);
+  EXPECT_EQ(TriangleMesh::Load(stl, 1.0), mesh.mesh);  // loaded once
+  const fpp::Calibration calib = rig.calibration();
+  const auto proj = make_projector_images(rig);
+  const GroundTruth a = render_scene(analytic, SceneLighting{}, rig, calib, proj).truth;
+  const GroundTruth m = render_scene(meshed, SceneLighting{}, rig, calib, proj).truth;
+  int differ = 0, on_box = 0;
+  double worst = 0;
+  for (int v = 0; v < 128; ++v)
+    for (int u = 0; u < 128; ++u) {
+      const bool same = a.object_id.at<uchar>(v, u) == m.object_id.at<uchar>(v, u) &&
+                        a.shadow.at<uchar>(v, u) == m.shadow.at<uchar>(v, u);
+      differ += !same;
+      if (!same) continue;
+      on_box += a.object_id.at<uchar>(v, u) == 1;
+      worst = std::max(worst, double(std::abs(a.height_mm.at<float>(v, u) - m.height_mm.at<float>(v, u))));
+    }
+  EXPECT_GT(on_box, 1400);
+  EXPECT_LE(differ, 3) << differ;
+  EXPECT_LT(worst, 1e-3) << worst;  // mm; Embree intersects in float
+  std::printf("mesh vs analytic box: %d of %d box pixels differ, worst height difference %.2g mm\n", differ, on_box,
+              worst);
+}
+
+TEST(Simulator, ScenesDrawTheUsersMeshesRestingOnThePlane) {
+  const std::string dir = std::filesystem::temp_directory_path() / ("hsure_sim_mesh_" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir + "/parts");
+  std::ofstream(dir + "/parts/tetra.obj")
+      << "v 0 0 10\nv 10 0 10\nv 0 10 10\nv 0 0 20\nf 1 3 2\nf 1 2 4\nf 1 4 3\nf 2 3 4\n";
+  std::ofstream(dir + "/scenes.yaml")
+      << "count: 4\nobjects_per_scene: [2, 2]\nmax_plane_tilt_deg: 0\n"
+         "shape_weights: {freeform: 0, sphere: 0, cylinder: 0, box_steps: 0}\n"
+         "meshes:\n  - {file: parts/tetra.obj, scale: 0.5, weight: 1, max_tilt_deg: 20}\n";
+  const SceneConfig c = SceneConfig::Load(dir + "/scenes.yaml");
+  ASSERT_EQ(c.meshes.size(), 1u);
+  EXPECT_EQ(std::filesystem::path(c.meshes[0].file).filename(), "tetra.obj");
+  // The effective configuration names the file absolutely and reads back the same.
+  EXPECT_NE(c.ToYaml().find(std::filesystem::absolute(c.meshes[0].file).string()), std::string::npos);
+  SceneLighting l;
+  const Scene s = generate_scene(c, 23.0, 7, l);
+  ASSERT_EQ(s.objects.size(), 3u);
+  for (std::size_t k = 1; k < 3; ++k) {
+    const Primitive& p = s.objects[k];
+    ASSERT_EQ(p.shape, Shape::Mesh);
+    EXPECT_NEAR(p.mesh->size_mm()[2], 5.0, 1e-6);  // 10 units x 0.5 mm
+    double z_min = 1e9;
+    for (const auto& v : p.mesh->vertices()) z_min = std::min(z_min, (p.R * cv::Vec3d(v) + p.t)[2]);
+    EXPECT_NEAR(z_min, 0.0, 1e-5);
+    EXPECT_EQ(s.to_json()["objects"][k]["shape"], "mesh");
+  }
+  // Clear errors: a missing or unreadable file, an unknown key.
+  std::ofstream(dir + "/bad.yaml") << "meshes:\n  - {file: parts/none.stl}\n";
+  try {
+    SceneConfig::Load(dir + "/bad.yaml");
+    ADD_FAILURE() << "a missing mesh was accepted";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("none.stl"), std::string::npos) << e.what();
+  }
+  std::ofstream(dir + "/parts/junk.stl") << "this is not a mesh\n";
+  EXPECT_THROW(TriangleMesh::Load(dir + "/parts/junk.stl", 1.0), Error);
+  std::ofstream(dir + "/typo.yaml") << "meshes:\n  - {file: parts/tetra.obj, scael: 2}\n";
+  EXPECT_THROW(SceneConfig::Load(dir + "/typo.yaml"), Error);
+  std::filesystem::remove_all(dir);
 }

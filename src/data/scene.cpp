@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <filesystem>
+#include <limits>
 #include <random>
 
 #include "util/config.h"
@@ -125,6 +127,13 @@ bool Primitive::intersect(const Ray& ray, double t_max, Hit& hit) const {
       }
       break;
     }
+    case Shape::Mesh: {
+      double s_hit;
+      cv::Vec3d n_hit;
+      if (mesh->intersect(o, d, std::min(best, t_max), s_hit, n_hit) && accept(s_hit, t_max, best))
+        n_local = n_hit, found = true;
+      break;
+    }
     case Shape::Freeform: {
       const double zmax = freeform_max_height(*this);
       double t0, t1;
@@ -191,7 +200,7 @@ double Primitive::reflectance(const cv::Vec3d& X) const {
 }
 
 nlohmann::json Primitive::to_json() const {
-  static const char* names[] = {"plane", "sphere", "cylinder", "box", "freeform"};
+  static const char* names[] = {"plane", "sphere", "cylinder", "box", "freeform", "mesh"};
   nlohmann::json j = {{"shape", names[static_cast<int>(shape)]},
                       {"label", label},
                       {"R", {R(0, 0), R(0, 1), R(0, 2), R(1, 0), R(1, 1), R(1, 2), R(2, 0), R(2, 1), R(2, 2)}},
@@ -199,6 +208,7 @@ nlohmann::json Primitive::to_json() const {
                       {"size", {size[0], size[1], size[2]}},
                       {"albedo", albedo},
                       {"texture_amplitude", texture_amplitude}};
+  if (mesh) j["mesh"] = mesh->path();
   for (const auto& b : bumps) j["bumps"].push_back({b.x, b.y, b.sx, b.sy, b.amp});
   for (const auto& q : patches) j["albedo_patches"].push_back({q.x, q.y, q.radius, q.delta});
   return j;
@@ -253,9 +263,17 @@ void SceneConfig::Check() const {
         "ambient_scale must be [min, max] with 0 <= min <= max");
   check(min_exposure_scale > 0 && max_exposure_scale >= min_exposure_scale,
         "exposure_scale must be [min, max] with 0 < min <= max");
+  double mesh_weights = 0;
+  for (const auto& m : meshes) {
+    check(!m.file.empty(), "meshes: every entry needs a file");
+    check(m.scale > 0 && std::isfinite(m.scale), "meshes: scale of '" + m.file + "' must be > 0 (mm per unit)");
+    check(m.weight >= 0 && std::isfinite(m.weight), "meshes: weight of '" + m.file + "' must be >= 0");
+    check(m.max_tilt_deg >= 0 && m.max_tilt_deg <= 90, "meshes: max_tilt_deg of '" + m.file + "' must be 0-90");
+    mesh_weights += m.weight;
+  }
   check(weight_freeform >= 0 && weight_sphere >= 0 && weight_cylinder >= 0 && weight_box_steps >= 0 &&
-            weight_freeform + weight_sphere + weight_cylinder + weight_box_steps > 0,
-        "shape_weights must be >= 0 and not all 0");
+            weight_freeform + weight_sphere + weight_cylinder + weight_box_steps + mesh_weights > 0,
+        "shape_weights and the meshes' weights must be >= 0 and not all 0");
   check(min_size > 0 && max_size >= min_size && max_size < 1.5,
         "object_size must be [min, max] fractions of the field");
   check(min_height_mm > 0 && max_height_mm >= min_height_mm, "object_height_mm must be [min, max] > 0");
@@ -292,6 +310,26 @@ SceneConfig SceneConfig::Load(const std::string& path, const std::vector<std::st
     w.get("cylinder", c.weight_cylinder);
     w.get("box_steps", c.weight_box_steps);
     w.finish();
+  }
+  YAML::Node meshes;
+  root.get("meshes", meshes);
+  if (meshes) {
+    check(meshes.IsSequence(),
+          "scene config '" + path + "': 'meshes' must be a list of {file, scale, weight, max_tilt_deg}");
+    for (std::size_t i = 0; i < meshes.size(); ++i) {
+      YamlMap e(meshes[i], "meshes[" + std::to_string(i) + "]", path);
+      MeshPart m;
+      e.require("file", m.file);
+      e.get("scale", m.scale);
+      e.get("weight", m.weight);
+      e.get("max_tilt_deg", m.max_tilt_deg);
+      e.finish();
+      const std::filesystem::path f(m.file);
+      if (f.is_relative()) m.file = (std::filesystem::path(path).parent_path() / f).lexically_normal().string();
+      // Read now, so that a bad file stops the command before any scene is rendered.
+      TriangleMesh::Load(m.file, m.scale);
+      c.meshes.push_back(m);
+    }
   }
   read_range(root, "object_size", c.min_size, c.max_size);
   read_range(root, "object_height_mm", c.min_height_mm, c.max_height_mm);
@@ -334,6 +372,14 @@ std::string SceneConfig::ToYaml() const {
   n["shape_weights"]["sphere"] = weight_sphere;
   n["shape_weights"]["cylinder"] = weight_cylinder;
   n["shape_weights"]["box_steps"] = weight_box_steps;
+  for (const auto& m : meshes) {
+    YAML::Node e;
+    e["file"] = std::filesystem::absolute(m.file).lexically_normal().string();
+    e["scale"] = m.scale;
+    e["weight"] = m.weight;
+    e["max_tilt_deg"] = m.max_tilt_deg;
+    n["meshes"].push_back(e);
+  }
   n["object_size"] = range(min_size, max_size);
   n["object_height_mm"] = range(min_height_mm, max_height_mm);
   n["max_plane_tilt_deg"] = max_plane_tilt_deg;
@@ -387,10 +433,13 @@ void dress(Primitive& p, const SceneConfig& c, Draw& r, double extent) {
 // One object (one or more primitives sharing a label) in the plane's frame.
 void add_object(std::vector<Primitive>& out, int label, const SceneConfig& c, Draw& r, double field_mm,
                 const cv::Matx33d& plane_R, const cv::Vec3d& centre_local, double yaw) {
-  const double weights[4] = {c.weight_freeform, c.weight_sphere, c.weight_cylinder, c.weight_box_steps};
-  double total = weights[0] + weights[1] + weights[2] + weights[3], pick = r.uniform(0, total);
+  std::vector<double> weights = {c.weight_freeform, c.weight_sphere, c.weight_cylinder, c.weight_box_steps};
+  for (const auto& m : c.meshes) weights.push_back(m.weight);
+  double total = 0;
+  for (double w : weights) total += w;
+  double pick = r.uniform(0, total);
   int kind = 0;
-  while (kind < 3 && pick >= weights[kind]) pick -= weights[kind++];
+  while (kind + 1 < static_cast<int>(weights.size()) && pick >= weights[kind]) pick -= weights[kind++];
   const double extent = 0.5 * field_mm * r.uniform(c.min_size, c.max_size);
   const double height = r.uniform(c.min_height_mm, c.max_height_mm);
   const cv::Matx33d Ry = plane_R * rot_z(yaw);
@@ -428,7 +477,7 @@ void add_object(std::vector<Primitive>& out, int label, const SceneConfig& c, Dr
       place(p, {0, 0, radius});
       break;
     }
-    default: {  // box with height steps
+    case 3: {  // box with height steps
       p.shape = Shape::Box;
       const int steps = r.integer(1, 3);
       double base = 0, w = extent, d = extent * r.uniform(0.5, 1.0);
@@ -441,6 +490,18 @@ void add_object(std::vector<Primitive>& out, int label, const SceneConfig& c, Dr
         w *= r.uniform(0.45, 0.75);
         d *= r.uniform(0.45, 0.75);
       }
+      break;
+    }
+    default: {  // a user's part, turned about the vertical, tilted, its lowest point on the plane
+      const MeshPart& part = c.meshes[kind - 4];
+      p.shape = Shape::Mesh;
+      p.mesh = TriangleMesh::Load(part.file, part.scale);
+      const double tilt = r.uniform(0, part.max_tilt_deg) * M_PI / 180.0, dir = r.uniform(0, 2 * M_PI);
+      const cv::Matx33d T = rot_z(dir) * rot_x(tilt) * rot_z(-dir);
+      double z_min = std::numeric_limits<double>::infinity();
+      for (const auto& v : p.mesh->vertices()) z_min = std::min(z_min, (T * cv::Vec3d(v))[2]);
+      p.R = Ry * T;
+      place(p, {0, 0, -z_min});
       break;
     }
   }

@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "data/mesh.h"
 #include "util/hash.h"
 
 namespace hsure::data {
@@ -22,7 +23,7 @@ struct Hit {
   int object = -1;  // index into Scene::objects
 };
 
-enum class Shape { Plane, Sphere, Cylinder, Box, Freeform };
+enum class Shape { Plane, Sphere, Cylinder, Box, Freeform, Mesh };
 
 // A Gaussian bump of a free-form surface, in the footprint's normalised coordinates.
 struct Bump {
@@ -42,6 +43,7 @@ struct Primitive {
   // box: half extents; freeform: footprint semi-axes (a, b) and height h.
   cv::Vec3d size = {1, 1, 1};
   std::vector<Bump> bumps;
+  std::shared_ptr<const TriangleMesh> mesh;  // Shape::Mesh: the triangles, in this frame
   double albedo = 0.7;
   std::vector<AlbedoPatch> patches;
   double texture_amplitude = 0.0;
@@ -63,12 +65,21 @@ struct Scene {
   int num_labels() const;
 };
 
+// A user's part (a triangle mesh) among the objects a scene draws.
+struct MeshPart {
+  std::string file;           // PLY, OBJ, STL, ...; a relative path is taken from the scene file's folder
+  double scale = 1.0;         // mm per model unit
+  double weight = 1.0;        // chosen beside the shape families in proportion to this
+  double max_tilt_deg = 0.0;  // tilted from its resting orientation (model z up) by up to this
+};
+
 // Random scene generation (configs/scenes/*.yaml).
 struct SceneConfig {
   int count = 100;
   std::uint64_t seed = 1;
   int min_objects = 1, max_objects = 4;
   double weight_freeform = 4, weight_sphere = 1, weight_cylinder = 1, weight_box_steps = 1;
+  std::vector<MeshPart> meshes;
   double min_size = 0.15, max_size = 0.45;  // footprint, fraction of the camera field
   double min_height_mm = 1.0, max_height_mm = 6.0;
   double max_plane_tilt_deg = 6.0;
