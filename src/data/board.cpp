@@ -180,7 +180,10 @@ std::vector<BoardPose> random_board_poses(const BoardConfig& board, const fpp::C
   const double half_field = 0.5 * calib.camera.size.width * std::abs(calib.camera.centre()[2]) / calib.camera.K(0, 0);
   std::vector<BoardPose> poses;
   for (int attempt = 0; attempt < 2000 * count && static_cast<int>(poses.size()) < count; ++attempt) {
-    const double tilt = max_tilt_deg * M_PI / 180.0 * unit(rng), azimuth = 2 * M_PI * unit(rng);
+    // As a careful user poses a board: tilted by half the largest tilt or
+    // more, the tilt directions spread evenly around the circle.
+    const double tilt = max_tilt_deg * M_PI / 180.0 * (0.5 + 0.5 * unit(rng));
+    const double azimuth = 2 * M_PI * (static_cast<double>(poses.size()) + unit(rng)) / count;
     const double turn = (40.0 * unit(rng) - 20.0) * M_PI / 180.0;
     cv::Matx33d tilt_R, turn_R;
     cv::Rodrigues(cv::Vec3d(std::cos(azimuth), std::sin(azimuth), 0) * tilt, tilt_R);

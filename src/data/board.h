@@ -66,8 +66,9 @@ struct BoardPose {
 };
 
 // Random poses near the reference plane (off centre by up to 30% of the
-// field, up to 10% nearer or farther), tilted by up to max_tilt_deg about
-// a random axis and turned in plane by up to 20 degrees, each keeping the
+// field, up to 10% nearer or farther), tilted by 50-100% of max_tilt_deg
+// about axes spread evenly around the circle and turned in plane by up to
+// 20 degrees, each keeping the
 // whole printed area in the camera's view and the projector's field and
 // facing both. Throws when the board cannot be placed (too large for the field).
 std::vector<BoardPose> random_board_poses(const BoardConfig& board, const fpp::Calibration& calib, int count,
