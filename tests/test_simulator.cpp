@@ -1,6 +1,7 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <array>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -260,18 +261,37 @@ TEST(Simulator, HeterodyneSetsAreLabelledWithTheirAbsolutePhases) {
 
 namespace {
 
-// The 12 triangles of the box [-a, a] x [-b, b] x [0, h], outward normals, as ASCII STL.
-std::string box_stl(double a, double b, double h) {
+// The 12 triangles of the box [-a, a] x [-b, b] x [0, h], outward normals.
+std::vector<std::array<cv::Vec3d, 3>> box_triangles(double a, double b, double h) {
   const cv::Vec3d c[8] = {{-a, -b, 0}, {a, -b, 0}, {a, b, 0}, {-a, b, 0},
                           {-a, -b, h}, {a, -b, h}, {a, b, h}, {-a, b, h}};
   const int f[12][3] = {{0, 2, 1}, {0, 3, 2}, {4, 5, 6}, {4, 6, 7}, {0, 1, 5}, {0, 5, 4},
                         {1, 2, 6}, {1, 6, 5}, {2, 3, 7}, {2, 7, 6}, {3, 0, 4}, {3, 4, 7}};
+  std::vector<std::array<cv::Vec3d, 3>> out;
+  for (const auto& t : f) out.push_back({c[t[0]], c[t[1]], c[t[2]]});
+  return out;
+}
+
+// Moller-Trumbore in double precision: the distance along o + s d, or -1.
+double ray_triangle(const cv::Vec3d& o, const cv::Vec3d& d, const std::array<cv::Vec3d, 3>& t) {
+  const cv::Vec3d e1 = t[1] - t[0], e2 = t[2] - t[0], p = d.cross(e2);
+  const double det = e1.dot(p);
+  if (std::abs(det) < 1e-14) return -1;
+  const cv::Vec3d q = o - t[0];
+  const double u = q.dot(p) / det, v = d.dot(q.cross(e1)) / det;
+  if (u < 0 || v < 0 || u + v > 1) return -1;
+  const double s = e2.dot(q.cross(e1)) / det;
+  return s > 0 ? s : -1;
+}
+
+// The same box as ASCII STL.
+std::string box_stl(double a, double b, double h) {
   std::ostringstream s;
   s << "solid box\n";
-  for (const auto& t : f) {
-    const cv::Vec3d n = cv::normalize((c[t[1]] - c[t[0]]).cross(c[t[2]] - c[t[0]]));
+  for (const auto& t : box_triangles(a, b, h)) {
+    const cv::Vec3d n = cv::normalize((t[1] - t[0]).cross(t[2] - t[0]));
     s << "facet normal " << n[0] << " " << n[1] << " " << n[2] << "\nouter loop\n";
-    for (int k : t) s << "vertex " << c[k][0] << " " << c[k][1] << " " << c[k][2] << "\n";
+    for (const auto& c : t) s << "vertex " << c[0] << " " << c[1] << " " << c[2] << "\n";
     s << "endloop\nendfacet\n";
   }
   s << "endsolid box\n";
@@ -327,11 +347,57 @@ TEST(Simulator, AMeshRendersLikeTheAnalyticShapeItTriangulates) {
       on_box += a.object_id.at<uchar>(v, u) == 1;
       worst = std::max(worst, double(std::abs(a.height_mm.at<float>(v, u) - m.height_mm.at<float>(v, u))));
     }
+  // And against a brute-force ray cast of the same triangles in double
+  // precision: the truth height of every pixel that sees the mesh.
+  std::vector<std::array<cv::Vec3d, 3>> world;
+  for (auto t : box_triangles(4, 3, 4)) {
+    for (auto& c : t) c = yaw * c + cv::Vec3d(1, -1, 0);
+    world.push_back(t);
+  }
+  double worst_brute = 0;
+  for (int v = 0; v < 128; ++v)
+    for (int u = 0; u < 128; ++u) {
+      if (m.object_id.at<uchar>(v, u) != 1) continue;
+      const cv::Vec3d o = calib.camera.centre();
+      const cv::Vec3d d = cv::normalize(calib.camera.R.t() * (calib.camera.K.inv() * cv::Vec3d(u, v, 1)));
+      double best = 1e30;
+      for (const auto& t : world)
+        if (const double s = ray_triangle(o, d, t); s > 0) best = std::min(best, s);
+      ASSERT_LT(best, 1e29) << "pixel " << u << "," << v << " sees the mesh in the render but not by brute force";
+      worst_brute = std::max(worst_brute, std::abs((o + best * d)[2] - m.height_mm.at<float>(v, u)));
+    }
+  EXPECT_LT(worst_brute, 1e-4) << worst_brute;
   EXPECT_GT(on_box, 1400);
+
+  // An open mesh (the box without its lid: holes and boundary edges) is
+  // rendered as the surfaces it has: rays through the opening see its
+  // inside, the bottom at the plane's height.
+  auto tris = box_triangles(4, 3, 4);
+  tris.erase(tris.begin() + 2, tris.begin() + 4);
+  std::string stl_open = "solid open\n";
+  for (const auto& t : tris) {
+    stl_open += "facet normal 0 0 0\nouter loop\n";
+    for (const auto& c : t)
+      stl_open += "vertex " + std::to_string(c[0]) + " " + std::to_string(c[1]) + " " + std::to_string(c[2]) + "\n";
+    stl_open += "endloop\nendfacet\n";
+  }
+  stl_open += "endsolid open\n";
+  Scene open_scene = meshed;
+  open_scene.objects[1].mesh = TriangleMesh::Load(write_temp("open.stl", stl_open), 1.0);
+  EXPECT_EQ(open_scene.objects[1].mesh->triangles(), 10u);
+  const GroundTruth o = render_scene(open_scene, SceneLighting{}, rig, calib, proj).truth;
+  int inside = 0;
+  for (int v = 0; v < 128; ++v)
+    for (int u = 0; u < 128; ++u)
+      if (o.object_id.at<uchar>(v, u) == 1) {
+        EXPECT_LE(o.height_mm.at<float>(v, u), 4.0 + 1e-4);
+        inside += o.height_mm.at<float>(v, u) < 1e-3;
+      }
+  EXPECT_GT(inside, 500);
   EXPECT_LE(differ, 3) << differ;
   EXPECT_LT(worst, 1e-3) << worst;  // mm; Embree intersects in float
-  std::printf("mesh vs analytic box: %d of %d box pixels differ, worst height difference %.2g mm\n", differ, on_box,
-              worst);
+  std::printf("mesh vs analytic box: %d of %d box pixels differ, worst height difference %.2g mm (brute force %.2g)\n",
+              differ, on_box, worst, worst_brute);
 }
 
 TEST(Simulator, ScenesDrawTheUsersMeshesRestingOnThePlane) {
