@@ -148,3 +148,27 @@ TEST(Calibration, RejectsNonRotationAndBadMatrixShapes) {
   }
   EXPECT_NE(error_of(path).find("'K1' must be 3x3, got 2x2"), std::string::npos) << error_of(path);
 }
+
+TEST(Calibration, TheReferenceFrameKeepsEveryPixelAndHeight) {
+  // A measured calibration: the camera is the world, the reference plane tilted.
+  Calibration c = test::make_rig();
+  const cv::Vec3d n = cv::normalize(cv::Vec3d(0.1, -0.2, 1.0));
+  c.reference_plane = {n[0], n[1], n[2], 7.5};
+  const Calibration r = in_reference_frame(c);
+  EXPECT_EQ(r.reference_plane, cv::Vec4d(0, 0, 1, 0));
+  // The new frame's origin is where the camera's optical axis meets the
+  // plane (its image is the principal point), and the camera stands at its height.
+  const cv::Point2d o = r.camera.project({0, 0, 0});
+  EXPECT_NEAR(o.x, r.camera.K(0, 2), 1e-9);
+  EXPECT_NEAR(o.y, r.camera.K(1, 2), 1e-9);
+  EXPECT_NEAR(r.camera.centre()[2], c.height(c.camera.centre()), 1e-9);
+  // Points keep their pixels in both devices and their heights: map a point
+  // of the old world to the new one through the camera frame.
+  for (const cv::Vec3d X : {cv::Vec3d(1, 2, 3), cv::Vec3d(-4, 0.5, -2), cv::Vec3d(0.3, -3, 1)}) {
+    const cv::Vec3d X_cam = c.camera.R * X + c.camera.t;
+    const cv::Vec3d Y = r.camera.R.t() * (X_cam - r.camera.t);
+    EXPECT_LT(cv::norm(r.camera.project(Y) - c.camera.project(X)), 1e-9);
+    EXPECT_LT(cv::norm(r.projector.project(Y) - c.projector.project(X)), 1e-9);
+    EXPECT_NEAR(r.height(Y), c.height(X), 1e-9);
+  }
+}

@@ -68,6 +68,10 @@ int main(int argc, char** argv) {
       ->check(CLI::PositiveNumber);
   hsure::cli::add_overrides(*sim, rig_overrides, "override a rig value (rig.key=value)");
   hsure::cli::add_overrides(*sim, scene_overrides, "override a scene value, e.g. --scene-set count=20", "--scene-set");
+  std::string sim_calib;
+  sim->add_option("--calib", sim_calib,
+                  "render with this measured calibration (hsure-calib) instead of the rig's virtual geometry")
+      ->check(CLI::ExistingFile);
   sim->add_option("--dump-frames", dump_frames, "also write the sensor frames and an import manifest here");
   sim->add_option("--shard", shard, "write only shard I of N (I/N, 0-based), to be joined by `merge`");
   hsure::cli::add_quiet(*sim, quiet);
@@ -109,7 +113,7 @@ int main(int argc, char** argv) {
       hsure::data::simulate_board_captures(rig, b, poses, seed, max_tilt_deg, out);
       spdlog::info("wrote {} board poses to {} (truth.yaml: the virtual rig's calibration)", poses, out);
     } else if (*sim) {
-      hsure::check_output_is_not_an_input(out, {rig_path, scenes_path});
+      hsure::check_output_is_not_an_input(out, {rig_path, scenes_path, sim_calib});
       const auto rig = hsure::data::RigConfig::Load(rig_path, rig_overrides);
       const auto scenes = hsure::data::SceneConfig::Load(scenes_path, scene_overrides);
       hsure::fpp::require_valid_design(hsure::fpp::analyse_design(rig.fringes, rig.sampling));
@@ -117,6 +121,7 @@ int main(int argc, char** argv) {
       o.out = out;
       o.sequence = sequence;
       o.dump_frames = dump_frames;
+      o.calibration = sim_calib;
       o.progress = !quiet;
       if (!shard.empty()) {
         char rest = 0;

@@ -11,6 +11,9 @@ struct SimulateOptions {
   std::string out;          // dataset path (.h5)
   int sequence = 0;         // > 0: one dynamic sequence of this many frames
   std::string dump_frames;  // optional folder: sensor frames as PNG plus an import manifest
+  // Optional: render with this measured calibration (hsure-calib) instead of
+  // the rig file's virtual geometry, in its reference plane's frame.
+  std::string calibration;
   bool progress = true;     // progress bar on stderr
   std::string rig_yaml;     // effective configurations, stored in the file
   std::string scene_yaml;

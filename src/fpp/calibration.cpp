@@ -273,6 +273,28 @@ Calibration parse_calibration(cv::FileStorage& fs, const std::string& path, cons
 
 }  // namespace
 
+Calibration in_reference_frame(const Calibration& c) {
+  c.Check();
+  cv::Vec3d n(c.reference_plane[0], c.reference_plane[1], c.reference_plane[2]);
+  const double scale = cv::norm(n), d = c.reference_plane[3] / scale;
+  n /= scale;
+  const cv::Vec3d centre = c.camera.centre(), axis = c.camera.R.t() * cv::Vec3d(0, 0, 1);
+  check(std::abs(n.dot(axis)) > 1e-6, "the camera's optical axis is parallel to the reference plane");
+  // centre + s axis on the plane: n . X + d = 0.
+  const cv::Vec3d O = centre - ((n.dot(centre) + d) / n.dot(axis)) * axis;
+  const cv::Vec3d x_cam = c.camera.R.t() * cv::Vec3d(1, 0, 0);
+  const cv::Vec3d x = cv::normalize(x_cam - n * n.dot(x_cam)), y = n.cross(x);
+  const cv::Matx33d Q(x[0], x[1], x[2], y[0], y[1], y[2], n[0], n[1], n[2]);  // old world -> new
+  Calibration out = c;
+  for (DeviceModel* dev : {&out.camera, &out.projector}) {
+    dev->t = dev->t + dev->R * O;
+    dev->R = dev->R * Q.t();
+  }
+  out.reference_plane = {0, 0, 1, 0};
+  out.Check();
+  return out;
+}
+
 Calibration load_calibration(const std::string& path, const CalibrationOverrides& overrides) {
   check(std::filesystem::is_regular_file(path), "calibration file '" + path + "' does not exist");
   std::string text;

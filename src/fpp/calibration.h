@@ -53,6 +53,14 @@ struct Calibration {
   double height(const cv::Vec3d& X) const;
 };
 
+// The same rig expressed in the frame of its reference plane: origin where
+// the camera's optical axis meets the plane, z along the plane's normal
+// (towards the camera: heights are z), x along the camera's x axis projected
+// onto the plane; reference_plane becomes [0, 0, 1, 0]. Every world point
+// keeps its pixels in both devices and its height. The simulator places its
+// scenes on z = 0, so it renders a measured calibration in this frame.
+Calibration in_reference_frame(const Calibration& calib);
+
 // Overrides applied after reading, e.g. from the command line.
 struct CalibrationOverrides {
   std::optional<PhaseAxis> axis;
