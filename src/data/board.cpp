@@ -265,7 +265,15 @@ void simulate_board_captures(const RigConfig& rig, const BoardConfig& board, int
                              double max_tilt_deg, const std::string& out_dir) {
   rig.Check();
   const fpp::Calibration calib = rig.calibration();
-  const auto poses = random_board_poses(board, calib, count, seed, max_tilt_deg);
+  // pose_00 lies flat on the reference plane, centred, as a user lays the
+  // board on the measuring table first: its plane becomes the reference.
+  BoardPose flat;
+  const cv::Rect2d e = board.extent();
+  flat.t = -cv::Vec3d(e.x + 0.5 * e.width, e.y + 0.5 * e.height, 0);
+  check(pose_is_usable(board, flat, calib), "the board does not fit the rig's field lying flat and centred");
+  std::vector<BoardPose> poses{flat};
+  if (count > 1)
+    for (const auto& p : random_board_poses(board, calib, count - 1, seed, max_tilt_deg)) poses.push_back(p);
   nlohmann::json record = nlohmann::json::array();
   for (std::size_t k = 0; k < poses.size(); ++k) {
     char name[32];

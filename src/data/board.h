@@ -83,8 +83,9 @@ std::vector<NamedImage> render_board_captures(const BoardConfig& board, const Bo
 // `hsure-data pattern --calibration`: calibration_patterns() as 8-bit PNGs under out_dir.
 void export_calibration_patterns(const fpp::FringeSet& fringes, const std::string& out_dir);
 
-// `hsure-data board`: `count` random poses of the board captured by the
-// virtual rig, in the capture layout above (out_dir/pose_NN/...), with what
+// `hsure-data board`: the board captured by the virtual rig lying flat on
+// the reference plane (pose_00), then at count - 1 random poses, in the
+// capture layout above (out_dir/pose_NN/...), with what
 // hsure-calib must recover beside them: truth.yaml (the virtual rig's
 // calibration, world frame) and poses.json (each pose's R and t, board to
 // world), and the board and rig files used.
