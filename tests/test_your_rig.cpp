@@ -9,6 +9,7 @@
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <sstream>
 
 #include "run_command.h"
 
@@ -51,8 +52,8 @@ TEST(YourRig, FromBoardCapturesToAMeasuredPart) {
   // 5. One network per frequency (tiny here; configs/cpu-accuracy.yaml as it is for real).
   std::string runs;
   for (const char* f : {"high", "mid", "low"}) {
-    step(kTrain + " --config " + kSrc + "/configs/cpu-accuracy.yaml --data " + D + "/train.h5 --freq " + f +
-         " --out " + D + "/runs/" + f +
+    step(kTrain + " --config " + kSrc + "/configs/cpu-accuracy.yaml --data " + D + "/train.h5 --freq " + f + " --out " +
+         D + "/runs/" + f +
          " --set model.width=4 --set model.depth=2 --set train.epochs=2 --set schedule.first_cycle_epochs=0 "
          "--set schedule.T_0=1 --set 'train.snapshots=[1, 2]' --quiet");
     runs += " --run " + D + "/runs/" + f;
@@ -64,13 +65,25 @@ TEST(YourRig, FromBoardCapturesToAMeasuredPart) {
   fs::copy_file(D + "/calib.yaml", D + "/captures/calibration.yaml", fs::copy_options::overwrite_existing);
   step(kData + " import --quiet --manifest " + D + "/captures/manifest.yaml --out " + D + "/part.h5");
   // The heights of the imported captures, from phase shifting and the
-  // measured calibration, against the true rig's rendered heights.
-  const auto cmp = run_command(HSURE_PYTHON " -c \"import h5py, numpy as np; a = h5py.File('" + D +
-                               "/part.h5'); t = h5py.File('" + D +
-                               "/truth.h5'); m = (a['mask'][:] > 0) & np.isfinite(t['truth/height_mm'][:]); "
-                               "print(np.median(np.abs(a['height_psp_mm'][:][m] - t['truth/height_mm'][:][m])))\"");
+  // measured calibration, against the true rig's rendered heights; beside
+  // them the same frames labelled with the true calibration (truth.h5).
+  const auto cmp = run_command(
+      HSURE_PYTHON " -c \"import h5py, numpy as np; a = h5py.File('" + D + "/part.h5'); t = h5py.File('" + D +
+      "/truth.h5'); h = t['truth/height_mm'][:]; m = (a['mask'][:] > 0) & (t['mask'][:] > 0) & np.isfinite(h); "
+      "print(np.median(np.abs(a['height_psp_mm'][:][m] - h[m])), np.median(np.abs(t['height_psp_mm'][:][m] - "
+      "h[m])))\"");
   ASSERT_EQ(cmp.code, 0) << cmp.output;
-  EXPECT_LT(std::stod(cmp.output), 0.1) << "median |height error| (mm) through the measured calibration";
+  double measured = 0, exact = 0;
+  std::istringstream(cmp.output) >> measured >> exact;
+  std::printf(
+      "median |height error| over the part's captures: %.4f mm with the measured calibration, %.4f mm with "
+      "the true one\n",
+      measured, exact);
+  // The recovered focal lengths are within about 1% on this small rig
+  // (docs/calibration.md), which scales heights by about as much: the parts
+  // stand up to 16 mm.
+  EXPECT_LT(measured, 0.2);
+  EXPECT_LT(exact, measured);
   // 7. Measurement and 8. evaluation.
   step(kInfer + " measure" + runs + " --data " + D + "/part.h5 --split all --out " + D + "/pred.h5");
   step(kEval + " --data " + D + "/part.h5 --pred ours=" + D + "/pred.h5 --out " + D + "/report");
