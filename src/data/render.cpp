@@ -15,8 +15,7 @@ namespace {
 double to_unit(std::uint64_t x) { return (static_cast<double>(x >> 11) + 0.5) * (1.0 / 9007199254740992.0); }
 
 cv::Vec3d ray_direction(const fpp::Calibration& c, double u, double v) {
-  if (!c.camera.has_distortion())
-    return cv::normalize(c.camera.R.t() * (c.camera.K.inv() * cv::Vec3d(u, v, 1.0)));
+  if (!c.camera.has_distortion()) return cv::normalize(c.camera.R.t() * (c.camera.K.inv() * cv::Vec3d(u, v, 1.0)));
   // A measured calibration's lens: the ray of the undistorted point.
   std::vector<cv::Point2d> in{{u, v}}, out;
   cv::undistortPoints(in, out, cv::Mat(c.camera.K), c.camera.dist);

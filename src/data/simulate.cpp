@@ -56,11 +56,10 @@ SimulateSummary simulate(const RigConfig& rig, const SceneConfig& sc, const Simu
     check(calib.camera.size == cv::Size(rig.sampling.camera_width, rig.sampling.camera_height) &&
               calib.projector.size == cv::Size(rig.fringes.projector_width, rig.fringes.projector_height),
           "calibration '" + o.calibration + "' is of a " + std::to_string(calib.camera.size.width) + "x" +
-              std::to_string(calib.camera.size.height) + " camera and a " +
-              std::to_string(calib.projector.size.width) + "x" + std::to_string(calib.projector.size.height) +
-              " projector, but the rig file's are " + std::to_string(rig.sampling.camera_width) + "x" +
-              std::to_string(rig.sampling.camera_height) + " and " + std::to_string(rig.fringes.projector_width) +
-              "x" + std::to_string(rig.fringes.projector_height));
+              std::to_string(calib.camera.size.height) + " camera and a " + std::to_string(calib.projector.size.width) +
+              "x" + std::to_string(calib.projector.size.height) + " projector, but the rig file's are " +
+              std::to_string(rig.sampling.camera_width) + "x" + std::to_string(rig.sampling.camera_height) + " and " +
+              std::to_string(rig.fringes.projector_width) + "x" + std::to_string(rig.fringes.projector_height));
     // The camera's field on the reference plane.
     field_mm = calib.camera.size.width * calib.camera.centre()[2] / calib.camera.K(0, 0);
   }

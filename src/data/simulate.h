@@ -14,8 +14,8 @@ struct SimulateOptions {
   // Optional: render with this measured calibration (hsure-calib) instead of
   // the rig file's virtual geometry, in its reference plane's frame.
   std::string calibration;
-  bool progress = true;     // progress bar on stderr
-  std::string rig_yaml;     // effective configurations, stored in the file
+  bool progress = true;  // progress bar on stderr
+  std::string rig_yaml;  // effective configurations, stored in the file
   std::string scene_yaml;
   // Shard shard_index of shard_count: global scenes shard_range(n, I, N),
   // each from its global seed, so merged shards equal the whole dataset.
