@@ -409,6 +409,8 @@ TEST(Simulator, ScenesDrawTheUsersMeshesRestingOnThePlane) {
       << "count: 4\nobjects_per_scene: [2, 2]\nmax_plane_tilt_deg: 0\n"
          "shape_weights: {freeform: 0, sphere: 0, cylinder: 0, box_steps: 0}\n"
          "meshes:\n  - {file: parts/tetra.obj, scale: 0.5, weight: 1, max_tilt_deg: 20}\n";
+  // A scene file without meshes draws none.
+  EXPECT_TRUE(SceneConfig::Load(HSURE_SOURCE_DIR "/configs/scenes/demo.yaml").meshes.empty());
   const SceneConfig c = SceneConfig::Load(dir + "/scenes.yaml");
   ASSERT_EQ(c.meshes.size(), 1u);
   EXPECT_EQ(std::filesystem::path(c.meshes[0].file).filename(), "tetra.obj");

@@ -311,9 +311,9 @@ SceneConfig SceneConfig::Load(const std::string& path, const std::vector<std::st
     w.get("box_steps", c.weight_box_steps);
     w.finish();
   }
-  YAML::Node meshes;
-  root.get("meshes", meshes);
-  if (meshes) {
+  if (root.has("meshes")) {
+    YAML::Node meshes;
+    root.get("meshes", meshes);
     check(meshes.IsSequence(),
           "scene config '" + path + "': 'meshes' must be a list of {file, scale, weight, max_tilt_deg}");
     for (std::size_t i = 0; i < meshes.size(); ++i) {
