@@ -78,7 +78,7 @@ TEST(Calib, RecoversTheVirtualRigFromBoardCaptures) {
   fs::create_directories(kDir);
   const std::string caps = (kDir / "captures").string(), out = (kDir / "calib.yaml").string();
   auto r = run_command(std::string(HSURE_DATA_EXE) + " board --rig " + kRig + " --board " + kBoard +
-                       " --poses 8 --seed 3 --out " + caps);
+                       " --poses 9 --seed 3 --max-tilt-deg 40 --out " + caps);
   ASSERT_EQ(r.code, 0) << r.output;
   // A pose the board is not in: listed and skipped.
   fs::create_directories(kDir / "captures" / "pose_99");
@@ -130,7 +130,7 @@ TEST(Calib, RecoversTheVirtualRigFromBoardCaptures) {
 
   // The report, the OpenCV stereo file (read back the same) and the residual images.
   const auto rep = nlohmann::json::parse(std::ifstream(kDir / "calib.report.json"));
-  EXPECT_EQ(rep["poses_used"], 8);
+  EXPECT_EQ(rep["poses_used"], 9);
   EXPECT_LT(rep["joint_rms_px"].get<double>(), 0.2);
   EXPECT_EQ(rep["poses"].back()["used"], false);
   EXPECT_NE(rep["poses"].back()["skipped_because"].get<std::string>().find("not found"), std::string::npos);
@@ -141,9 +141,9 @@ TEST(Calib, RecoversTheVirtualRigFromBoardCaptures) {
   EXPECT_TRUE(fs::exists(kDir / "calib.residuals" / "pose_00.png"));
 
   // Too few usable poses: an error that says what to recapture.
-  r = run_command(calib_cmd + " --min-poses 9");
+  r = run_command(calib_cmd + " --min-poses 10");
   EXPECT_NE(r.code, 0);
-  EXPECT_NE(r.output.find("only 8 of 9 poses are usable"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("only 9 of 10 poses are usable"), std::string::npos) << r.output;
   EXPECT_NE(r.output.find("pose_99: the chessboard"), std::string::npos) << r.output;
   // All poses alike (the same pose four times): refused, with what to do.
   const fs::path same = kDir / "same";
