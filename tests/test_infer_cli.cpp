@@ -40,16 +40,26 @@ TEST(InferCli, InferThenEvaluateATinyTrainedModel) {
                "/configs/scenes/demo.yaml --scene-set count=20 --out " +
                ds + " --dump-frames " + (kDir / "frames").string());
   ASSERT_EQ(r.code, 0) << r.output;
-  std::string runs;
-  for (const char* f : {"high", "mid", "low"}) {
-    const std::string out = (kDir / (std::string("run-") + f)).string();
-    r = run(kTrain + " --data " + ds + " --freq " + f + " --out " + out +
-            " --config " HSURE_SOURCE_DIR
-            "/configs/cpu-demo.yaml --set model.width=4 --set model.depth=2 --set train.epochs=2 --set schedule.T_0=1 "
-            "--set 'train.snapshots=[1, 2]' --quiet");
-    ASSERT_EQ(r.code, 0) << r.output;
-    runs += " --run " + out;
-  }
+  // Tiny runs of the three frequencies under kDir/<prefix>-<freq>: their --run flags, "" after a failure.
+  const auto train_tiny = [&](const std::string& prefix, const std::string& settings) {
+    std::string flags;
+    for (const char* f : {"high", "mid", "low"}) {
+      const std::string out = (kDir / (prefix + "-" + f)).string();
+      const auto t =
+          run(kTrain + " --data " + ds + " --freq " + f + " --out " + out +
+              " --config " HSURE_SOURCE_DIR "/configs/cpu-demo.yaml --set model.width=4 --set model.depth=2 " +
+              settings + " --quiet");
+      if (t.code != 0) {
+        ADD_FAILURE() << t.output;
+        return std::string();
+      }
+      flags += " --run " + out;
+    }
+    return flags;
+  };
+  const std::string runs =
+      train_tiny("run", "--set train.epochs=2 --set schedule.T_0=1 --set 'train.snapshots=[1, 2]'");
+  ASSERT_FALSE(runs.empty());
   const std::string pred = (kDir / "ens.h5").string(), single = (kDir / "single.h5").string(),
                     mc = (kDir / "mc.h5").string(), ftp = (kDir / "ftp.h5").string();
   r = run(kInfer + " measure" + runs + " --data " + ds + " --out " + pred + " --maps 1");
@@ -71,16 +81,9 @@ TEST(InferCli, InferThenEvaluateATinyTrainedModel) {
   ASSERT_EQ(run(kInfer + " measure" + runs + " --data " + ds + " --out " + mc + " --mc-dropout 3").code, 0);
   {
     // Networks trained without dropout have nothing for MC dropout to sample.
-    std::string plain;
-    for (const char* f : {"high", "mid", "low"}) {
-      const std::string out = (kDir / (std::string("plain-") + f)).string();
-      r = run(kTrain + " --data " + ds + " --freq " + f + " --out " + out +
-              " --config " HSURE_SOURCE_DIR
-              "/configs/cpu-demo.yaml --set model.width=4 --set model.depth=2 --set model.dropout=0 --set "
-              "train.epochs=1 --set 'train.snapshots=[1]' --quiet");
-      ASSERT_EQ(r.code, 0) << r.output;
-      plain += " --run " + out;
-    }
+    const std::string plain =
+        train_tiny("plain", "--set model.dropout=0 --set train.epochs=1 --set 'train.snapshots=[1]'");
+    ASSERT_FALSE(plain.empty());
     r = run(kInfer + " measure" + plain + " --data " + ds + " --out " + (kDir / "plain-mc.h5").string() +
             " --mc-dropout 3");
     EXPECT_NE(r.code, 0);

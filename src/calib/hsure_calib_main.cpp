@@ -51,14 +51,15 @@ int main(int argc, char** argv) {
       if (!p.used) spdlog::warn("pose {} skipped: {}", p.name, p.skipped_because);
     const std::filesystem::path path(out);
     const std::string stem = (path.parent_path() / path.stem()).string();
-    hsure::write_file_atomic(stem + ".report.json", r.report().dump(2) + "\n");
+    const nlohmann::json report = r.report();
+    hsure::write_file_atomic(stem + ".report.json", report.dump(2) + "\n");
     hsure::write_file_atomic(stem + ".opencv.yaml", hsure::calib::to_opencv_stereo_yaml(r.calibration));
     hsure::calib::write_residual_images(r, captures, stem + ".residuals");
     hsure::fpp::save_calibration(r.calibration, out);
     spdlog::info(
         "{} of {} poses used; reprojection RMS camera {:.3f} px, projector {:.3f} px (each alone), "
         "{:.3f} px jointly; reference plane from {}; wrote {}",
-        r.report()["poses_used"].get<int>(), r.poses.size(), r.camera_rms_px, r.projector_rms_px, r.joint_rms_px,
+        report["poses_used"].get<int>(), r.poses.size(), r.camera_rms_px, r.projector_rms_px, r.joint_rms_px,
         r.reference_pose, out);
     return 0;
   });

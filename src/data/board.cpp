@@ -205,8 +205,16 @@ std::vector<BoardPose> random_board_poses(const BoardConfig& board, const fpp::C
   return poses;
 }
 
+std::vector<NamedImage> calibration_radiance(const RigConfig& rig) {
+  std::vector<NamedImage> out;
+  for (const auto& p : calibration_patterns(rig.fringes))
+    out.push_back({p.name, projector_radiance(p.image, rig.radiometry)});
+  return out;
+}
+
 std::vector<NamedImage> render_board_captures(const BoardConfig& board, const BoardPose& pose, const RigConfig& rig,
-                                              const fpp::Calibration& calib, std::uint64_t seed) {
+                                              const fpp::Calibration& calib, const std::vector<NamedImage>& radiance,
+                                              std::uint64_t seed) {
   board.Check();
   const Radiometry& q = rig.radiometry;
   const int S = q.supersample;
@@ -243,9 +251,8 @@ std::vector<NamedImage> render_board_captures(const BoardConfig& board, const Bo
   });
   std::vector<NamedImage> out;
   std::uint64_t frame = 0;
-  for (const auto& pattern : calibration_patterns(rig.fringes)) {
-    const cv::Mat sensor =
-        expose(projector_radiance(pattern.image, q), lt, q, SceneLighting{}, mix64(seed ^ mix64(0xca1bULL + frame++)));
+  for (const auto& pattern : radiance) {
+    const cv::Mat sensor = expose(pattern.image, lt, q, SceneLighting{}, mix64(seed ^ mix64(0xca1bULL + frame++)));
     cv::Mat image;
     cv::resize(sensor, image, out_size, 0, 0, cv::INTER_AREA);
     out.push_back({pattern.name, image});
@@ -274,12 +281,13 @@ void simulate_board_captures(const RigConfig& rig, const BoardConfig& board, int
   std::vector<BoardPose> poses{flat};
   if (count > 1)
     for (const auto& p : random_board_poses(board, calib, count - 1, seed, max_tilt_deg)) poses.push_back(p);
+  const auto radiance = calibration_radiance(rig);
   nlohmann::json record = nlohmann::json::array();
   for (std::size_t k = 0; k < poses.size(); ++k) {
     char name[32];
     std::snprintf(name, sizeof name, "pose_%02zu", k);
     const std::filesystem::path dir = std::filesystem::path(out_dir) / name;
-    for (const auto& image : render_board_captures(board, poses[k], rig, calib, mix64(seed ^ mix64(k + 1)))) {
+    for (const auto& image : render_board_captures(board, poses[k], rig, calib, radiance, mix64(seed ^ mix64(k + 1)))) {
       std::filesystem::create_directories((dir / image.name).parent_path());
       fpp::write_png8((dir / image.name).string(), image.image);
     }

@@ -74,11 +74,17 @@ struct BoardPose {
 std::vector<BoardPose> random_board_poses(const BoardConfig& board, const fpp::Calibration& calib, int count,
                                           std::uint64_t seed, double max_tilt_deg = 30.0);
 
+// The projector's radiance for each image of the calibration sequence
+// (render.h's projector_radiance of calibration_patterns()): computed once,
+// shared by every pose.
+std::vector<NamedImage> calibration_radiance(const RigConfig& rig);
+
 // The calibration sequence of one pose as the rig's camera records it:
 // CV_8U at camera resolution, named as in calibration_patterns(). The rays
 // that miss the board see only the ambient light.
 std::vector<NamedImage> render_board_captures(const BoardConfig& board, const BoardPose& pose, const RigConfig& rig,
-                                              const fpp::Calibration& calib, std::uint64_t seed);
+                                              const fpp::Calibration& calib, const std::vector<NamedImage>& radiance,
+                                              std::uint64_t seed);
 
 // `hsure-data pattern --calibration`: calibration_patterns() as 8-bit PNGs under out_dir.
 void export_calibration_patterns(const fpp::FringeSet& fringes, const std::string& out_dir);
