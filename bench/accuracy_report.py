@@ -146,11 +146,11 @@ def accuracy_table(reports):
 
 UNC_ROWS = [
     ("ours ensemble, raw", "ours-raw", "phi"),
-    ("ours ensemble, variance scale (val)", "ours", "phi"),
+    ("ours ensemble, variance map (val)", "ours", "phi"),
     ("ours ensemble, recalibrated intervals (val)", "ours", "phi_interval_recalibrated"),
     ("ours MC dropout, raw", "ours-mc", "phi"),
     ("article ensemble, raw", "article-raw", "phi"),
-    ("article ensemble, variance scale (val)", "article", "phi"),
+    ("article ensemble, variance map (val)", "article", "phi"),
     ("article ensemble, recalibrated intervals (val)", "article", "phi_interval_recalibrated"),
 ]
 
@@ -411,18 +411,54 @@ def wrapped_second_moment(s2):
     return np.where(s2 < 1e-3, s2, out)  # the series cancels to rounding error for tiny s2
 
 
-def recalibration_probe(out, seeds):
-    """Variants of the variance recalibration, fitted on the val split and judged on the test split: ENCE and
-    1-/2-sigma coverage of ours from its raw predictions.
+def wrapped_scale(e, v):
+    """The scale c with mean(e^2 / m(c v)) = 1 (hsure-eval's fit_variance_scale)."""
+    import numpy as np
+    from scipy.optimize import brentq
+    return brentq(lambda c: np.mean(e ** 2 / wrapped_second_moment(c * v)) - 1, 1e-6, 1e6)
 
-    linear: one scale c = mean(r^2 / s2), sigma = sqrt(c s2) (what hsure-eval did before it judged the phase
-    through the wrapped moment). power: s2' = c (s2 / g)^b (g the geometric mean of s2 on val), c and b by
-    maximum likelihood (the NLL is convex in b; c then has a closed form). wrapped: what hsure-eval does, the
-    scale c with mean(r^2 / m(c s2)) = 1, m the wrapped second moment, and sigma = sqrt(m(c s2))."""
+
+def variance_map(e, v, bins):
+    """hsure-eval's variance map, written again here from docs/metrics.md as a check of the C++: (knots,
+    scales). Equal-count bins of v, a wrapped scale per bin, adjacent bins pooled and refitted while the
+    calibrated variance c v would fall from one bin's knot (its mean v) to the next."""
+    import numpy as np
+    o = np.argsort(v, kind="stable")
+    e, v = e[o], v[o]
+    n = len(v)
+    edge = [b * n // bins for b in range(bins + 1)]
+    knot = [v[edge[b]:edge[b + 1]].mean() for b in range(bins)]
+    blocks = []  # [first bin, last bin, scale]
+    for b in range(bins):
+        blocks.append([b, b, wrapped_scale(e[edge[b]:edge[b + 1]], v[edge[b]:edge[b + 1]])])
+        while len(blocks) > 1 and blocks[-2][2] * knot[blocks[-2][1]] > blocks[-1][2] * knot[blocks[-1][0]]:
+            first, last = blocks[-2][0], blocks[-1][1]
+            blocks[-2:] = [[first, last, wrapped_scale(e[edge[first]:edge[last + 1]], v[edge[first]:edge[last + 1]])]]
+    scales = [c for first, last, c in blocks for _ in range(first, last + 1)]
+    return np.array(knot), np.array(scales)
+
+
+def apply_map(m, v):
+    import numpy as np
+    knots, scales = m
+    return v * np.exp(np.interp(np.log(v), np.log(knots), np.log(scales)))
+
+
+MAP_BINS = (10, 20, 40)
+
+
+def recalibration_probe(out, seeds):
+    """Variants of the variance recalibration, fitted on the val split and judged on the test split: ENCE,
+    1-/2-sigma coverage and the excess kurtosis of r / sigma of ours from its raw predictions.
+
+    scale: one scale for every pixel, c with mean(r^2 / m(c s2)) = 1 (m the wrapped second moment), sigma =
+    sqrt(m(c s2)); what hsure-eval fitted before variance maps. power: s2' = c (s2 / g)^b (g the geometric
+    mean of s2 on val), c and b by maximum likelihood (the NLL is convex in b; c then has a closed form).
+    map B: hsure-eval's variance map over B bins (B = 20 its default)."""
     try:
         import h5py
         import numpy as np
-        from scipy.optimize import brentq, minimize_scalar
+        from scipy.optimize import minimize_scalar
     except ImportError:
         return "(h5py, numpy or scipy missing: no probe)"
     ds = h5py.File(os.path.join(out, "data", "test.h5"), "r")
@@ -447,7 +483,13 @@ def recalibration_probe(out, seeds):
     def cover(e, v, k):
         return float(np.mean(np.abs(e) <= k * np.sqrt(v)))
 
-    cells = {(v, f, m): [] for v in ("scale", "power", "wrapped") for f in range(3) for m in ("ence", "c1", "c2")}
+    def kurtosis(e, v):
+        z = e / np.sqrt(v)
+        return float(np.mean(z ** 4) / np.mean(z ** 2) ** 2 - 3)
+
+    variants = ["scale", "power"] + [f"map{b}" for b in MAP_BINS]
+    metrics = ("ence", "c1", "c2", "kurt")
+    cells = {(v, f, m): [] for v in variants for f in range(3) for m in metrics}
     exponents = {f: [] for f in range(3)}
     for seed in seeds:
         val_path = os.path.join(out, "pred", f"s{seed}", "ours-val.h5")
@@ -457,31 +499,34 @@ def recalibration_probe(out, seeds):
         val, test = pixels(val_path), pixels(test_path)
         for f in range(3):
             (ev, vv), (et, vt) = val[f], test[f]
-            scale = np.mean(ev ** 2 / vv)
             g = np.exp(np.mean(np.log(vv)))
             lv = np.log(vv / g)
             b = minimize_scalar(lambda b: np.mean(b * lv) + np.log(np.mean(ev ** 2 * np.exp(-b * lv))),
                                 bounds=(0.0, 4.0), method="bounded").x
             c = np.mean(ev ** 2 * np.exp(-b * lv))
             exponents[f].append(b)
-            cw = brentq(lambda c: np.mean(ev ** 2 / wrapped_second_moment(c * vv)) - 1, 1e-4, 1e2)
-            for variant, v in (("scale", scale * vt), ("power", c * (vt / g) ** b),
-                               ("wrapped", wrapped_second_moment(cw * vt))):
+            judged = {"scale": wrapped_second_moment(wrapped_scale(ev, vv) * vt), "power": c * (vt / g) ** b}
+            for bins in MAP_BINS:
+                judged[f"map{bins}"] = wrapped_second_moment(apply_map(variance_map(ev, vv, bins), vt))
+            for variant, v in judged.items():
                 cells[(variant, f, "ence")].append(ence(et, v))
                 cells[(variant, f, "c1")].append(cover(et, v, 1))
                 cells[(variant, f, "c2")].append(cover(et, v, 2))
+                cells[(variant, f, "kurt")].append(kurtosis(et, v))
     if not exponents[0]:
         return "(no val and test predictions of ours)"
     lines = ["| recalibration (fitted on val) | frequency | ENCE | 1-sigma coverage | 2-sigma coverage "
-             "| ENCE lower than the linear scale's |", "|---|---|---|---|---|---|"]
-    names = {"scale": "one linear scale, sigma = sqrt(c s2)", "power": "power law c (s2/g)^b",
-             "wrapped": "one scale, wrapped second moment (hsure-eval)"}
-    for variant in ("scale", "power", "wrapped"):
+             "| excess kurtosis of r / sigma | ENCE lower than one scale's |", "|---|---|---|---|---|---|---|"]
+    names = {"scale": "one scale, wrapped second moment (hsure-eval until this run's code; `--recalibration-bins 1`)",
+             "power": "power law c (s2/g)^b"}
+    for bins in MAP_BINS:
+        names[f"map{bins}"] = f"variance map, {bins} bins" + (" (hsure-eval)" if bins == 20 else "")
+    for variant in variants:
         for f in range(3):
             better = sum(a < b for a, b in zip(cells[(variant, f, "ence")], cells[("scale", f, "ence")]))
             extra = f", b = {stats(exponents[f], '{:.2f}')}" if variant == "power" else ""
             lines.append(f"| {names[variant]}{extra} | {FREQS[f]} | " + " | ".join(
-                stats(cells[(variant, f, m)], "{:.3f}") for m in ("ence", "c1", "c2")) +
+                stats(cells[(variant, f, m)], "{:.3f}" if m != "kurt" else "{:.1f}") for m in metrics) +
                 (f" | {better} of {len(cells[('scale', f, 'ence')])} seeds |" if variant != "scale" else " | - |"))
     return "\n".join(lines)
 
@@ -532,7 +577,7 @@ def verdicts(reports):
     c1 = [[unc(method(r, "ours-raw"), f, "coverage_1sigma") for f in range(3)] for r in rs]
     line("raw 1-sigma coverage within 0.55-0.80", [all(0.55 <= x <= 0.80 for x in c) for c in c1],
          "per seed: " + "; ".join("/".join(f"{x:.2f}" for x in c) for c in c1))
-    for label, kind in [("variance scale", "phi"), ("recalibrated intervals", "phi_interval_recalibrated")]:
+    for label, kind in [("variance map", "phi"), ("recalibrated intervals", "phi_interval_recalibrated")]:
         c1 = [[unc(method(r, "ours"), f, "coverage_1sigma", kind) for f in range(3)] for r in rs]
         c2 = [[unc(method(r, "ours"), f, "coverage_2sigma", kind) for f in range(3)] for r in rs]
         line(f"after recalibration ({label}): 1-sigma within 0.65-0.72",
@@ -542,7 +587,7 @@ def verdicts(reports):
              [all(x is not None and 0.93 <= x <= 0.97 for x in c) for c in c2],
              "per seed: " + "; ".join("/".join(f"{x:.3f}" for x in c if x is not None) for c in c2))
     en = [[unc(method(r, "ours"), f, "ence") for f in range(3)] for r in rs]
-    line("after recalibration (variance scale): ENCE < 0.15", [max(e) < 0.15 for e in en],
+    line("after recalibration (variance map): ENCE < 0.15", [max(e) < 0.15 for e in en],
          "per seed: " + "; ".join("/".join(f"{x:.3f}" for x in e) for e in en))
     return "\n".join(["| target | verdict | figures |", "|---|---|---|"] + out)
 
@@ -610,15 +655,17 @@ def main():
         s.append(accuracy_table(reports[name]) + "\n")
     s.append("## Uncertainty of the phase (test split)\n")
     s.append("Raw: the variances as the networks give them. Every phase sigma is judged against the wrapped "
-             "residual through the wrapped normal's second moment ([metrics.md](metrics.md)). Variance scale: one "
-             "factor per frequency fitted on the validation split (`hsure-eval --fit-recalibration`). Recalibrated intervals: the same fit also stores "
-             "the quantiles of |error| / s_phi on the validation split, and an interval of probability p is "
-             "+- z(p) s_phi (isotonic recalibration of centred intervals, Kuleshov et al. 2018); Spearman, NLL, ENCE "
-             "and AUSE are those of the variance-scaled sigma.\n")
+             "residual through the wrapped normal's second moment ([metrics.md](metrics.md)). Variance map: a scale "
+             "per frequency that depends on the raw variance, fitted on the validation split over 20 equal-count "
+             "bins and kept monotone (`hsure-eval --fit-recalibration`, [metrics.md](metrics.md)). Recalibrated "
+             "intervals: the same fit also stores the quantiles of |error| / s_phi (raw) on the validation split, "
+             "and an interval of probability p is +- z(p) s_phi (isotonic recalibration of centred intervals, "
+             "Kuleshov et al. 2018). The map keeps the order of the pixels' sigmas, so Spearman and AUSE are those "
+             "of the raw sigma; NLL and ENCE are those of the mapped sigma.\n")
     for f in range(3):
         s.append(uncertainty_table(reports["test"], f) + "\n")
     if "shifted" in reports:
-        s.append("On the shifted set (ours ensemble, variance scale from the in-distribution validation split):\n")
+        s.append("On the shifted set (ours ensemble, variance map from the in-distribution validation split):\n")
         s.append(uncertainty_table({k: v for k, v in reports["shifted"].items()}, 0) + "\n")
     s.append("## The snapshots and the ensembles made of them (test split)\n")
     s.append("The article's ensemble averages every snapshot, so it can only help when every snapshot is about as "
@@ -683,13 +730,14 @@ def main():
                  + "\n")
     s.append("## Recalibration variants (test split)\n")
     s.append("ENCE compares, in ten equal-count bins of sigma, the root mean variance with the root mean squared "
-             "error: it asks the variance to be right where it is large as well as where it is small. Three "
-             "one-scale-like fits, each fitted on val and judged on test from this run's raw predictions "
-             "(computed here from the prediction files): the linear scale that hsure-eval fitted before this "
-             "run's code; a power law, which lets the scale depend on sigma; and the wrapped second moment that "
-             "hsure-eval now uses, which accounts for the residual being wrapped to (-pi, pi] (a Gaussian sigma "
-             "of 2 rad predicts a mean squared residual of 4, but a wrapped residual's is at most pi^2/3 = 3.3; "
-             "[metrics.md](metrics.md)). The wrapped rows are the figures of the uncertainty tables above.\n")
+             "error: it asks the variance to be right where it is large as well as where it is small. Each variant "
+             "is fitted on val and judged on test from this run's raw predictions, computed here from the "
+             "prediction files with the fit written again in Python, so the 20-bin row also checks hsure-eval's "
+             "(the variance-map rows of the uncertainty tables above). One scale can only fix the mean; a power law "
+             "lets the scale depend on sigma smoothly; the variance map fits a scale per bin of sigma. The excess "
+             "kurtosis of r / sigma is 0 for Gaussian errors of the stated sigma; a large one means heavy tails "
+             "that no variance can turn into 1-sigma coverage near 0.683 (a Laplace error of the right variance, "
+             "kurtosis 3, covers 0.76), which is what the recalibrated intervals are for.\n")
     s.append(recalibration_probe(out, seeds) + "\n")
     s.append("## Targets (test split, every seed)\n")
     s.append(verdicts(reports["test"]) + "\n")
@@ -718,10 +766,9 @@ def main():
              "variance of e^-8 makes the NLL's variance gradient large, and through the shared decoder and the "
              "gradient clipping it crowds out the means' gradient. -5 starts near the early residuals instead. "
              "Not part of the tables.")
-    s.append("- A sigma-dependent variance scale (the power law of the recalibration variants above), fitted on "
-             "val by maximum likelihood: not kept in hsure-eval, because it did not lower the test ENCE on every "
-             "seed and frequency (table above), while the wrapped second moment, which changes only what a large "
-             "sigma predicts for a wrapped residual, is principled and is what hsure-eval now uses.")
+    s.append("- A sigma-dependent variance scale of power-law form (the recalibration variants above), fitted on "
+             "val by maximum likelihood: not kept, because the variance map lowers the test ENCE further on "
+             "every seed and frequency (table above) without assuming a form.")
     s.append("- Snapshot weighting by validation NLL: not implemented. Snapshot selection was measured instead (the "
              "ensemble of the last 2 snapshots, `hsure-infer measure --snapshots 2`, in the tables above): the "
              "snapshots still improve from one cycle to the next at this budget (learning curves), so the earlier "

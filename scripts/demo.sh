@@ -70,7 +70,7 @@ infer "$PRED/mc-dropout.h5" --run "$OUT/runs/mc-high" --run "$OUT/runs/hsunet-mi
   --mc-dropout 8 --name "MC dropout (8 passes)" --no-recalibration
 infer "$PRED/unet.h5" "${unet[@]}" --snapshots last --name "enhanced U-Net"
 [ -f "$PRED/ftp.h5" ] || "$INFER" ftp --data "$OUT/data/demo.h5" --out "$PRED/ftp.h5" --maps 2
-# Beyond the article: the ensemble's variance scale fitted on the validation split, then applied.
+# Beyond the article: the ensemble's variance map fitted on the validation split, then applied.
 infer "$PRED/hsunet-ensemble-val.h5" "${hsu[@]}" --split val --name "HSU-Net ensemble (val)" --no-recalibration
 [ -f "$OUT/runs/hsunet-high/recalibration.json" ] || "$BUILD_DIR/src/eval/hsure-eval" --data "$OUT/data/demo.h5" \
   --pred "val=$PRED/hsunet-ensemble-val.h5" --fit-recalibration val

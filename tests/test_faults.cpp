@@ -332,8 +332,8 @@ TEST(Faults, HostilePredictionsAreRefusedByEval) {
     }
   // The JSON attribute with a key of the wrong type (found by the prediction
   // fuzzer, tests/fuzz): refused when the file is opened, naming the key.
-  for (const auto& [key, value] : std::vector<std::pair<std::string, nlohmann::json>>{
-           {"variance_scale", {"x", 1}}, {"timings_s", {{"network", "fast"}}}, {"runs", 3}}) {
+  for (const auto& [key, value] :
+       std::vector<std::pair<std::string, nlohmann::json>>{{"timings_s", {{"network", "fast"}}}, {"runs", 3}}) {
     const fs::path bad = d / ("attribute-" + key + ".h5");
     fs::copy_file(ftp_prediction(), bad, fs::copy_options::overwrite_existing);
     {
@@ -380,7 +380,7 @@ TEST(Faults, CorruptConfigurationsImagesAndCheckpointsGiveOneMessage) {
   };
   const std::vector<std::pair<std::string, std::string>> texts = {
       {"empty", ""},
-      {"binary", std::string("\x89PNG\r\n\x1a\n\0\0\xff\xfe", 14)},
+      {"binary", std::string("\x89PNG\r\n\x1a\n\0\0\xff\xfe", 12)},  // 12 bytes, two of them NUL
       {"list", "- 1\n- 2\n"},
       {"unclosed", "projector: {width: 160\n"},
       {"tabs", "projector:\n\twidth: 160\n"},
@@ -671,18 +671,24 @@ TEST(Faults, BadValuesAreRefusedWithWhatToDo) {
                 d / "sim.h5",
                 Expect::Refused,
                 message});
-  // A recalibration with a negative variance scale, and a run's network changed on --resume.
+  // A recalibration with a negative variance scale, one from before variance maps, and a run's network
+  // changed on --resume.
   const fs::path run = d / "run";
   fs::remove_all(run);
   fs::copy(runs()[0], run, fs::copy_options::recursive);
-  std::ofstream(run / "recalibration.json") << "{\"variance_scale\": -2}\n";
-  check_case({"measure: negative variance scale",
-              kInfer + " measure --run " + q(run) + " --run " + q(runs()[1]) + " --run " + q(runs()[2]) + " --data " +
-                  q(dataset()) + " --out " + q(d / "m.h5"),
-              {run},
-              d / "m.h5",
-              Expect::Refused,
-              "variance_scale"});
+  const auto refused_recalibration = [&](const std::string& name, const std::string& text, const std::string& message) {
+    std::ofstream(run / "recalibration.json") << text << "\n";
+    check_case({"measure: " + name,
+                kInfer + " measure --run " + q(run) + " --run " + q(runs()[1]) + " --run " + q(runs()[2]) + " --data " +
+                    q(dataset()) + " --out " + q(d / "m.h5"),
+                {run},
+                d / "m.h5",
+                Expect::Refused,
+                message});
+  };
+  refused_recalibration("negative variance scale", R"({"variance_map": {"s2_phi": [0.001], "scale": [-2]}})",
+                        "scales must be positive");
+  refused_recalibration("recalibration without a variance map", R"({"variance_scale": 2})", "has no variance_map");
   fs::remove(run / "recalibration.json");
   check_case({"train --resume --set model.width=8",
               kTrain + " --data " + q(dataset()) + " --freq high --out " + q(run) +

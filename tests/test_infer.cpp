@@ -125,8 +125,10 @@ TEST(Infer, FrameStatisticsMatchAFloat64Reference) {
   calib.projector.t = {0, -30, 100};
   calib.fringe_count = 4;
   MeasureOptions mo;
-  mo.variance_scale = {2.0, 1.0};
+  // High: a variance map from 1.5 at s2_phi = 0.01 to 3 at 1 (log-log linear), low: none.
+  mo.variance_recalibration = {fpp::VarianceMap{{0.01, 1.0}, {1.5, 3.0}}, fpp::VarianceMap{}};
   const FrameResult r = measure_frame(mn, md, ln, ld, set, calib, mo);
+  int between_knots = 0;
   for (int k = 0; k < H * W; ++k) {
     // float64 reference of docs/method.md section 9 for the high frequency.
     double mN = 0, mD = 0, dN = 0, dD = 0, vN = 0, vD = 0;
@@ -140,12 +142,17 @@ TEST(Infer, FrameStatisticsMatchAFloat64Reference) {
       vN += std::pow(mn[0][t].at<float>(k) - mN, 2) / T;
       vD += std::pow(md[0][t].at<float>(k) - mD, 2) / T;
     }
-    const double tN = 2.0 * (dN + vN), tD = 2.0 * (dD + vD);
-    const double s2phi = (mD * mD * tN + mN * mN * tD) / std::pow(mN * mN + mD * mD + 1e-12, 2);
+    const double raw = (mD * mD * (dN + vN) + mN * mN * (dD + vD)) / std::pow(mN * mN + mD * mD + 1e-12, 2);
+    const double c = raw <= 0.01 ? 1.5 : raw >= 1.0 ? 3.0 : 1.5 * std::pow(2.0, std::log10(raw / 0.01) / 2);
+    const double tN = c * (dN + vN), tD = c * (dD + vD);
+    const double s2phi = c * raw;
+    between_knots += raw > 0.01 && raw < 1.0;
     EXPECT_NEAR(r.freq[0].s2_total_n.at<float>(k) / tN, 1.0, 1e-4);
+    EXPECT_NEAR(r.freq[0].s2_total_d.at<float>(k) / tD, 1.0, 1e-4);
     EXPECT_NEAR(r.freq[0].s2_phi.at<float>(k) / s2phi, 1.0, 1e-4);
     EXPECT_NEAR(r.freq[0].phase_wrapped.at<float>(k), std::atan2(mN, mD), 1e-5);
   }
+  EXPECT_GT(between_knots, H * W / 2);  // the interpolation, not only the constant ends, is what is checked
 }
 
 TEST(Infer, MismatchedRunsAreRefused) {

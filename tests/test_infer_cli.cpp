@@ -3,6 +3,7 @@
 
 #include <unistd.h>
 #include "infer/prediction.h"
+#include "infer/recalibration.h"
 #include "run_command.h"
 
 #include <yaml-cpp/yaml.h>
@@ -203,7 +204,26 @@ TEST(InferCli, InferThenEvaluateATinyTrainedModel) {
   ASSERT_EQ(run(kInfer + " measure" + runs + " --data " + ds + " --split val --out " + val).code, 0);
   r = run(kEval + " --data " + ds + " --pred val=" + val + " --fit-recalibration val");
   ASSERT_EQ(r.code, 0) << r.output;
-  EXPECT_TRUE(fs::exists(kDir / "run-high" / "recalibration.json"));
+  const fpp::VarianceMap map = infer::read_variance_map((kDir / "run-high").string());
+  EXPECT_FALSE(map.identity());
+  // Measured with it: each pixel's s2_phi is the raw one times the map's scale there.
+  const std::string val_recal = (kDir / "val-recalibrated.h5").string();
+  ASSERT_EQ(run(kInfer + " measure" + runs + " --data " + ds + " --split val --out " + val_recal).code, 0);
+  {
+    const infer::PredictionReader raw(val), recal(val_recal);
+    const cv::Mat a = raw.map("/s2_phi", 0, 0), b = recal.map("/s2_phi", 0, 0);
+    for (int k = 0; k < static_cast<int>(a.total()); ++k)
+      EXPECT_NEAR(b.at<float>(k), a.at<float>(k) * map.scale_at(a.at<float>(k)), 1e-5 * b.at<float>(k)) << k;
+  }
+  // Fitted again on the recalibrated prediction: the same map, since the fit
+  // recomputes the raw variance.
+  ASSERT_EQ(run(kEval + " --data " + ds + " --pred val=" + val_recal + " --fit-recalibration val").code, 0);
+  const fpp::VarianceMap refit = infer::read_variance_map((kDir / "run-high").string());
+  ASSERT_EQ(refit.scale.size(), map.scale.size());
+  for (std::size_t k = 0; k < map.scale.size(); ++k) {
+    EXPECT_DOUBLE_EQ(refit.s2_phi[k], map.s2_phi[k]);
+    EXPECT_DOUBLE_EQ(refit.scale[k], map.scale[k]);
+  }
 
   // Refusals: runs in the wrong order, a prediction from another dataset.
   r = run(kInfer + " measure --run " + (kDir / "run-mid").string() + " --run " + (kDir / "run-high").string() +

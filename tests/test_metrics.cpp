@@ -1,5 +1,6 @@
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <random>
 
@@ -7,6 +8,7 @@
 #include "util/error.h"
 
 using namespace hsure::eval;
+namespace fpp = hsure::fpp;
 
 TEST(Metrics, CorrelationsAgainstHandComputedValues) {
   // x = 1..5, y = 2, 4, 5, 4, 5: Pearson 0.7745966692 (by hand: sxy 6, sxx 10, syy 6.8... -> 6 / sqrt(10 * 6))
@@ -181,4 +183,66 @@ TEST(Metrics, VarianceScaleIsExactOnAKnownSet) {
   // variance is scaled to a uniform phase's.
   EXPECT_GE(fit_variance_scale({M_PI, -M_PI, 3.0}, {0.1, 0.1, 0.1}) * 0.1, 200.0);
   EXPECT_THROW(fit_variance_scale({0.1}, {0.0}), hsure::Error);
+}
+
+TEST(Metrics, VarianceMapIsExactOnKnownSets) {
+  // 400 pixels, variances log-spaced over 1e-4 .. 1e-2 rad^2 and given in a
+  // shuffled order; with r_i^2 = m(c(s2_i) s2_i) each bin's fit is exact.
+  std::vector<double> s2;
+  for (int k = 0; k < 400; ++k) s2.push_back(1e-4 * std::pow(100.0, k / 399.0));
+  std::shuffle(s2.begin(), s2.end(), std::mt19937(3));
+  const auto residuals = [&](auto c) {
+    std::vector<double> r;
+    for (std::size_t i = 0; i < s2.size(); ++i)
+      r.push_back((i % 2 ? 1.0 : -1.0) * std::sqrt(wrapped_second_moment(c(s2[i]) * s2[i])));
+    return r;
+  };
+  // One scale for every pixel: every bin finds it, and one bin is fit_variance_scale.
+  const auto flat = residuals([](double) { return 0.37; });
+  const fpp::VarianceMap one = fit_variance_map(flat, s2, 4);
+  ASSERT_EQ(one.scale.size(), 4u);
+  for (double c : one.scale) EXPECT_NEAR(c, 0.37, 1e-9);
+  EXPECT_NEAR(fit_variance_map(flat, s2, 1).scale.at(0), fit_variance_scale(flat, s2), 1e-12);
+  // c = 2 on the lower half of the variances and 5 on the upper (c s2 rises):
+  // four bins, two each side, their knots at the bins' mean variances.
+  const auto step = residuals([](double v) { return v < 1e-3 ? 2.0 : 5.0; });
+  const fpp::VarianceMap m = fit_variance_map(step, s2, 4);
+  std::vector<double> sorted = s2;
+  std::sort(sorted.begin(), sorted.end());
+  ASSERT_EQ(m.scale.size(), 4u);
+  for (int b = 0; b < 4; ++b) {
+    double mean = 0;
+    for (int k = 100 * b; k < 100 * (b + 1); ++k) mean += sorted[k] / 100;
+    EXPECT_NEAR(m.s2_phi[b], mean, 1e-15);
+    EXPECT_NEAR(m.scale[b], b < 2 ? 2.0 : 5.0, 1e-9);
+  }
+  // Between knots log c is linear in log s2; beyond them c is constant.
+  EXPECT_NEAR(m.scale_at(std::sqrt(m.s2_phi[1] * m.s2_phi[2])), std::sqrt(10.0), 1e-12);
+  EXPECT_EQ(m.scale_at(1e-9), 2.0);
+  EXPECT_EQ(m.scale_at(1.0), 5.0);
+  // c = 1e-6 / s2^2 makes c s2 fall as s2 rises: every bin is pooled into one
+  // scale, that of fit_variance_scale over all pixels.
+  const auto falling = residuals([](double v) { return 1e-6 / (v * v); });
+  const fpp::VarianceMap pooled = fit_variance_map(falling, s2, 8);
+  const double all = fit_variance_scale(falling, s2);
+  for (double c : pooled.scale) EXPECT_NEAR(c, all, 1e-9 * all);
+  // Random residuals: the calibrated variance c(s2) s2 never falls.
+  std::mt19937 rng(7);
+  std::normal_distribution<double> g;
+  std::vector<double> noisy;
+  for (double v : s2) noisy.push_back(g(rng) * std::sqrt(v) * (1 + 3 * std::abs(g(rng))));
+  const fpp::VarianceMap mono = fit_variance_map(noisy, s2, 20);
+  double last = 0;
+  for (int k = 0; k <= 1000; ++k) {
+    const double v = 1e-5 * std::pow(1e4, k / 1000.0), calibrated = mono.scale_at(v) * v;
+    EXPECT_GE(calibrated, last * (1 - 1e-12)) << v;
+    last = calibrated;
+  }
+  // A bin of zero residuals is pooled; all zero, or no bin, is an error.
+  std::vector<double> zero_low = step;
+  for (std::size_t i = 0; i < s2.size(); ++i)
+    if (s2[i] < 2e-4) zero_low[i] = 0;
+  EXPECT_GT(fit_variance_map(zero_low, s2, 20).scale.front(), 0);
+  EXPECT_THROW(fit_variance_map(std::vector<double>(s2.size(), 0.0), s2, 4), hsure::Error);
+  EXPECT_THROW(fit_variance_map(flat, s2, 0), hsure::Error);
 }

@@ -1,4 +1,4 @@
-hsure_library(hsure_eval SOURCES metrics.cpp PUBLIC nlohmann_json::nlohmann_json)
+hsure_library(hsure_eval SOURCES metrics.cpp PUBLIC hsure_fpp nlohmann_json::nlohmann_json)
 
 # The evaluation reads prediction files through src/infer's torch-free part.
 hsure_library(hsure_evaluate SOURCES evaluate.cpp PUBLIC hsure_eval hsure_measure hsure_data)

@@ -10,6 +10,7 @@
 #include "data/dataset.h"
 #include "eval/metrics.h"
 #include "infer/prediction.h"
+#include "infer/recalibration.h"
 #include "util/atomic_file.h"
 #include "util/error.h"
 #include "util/version.h"
@@ -42,15 +43,13 @@ struct Reference {
   cv::Mat height, mask, object;
 };
 
-// The variance scale a prediction applied to each frequency (1 without
-// recalibration).
-std::vector<double> variance_scales(const infer::PredictionReader& p, std::size_t nf) {
-  std::vector<double> scales(nf, 1.0);
-  const auto& a = p.attributes();
-  if (a.contains("variance_scale") && a["variance_scale"].is_array() && a["variance_scale"].size() == nf)
-    for (std::size_t i = 0; i < nf; ++i) scales[i] = a["variance_scale"][i].get<double>();
-  for (double s : scales) check(s > 0 && std::isfinite(s), "a prediction's variance_scale must be positive");
-  return scales;
+// The phase variance of a prediction's frame before any recalibration: from
+// its data and model variances, as hsure-infer computes s2_phi before it
+// applies a run's variance map.
+cv::Mat raw_phase_variance(const infer::PredictionReader& p, int row, int freq) {
+  const cv::Mat n = p.map("/s2_data_n", row, freq) + p.map("/s2_model_n", row, freq),
+                d = p.map("/s2_data_d", row, freq) + p.map("/s2_model_d", row, freq);
+  return fpp::phase_variance(p.map("/mu_n", row, freq), p.map("/mu_d", row, freq), n, d);
 }
 
 // The interval recalibration of each frequency's run, where its
@@ -113,21 +112,21 @@ nlohmann::json evaluate_one(const infer::PredictionReader& p, const data::Datase
   std::map<int, Acc> height_by_object;
   std::size_t mask_px = 0, valid_px = 0;
   // s_phi: the sigma judged against the wrapped residual (the root of the wrapped
-  // second moment of s2_phi); s_phi_raw: sqrt(s2_phi) with the prediction's
-  // variance scale divided out, whose multiples the recalibrated intervals are.
+  // second moment of s2_phi); s_phi_raw: the root of the phase variance before
+  // any recalibration, whose multiples the recalibrated intervals are.
   std::vector<std::vector<double>> r_phi(nf), s_phi(nf), s_phi_raw(nf), r_n(nf), s_n(nf), r_d(nf), s_d(nf);
-  const std::vector<double> applied = variance_scales(p, nf);
   for (int row = 0; row < p.size(); ++row) {
     const int scene = p.scene_index(row);
     const Reference ref = reference(ds, scene);
     const cv::Mat h = p.map("/height_mm", row);
-    std::vector<cv::Mat> pw, pa, s2, mn, md, sn, sd, ln, ld;
+    std::vector<cv::Mat> pw, pa, s2, s2_raw, mn, md, sn, sd, ln, ld;
     for (std::size_t i = 0; i < nf; ++i) {
       const int fi = static_cast<int>(i);
       pw.push_back(p.map("/phase_wrapped", row, fi));
       pa.push_back(p.map("/phase_abs", row, fi));
       if (unc) {
         s2.push_back(p.map("/s2_phi", row, fi));
+        s2_raw.push_back(raw_phase_variance(p, row, fi));
         mn.push_back(p.map("/mu_n", row, fi));
         md.push_back(p.map("/mu_d", row, fi));
         sn.push_back(p.map("/s2_total_n", row, fi));
@@ -148,11 +147,11 @@ nlohmann::json evaluate_one(const infer::PredictionReader& p, const data::Datase
           const double ew = wrap(pw[i].at<float>(y, x) - t);
           wrapped[i].add(ew);
           if (unc) {
-            const double v = s2[i].at<float>(y, x);
-            if (v > 0 && std::isfinite(v)) {
+            const double v = s2[i].at<float>(y, x), v_raw = s2_raw[i].at<float>(y, x);
+            if (v > 0 && std::isfinite(v) && v_raw > 0 && std::isfinite(v_raw)) {
               r_phi[i].push_back(ew);
               s_phi[i].push_back(std::sqrt(wrapped_second_moment(v)));
-              s_phi_raw[i].push_back(std::sqrt(v) / std::sqrt(applied[i]));
+              s_phi_raw[i].push_back(std::sqrt(v_raw));
             }
             const double vn = sn[i].at<float>(y, x), vd = sd[i].at<float>(y, x);
             if (vn > 0 && vd > 0) {
@@ -348,24 +347,23 @@ std::string format_report(const nlohmann::json& r) {
   return s.str();
 }
 
-nlohmann::json fit_recalibration(const std::string& prediction, const std::string& data) {
+nlohmann::json fit_recalibration(const std::string& prediction, const std::string& data, int bins) {
   const infer::PredictionReader p(prediction);
   const data::DatasetReader ds(data);
   check_made_on(p, prediction, ds, data);
   check(p.has("/s2_phi"), "'" + prediction + "' has no uncertainty to recalibrate");
   const std::size_t nf = ds.info().fringes.num_frequencies();
-  // Both fits are relative to the raw variance: a prediction made with an
-  // earlier recalibration carries its scales, which are divided out.
-  const std::vector<double> applied = variance_scales(p, nf);
+  // Both fits are relative to the raw variance, so a prediction made with an
+  // earlier recalibration gives the same fit as one made without.
   std::vector<std::vector<double>> residual(nf), s2_raw(nf);
   for (int row = 0; row < p.size(); ++row) {
     const Reference ref = reference(ds, p.scene_index(row));
     for (std::size_t i = 0; i < nf; ++i) {
       const cv::Mat pw = p.map("/phase_wrapped", row, static_cast<int>(i)),
-                    s2 = p.map("/s2_phi", row, static_cast<int>(i));
+                    s2 = raw_phase_variance(p, row, static_cast<int>(i));
       for (int y = 0; y < pw.rows; ++y)
         for (int x = 0; x < pw.cols; ++x) {
-          const double t = ref.phase[i].at<float>(y, x), v = s2.at<float>(y, x) / applied[i];
+          const double t = ref.phase[i].at<float>(y, x), v = s2.at<float>(y, x);
           if (!ref.mask.at<uchar>(y, x) || !std::isfinite(t) || !(v > 0) || !std::isfinite(v)) continue;
           residual[i].push_back(wrap(pw.at<float>(y, x) - t));
           s2_raw[i].push_back(v);
@@ -381,21 +379,23 @@ nlohmann::json fit_recalibration(const std::string& prediction, const std::strin
   for (std::size_t i = 0; i < nf; ++i) {
     const std::string name = fpp::FringeSet::frequency_name(i, nf);
     check(!residual[i].empty(), "no valid pixel to fit the recalibration of the " + name + " frequency");
-    double scale = 0;
+    fpp::VarianceMap map;
     try {
-      scale = fit_variance_scale(residual[i], s2_raw[i]);
+      map = fit_variance_map(residual[i], s2_raw[i], bins);
     } catch (const Error& e) {
       throw Error("the " + name + " frequency of '" + prediction + "': " + e.what());
     }
     std::vector<double> sigma_raw(s2_raw[i].size());
     std::transform(s2_raw[i].begin(), s2_raw[i].end(), sigma_raw.begin(), [](double v) { return std::sqrt(v); });
-    const nlohmann::json j = {{"variance_scale", scale},
+    const nlohmann::json j = {{"variance_map", infer::variance_map_json(map)},
+                              {"bins", bins},
                               {"fitted_on", prediction},
                               {"pixels", residual[i].size()},
                               {"definition",
-                               "c with mean(r_phi^2 / m(c s2_phi)) = 1 over the composite mask, m the wrapped "
-                               "normal's second moment (about mean(r_phi^2 / s2_phi) for small variances); "
-                               "multiplies s2_total"},
+                               "s2_phi (raw) times c(s2_phi), log c piecewise linear in log s2_phi between the "
+                               "knots and constant beyond; per bin of equal pixel count c has mean(r_phi^2 / "
+                               "m(c s2_phi)) = 1 over the composite mask, m the wrapped normal's second moment, "
+                               "bins pooled where c s2_phi would decrease; multiplies s2_total"},
                               {"interval", IntervalRecalibration::Fit(residual[i], sigma_raw).to_json()},
                               {"interval_definition",
                                "quantiles of |r_phi| / s_phi (raw) at the levels: the interval of probability p is "

@@ -18,9 +18,14 @@ struct EvalRequest {
 nlohmann::json evaluate(const EvalRequest& request);
 std::string format_report(const nlohmann::json& report);
 
-// Variance recalibration: per frequency the scale c = mean(r_phi^2 / s2_phi)
-// over the composite mask of the prediction's frames (fit it on the val split),
-// written as recalibration.json into each run directory the predictions came from.
-nlohmann::json fit_recalibration(const std::string& prediction, const std::string& data);
+// Equal-count bins of the raw phase variance a variance map is fitted over.
+constexpr int kRecalibrationBins = 20;
+
+// Variance recalibration: per frequency a variance map (fit_variance_map over
+// `bins` bins; 1 bin: one scale for every pixel) and the interval
+// recalibration, fitted over the composite mask of the prediction's frames
+// (fit them on the val split) and written as recalibration.json into each run
+// directory the predictions came from.
+nlohmann::json fit_recalibration(const std::string& prediction, const std::string& data, int bins = kRecalibrationBins);
 
 }  // namespace hsure::eval

@@ -257,6 +257,65 @@ double fit_variance_scale(const std::vector<double>& residual, const std::vector
   return std::sqrt(lo * hi);
 }
 
+fpp::VarianceMap fit_variance_map(const std::vector<double>& residual, const std::vector<double>& s2, int bins) {
+  if (residual.size() != s2.size() || residual.empty())
+    throw Error("fit_variance_map needs one variance per residual and at least one of each");
+  if (bins < 1) throw Error("a variance map needs at least one bin, got " + std::to_string(bins));
+  std::vector<std::size_t> order(s2.size());
+  std::iota(order.begin(), order.end(), std::size_t{0});
+  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return s2[a] < s2[b]; });
+  std::vector<double> r_sorted(order.size()), s2_sorted(order.size());
+  for (std::size_t i = 0; i < order.size(); ++i) {
+    r_sorted[i] = residual[order[i]];
+    s2_sorted[i] = s2[order[i]];
+  }
+  const std::size_t n = order.size(), nb = std::min<std::size_t>(static_cast<std::size_t>(bins), n);
+  // Bin b holds the sorted pixels [edge[b], edge[b + 1]); its knot is their mean variance.
+  std::vector<std::size_t> edge(nb + 1);
+  for (std::size_t b = 0; b <= nb; ++b) edge[b] = b * n / nb;
+  std::vector<double> knot(nb);
+  for (std::size_t b = 0; b < nb; ++b)
+    knot[b] = std::accumulate(s2_sorted.begin() + edge[b], s2_sorted.begin() + edge[b + 1], 0.0) /
+              static_cast<double>(edge[b + 1] - edge[b]);
+  // A block is a run of bins [first, last] sharing one scale.
+  struct Block {
+    std::size_t first, last;
+    double scale;
+  };
+  const auto fit = [&](std::size_t first, std::size_t last) {
+    const auto b = static_cast<std::ptrdiff_t>(edge[first]), e = static_cast<std::ptrdiff_t>(edge[last + 1]);
+    const std::vector<double> r(r_sorted.begin() + b, r_sorted.begin() + e),
+        v(s2_sorted.begin() + b, s2_sorted.begin() + e);
+    if (std::all_of(r.begin(), r.end(), [](double x) { return x == 0; })) return 0.0;
+    return fit_variance_scale(r, v);
+  };
+  std::vector<Block> blocks;
+  for (std::size_t b = 0; b < nb; ++b) {
+    blocks.push_back({b, b, fit(b, b)});
+    // Pool while the calibrated variance falls across the last boundary, or
+    // either side has no residual to fit a scale to (scale 0).
+    while (blocks.size() > 1) {
+      const Block &lo = blocks[blocks.size() - 2], &hi = blocks.back();
+      if (lo.scale > 0 && hi.scale > 0 && lo.scale * knot[lo.last] <= hi.scale * knot[hi.first]) break;
+      const Block merged{lo.first, hi.last, fit(lo.first, hi.last)};
+      blocks.pop_back();
+      blocks.back() = merged;
+    }
+  }
+  if (!(blocks.front().scale > 0))
+    throw Error("fit_variance_map needs positive, finite variances and a non-zero residual");
+  fpp::VarianceMap map;
+  for (const Block& block : blocks)
+    for (std::size_t b = block.first; b <= block.last; ++b) {
+      // Bins of equal variance (ties) share a knot.
+      if (!map.s2_phi.empty() && !(knot[b] > map.s2_phi.back())) continue;
+      map.s2_phi.push_back(knot[b]);
+      map.scale.push_back(block.scale);
+    }
+  map.Check();
+  return map;
+}
+
 IntervalRecalibration IntervalRecalibration::Fit(const std::vector<double>& residual, const std::vector<double>& sigma,
                                                  int levels) {
   check(residual.size() == sigma.size() && !residual.empty(), "interval recalibration needs one sigma per residual");

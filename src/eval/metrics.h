@@ -6,6 +6,8 @@
 #include <nlohmann/json.hpp>
 #include <vector>
 
+#include "fpp/uncertainty.h"
+
 namespace hsure::eval {
 
 double pearson(const std::vector<double>& x, const std::vector<double>& y);
@@ -82,6 +84,16 @@ double wrapped_second_moment(double s2);
 // result is then the first power-of-two multiple of the linear fit at which
 // every c s2 >= 200, i.e. every variance says "uniform phase".
 double fit_variance_scale(const std::vector<double>& residual, const std::vector<double>& s2);
+
+// A variance scale that depends on the variance (fpp::VarianceMap): the
+// pixels sorted by s2 and cut into `bins` bins of equal count; per bin the
+// scale of fit_variance_scale, its knot at the bin's mean s2; then, where the
+// calibrated variance c s2 would fall from one bin's last knot to the next
+// bin's first, the two are pooled and refitted as one (pool adjacent
+// violators, the isotonic regression of Kuleshov et al., ICML 2018, applied to
+// the variance). One bin gives fit_variance_scale's one scale. A bin whose
+// residuals are all zero is pooled with its neighbour.
+fpp::VarianceMap fit_variance_map(const std::vector<double>& residual, const std::vector<double>& s2, int bins);
 
 // Inverse of the standard normal CDF (Acklam's rational approximation refined by one Halley step).
 double normal_quantile(double p);

@@ -1,5 +1,9 @@
 #include "fpp/uncertainty.h"
 
+#include <algorithm>
+#include <cmath>
+#include <string>
+
 #include "util/error.h"
 
 namespace hsure::fpp {
@@ -55,6 +59,26 @@ cv::Mat phase_variance(const cv::Mat& N, const cv::Mat& D, const cv::Mat& s2_N, 
   cv::Mat out;
   cv::divide(num, den, out);
   return out;
+}
+
+void VarianceMap::Check() const {
+  check(s2_phi.size() == scale.size(), "a variance map needs one scale per knot (" + std::to_string(s2_phi.size()) +
+                                           " knots, " + std::to_string(scale.size()) + " scales)");
+  for (std::size_t k = 0; k < s2_phi.size(); ++k) {
+    check(std::isfinite(s2_phi[k]) && s2_phi[k] > 0 && (k == 0 || s2_phi[k] > s2_phi[k - 1]),
+          "a variance map's knots must be positive, finite and strictly increasing (knot " + std::to_string(k) + ")");
+    check(std::isfinite(scale[k]) && scale[k] > 0, "a variance map's scales must be positive and finite (scale " +
+                                                       std::to_string(k) + " is " + std::to_string(scale[k]) + ")");
+  }
+}
+
+double VarianceMap::scale_at(double s2_phi_raw) const {
+  if (s2_phi.empty()) return 1.0;
+  if (!(s2_phi_raw > s2_phi.front())) return scale.front();  // NaN and zero included
+  if (s2_phi_raw >= s2_phi.back()) return scale.back();
+  const std::size_t k = std::upper_bound(s2_phi.begin(), s2_phi.end(), s2_phi_raw) - s2_phi.begin();
+  const double t = std::log(s2_phi_raw / s2_phi[k - 1]) / std::log(s2_phi[k] / s2_phi[k - 1]);
+  return scale[k - 1] * std::pow(scale[k] / scale[k - 1], t);
 }
 
 }  // namespace hsure::fpp

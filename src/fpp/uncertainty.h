@@ -23,4 +23,22 @@ constexpr double kPhaseVarianceEps = 1e-12;
 cv::Mat phase_variance(const cv::Mat& N, const cv::Mat& D, const cv::Mat& s2_N, const cv::Mat& s2_D,
                        double eps = kPhaseVarianceEps);
 
+// The recalibration of a phase variance (docs/metrics.md): the raw s2_phi of
+// a pixel is multiplied by c(s2_phi), which may depend on s2_phi itself
+// because a network's variance is often too wide where it is small and too
+// narrow where it is large. log c is piecewise linear in log s2_phi between
+// the knots and constant beyond them; one knot is one scale for every pixel,
+// no knot the identity. hsure-eval fits it (eval::fit_variance_map) so that
+// c(s2) s2 never decreases in s2: the recalibration keeps the order of the
+// pixels' uncertainties.
+struct VarianceMap {
+  std::vector<double> s2_phi;  // knots: raw phase variances, strictly increasing
+  std::vector<double> scale;   // c at each knot, positive and finite
+
+  // Throws Error naming what is wrong (sizes, order, non-positive values).
+  void Check() const;
+  double scale_at(double s2_phi_raw) const;
+  bool identity() const { return s2_phi.empty(); }
+};
+
 }  // namespace hsure::fpp

@@ -13,7 +13,7 @@ namespace fs = std::filesystem;
 
 namespace hsure::infer {
 
-RunModel load_run(const std::string& dir, int last_snapshots, torch::Device device, bool use_recalibration) {
+RunModel load_run(const std::string& dir, int last_snapshots, torch::Device device) {
   const fs::path run_json = fs::path(dir) / "run.json";
   check(fs::is_regular_file(run_json), "'" + dir + "' is not a run directory (no run.json): train it with hsure-train");
   nlohmann::json j;
@@ -50,18 +50,6 @@ RunModel load_run(const std::string& dir, int last_snapshots, torch::Device devi
           "snapshot '" + f + "' of run '" + dir + "' does not match its run.json (kind, frequency or input size)");
     r.snapshots.push_back(s.net);
     r.snapshot_files.push_back(f);
-  }
-  const fs::path recal = fs::path(dir) / "recalibration.json";
-  if (use_recalibration && fs::is_regular_file(recal)) {
-    try {
-      r.variance_scale = nlohmann::json::parse(std::ifstream(recal)).value("variance_scale", 1.0);
-    } catch (const nlohmann::json::exception& e) {
-      throw Error("'" + recal.string() + "' is not a recalibration of ours (" + e.what() +
-                  "): refit it with hsure-eval --fit-recalibration, or measure with --no-recalibration");
-    }
-    check(std::isfinite(r.variance_scale) && r.variance_scale > 0,
-          "'" + recal.string() + "' has variance_scale " + std::to_string(r.variance_scale) +
-              "; a variance scale must be a positive number: refit it with hsure-eval --fit-recalibration");
   }
   return r;
 }

@@ -20,7 +20,6 @@ struct RunModel {
   std::string dir, frequency, kind;
   std::vector<int64_t> input_size;  // [H, W]
   double logvar_min = -16, logvar_max = 2;
-  double variance_scale = 1.0;  // from recalibration.json (applied to s2_total), 1 when absent or disabled
   std::vector<model::UNet> snapshots;
   std::vector<std::string> snapshot_files;
   // BatchNorm-folded, dropout-free copies for plain inference, built on first use per dtype.
@@ -32,7 +31,7 @@ struct RunModel {
 // Loads run.json and the snapshots it lists (last_snapshots: 0 all, N > 0
 // the last N, -K only the K-th); throws with a clear message when the run is
 // incomplete or the snapshot metadata disagree with the run.
-RunModel load_run(const std::string& dir, int last_snapshots, torch::Device device, bool use_recalibration = true);
+RunModel load_run(const std::string& dir, int last_snapshots, torch::Device device);
 
 // The three runs of a measurement must agree on network kind and input size
 // and cover each frequency once; `frequencies` is the dataset's order.

@@ -90,7 +90,6 @@ FrameResult measure_frame(const std::vector<std::vector<cv::Mat>>& mu_n, const s
       }
     }
     const fpp::EnsembleStats sn = fpp::ensemble(mu_n[i], lsn), sd = fpp::ensemble(mu_d[i], lsd);
-    const double scale = o.variance_scale.empty() ? 1.0 : o.variance_scale[i];
     FrequencyMaps f;
     f.mu_n = sn.mean;
     f.mu_d = sd.mean;
@@ -98,9 +97,20 @@ FrameResult measure_frame(const std::vector<std::vector<cv::Mat>>& mu_n, const s
     f.s2_data_d = sd.s2_data;
     f.s2_model_n = sn.s2_model;
     f.s2_model_d = sd.s2_model;
-    f.s2_total_n = sn.s2_total * scale;
-    f.s2_total_d = sd.s2_total * scale;
+    f.s2_total_n = sn.s2_total;
+    f.s2_total_d = sd.s2_total;
     f.s2_phi = fpp::phase_variance(f.mu_n, f.mu_d, f.s2_total_n, f.s2_total_d);
+    if (!o.variance_recalibration.empty() && !o.variance_recalibration[i].identity()) {
+      // s2_phi is linear in (s2_total_n, s2_total_d): scaling both by c scales it by c.
+      const fpp::VarianceMap& map = o.variance_recalibration[i];
+      for (int y = 0; y < f.s2_phi.rows; ++y)
+        for (int x = 0; x < f.s2_phi.cols; ++x) {
+          const auto c = static_cast<float>(map.scale_at(f.s2_phi.at<float>(y, x)));
+          f.s2_phi.at<float>(y, x) *= c;
+          f.s2_total_n.at<float>(y, x) *= c;
+          f.s2_total_d.at<float>(y, x) *= c;
+        }
+    }
     f.phase_wrapped = cv::Mat(f.mu_n.size(), CV_32F);
     for (int y = 0; y < f.mu_n.rows; ++y)
       for (int x = 0; x < f.mu_n.cols; ++x)

@@ -8,6 +8,7 @@
 
 #include "fpp/calibration.h"
 #include "fpp/pattern.h"
+#include "fpp/uncertainty.h"
 
 namespace hsure::infer {
 
@@ -15,7 +16,7 @@ struct FrequencyMaps {
   cv::Mat mu_n, mu_d;              // ensemble means
   cv::Mat s2_data_n, s2_data_d;    // mean predicted variance (0 for the 2-output baseline)
   cv::Mat s2_model_n, s2_model_d;  // variance across snapshots (or MC passes)
-  cv::Mat s2_total_n, s2_total_d;  // (data + model) x variance_scale
+  cv::Mat s2_total_n, s2_total_d;  // (data + model) x the variance map's scale at the raw s2_phi
   cv::Mat s2_phi;                  // first-order phase variance
   cv::Mat phase_wrapped;           // atan2(mu_n, mu_d)
 };
@@ -33,7 +34,7 @@ struct FrameResult {
 struct MeasureOptions {
   double amplitude_threshold = 0.03;  // on sqrt(mu_n^2 + mu_d^2), full-scale units
   double min_height_mm = -1e9, max_height_mm = 1e9;
-  std::vector<double> variance_scale;  // per frequency, 1 when empty
+  std::vector<fpp::VarianceMap> variance_recalibration;  // per frequency; empty: none
   // The amplitude mask uses every frequency (networks) or only the highest
   // (FTP, whose low-frequency sidebands cannot be isolated, docs/ftp.md).
   bool amplitude_all_frequencies = true;

@@ -139,11 +139,6 @@ void check_attribute_types(const nlohmann::json& a, const std::string& path) {
                   " (a damaged prediction file?)");
   };
   if (a.contains("dataset")) require(a["dataset"].is_string(), "dataset", "a path");
-  if (a.contains("variance_scale")) {
-    const auto& v = a["variance_scale"];
-    require(v.is_array(), "variance_scale", "a list of numbers");
-    for (const auto& e : v) require(e.is_number(), "variance_scale", "a list of numbers");
-  }
   if (a.contains("timings_s")) {
     const auto& t = a["timings_s"];
     require(t.is_object(), "timings_s", "an object of timings");

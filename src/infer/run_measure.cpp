@@ -20,6 +20,7 @@
 #include "fpp/image_io.h"
 #include "fpp/ply.h"
 #include "infer/prediction.h"
+#include "infer/recalibration.h"
 #include "util/atomic_file.h"
 #include "util/error.h"
 
@@ -192,7 +193,7 @@ nlohmann::json run_measure(const MeasureRequest& q) {
     check_output_is_not_an_input(q.out, inputs);
   }
   std::vector<RunModel> runs;
-  for (const auto& r : q.runs) runs.push_back(load_run(r, q.snapshots, q.device, q.recalibration));
+  for (const auto& r : q.runs) runs.push_back(load_run(r, q.snapshots, q.device));
   check(!runs.empty(), "measure needs one --run per frequency");
   t["load_runs"] = since(t0);
   Source src;
@@ -259,7 +260,8 @@ nlohmann::json run_measure(const MeasureRequest& q) {
         "--mc-dropout needs networks trained with dropout (model.dropout > 0), but every run given was trained "
         "without: measure without --mc-dropout, or train with dropout");
   MeasureOptions& mo = src.options;
-  for (const auto& r : runs) mo.variance_scale.push_back(r.variance_scale);
+  if (q.recalibration)
+    for (const auto& r : runs) mo.variance_recalibration.push_back(read_variance_map(r.dir));
   const std::vector<int>& rows = src.ids;
   nlohmann::json attrs = {{"method", q.name.empty() ? runs[0].kind : q.name},
                           {"kind", runs[0].kind},
@@ -269,7 +271,8 @@ nlohmann::json run_measure(const MeasureRequest& q) {
                           {"mc_passes", q.mc_passes},
                           {"precision", model::to_string(q.precision)},
                           {"network_path", q.mc_passes > 0 || q.eager ? "eager" : "folded"},
-                          {"variance_scale", mo.variance_scale}};
+                          {"variance_recalibration", nlohmann::json::array()}};
+  for (const auto& m : mo.variance_recalibration) attrs["variance_recalibration"].push_back(variance_map_json(m));
   if (!src.files.empty()) attrs["frames"] = src.files;
   for (const auto& r : runs)
     attrs["runs"].push_back({{"dir", fs::absolute(r.dir).string()},

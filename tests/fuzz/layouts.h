@@ -68,11 +68,11 @@ inline std::vector<MapSpec> prediction_maps() {
 inline std::vector<AttrSpec> prediction_attrs(const std::string& dataset, ByteReader& in) {
   const std::vector<std::string> variants = {
       "{\"dataset\": \"" + dataset +
-          "\", \"variance_scale\": [1, 1, 1], \"timings_s\": {\"network\": 0.5, \"streaming\": false}}",
-      "{\"dataset\": \"" + dataset + "\", \"variance_scale\": [\"x\", 1, 1]}",
+          "\", \"variance_recalibration\": [{}, {}, {}], \"timings_s\": {\"network\": 0.5, \"streaming\": false}}",
+      "{\"dataset\": \"" + dataset + "\", \"variance_recalibration\": [\"x\", 1, 1]}",
       "{\"dataset\": \"" + dataset + "\", \"timings_s\": {\"network\": \"fast\"}}",
       "{\"dataset\": \"" + dataset + "\", \"runs\": [{\"dir\": 5}, 2, \"x\"]}",
-      "{\"dataset\": \"" + dataset + "\", \"runs\": 3, \"variance_scale\": 2}",
+      "{\"dataset\": \"" + dataset + "\", \"runs\": 3, \"variance_recalibration\": 2}",
       "{\"dataset\": 17}",
       "[1, 2]",
       "{\"dataset\": \"" + dataset + "\""};
