@@ -10,8 +10,14 @@
 #include <nlohmann/json.hpp>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include "calib/calibrate.h"
+#include "data/dataset.h"
+#include "data/labels.h"
+#include "data/rig.h"
+#include "fpp/image_io.h"
+#include "fpp/triangulation.h"
 #include "run_command.h"
 #include "util/error.h"
 
@@ -29,6 +35,74 @@ double rotation_deg(const cv::Matx33d& a, const cv::Matx33d& b) {
   cv::Vec3d r;
   cv::Rodrigues(a * b.t(), r);
   return cv::norm(r) * 180.0 / M_PI;
+}
+
+struct SphereFit {
+  double radius_mm = 0, rms_mm = 0;
+};
+
+// Least-squares sphere through the points: the algebraic fit |p|^2 = 2 c.p +
+// (r^2 - |c|^2), linear in (c, r^2 - |c|^2), then Gauss-Newton on the
+// geometric residuals |p - c| - r, whose RMS is reported.
+SphereFit fit_sphere(const std::vector<cv::Vec3d>& p) {
+  cv::Mat A(static_cast<int>(p.size()), 4, CV_64F), b(static_cast<int>(p.size()), 1, CV_64F);
+  for (int i = 0; i < A.rows; ++i) {
+    A.at<double>(i, 0) = 2 * p[i][0];
+    A.at<double>(i, 1) = 2 * p[i][1];
+    A.at<double>(i, 2) = 2 * p[i][2];
+    A.at<double>(i, 3) = 1;
+    b.at<double>(i) = p[i].dot(p[i]);
+  }
+  cv::Mat x;
+  cv::solve(A, b, x, cv::DECOMP_SVD);
+  cv::Vec3d c(x.at<double>(0), x.at<double>(1), x.at<double>(2));
+  double r = std::sqrt(x.at<double>(3) + c.dot(c));
+  for (int it = 0; it < 10; ++it) {
+    cv::Mat J(A.rows, 4, CV_64F), e(A.rows, 1, CV_64F);
+    for (int i = 0; i < A.rows; ++i) {
+      const cv::Vec3d d = p[i] - c;
+      const double n = cv::norm(d);
+      for (int k = 0; k < 3; ++k) J.at<double>(i, k) = -d[k] / n;
+      J.at<double>(i, 3) = -1;
+      e.at<double>(i) = n - r;
+    }
+    cv::Mat step;
+    cv::solve(J, -e, step, cv::DECOMP_SVD);
+    c += cv::Vec3d(step.at<double>(0), step.at<double>(1), step.at<double>(2));
+    r += step.at<double>(3);
+  }
+  double sq = 0;
+  for (const auto& q : p) sq += std::pow(cv::norm(q - c) - r, 2);
+  return {r, std::sqrt(sq / static_cast<double>(p.size()))};
+}
+
+// The sphere's points in `frames_dir` (hsure-data simulate --dump-frames,
+// scene 0), labelled as hsure-data import labels captures (INTER_AREA to the
+// camera's size, phase shifting, temporal unwrapping), triangulated with
+// `calib` over `mask`.
+std::vector<cv::Vec3d> sphere_points(const std::string& frames_dir, const data::RigConfig& rig,
+                                     const fpp::Calibration& calib, const cv::Mat& mask) {
+  const std::size_t nf = rig.fringes.num_frequencies();
+  std::vector<std::vector<cv::Mat>> frames(nf);
+  for (std::size_t i = 0; i < nf; ++i)
+    for (int m = 0; m < rig.fringes.psp_steps[i]; ++m) {
+      char name[32];
+      std::snprintf(name, sizeof(name), "/scene_00000/%s_%02d.png", fpp::FringeSet::frequency_name(i, nf).c_str(), m);
+      frames[i].push_back(fpp::read_gray_float(frames_dir + name));
+    }
+  const cv::Mat hfcf = fpp::read_gray_float(frames_dir + "/scene_00000/hfcf.png");
+  data::Preprocess pre;
+  pre.output = calib.camera.size;
+  data::LabelOptions lo;
+  lo.min_height_mm = -1e3;
+  lo.max_height_mm = 1e3;
+  const data::SceneLabels labels = data::make_labels(hfcf, frames, pre, rig.fringes, calib, lo);
+  const fpp::TriangulationResult tri = fpp::triangulate(calib, labels.phase_psp[0], mask & labels.mask);
+  std::vector<cv::Vec3d> points;
+  for (int y = 0; y < mask.rows; ++y)
+    for (int x = 0; x < mask.cols; ++x)
+      if (tri.valid.at<uchar>(y, x)) points.push_back(tri.xyz.at<cv::Vec3f>(y, x));
+  return points;
 }
 
 }  // namespace
@@ -180,11 +254,11 @@ TEST(Calib, NoiseFreeCapturesGiveTheRigToAFractionOfAPixel) {
   ASSERT_EQ(r.code, 0) << r.output;
   const fpp::Calibration got = fpp::load_calibration(out), truth = fpp::load_calibration(caps + "/truth.yaml");
   for (const auto& [g, t] : {std::pair{got.camera, truth.camera}, std::pair{got.projector, truth.projector}}) {
-    // The goal is 0.1%; the projector's reaches 0.105% on these poses (the
-    // camera's 0.06%), limited by the poses' spread (with tilts up to 30
-    // instead of 40 degrees both were 0.13-0.15%).
-    EXPECT_NEAR(g.K(0, 0), t.K(0, 0), 0.0012 * t.K(0, 0));
-    EXPECT_NEAR(g.K(1, 1), t.K(1, 1), 0.0012 * t.K(1, 1));
+    // 0.09% (camera) and 0.08% (projector) on these poses, limited by the
+    // poses' spread: with tilts up to 30 instead of 40 degrees both were
+    // 0.13-0.15%.
+    EXPECT_NEAR(g.K(0, 0), t.K(0, 0), 0.001 * t.K(0, 0));
+    EXPECT_NEAR(g.K(1, 1), t.K(1, 1), 0.001 * t.K(1, 1));
     EXPECT_NEAR(g.K(0, 2), t.K(0, 2), 0.5);
     EXPECT_NEAR(g.K(1, 2), t.K(1, 2), 0.5);
   }
@@ -200,6 +274,40 @@ TEST(Calib, NoiseFreeCapturesGiveTheRigToAFractionOfAPixel) {
       got.camera.K(0, 0), truth.camera.K(0, 0), got.projector.K(0, 0), truth.projector.K(0, 0),
       cv::norm(got.projector.t), cv::norm(T_truth), rotation_deg(got.projector.R, R_truth),
       rep["joint_rms_px"].get<double>());
+
+  // A sphere of known radius on the same rig, measured by phase shifting and
+  // temporal unwrapping through the recovered calibration and through the
+  // exact one: the radius, and the fit RMS against the exact calibration's.
+  {
+    std::ofstream(dir / "sphere.yaml") << "count: 1\nseed: 4\nobjects_per_scene: [1, 1]\n"
+                                          "shape_weights: {freeform: 0, sphere: 1, cylinder: 0, box_steps: 0}\n";
+    const std::string frames = (dir / "sphere").string();
+    r = run_command(std::string(HSURE_DATA_EXE) + " simulate --quiet --rig " + kRig + quiet_rig + " --scenes " +
+                    (dir / "sphere.yaml").string() + " --out " + (dir / "sphere.h5").string() + " --dump-frames " +
+                    frames);
+    ASSERT_EQ(r.code, 0) << r.output;
+    const data::DatasetReader ds((dir / "sphere.h5").string());
+    double radius = 0;
+    const nlohmann::json scene = nlohmann::json::parse(ds.scene_json(0));
+    for (const auto& o : scene["objects"])
+      if (o["shape"] == "sphere") radius = o["size"][0];
+    ASSERT_GT(radius, 0);
+    // The sphere's pixels, less a 3-pixel rim (mixed pixels at its outline)
+    // and its shadow.
+    cv::Mat mask = (ds.map_u8("/truth/object_id", 0) == 1) & (ds.map_u8("/truth/shadow", 0) == 0);
+    cv::erode(mask, mask, cv::getStructuringElement(cv::MORPH_ELLIPSE, {7, 7}));
+    ASSERT_GT(cv::countNonZero(mask), 1000);
+    const data::RigConfig rig = data::RigConfig::Load(kRig, {});
+    const SphereFit exact = fit_sphere(sphere_points(frames, rig, truth, mask)),
+                    measured = fit_sphere(sphere_points(frames, rig, got, mask));
+    std::printf(
+        "sphere of radius %.4f mm: %.4f mm (RMS %.4f mm) through the recovered calibration, %.4f mm (RMS %.4f "
+        "mm) through the exact one\n",
+        radius, measured.radius_mm, measured.rms_mm, exact.radius_mm, exact.rms_mm);
+    EXPECT_NEAR(exact.radius_mm, radius, 0.002 * radius);
+    EXPECT_NEAR(measured.radius_mm, radius, 0.002 * radius);
+    EXPECT_LT(measured.rms_mm, 1.2 * exact.rms_mm);
+  }
   fs::remove_all(dir);
 }
 
