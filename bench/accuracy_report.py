@@ -412,13 +412,21 @@ def wrapped_second_moment(s2):
 
 
 def wrapped_scale(e, v):
-    """The scale c with mean(e^2 / m(c v)) = 1 (hsure-eval's fit_variance_scale)."""
+    """The scale c with mean(m(c v)) = mean(e^2) (hsure-eval's fit_variance_scale: the ratio of the means)."""
+    import numpy as np
+    from scipy.optimize import brentq
+    return brentq(lambda c: np.mean(wrapped_second_moment(c * v)) - np.mean(e ** 2), 1e-6, 1e6)
+
+
+def wrapped_ml_scale(e, v):
+    """The scale c with mean(e^2 / m(c v)) = 1 (the Gaussian maximum likelihood, through the wrapped moment;
+    hsure-eval's one scale before variance maps)."""
     import numpy as np
     from scipy.optimize import brentq
     return brentq(lambda c: np.mean(e ** 2 / wrapped_second_moment(c * v)) - 1, 1e-6, 1e6)
 
 
-def variance_map(e, v, bins):
+def variance_map(e, v, bins, scale=wrapped_scale):
     """hsure-eval's variance map, written again here from docs/metrics.md as a check of the C++: (knots,
     scales). Equal-count bins of v, a wrapped scale per bin, adjacent bins pooled and refitted while the
     calibrated variance c v would fall from one bin's knot (its mean v) to the next."""
@@ -430,10 +438,10 @@ def variance_map(e, v, bins):
     knot = [v[edge[b]:edge[b + 1]].mean() for b in range(bins)]
     blocks = []  # [first bin, last bin, scale]
     for b in range(bins):
-        blocks.append([b, b, wrapped_scale(e[edge[b]:edge[b + 1]], v[edge[b]:edge[b + 1]])])
+        blocks.append([b, b, scale(e[edge[b]:edge[b + 1]], v[edge[b]:edge[b + 1]])])
         while len(blocks) > 1 and blocks[-2][2] * knot[blocks[-2][1]] > blocks[-1][2] * knot[blocks[-1][0]]:
             first, last = blocks[-2][0], blocks[-1][1]
-            blocks[-2:] = [[first, last, wrapped_scale(e[edge[first]:edge[last + 1]], v[edge[first]:edge[last + 1]])]]
+            blocks[-2:] = [[first, last, scale(e[edge[first]:edge[last + 1]], v[edge[first]:edge[last + 1]])]]
     scales = [c for first, last, c in blocks for _ in range(first, last + 1)]
     return np.array(knot), np.array(scales)
 
@@ -444,17 +452,18 @@ def apply_map(m, v):
     return v * np.exp(np.interp(np.log(v), np.log(knots), np.log(scales)))
 
 
-MAP_BINS = (10, 20, 40)
+MAP_BINS = (1, 10, 20, 40)
 
 
 def recalibration_probe(out, seeds):
     """Variants of the variance recalibration, fitted on the val split and judged on the test split: ENCE,
     1-/2-sigma coverage and the excess kurtosis of r / sigma of ours from its raw predictions.
 
-    scale: one scale for every pixel, c with mean(r^2 / m(c s2)) = 1 (m the wrapped second moment), sigma =
-    sqrt(m(c s2)); what hsure-eval fitted before variance maps. power: s2' = c (s2 / g)^b (g the geometric
-    mean of s2 on val), c and b by maximum likelihood (the NLL is convex in b; c then has a closed form).
-    map B: hsure-eval's variance map over B bins (B = 20 its default)."""
+    scale: one scale for every pixel by the maximum likelihood, c with mean(r^2 / m(c s2)) = 1 (m the
+    wrapped second moment), sigma = sqrt(m(c s2)); what hsure-eval fitted before variance maps. power: s2' =
+    c (s2 / g)^b (g the geometric mean of s2 on val), c and b by maximum likelihood (the NLL is convex in b; c
+    then has a closed form). mapml: a 20-bin variance map whose bins take the maximum-likelihood scale. map B:
+    hsure-eval's variance map over B bins (B = 20 its default; B = 1 one scale, the ratio of the means)."""
     try:
         import h5py
         import numpy as np
@@ -487,7 +496,7 @@ def recalibration_probe(out, seeds):
         z = e / np.sqrt(v)
         return float(np.mean(z ** 4) / np.mean(z ** 2) ** 2 - 3)
 
-    variants = ["scale", "power"] + [f"map{b}" for b in MAP_BINS]
+    variants = ["scale", "power", "mapml"] + [f"map{b}" for b in MAP_BINS]
     metrics = ("ence", "c1", "c2", "kurt")
     cells = {(v, f, m): [] for v in variants for f in range(3) for m in metrics}
     exponents = {f: [] for f in range(3)}
@@ -505,7 +514,8 @@ def recalibration_probe(out, seeds):
                                 bounds=(0.0, 4.0), method="bounded").x
             c = np.mean(ev ** 2 * np.exp(-b * lv))
             exponents[f].append(b)
-            judged = {"scale": wrapped_second_moment(wrapped_scale(ev, vv) * vt), "power": c * (vt / g) ** b}
+            judged = {"scale": wrapped_second_moment(wrapped_ml_scale(ev, vv) * vt), "power": c * (vt / g) ** b,
+                      "mapml": wrapped_second_moment(apply_map(variance_map(ev, vv, 20, wrapped_ml_scale), vt))}
             for bins in MAP_BINS:
                 judged[f"map{bins}"] = wrapped_second_moment(apply_map(variance_map(ev, vv, bins), vt))
             for variant, v in judged.items():
@@ -516,11 +526,12 @@ def recalibration_probe(out, seeds):
     if not exponents[0]:
         return "(no val and test predictions of ours)"
     lines = ["| recalibration (fitted on val) | frequency | ENCE | 1-sigma coverage | 2-sigma coverage "
-             "| excess kurtosis of r / sigma | ENCE lower than one scale's |", "|---|---|---|---|---|---|---|"]
-    names = {"scale": "one scale, wrapped second moment (hsure-eval until this run's code; `--recalibration-bins 1`)",
-             "power": "power law c (s2/g)^b"}
+             "| excess kurtosis of r / sigma | ENCE lower than the maximum-likelihood scale's |", "|---|---|---|---|---|---|---|"]
+    names = {"scale": "one scale, maximum likelihood (hsure-eval before variance maps)",
+             "power": "power law c (s2/g)^b, maximum likelihood",
+             "mapml": "variance map, 20 bins, each bin's scale by maximum likelihood"}
     for bins in MAP_BINS:
-        names[f"map{bins}"] = f"variance map, {bins} bins" + (" (hsure-eval)" if bins == 20 else "")
+        names[f"map{bins}"] = (f"variance map, {bins} bins" if bins > 1 else "one scale, ratio of the means (`--recalibration-bins 1`)") + (" (hsure-eval)" if bins == 20 else "")
     for variant in variants:
         for f in range(3):
             better = sum(a < b for a, b in zip(cells[(variant, f, "ence")], cells[("scale", f, "ence")]))
@@ -734,7 +745,10 @@ def main():
              "is fitted on val and judged on test from this run's raw predictions, computed here from the "
              "prediction files with the fit written again in Python, so the 20-bin row also checks hsure-eval's "
              "(the variance-map rows of the uncertainty tables above). One scale can only fix the mean; a power law "
-             "lets the scale depend on sigma smoothly; the variance map fits a scale per bin of sigma. The excess "
+             "lets the scale depend on sigma smoothly; the variance map fits a scale per bin of sigma. A scale "
+             "can be fitted by the Gaussian maximum likelihood, mean(r^2 / s2) (the NLL's choice), or as the ratio "
+             "of the means, mean(r^2) / mean(s2) (the mean variance equal to the mean squared error: what ENCE "
+             "checks); with heavy tails they differ, and hsure-eval takes the second, per bin. The excess "
              "kurtosis of r / sigma is 0 for Gaussian errors of the stated sigma; a large one means heavy tails "
              "that no variance can turn into 1-sigma coverage near 0.683 (a Laplace error of the right variance, "
              "kurtosis 3, covers 0.76), which is what the recalibrated intervals are for.\n")

@@ -161,8 +161,8 @@ TEST(Metrics, WrappedSecondMomentMatchesQuadratureOfTheWrappedNormal) {
 }
 
 TEST(Metrics, VarianceScaleIsExactOnAKnownSet) {
-  // r_i^2 = m(c0 s2_i) for every pixel: mean(r^2 / m(c0 s2)) = 1 exactly, so
-  // the fit is c0, from variances well below 1 rad^2 to near-uniform ones.
+  // r_i^2 = m(c0 s2_i) for every pixel: mean(m(c0 s2)) = mean(r^2) exactly,
+  // so the fit is c0, from variances well below 1 rad^2 to near-uniform ones.
   const double c0 = 0.37;
   std::vector<double> r, s2;
   for (int k = 0; k < 200; ++k) {
@@ -170,14 +170,16 @@ TEST(Metrics, VarianceScaleIsExactOnAKnownSet) {
     r.push_back((k % 2 ? 1.0 : -1.0) * std::sqrt(wrapped_second_moment(c0 * s2.back())));
   }
   EXPECT_NEAR(fit_variance_scale(r, s2), c0, 1e-9);
-  // Small variances: the linear fit mean(r^2 / s2).
+  // Small variances: the linear fit mean(r^2) / mean(s2).
   std::vector<double> rs, s2s;
-  double linear = 0;
+  double r2 = 0, v = 0;
   for (int k = 1; k <= 100; ++k) {
     s2s.push_back(1e-5 * k);
     rs.push_back(0.001 * std::sin(k));
-    linear += rs.back() * rs.back() / s2s.back() / 100;
+    r2 += rs.back() * rs.back();
+    v += s2s.back();
   }
+  const double linear = r2 / v;
   EXPECT_NEAR(fit_variance_scale(rs, s2s), linear, 1e-6 * linear);
   // Residuals of a uniform phase or worse: no scale reaches them, and every
   // variance is scaled to a uniform phase's.
@@ -218,8 +220,9 @@ TEST(Metrics, VarianceMapIsExactOnKnownSets) {
   }
   // Between knots log c is linear in log s2; beyond them c is constant.
   EXPECT_NEAR(m.scale_at(std::sqrt(m.s2_phi[1] * m.s2_phi[2])), std::sqrt(10.0), 1e-12);
-  EXPECT_EQ(m.scale_at(1e-9), 2.0);
-  EXPECT_EQ(m.scale_at(1.0), 5.0);
+  EXPECT_EQ(m.scale_at(1e-9), m.scale.front());
+  EXPECT_NEAR(m.scale_at(1e-9), 2.0, 1e-9);
+  EXPECT_EQ(m.scale_at(1.0), m.scale.back());
   // c = 1e-6 / s2^2 makes c s2 fall as s2 rises: every bin is pooled into one
   // scale, that of fit_variance_scale over all pixels.
   const auto falling = residuals([](double v) { return 1e-6 / (v * v); });

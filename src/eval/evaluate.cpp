@@ -393,8 +393,8 @@ nlohmann::json fit_recalibration(const std::string& prediction, const std::strin
                               {"pixels", residual[i].size()},
                               {"definition",
                                "s2_phi (raw) times c(s2_phi), log c piecewise linear in log s2_phi between the "
-                               "knots and constant beyond; per bin of equal pixel count c has mean(r_phi^2 / "
-                               "m(c s2_phi)) = 1 over the composite mask, m the wrapped normal's second moment, "
+                               "knots and constant beyond; per bin of equal pixel count c has mean(m(c s2_phi)) = "
+                               "mean(r_phi^2) over the composite mask, m the wrapped normal's second moment, "
                                "bins pooled where c s2_phi would decrease; multiplies s2_total"},
                               {"interval", IntervalRecalibration::Fit(residual[i], sigma_raw).to_json()},
                               {"interval_definition",

@@ -225,23 +225,25 @@ constexpr double kSaturatedVariance = 200.0;
 double fit_variance_scale(const std::vector<double>& residual, const std::vector<double>& s2) {
   if (residual.size() != s2.size() || residual.empty())
     throw Error("fit_variance_scale needs one variance per residual and at least one of each");
-  const auto excess = [&](double c) {  // mean(r^2 / m(c s2)) - 1, decreasing in c
-    double sum = 0;
-    for (std::size_t i = 0; i < s2.size(); ++i) sum += residual[i] * residual[i] / wrapped_second_moment(c * s2[i]);
-    return sum / s2.size() - 1;
-  };
-  // m(x) <= x, so the linear fit mean(r^2 / s2) is a lower bound of the root;
-  // as c grows every m(c s2) tends to pi^2 / 3.
-  double lo = 0, smallest = std::numeric_limits<double>::infinity();
+  double mean_r2 = 0, mean_s2 = 0, smallest = std::numeric_limits<double>::infinity();
   for (std::size_t i = 0; i < s2.size(); ++i) {
-    lo += residual[i] * residual[i] / s2[i];
+    mean_r2 += residual[i] * residual[i];
+    mean_s2 += s2[i];
     smallest = std::min(smallest, s2[i]);
   }
-  lo /= s2.size();
-  if (!(lo > 0) || !std::isfinite(lo) || !(smallest > 0))
+  mean_r2 /= static_cast<double>(s2.size());
+  mean_s2 /= static_cast<double>(s2.size());
+  if (!(mean_r2 > 0) || !std::isfinite(mean_r2) || !std::isfinite(mean_s2) || !(smallest > 0))
     throw Error("fit_variance_scale needs positive, finite variances and a non-zero residual");
-  double hi = lo;
-  while (excess(hi) > 0) {
+  const auto excess = [&](double c) {  // mean(m(c s2)) - mean(r^2), increasing in c
+    double sum = 0;
+    for (double v : s2) sum += wrapped_second_moment(c * v);
+    return sum / static_cast<double>(s2.size()) - mean_r2;
+  };
+  // m(x) <= x, so the linear fit mean(r^2) / mean(s2) is a lower bound of
+  // the root; as c grows every m(c s2) tends to pi^2 / 3.
+  double lo = mean_r2 / mean_s2, hi = lo;
+  while (excess(hi) < 0) {
     // Residuals as large as a uniform phase's (mean square >= pi^2/3, a
     // network that did not learn): no scale reaches them, and the answer is
     // the scale at which every variance is that of a uniform phase.
@@ -252,7 +254,7 @@ double fit_variance_scale(const std::vector<double>& residual, const std::vector
   // Bisection in log c to a relative 1e-12.
   while (hi / lo > 1 + 1e-12) {
     const double mid = std::sqrt(lo * hi);
-    (excess(mid) > 0 ? lo : hi) = mid;
+    (excess(mid) < 0 ? lo : hi) = mid;
   }
   return std::sqrt(lo * hi);
 }

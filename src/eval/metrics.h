@@ -78,11 +78,15 @@ nlohmann::json recalibrated_interval_metrics(const IntervalRecalibration& recal,
 double wrapped_second_moment(double s2);
 
 // The variance scale c that calibrates phase variances s2 on average against
-// wrapped residuals: mean(r^2 / wrapped_second_moment(c s2)) = 1, which is
-// mean(r^2 / s2) while every c s2 << 1. When the residuals are as large as
-// a uniform phase's (mean square >= pi^2/3), no scale reaches them: the
-// result is then the first power-of-two multiple of the linear fit at which
-// every c s2 >= 200, i.e. every variance says "uniform phase".
+// wrapped residuals: mean(wrapped_second_moment(c s2)) = mean(r^2), which is
+// mean(r^2) / mean(s2) while every c s2 << 1. This is the calibration that
+// ENCE judges (the mean variance equal to the mean squared error), not the
+// Gaussian maximum likelihood mean(r^2 / s2): with heavy-tailed residuals
+// the two differ, and ENCE is what a user reads off a bin of sigma
+// (docs/accuracy.md measures both). When the residuals are as large as a
+// uniform phase's (mean square >= pi^2/3), no scale reaches them: the result
+// is then the first power-of-two multiple of the linear fit at which every
+// c s2 >= 200, i.e. every variance says "uniform phase".
 double fit_variance_scale(const std::vector<double>& residual, const std::vector<double>& s2);
 
 // A variance scale that depends on the variance (fpp::VarianceMap): the
