@@ -32,7 +32,7 @@ if(HSURE_GPU_CHECK)
     target_include_directories(CLI11::CLI11 INTERFACE ${HSURE_HEADERS})
   endif()
 else()
-  find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs calib3d features2d)
+  find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs calib3d features2d aruco)
   # Meshes in the simulator: Embree ray casting, Assimp file formats (src/data/mesh.h).
   find_package(embree 3 REQUIRED)
   find_package(assimp REQUIRED)

@@ -1,5 +1,6 @@
 #include "calib/calibrate.h"
 
+#include <opencv2/aruco/charuco.hpp>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/features2d.hpp>
 #include <opencv2/imgproc.hpp>
@@ -10,6 +11,7 @@
 #include <cmath>
 #include <filesystem>
 #include <limits>
+#include <numeric>
 
 #include "fpp/image_io.h"
 #include "fpp/psp.h"
@@ -46,21 +48,59 @@ std::pair<cv::Mat, double> read_capture(const std::string& path) {
   return {img, img.depth() == CV_8U ? 255.0 : 65535.0};
 }
 
-bool detect(const cv::Mat& white, const data::BoardConfig& board, std::vector<cv::Point2f>& points) {
+// A ChArUco pose needs this many corners (two of them at least, with their
+// markers, for OpenCV to interpolate any).
+constexpr int kMinCharucoCorners = 6;
+
+// The board's features in the white frame and their indices into
+// board.object_points() (all of them, in order, except for ChArUco).
+bool detect(const cv::Mat& white, const data::BoardConfig& board, std::vector<cv::Point2f>& points,
+            std::vector<int>& ids) {
   cv::Mat gray = white;
   if (gray.depth() != CV_8U) gray.convertTo(gray, CV_8U, 255.0 / 65535.0);
-  if (board.pattern == data::BoardPattern::Chessboard)
-    return cv::findChessboardCornersSB(gray, board.pattern_size(), points,
-                                       cv::CALIB_CB_EXHAUSTIVE | cv::CALIB_CB_ACCURACY);
-  // Dark circles on a light board, down to a few pixels across.
-  cv::SimpleBlobDetector::Params p;
-  p.minArea = 4;
-  p.maxArea = static_cast<float>(gray.total()) / 16;
-  p.minDistBetweenBlobs = 2;
-  const auto detector = cv::SimpleBlobDetector::create(p);
-  const int flags =
-      board.pattern == data::BoardPattern::Circles ? cv::CALIB_CB_SYMMETRIC_GRID : cv::CALIB_CB_ASYMMETRIC_GRID;
-  return cv::findCirclesGrid(gray, board.pattern_size(), points, flags, detector);
+  bool found = false;
+  if (board.pattern == data::BoardPattern::Charuco) {
+    const auto dict = data::aruco_dictionary(board.dictionary);
+    const auto charuco =
+        cv::aruco::CharucoBoard::create(board.cols + 1, board.rows + 1, static_cast<float>(board.spacing_mm),
+                                        static_cast<float>(board.marker_ratio * board.spacing_mm), dict);
+    std::vector<std::vector<cv::Point2f>> markers;
+    std::vector<int> marker_ids;
+    cv::aruco::detectMarkers(gray, dict, markers, marker_ids);
+    if (marker_ids.empty()) return false;
+    cv::aruco::interpolateCornersCharuco(markers, marker_ids, gray, charuco, points, ids);
+    if (static_cast<int>(ids.size()) < kMinCharucoCorners) return false;
+    // OpenCV's own refinement of the interpolated corners leaves 0.2 px
+    // (noise-free); a 5 x 5 window takes them to below 0.1 px, while larger
+    // windows reach the markers' edges and pull the corners off (0.65 px at
+    // half a square).
+    cv::cornerSubPix(gray, points, {2, 2}, {-1, -1},
+                     cv::TermCriteria(cv::TermCriteria::EPS + cv::TermCriteria::COUNT, 100, 1e-4));
+    return true;
+  }
+  if (board.pattern == data::BoardPattern::Chessboard) {
+    found = cv::findChessboardCornersSB(gray, board.pattern_size(), points,
+                                        cv::CALIB_CB_EXHAUSTIVE | cv::CALIB_CB_ACCURACY);
+  } else {
+    // Dark circles on a light board, down to a few pixels across.
+    cv::SimpleBlobDetector::Params p;
+    p.minArea = 4;
+    p.maxArea = static_cast<float>(gray.total()) / 16;
+    p.minDistBetweenBlobs = 2;
+    const auto detector = cv::SimpleBlobDetector::create(p);
+    const int flags =
+        board.pattern == data::BoardPattern::Circles ? cv::CALIB_CB_SYMMETRIC_GRID : cv::CALIB_CB_ASYMMETRIC_GRID;
+    found = cv::findCirclesGrid(gray, board.pattern_size(), points, flags, detector);
+  }
+  ids.resize(points.size());
+  std::iota(ids.begin(), ids.end(), 0);
+  return found;
+}
+
+std::vector<cv::Point3f> subset(const std::vector<cv::Point3f>& object, const std::vector<int>& ids) {
+  std::vector<cv::Point3f> out;
+  for (int i : ids) out.push_back(object.at(static_cast<std::size_t>(i)));
+  return out;
 }
 
 double rms(const std::vector<double>& e) {
@@ -196,19 +236,35 @@ CalibResult calibrate_from_captures(const std::string& captures_dir, const data:
                                              std::to_string(white.rows) + " but the rig's camera is " +
                                              std::to_string(camera_size.width) + "x" +
                                              std::to_string(camera_size.height));
-      check(detect(white, board, pose.camera_points), "the " + data::to_string(board.pattern) + " (" +
-                                                          std::to_string(board.cols) + " x " +
-                                                          std::to_string(board.rows) + ") was not found in white.png");
+      check(detect(white, board, pose.camera_points, pose.feature_ids),
+            "the " + data::to_string(board.pattern) + " (" + std::to_string(board.cols) + " x " +
+                std::to_string(board.rows) + ") was not found in white.png" +
+                (board.pattern == data::BoardPattern::Charuco
+                     ? " (at least " + std::to_string(kMinCharucoCorners) + " corners with their markers)"
+                     : ""));
       const ProjectorMaps maps = projector_maps(dir.string(), rig.fringes, camera_size, o);
       pose.projector_points = projector_points(maps, pose.camera_points, o);
       const auto missing = std::count_if(pose.projector_points.begin(), pose.projector_points.end(),
                                          [](const cv::Point2f& p) { return !std::isfinite(p.x); });
-      check(missing == 0, "the phase is missing at " + std::to_string(missing) + " of " +
-                              std::to_string(pose.projector_points.size()) +
-                              " features (shadow, too little modulation or saturation around them)");
+      if (board.pattern == data::BoardPattern::Charuco) {
+        // Corners are named: those without a phase are dropped, the rest kept.
+        for (std::size_t i = pose.projector_points.size(); i-- > 0;)
+          if (!std::isfinite(pose.projector_points[i].x)) {
+            pose.projector_points.erase(pose.projector_points.begin() + static_cast<std::ptrdiff_t>(i));
+            pose.camera_points.erase(pose.camera_points.begin() + static_cast<std::ptrdiff_t>(i));
+            pose.feature_ids.erase(pose.feature_ids.begin() + static_cast<std::ptrdiff_t>(i));
+          }
+        check(static_cast<int>(pose.feature_ids.size()) >= kMinCharucoCorners,
+              "only " + std::to_string(pose.feature_ids.size()) + " corners have a phase (" + std::to_string(missing) +
+                  " lie in shadow, too little modulation or saturation)");
+      } else {
+        check(missing == 0, "the phase is missing at " + std::to_string(missing) + " of " +
+                                std::to_string(pose.projector_points.size()) +
+                                " features (shadow, too little modulation or saturation around them)");
+      }
       pose.used = true;
       used.push_back(result.poses.size());
-      obj.push_back(object);
+      obj.push_back(subset(object, pose.feature_ids));
       cam.push_back(pose.camera_points);
       proj.push_back(pose.projector_points);
     } catch (const Error& e) {
@@ -279,11 +335,12 @@ CalibResult calibrate_from_captures(const std::string& captures_dir, const data:
   for (std::size_t k : used) {
     PoseResult& p = result.poses[k];
     cv::Vec3d rvec, tvec;
-    cv::solvePnP(object, p.camera_points, Kc, Dc, rvec, tvec);
+    const std::vector<cv::Point3f> features = subset(object, p.feature_ids);
+    cv::solvePnP(features, p.camera_points, Kc, Dc, rvec, tvec);
     cv::Rodrigues(rvec, p.R);
     p.t = tvec;
-    p.camera_errors_px = residuals(object, p.camera_points, p.R, p.t, Kc, Dc, p.camera_reprojected);
-    p.projector_errors_px = residuals(object, p.projector_points, c.projector.R * p.R,
+    p.camera_errors_px = residuals(features, p.camera_points, p.R, p.t, Kc, Dc, p.camera_reprojected);
+    p.projector_errors_px = residuals(features, p.projector_points, c.projector.R * p.R,
                                       c.projector.R * p.t + c.projector.t, Kp, Dp, p.projector_reprojected);
     p.camera_rms_px = rms(p.camera_errors_px);
     p.projector_rms_px = rms(p.projector_errors_px);
@@ -333,6 +390,7 @@ nlohmann::json CalibResult::report() const {
       ++n_used;
       q["camera_rms_px"] = p.camera_rms_px;
       q["projector_rms_px"] = p.projector_rms_px;
+      q["feature_ids"] = p.feature_ids;
       q["camera_errors_px"] = p.camera_errors_px;
       q["projector_errors_px"] = p.projector_errors_px;
       cv::Vec3d n = p.R * cv::Vec3d(0, 0, 1);

@@ -36,6 +36,7 @@ struct PoseResult {
   bool used = false;
   std::string skipped_because;  // why not used
   std::vector<cv::Point2f> camera_points, projector_points;
+  std::vector<int> feature_ids;  // each point's index into BoardConfig::object_points()
   // Each feature reprojected by the final models, and its distance to the observed point.
   std::vector<cv::Point2f> camera_reprojected, projector_reprojected;
   std::vector<double> camera_errors_px, projector_errors_px;

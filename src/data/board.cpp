@@ -1,10 +1,13 @@
 #include "data/board.h"
 
+#include <opencv2/aruco.hpp>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include <cmath>
 #include <filesystem>
+#include <map>
+#include <mutex>
 #include <nlohmann/json.hpp>
 #include <random>
 #include <sstream>
@@ -21,7 +24,8 @@ BoardPattern parse_board_pattern(const std::string& s) {
   if (s == "chessboard") return BoardPattern::Chessboard;
   if (s == "circles") return BoardPattern::Circles;
   if (s == "asymmetric_circles") return BoardPattern::AsymmetricCircles;
-  throw Error("board pattern '" + s + "' is not one of chessboard, circles, asymmetric_circles");
+  if (s == "charuco") return BoardPattern::Charuco;
+  throw Error("board pattern '" + s + "' is not one of chessboard, circles, asymmetric_circles, charuco");
 }
 
 std::string to_string(BoardPattern p) {
@@ -32,12 +36,62 @@ std::string to_string(BoardPattern p) {
       return "circles";
     case BoardPattern::AsymmetricCircles:
       return "asymmetric_circles";
+    case BoardPattern::Charuco:
+      return "charuco";
   }
   return "?";
 }
 
+namespace {
+
+bool squares(BoardPattern p) { return p == BoardPattern::Chessboard || p == BoardPattern::Charuco; }
+
+}  // namespace
+
+cv::Ptr<cv::aruco::Dictionary> aruco_dictionary(const std::string& name) {
+  static const std::map<std::string, cv::aruco::PREDEFINED_DICTIONARY_NAME> names = {
+      {"4x4_50", cv::aruco::DICT_4X4_50},   {"4x4_100", cv::aruco::DICT_4X4_100}, {"5x5_50", cv::aruco::DICT_5X5_50},
+      {"5x5_100", cv::aruco::DICT_5X5_100}, {"6x6_50", cv::aruco::DICT_6X6_50},   {"6x6_250", cv::aruco::DICT_6X6_250}};
+  const auto it = names.find(name);
+  check(it != names.end(),
+        "ArUco dictionary '" + name + "' is not one of 4x4_50, 4x4_100, 5x5_50, 5x5_100, 6x6_50, 6x6_250");
+  return cv::aruco::getPredefinedDictionary(it->second);
+}
+
+namespace {
+
+// Each marker of a dictionary as its (bits + 2)^2 cells, border included
+// (CV_8U, 0 dark, 255 light), computed once per dictionary.
+const std::vector<cv::Mat>& marker_cells(const std::string& dictionary) {
+  static std::mutex lock;
+  static std::map<std::string, std::vector<cv::Mat>> cache;
+  const std::lock_guard<std::mutex> guard(lock);
+  auto& cells = cache[dictionary];
+  if (cells.empty()) {
+    const auto dict = aruco_dictionary(dictionary);
+    for (int id = 0; id < dict->bytesList.rows; ++id) {
+      cv::Mat m;
+      dict->drawMarker(id, dict->markerSize + 2, m, 1);
+      cells.push_back(m);
+    }
+  }
+  return cells;
+}
+
+}  // namespace
+
+int BoardConfig::charuco_marker_id(int ix, int iy) const {
+  // OpenCV numbers the markers row by row from the top row (largest y) down,
+  // left to right; row y has its markers at the x of the other parity.
+  const int sx = cols + 1, sy = rows + 1;
+  const auto in_row = [&](int y, int before_x) { return y % 2 == 0 ? before_x / 2 : (before_x + 1) / 2; };
+  int id = 0;
+  for (int y = sy - 1; y > iy; --y) id += in_row(y, sx);
+  return id + in_row(iy, ix);
+}
+
 void BoardConfig::Check() const {
-  const int min_features = pattern == BoardPattern::Chessboard ? 3 : 2;
+  const int min_features = squares(pattern) ? 3 : 2;
   check(cols >= min_features && rows >= min_features, "board cols and rows must be at least " +
                                                           std::to_string(min_features) + " (they are " +
                                                           std::to_string(cols) + " and " + std::to_string(rows) + ")");
@@ -45,9 +99,17 @@ void BoardConfig::Check() const {
   check(margin_mm >= 0 && std::isfinite(margin_mm), "board margin_mm must be >= 0");
   check(dark_albedo >= 0 && light_albedo <= 1 && dark_albedo < light_albedo,
         "board albedos must satisfy 0 <= dark_albedo < light_albedo <= 1");
-  if (pattern != BoardPattern::Chessboard)
+  if (!squares(pattern))
     check(circle_diameter_mm > 0 && circle_diameter_mm < spacing_mm,
           "board circle_diameter_mm must be positive and smaller than spacing_mm (circles would touch)");
+  if (pattern == BoardPattern::Charuco) {
+    check(marker_ratio > 0 && marker_ratio < 1, "board marker_ratio must lie in (0, 1): a marker sits inside a square");
+    const int markers = ((cols + 1) * (rows + 1)) / 2;
+    const int available = aruco_dictionary(dictionary)->bytesList.rows;
+    check(markers <= available, "a ChArUco board of " + std::to_string(cols + 1) + " x " + std::to_string(rows + 1) +
+                                    " squares needs " + std::to_string(markers) + " markers but dictionary " +
+                                    dictionary + " has " + std::to_string(available) + ": choose a larger one");
+  }
 }
 
 BoardConfig BoardConfig::Load(const std::string& path, const std::vector<std::string>& overrides) {
@@ -60,6 +122,8 @@ BoardConfig BoardConfig::Load(const std::string& path, const std::vector<std::st
   m.get("rows", b.rows);
   m.get("spacing_mm", b.spacing_mm);
   m.get("circle_diameter_mm", b.circle_diameter_mm);
+  m.get("dictionary", b.dictionary);
+  m.get("marker_ratio", b.marker_ratio);
   m.get("margin_mm", b.margin_mm);
   m.get("dark_albedo", b.dark_albedo);
   m.get("light_albedo", b.light_albedo);
@@ -75,8 +139,9 @@ BoardConfig BoardConfig::Load(const std::string& path, const std::vector<std::st
 std::string BoardConfig::ToYaml() const {
   std::ostringstream o;
   o << "pattern: " << to_string(pattern) << "\ncols: " << cols << "\nrows: " << rows << "\nspacing_mm: " << spacing_mm
-    << "\ncircle_diameter_mm: " << circle_diameter_mm << "\nmargin_mm: " << margin_mm
-    << "\ndark_albedo: " << dark_albedo << "\nlight_albedo: " << light_albedo << "\n";
+    << "\ncircle_diameter_mm: " << circle_diameter_mm << "\ndictionary: " << dictionary
+    << "\nmarker_ratio: " << marker_ratio << "\nmargin_mm: " << margin_mm << "\ndark_albedo: " << dark_albedo
+    << "\nlight_albedo: " << light_albedo << "\n";
   return o.str();
 }
 
@@ -93,7 +158,7 @@ std::vector<cv::Point3f> BoardConfig::object_points() const {
 
 cv::Rect2d BoardConfig::extent() const {
   const double s = spacing_mm, m = margin_mm;
-  if (pattern == BoardPattern::Chessboard) return {-s - m, -s - m, (cols + 1) * s + 2 * m, (rows + 1) * s + 2 * m};
+  if (squares(pattern)) return {-s - m, -s - m, (cols + 1) * s + 2 * m, (rows + 1) * s + 2 * m};
   const double r = 0.5 * circle_diameter_mm;
   const double width = (pattern == BoardPattern::AsymmetricCircles ? 2 * (cols - 1) + 1 : cols - 1) * s;
   return {-r - m, -r - m, width + 2 * (r + m), (rows - 1) * s + 2 * (r + m)};
@@ -101,10 +166,19 @@ cv::Rect2d BoardConfig::extent() const {
 
 double BoardConfig::albedo(double x, double y) const {
   const double s = spacing_mm;
-  if (pattern == BoardPattern::Chessboard) {
+  if (squares(pattern)) {
     const double a = std::floor(x / s) + 1, b = std::floor(y / s) + 1;
     const bool on_squares = a >= 0 && a <= cols && b >= 0 && b <= rows;
-    return on_squares && static_cast<long>(a + b) % 2 == 0 ? dark_albedo : light_albedo;
+    if (!on_squares) return light_albedo;
+    if (static_cast<long>(a + b) % 2 == 0) return dark_albedo;
+    if (pattern == BoardPattern::Chessboard) return light_albedo;
+    // The marker centred in this light square, its image's top row at the largest y.
+    const double side = marker_ratio * s, inset = 0.5 * (s - side);
+    const double u = (x + s - a * s - inset) / side, v = (b * s + inset + side - (y + s)) / side;
+    if (u < 0 || u >= 1 || v < 0 || v >= 1) return light_albedo;
+    const cv::Mat& cells = marker_cells(dictionary).at(charuco_marker_id(static_cast<int>(a), static_cast<int>(b)));
+    return cells.at<uchar>(static_cast<int>(v * cells.rows), static_cast<int>(u * cells.cols)) ? light_albedo
+                                                                                               : dark_albedo;
   }
   const int i = static_cast<int>(std::lround(y / s));
   if (i < 0 || i >= rows) return light_albedo;

@@ -17,22 +17,35 @@
 
 #include "data/rig.h"
 
+namespace cv::aruco {
+class Dictionary;
+}
+
 namespace hsure::data {
 
-enum class BoardPattern { Chessboard, Circles, AsymmetricCircles };
-BoardPattern parse_board_pattern(const std::string& s);  // "chessboard" | "circles" | "asymmetric_circles"
+enum class BoardPattern { Chessboard, Circles, AsymmetricCircles, Charuco };
+// "chessboard" | "circles" | "asymmetric_circles" | "charuco"
+BoardPattern parse_board_pattern(const std::string& s);
 std::string to_string(BoardPattern p);
 
 struct BoardConfig {
   BoardPattern pattern = BoardPattern::Chessboard;
-  // Chessboard: inner corners per row and per column. Circle grids: circles
-  // per row and rows of circles (OpenCV's pattern size).
+  // Chessboard and ChArUco: inner corners per row and per column (a ChArUco
+  // board of cols + 1 by rows + 1 squares). Circle grids: circles per row
+  // and rows of circles (OpenCV's pattern size).
   int cols = 7, rows = 5;
-  // Chessboard: the side of a square. Circles: the distance between
-  // neighbouring centres of a row (asymmetric: between a circle and the next
-  // one of the same row is twice this, OpenCV's convention).
+  // Chessboard and ChArUco: the side of a square. Circles: the distance
+  // between neighbouring centres of a row (asymmetric: between a circle and
+  // the next one of the same row is twice this, OpenCV's convention).
   double spacing_mm = 1.8;
   double circle_diameter_mm = 0.9;
+  // ChArUco: the ArUco dictionary of the markers in the light squares
+  // (OpenCV's predefined 4x4_50, 4x4_100, 5x5_50, 5x5_100, 6x6_50, 6x6_250)
+  // and a marker's side as a fraction of a square's. The corners between
+  // squares are the features; the markers name them, so a board that is only
+  // partly in view, or partly shadowed, still gives the corners it shows.
+  std::string dictionary = "4x4_50";
+  double marker_ratio = 0.7;
   double margin_mm = 1.8;  // light border around the outermost features' squares or circles
   double dark_albedo = 0.15, light_albedo = 0.85;
 
@@ -40,12 +53,20 @@ struct BoardConfig {
   static BoardConfig Load(const std::string& path, const std::vector<std::string>& overrides = {});
   std::string ToYaml() const;
   cv::Size pattern_size() const { return {cols, rows}; }
-  // Feature centres on the board plane (z = 0, mm) in the order OpenCV's detectors return them.
+  // Feature centres on the board plane (z = 0, mm) in the order OpenCV's
+  // detectors return them (ChArUco: indexed by OpenCV's corner ids).
   std::vector<cv::Point3f> object_points() const;
+  // ChArUco: the id of the marker in square (ix, iy) of the board (squares
+  // counted from the board's corner at x = y = -spacing_mm, y up; a light
+  // square), as OpenCV's CharucoBoard numbers its markers.
+  int charuco_marker_id(int ix, int iy) const;
   // The printed area [x0, x1) x [y0, y1) in board coordinates (mm).
   cv::Rect2d extent() const;
   double albedo(double x_mm, double y_mm) const;
 };
+
+// OpenCV's predefined ArUco dictionary of that name (BoardConfig::dictionary).
+cv::Ptr<cv::aruco::Dictionary> aruco_dictionary(const std::string& name);
 
 struct NamedImage {
   std::string name;  // relative path, e.g. "rows/high_03.png"
