@@ -8,6 +8,7 @@
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <opencv2/aruco/charuco.hpp>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -126,6 +127,63 @@ TEST(Board, FeaturesAndAlbedoFollowOpenCVsLayout) {
   EXPECT_EQ(b.albedo(q[8].x + 0.5 * b.spacing_mm, q[8].y), b.light_albedo);
   b.circle_diameter_mm = 2 * b.spacing_mm;
   EXPECT_THROW(b.Check(), Error);
+}
+
+TEST(Board, CharucoPrintIsOpenCVsBoard) {
+  // The board of configs/boards/charuco-256.yaml (an odd number of square
+  // rows) and one with an even number, where OpenCV's y-down rows and ours
+  // differ in parity.
+  data::BoardConfig odd = data::BoardConfig::Load(HSURE_SOURCE_DIR "/configs/boards/charuco-256.yaml"), even = odd;
+  ASSERT_EQ(odd.pattern, data::BoardPattern::Charuco);
+  even.cols = 4;
+  even.rows = 5;
+  for (const data::BoardConfig& b : {odd, even}) {
+    const double s = b.spacing_mm, side = b.marker_ratio * s, inset = 0.5 * (s - side), top = (b.rows + 1) * s;
+    const auto dict = data::aruco_dictionary(b.dictionary);
+    const auto board =
+        cv::aruco::CharucoBoard::create(b.cols + 1, b.rows + 1, static_cast<float>(s), static_cast<float>(side), dict);
+    // Marker ids by square, and the corners. OpenCV's frame: origin at the
+    // board's top-left corner, y down; ours: origin at the first inner
+    // corner from the bottom, y up.
+    for (std::size_t k = 0; k < board->ids.size(); ++k) {
+      const cv::Point3f top_left = board->objPoints[k][0];
+      EXPECT_EQ(b.charuco_marker_id(static_cast<int>(std::lround((top_left.x - inset) / s)),
+                                    static_cast<int>(std::lround((top - top_left.y - side - inset) / s))),
+                board->ids[k]);
+    }
+    const auto object = b.object_points();
+    ASSERT_EQ(object.size(), board->chessboardCorners.size());
+    for (std::size_t k = 0; k < object.size(); ++k) {
+      const cv::Point3f c = board->chessboardCorners[k];
+      EXPECT_LT(cv::norm(object[k] - cv::Point3f(c.x - static_cast<float>(s), static_cast<float>(top - s) - c.y, 0)),
+                1e-4);
+    }
+    // Printed at 10 px/mm (image rows downwards from the largest y): OpenCV
+    // finds every marker and every corner where the print has it.
+    const cv::Rect2d e = b.extent();
+    const double ppm = 10;
+    cv::Mat print(static_cast<int>(e.height * ppm), static_cast<int>(e.width * ppm), CV_8U);
+    for (int r = 0; r < print.rows; ++r)
+      for (int c = 0; c < print.cols; ++c)
+        print.at<uchar>(r, c) =
+            cv::saturate_cast<uchar>(255 * b.albedo(e.x + (c + 0.5) / ppm, e.y + e.height - (r + 0.5) / ppm));
+    std::vector<std::vector<cv::Point2f>> markers;
+    std::vector<int> ids, corner_ids;
+    cv::aruco::detectMarkers(print, dict, markers, ids);
+    EXPECT_EQ(ids.size(), board->ids.size());
+    std::vector<cv::Point2f> corners;
+    cv::aruco::interpolateCornersCharuco(markers, ids, print, board, corners, corner_ids);
+    ASSERT_EQ(corner_ids.size(), object.size());
+    for (std::size_t i = 0; i < corners.size(); ++i) {
+      const cv::Point3f& o = object.at(static_cast<std::size_t>(corner_ids[i]));
+      const cv::Point2f expected(static_cast<float>((o.x - e.x) * ppm - 0.5),
+                                 static_cast<float>((e.y + e.height - o.y) * ppm - 0.5));
+      // Within a pixel: OpenCV's refinement of this binary print (its edges
+      // on pixel boundaries) lands about half a pixel off, while a corner
+      // given another's id would be a square (90 px) off.
+      EXPECT_LT(cv::norm(corners[i] - expected), 1.0) << corner_ids[i];
+    }
+  }
 }
 
 TEST(Calib, ProjectorPointsAreExactOnASmoothMapAndMissingWithoutPhase) {
@@ -308,6 +366,51 @@ TEST(Calib, NoiseFreeCapturesGiveTheRigToAFractionOfAPixel) {
     EXPECT_NEAR(measured.radius_mm, radius, 0.002 * radius);
     EXPECT_LT(measured.rms_mm, 1.2 * exact.rms_mm);
   }
+  fs::remove_all(dir);
+}
+
+TEST(Calib, CharucoBoardsCalibrateFromPartialViews) {
+  // The noisy rig, nine poses of the ChArUco board; in one pose a third of
+  // the board is hidden (dark in every frame): it still counts with the
+  // corners it shows.
+  const fs::path dir = kDir / "charuco";
+  fs::remove_all(dir);
+  const std::string caps = (dir / "captures").string(), out = (dir / "calib.yaml").string(),
+                    board = HSURE_SOURCE_DIR "/configs/boards/charuco-256.yaml";
+  auto r = run_command(std::string(HSURE_DATA_EXE) + " board --rig " + kRig + " --board " + board +
+                       " --poses 9 --seed 3 --max-tilt-deg 40 --out " + caps);
+  ASSERT_EQ(r.code, 0) << r.output;
+  for (const auto& e : fs::recursive_directory_iterator(dir / "captures" / "pose_04")) {
+    if (e.path().extension() != ".png") continue;
+    cv::Mat img = cv::imread(e.path().string(), cv::IMREAD_UNCHANGED);
+    img.colRange(0, img.cols / 2).setTo(8);
+    ASSERT_TRUE(cv::imwrite(e.path().string(), img));
+  }
+  r = run_command(std::string(HSURE_CALIB_EXE) + " --captures " + caps + " --board " + board + " --rig " + kRig +
+                  " --distortion k1k2 --out " + out);
+  ASSERT_EQ(r.code, 0) << r.output;
+  const auto rep = nlohmann::json::parse(std::ifstream(dir / "calib.report.json"));
+  EXPECT_EQ(rep["poses_used"], 9);
+  EXPECT_LT(rep["joint_rms_px"].get<double>(), 0.3);
+  const auto& partial = rep["poses"][4];
+  EXPECT_TRUE(partial["used"].get<bool>());
+  EXPECT_GE(partial["feature_ids"].size(), 6u);
+  EXPECT_LT(partial["feature_ids"].size(), 24u);
+  const fpp::Calibration got = fpp::load_calibration(out), truth = fpp::load_calibration(caps + "/truth.yaml");
+  for (const auto& [g, t] : {std::pair{got.camera, truth.camera}, std::pair{got.projector, truth.projector}}) {
+    EXPECT_NEAR(g.K(0, 0), t.K(0, 0), 0.005 * t.K(0, 0));
+    EXPECT_NEAR(g.K(1, 1), t.K(1, 1), 0.005 * t.K(1, 1));
+  }
+  const cv::Matx33d R_truth = truth.projector.R * truth.camera.R.t();
+  const cv::Vec3d T_truth = truth.projector.t - R_truth * truth.camera.t;
+  EXPECT_LT(rotation_deg(got.projector.R, R_truth), 0.1);
+  // 1% (the chessboard's test: 0.5%): 24 corners per pose instead of 35, and half of one pose hidden.
+  EXPECT_LT(cv::norm(got.projector.t - T_truth), 0.01 * cv::norm(T_truth));
+  std::printf(
+      "ChArUco, 9 poses (one half hidden, %zu of 24 corners): camera fx %.3f (truth %.3f), projector fx %.3f "
+      "(%.3f), joint RMS %.4f px\n",
+      partial["feature_ids"].size(), got.camera.K(0, 0), truth.camera.K(0, 0), got.projector.K(0, 0),
+      truth.projector.K(0, 0), rep["joint_rms_px"].get<double>());
   fs::remove_all(dir);
 }
 

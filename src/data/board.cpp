@@ -81,13 +81,14 @@ const std::vector<cv::Mat>& marker_cells(const std::string& dictionary) {
 }  // namespace
 
 int BoardConfig::charuco_marker_id(int ix, int iy) const {
-  // OpenCV numbers the markers row by row from the top row (largest y) down,
-  // left to right; row y has its markers at the x of the other parity.
-  const int sx = cols + 1, sy = rows + 1;
-  const auto in_row = [&](int y, int before_x) { return y % 2 == 0 ? before_x / 2 : (before_x + 1) / 2; };
+  // OpenCV's board has y downwards: its row yc = sy - 1 - iy. It numbers the
+  // markers row by row from yc = 0, left to right; row yc has its markers in
+  // the squares whose x has the other parity.
+  const int sx = cols + 1, sy = rows + 1, row = sy - 1 - iy;
+  const auto in_row = [](int yc, int before_x) { return yc % 2 == 0 ? before_x / 2 : (before_x + 1) / 2; };
   int id = 0;
-  for (int y = sy - 1; y > iy; --y) id += in_row(y, sx);
-  return id + in_row(iy, ix);
+  for (int yc = 0; yc < row; ++yc) id += in_row(yc, sx);
+  return id + in_row(row, ix);
 }
 
 void BoardConfig::Check() const {
@@ -151,7 +152,9 @@ std::vector<cv::Point3f> BoardConfig::object_points() const {
   for (int i = 0; i < rows; ++i)
     for (int j = 0; j < cols; ++j) {
       const double x = pattern == BoardPattern::AsymmetricCircles ? (2 * j + i % 2) * s : j * s;
-      p.emplace_back(static_cast<float>(x), static_cast<float>(i * s), 0.f);
+      // OpenCV numbers ChArUco corners from the top row (its y is downwards).
+      const double y = pattern == BoardPattern::Charuco ? (rows - 1 - i) * s : i * s;
+      p.emplace_back(static_cast<float>(x), static_cast<float>(y), 0.f);
     }
   return p;
 }
@@ -170,7 +173,10 @@ double BoardConfig::albedo(double x, double y) const {
     const double a = std::floor(x / s) + 1, b = std::floor(y / s) + 1;
     const bool on_squares = a >= 0 && a <= cols && b >= 0 && b <= rows;
     if (!on_squares) return light_albedo;
-    if (static_cast<long>(a + b) % 2 == 0) return dark_albedo;
+    // ChArUco: OpenCV's dark squares are those whose x and row yc (counted
+    // from the top) have the same parity.
+    const double row = pattern == BoardPattern::Charuco ? rows - b : b;
+    if (static_cast<long>(a + row) % 2 == 0) return dark_albedo;
     if (pattern == BoardPattern::Chessboard) return light_albedo;
     // The marker centred in this light square, its image's top row at the largest y.
     const double side = marker_ratio * s, inset = 0.5 * (s - side);

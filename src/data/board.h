@@ -58,7 +58,8 @@ struct BoardConfig {
   std::vector<cv::Point3f> object_points() const;
   // ChArUco: the id of the marker in square (ix, iy) of the board (squares
   // counted from the board's corner at x = y = -spacing_mm, y up; a light
-  // square), as OpenCV's CharucoBoard numbers its markers.
+  // square), as OpenCV's CharucoBoard numbers its markers (whose frame has
+  // y down: its top row is iy = rows).
   int charuco_marker_id(int ix, int iy) const;
   // The printed area [x0, x1) x [y0, y1) in board coordinates (mm).
   cv::Rect2d extent() const;
