@@ -1,0 +1,92 @@
+#!/usr/bin/env bash
+# Spheres of known radius measured through a calibration recovered from board
+# captures, by phase shifting and by the networks, beside the same
+# measurements through the exact calibration: docs/sphere.md. (The phase
+# shifting half is also a test, tests/test_calib.cpp; the networks need a
+# training set and networks at the calibration rig's 256 x 256, too slow for
+# the test suite.)
+#
+#   bench/sphere.sh [OUT]        (default out/sphere; resumable: rerun to continue)
+#
+# The rig is configs/rigs/calib-256.yaml without noise (no read noise, no
+# shot noise); 12 board poses tilted by up to 40 degrees are calibrated with
+# `--distortion none`, as in the test. Training set: 100 scenes of
+# configs/scenes/demo.yaml rendered on the *recovered* calibration (as a user
+# does, docs/your-rig.md), one network per frequency with
+# configs/cpu-accuracy.yaml at 256 x 256 (seed 1). Measured: 6 scenes of one
+# sphere each, rendered by the true rig, imported once with the recovered and
+# once with the exact calibration. Run it alone: two heavy jobs on 2 cores
+# slow each other several times.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+scripts/setup.sh > /dev/null
+BUILD=${HSURE_BUILD_DIR:-build}
+OUT=${1:-out/sphere}
+DATA_EXE="$BUILD/src/data/hsure-data"
+CALIB_EXE="$BUILD/src/calib/hsure-calib"
+TRAIN="$BUILD/src/train/hsure-train"
+INFER="$BUILD/src/infer/hsure-infer"
+RIG=configs/rigs/calib-256.yaml
+BOARD=configs/boards/calib-256.yaml
+QUIET=(--set radiometry.read_noise_dn=0 --set radiometry.full_well_e=1e9)
+mkdir -p "$OUT"
+log() { echo "[sphere $(date +%H:%M:%S)] $*"; }
+start_s=$(date +%s)
+
+if [ ! -f "$OUT/calib.yaml" ]; then
+  log "board captures and calibration"
+  rm -rf "$OUT/board"
+  "$DATA_EXE" board --rig "$RIG" "${QUIET[@]}" --set radiometry.supersample=4 --board "$BOARD" --poses 12 --seed 5 \
+    --max-tilt-deg 40 --out "$OUT/board" > /dev/null
+  "$CALIB_EXE" --captures "$OUT/board" --board "$BOARD" --rig "$RIG" --distortion none --out "$OUT/calib.yaml" \
+    > /dev/null
+fi
+if ! "$DATA_EXE" inspect "$OUT/train.h5" > /dev/null 2>&1; then
+  log "training set on the recovered calibration"
+  "$DATA_EXE" simulate --quiet --rig "$RIG" "${QUIET[@]}" --calib "$OUT/calib.yaml" --scenes configs/scenes/demo.yaml \
+    --scene-set count=100 --scene-set seed=21 --out "$OUT/train.h5"
+fi
+cat > "$OUT/spheres.yaml" << 'EOF'
+count: 6
+seed: 31
+objects_per_scene: [1, 1]
+shape_weights: {freeform: 0, sphere: 1, cylinder: 0, box_steps: 0}
+object_size: [0.25, 0.4]
+object_height_mm: [4, 8]
+max_plane_tilt_deg: 3
+EOF
+if ! "$DATA_EXE" inspect "$OUT/spheres.h5" > /dev/null 2>&1; then
+  log "sphere captures by the true rig"
+  rm -rf "$OUT/captures"
+  "$DATA_EXE" simulate --quiet --rig "$RIG" "${QUIET[@]}" --scenes "$OUT/spheres.yaml" --out "$OUT/spheres.h5" \
+    --dump-frames "$OUT/captures"
+fi
+for c in recovered exact; do
+  if ! "$DATA_EXE" inspect "$OUT/spheres-$c.h5" > /dev/null 2>&1; then
+    if [ $c = recovered ]; then cp "$OUT/calib.yaml" "$OUT/captures/calibration.yaml"; fi
+    if [ $c = exact ]; then cp "$OUT/board/truth.yaml" "$OUT/captures/calibration.yaml"; fi
+    "$DATA_EXE" import --quiet --manifest "$OUT/captures/manifest.yaml" --out "$OUT/spheres-$c.h5"
+  fi
+done
+
+completed() { [ -f "$1/run.json" ] && grep -q '"status": "\(completed\|early_stopped\)"' "$1/run.json"; }
+runs=()
+for freq in high mid low; do
+  run="$OUT/runs/$freq"
+  runs+=(--run "$run")
+  completed "$run" && continue
+  log "training $freq"
+  if [ -f "$run/checkpoints/last.pt" ]; then
+    "$TRAIN" --data "$OUT/train.h5" --freq $freq --out "$run" --quiet --resume > /dev/null
+  else
+    "$TRAIN" --config configs/cpu-accuracy.yaml --data "$OUT/train.h5" --freq $freq --out "$run" --quiet \
+      --set train.seed=1 --set "data.input_size=[256, 256]" > /dev/null
+  fi
+done
+for c in recovered exact; do
+  [ -f "$OUT/pred-$c.h5" ] || "$INFER" measure "${runs[@]}" --data "$OUT/spheres-$c.h5" --split all \
+    --out "$OUT/pred-$c.h5" > /dev/null
+done
+echo $(( $(date +%s) - start_s )) >> "$OUT/seconds_per_invocation"
+/usr/bin/python3 bench/sphere_report.py "$OUT" docs/sphere.md
+log "wrote docs/sphere.md"
