@@ -66,7 +66,7 @@ def main():
          "the rig's exact one? The rig is `configs/rigs/calib-256.yaml` without read or shot noise. Its 12 board "
          "poses (tilted by up to 40 degrees) are calibrated with `--distortion none` (joint reprojection RMS "
          f"{report['joint_rms_px']:.3f} px). The networks (one per frequency, `configs/cpu-accuracy.yaml` at "
-         "256 x 256, seed 1) are trained on 100 scenes of `configs/scenes/demo.yaml` rendered on the recovered "
+         "256 x 256 shortened to 20 epochs, seed 1) are trained on 100 scenes of `configs/scenes/demo.yaml` rendered on the recovered "
          "calibration, as [your-rig.md](your-rig.md) does. Six scenes of one sphere each are rendered by the "
          "true rig and imported twice, once with each calibration; `hsure-infer measure` gives the XYZ of both "
          "from the same network outputs, and a least-squares sphere is fitted to each over the sphere's pixels "

@@ -17,8 +17,8 @@ PACKAGES=(
   # GTestConfig.cmake includes the GMock targets when they are there: listed so
   # that a bare machine configures exactly as one that has them.
   libgmock-dev
-  # The format check of the suite (.clang-format).
-  clang-format-14
+  # The format check of the suite (.clang-format) and CI's clang-tidy (.clang-tidy).
+  clang-format-14 clang-tidy-14
   # Reference scripts, plots and the independent readers used by the tests.
   python3-torch python3-h5py python3-numpy python3-matplotlib python3-tifffile
 )

@@ -99,6 +99,7 @@ bool detect(const cv::Mat& white, const data::BoardConfig& board, std::vector<cv
 
 std::vector<cv::Point3f> subset(const std::vector<cv::Point3f>& object, const std::vector<int>& ids) {
   std::vector<cv::Point3f> out;
+  out.reserve(ids.size());
   for (int i : ids) out.push_back(object.at(static_cast<std::size_t>(i)));
   return out;
 }

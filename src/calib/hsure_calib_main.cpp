@@ -14,35 +14,37 @@
 #include "util/version.h"
 
 int main(int argc, char** argv) {
-  CLI::App app{"HSURE calibration: camera and projector from captures of a board (docs/calibration.md)"};
-  hsure::cli::add_version(app);
-  std::string captures, board_path, rig_path, out;
-  std::vector<std::string> rig_overrides, board_overrides;
-  int threads = 0;
-  hsure::calib::CalibOptions o;
-  app.add_option("--captures", captures, "folder with one folder of captures per board pose")
-      ->required()
-      ->check(CLI::ExistingDirectory);
-  app.add_option("--board", board_path, "board description (configs/boards/*.yaml)")
-      ->required()
-      ->check(CLI::ExistingFile);
-  app.add_option("--rig", rig_path, "rig file: fringe set, projector and camera sizes")
-      ->required()
-      ->check(CLI::ExistingFile);
-  app.add_option("--out", out, "calibration file to write (.yaml); beside it .opencv.yaml, .report.json, .residuals/")
-      ->required();
-  app.add_option("--min-poses", o.min_poses, "fewest usable poses accepted");
-  app.add_option("--reference-pose", o.reference_pose, "pose folder whose board plane is the reference plane");
-  app.add_option("--distortion", o.distortion, "lens distortion to estimate: none, k1k2, k1k2p1p2, k1k2p1p2k3")
-      ->check(CLI::IsMember({"none", "k1k2", "k1k2p1p2", "k1k2p1p2k3"}));
-  app.add_option("--window-px", o.window_px, "radius of the phase fit around each feature, camera px");
-  hsure::cli::add_overrides(app, rig_overrides, "override a rig value (rig.key=value)");
-  hsure::cli::add_overrides(app, board_overrides, "override a board value, e.g. --board-set spacing_mm=2",
-                            "--board-set");
-  hsure::cli::add_threads(app, threads);
-  CLI11_PARSE(app, argc, argv);
-  cv::setNumThreads(threads > 0 ? threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency())));
+  // The command line's definition and parsing too run inside guarded_main:
+  // nothing a tool does can end it through std::terminate.
   return hsure::guarded_main([&] {
+    CLI::App app{"HSURE calibration: camera and projector from captures of a board (docs/calibration.md)"};
+    hsure::cli::add_version(app);
+    std::string captures, board_path, rig_path, out;
+    std::vector<std::string> rig_overrides, board_overrides;
+    int threads = 0;
+    hsure::calib::CalibOptions o;
+    app.add_option("--captures", captures, "folder with one folder of captures per board pose")
+        ->required()
+        ->check(CLI::ExistingDirectory);
+    app.add_option("--board", board_path, "board description (configs/boards/*.yaml)")
+        ->required()
+        ->check(CLI::ExistingFile);
+    app.add_option("--rig", rig_path, "rig file: fringe set, projector and camera sizes")
+        ->required()
+        ->check(CLI::ExistingFile);
+    app.add_option("--out", out, "calibration file to write (.yaml); beside it .opencv.yaml, .report.json, .residuals/")
+        ->required();
+    app.add_option("--min-poses", o.min_poses, "fewest usable poses accepted");
+    app.add_option("--reference-pose", o.reference_pose, "pose folder whose board plane is the reference plane");
+    app.add_option("--distortion", o.distortion, "lens distortion to estimate: none, k1k2, k1k2p1p2, k1k2p1p2k3")
+        ->check(CLI::IsMember({"none", "k1k2", "k1k2p1p2", "k1k2p1p2k3"}));
+    app.add_option("--window-px", o.window_px, "radius of the phase fit around each feature, camera px");
+    hsure::cli::add_overrides(app, rig_overrides, "override a rig value (rig.key=value)");
+    hsure::cli::add_overrides(app, board_overrides, "override a board value, e.g. --board-set spacing_mm=2",
+                              "--board-set");
+    hsure::cli::add_threads(app, threads);
+    CLI11_PARSE(app, argc, argv);
+    cv::setNumThreads(threads > 0 ? threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency())));
     hsure::check_output_is_not_an_input(out, {rig_path, board_path});
     const auto rig = hsure::data::RigConfig::Load(rig_path, rig_overrides, hsure::data::RigConfig::Use::kImport);
     const auto board = hsure::data::BoardConfig::Load(board_path, board_overrides);

@@ -19,80 +19,83 @@
 #include "util/version.h"
 
 int main(int argc, char** argv) {
-  CLI::App app{"HSURE data tool: patterns, simulation, capture import, inspection"};
-  hsure::cli::add_version(app);
-  app.require_subcommand(1);
-  // Options of the tool (--threads) may also follow the subcommand, as the docs write them.
-  app.fallthrough();
-  int threads = 0;
-  hsure::cli::add_threads(app, threads);
-
-  std::string rig_path, scenes_path, out, manifest, dump_frames, dataset, shard;
-  std::vector<std::string> shard_files;
-  std::vector<std::string> rig_overrides, scene_overrides;
-  int sequence = 0, poses = 12;
-  std::uint64_t seed = 1;
-  double max_tilt_deg = 30;
-  bool quiet = false, as_json = false, calibration = false;
-
-  auto* pattern = app.add_subcommand("pattern", "write the HFCF, PSP sequences, spectrum and design report of a rig");
-  pattern->add_option("--rig", rig_path, "rig configuration (configs/rigs/*.yaml)")
-      ->required()
-      ->check(CLI::ExistingFile);
-  pattern->add_option("--out", out, "output folder")->required();
-  hsure::cli::add_overrides(*pattern, rig_overrides,
-                            "override a rig value, e.g. --set fringes.carrier_periods_px=[4,6,9]");
-  pattern->add_flag("--calibration", calibration,
-                    "also write the calibration sequence (white, fringes along rows and columns) to OUT/calibration");
-
-  std::string board_path;
-  auto* board = app.add_subcommand("board", "capture a calibration board at random poses with the virtual rig");
-  board->add_option("--rig", rig_path, "rig configuration")->required()->check(CLI::ExistingFile);
-  board->add_option("--board", board_path, "board description (configs/boards/*.yaml)")
-      ->required()
-      ->check(CLI::ExistingFile);
-  board->add_option("--poses", poses, "number of board poses")->check(CLI::PositiveNumber);
-  board->add_option("--seed", seed, "seed of the poses and the noise");
-  board->add_option("--max-tilt-deg", max_tilt_deg, "largest tilt of the board from the reference plane")
-      ->check(CLI::Range(0.0, 60.0));
-  board->add_option("--out", out, "captures folder (one folder per pose)")->required();
-  hsure::cli::add_overrides(*board, rig_overrides, "override a rig value (rig.key=value)");
-
-  auto* sim = app.add_subcommand("simulate", "render scenes with the virtual rig into an HDF5 dataset");
-  sim->add_option("--rig", rig_path, "rig configuration")->required()->check(CLI::ExistingFile);
-  sim->add_option("--scenes", scenes_path, "scene configuration (configs/scenes/*.yaml)")
-      ->required()
-      ->check(CLI::ExistingFile);
-  sim->add_option("--out", out, "dataset file (.h5)")->required();
-  sim->add_option("--sequence", sequence, "render one dynamic sequence of K frames instead")
-      ->check(CLI::PositiveNumber);
-  hsure::cli::add_overrides(*sim, rig_overrides, "override a rig value (rig.key=value)");
-  hsure::cli::add_overrides(*sim, scene_overrides, "override a scene value, e.g. --scene-set count=20", "--scene-set");
-  std::string sim_calib;
-  sim->add_option("--calib", sim_calib,
-                  "render with this measured calibration (hsure-calib) instead of the rig's virtual geometry")
-      ->check(CLI::ExistingFile);
-  sim->add_option("--dump-frames", dump_frames, "also write the sensor frames and an import manifest here");
-  sim->add_option("--shard", shard, "write only shard I of N (I/N, 0-based), to be joined by `merge`");
-  hsure::cli::add_quiet(*sim, quiet);
-
-  auto* merge = app.add_subcommand("merge", "join the shards of a `simulate --shard` run into one dataset");
-  merge->add_option("shards", shard_files, "the N shard files, in any order")->required()->check(CLI::ExistingFile);
-  merge->add_option("--out", out, "merged dataset file (.h5)")->required();
-  hsure::cli::add_quiet(*merge, quiet);
-
-  auto* imp = app.add_subcommand("import", "build a dataset from real captures listed in a manifest");
-  imp->add_option("--manifest", manifest, "capture manifest (docs/dataset.md)")->required()->check(CLI::ExistingFile);
-  imp->add_option("--out", out, "dataset file (.h5)")->required();
-  hsure::cli::add_quiet(*imp, quiet);
-
-  auto* ins = app.add_subcommand("inspect", "summarise a dataset and the quality of its labels");
-  ins->add_option("dataset", dataset, "dataset file")->required();
-  ins->add_flag("--json", as_json, "print the full report as JSON");
-
-  CLI11_PARSE(app, argc, argv);
-  cv::setNumThreads(threads > 0 ? threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency())));
+  // The command line's definition and parsing too run inside guarded_main:
+  // nothing a tool does can end it through std::terminate.
   return hsure::guarded_main([&] {
+    CLI::App app{"HSURE data tool: patterns, simulation, capture import, inspection"};
+    hsure::cli::add_version(app);
+    app.require_subcommand(1);
+    // Options of the tool (--threads) may also follow the subcommand, as the docs write them.
+    app.fallthrough();
+    int threads = 0;
+    hsure::cli::add_threads(app, threads);
+
+    std::string rig_path, scenes_path, out, manifest, dump_frames, dataset, shard;
+    std::vector<std::string> shard_files;
+    std::vector<std::string> rig_overrides, scene_overrides;
+    int sequence = 0, poses = 12;
+    std::uint64_t seed = 1;
+    double max_tilt_deg = 30;
+    bool quiet = false, as_json = false, calibration = false;
+
+    auto* pattern = app.add_subcommand("pattern", "write the HFCF, PSP sequences, spectrum and design report of a rig");
+    pattern->add_option("--rig", rig_path, "rig configuration (configs/rigs/*.yaml)")
+        ->required()
+        ->check(CLI::ExistingFile);
+    pattern->add_option("--out", out, "output folder")->required();
+    hsure::cli::add_overrides(*pattern, rig_overrides,
+                              "override a rig value, e.g. --set fringes.carrier_periods_px=[4,6,9]");
+    pattern->add_flag("--calibration", calibration,
+                      "also write the calibration sequence (white, fringes along rows and columns) to OUT/calibration");
+
+    std::string board_path;
+    auto* board = app.add_subcommand("board", "capture a calibration board at random poses with the virtual rig");
+    board->add_option("--rig", rig_path, "rig configuration")->required()->check(CLI::ExistingFile);
+    board->add_option("--board", board_path, "board description (configs/boards/*.yaml)")
+        ->required()
+        ->check(CLI::ExistingFile);
+    board->add_option("--poses", poses, "number of board poses")->check(CLI::PositiveNumber);
+    board->add_option("--seed", seed, "seed of the poses and the noise");
+    board->add_option("--max-tilt-deg", max_tilt_deg, "largest tilt of the board from the reference plane")
+        ->check(CLI::Range(0.0, 60.0));
+    board->add_option("--out", out, "captures folder (one folder per pose)")->required();
+    hsure::cli::add_overrides(*board, rig_overrides, "override a rig value (rig.key=value)");
+
+    auto* sim = app.add_subcommand("simulate", "render scenes with the virtual rig into an HDF5 dataset");
+    sim->add_option("--rig", rig_path, "rig configuration")->required()->check(CLI::ExistingFile);
+    sim->add_option("--scenes", scenes_path, "scene configuration (configs/scenes/*.yaml)")
+        ->required()
+        ->check(CLI::ExistingFile);
+    sim->add_option("--out", out, "dataset file (.h5)")->required();
+    sim->add_option("--sequence", sequence, "render one dynamic sequence of K frames instead")
+        ->check(CLI::PositiveNumber);
+    hsure::cli::add_overrides(*sim, rig_overrides, "override a rig value (rig.key=value)");
+    hsure::cli::add_overrides(*sim, scene_overrides, "override a scene value, e.g. --scene-set count=20",
+                              "--scene-set");
+    std::string sim_calib;
+    sim->add_option("--calib", sim_calib,
+                    "render with this measured calibration (hsure-calib) instead of the rig's virtual geometry")
+        ->check(CLI::ExistingFile);
+    sim->add_option("--dump-frames", dump_frames, "also write the sensor frames and an import manifest here");
+    sim->add_option("--shard", shard, "write only shard I of N (I/N, 0-based), to be joined by `merge`");
+    hsure::cli::add_quiet(*sim, quiet);
+
+    auto* merge = app.add_subcommand("merge", "join the shards of a `simulate --shard` run into one dataset");
+    merge->add_option("shards", shard_files, "the N shard files, in any order")->required()->check(CLI::ExistingFile);
+    merge->add_option("--out", out, "merged dataset file (.h5)")->required();
+    hsure::cli::add_quiet(*merge, quiet);
+
+    auto* imp = app.add_subcommand("import", "build a dataset from real captures listed in a manifest");
+    imp->add_option("--manifest", manifest, "capture manifest (docs/dataset.md)")->required()->check(CLI::ExistingFile);
+    imp->add_option("--out", out, "dataset file (.h5)")->required();
+    hsure::cli::add_quiet(*imp, quiet);
+
+    auto* ins = app.add_subcommand("inspect", "summarise a dataset and the quality of its labels");
+    ins->add_option("dataset", dataset, "dataset file")->required();
+    ins->add_flag("--json", as_json, "print the full report as JSON");
+
+    CLI11_PARSE(app, argc, argv);
+    cv::setNumThreads(threads > 0 ? threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency())));
     if (*pattern) {
       const auto rig = hsure::data::RigConfig::Load(rig_path, rig_overrides);
       const auto report = hsure::data::export_patterns(rig, out);

@@ -164,6 +164,7 @@ ImportSummary import_captures(const std::string& manifest_path, const std::strin
     std::vector<std::vector<cv::Mat>> psp;
     for (const auto& freq : e.psp) {
       std::vector<cv::Mat> frames;
+      frames.reserve(freq.size());
       for (const auto& f : freq) frames.push_back(read_frame(f, hfcf.size(), hfcf.depth(), lo.full_scale));
       psp.push_back(frames);
     }

@@ -12,7 +12,7 @@ namespace hsure::data {
 fpp::DesignReport export_patterns(const RigConfig& rig, const std::string& out_dir) {
   rig.Check();
   std::filesystem::create_directories(out_dir);
-  const fpp::DesignReport report = fpp::analyse_design(rig.fringes, rig.sampling);
+  fpp::DesignReport report = fpp::analyse_design(rig.fringes, rig.sampling);
   nlohmann::json design = report.to_json();
   design["hsure_version"] = version();
   design["git_commit"] = git_commit();

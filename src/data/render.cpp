@@ -187,6 +187,7 @@ RenderOutput render_scene(const Scene& scene, const SceneLighting& lighting, con
   out.frames.hfcf = expose_next(projector.hfcf);
   for (const auto& frames : projector.psp) {
     std::vector<cv::Mat> f;
+    f.reserve(frames.size());
     for (const auto& r : frames) f.push_back(expose_next(r));
     out.frames.psp.push_back(f);
   }

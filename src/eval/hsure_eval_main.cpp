@@ -13,26 +13,28 @@
 #include "util/version.h"
 
 int main(int argc, char** argv) {
-  CLI::App app{"HSURE evaluation: accuracy and uncertainty calibration against a dataset"};
-  hsure::cli::add_version(app);
-  std::vector<std::string> preds, baselines;
-  hsure::eval::EvalRequest q;
-  std::string recal;
-  int recal_bins = hsure::eval::kRecalibrationBins;
-  app.add_option("--pred", preds, "[NAME=]prediction.h5 (repeat for the comparison table)")->required();
-  app.add_option("--baseline", baselines, "[NAME=]prediction.h5 of a baseline (FTP, U-Net, ...), listed first");
-  app.add_option("--data", q.data, "dataset the predictions were made on")->required()->check(CLI::ExistingFile);
-  app.add_option("--out", q.out, "report folder (report.json, report.md)");
-  app.add_option("--ence-bins", q.ence_bins, "equal-count sigma bins of ENCE")->check(CLI::PositiveNumber);
-  app.add_option("--fit-recalibration", recal,
-                 "NAME of a --pred (on the val split) whose phase-variance recalibration is written to its run "
-                 "directories");
-  app.add_option("--recalibration-bins", recal_bins,
-                 "equal-count bins of the raw phase variance the recalibration's variance map is fitted over "
-                 "(1: one scale)")
-      ->check(CLI::PositiveNumber);
-  CLI11_PARSE(app, argc, argv);
+  // The command line's definition and parsing too run inside guarded_main:
+  // nothing a tool does can end it through std::terminate.
   return hsure::guarded_main([&] {
+    CLI::App app{"HSURE evaluation: accuracy and uncertainty calibration against a dataset"};
+    hsure::cli::add_version(app);
+    std::vector<std::string> preds, baselines;
+    hsure::eval::EvalRequest q;
+    std::string recal;
+    int recal_bins = hsure::eval::kRecalibrationBins;
+    app.add_option("--pred", preds, "[NAME=]prediction.h5 (repeat for the comparison table)")->required();
+    app.add_option("--baseline", baselines, "[NAME=]prediction.h5 of a baseline (FTP, U-Net, ...), listed first");
+    app.add_option("--data", q.data, "dataset the predictions were made on")->required()->check(CLI::ExistingFile);
+    app.add_option("--out", q.out, "report folder (report.json, report.md)");
+    app.add_option("--ence-bins", q.ence_bins, "equal-count sigma bins of ENCE")->check(CLI::PositiveNumber);
+    app.add_option("--fit-recalibration", recal,
+                   "NAME of a --pred (on the val split) whose phase-variance recalibration is written to its run "
+                   "directories");
+    app.add_option("--recalibration-bins", recal_bins,
+                   "equal-count bins of the raw phase variance the recalibration's variance map is fitted over "
+                   "(1: one scale)")
+        ->check(CLI::PositiveNumber);
+    CLI11_PARSE(app, argc, argv);
     for (const auto* list : {&baselines, &preds})
       for (const auto& p : *list) {
         // NAME=FILE, or FILE alone (named after its stem) when no '=' precedes an existing file.

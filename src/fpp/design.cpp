@@ -173,7 +173,7 @@ DesignReport analyse_design(const FringeSet& set, const SamplingModel& sm) {
         const int len = rows ? total.cols : total.rows;
         const double f = std::abs(alias(static_cast<double>(k) / len));
         if (std::abs(f - fc) > half) continue;
-        const cv::Vec2d o = own.at<cv::Vec2d>(row, col), t = total.at<cv::Vec2d>(row, col);
+        const cv::Vec2d &o = own.at<cv::Vec2d>(row, col), &t = total.at<cv::Vec2d>(row, col);
         const cv::Vec2d d = t - o;
         e_own += o.dot(o);
         e_other += d.dot(d);

@@ -144,7 +144,7 @@ FtpResult ftp(const cv::Mat& hfcf, const FtpOptions& o) {
     cv::Mat phase(H, W, CV_32F), quality(H, W, CV_32F);
     for (int y = 0; y < H; ++y)
       for (int x = 0; x < W; ++x) {
-        const cv::Vec2d a = m.at<cv::Vec2d>(y, x), b = c.at<cv::Vec2d>(y, x);
+        const cv::Vec2d &a = m.at<cv::Vec2d>(y, x), &b = c.at<cv::Vec2d>(y, x);
         // a * conj(b)
         const double re = a[0] * b[0] + a[1] * b[1], im = a[1] * b[0] - a[0] * b[1];
         phase.at<float>(y, x) = static_cast<float>(std::atan2(im, re));

@@ -27,7 +27,7 @@ std::size_t write_ply(const std::string& path, const cv::Mat& xyz, const cv::Mat
   data.reserve(static_cast<std::size_t>(cv::countNonZero(valid)) * stride);
   for (int y = 0; y < xyz.rows; ++y)
     for (int x = 0; x < xyz.cols; ++x) {
-      const cv::Vec3f p = xyz.at<cv::Vec3f>(y, x);
+      const cv::Vec3f& p = xyz.at<cv::Vec3f>(y, x);
       if (!valid.at<uchar>(y, x) || !std::isfinite(p[0]) || !std::isfinite(p[1]) || !std::isfinite(p[2])) continue;
       data.insert(data.end(), {p[0], p[1], p[2]});
       for (const auto& s : scalars) data.push_back(s.values.at<float>(y, x));

@@ -44,6 +44,7 @@ PspResult psp(const std::vector<cv::Mat>& frames, double full_scale) {
 
 std::vector<PspResult> psp_all(const std::vector<std::vector<cv::Mat>>& frames_per_frequency, double full_scale) {
   std::vector<PspResult> out;
+  out.reserve(frames_per_frequency.size());
   for (const auto& frames : frames_per_frequency) out.push_back(psp(frames, full_scale));
   return out;
 }

@@ -16,6 +16,7 @@ const std::vector<std::string> kUncertaintyMaps = {"mu_n",       "mu_d",       "
                                                    "s2_model_d", "s2_total_n", "s2_total_d", "s2_phi"};
 }
 
+// NOLINTNEXTLINE(bugprone-exception-escape): H5File's destructor catches its own close errors.
 struct PredictionWriter::Impl {
   std::string path;
   std::unique_ptr<AtomicOutput> out;  // declared before the file: removed after it is closed

@@ -38,28 +38,30 @@ class H5Data : public hsure::train::TrainData {
 }  // namespace
 
 int main(int argc, char** argv) {
-  CLI::App app{"HSURE training: one HSU-Net (or baseline) per fringe frequency"};
-  hsure::cli::add_version(app);
-  std::string config_path, data, freq, out, device = "auto";
-  std::vector<std::string> overrides;
-  int threads = 0;
-  double dist_timeout_s = 300;
-  bool resume = false, quiet = false;
-  app.add_option("--config", config_path, "training configuration (configs/*.yaml)")->check(CLI::ExistingFile);
-  app.add_option("--data", data, "dataset (.h5)")->required()->check(CLI::ExistingFile);
-  app.add_option("--freq", freq, "fringe frequency to learn: high, mid or low")->required();
-  app.add_option("--out", out, "run directory")->required();
-  hsure::cli::add_device(app, device);
-  hsure::cli::add_threads(app, threads, "the cores divided among this node's processes");
-  app.add_option("--dist-timeout", dist_timeout_s,
-                 "seconds a rank waits for the others (rendezvous, each collective) before failing")
-      ->check(CLI::PositiveNumber);
-  hsure::cli::add_overrides(app, overrides, "override a configuration value, e.g. --set train.epochs=10");
-  app.add_flag("--resume", resume, "continue the run in --out from checkpoints/last.pt");
-  hsure::cli::add_quiet(app, quiet);
-  CLI11_PARSE(app, argc, argv);
-
+  // The command line's definition and parsing too run inside guarded_main:
+  // nothing a tool does can end it through std::terminate.
   return hsure::guarded_main([&] {
+    CLI::App app{"HSURE training: one HSU-Net (or baseline) per fringe frequency"};
+    hsure::cli::add_version(app);
+    std::string config_path, data, freq, out, device = "auto";
+    std::vector<std::string> overrides;
+    int threads = 0;
+    double dist_timeout_s = 300;
+    bool resume = false, quiet = false;
+    app.add_option("--config", config_path, "training configuration (configs/*.yaml)")->check(CLI::ExistingFile);
+    app.add_option("--data", data, "dataset (.h5)")->required()->check(CLI::ExistingFile);
+    app.add_option("--freq", freq, "fringe frequency to learn: high, mid or low")->required();
+    app.add_option("--out", out, "run directory")->required();
+    hsure::cli::add_device(app, device);
+    hsure::cli::add_threads(app, threads, "the cores divided among this node's processes");
+    app.add_option("--dist-timeout", dist_timeout_s,
+                   "seconds a rank waits for the others (rendezvous, each collective) before failing")
+        ->check(CLI::PositiveNumber);
+    hsure::cli::add_overrides(app, overrides, "override a configuration value, e.g. --set train.epochs=10");
+    app.add_flag("--resume", resume, "continue the run in --out from checkpoints/last.pt");
+    hsure::cli::add_quiet(app, quiet);
+    CLI11_PARSE(app, argc, argv);
+
     const auto env = hsure::train::DistEnv::from_environment();
     auto console = std::make_shared<spdlog::sinks::stderr_color_sink_mt>();
     auto logger = std::make_shared<spdlog::logger>("train", console);

@@ -5,8 +5,8 @@
 
 namespace hsure {
 
-YamlMap::YamlMap(YAML::Node node, std::string where, std::string source)
-    : node_(std::move(node)), where_(std::move(where)), source_(std::move(source)) {
+YamlMap::YamlMap(const YAML::Node& node, std::string where, std::string source)
+    : node_(node), where_(std::move(where)), source_(std::move(source)) {
   check(node_.IsMap() || node_.IsNull(), located("'" + (where_.empty() ? std::string("the document") : where_) +
                                                  "' must be a mapping of keys to values"));
 }

@@ -18,7 +18,7 @@ class YamlMap {
  public:
   // `where` is the key path of this map inside its document ("" at the root);
   // `source` names the document (a file path) in every message.
-  YamlMap(YAML::Node node, std::string where, std::string source = "");
+  YamlMap(const YAML::Node& node, std::string where, std::string source = "");
 
   bool has(const std::string& key) const;
 

@@ -38,9 +38,10 @@ std::string allocator_description() {
     const char* version = "?";
     const char* thp = "?";
     ssize_t dirty = 0;
-    size_t n = sizeof(version);
+    // mallctl writes the string's address: the size is a pointer's.
+    size_t n = sizeof(const char*);
     mallctl("version", &version, &n, nullptr, 0);
-    n = sizeof(thp);
+    n = sizeof(const char*);
     mallctl("opt.thp", &thp, &n, nullptr, 0);
     n = sizeof(dirty);
     mallctl("opt.dirty_decay_ms", &dirty, &n, nullptr, 0);
