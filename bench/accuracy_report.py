@@ -781,8 +781,9 @@ def main():
              "gradient clipping it crowds out the means' gradient. -5 starts near the early residuals instead. "
              "Not part of the tables.")
     s.append("- A sigma-dependent variance scale of power-law form (the recalibration variants above), fitted on "
-             "val by maximum likelihood: not kept, because the variance map lowers the test ENCE further on "
-             "every seed and frequency (table above) without assuming a form.")
+             "val by maximum likelihood: not kept, because the variance map lowers the test ENCE below the "
+             "one scale's on every seed and frequency and below the power law's on the mean of every frequency "
+             "(table above), without assuming a form.")
     s.append("- Snapshot weighting by validation NLL: not implemented. Snapshot selection was measured instead (the "
              "ensemble of the last 2 snapshots, `hsure-infer measure --snapshots 2`, in the tables above): the "
              "snapshots still improve from one cycle to the next at this budget (learning curves), so the earlier "
