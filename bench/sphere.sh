@@ -13,9 +13,8 @@
 # `--distortion none`, as in the test. Training set: 100 scenes of
 # configs/scenes/demo.yaml rendered on the *recovered* calibration (as a user
 # does, docs/your-rig.md), one network per frequency with
-# configs/cpu-accuracy.yaml at 256 x 256 (seed 1) shortened to 20 epochs (one
-# 12-epoch cycle, then two of 4; at four times the pixels of the benchmark's
-# images an epoch of 80 images takes about 20 s on 2 cores). Measured: 6 scenes of one
+# configs/cpu-accuracy.yaml at 256 x 256 (seed 1; 44 epochs of 80 images, about
+# 4 min per network on 2 cores). Measured: 6 scenes of one
 # sphere each, rendered by the true rig, imported once with the recovered and
 # once with the exact calibration. Run it alone: two heavy jobs on 2 cores
 # slow each other several times.
@@ -33,7 +32,6 @@ BOARD=configs/boards/calib-256.yaml
 QUIET=(--set radiometry.read_noise_dn=0 --set radiometry.full_well_e=1e9)
 mkdir -p "$OUT"
 log() { echo "[sphere $(date +%H:%M:%S)] $*"; }
-start_s=$(date +%s)
 
 if [ ! -f "$OUT/calib.yaml" ]; then
   log "board captures and calibration"
@@ -82,15 +80,12 @@ for freq in high mid low; do
     "$TRAIN" --data "$OUT/train.h5" --freq $freq --out "$run" --quiet --resume > /dev/null
   else
     "$TRAIN" --config configs/cpu-accuracy.yaml --data "$OUT/train.h5" --freq $freq --out "$run" --quiet \
-      --set train.seed=1 --set "data.input_size=[256, 256]" --set train.epochs=20 --set schedule.first_cycle_epochs=12 \
-      --set "train.snapshots=[12, 16, 20]" --set loss.beta_warmup_epochs=6 --set train.early_stopping_patience=20 \
-      > /dev/null
+      --set train.seed=1 --set "data.input_size=[256, 256]" > /dev/null
   fi
 done
 for c in recovered exact; do
   [ -f "$OUT/pred-$c.h5" ] || "$INFER" measure "${runs[@]}" --data "$OUT/spheres-$c.h5" --split all \
     --out "$OUT/pred-$c.h5" > /dev/null
 done
-echo $(( $(date +%s) - start_s )) >> "$OUT/seconds_per_invocation"
 /usr/bin/python3 bench/sphere_report.py "$OUT" docs/sphere.md
 log "wrote docs/sphere.md"
