@@ -82,23 +82,25 @@ inline double unet_flops(const std::vector<Layer>& layers) {
 // sorted. With cold_weights, each run takes the next of enough copies of
 // the weights (together over 512 MB) that they come from memory, as in a
 // pass of twelve networks.
-inline std::vector<double> dnnl_conv_times(int64_t b, const Layer& l, int repeats, bool cold_weights = false) {
+inline std::vector<double> dnnl_conv_times(int64_t b, const Layer& l, int repeats, bool cold_weights = false,
+                                           dnnl::memory::data_type type = dnnl::memory::data_type::bf16) {
   using dt = dnnl::memory::data_type;
   using tag = dnnl::memory::format_tag;
   dnnl::engine engine(dnnl::engine::kind::cpu, 0);
   dnnl::stream stream(engine);
   const int64_t before = l.pad_before < 0 ? l.k / 2 : l.pad_before;
   const int64_t after = l.pad_after < 0 ? l.k / 2 : l.pad_after;
-  const dnnl::memory::desc src({b, l.ci, l.hw, l.hw}, dt::bf16, tag::nhwc),
-      dst({b, l.co, l.hw, l.hw}, dt::bf16, tag::nhwc), weights({l.co, l.ci, l.k, l.k}, dt::bf16, tag::any);
+  const auto scalar = type == dt::f32 ? torch::kFloat32 : torch::kBFloat16;
+  const dnnl::memory::desc src({b, l.ci, l.hw, l.hw}, type, tag::nhwc), dst({b, l.co, l.hw, l.hw}, type, tag::nhwc),
+      weights({l.co, l.ci, l.k, l.k}, type, tag::any);
   const dnnl::convolution_forward::desc desc(dnnl::prop_kind::forward_inference, dnnl::algorithm::convolution_direct,
                                              src, weights, dst, {1, 1}, {before, before}, {after, after});
   const dnnl::convolution_forward::primitive_desc pd(desc, engine);
-  const auto x = torch::rand({b, l.hw, l.hw, l.ci}).to(torch::kBFloat16);
-  const auto w = (torch::rand({l.co, l.k, l.k, l.ci}) - 0.5).to(torch::kBFloat16);
-  auto y = torch::empty({b, l.hw, l.hw, l.co}, torch::kBFloat16);
+  const auto x = torch::rand({b, l.hw, l.hw, l.ci}).to(scalar);
+  const auto w = (torch::rand({l.co, l.k, l.k, l.ci}) - 0.5).to(scalar);
+  auto y = torch::empty({b, l.hw, l.hw, l.co}, scalar);
   dnnl::memory ms(src, engine, x.data_ptr()), md(dst, engine, y.data_ptr()), mw(pd.weights_desc(), engine),
-      user({{l.co, l.ci, l.k, l.k}, dt::bf16, tag::ohwi}, engine, w.data_ptr());
+      user({{l.co, l.ci, l.k, l.k}, type, tag::ohwi}, engine, w.data_ptr());
   dnnl::reorder(user, mw).execute(stream, user, mw);
   std::vector<dnnl::memory> copies{mw};
   const std::size_t bytes = pd.weights_desc().get_size();

@@ -2,7 +2,8 @@
 // one frame, our paths against each other, and the bf16 convolution roofline
 // of this machine measured in the same run:
 //   infer_bench --width W --size S [--frames F] [--threads T] [--plans-only]
-//   infer_bench --startup new|old --width W --size S --frames F [--threads T]
+//   infer_bench --startup new|old --width W --size S --frames F [--threads T] [--precision P]
+//   infer_bench --precision fp32 --width W --size S [--frames F] [--threads T]
 // prints JSON: ms per frame for eager fp32, folded fp32, folded bf16 on
 // ATen's convolutions, folded bf16 (the oneDNN plans where the build has
 // them) one network after another and side by side, and the faster of the
@@ -18,6 +19,10 @@
 // is today's setup (model::fold_concurrently, model::prepare_concurrently,
 // no pass); "old" the setup before it (folding one network after another,
 // then two passes each way to choose the lanes, infer::tune_lanes).
+// --precision fp32 is the path of CPUs without native bf16 (hsure-infer's
+// auto there): eager fp32 against the folded fp32 networks on ATen, and the
+// fp32 roofline (one large fp32 convolution through ATen and as a bare
+// oneDNN primitive); with --startup, the fp32 ensemble's one-time work.
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
@@ -58,7 +63,7 @@ double seconds(const std::function<void()>& f, int repeats) {
 
 double since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
 
-int startup_figures(bool today, int width, int size, int frames) {
+int startup_figures(bool today, int width, int size, int frames, torch::ScalarType dtype) {
   namespace model = hsure::model;
   torch::NoGradGuard ng;
   const auto dir = std::filesystem::temp_directory_path() / ("hsure-startup-" + std::to_string(::getpid()));
@@ -81,7 +86,7 @@ int startup_figures(bool today, int width, int size, int frames) {
   int lanes = 1;
   double fold = 0, prepare = 0;
   if (today) {
-    nets = model::fold_concurrently(trained, torch::kBFloat16);
+    nets = model::fold_concurrently(trained, dtype);
     fold = since(t0);
     lanes = model::auto_lanes(nets);
     const auto t1 = Clock::now();
@@ -90,7 +95,7 @@ int startup_figures(bool today, int width, int size, int frames) {
   } else {
     for (auto& n : trained) {
       n->eval();
-      nets.emplace_back(n, torch::kBFloat16);
+      nets.emplace_back(n, dtype);
     }
     fold = since(t0);
     const auto t1 = Clock::now();
@@ -113,6 +118,7 @@ int startup_figures(bool today, int width, int size, int frames) {
   const double first = since(t4);
   const double steady = seconds([&] { model::forward_concurrently(nets, x, lanes); }, 2);
   std::cout << nlohmann::json{{"setup", today ? "new" : "old"},
+                              {"precision", dtype == torch::kFloat32 ? "fp32" : "bf16"},
                               {"width", width},
                               {"size", size},
                               {"frames", frames},
@@ -125,6 +131,61 @@ int startup_figures(bool today, int width, int size, int frames) {
                               {"first_result_after_s", load + setup + first},
                               {"steady_ms_per_frame", 1e3 * steady / frames},
                               {"allocator", hsure::allocator_description()}}
+                   .dump()
+            << std::endl;
+  return 0;
+}
+
+// The fp32 paths and the fp32 roofline, the best of `repeats` runs each,
+// measured four times interleaved (this shared machine has slow phases).
+int fp32_figures(int width, int size, int frames, int repeats) {
+  torch::NoGradGuard ng;
+  const int64_t c = 256, hw = 128, b = 4;
+  const double big_flops = 2.0 * c * c * 9 * hw * hw * b;
+  const auto big_x = torch::rand({b, c, hw, hw}).contiguous(at::MemoryFormat::ChannelsLast);
+  const auto big_w = torch::rand({c, c, 3, 3}).contiguous(at::MemoryFormat::ChannelsLast);
+  double roof_aten = 0, roof_dnnl = 0;
+  torch::manual_seed(0);
+  std::vector<hsure::model::UNet> nets;
+  for (int i = 0; i < 12; ++i) {
+    nets.emplace_back(hsure::model::UNetOptions().width(width).depth(4));
+    nets.back()->eval();
+  }
+  std::vector<hsure::model::InferenceUNet> folded;
+  for (auto& n : nets) folded.emplace_back(n, torch::kFloat32);
+  const auto x = torch::rand({frames, 1, size, size});
+  double eager = 1e30, fast = 1e30;
+  for (int r = 0; r < 4; ++r) {
+    roof_aten = std::max(roof_aten, big_flops / seconds([&] { torch::conv2d(big_x, big_w, {}, 1, 1); }, 5));
+#ifdef HSURE_HAVE_DNNL
+    roof_dnnl = std::max(
+        roof_dnnl, big_flops / hsure::bench::dnnl_conv_times(b, {c, c, 3, hw}, 5, false, dnnl::memory::data_type::f32)
+                                   .front());
+#endif
+    eager = std::min(eager, seconds(
+                                [&] {
+                                  for (auto& n : nets) n->forward(x);
+                                },
+                                repeats));
+    fast = std::min(fast, seconds(
+                              [&] {
+                                for (auto& n : folded) n->forward(x);
+                              },
+                              repeats));
+  }
+  const double roof = std::max(roof_aten, roof_dnnl);
+  const double flops = 12 * unet_flops(unet_layers(width, 4, size, 1)) * frames;
+  std::cout << nlohmann::json{{"precision", "fp32"},
+                              {"width", width},
+                              {"size", size},
+                              {"frames", frames},
+                              {"eager_fp32_ms_per_frame", 1e3 * eager / frames},
+                              {"folded_fp32_ms_per_frame", 1e3 * fast / frames},
+                              {"gflop_per_frame", flops / frames / 1e9},
+                              {"achieved_fp32_tflops", flops / fast / 1e12},
+                              {"roofline_fp32_tflops", roof / 1e12},
+                              {"roofline_aten_fp32_tflops", roof_aten / 1e12},
+                              {"roofline_dnnl_fp32_tflops", roof_dnnl / 1e12}}
                    .dump()
             << std::endl;
   return 0;
@@ -147,9 +208,14 @@ int main(int argc, char** argv) {
   std::string startup;
   app.add_option("--startup", startup, "only the one-time work, today's (new) or the previous (old) setup")
       ->check(CLI::IsMember({"new", "old"}));
+  std::string precision = "bf16";
+  app.add_option("--precision", precision, "bf16 (the oneDNN plans) or fp32 (CPUs without native bf16)")
+      ->check(CLI::IsMember({"bf16", "fp32"}));
   CLI11_PARSE(app, argc, argv);
   torch::set_num_threads(threads > 0 ? threads : static_cast<int>(std::thread::hardware_concurrency()));
-  if (!startup.empty()) return startup_figures(startup == "new", width, size, frames);
+  const auto dtype = precision == "fp32" ? torch::kFloat32 : torch::kBFloat16;
+  if (!startup.empty()) return startup_figures(startup == "new", width, size, frames, dtype);
+  if (precision == "fp32") return fp32_figures(width, size, frames, repeats);
   torch::NoGradGuard ng;
   // The roofline: one large bf16 channels-last 3x3 convolution, through
   // ATen and as a bare oneDNN primitive; the faster is the bar. Measured

@@ -57,7 +57,7 @@ train:
   snapshots: [32, 36, 40, 44]
   seed: 0
 precision:
-  cpu: bf16
+  cpu: auto
   cuda: fp16
   channels_last: true
 data:

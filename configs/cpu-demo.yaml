@@ -29,7 +29,7 @@ train:
   snapshots: [10, 20, 30, 40]
   seed: 0
 precision:
-  cpu: bf16
+  cpu: auto
   cuda: fp16
   channels_last: true
 data:

@@ -5,9 +5,11 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <sstream>
 #include <thread>
 
 #include "model/inference_unet.h"
+#include "model/precision.h"
 #include "model/unet.h"
 #include "util/error.h"
 
@@ -156,7 +158,7 @@ TEST(Model, FoldedInferenceNetworkEqualsTheEvalModeNetwork) {
 }
 
 TEST(Model, DnnlPlanComputesWhatAtenComputes) {
-  if (!DnnlUNet::available()) GTEST_SKIP() << "this build has no shared oneDNN";
+  if (!DnnlUNet::available()) GTEST_SKIP() << "no oneDNN bf16 plan on this build or CPU";
   torch::manual_seed(5);
   UNet net_a(UNetOptions().width(8).depth(3)), net_b(UNetOptions().width(8).depth(3));
   for (auto* net : {&net_a, &net_b}) {
@@ -220,7 +222,7 @@ TEST(Model, DnnlPlanComputesWhatAtenComputes) {
 // that differs per sub-pixel (InferenceUNet's repeats one) and images small
 // enough that most pixels of the deep levels are border pixels.
 TEST(Model, DnnlPlanEqualsTheFloat64NetworkOfItsWeights) {
-  if (!DnnlUNet::available()) GTEST_SKIP() << "this build has no shared oneDNN";
+  if (!DnnlUNet::available()) GTEST_SKIP() << "no oneDNN bf16 plan on this build or CPU";
   torch::manual_seed(21);
   namespace F = torch::nn::functional;
   // Values bf16 holds exactly, so that both sides use the same weights.
@@ -282,7 +284,7 @@ TEST(Model, DnnlPlanEqualsTheFloat64NetworkOfItsWeights) {
 }
 
 TEST(Model, NetworksSideBySideComputeWhatTheyComputeOneAfterAnother) {
-  if (!DnnlUNet::available()) GTEST_SKIP() << "this build has no shared oneDNN";
+  if (!DnnlUNet::available()) GTEST_SKIP() << "no oneDNN bf16 plan on this build or CPU";
   const int threads = at::get_num_threads();
   torch::set_num_threads(2);
   torch::manual_seed(8);
@@ -321,7 +323,7 @@ TEST(Model, NetworksSideBySideComputeWhatTheyComputeOneAfterAnother) {
 }
 
 TEST(Model, FoldedAndPreparedConcurrentlyComputeWhatFoldedAloneComputes) {
-  if (!DnnlUNet::available()) GTEST_SKIP() << "this build has no shared oneDNN";
+  if (!DnnlUNet::available()) GTEST_SKIP() << "no oneDNN bf16 plan on this build or CPU";
   const int threads = at::get_num_threads();
   torch::set_num_threads(2);
   torch::manual_seed(9);
@@ -353,4 +355,22 @@ TEST(Model, FoldedAndPreparedConcurrentlyComputeWhatFoldedAloneComputes) {
   for (std::size_t i = 0; i < trained.size(); ++i) EXPECT_TRUE(torch::equal(outs[i], unprepared[i])) << i;
   EXPECT_THROW(prepare_concurrently(together, {2, 1, 32}, 2), hsure::Error);
   torch::set_num_threads(threads);
+}
+
+TEST(Precision, AutoIsBf16OnlyWhereTheCpuHasNativeBf16) {
+  // The CPU's flags read here as whole words, independently of the substring search.
+  std::ifstream in("/proc/cpuinfo");
+  bool native = false;
+  for (std::string line; std::getline(in, line);) {
+    if (line.rfind("flags", 0) != 0) continue;
+    std::istringstream words(line);
+    for (std::string w; words >> w;) native = native || w == "avx512_bf16" || w == "amx_bf16";
+    break;
+  }
+  EXPECT_EQ(cpu_has_native_bf16(), native);
+  EXPECT_EQ(resolve_precision("auto", torch::kCPU), native ? Precision::Bf16 : Precision::Fp32);
+  EXPECT_EQ(resolve_precision("auto", torch::kCUDA), Precision::Fp16);
+  EXPECT_EQ(resolve_precision("bf16", torch::kCPU), Precision::Bf16);
+  EXPECT_EQ(resolve_precision("fp32", torch::kCUDA), Precision::Fp32);
+  EXPECT_THROW(resolve_precision("fp64", torch::kCPU), hsure::Error);
 }

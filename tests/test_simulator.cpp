@@ -13,6 +13,7 @@
 #include "data/render.h"
 #include "data/rig.h"
 #include "data/scene.h"
+#include "doc_keys.h"
 #include "util/error.h"
 
 using namespace hsure;
@@ -440,5 +441,23 @@ TEST(Simulator, ScenesDrawTheUsersMeshesRestingOnThePlane) {
   EXPECT_THROW(TriangleMesh::Load(dir + "/parts/junk.stl", 1.0), Error);
   std::ofstream(dir + "/typo.yaml") << "meshes:\n  - {file: parts/tetra.obj, scael: 2}\n";
   EXPECT_THROW(SceneConfig::Load(dir + "/typo.yaml"), Error);
+  std::filesystem::remove_all(dir);
+}
+
+TEST(Simulator, TheDocsTablesListExactlyTheKeysTheRigAndSceneFilesHold) {
+  // The effective files as a run writes them, for the shipped rig and the
+  // scene file with a mesh (a default scene lists no meshes).
+  const auto rig = RigConfig::Load(HSURE_SOURCE_DIR "/configs/rigs/cpu-128.yaml");
+  EXPECT_EQ(test::yaml_keys(rig.ToYaml()),
+            test::documented_keys(HSURE_SOURCE_DIR "/docs/configs.md", {"Rig (", "Virtual rig"}));
+  const auto scene = SceneConfig::Load(HSURE_SOURCE_DIR "/configs/scenes/your-part.yaml");
+  EXPECT_EQ(test::yaml_keys(scene.ToYaml()), test::documented_keys(HSURE_SOURCE_DIR "/docs/configs.md", {"Scenes ("}));
+  // Each reads back to the same file.
+  const auto dir = std::filesystem::temp_directory_path() / ("hsure-docs-keys-" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  std::ofstream(dir / "rig.yaml") << rig.ToYaml();
+  std::ofstream(dir / "scene.yaml") << scene.ToYaml();
+  EXPECT_EQ(RigConfig::Load((dir / "rig.yaml").string()).ToYaml(), rig.ToYaml());
+  EXPECT_EQ(SceneConfig::Load((dir / "scene.yaml").string()).ToYaml(), scene.ToYaml());
   std::filesystem::remove_all(dir);
 }

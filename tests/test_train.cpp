@@ -12,6 +12,7 @@
 #include <set>
 #include <sstream>
 
+#include "doc_keys.h"
 #include "model/unet.h"
 #include "train/amp.h"
 #include "train/loss.h"
@@ -523,6 +524,9 @@ TEST(Trainer, ClearErrorsForBadConfigurationAndData) {
       load_train_config(HSURE_SOURCE_DIR "/configs/cpu-demo.yaml", {"train.epochs=7", "train.snapshots=[5, 7]"});
   EXPECT_EQ(to_yaml(parse_train_config(to_yaml(demo), "round trip")), to_yaml(demo));
   EXPECT_EQ(demo.epochs, 7);
+  // The docs table lists exactly the keys the written configuration holds.
+  EXPECT_EQ(hsure::test::yaml_keys(to_yaml(TrainConfig{})),
+            hsure::test::documented_keys(HSURE_SOURCE_DIR "/docs/training.md", {"Configurations"}));
 }
 
 TEST(Trainer, TheFlipAlongTheFringesMirrorsAboutHalfTheExamplesWholeAndKeepsThePhase) {

@@ -2,11 +2,12 @@
 fp32, torch.nn.ConvTranspose2d upsampling, the same objective, optimiser and
 schedule as hsure-train.
 
-  train_reference.py speed --width W --size S --batch B --steps N --threads T [--skilled]
+  train_reference.py speed --width W --size S --batch B --steps N --threads T [--skilled [--dtype fp32]]
       random data; prints {"ms_per_step": ...} over N steps after one warm-up step.
       --skilled: what a skilled PyTorch user writes for a CPU with bf16: the
       upsampling as a 1x1 convolution + PixelShuffle, channels-last network
-      and input, bf16 autocast
+      and input, bf16 autocast (with --dtype fp32 no autocast: what such a
+      user writes for a CPU without native bf16)
   train_reference.py fit --data ds.h5 --freq high --width W --epochs E --threads T
       trains on the dataset's train split like configs/cpu-demo.yaml and
       prints the validation loss/MSE after each epoch
@@ -52,7 +53,7 @@ def speed(a):
     opt = torch.optim.AdamW(net.parameters(), lr=5e-4, weight_decay=1e-4)
 
     def forward():
-        if not a.skilled:
+        if not a.skilled or a.dtype == "fp32":
             return net(x)
         with torch.autocast("cpu", dtype=torch.bfloat16):
             return net(x).float()
@@ -126,6 +127,7 @@ p.add_argument("--freq", default="high")
 p.add_argument("--epochs", type=int, default=3)
 p.add_argument("--seed", type=int, default=0)
 p.add_argument("--skilled", action="store_true")
+p.add_argument("--dtype", choices=["bf16", "fp32"], default="bf16")
 a = p.parse_args()
 if a.threads:
     torch.set_num_threads(a.threads)

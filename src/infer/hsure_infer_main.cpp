@@ -113,12 +113,10 @@ int main(int argc, char** argv) {
         hsure::check(torch::cuda::is_available(), "--device cuda: this LibTorch build sees no CUDA device");
         mq.device = torch::Device(torch::kCUDA);
       }
-      // auto: fp16 on CUDA; bf16 where the CPU has native bf16 arithmetic (AVX-512-BF16 or AMX); fp32 elsewhere.
-      using P = hsure::model::Precision;
-      if (precision == "auto")
-        mq.precision = mq.device.is_cuda() ? P::Fp16 : hsure::infer::cpu_has_native_bf16() ? P::Bf16 : P::Fp32;
-      else
-        mq.precision = hsure::model::parse_precision(precision);
+      mq.precision = hsure::model::resolve_precision(precision, mq.device.type());
+      if (mq.device.is_cpu() && mq.precision == hsure::model::Precision::Bf16 && !hsure::model::cpu_has_native_bf16())
+        spdlog::warn("this CPU has no native bf16 arithmetic: bf16 is emulated, slower than fp32 "
+                     "(--precision auto chooses fp32 here)");
       mq.recalibration = !no_recal;
       hsure::check(!mq.data.empty() || !mq.captures.frames.empty(), "measure needs --data or --frames");
       const auto t = hsure::infer::run_measure(mq);

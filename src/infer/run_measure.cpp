@@ -7,7 +7,6 @@
 #include <deque>
 #include <exception>
 #include <filesystem>
-#include <fstream>
 #include <functional>
 #include <memory>
 #include <mutex>
@@ -108,14 +107,6 @@ std::string maps_dir(const std::string& out, int scene) {
 }
 
 }  // namespace
-
-bool cpu_has_native_bf16() {
-  std::ifstream in("/proc/cpuinfo");
-  for (std::string line; std::getline(in, line);)
-    if (line.rfind("flags", 0) == 0)
-      return line.find("avx512_bf16") != std::string::npos || line.find("amx_bf16") != std::string::npos;
-  return false;
-}
 
 std::string effective_split(const std::string& requested, const std::string& dataset_kind) {
   if (requested != "auto") return requested;

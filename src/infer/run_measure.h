@@ -43,8 +43,6 @@ struct MeasureRequest {
 nlohmann::json run_measure(const MeasureRequest& request);
 nlohmann::json run_ftp(const std::string& data, const std::string& split, const std::string& out, int maps);
 
-// True when /proc/cpuinfo lists avx512_bf16 or amx_bf16.
-bool cpu_has_native_bf16();
 
 std::vector<int> select_split(const std::vector<std::uint8_t>& split, const std::string& name);
 

@@ -494,7 +494,27 @@ DnnlUNet::DnnlUNet(const FoldedUNetWeights& weights) : impl_(new Impl) {
 
 DnnlUNet::~DnnlUNet() = default;
 
-bool DnnlUNet::available() { return true; }
+bool DnnlUNet::available() {
+  // oneDNN has bf16 kernels only on CPUs with AVX-512 (natively with
+  // AVX-512-BF16 or AMX); on AVX2-only CPUs it cannot create the plan's bf16
+  // convolutions and matmul, or only as reference kernels. Asked once.
+  static const bool ok = [] {
+    try {
+      const dnnl::memory::desc src({1, 16, 8, 8}, dt::bf16, tag::nhwc), dst({1, 16, 8, 8}, dt::bf16, tag::nhwc),
+          weights({16, 16, 3, 3}, dt::bf16, tag::any);
+      const dnnl::convolution_forward::primitive_desc conv(
+          dnnl::convolution_forward::desc(dnnl::prop_kind::forward_inference, dnnl::algorithm::convolution_direct,
+                                          src, weights, dst, {1, 1}, {1, 1}, {1, 1}),
+          cpu_engine());
+      const dnnl::memory::desc a({16, 16}, dt::bf16, tag::ab), c({16, 16}, dt::f32, tag::ab);
+      const dnnl::matmul::primitive_desc product(dnnl::matmul::desc(a, a, c), cpu_engine());
+      return !is_reference(conv.impl_info_str()) && !is_reference(product.impl_info_str());
+    } catch (const dnnl::error&) {
+      return false;
+    }
+  }();
+  return ok;
+}
 
 torch::Tensor DnnlUNet::forward(const torch::Tensor& x, std::vector<PassStep>* profile) const {
   const auto& m = *impl_;

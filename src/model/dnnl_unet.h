@@ -11,7 +11,8 @@
 // low-resolution input, one per output sub-pixel (27% fewer multiply-adds
 // for that pair, no upsampled image), whose outputs one copy interleaves,
 // and max pooling is a vectorised loop. Available where the build found the
-// system oneDNN that LibTorch itself uses (src/model/CMakeLists.txt);
+// system oneDNN that LibTorch itself uses (src/model/CMakeLists.txt) and the
+// CPU has AVX-512 (oneDNN has no bf16 kernels for AVX2-only CPUs);
 // tests/test_model.cpp bounds it against the float64 network of its
 // weights, the fp32 network and ATen's bf16 path.
 #include <torch/torch.h>
@@ -74,6 +75,8 @@ class DnnlUNet {
   // the networks of this shape, their pages touched. Returns false where
   // forward() would fall back to ATen (reference kernels for these shapes).
   bool prepare(int64_t n, int64_t h, int64_t w, int workspaces = 1) const;
+  // True where this build has the shared oneDNN and oneDNN has bf16 kernels
+  // for this CPU (AVX-512 or AMX; not AVX2-only CPUs).
   static bool available();
 
  private:

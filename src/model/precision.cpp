@@ -3,6 +3,8 @@
 #include <ATen/autocast_mode.h>
 #include <torch/version.h>
 
+#include <fstream>
+
 #include "util/error.h"
 
 #if TORCH_VERSION_MAJOR > 2 || (TORCH_VERSION_MAJOR == 2 && TORCH_VERSION_MINOR >= 4)
@@ -16,6 +18,20 @@ Precision parse_precision(const std::string& s) {
   if (s == "bf16") return Precision::Bf16;
   if (s == "fp16") return Precision::Fp16;
   throw Error("precision '" + s + "' is not one of: fp32, bf16, fp16");
+}
+
+bool cpu_has_native_bf16() {
+  std::ifstream in("/proc/cpuinfo");
+  for (std::string line; std::getline(in, line);)
+    if (line.rfind("flags", 0) == 0)
+      return line.find("avx512_bf16") != std::string::npos || line.find("amx_bf16") != std::string::npos;
+  return false;
+}
+
+Precision resolve_precision(const std::string& s, torch::DeviceType device) {
+  if (s != "auto") return parse_precision(s);
+  if (device == torch::kCUDA) return Precision::Fp16;
+  return cpu_has_native_bf16() ? Precision::Bf16 : Precision::Fp32;
 }
 
 std::string to_string(Precision p) { return p == Precision::Fp32 ? "fp32" : p == Precision::Bf16 ? "bf16" : "fp16"; }

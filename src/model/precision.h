@@ -10,6 +10,13 @@ namespace hsure::model {
 
 enum class Precision { Fp32, Bf16, Fp16 };
 Precision parse_precision(const std::string& s);  // fp32 | bf16 | fp16
+// True when /proc/cpuinfo lists avx512_bf16 or amx_bf16: bf16 convolutions
+// run natively. Elsewhere (AVX2-only CPUs) oneDNN and ATen emulate them,
+// slower than fp32 (docs/performance.md).
+bool cpu_has_native_bf16();
+// A precision name or "auto" for this device: auto is fp16 on CUDA, bf16 on
+// a CPU with native bf16 arithmetic and fp32 on other CPUs.
+Precision resolve_precision(const std::string& s, torch::DeviceType device);
 std::string to_string(Precision p);
 // The tensor dtype of a precision: float32, bfloat16 or float16.
 torch::ScalarType dtype_of(Precision p);

@@ -43,9 +43,9 @@ void TrainConfig::Check() const {
                            ": that snapshot would never be taken; raise train.epochs or "
                            "list only epochs up to it");
   }
-  parse_precision(precision_cpu);
-  parse_precision(precision_cuda);
-  check(precision_cpu != "fp16", "precision.cpu: fp16 autocast is not supported on CPUs, use bf16 or fp32");
+  resolve_precision(precision_cpu, torch::kCPU);
+  resolve_precision(precision_cuda, torch::kCUDA);
+  check(precision_cpu != "fp16", "precision.cpu: fp16 autocast is not supported on CPUs, use bf16, fp32 or auto");
   check(input_size.size() == 2 && input_size[0] > 0 && input_size[1] > 0, "data.input_size must be [height, width]");
 }
 
@@ -408,7 +408,7 @@ TrainResult train(const TrainConfig& c, TrainData& train_data, TrainData& val_da
     if (writer) o.log(line);
   };
   const torch::Device dev = o.device;
-  const Precision precision = parse_precision(dev.is_cuda() ? c.precision_cuda : c.precision_cpu);
+  const Precision precision = resolve_precision(dev.is_cuda() ? c.precision_cuda : c.precision_cpu, dev.type());
   const bool channels_last = c.channels_last && dev.is_cpu();
 
   torch::manual_seed(c.seed);
@@ -426,6 +426,9 @@ TrainResult train(const TrainConfig& c, TrainData& train_data, TrainData& val_da
   const std::string last = (out / "checkpoints" / "last.pt").string(),
                     best = (out / "checkpoints" / "best.pt").string();
   State st;
+  if (dev.is_cpu() && precision == Precision::Bf16 && !model::cpu_has_native_bf16())
+    log("warning: this CPU has no native bf16 arithmetic: bf16 autocast is emulated, slower than fp32 "
+        "(precision.cpu: auto chooses fp32 here)");
   if (o.resume) {
     st = restore_checkpoint(last, net, opt, sched, scaler, replicas, group);
     log("resumed from " + last + " at epoch " + std::to_string(st.next_epoch + 1));
@@ -452,6 +455,7 @@ TrainResult train(const TrainConfig& c, TrainData& train_data, TrainData& val_da
                {"input_size", c.input_size},
                {"world_size", world},
                {"accumulation", A},
+               {"precision", model::to_string(precision)},
                {"hsure_version", version()},
                {"git_commit", git_commit()}});
   auto write_run_json = [&](const std::string& status) {

@@ -1,0 +1,132 @@
+#!/usr/bin/env bash
+# The figures of a CPU without native bf16 (AVX2 or AVX-512 without
+# AVX-512-BF16), where hsure-train's and hsure-infer's `auto` precision is
+# fp32; each a ratio of two measurements in this run:
+# - why fp32: a training step and the ensemble's inference in bf16 (which
+#   such a CPU emulates) against fp32, ours;
+# - the ensemble of 12 width-64 networks at 256 x 256 per frame (four
+#   frames per pass and one): the article's eager fp32, the skilled PyTorch
+#   path in fp32 (BatchNorm folded, pixel shuffle, channels-last) with
+#   glibc's malloc and with our jemalloc settings preloaded, and ours (the
+#   folded fp32 networks); the fp32 roofline (one large fp32 convolution);
+# - start-up of those 12 networks (load, fold, first result);
+# - training steps (width 16 at 128 x 128, width 32 at 256 x 256, batch 4)
+#   against the skilled PyTorch path in fp32, and where our step's time goes.
+# Writes the section cpu-<model>-<isa> of docs/performance.md and keeps the
+# JSON under <build>/bench/results/cpu_fp32/. Run it alone (about 25
+# minutes on 2 cores); HSURE_REPORT_ONLY=1 rewrites the section from the JSON.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+BUILD=${1:-build}
+TMP="$BUILD/bench/results/cpu_fp32"
+mkdir -p "$TMP"
+CORES=$(nproc)
+JEMALLOC=/usr/lib/x86_64-linux-gnu/libjemalloc.so.2
+PY_JEMALLOC=(env LD_PRELOAD=$JEMALLOC MALLOC_CONF=thp:always,metadata_thp:auto,dirty_decay_ms:-1,muzzy_decay_ms:-1)
+PY=/usr/bin/python3
+IB="$BUILD/bench/infer_bench"
+TB="$BUILD/bench/train_bench"
+
+[ "${HSURE_REPORT_ONLY:-0}" = 1 ] || {
+cmake --build "$BUILD" --target infer_bench train_bench > /dev/null
+# Why fp32 here: the same work in both precisions.
+for p in fp32 bf16; do
+  "$TB" --width 16 --size 128 --batch 4 --steps 10 --threads "$CORES" --precision $p > "$TMP/train-ours-$p-16.json"
+  "$IB" --startup new --width 16 --size 128 --frames 4 --threads "$CORES" --precision $p > "$TMP/infer-ours-$p-16.json"
+done
+for f in 4 1; do
+  for r in 1 2; do
+    "$IB" --startup new --width 64 --size 256 --frames $f --threads "$CORES" --precision fp32 \
+      > "$TMP/startup-$f-$r.json"
+  done
+  $PY bench/reference/infer_reference.py --width 64 --size 256 --frames $f --threads "$CORES" --skilled --dtype fp32 \
+    > "$TMP/skilled-glibc-$f.json"
+  "${PY_JEMALLOC[@]}" $PY bench/reference/infer_reference.py --width 64 --size 256 --frames $f --threads "$CORES" \
+    --skilled --dtype fp32 > "$TMP/skilled-jemalloc-$f.json"
+done
+# Eager, folded and the roofline in one process.
+"$IB" --precision fp32 --width 64 --size 256 --frames 4 --repeats 1 --threads "$CORES" > "$TMP/paths.json"
+for spec in "16 128 20" "32 256 6"; do
+  set -- $spec
+  "$TB" --width $1 --size $2 --batch 4 --steps $3 --threads "$CORES" --precision fp32 > "$TMP/train-$1.json"
+  $PY bench/reference/train_reference.py speed --width $1 --size $2 --batch 4 --steps $3 --threads "$CORES" \
+    --skilled --dtype fp32 > "$TMP/train-skilled-glibc-$1.json"
+  "${PY_JEMALLOC[@]}" $PY bench/reference/train_reference.py speed --width $1 --size $2 --batch 4 --steps $3 \
+    --threads "$CORES" --skilled --dtype fp32 > "$TMP/train-skilled-jemalloc-$1.json"
+  "$TB" --width $1 --size $2 --batch 4 --steps $3 --threads "$CORES" --precision fp32 --profile \
+    > "$TMP/profile-$1.json"
+done
+}
+MODEL=$(lscpu | sed -n 's/^Model name: *//p')
+FLAGS=$(grep -m1 '^flags' /proc/cpuinfo | tr ' ' '\n' | grep -xE 'avx2|avx512f|avx512_bf16|amx_bf16|amx_tile' | tr '\n' ' ')
+ISA=$(echo "$FLAGS" | grep -qw avx512f && echo avx512 || echo avx2)
+SLUG=$(echo "$MODEL" | tr 'A-Z' 'a-z' | sed 's/([^)]*)//g; s/[^a-z0-9]\+/-/g; s/^-//; s/-$//')-$ISA
+$PY - "$TMP" "$MODEL" "$FLAGS" "$CORES" "$SLUG" "$(date +%F)" > "$TMP/section.md" <<'PY'
+import json, os, sys
+tmp, model, flags, cores, slug, day = sys.argv[1:7]
+j = lambda name: json.load(open(os.path.join(tmp, name + ".json")))
+print(f"<!-- cpu-{slug}:begin -->")
+print(f"## {model}, {'AVX-512 without AVX-512-BF16' if 'avx512f' in flags else 'AVX2 only'}\n")
+print(f"`bench/cpu_fp32.sh`, {day}, {model}, {cores} threads; ISA flags: {flags.strip() or 'none of avx2/avx512/amx'}. "
+      f"No native bf16: `--precision auto` and `precision.cpu: auto` choose fp32 here. "
+      f"Allocator of our executables: {j('startup-4-1')['allocator']}.\n")
+print("**Why fp32 on this CPU** (ours, width 16 at 128 x 128, batch 4; bf16 is emulated here):\n")
+print("| work | fp32 | bf16 | bf16 / fp32 |")
+print("|---|---|---|---|")
+t32, t16 = j("train-ours-fp32-16"), j("train-ours-bf16-16")
+print(f"| training step (ms) | {t32['ms_per_step']:.0f} | {t16['ms_per_step']:.0f} | "
+      f"**{t16['ms_per_step'] / t32['ms_per_step']:.2f}x** |")
+i32, i16 = j("infer-ours-fp32-16"), j("infer-ours-bf16-16")
+print(f"| 12 networks, ms per frame | {i32['steady_ms_per_frame']:.1f} | {i16['steady_ms_per_frame']:.1f} | "
+      f"**{i16['steady_ms_per_frame'] / i32['steady_ms_per_frame']:.2f}x** |")
+print("\n**Per frame, 12 width-64 networks at 256 x 256 (ms)**: the article's eager fp32, the skilled PyTorch path "
+      "in fp32 (`bench/reference/infer_reference.py --skilled --dtype fp32`: BatchNorm folded, pixel shuffle, "
+      "channels-last) with glibc's malloc and with jemalloc preloaded, and ours (the folded fp32 networks, "
+      "hsure-infer's path here; best of two processes):\n")
+print("| frames per pass | eager fp32 | skilled, glibc | skilled, jemalloc | hsure | vs the better skilled | vs eager |")
+print("|---|---|---|---|---|---|---|")
+p = j("paths")
+for f in ("4", "1"):
+    g, je = j(f"skilled-glibc-{f}"), j(f"skilled-jemalloc-{f}")
+    ours = min(j(f"startup-{f}-{r}")["steady_ms_per_frame"] for r in (1, 2))
+    best = min(g["ms_per_frame"], je["ms_per_frame"])
+    eager = p["eager_fp32_ms_per_frame"] if f == "4" else float("nan")
+    print(f"| {f} | {'' if f != '4' else f'{eager:.0f}'} | {g['ms_per_frame']:.0f} | {je['ms_per_frame']:.0f} | "
+          f"{ours:.0f} | **{best / ours:.2f}x** | {'' if f != '4' else f'{eager / ours:.1f}x'} |")
+skilled_tflops = p["gflop_per_frame"] / min(j("skilled-glibc-4")["ms_per_frame"], j("skilled-jemalloc-4")["ms_per_frame"])
+print(f"\nRoofline (one large fp32 3x3 convolution, 256 -> 256 channels on 4 x 128 x 128, the faster of ATen "
+      f"({p['roofline_aten_fp32_tflops']:.3f}) and a bare oneDNN primitive ({p['roofline_dnnl_fp32_tflops']:.3f})): "
+      f"{p['roofline_fp32_tflops']:.3f} TFLOP/s. Four frames per pass, the network's FLOPs over the time: hsure "
+      f"{p['achieved_fp32_tflops']:.3f} TFLOP/s (**{100 * p['achieved_fp32_tflops'] / p['roofline_fp32_tflops']:.0f}%**, "
+      f"{p['folded_fp32_ms_per_frame']:.0f} ms per frame in that process), the skilled path "
+      f"{skilled_tflops:.3f} TFLOP/s ({100 * skilled_tflops / p['roofline_fp32_tflops']:.0f}%).\n")
+print("**Start-up of the 12 networks** (seconds; random weights saved as snapshots):\n")
+print("| frames per pass | load 12 snapshots | fold | setup | first pass | first result after | skilled first result after |")
+print("|---|---|---|---|---|---|---|")
+for f in ("4", "1"):
+    runs = [j(f"startup-{f}-{r}") for r in (1, 2)]
+    rng = lambda k: f"{min(a[k] for a in runs):.2f}-{max(a[k] for a in runs):.2f}"
+    sk = min(j(f"skilled-glibc-{f}")["first_result_after_s"], j(f"skilled-jemalloc-{f}")["first_result_after_s"])
+    print(f"| {f} | {rng('load_s')} | {rng('fold_s')} | **{rng('setup_s')}** | {rng('first_pass_s')} | "
+          f"{rng('first_result_after_s')} | {sk:.1f} |")
+print("\n**Training step** (batch 4, fp32, channels-last, pixel shuffle; ms), against the skilled PyTorch path in "
+      "fp32 (`bench/reference/train_reference.py speed --skilled --dtype fp32`):\n")
+print("| width, input | skilled, glibc | skilled, jemalloc | hsure | vs the better skilled | vs skilled as installed (glibc) |")
+print("|---|---|---|---|---|---|")
+for w, s in (("16", 128), ("32", 256)):
+    g, je, a = j(f"train-skilled-glibc-{w}"), j(f"train-skilled-jemalloc-{w}"), j(f"train-{w}")
+    best = min(g["ms_per_step"], je["ms_per_step"])
+    print(f"| {w}, {s}x{s} | {g['ms_per_step']:.0f} | {je['ms_per_step']:.0f} | {a['ms_per_step']:.0f} | "
+          f"**{best / a['ms_per_step']:.2f}x** | {g['ms_per_step'] / a['ms_per_step']:.2f}x |")
+print("\n**Where our training step's time goes** (`train_bench --profile`, ms per step, the profiler's cost included):\n")
+rows = sorted({k for w in ("16", "32") for k in j(f"profile-{w}")["profile_ms_per_step"]})
+print("| part of the step | 16, 128x128 | 32, 256x256 |")
+print("|---|---|---|")
+for k in rows:
+    print(f"| {k} | " + " | ".join(f"{j(f'profile-{w}')['profile_ms_per_step'].get(k, 0.0):.1f}" for w in ("16", "32")) + " |")
+tot = [sum(j(f"profile-{w}")["profile_ms_per_step"].values()) for w in ("16", "32")]
+print("| total | " + " | ".join(f"**{c:.1f}**" for c in tot) + " |")
+print(f"<!-- cpu-{slug}:end -->")
+PY
+$PY bench/doc_section.py docs/performance.md "cpu-$SLUG" "$TMP/section.md"
+cat "$TMP/section.md"
