@@ -14,7 +14,8 @@
 #   against the skilled PyTorch path in fp32, and where our step's time goes.
 # Writes the section cpu-<model>-<isa> of docs/performance.md and keeps the
 # JSON under <build>/bench/results/cpu_fp32/. Run it alone (about 25
-# minutes on 2 cores); HSURE_REPORT_ONLY=1 rewrites the section from the JSON.
+# minutes on 2 AVX2 cores); HSURE_REPORT_ONLY=1 rewrites the section from the
+# JSON, HSURE_RESUME=1 keeps the measurements already there.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 BUILD=${1:-build}
@@ -27,34 +28,42 @@ PY=/usr/bin/python3
 IB="$BUILD/bench/infer_bench"
 TB="$BUILD/bench/train_bench"
 
+# One measurement into NAME.json; with HSURE_RESUME=1 one already there (and
+# complete) is kept, so that an interrupted run goes on where it stopped.
+measure() {
+  local name=$1
+  shift
+  if [ "${HSURE_RESUME:-0}" = 1 ] && [ -s "$TMP/$name.json" ]; then return; fi
+  "$@" > "$TMP/$name.json.partial"
+  mv "$TMP/$name.json.partial" "$TMP/$name.json"
+}
+
 [ "${HSURE_REPORT_ONLY:-0}" = 1 ] || {
 cmake --build "$BUILD" --target infer_bench train_bench > /dev/null
 # Why fp32 here: the same work in both precisions.
 for p in fp32 bf16; do
-  "$TB" --width 16 --size 128 --batch 4 --steps 10 --threads "$CORES" --precision $p > "$TMP/train-ours-$p-16.json"
-  "$IB" --startup new --width 16 --size 128 --frames 4 --threads "$CORES" --precision $p > "$TMP/infer-ours-$p-16.json"
+  measure train-ours-$p-16 "$TB" --width 16 --size 128 --batch 4 --steps 10 --threads "$CORES" --precision $p
+  measure infer-ours-$p-16 "$IB" --startup new --width 16 --size 128 --frames 4 --threads "$CORES" --precision $p
 done
+# fp32 passes of the 12 width-64 networks take about a minute for four
+# frames on 2 AVX2 cores: one process per path, the best of two passes.
 for f in 4 1; do
-  for r in 1 2; do
-    "$IB" --startup new --width 64 --size 256 --frames $f --threads "$CORES" --precision fp32 \
-      > "$TMP/startup-$f-$r.json"
-  done
-  $PY bench/reference/infer_reference.py --width 64 --size 256 --frames $f --threads "$CORES" --skilled --dtype fp32 \
-    > "$TMP/skilled-glibc-$f.json"
-  "${PY_JEMALLOC[@]}" $PY bench/reference/infer_reference.py --width 64 --size 256 --frames $f --threads "$CORES" \
-    --skilled --dtype fp32 > "$TMP/skilled-jemalloc-$f.json"
+  measure startup-$f "$IB" --startup new --width 64 --size 256 --frames $f --threads "$CORES" --precision fp32
+  measure skilled-glibc-$f $PY bench/reference/infer_reference.py --width 64 --size 256 --frames $f \
+    --threads "$CORES" --skilled --dtype fp32
+  measure skilled-jemalloc-$f "${PY_JEMALLOC[@]}" $PY bench/reference/infer_reference.py --width 64 --size 256 \
+    --frames $f --threads "$CORES" --skilled --dtype fp32
 done
 # Eager, folded and the roofline in one process.
-"$IB" --precision fp32 --width 64 --size 256 --frames 4 --repeats 1 --threads "$CORES" > "$TMP/paths.json"
+measure paths "$IB" --precision fp32 --width 64 --size 256 --frames 4 --repeats 1 --rounds 1 --threads "$CORES"
 for spec in "16 128 20" "32 256 6"; do
   set -- $spec
-  "$TB" --width $1 --size $2 --batch 4 --steps $3 --threads "$CORES" --precision fp32 > "$TMP/train-$1.json"
-  $PY bench/reference/train_reference.py speed --width $1 --size $2 --batch 4 --steps $3 --threads "$CORES" \
-    --skilled --dtype fp32 > "$TMP/train-skilled-glibc-$1.json"
-  "${PY_JEMALLOC[@]}" $PY bench/reference/train_reference.py speed --width $1 --size $2 --batch 4 --steps $3 \
-    --threads "$CORES" --skilled --dtype fp32 > "$TMP/train-skilled-jemalloc-$1.json"
-  "$TB" --width $1 --size $2 --batch 4 --steps $3 --threads "$CORES" --precision fp32 --profile \
-    > "$TMP/profile-$1.json"
+  measure train-$1 "$TB" --width $1 --size $2 --batch 4 --steps $3 --threads "$CORES" --precision fp32
+  measure train-skilled-glibc-$1 $PY bench/reference/train_reference.py speed --width $1 --size $2 --batch 4 \
+    --steps $3 --threads "$CORES" --skilled --dtype fp32
+  measure train-skilled-jemalloc-$1 "${PY_JEMALLOC[@]}" $PY bench/reference/train_reference.py speed --width $1 \
+    --size $2 --batch 4 --steps $3 --threads "$CORES" --skilled --dtype fp32
+  measure profile-$1 "$TB" --width $1 --size $2 --batch 4 --steps $3 --threads "$CORES" --precision fp32 --profile
 done
 }
 MODEL=$(lscpu | sed -n 's/^Model name: *//p')
@@ -69,7 +78,7 @@ print(f"<!-- cpu-{slug}:begin -->")
 print(f"## {model}, {'AVX-512 without AVX-512-BF16' if 'avx512f' in flags else 'AVX2 only'}\n")
 print(f"`bench/cpu_fp32.sh`, {day}, {model}, {cores} threads; ISA flags: {flags.strip() or 'none of avx2/avx512/amx'}. "
       f"No native bf16: `--precision auto` and `precision.cpu: auto` choose fp32 here. "
-      f"Allocator of our executables: {j('startup-4-1')['allocator']}.\n")
+      f"Allocator of our executables: {j('startup-4')['allocator']}.\n")
 print("**Why fp32 on this CPU** (ours, width 16 at 128 x 128, batch 4; bf16 is emulated here):\n")
 print("| work | fp32 | bf16 | bf16 / fp32 |")
 print("|---|---|---|---|")
@@ -82,13 +91,13 @@ print(f"| 12 networks, ms per frame | {i32['steady_ms_per_frame']:.1f} | {i16['s
 print("\n**Per frame, 12 width-64 networks at 256 x 256 (ms)**: the article's eager fp32, the skilled PyTorch path "
       "in fp32 (`bench/reference/infer_reference.py --skilled --dtype fp32`: BatchNorm folded, pixel shuffle, "
       "channels-last) with glibc's malloc and with jemalloc preloaded, and ours (the folded fp32 networks, "
-      "hsure-infer's path here; best of two processes):\n")
+      "hsure-infer's path here):\n")
 print("| frames per pass | eager fp32 | skilled, glibc | skilled, jemalloc | hsure | vs the better skilled | vs eager |")
 print("|---|---|---|---|---|---|---|")
 p = j("paths")
 for f in ("4", "1"):
     g, je = j(f"skilled-glibc-{f}"), j(f"skilled-jemalloc-{f}")
-    ours = min(j(f"startup-{f}-{r}")["steady_ms_per_frame"] for r in (1, 2))
+    ours = j(f"startup-{f}")["steady_ms_per_frame"]
     best = min(g["ms_per_frame"], je["ms_per_frame"])
     eager = p["eager_fp32_ms_per_frame"] if f == "4" else float("nan")
     print(f"| {f} | {'' if f != '4' else f'{eager:.0f}'} | {g['ms_per_frame']:.0f} | {je['ms_per_frame']:.0f} | "
@@ -104,8 +113,7 @@ print("**Start-up of the 12 networks** (seconds; random weights saved as snapsho
 print("| frames per pass | load 12 snapshots | fold | setup | first pass | first result after | skilled first result after |")
 print("|---|---|---|---|---|---|---|")
 for f in ("4", "1"):
-    runs = [j(f"startup-{f}-{r}") for r in (1, 2)]
-    rng = lambda k: f"{min(a[k] for a in runs):.2f}-{max(a[k] for a in runs):.2f}"
+    rng = lambda k: f"{j(f'startup-{f}')[k]:.2f}"
     sk = min(j(f"skilled-glibc-{f}")["first_result_after_s"], j(f"skilled-jemalloc-{f}")["first_result_after_s"])
     print(f"| {f} | {rng('load_s')} | {rng('fold_s')} | **{rng('setup_s')}** | {rng('first_pass_s')} | "
           f"{rng('first_result_after_s')} | {sk:.1f} |")

@@ -20,9 +20,11 @@
 // no pass); "old" the setup before it (folding one network after another,
 // then two passes each way to choose the lanes, infer::tune_lanes).
 // --precision fp32 is the path of CPUs without native bf16 (hsure-infer's
-// auto there): eager fp32 against the folded fp32 networks on ATen, and the
-// fp32 roofline (one large fp32 convolution through ATen and as a bare
-// oneDNN primitive); with --startup, the fp32 ensemble's one-time work.
+// auto there): eager fp32 against the folded fp32 networks on ATen in the
+// memory format hsure-infer chooses for the CPU and in the other one, and the
+// fp32 roofline (the fastest of large fp32 convolutions through ATen in
+// either format and as a bare oneDNN primitive); with --startup, the fp32
+// ensemble's one-time work.
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
@@ -38,6 +40,7 @@
 
 #include "conv_probe.h"
 #include "model/inference_unet.h"
+#include "model/precision.h"
 #include "model/snapshot.h"
 #include "model/unet.h"
 #include "util/cli_options.h"
@@ -136,9 +139,10 @@ int startup_figures(bool today, int width, int size, int frames, torch::ScalarTy
   return 0;
 }
 
-// The fp32 paths and the fp32 roofline, the best of `repeats` runs each,
-// measured four times interleaved (this shared machine has slow phases).
-int fp32_figures(int width, int size, int frames, int repeats) {
+// The fp32 paths and the fp32 roofline, the best of `repeats` runs each
+// after a warm-up, measured `rounds` times interleaved (this shared machine
+// has slow phases).
+int fp32_figures(int width, int size, int frames, int repeats, int rounds) {
   torch::NoGradGuard ng;
   const int64_t c = 256, hw = 128, b = 4;
   const double big_flops = 2.0 * c * c * 9 * hw * hw * b;
@@ -151,12 +155,22 @@ int fp32_figures(int width, int size, int frames, int repeats) {
     nets.emplace_back(hsure::model::UNetOptions().width(width).depth(4));
     nets.back()->eval();
   }
-  std::vector<hsure::model::InferenceUNet> folded;
+  // The default memory format (hsure-infer's) and the other one.
+  std::vector<hsure::model::InferenceUNet> folded, other;
   for (auto& n : nets) folded.emplace_back(n, torch::kFloat32);
+  const bool channels_last = hsure::model::cpu_has_avx512();
+  for (auto& n : nets) other.emplace_back(n, torch::kFloat32, true, !channels_last);
   const auto x = torch::rand({frames, 1, size, size});
-  double eager = 1e30, fast = 1e30;
-  for (int r = 0; r < 4; ++r) {
+  double eager = 1e30, fast = 1e30, slow = 1e30;
+  // The bar: the fastest of large fp32 convolutions in either format (on
+  // AVX2 NCHW is faster, and deep 512-channel layers faster than 256).
+  const auto deep_x = torch::rand({b, 2 * c, hw / 4, hw / 4}), deep_w = torch::rand({2 * c, 2 * c, 3, 3});
+  const double deep_flops = 2.0 * 4 * c * c * 9 * (hw / 4) * (hw / 4) * b;
+  const auto big_nchw = big_x.contiguous(), big_w_nchw = big_w.contiguous();
+  for (int r = 0; r < rounds; ++r) {
     roof_aten = std::max(roof_aten, big_flops / seconds([&] { torch::conv2d(big_x, big_w, {}, 1, 1); }, 5));
+    roof_aten = std::max(roof_aten, big_flops / seconds([&] { torch::conv2d(big_nchw, big_w_nchw, {}, 1, 1); }, 5));
+    roof_aten = std::max(roof_aten, deep_flops / seconds([&] { torch::conv2d(deep_x, deep_w, {}, 1, 1); }, 5));
 #ifdef HSURE_HAVE_DNNL
     roof_dnnl = std::max(
         roof_dnnl, big_flops / hsure::bench::dnnl_conv_times(b, {c, c, 3, hw}, 5, false, dnnl::memory::data_type::f32)
@@ -172,6 +186,11 @@ int fp32_figures(int width, int size, int frames, int repeats) {
                                 for (auto& n : folded) n->forward(x);
                               },
                               repeats));
+    slow = std::min(slow, seconds(
+                              [&] {
+                                for (auto& n : other) n->forward(x);
+                              },
+                              repeats));
   }
   const double roof = std::max(roof_aten, roof_dnnl);
   const double flops = 12 * unet_flops(unet_layers(width, 4, size, 1)) * frames;
@@ -181,6 +200,8 @@ int fp32_figures(int width, int size, int frames, int repeats) {
                               {"frames", frames},
                               {"eager_fp32_ms_per_frame", 1e3 * eager / frames},
                               {"folded_fp32_ms_per_frame", 1e3 * fast / frames},
+                              {"folded_fp32_format", channels_last ? "channels_last" : "nchw"},
+                              {"folded_fp32_other_format_ms_per_frame", 1e3 * slow / frames},
                               {"gflop_per_frame", flops / frames / 1e9},
                               {"achieved_fp32_tflops", flops / fast / 1e12},
                               {"roofline_fp32_tflops", roof / 1e12},
@@ -208,6 +229,8 @@ int main(int argc, char** argv) {
   std::string startup;
   app.add_option("--startup", startup, "only the one-time work, today's (new) or the previous (old) setup")
       ->check(CLI::IsMember({"new", "old"}));
+  int rounds = 4;
+  app.add_option("--rounds", rounds, "fp32: interleaved rounds of measurements (the best kept)");
   std::string precision = "bf16";
   app.add_option("--precision", precision, "bf16 (the oneDNN plans) or fp32 (CPUs without native bf16)")
       ->check(CLI::IsMember({"bf16", "fp32"}));
@@ -215,7 +238,7 @@ int main(int argc, char** argv) {
   torch::set_num_threads(threads > 0 ? threads : static_cast<int>(std::thread::hardware_concurrency()));
   const auto dtype = precision == "fp32" ? torch::kFloat32 : torch::kBFloat16;
   if (!startup.empty()) return startup_figures(startup == "new", width, size, frames, dtype);
-  if (precision == "fp32") return fp32_figures(width, size, frames, repeats);
+  if (precision == "fp32") return fp32_figures(width, size, frames, repeats, rounds);
   torch::NoGradGuard ng;
   // The roofline: one large bf16 channels-last 3x3 convolution, through
   // ATen and as a bare oneDNN primitive; the faster is the bar. Measured

@@ -10,6 +10,7 @@
 
 #include "model/inference_unet.h"
 #include "model/precision.h"
+#include "model/run_info.h"
 #include "model/unet.h"
 #include "util/error.h"
 
@@ -146,6 +147,11 @@ TEST(Model, FoldedInferenceNetworkEqualsTheEvalModeNetwork) {
   const double scale = ref.abs().max().item<double>();
   InferenceUNet fp32(net, torch::kFloat32);
   EXPECT_LT((fp32->forward(x) - ref).abs().max().item<double>() / scale, 1e-5);
+  // Both memory formats of the ATen path (the default depends on the CPU).
+  for (bool channels_last : {false, true}) {
+    InferenceUNet f(net, torch::kFloat32, true, channels_last);
+    EXPECT_LT((f->forward(x) - ref).abs().max().item<double>() / scale, 1e-5) << channels_last;
+  }
   InferenceUNet bf16(net, torch::kBFloat16);
   const auto y = bf16->forward(x);
   EXPECT_EQ(y.scalar_type(), torch::kFloat32);
@@ -373,4 +379,72 @@ TEST(Precision, AutoIsBf16OnlyWhereTheCpuHasNativeBf16) {
   EXPECT_EQ(resolve_precision("bf16", torch::kCPU), Precision::Bf16);
   EXPECT_EQ(resolve_precision("fp32", torch::kCUDA), Precision::Fp32);
   EXPECT_THROW(resolve_precision("fp64", torch::kCPU), hsure::Error);
+  bool avx512 = false;
+  std::ifstream again("/proc/cpuinfo");
+  for (std::string line; std::getline(again, line);) {
+    if (line.rfind("flags", 0) != 0) continue;
+    std::istringstream words(line);
+    for (std::string w; words >> w;) avx512 = avx512 || w == "avx512f";
+    break;
+  }
+  EXPECT_EQ(cpu_has_avx512(), avx512);
+}
+
+TEST(RunInfo, EveryKeyRoundTripsAndMissingOrMistypedKeysAreNamed) {
+  RunInfo r;
+  r.frequency = "mid";
+  r.dataset = "/data/d.h5";
+  r.device = "cpu";
+  r.launcher = "torchrun";
+  r.threads = 3;
+  r.kind = "unet";
+  r.width = 24;
+  r.depth = 3;
+  r.dropout = 0.25;
+  r.logvar_min = -12;
+  r.logvar_max = 1.5;
+  r.input_size = {96, 128};
+  r.world_size = 2;
+  r.accumulation = 4;
+  r.precision = "bf16";
+  r.hsure_version = "9.9";
+  r.git_commit = "abc";
+  r.status = "early_stopped";
+  r.snapshots = {"snapshots/epoch_0003.pt", "snapshots/epoch_0006.pt"};
+  r.best_epoch = 5;
+  r.epochs_run = 7;
+  r.best_val = 0.125;
+  const auto j = r.to_json();
+  EXPECT_EQ(RunInfo::from_json(j, "x").to_json(), j);
+  // Every key is read: putting a default value under it changes what is read.
+  const nlohmann::json defaults = RunInfo().to_json();
+  for (const auto& [key, value] : defaults.items()) {
+    if (key == "input_size") continue;  // an empty size is refused, below
+    auto changed = j;
+    changed[key] = value;
+    if (value != j[key]) {
+      EXPECT_NE(RunInfo::from_json(changed, "x").to_json(), j) << key << " is not read";
+    }
+  }
+  r.best_val.reset();
+  EXPECT_TRUE(RunInfo::from_json(r.to_json(), "x").to_json()["best_val"].is_null());
+  auto missing = j;
+  missing.erase("snapshots");
+  try {
+    RunInfo::from_json(missing, "runs/a/run.json");
+    ADD_FAILURE() << "a run.json without snapshots was accepted";
+  } catch (const hsure::Error& e) {
+    EXPECT_NE(std::string(e.what()).find("'snapshots'"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("runs/a/run.json"), std::string::npos) << e.what();
+  }
+  auto mistyped = j;
+  mistyped["width"] = "wide";
+  EXPECT_THROW(RunInfo::from_json(mistyped, "x"), hsure::Error);
+  auto sizeless = j;
+  sizeless["input_size"] = nlohmann::json::array();
+  EXPECT_THROW(RunInfo::from_json(sizeless, "x"), hsure::Error);
+  // Runs written before a key existed still read (precision: empty).
+  auto older = j;
+  older.erase("precision");
+  EXPECT_EQ(RunInfo::from_json(older, "x").precision, "");
 }

@@ -525,7 +525,8 @@ TEST(Trainer, ClearErrorsForBadConfigurationAndData) {
   EXPECT_EQ(to_yaml(parse_train_config(to_yaml(demo), "round trip")), to_yaml(demo));
   EXPECT_EQ(demo.epochs, 7);
   // The docs table lists exactly the keys the written configuration holds.
-  EXPECT_EQ(hsure::test::yaml_keys(to_yaml(TrainConfig{})),
+  const TrainConfig defaults;
+  EXPECT_EQ(hsure::test::yaml_keys(to_yaml(defaults)),
             hsure::test::documented_keys(HSURE_SOURCE_DIR "/docs/training.md", {"Configurations"}));
 }
 

@@ -3,9 +3,9 @@
 #include <chrono>
 #include <cmath>
 #include <filesystem>
-#include <fstream>
 #include <set>
 
+#include "model/run_info.h"
 #include "model/snapshot.h"
 #include "util/error.h"
 
@@ -14,23 +14,16 @@ namespace fs = std::filesystem;
 namespace hsure::infer {
 
 RunModel load_run(const std::string& dir, int last_snapshots, torch::Device device) {
-  const fs::path run_json = fs::path(dir) / "run.json";
-  check(fs::is_regular_file(run_json), "'" + dir + "' is not a run directory (no run.json): train it with hsure-train");
-  nlohmann::json j;
-  try {
-    j = nlohmann::json::parse(std::ifstream(run_json));
-  } catch (const nlohmann::json::exception& e) {
-    throw Error("'" + run_json.string() + "' is not valid JSON: " + e.what());
-  }
+  const model::RunInfo info = model::read_run_info(dir);
   RunModel r;
   r.dir = dir;
-  r.frequency = j.value("frequency", "");
-  r.kind = j.value("kind", "");
-  r.input_size = j.value("input_size", std::vector<int64_t>{});
-  r.logvar_min = j.value("logvar_min", -16.0);
-  r.logvar_max = j.value("logvar_max", 2.0);
-  std::vector<std::string> files = j.value("snapshots", std::vector<std::string>{});
-  check(!files.empty(), "run '" + dir + "' has no snapshot yet (status: " + j.value("status", "?") +
+  r.frequency = info.frequency;
+  r.kind = info.kind;
+  r.input_size = info.input_size;
+  r.logvar_min = info.logvar_min;
+  r.logvar_max = info.logvar_max;
+  std::vector<std::string> files = info.snapshots;
+  check(!files.empty(), "run '" + dir + "' has no snapshot yet (status: " + info.status +
                             "): finish or resume its training");
   if (last_snapshots < 0) {
     const std::size_t k = static_cast<std::size_t>(-last_snapshots);

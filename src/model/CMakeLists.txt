@@ -1,6 +1,6 @@
 # Networks: LibTorch only (no OpenCV, no HDF5) so that the GPU check builds
 # against a CUDA LibTorch with nothing else.
-hsure_library(hsure_model SOURCES unet.cpp inference_unet.cpp dnnl_unet.cpp precision.cpp snapshot.cpp
+hsure_library(hsure_model SOURCES unet.cpp inference_unet.cpp dnnl_unet.cpp precision.cpp snapshot.cpp run_info.cpp
   PUBLIC hsure_files nlohmann_json::nlohmann_json)
 hsure_use_torch(hsure_model)
 

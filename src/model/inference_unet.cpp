@@ -1,5 +1,6 @@
 #include "model/inference_unet.h"
 
+#include "model/precision.h"
 #include "util/error.h"
 
 #include <ATen/Parallel.h>
@@ -23,8 +24,8 @@ namespace F = torch::nn::functional;
 
 namespace {
 
-torch::Tensor to_fast(const torch::Tensor& w, torch::ScalarType dtype) {
-  return w.detach().to(dtype).contiguous(w.dim() == 4 ? at::MemoryFormat::ChannelsLast : at::MemoryFormat::Contiguous);
+torch::Tensor to_fast(const torch::Tensor& w, torch::ScalarType dtype, at::MemoryFormat format) {
+  return w.detach().to(dtype).contiguous(w.dim() == 4 ? format : at::MemoryFormat::Contiguous);
 }
 
 // Pixel shuffle (r = 2) of a channels-last tensor in one copy, returning a
@@ -41,13 +42,16 @@ torch::Tensor pixel_shuffle_channels_last(const torch::Tensor& x) {
 
 }  // namespace
 
-InferenceUNetImpl::InferenceUNetImpl(UNet& net, torch::ScalarType dtype, bool use_dnnl)
+InferenceUNetImpl::InferenceUNetImpl(UNet& net, torch::ScalarType dtype, bool use_dnnl,
+                                     std::optional<bool> channels_last)
     : depth_(net->options().depth()),
       in_channels_(net->options().in_channels()),
       // oneDNN's bf16 convolution over a single input channel cannot use the
       // AMX tiles: zero channels up to 8 make the first layer 1.7x faster
       // (bench/reference: 1.75 against 1.0 ms at 256 x 256, outputs bitwise equal).
       padded_channels_(std::max<int64_t>(in_channels_, 8)),
+      format_(channels_last.value_or(dtype != torch::kFloat32 || cpu_has_avx512()) ? at::MemoryFormat::ChannelsLast
+                                                                                      : at::MemoryFormat::Contiguous),
       dtype_(dtype) {
   torch::NoGradGuard ng;
   auto fold = [&](const torch::nn::Conv2d& c, const torch::nn::BatchNorm2d& bn) {
@@ -55,7 +59,7 @@ InferenceUNetImpl::InferenceUNetImpl(UNet& net, torch::ScalarType dtype, bool us
     const auto w = c->weight * scale.view({-1, 1, 1, 1});
     auto b = bn->bias - bn->running_mean * scale;
     if (c->bias.defined()) b = b + c->bias * scale;
-    return Conv{to_fast(w, dtype), to_fast(b, dtype)};
+    return Conv{to_fast(w, dtype, format_), to_fast(b, dtype, format_)};
   };
   auto block = [&](ConvBlockImpl* blk) {
     return std::array<Conv, 2>{fold(blk->conv1, blk->bn1), fold(blk->conv2, blk->bn2)};
@@ -65,7 +69,7 @@ InferenceUNetImpl::InferenceUNetImpl(UNet& net, torch::ScalarType dtype, bool us
     auto& first = enc_.front()[0];
     auto w = torch::zeros({first.w.size(0), padded_channels_, first.w.size(2), first.w.size(3)}, first.w.options());
     w.narrow(1, 0, in_channels_).copy_(first.w);
-    first.w = w.contiguous(at::MemoryFormat::ChannelsLast);
+    first.w = w.contiguous(format_);
   }
   bottleneck_ = block(net->bottleneck.get());
   for (std::size_t k = 0; k < net->up->size(); ++k) {
@@ -74,11 +78,11 @@ InferenceUNetImpl::InferenceUNetImpl(UNet& net, torch::ScalarType dtype, bool us
     // The exact 1x1-conv form of the 2x2 stride-2 transposed convolution (see
     // UpsampleImpl), with the shared bias repeated over the 4 sub-pixels so
     // that the convolution adds it.
-    up_.push_back({to_fast(u->weight.permute({1, 2, 3, 0}).reshape({out * 4, in, 1, 1}), dtype),
-                   to_fast(u->bias.repeat_interleave(4), dtype)});
+    up_.push_back({to_fast(u->weight.permute({1, 2, 3, 0}).reshape({out * 4, in, 1, 1}), dtype, format_),
+                   to_fast(u->bias.repeat_interleave(4), dtype, format_)});
     dec_.push_back(block(net->dec[k]->as<ConvBlockImpl>()));
   }
-  head_ = {to_fast(net->head->weight, dtype), to_fast(net->head->bias, dtype)};
+  head_ = {to_fast(net->head->weight, dtype, format_), to_fast(net->head->bias, dtype, format_)};
   // Registered so that to(device) moves them.
   int i = 0;
   auto reg = [&](Conv& c) {
@@ -130,7 +134,8 @@ torch::Tensor InferenceUNetImpl::forward(torch::Tensor x) {
   if (padded_channels_ > in_channels_)
     x = torch::cat({x, torch::zeros({x.size(0), padded_channels_ - in_channels_, x.size(2), x.size(3)}, x.options())},
                    1);
-  x = x.contiguous(at::MemoryFormat::ChannelsLast);
+  x = x.contiguous(format_);
+  const bool channels_last = format_ == at::MemoryFormat::ChannelsLast;
   auto run_block = [&](const torch::Tensor& t, const std::array<Conv, 2>& b) {
     return conv_relu(conv_relu(t, b[0]), b[1]);
   };
@@ -142,7 +147,8 @@ torch::Tensor InferenceUNetImpl::forward(torch::Tensor x) {
   }
   x = run_block(x, bottleneck_);
   for (std::size_t k = 0; k < up_.size(); ++k) {
-    x = pixel_shuffle_channels_last(conv(x, up_[k], 0));
+    const auto y = conv(x, up_[k], 0);
+    x = channels_last ? pixel_shuffle_channels_last(y) : F::pixel_shuffle(y, 2);
     x = run_block(torch::cat({skips[skips.size() - 1 - k], x}, 1), dec_[k]);
   }
   x = conv(x, head_, 0).to(torch::kFloat32).contiguous();

@@ -9,6 +9,7 @@
 #include <torch/torch.h>
 
 #include <memory>
+#include <optional>
 #include <vector>
 
 #include "model/dnnl_unet.h"
@@ -19,8 +20,12 @@ namespace hsure::model {
 class InferenceUNetImpl : public torch::nn::Module {
  public:
   // use_dnnl: the oneDNN plan for bf16 on the CPU where available (off only
-  // to measure what it gains over ATen's convolutions).
-  InferenceUNetImpl(UNet& trained, torch::ScalarType dtype = torch::kFloat32, bool use_dnnl = true);
+  // to measure what it gains over ATen's convolutions). channels_last: the
+  // ATen path's memory format; by default channels-last except for fp32 on
+  // CPUs without AVX-512, where ATen's fp32 convolutions are faster on NCHW
+  // (docs/performance.md).
+  InferenceUNetImpl(UNet& trained, torch::ScalarType dtype = torch::kFloat32, bool use_dnnl = true,
+                    std::optional<bool> channels_last = std::nullopt);
   // x: [B, in, H, W] float32; returns float32 outputs like UNet::forward in eval mode.
   torch::Tensor forward(torch::Tensor x);
   // The one-time work of the first forward() of inputs of this shape
@@ -42,6 +47,7 @@ class InferenceUNetImpl : public torch::nn::Module {
   std::vector<Conv> up_;
   Conv head_;
   int64_t depth_, in_channels_, padded_channels_;
+  at::MemoryFormat format_;
   torch::ScalarType dtype_;
   std::shared_ptr<DnnlUNet> dnnl_;
 };

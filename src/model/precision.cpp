@@ -20,13 +20,23 @@ Precision parse_precision(const std::string& s) {
   throw Error("precision '" + s + "' is not one of: fp32, bf16, fp16");
 }
 
-bool cpu_has_native_bf16() {
-  std::ifstream in("/proc/cpuinfo");
-  for (std::string line; std::getline(in, line);)
-    if (line.rfind("flags", 0) == 0)
-      return line.find("avx512_bf16") != std::string::npos || line.find("amx_bf16") != std::string::npos;
-  return false;
+namespace {
+// The first "flags" line of /proc/cpuinfo, padded with spaces so that a
+// flag is found as " name " (avx512f is not a prefix match of avx512fp16).
+const std::string& cpu_flags() {
+  static const std::string flags = [] {
+    std::ifstream in("/proc/cpuinfo");
+    for (std::string line; std::getline(in, line);)
+      if (line.rfind("flags", 0) == 0) return line.substr(line.find(':') + 1) + " ";
+    return std::string();
+  }();
+  return flags;
 }
+bool has_flag(const char* flag) { return cpu_flags().find(std::string(" ") + flag + " ") != std::string::npos; }
+}  // namespace
+
+bool cpu_has_native_bf16() { return has_flag("avx512_bf16") || has_flag("amx_bf16"); }
+bool cpu_has_avx512() { return has_flag("avx512f"); }
 
 Precision resolve_precision(const std::string& s, torch::DeviceType device) {
   if (s != "auto") return parse_precision(s);

@@ -14,6 +14,8 @@ Precision parse_precision(const std::string& s);  // fp32 | bf16 | fp16
 // run natively. Elsewhere (AVX2-only CPUs) oneDNN and ATen emulate them,
 // slower than fp32 (docs/performance.md).
 bool cpu_has_native_bf16();
+// True when /proc/cpuinfo lists avx512f.
+bool cpu_has_avx512();
 // A precision name or "auto" for this device: auto is fp16 on CUDA, bf16 on
 // a CPU with native bf16 arithmetic and fp32 on other CPUs.
 Precision resolve_precision(const std::string& s, torch::DeviceType device);

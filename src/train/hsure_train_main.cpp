@@ -129,11 +129,11 @@ int main(int argc, char** argv) {
     o.out_dir = out;
     o.device = dev;
     o.config_yaml = hsure::train::to_yaml(config);
-    o.run_meta = {{"frequency", freq},
-                  {"dataset", std::filesystem::absolute(data).string()},
-                  {"device", dev.str()},
-                  {"threads", torch::get_num_threads()},
-                  {"launcher", env.launcher}};
+    o.run.frequency = freq;
+    o.run.dataset = std::filesystem::absolute(data).string();
+    o.run.device = dev.str();
+    o.run.threads = torch::get_num_threads();
+    o.run.launcher = env.launcher;
     o.resume = resume;
     o.group = group.get();
     o.progress = !quiet;

@@ -445,28 +445,27 @@ TrainResult train(const TrainConfig& c, TrainData& train_data, TrainData& val_da
     metrics.emplace(out, o.resume, st.next_epoch);
   }
 
-  nlohmann::json meta = o.run_meta;
-  meta.update({{"kind", c.kind},
-               {"width", c.width},
-               {"depth", c.depth},
-               {"dropout", c.dropout},
-               {"logvar_min", c.loss.logvar_min},
-               {"logvar_max", c.loss.logvar_max},
-               {"input_size", c.input_size},
-               {"world_size", world},
-               {"accumulation", A},
-               {"precision", model::to_string(precision)},
-               {"hsure_version", version()},
-               {"git_commit", git_commit()}});
+  model::RunInfo info = o.run;
+  info.kind = c.kind;
+  info.width = c.width;
+  info.depth = c.depth;
+  info.dropout = c.dropout;
+  info.logvar_min = c.loss.logvar_min;
+  info.logvar_max = c.loss.logvar_max;
+  info.input_size.assign(c.input_size.begin(), c.input_size.end());
+  info.world_size = world;
+  info.accumulation = A;
+  info.precision = model::to_string(precision);
+  info.hsure_version = version();
+  info.git_commit = git_commit();
   auto write_run_json = [&](const std::string& status) {
     if (!writer) return;
-    nlohmann::json j = meta;
-    j["status"] = status;
-    j["snapshots"] = st.snapshots;
-    j["best_epoch"] = st.best_epoch;
-    j["best_val"] = std::isfinite(st.best_val) ? nlohmann::json(st.best_val) : nlohmann::json(nullptr);
-    j["epochs_run"] = st.next_epoch;
-    write_file_atomic((out / "run.json").string(), j.dump(2) + "\n");
+    info.status = status;
+    info.snapshots = st.snapshots;
+    info.best_epoch = st.best_epoch;
+    info.best_val = std::isfinite(st.best_val) ? std::optional<double>(st.best_val) : std::nullopt;
+    info.epochs_run = st.next_epoch;
+    model::write_run_info(out.string(), info);
   };
   write_run_json("running");
 
@@ -601,7 +600,7 @@ TrainResult train(const TrainConfig& c, TrainData& train_data, TrainData& val_da
     if (snapshot_epochs.count(epoch + 1)) {
       char name[32];
       std::snprintf(name, sizeof name, "epoch_%04d.pt", epoch + 1);
-      nlohmann::json sm = meta;
+      nlohmann::json sm = info.setup_json();
       sm["epoch"] = epoch + 1;
       if (writer) save_folded_snapshot((out / "snapshots" / name).string(), net, sm, c.logvar_lr_multiplier);
       st.snapshots.push_back(std::string("snapshots/") + name);

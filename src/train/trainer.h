@@ -17,6 +17,7 @@
 #include <string>
 #include <vector>
 
+#include "model/run_info.h"
 #include "model/snapshot.h"
 #include "model/unet.h"
 #include "train/amp.h"
@@ -105,7 +106,9 @@ struct TrainOptions {
   std::string out_dir;
   torch::Device device = torch::kCPU;
   std::string config_yaml;  // stored with every checkpoint and as config.yaml
-  nlohmann::json run_meta;  // frequency, dataset, ... written into run.json
+  // What run.json records beside the configuration: frequency, dataset,
+  // device, threads, launcher (the trainer fills in the rest).
+  model::RunInfo run;
   bool resume = false;
   bool progress = true;
   // The data-parallel group (null: one process). Rank 0 alone writes the run
