@@ -56,14 +56,19 @@ for f in 4 1; do
 done
 # Eager, folded and the roofline in one process.
 measure paths "$IB" --precision fp32 --width 64 --size 256 --frames 4 --repeats 1 --rounds 1 --threads "$CORES"
+# Training twice, ours and the skilled path alternating: this virtual
+# machine has slow phases of minutes (up to 1.4x); the best of each is kept.
+for round in "" -2; do
 for spec in "16 128 20" "32 256 6"; do
   set -- $spec
-  measure train-$1 "$TB" --width $1 --size $2 --batch 4 --steps $3 --threads "$CORES" --precision fp32
-  measure train-skilled-glibc-$1 $PY bench/reference/train_reference.py speed --width $1 --size $2 --batch 4 \
+  measure train-$1$round "$TB" --width $1 --size $2 --batch 4 --steps $3 --threads "$CORES" --precision fp32
+  measure train-skilled-glibc-$1$round $PY bench/reference/train_reference.py speed --width $1 --size $2 --batch 4 \
     --steps $3 --threads "$CORES" --skilled --dtype fp32
-  measure train-skilled-jemalloc-$1 "${PY_JEMALLOC[@]}" $PY bench/reference/train_reference.py speed --width $1 \
+  measure train-skilled-jemalloc-$1$round "${PY_JEMALLOC[@]}" $PY bench/reference/train_reference.py speed --width $1 \
     --size $2 --batch 4 --steps $3 --threads "$CORES" --skilled --dtype fp32
-  measure profile-$1 "$TB" --width $1 --size $2 --batch 4 --steps $3 --threads "$CORES" --precision fp32 --profile
+  [ -n "$round" ] ||
+    measure profile-$1 "$TB" --width $1 --size $2 --batch 4 --steps $3 --threads "$CORES" --precision fp32 --profile
+done
 done
 }
 MODEL=$(lscpu | sed -n 's/^Model name: *//p')
@@ -88,23 +93,32 @@ print(f"| training step (ms) | {t32['ms_per_step']:.0f} | {t16['ms_per_step']:.0
 i32, i16 = j("infer-ours-fp32-16"), j("infer-ours-bf16-16")
 print(f"| 12 networks, ms per frame | {i32['steady_ms_per_frame']:.1f} | {i16['steady_ms_per_frame']:.1f} | "
       f"**{i16['steady_ms_per_frame'] / i32['steady_ms_per_frame']:.2f}x** |")
-print("\n**Per frame, 12 width-64 networks at 256 x 256 (ms)**: the article's eager fp32, the skilled PyTorch path "
-      "in fp32 (`bench/reference/infer_reference.py --skilled --dtype fp32`: BatchNorm folded, pixel shuffle, "
-      "channels-last) with glibc's malloc and with jemalloc preloaded, and ours (the folded fp32 networks, "
-      "hsure-infer's path here):\n")
-print("| frames per pass | eager fp32 | skilled, glibc | skilled, jemalloc | hsure | vs the better skilled | vs eager |")
-print("|---|---|---|---|---|---|---|")
 p = j("paths")
+other = "channels-last" if p["folded_fp32_format"] == "nchw" else "NCHW"
+print(f"\n**Per frame, 12 width-64 networks at 256 x 256 (ms), in one process** (`infer_bench --precision fp32`, "
+      f"four frames per pass): the article's eager fp32, ours (the folded fp32 networks in the memory format "
+      f"hsure-infer chooses on this CPU, {p['folded_fp32_format']}) and ours in the other format ({other}):\n")
+print(f"| eager fp32 | hsure ({p['folded_fp32_format']}) | hsure, {other} | hsure vs eager | "
+      f"{p['folded_fp32_format']} vs {other} |")
+print("|---|---|---|---|---|")
+print(f"| {p['eager_fp32_ms_per_frame']:.0f} | {p['folded_fp32_ms_per_frame']:.0f} | "
+      f"{p['folded_fp32_other_format_ms_per_frame']:.0f} | "
+      f"**{p['eager_fp32_ms_per_frame'] / p['folded_fp32_ms_per_frame']:.2f}x** | "
+      f"**{p['folded_fp32_other_format_ms_per_frame'] / p['folded_fp32_ms_per_frame']:.2f}x** |")
+print("\n**Against the skilled PyTorch path in fp32** (`bench/reference/infer_reference.py --skilled --dtype fp32`: "
+      "BatchNorm folded, pixel shuffle, channels-last), with glibc's malloc and with jemalloc preloaded; ours from "
+      "`infer_bench --startup new` (hsure-infer's setup); one process each (ms per frame):\n")
+print("| frames per pass | skilled, glibc | skilled, jemalloc | hsure | vs the better skilled |")
+print("|---|---|---|---|---|")
 for f in ("4", "1"):
     g, je = j(f"skilled-glibc-{f}"), j(f"skilled-jemalloc-{f}")
     ours = j(f"startup-{f}")["steady_ms_per_frame"]
     best = min(g["ms_per_frame"], je["ms_per_frame"])
-    eager = p["eager_fp32_ms_per_frame"] if f == "4" else float("nan")
-    print(f"| {f} | {'' if f != '4' else f'{eager:.0f}'} | {g['ms_per_frame']:.0f} | {je['ms_per_frame']:.0f} | "
-          f"{ours:.0f} | **{best / ours:.2f}x** | {'' if f != '4' else f'{eager / ours:.1f}x'} |")
+    print(f"| {f} | {g['ms_per_frame']:.0f} | {je['ms_per_frame']:.0f} | {ours:.0f} | **{best / ours:.2f}x** |")
 skilled_tflops = p["gflop_per_frame"] / min(j("skilled-glibc-4")["ms_per_frame"], j("skilled-jemalloc-4")["ms_per_frame"])
-print(f"\nRoofline (one large fp32 3x3 convolution, 256 -> 256 channels on 4 x 128 x 128, the faster of ATen "
-      f"({p['roofline_aten_fp32_tflops']:.3f}) and a bare oneDNN primitive ({p['roofline_dnnl_fp32_tflops']:.3f})): "
+print(f"\nRoofline (the fastest large fp32 3x3 convolution: 256 -> 256 channels on 4 x 128 x 128 and 512 -> 512 "
+      f"on 4 x 32 x 32 through ATen in either format ({p['roofline_aten_fp32_tflops']:.3f}), the first also as a bare "
+      f"oneDNN primitive on NHWC ({p['roofline_dnnl_fp32_tflops']:.3f})): "
       f"{p['roofline_fp32_tflops']:.3f} TFLOP/s. Four frames per pass, the network's FLOPs over the time: hsure "
       f"{p['achieved_fp32_tflops']:.3f} TFLOP/s (**{100 * p['achieved_fp32_tflops'] / p['roofline_fp32_tflops']:.0f}%**, "
       f"{p['folded_fp32_ms_per_frame']:.0f} ms per frame in that process), the skilled path "
@@ -117,15 +131,15 @@ for f in ("4", "1"):
     sk = min(j(f"skilled-glibc-{f}")["first_result_after_s"], j(f"skilled-jemalloc-{f}")["first_result_after_s"])
     print(f"| {f} | {rng('load_s')} | {rng('fold_s')} | **{rng('setup_s')}** | {rng('first_pass_s')} | "
           f"{rng('first_result_after_s')} | {sk:.1f} |")
-print("\n**Training step** (batch 4, fp32, channels-last, pixel shuffle; ms), against the skilled PyTorch path in "
-      "fp32 (`bench/reference/train_reference.py speed --skilled --dtype fp32`):\n")
+print("\n**Training step** (batch 4, fp32, channels-last, pixel shuffle; ms, the best of two rounds, ours and the "
+      "skilled path alternating), against the skilled PyTorch path in fp32 "
+      "(`bench/reference/train_reference.py speed --skilled --dtype fp32`):\n")
 print("| width, input | skilled, glibc | skilled, jemalloc | hsure | vs the better skilled | vs skilled as installed (glibc) |")
 print("|---|---|---|---|---|---|")
+step = lambda name: min(j(name + r)["ms_per_step"] for r in ("", "-2") if os.path.exists(os.path.join(tmp, name + r + ".json")))
 for w, s in (("16", 128), ("32", 256)):
-    g, je, a = j(f"train-skilled-glibc-{w}"), j(f"train-skilled-jemalloc-{w}"), j(f"train-{w}")
-    best = min(g["ms_per_step"], je["ms_per_step"])
-    print(f"| {w}, {s}x{s} | {g['ms_per_step']:.0f} | {je['ms_per_step']:.0f} | {a['ms_per_step']:.0f} | "
-          f"**{best / a['ms_per_step']:.2f}x** | {g['ms_per_step'] / a['ms_per_step']:.2f}x |")
+    g, je, a = step(f"train-skilled-glibc-{w}"), step(f"train-skilled-jemalloc-{w}"), step(f"train-{w}")
+    print(f"| {w}, {s}x{s} | {g:.0f} | {je:.0f} | {a:.0f} | **{min(g, je) / a:.2f}x** | {g / a:.2f}x |")
 print("\n**Where our training step's time goes** (`train_bench --profile`, ms per step, the profiler's cost included):\n")
 rows = sorted({k for w in ("16", "32") for k in j(f"profile-{w}")["profile_ms_per_step"]})
 print("| part of the step | 16, 128x128 | 32, 256x256 |")

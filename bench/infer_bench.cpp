@@ -173,8 +173,8 @@ int fp32_figures(int width, int size, int frames, int repeats, int rounds) {
     roof_aten = std::max(roof_aten, deep_flops / seconds([&] { torch::conv2d(deep_x, deep_w, {}, 1, 1); }, 5));
 #ifdef HSURE_HAVE_DNNL
     roof_dnnl = std::max(
-        roof_dnnl, big_flops / hsure::bench::dnnl_conv_times(b, {c, c, 3, hw}, 5, false, dnnl::memory::data_type::f32)
-                                   .front());
+        roof_dnnl,
+        big_flops / hsure::bench::dnnl_conv_times(b, {c, c, 3, hw}, 5, false, dnnl::memory::data_type::f32).front());
 #endif
     eager = std::min(eager, seconds(
                                 [&] {

@@ -23,8 +23,8 @@ RunModel load_run(const std::string& dir, int last_snapshots, torch::Device devi
   r.logvar_min = info.logvar_min;
   r.logvar_max = info.logvar_max;
   std::vector<std::string> files = info.snapshots;
-  check(!files.empty(), "run '" + dir + "' has no snapshot yet (status: " + info.status +
-                            "): finish or resume its training");
+  check(!files.empty(),
+        "run '" + dir + "' has no snapshot yet (status: " + info.status + "): finish or resume its training");
   if (last_snapshots < 0) {
     const std::size_t k = static_cast<std::size_t>(-last_snapshots);
     check(k <= files.size(), "run '" + dir + "' has " + std::to_string(files.size()) + " snapshots, snapshot " +

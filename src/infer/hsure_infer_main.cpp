@@ -115,8 +115,9 @@ int main(int argc, char** argv) {
       }
       mq.precision = hsure::model::resolve_precision(precision, mq.device.type());
       if (mq.device.is_cpu() && mq.precision == hsure::model::Precision::Bf16 && !hsure::model::cpu_has_native_bf16())
-        spdlog::warn("this CPU has no native bf16 arithmetic: bf16 is emulated, slower than fp32 "
-                     "(--precision auto chooses fp32 here)");
+        spdlog::warn(
+            "this CPU has no native bf16 arithmetic: bf16 is emulated, slower than fp32 "
+            "(--precision auto chooses fp32 here)");
       mq.recalibration = !no_recal;
       hsure::check(!mq.data.empty() || !mq.captures.frames.empty(), "measure needs --data or --frames");
       const auto t = hsure::infer::run_measure(mq);

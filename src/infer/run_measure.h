@@ -43,7 +43,6 @@ struct MeasureRequest {
 nlohmann::json run_measure(const MeasureRequest& request);
 nlohmann::json run_ftp(const std::string& data, const std::string& split, const std::string& out, int maps);
 
-
 std::vector<int> select_split(const std::vector<std::uint8_t>& split, const std::string& name);
 
 // The split a --split value means for a dataset: "auto" is every scene of an

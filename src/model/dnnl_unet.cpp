@@ -503,8 +503,8 @@ bool DnnlUNet::available() {
       const dnnl::memory::desc src({1, 16, 8, 8}, dt::bf16, tag::nhwc), dst({1, 16, 8, 8}, dt::bf16, tag::nhwc),
           weights({16, 16, 3, 3}, dt::bf16, tag::any);
       const dnnl::convolution_forward::primitive_desc conv(
-          dnnl::convolution_forward::desc(dnnl::prop_kind::forward_inference, dnnl::algorithm::convolution_direct,
-                                          src, weights, dst, {1, 1}, {1, 1}, {1, 1}),
+          dnnl::convolution_forward::desc(dnnl::prop_kind::forward_inference, dnnl::algorithm::convolution_direct, src,
+                                          weights, dst, {1, 1}, {1, 1}, {1, 1}),
           cpu_engine());
       const dnnl::memory::desc a({16, 16}, dt::bf16, tag::ab), c({16, 16}, dt::f32, tag::ab);
       const dnnl::matmul::primitive_desc product(dnnl::matmul::desc(a, a, c), cpu_engine());

@@ -51,7 +51,7 @@ InferenceUNetImpl::InferenceUNetImpl(UNet& net, torch::ScalarType dtype, bool us
       // (bench/reference: 1.75 against 1.0 ms at 256 x 256, outputs bitwise equal).
       padded_channels_(std::max<int64_t>(in_channels_, 8)),
       format_(channels_last.value_or(dtype != torch::kFloat32 || cpu_has_avx512()) ? at::MemoryFormat::ChannelsLast
-                                                                                      : at::MemoryFormat::Contiguous),
+                                                                                   : at::MemoryFormat::Contiguous),
       dtype_(dtype) {
   torch::NoGradGuard ng;
   auto fold = [&](const torch::nn::Conv2d& c, const torch::nn::BatchNorm2d& bn) {

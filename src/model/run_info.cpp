@@ -19,22 +19,14 @@ nlohmann::json RunInfo::to_json() const {
 }
 
 nlohmann::json RunInfo::setup_json() const {
-  return {{"frequency", frequency},
-          {"dataset", dataset},
-          {"device", device},
-          {"threads", threads},
-          {"launcher", launcher},
-          {"kind", kind},
-          {"width", width},
-          {"depth", depth},
-          {"dropout", dropout},
-          {"logvar_min", logvar_min},
-          {"logvar_max", logvar_max},
-          {"input_size", input_size},
-          {"world_size", world_size},
-          {"accumulation", accumulation},
-          {"precision", precision},
-          {"hsure_version", hsure_version},
+  return {{"frequency", frequency},   {"dataset", dataset},
+          {"device", device},         {"threads", threads},
+          {"launcher", launcher},     {"kind", kind},
+          {"width", width},           {"depth", depth},
+          {"dropout", dropout},       {"logvar_min", logvar_min},
+          {"logvar_max", logvar_max}, {"input_size", input_size},
+          {"world_size", world_size}, {"accumulation", accumulation},
+          {"precision", precision},   {"hsure_version", hsure_version},
           {"git_commit", git_commit}};
 }
 

@@ -23,7 +23,7 @@ struct RunInfo {
   std::string precision;  // fp32 | bf16 | fp16 (auto resolved); empty in runs older than the key
   std::string hsure_version, git_commit;
   // How far it got.
-  std::string status;               // running | completed | early_stopped
+  std::string status;                  // running | completed | early_stopped
   std::vector<std::string> snapshots;  // relative to the run directory
   int best_epoch = 0, epochs_run = 0;
   std::optional<double> best_val;  // none before the first validation

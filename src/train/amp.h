@@ -36,7 +36,7 @@ class GradScaler {
 // The precision a step runs at is the model's (model/precision.h).
 using model::AutocastGuard;
 using model::parse_precision;
-using model::resolve_precision;
 using model::Precision;
+using model::resolve_precision;
 
 }  // namespace hsure::train
