@@ -61,9 +61,7 @@ for spec in "16 128 20" "32 256 6"; do
     > "$TMP/profile-after-$1.json"
 done
 }
-MODEL=$(lscpu | sed -n 's/^Model name: *//p')
-FLAGS=$(grep -m1 '^flags' /proc/cpuinfo | tr ' ' '\n' | grep -xE 'avx2|avx512f|avx512_bf16|amx_bf16|amx_tile' | tr '\n' ' ')
-SLUG=$(echo "$MODEL" | tr 'A-Z' 'a-z' | sed 's/([^)]*)//g; s/[^a-z0-9]\+/-/g; s/^-//; s/-$//')
+. bench/cpu_id.sh
 $PY - "$TMP" "$MODEL" "$FLAGS" "$CORES" "$SLUG" "$(date +%F)" > "$TMP/section.md" <<'PY'
 import json, os, sys
 tmp, model, flags, cores, slug, day = sys.argv[1:7]
