@@ -64,6 +64,18 @@ double seconds(const std::function<void()>& f, int repeats) {
   return best;
 }
 
+// The 12 networks of the ensemble (3 frequencies x 4 snapshots), random
+// weights from seed 0, in eval mode.
+std::vector<hsure::model::UNet> random_ensemble(int width) {
+  torch::manual_seed(0);
+  std::vector<hsure::model::UNet> nets;
+  for (int i = 0; i < 12; ++i) {
+    nets.emplace_back(hsure::model::UNetOptions().width(width).depth(4));
+    nets.back()->eval();
+  }
+  return nets;
+}
+
 double since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
 
 int startup_figures(bool today, int width, int size, int frames, torch::ScalarType dtype) {
@@ -149,12 +161,7 @@ int fp32_figures(int width, int size, int frames, int repeats, int rounds) {
   const auto big_x = torch::rand({b, c, hw, hw}).contiguous(at::MemoryFormat::ChannelsLast);
   const auto big_w = torch::rand({c, c, 3, 3}).contiguous(at::MemoryFormat::ChannelsLast);
   double roof_aten = 0, roof_dnnl = 0;
-  torch::manual_seed(0);
-  std::vector<hsure::model::UNet> nets;
-  for (int i = 0; i < 12; ++i) {
-    nets.emplace_back(hsure::model::UNetOptions().width(width).depth(4));
-    nets.back()->eval();
-  }
+  std::vector<hsure::model::UNet> nets = random_ensemble(width);
   // The default memory format (hsure-infer's) and the other one.
   std::vector<hsure::model::InferenceUNet> folded, other;
   for (auto& n : nets) folded.emplace_back(n, torch::kFloat32);
@@ -276,12 +283,7 @@ int main(int argc, char** argv) {
     bare_layers = bare_layers_cold = 0;
 #endif
   };
-  torch::manual_seed(0);
-  std::vector<hsure::model::UNet> nets;
-  for (int i = 0; i < 12; ++i) {
-    nets.emplace_back(hsure::model::UNetOptions().width(width).depth(4));
-    nets.back()->eval();
-  }
+  std::vector<hsure::model::UNet> nets = random_ensemble(width);
   const auto x = torch::rand({frames, 1, size, size});
   // The skipped paths are reported as null.
   const double skipped = std::numeric_limits<double>::quiet_NaN();

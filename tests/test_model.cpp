@@ -378,6 +378,9 @@ TEST(Precision, AutoIsBf16OnlyWhereTheCpuHasNativeBf16) {
   EXPECT_EQ(resolve_precision("auto", torch::kCUDA), Precision::Fp16);
   EXPECT_EQ(resolve_precision("bf16", torch::kCPU), Precision::Bf16);
   EXPECT_EQ(resolve_precision("fp32", torch::kCUDA), Precision::Fp32);
+  EXPECT_EQ(emulated_bf16(Precision::Bf16, torch::kCPU), !native);
+  EXPECT_FALSE(emulated_bf16(Precision::Bf16, torch::kCUDA));
+  EXPECT_FALSE(emulated_bf16(Precision::Fp32, torch::kCPU));
   EXPECT_THROW(resolve_precision("fp64", torch::kCPU), hsure::Error);
   bool avx512 = false;
   std::ifstream again("/proc/cpuinfo");

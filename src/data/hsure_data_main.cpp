@@ -23,12 +23,8 @@ int main(int argc, char** argv) {
   // nothing a tool does can end it through std::terminate.
   return hsure::guarded_main([&] {
     CLI::App app{"HSURE data tool: patterns, simulation, capture import, inspection"};
-    hsure::cli::add_version(app);
-    app.require_subcommand(1);
-    // Options of the tool (--threads) may also follow the subcommand, as the docs write them.
-    app.fallthrough();
     int threads = 0;
-    hsure::cli::add_threads(app, threads);
+    hsure::cli::add_subcommand_tool_options(app, threads);
 
     std::string rig_path, scenes_path, out, manifest, dump_frames, dataset, shard;
     std::vector<std::string> shard_files;

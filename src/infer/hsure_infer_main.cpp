@@ -17,12 +17,8 @@ int main(int argc, char** argv) {
   // nothing a tool does can end it through std::terminate.
   return hsure::guarded_main([&] {
     CLI::App app{"HSURE inference: 3D measurement with pixel-wise uncertainty"};
-    hsure::cli::add_version(app);
-    app.require_subcommand(1);
-    // Options of the tool (--threads) may also follow the subcommand, as the docs write them.
-    app.fallthrough();
     int threads = 0;
-    hsure::cli::add_threads(app, threads);
+    hsure::cli::add_subcommand_tool_options(app, threads);
 
     hsure::infer::ReconstructOptions ro;
     std::string axis, mask;
@@ -114,7 +110,7 @@ int main(int argc, char** argv) {
         mq.device = torch::Device(torch::kCUDA);
       }
       mq.precision = hsure::model::resolve_precision(precision, mq.device.type());
-      if (mq.device.is_cpu() && mq.precision == hsure::model::Precision::Bf16 && !hsure::model::cpu_has_native_bf16())
+      if (hsure::model::emulated_bf16(mq.precision, mq.device.type()))
         spdlog::warn(
             "this CPU has no native bf16 arithmetic: bf16 is emulated, slower than fp32 "
             "(--precision auto chooses fp32 here)");

@@ -38,6 +38,10 @@ bool has_flag(const char* flag) { return cpu_flags().find(std::string(" ") + fla
 bool cpu_has_native_bf16() { return has_flag("avx512_bf16") || has_flag("amx_bf16"); }
 bool cpu_has_avx512() { return has_flag("avx512f"); }
 
+bool emulated_bf16(Precision p, torch::DeviceType device) {
+  return device == torch::kCPU && p == Precision::Bf16 && !cpu_has_native_bf16();
+}
+
 Precision resolve_precision(const std::string& s, torch::DeviceType device) {
   if (s != "auto") return parse_precision(s);
   if (device == torch::kCUDA) return Precision::Fp16;

@@ -14,6 +14,9 @@ Precision parse_precision(const std::string& s);  // fp32 | bf16 | fp16
 // run natively. Elsewhere (AVX2-only CPUs) oneDNN and ATen emulate them,
 // slower than fp32 (docs/performance.md).
 bool cpu_has_native_bf16();
+// True for bf16 on a CPU without native bf16 arithmetic: it runs, emulated,
+// many times slower than fp32 (the tools warn; auto never chooses it).
+bool emulated_bf16(Precision p, torch::DeviceType device);
 // True when /proc/cpuinfo lists avx512f.
 bool cpu_has_avx512();
 // A precision name or "auto" for this device: auto is fp16 on CUDA, bf16 on

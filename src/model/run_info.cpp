@@ -10,24 +10,15 @@ namespace hsure::model {
 
 nlohmann::json RunInfo::to_json() const {
   nlohmann::json j = setup_json();
-  j.update({{"status", status},
-            {"snapshots", snapshots},
-            {"best_epoch", best_epoch},
-            {"best_val", best_val ? nlohmann::json(*best_val) : nlohmann::json(nullptr)},
-            {"epochs_run", epochs_run}});
+  progress_fields(*this, [&](const char* key, const auto& value, bool) { j[key] = value; });
+  j["best_val"] = best_val ? nlohmann::json(*best_val) : nlohmann::json(nullptr);
   return j;
 }
 
 nlohmann::json RunInfo::setup_json() const {
-  return {{"frequency", frequency},   {"dataset", dataset},
-          {"device", device},         {"threads", threads},
-          {"launcher", launcher},     {"kind", kind},
-          {"width", width},           {"depth", depth},
-          {"dropout", dropout},       {"logvar_min", logvar_min},
-          {"logvar_max", logvar_max}, {"input_size", input_size},
-          {"world_size", world_size}, {"accumulation", accumulation},
-          {"precision", precision},   {"hsure_version", hsure_version},
-          {"git_commit", git_commit}};
+  nlohmann::json j;
+  setup_fields(*this, [&](const char* key, const auto& value, bool) { j[key] = value; });
+  return j;
 }
 
 RunInfo RunInfo::from_json(const nlohmann::json& j, const std::string& where) {
@@ -44,27 +35,8 @@ RunInfo RunInfo::from_json(const nlohmann::json& j, const std::string& where) {
     }
   };
   RunInfo r;
-  get("frequency", r.frequency, true);
-  get("kind", r.kind, true);
-  get("input_size", r.input_size, true);
-  get("status", r.status, true);
-  get("snapshots", r.snapshots, true);
-  get("dataset", r.dataset, false);
-  get("device", r.device, false);
-  get("threads", r.threads, false);
-  get("launcher", r.launcher, false);
-  get("width", r.width, false);
-  get("depth", r.depth, false);
-  get("dropout", r.dropout, false);
-  get("logvar_min", r.logvar_min, false);
-  get("logvar_max", r.logvar_max, false);
-  get("world_size", r.world_size, false);
-  get("accumulation", r.accumulation, false);
-  get("precision", r.precision, false);
-  get("hsure_version", r.hsure_version, false);
-  get("git_commit", r.git_commit, false);
-  get("best_epoch", r.best_epoch, false);
-  get("epochs_run", r.epochs_run, false);
+  setup_fields(r, get);
+  progress_fields(r, get);
   if (j.contains("best_val") && !j.at("best_val").is_null()) {
     double v = 0;
     get("best_val", v, false);

@@ -34,6 +34,38 @@ struct RunInfo {
   // Throws hsure::Error naming `where` and the key for a missing required
   // key (frequency, kind, input_size, status, snapshots) or a mistyped one.
   static RunInfo from_json(const nlohmann::json& j, const std::string& where);
+
+ private:
+  // Every key once, with its member and whether a run.json must have it:
+  // f(key, member, required), the setup keys first; writer and reader both
+  // walk this list. best_val (null before the first validation) is apart.
+  template <class Self, class F>
+  static void setup_fields(Self& r, F&& f) {
+    f("frequency", r.frequency, true);
+    f("dataset", r.dataset, false);
+    f("device", r.device, false);
+    f("threads", r.threads, false);
+    f("launcher", r.launcher, false);
+    f("kind", r.kind, true);
+    f("width", r.width, false);
+    f("depth", r.depth, false);
+    f("dropout", r.dropout, false);
+    f("logvar_min", r.logvar_min, false);
+    f("logvar_max", r.logvar_max, false);
+    f("input_size", r.input_size, true);
+    f("world_size", r.world_size, false);
+    f("accumulation", r.accumulation, false);
+    f("precision", r.precision, false);
+    f("hsure_version", r.hsure_version, false);
+    f("git_commit", r.git_commit, false);
+  }
+  template <class Self, class F>
+  static void progress_fields(Self& r, F&& f) {
+    f("status", r.status, true);
+    f("snapshots", r.snapshots, true);
+    f("best_epoch", r.best_epoch, false);
+    f("epochs_run", r.epochs_run, false);
+  }
 };
 
 // DIR/run.json; clear errors for a folder that is not a run directory or a

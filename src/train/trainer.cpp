@@ -426,7 +426,7 @@ TrainResult train(const TrainConfig& c, TrainData& train_data, TrainData& val_da
   const std::string last = (out / "checkpoints" / "last.pt").string(),
                     best = (out / "checkpoints" / "best.pt").string();
   State st;
-  if (dev.is_cpu() && precision == Precision::Bf16 && !model::cpu_has_native_bf16())
+  if (model::emulated_bf16(precision, dev.type()))
     log("warning: this CPU has no native bf16 arithmetic: bf16 autocast is emulated, slower than fp32 "
         "(precision.cpu: auto chooses fp32 here)");
   if (o.resume) {

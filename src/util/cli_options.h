@@ -20,6 +20,16 @@ inline CLI::Option* add_threads(CLI::App& app, int& threads, const std::string& 
       ->check(CLI::NonNegativeNumber);
 }
 
+// The frame of a tool made of subcommands (hsure-data, hsure-infer): one is
+// required, and the tool's own options (--version, --threads) may also follow
+// the subcommand, as the docs write them.
+inline void add_subcommand_tool_options(CLI::App& app, int& threads) {
+  add_version(app);
+  app.require_subcommand(1);
+  app.fallthrough();
+  add_threads(app, threads);
+}
+
 inline CLI::Option* add_device(CLI::App& app, std::string& device) {
   return app.add_option("--device", device, "auto, cpu or cuda")->check(CLI::IsMember({"auto", "cpu", "cuda"}));
 }
