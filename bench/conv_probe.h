@@ -10,7 +10,10 @@
 #include <cstdint>
 #include <cstring>
 #include <string>
+#include <thread>
 #include <vector>
+
+#include <immintrin.h>
 
 #ifdef HSURE_HAVE_DNNL
 #include <oneapi/dnnl/dnnl.hpp>
@@ -74,6 +77,63 @@ inline double unet_flops(const std::vector<Layer>& layers) {
   return f;
 }
 
+// The float32 FMA peak of this CPU on `threads` threads: each thread runs
+// 12 independent chains of vector FMAs (more than the FMA latency times the
+// FMA ports of current cores), all in registers; FLOP/s (2 per lane per
+// FMA), the best of 3 runs. AVX-512 (16 lanes) where the CPU has it,
+// otherwise AVX2 (8 lanes): what a convolution could reach at most.
+// The 12 chains written out: a loop over an array of them is kept in
+// registers only where the compiler unrolls it (-O3, not -O2).
+#define HSURE_FMA_CHAINS(FMA)                                                                         \
+  a0 = FMA(a0, b, c), a1 = FMA(a1, b, c), a2 = FMA(a2, b, c), a3 = FMA(a3, b, c), a4 = FMA(a4, b, c), \
+  a5 = FMA(a5, b, c), a6 = FMA(a6, b, c), a7 = FMA(a7, b, c), a8 = FMA(a8, b, c), a9 = FMA(a9, b, c), \
+  a10 = FMA(a10, b, c), a11 = FMA(a11, b, c)
+__attribute__((target("avx2,fma"))) inline float fma_chains_avx2(int64_t iters) {
+  const __m256 b = _mm256_set1_ps(0.999999f), c = _mm256_set1_ps(1e-6f);
+  __m256 a0 = _mm256_set1_ps(1), a1 = _mm256_set1_ps(2), a2 = _mm256_set1_ps(3), a3 = _mm256_set1_ps(4),
+         a4 = _mm256_set1_ps(5), a5 = _mm256_set1_ps(6), a6 = _mm256_set1_ps(7), a7 = _mm256_set1_ps(8),
+         a8 = _mm256_set1_ps(9), a9 = _mm256_set1_ps(10), a10 = _mm256_set1_ps(11), a11 = _mm256_set1_ps(12);
+  for (int64_t i = 0; i < iters; ++i) HSURE_FMA_CHAINS(_mm256_fmadd_ps);
+  const __m256 sum = _mm256_add_ps(_mm256_add_ps(_mm256_add_ps(_mm256_add_ps(a0, a1), _mm256_add_ps(a2, a3)),
+                                                 _mm256_add_ps(_mm256_add_ps(a4, a5), _mm256_add_ps(a6, a7))),
+                                   _mm256_add_ps(_mm256_add_ps(a8, a9), _mm256_add_ps(a10, a11)));
+  float lanes[8];
+  _mm256_storeu_ps(lanes, sum);
+  return lanes[0] + lanes[7];
+}
+__attribute__((target("avx512f"))) inline float fma_chains_avx512(int64_t iters) {
+  const __m512 b = _mm512_set1_ps(0.999999f), c = _mm512_set1_ps(1e-6f);
+  __m512 a0 = _mm512_set1_ps(1), a1 = _mm512_set1_ps(2), a2 = _mm512_set1_ps(3), a3 = _mm512_set1_ps(4),
+         a4 = _mm512_set1_ps(5), a5 = _mm512_set1_ps(6), a6 = _mm512_set1_ps(7), a7 = _mm512_set1_ps(8),
+         a8 = _mm512_set1_ps(9), a9 = _mm512_set1_ps(10), a10 = _mm512_set1_ps(11), a11 = _mm512_set1_ps(12);
+  for (int64_t i = 0; i < iters; ++i) HSURE_FMA_CHAINS(_mm512_fmadd_ps);
+  const __m512 sum = _mm512_add_ps(_mm512_add_ps(_mm512_add_ps(_mm512_add_ps(a0, a1), _mm512_add_ps(a2, a3)),
+                                                 _mm512_add_ps(_mm512_add_ps(a4, a5), _mm512_add_ps(a6, a7))),
+                                   _mm512_add_ps(_mm512_add_ps(a8, a9), _mm512_add_ps(a10, a11)));
+  float lanes[16];
+  _mm512_storeu_ps(lanes, sum);
+  return lanes[0] + lanes[15];
+}
+#undef HSURE_FMA_CHAINS
+inline double fma_peak_flops(int threads, bool avx512) {
+  const int64_t iters = 20'000'000;
+  const double lanes = avx512 ? 16 : 8;
+  double best = 0;
+  for (int run = 0; run < 3; ++run) {
+    std::vector<float> sink(threads);
+    std::vector<std::thread> pool;
+    const auto t0 = std::chrono::steady_clock::now();
+    for (int t = 0; t < threads; ++t)
+      pool.emplace_back([&, t] { sink[t] = avx512 ? fma_chains_avx512(iters) : fma_chains_avx2(iters); });
+    for (auto& th : pool) th.join();
+    const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    volatile float keep = sink[0];
+    (void)keep;
+    best = std::max(best, threads * iters * 12 * lanes * 2 / s);
+  }
+  return best;
+}
+
 #ifdef HSURE_HAVE_DNNL
 // One convolution as a bare oneDNN primitive (no post-op: ReLU as one costs
 // nothing measurable, docs/performance.md) on
@@ -83,7 +143,8 @@ inline double unet_flops(const std::vector<Layer>& layers) {
 // the weights (together over 512 MB) that they come from memory, as in a
 // pass of twelve networks.
 inline std::vector<double> dnnl_conv_times(int64_t b, const Layer& l, int repeats, bool cold_weights = false,
-                                           dnnl::memory::data_type type = dnnl::memory::data_type::bf16) {
+                                           dnnl::memory::data_type type = dnnl::memory::data_type::bf16,
+                                           dnnl::memory::format_tag layout = dnnl::memory::format_tag::nhwc) {
   using dt = dnnl::memory::data_type;
   using tag = dnnl::memory::format_tag;
   dnnl::engine engine(dnnl::engine::kind::cpu, 0);
@@ -91,7 +152,7 @@ inline std::vector<double> dnnl_conv_times(int64_t b, const Layer& l, int repeat
   const int64_t before = l.pad_before < 0 ? l.k / 2 : l.pad_before;
   const int64_t after = l.pad_after < 0 ? l.k / 2 : l.pad_after;
   const auto scalar = type == dt::f32 ? torch::kFloat32 : torch::kBFloat16;
-  const dnnl::memory::desc src({b, l.ci, l.hw, l.hw}, type, tag::nhwc), dst({b, l.co, l.hw, l.hw}, type, tag::nhwc),
+  const dnnl::memory::desc src({b, l.ci, l.hw, l.hw}, type, layout), dst({b, l.co, l.hw, l.hw}, type, layout),
       weights({l.co, l.ci, l.k, l.k}, type, tag::any);
   const dnnl::convolution_forward::desc desc(dnnl::prop_kind::forward_inference, dnnl::algorithm::convolution_direct,
                                              src, weights, dst, {1, 1}, {before, before}, {after, after});

@@ -7,8 +7,9 @@
 # - the ensemble of 12 width-64 networks at 256 x 256 per frame (four
 #   frames per pass and one): the article's eager fp32, the skilled PyTorch
 #   path in fp32 (BatchNorm folded, pixel shuffle, channels-last) with
-#   glibc's malloc and with our jemalloc settings preloaded, and ours (the
-#   folded fp32 networks); the fp32 roofline (one large fp32 convolution);
+#   glibc's malloc and with our jemalloc settings preloaded, the folded
+#   networks on ATen, and ours (the float32 oneDNN plans); the fp32
+#   roofline (the fastest large fp32 convolution);
 # - start-up of those 12 networks (load, fold, first result);
 # - training steps (width 16 at 128 x 128, width 32 at 256 x 256, batch 4)
 #   against the skilled PyTorch path in fp32, and where our step's time goes.
@@ -93,35 +94,43 @@ i32, i16 = j("infer-ours-fp32-16"), j("infer-ours-bf16-16")
 print(f"| 12 networks, ms per frame | {i32['steady_ms_per_frame']:.1f} | {i16['steady_ms_per_frame']:.1f} | "
       f"**{i16['steady_ms_per_frame'] / i32['steady_ms_per_frame']:.2f}x** |")
 p = j("paths")
-other = "channels-last" if p["folded_fp32_format"] == "nchw" else "NCHW"
+fmt = p["aten_fp32_format"]
+other = "channels-last" if fmt == "nchw" else "NCHW"
 print(f"\n**Per frame, 12 width-64 networks at 256 x 256 (ms), in one process** (`infer_bench --precision fp32`, "
-      f"four frames per pass): the article's eager fp32, ours (the folded fp32 networks in the memory format "
-      f"hsure-infer chooses on this CPU, {p['folded_fp32_format']}) and ours in the other format ({other}):\n")
-print(f"| eager fp32 | hsure ({p['folded_fp32_format']}) | hsure, {other} | hsure vs eager | "
-      f"{p['folded_fp32_format']} vs {other} |")
-print("|---|---|---|---|---|")
-print(f"| {p['eager_fp32_ms_per_frame']:.0f} | {p['folded_fp32_ms_per_frame']:.0f} | "
-      f"{p['folded_fp32_other_format_ms_per_frame']:.0f} | "
-      f"**{p['eager_fp32_ms_per_frame'] / p['folded_fp32_ms_per_frame']:.2f}x** | "
-      f"**{p['folded_fp32_other_format_ms_per_frame'] / p['folded_fp32_ms_per_frame']:.2f}x** |")
+      f"four frames per pass): the article's eager fp32; the folded networks on ATen in the memory format faster "
+      f"on this CPU ({fmt}, hsure's path before the float32 plan) and in the other one ({other}); ours, the float32 "
+      f"oneDNN plans (model::DnnlUNet in channel blocks), one network after another with all threads and "
+      f"{p['side_by_side_lanes']} side by side (hsure-infer's default, `--lanes 0`):\n")
+print(f"| eager fp32 | ATen, {fmt} | ATen, {other} | plan, one after another | plan, side by side | "
+      f"ours vs eager | ours vs ATen ({fmt}) |")
+print("|---|---|---|---|---|---|---|")
+print(f"| {p['eager_fp32_ms_per_frame']:.0f} | {p['aten_fp32_ms_per_frame']:.0f} | "
+      f"{p['aten_fp32_other_format_ms_per_frame']:.0f} | {p['plan_fp32_ms_per_frame']:.0f} | "
+      f"{p['plan_fp32_side_by_side_ms_per_frame']:.0f} | "
+      f"**{p['eager_fp32_ms_per_frame'] / p['hsure_fp32_ms_per_frame']:.2f}x** | "
+      f"**{p['aten_fp32_ms_per_frame'] / p['hsure_fp32_ms_per_frame']:.2f}x** |")
 print("\n**Against the skilled PyTorch path in fp32** (`bench/reference/infer_reference.py --skilled --dtype fp32`: "
       "BatchNorm folded, pixel shuffle, channels-last), with glibc's malloc and with jemalloc preloaded; ours from "
-      "`infer_bench --startup new` (hsure-infer's setup); one process each (ms per frame):\n")
-print("| frames per pass | skilled, glibc | skilled, jemalloc | hsure | vs the better skilled |")
-print("|---|---|---|---|---|")
+      "`infer_bench --startup new` (hsure-infer's setup and lanes); one process each (ms per frame):\n")
+print("| frames per pass | skilled, glibc | skilled, jemalloc | hsure | lanes | vs the better skilled |")
+print("|---|---|---|---|---|---|")
 for f in ("4", "1"):
     g, je = j(f"skilled-glibc-{f}"), j(f"skilled-jemalloc-{f}")
-    ours = j(f"startup-{f}")["steady_ms_per_frame"]
+    st = j(f"startup-{f}")
+    ours = st["steady_ms_per_frame"]
     best = min(g["ms_per_frame"], je["ms_per_frame"])
-    print(f"| {f} | {g['ms_per_frame']:.0f} | {je['ms_per_frame']:.0f} | {ours:.0f} | **{best / ours:.2f}x** |")
+    print(f"| {f} | {g['ms_per_frame']:.0f} | {je['ms_per_frame']:.0f} | {ours:.0f} | {st['lanes']} | "
+          f"**{best / ours:.2f}x** |")
 skilled_tflops = p["gflop_per_frame"] / min(j("skilled-glibc-4")["ms_per_frame"], j("skilled-jemalloc-4")["ms_per_frame"])
-print(f"\nRoofline (the fastest large fp32 3x3 convolution: 256 -> 256 channels on 4 x 128 x 128 and 512 -> 512 "
-      f"on 4 x 32 x 32 through ATen in either format ({p['roofline_aten_fp32_tflops']:.3f}), the first also as a bare "
-      f"oneDNN primitive on NHWC ({p['roofline_dnnl_fp32_tflops']:.3f})): "
-      f"{p['roofline_fp32_tflops']:.3f} TFLOP/s. Four frames per pass, the network's FLOPs over the time: hsure "
-      f"{p['achieved_fp32_tflops']:.3f} TFLOP/s (**{100 * p['achieved_fp32_tflops'] / p['roofline_fp32_tflops']:.0f}%**, "
-      f"{p['folded_fp32_ms_per_frame']:.0f} ms per frame in that process), the skilled path "
-      f"{skilled_tflops:.3f} TFLOP/s ({100 * skilled_tflops / p['roofline_fp32_tflops']:.0f}%).\n")
+print(f"\nRoofline: the fastest large fp32 3x3 convolution (256 -> 256 channels on 4 x 128 x 128, 512 -> 512 on "
+      f"4 x 32 x 32) measured in that process, through ATen in either format ({p['roofline_aten_fp32_tflops']:.3f} "
+      f"TFLOP/s) and as a bare oneDNN primitive in its channel blocks ({p['roofline_dnnl_blocked_fp32_tflops']:.3f}) "
+      f"and on NHWC ({p['roofline_dnnl_nhwc_fp32_tflops']:.3f}): **{p['roofline_fp32_tflops']:.3f} TFLOP/s**. "
+      f"The network's FLOPs over the time, four frames per pass: ours ({p['hsure_path']}) "
+      f"{p['achieved_fp32_tflops']:.3f} TFLOP/s (**{100 * p['achieved_fp32_tflops'] / p['roofline_fp32_tflops']:.0f}%** "
+      f"of the roofline), ATen ({fmt}) {p['achieved_aten_fp32_tflops']:.3f} "
+      f"({100 * p['achieved_aten_fp32_tflops'] / p['roofline_fp32_tflops']:.0f}%), the skilled path "
+      f"{skilled_tflops:.3f} ({100 * skilled_tflops / p['roofline_fp32_tflops']:.0f}%, in its own process).\n")
 print("**Start-up of the 12 networks** (seconds; random weights saved as snapshots):\n")
 print("| frames per pass | load 12 snapshots | fold | setup | first pass | first result after | skilled first result after |")
 print("|---|---|---|---|---|---|---|")

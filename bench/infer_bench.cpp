@@ -20,11 +20,12 @@
 // no pass); "old" the setup before it (folding one network after another,
 // then two passes each way to choose the lanes, infer::tune_lanes).
 // --precision fp32 is the path of CPUs without native bf16 (hsure-infer's
-// auto there): eager fp32 against the folded fp32 networks on ATen in the
-// memory format hsure-infer chooses for the CPU and in the other one, and the
-// fp32 roofline (the fastest of large fp32 convolutions through ATen in
-// either format and as a bare oneDNN primitive); with --startup, the fp32
-// ensemble's one-time work.
+// auto there): eager fp32 against the folded fp32 networks on ATen in both
+// memory formats and as float32 oneDNN plans (one network after another and
+// side by side), and the fp32 roofline (the fastest of large fp32
+// convolutions through ATen in either format and as a bare oneDNN primitive
+// in its channel blocks and on NHWC); with --startup, the fp32 ensemble's
+// one-time work.
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
@@ -153,67 +154,99 @@ int startup_figures(bool today, int width, int size, int frames, torch::ScalarTy
 
 // The fp32 paths and the fp32 roofline, the best of `repeats` runs each
 // after a warm-up, measured `rounds` times interleaved (this shared machine
-// has slow phases).
+// has slow phases): eager; the folded networks on ATen in both memory
+// formats; the float32 oneDNN plans one network after another (all threads
+// each) and side by side (one lane per thread), hsure-infer's default.
 int fp32_figures(int width, int size, int frames, int repeats, int rounds) {
+  namespace model = hsure::model;
   torch::NoGradGuard ng;
   const int64_t c = 256, hw = 128, b = 4;
   const double big_flops = 2.0 * c * c * 9 * hw * hw * b;
   const auto big_x = torch::rand({b, c, hw, hw}).contiguous(at::MemoryFormat::ChannelsLast);
   const auto big_w = torch::rand({c, c, 3, 3}).contiguous(at::MemoryFormat::ChannelsLast);
-  double roof_aten = 0, roof_dnnl = 0;
-  std::vector<hsure::model::UNet> nets = random_ensemble(width);
-  // The default memory format (hsure-infer's) and the other one.
-  std::vector<hsure::model::InferenceUNet> folded, other;
-  for (auto& n : nets) folded.emplace_back(n, torch::kFloat32);
-  const bool channels_last = hsure::model::cpu_has_avx512();
-  for (auto& n : nets) other.emplace_back(n, torch::kFloat32, true, !channels_last);
+  double roof_aten = 0, roof_dnnl = 0, roof_dnnl_nhwc = 0;
+  std::vector<model::UNet> nets = random_ensemble(width);
+  // ATen in the memory format it is fastest in on this CPU (hsure-infer's
+  // where there is no plan) and in the other one; the plans.
+  std::vector<model::InferenceUNet> aten, other, plans;
+  const bool channels_last = model::cpu_has_avx512();
+  for (auto& n : nets) {
+    aten.emplace_back(n, torch::kFloat32, false);
+    other.emplace_back(n, torch::kFloat32, false, !channels_last);
+    plans.emplace_back(n, torch::kFloat32);
+  }
+  const bool have_plans = model::DnnlUNet::available(torch::kFloat32);
+  const int side_lanes = model::auto_lanes(plans);
   const auto x = torch::rand({frames, 1, size, size});
-  double eager = 1e30, fast = 1e30, slow = 1e30;
+  double eager = 1e30, fast = 1e30, slow = 1e30, plan_one = 1e30, plan_side = 1e30;
   // The bar: the fastest of large fp32 convolutions in either format (on
-  // AVX2 NCHW is faster, and deep 512-channel layers faster than 256).
+  // AVX2 NCHW is faster, and deep 512-channel layers faster than 256), and
+  // as a bare oneDNN primitive in its channel blocks (the plans' layout) and
+  // on NHWC.
   const auto deep_x = torch::rand({b, 2 * c, hw / 4, hw / 4}), deep_w = torch::rand({2 * c, 2 * c, 3, 3});
   const double deep_flops = 2.0 * 4 * c * c * 9 * (hw / 4) * (hw / 4) * b;
   const auto big_nchw = big_x.contiguous(), big_w_nchw = big_w.contiguous();
+  auto each = [](std::vector<model::InferenceUNet>& group, const torch::Tensor& in) {
+    for (auto& n : group) n->forward(in);
+  };
   for (int r = 0; r < rounds; ++r) {
     roof_aten = std::max(roof_aten, big_flops / seconds([&] { torch::conv2d(big_x, big_w, {}, 1, 1); }, 5));
     roof_aten = std::max(roof_aten, big_flops / seconds([&] { torch::conv2d(big_nchw, big_w_nchw, {}, 1, 1); }, 5));
     roof_aten = std::max(roof_aten, deep_flops / seconds([&] { torch::conv2d(deep_x, deep_w, {}, 1, 1); }, 5));
 #ifdef HSURE_HAVE_DNNL
-    roof_dnnl = std::max(
-        roof_dnnl,
-        big_flops / hsure::bench::dnnl_conv_times(b, {c, c, 3, hw}, 5, false, dnnl::memory::data_type::f32).front());
+    using dt = dnnl::memory::data_type;
+    using tag = dnnl::memory::format_tag;
+    const tag blocked = channels_last ? tag::nChw16c : tag::nChw8c;
+    for (const auto& [l, f] : {std::pair{hsure::bench::Layer{c, c, 3, hw}, big_flops},
+                               std::pair{hsure::bench::Layer{2 * c, 2 * c, 3, hw / 4}, deep_flops}}) {
+      roof_dnnl = std::max(roof_dnnl, f / hsure::bench::dnnl_conv_times(b, l, 5, false, dt::f32, blocked).front());
+      roof_dnnl_nhwc =
+          std::max(roof_dnnl_nhwc, f / hsure::bench::dnnl_conv_times(b, l, 5, false, dt::f32, tag::nhwc).front());
+    }
 #endif
     eager = std::min(eager, seconds(
                                 [&] {
                                   for (auto& n : nets) n->forward(x);
                                 },
                                 repeats));
-    fast = std::min(fast, seconds(
-                              [&] {
-                                for (auto& n : folded) n->forward(x);
-                              },
-                              repeats));
-    slow = std::min(slow, seconds(
-                              [&] {
-                                for (auto& n : other) n->forward(x);
-                              },
-                              repeats));
+    fast = std::min(fast, seconds([&] { each(aten, x); }, repeats));
+    slow = std::min(slow, seconds([&] { each(other, x); }, repeats));
+    if (have_plans) {
+      plan_one = std::min(plan_one, seconds([&] { model::forward_concurrently(plans, x, 1); }, repeats));
+      plan_side = std::min(plan_side, seconds([&] { model::forward_concurrently(plans, x, side_lanes); }, repeats));
+    }
   }
-  const double roof = std::max(roof_aten, roof_dnnl);
+  const double roof = std::max({roof_aten, roof_dnnl, roof_dnnl_nhwc});
+  const double peak = hsure::bench::fma_peak_flops(at::get_num_threads(), channels_last);
   const double flops = 12 * unet_flops(unet_layers(width, 4, size, 1)) * frames;
+  const double plan_flops = 12 * unet_flops(unet_layers(width, 4, size, 1, true)) * frames;
+  const double ours = have_plans ? std::min(plan_one, plan_side) : fast;
+  auto ms = [&](double s) { return s < 1e29 ? nlohmann::json(1e3 * s / frames) : nlohmann::json(nullptr); };
   std::cout << nlohmann::json{{"precision", "fp32"},
                               {"width", width},
                               {"size", size},
                               {"frames", frames},
-                              {"eager_fp32_ms_per_frame", 1e3 * eager / frames},
-                              {"folded_fp32_ms_per_frame", 1e3 * fast / frames},
-                              {"folded_fp32_format", channels_last ? "channels_last" : "nchw"},
-                              {"folded_fp32_other_format_ms_per_frame", 1e3 * slow / frames},
+                              {"eager_fp32_ms_per_frame", ms(eager)},
+                              {"aten_fp32_ms_per_frame", ms(fast)},
+                              {"aten_fp32_format", channels_last ? "channels_last" : "nchw"},
+                              {"aten_fp32_other_format_ms_per_frame", ms(slow)},
+                              {"plan_fp32_ms_per_frame", ms(plan_one)},
+                              {"plan_fp32_side_by_side_ms_per_frame", ms(plan_side)},
+                              {"side_by_side_lanes", side_lanes},
+                              {"hsure_path",
+                               have_plans ? (plan_side <= plan_one ? "plan, side by side" : "plan, one after another")
+                                          : "aten"},
+                              {"hsure_fp32_ms_per_frame", ms(ours)},
                               {"gflop_per_frame", flops / frames / 1e9},
-                              {"achieved_fp32_tflops", flops / fast / 1e12},
+                              {"plan_gflop_per_frame", plan_flops / frames / 1e9},
+                              {"achieved_fp32_tflops", flops / ours / 1e12},
+                              {"achieved_executed_fp32_tflops", (have_plans ? plan_flops : flops) / ours / 1e12},
+                              {"achieved_aten_fp32_tflops", flops / fast / 1e12},
+                              {"fma_peak_fp32_tflops", peak / 1e12},
                               {"roofline_fp32_tflops", roof / 1e12},
                               {"roofline_aten_fp32_tflops", roof_aten / 1e12},
-                              {"roofline_dnnl_fp32_tflops", roof_dnnl / 1e12}}
+                              {"roofline_dnnl_blocked_fp32_tflops", roof_dnnl / 1e12},
+                              {"roofline_dnnl_nhwc_fp32_tflops", roof_dnnl_nhwc / 1e12}}
                    .dump()
             << std::endl;
   return 0;

@@ -145,11 +145,11 @@ TEST(Model, FoldedInferenceNetworkEqualsTheEvalModeNetwork) {
     ref = net->forward(x);
   }
   const double scale = ref.abs().max().item<double>();
-  InferenceUNet fp32(net, torch::kFloat32);
+  InferenceUNet fp32(net, torch::kFloat32);  // the float32 oneDNN plan where it runs
   EXPECT_LT((fp32->forward(x) - ref).abs().max().item<double>() / scale, 1e-5);
   // Both memory formats of the ATen path (the default depends on the CPU).
   for (bool channels_last : {false, true}) {
-    InferenceUNet f(net, torch::kFloat32, true, channels_last);
+    InferenceUNet f(net, torch::kFloat32, false, channels_last);
     EXPECT_LT((f->forward(x) - ref).abs().max().item<double>() / scale, 1e-5) << channels_last;
   }
   InferenceUNet bf16(net, torch::kBFloat16);
@@ -227,8 +227,14 @@ TEST(Model, DnnlPlanComputesWhatAtenComputes) {
 // Against the float64 network of the same weights, with an upsampling bias
 // that differs per sub-pixel (InferenceUNet's repeats one) and images small
 // enough that most pixels of the deep levels are border pixels.
-TEST(Model, DnnlPlanEqualsTheFloat64NetworkOfItsWeights) {
-  if (!DnnlUNet::available()) GTEST_SKIP() << "no oneDNN bf16 plan on this build or CPU";
+// Both plans: bf16 (NHWC) and float32 (oneDNN's channel blocks), whose
+// interleaving and pooling run on blocks of channels.
+class DnnlPlan : public ::testing::TestWithParam<torch::ScalarType> {};
+
+TEST_P(DnnlPlan, EqualsTheFloat64NetworkOfItsWeights) {
+  const auto type = GetParam();
+  const bool bf16 = type == torch::kBFloat16;
+  if (!DnnlUNet::available(type)) GTEST_SKIP() << "no oneDNN plan of this type on this build or CPU";
   torch::manual_seed(21);
   namespace F = torch::nn::functional;
   // Values bf16 holds exactly, so that both sides use the same weights.
@@ -237,7 +243,8 @@ TEST(Model, DnnlPlanEqualsTheFloat64NetworkOfItsWeights) {
     return FoldedConv{((torch::rand({out, in, k, k}) * 2 - 1) * bound).to(torch::kBFloat16).to(torch::kFloat32),
                       ((torch::rand({out}) * 2 - 1) * bias).to(torch::kBFloat16).to(torch::kFloat32)};
   };
-  const int64_t in = 8, depth = 2, width = 8, out = 4;
+  // Width 16: whole channel blocks on AVX2 (8) and AVX-512 (16).
+  const int64_t in = 8, depth = 2, width = 16, out = 4;
   FoldedUNetWeights weights;
   int64_t c = in;
   for (int64_t k = 0; k < depth; ++k) {
@@ -275,22 +282,54 @@ TEST(Model, DnnlPlanEqualsTheFloat64NetworkOfItsWeights) {
     const auto [w, b] = d(weights.head);
     return torch::conv2d(y, w, b);
   };
-  const DnnlUNet plan(weights);
+  const DnnlUNet plan(weights, type);
   for (const auto& shape : std::vector<std::array<int64_t, 3>>{{2, 16, 16}, {1, 8, 20}, {1, 4, 4}}) {
     const auto x = torch::rand({shape[0], in, shape[1], shape[2]});
     const auto y = plan.forward(x), ref = reference(x);
+    ASSERT_TRUE(y.defined());
     ASSERT_EQ(y.sizes(), ref.sizes());
     const double scale = ref.abs().max().item<double>();
     // bf16 activations: a few roundings of 0.4% each. Measured: 0.3% at
     // most, 0.1% mean; without the border corrections 37%, with one bias
-    // for all sub-pixels 29%.
-    EXPECT_LT((y - ref).abs().max().item<double>() / scale, 0.01) << shape[1] << " x " << shape[2];
-    EXPECT_LT((y - ref).abs().mean().item<double>() / ref.abs().mean().item<double>(), 0.005);
+    // for all sub-pixels 29%. float32: sums in another order only.
+    EXPECT_LT((y - ref).abs().max().item<double>() / scale, bf16 ? 0.01 : 1e-5) << shape[1] << " x " << shape[2];
+    EXPECT_LT((y - ref).abs().mean().item<double>() / ref.abs().mean().item<double>(), bf16 ? 0.005 : 1e-6);
   }
 }
 
-TEST(Model, NetworksSideBySideComputeWhatTheyComputeOneAfterAnother) {
-  if (!DnnlUNet::available()) GTEST_SKIP() << "no oneDNN bf16 plan on this build or CPU";
+// The float32 plan computes what ATen's float32 path computes, for batches
+// and sizes the network pads; a network whose widths are not whole channel
+// blocks runs on ATen.
+TEST(Model, Float32PlanComputesWhatAtenComputes) {
+  if (!DnnlUNet::available(torch::kFloat32)) GTEST_SKIP() << "no oneDNN float32 plan on this build";
+  torch::manual_seed(6);
+  for (int64_t width : {16, 4}) {
+    UNet net(UNetOptions().width(width).depth(3));
+    net->train();
+    {
+      torch::NoGradGuard ng;
+      for (int i = 0; i < 3; ++i) net->forward(torch::rand({2, 1, 32, 32}));
+    }
+    net->eval();
+    InferenceUNet plan(net, torch::kFloat32), aten(net, torch::kFloat32, false);
+    ASSERT_TRUE(plan->uses_dnnl());
+    ASSERT_FALSE(aten->uses_dnnl());
+    EXPECT_EQ(plan->dnnl()->forward(torch::rand({1, 1, 32, 32})).defined(), width == 16);
+    for (const auto& shape : std::vector<std::array<int64_t, 3>>{{1, 32, 32}, {3, 24, 40}, {2, 37, 29}}) {
+      const auto x = torch::rand({shape[0], 1, shape[1], shape[2]});
+      const auto y = plan->forward(x), ref = aten->forward(x);
+      ASSERT_EQ(y.sizes(), ref.sizes());
+      EXPECT_TRUE(y.is_contiguous());
+      EXPECT_LT((y - ref).abs().max().item<double>() / ref.abs().max().item<double>(), 1e-5) << width;
+      EXPECT_TRUE(torch::equal(plan->forward(x), y)) << "a cached plan gives the same result";
+    }
+  }
+}
+
+TEST_P(DnnlPlan, NetworksSideBySideComputeWhatTheyComputeOneAfterAnother) {
+  const auto type = GetParam();
+  if (!DnnlUNet::available(type)) GTEST_SKIP() << "no oneDNN plan of this type on this build or CPU";
+  const int64_t width = type == torch::kBFloat16 ? 8 : 16;  // float32: whole channel blocks
   const int threads = at::get_num_threads();
   torch::set_num_threads(2);
   torch::manual_seed(8);
@@ -299,9 +338,9 @@ TEST(Model, NetworksSideBySideComputeWhatTheyComputeOneAfterAnother) {
   std::vector<torch::Tensor> alone;
   const auto x = torch::rand({2, 1, 32, 24});
   for (int i = 0; i < 5; ++i) {
-    UNet net(UNetOptions().width(8).depth(3));
+    UNet net(UNetOptions().width(width).depth(3));
     net->eval();
-    nets.emplace_back(net, torch::kBFloat16);
+    nets.emplace_back(net, type);
     alone.push_back(nets.back()->forward(x));
   }
   ASSERT_EQ(auto_lanes(nets), 2);
@@ -319,36 +358,39 @@ TEST(Model, NetworksSideBySideComputeWhatTheyComputeOneAfterAnother) {
   // A failing network's exception reaches the caller, and the lanes still work after it.
   EXPECT_THROW(forward_concurrently(nets, torch::rand({2, 3, 32, 24}), 2), hsure::Error);
   EXPECT_TRUE(torch::equal(forward_concurrently(nets, x, 2)[3], alone[3]));
-  // Networks on ATen's kernels (fp32 here) run one after another.
+  // Networks on ATen's kernels run one after another.
   UNet net(UNetOptions().width(8).depth(3));
   net->eval();
-  std::vector<InferenceUNet> fp32{InferenceUNet(net, torch::kFloat32), InferenceUNet(net, torch::kFloat32)};
+  std::vector<InferenceUNet> fp32{InferenceUNet(net, torch::kFloat32, false),
+                                  InferenceUNet(net, torch::kFloat32, false)};
   EXPECT_EQ(auto_lanes(fp32), 1);
   EXPECT_TRUE(torch::equal(forward_concurrently(fp32, x, 2)[1], fp32[1]->forward(x)));
   torch::set_num_threads(threads);
 }
 
-TEST(Model, FoldedAndPreparedConcurrentlyComputeWhatFoldedAloneComputes) {
-  if (!DnnlUNet::available()) GTEST_SKIP() << "no oneDNN bf16 plan on this build or CPU";
+TEST_P(DnnlPlan, FoldedAndPreparedConcurrentlyComputeWhatFoldedAloneComputes) {
+  const auto type = GetParam();
+  if (!DnnlUNet::available(type)) GTEST_SKIP() << "no oneDNN plan of this type on this build or CPU";
+  const int64_t width = type == torch::kBFloat16 ? 8 : 16;
   const int threads = at::get_num_threads();
   torch::set_num_threads(2);
   torch::manual_seed(9);
   std::vector<UNet> trained;
   for (int i = 0; i < 5; ++i) {
-    trained.emplace_back(UNetOptions().width(8).depth(3));
+    trained.emplace_back(UNetOptions().width(width).depth(3));
     // Not yet in eval mode: folding must use the running statistics anyway.
     for (auto& b : trained.back()->buffers())
       if (b.is_floating_point()) b.uniform_(0.5, 1.5);
   }
   // A shape whose width is not a multiple of 2^depth (padded like forward's).
   const auto x = torch::rand({2, 1, 32, 20});
-  auto together = fold_concurrently(trained, torch::kBFloat16);
+  auto together = fold_concurrently(trained, type);
   ASSERT_EQ(together.size(), trained.size());
   prepare_concurrently(together, {2, 1, 32, 20}, 2);
   const auto outs = forward_concurrently(together, x, 2);
   for (std::size_t i = 0; i < trained.size(); ++i) {
     EXPECT_FALSE(trained[i]->is_training());
-    InferenceUNet alone(trained[i], torch::kBFloat16);
+    InferenceUNet alone(trained[i], type);
     ASSERT_TRUE(alone->uses_dnnl());
     const auto a = alone->named_buffers(), b = together[i]->named_buffers();
     ASSERT_EQ(a.size(), b.size());
@@ -356,12 +398,15 @@ TEST(Model, FoldedAndPreparedConcurrentlyComputeWhatFoldedAloneComputes) {
   }
   // Prepared and unprepared networks side by side give the same bits.
   std::vector<InferenceUNet> fresh;
-  for (auto& t : trained) fresh.emplace_back(t, torch::kBFloat16);
+  for (auto& t : trained) fresh.emplace_back(t, type);
   const auto unprepared = forward_concurrently(fresh, x, 2);
   for (std::size_t i = 0; i < trained.size(); ++i) EXPECT_TRUE(torch::equal(outs[i], unprepared[i])) << i;
   EXPECT_THROW(prepare_concurrently(together, {2, 1, 32}, 2), hsure::Error);
   torch::set_num_threads(threads);
 }
+
+INSTANTIATE_TEST_SUITE_P(Model, DnnlPlan, ::testing::Values(torch::kBFloat16, torch::kFloat32),
+                         [](const auto& info) { return info.param == torch::kBFloat16 ? "Bf16" : "Float32"; });
 
 TEST(Precision, AutoIsBf16OnlyWhereTheCpuHasNativeBf16) {
   // The CPU's flags read here as whole words, independently of the substring search.

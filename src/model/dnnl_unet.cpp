@@ -1,5 +1,6 @@
 #include "model/dnnl_unet.h"
 
+#include "model/precision.h"
 #include "util/error.h"
 
 #include <ATen/Parallel.h>
@@ -10,6 +11,7 @@
 #include <functional>
 #include <map>
 #include <mutex>
+#include <optional>
 #include <stdexcept>
 #include <string>
 #include <tuple>
@@ -50,10 +52,13 @@ struct Conv {
 // be held once per size.
 using WeightCache = std::vector<dnnl::memory>;
 
-// c [m, n] float32 += a [m, k] b [k, n], a and b bf16, all contiguous.
+dt dnnl_type(torch::ScalarType type) { return type == torch::kBFloat16 ? dt::bf16 : dt::f32; }
+
+// c [m, n] float32 += a [m, k] b [k, n], a and b both bf16 or both float32, all contiguous.
 void add_product(const torch::Tensor& a, const torch::Tensor& b, const torch::Tensor& c) {
   const int64_t m = a.size(0), k = a.size(1), n = b.size(1);
-  const dnnl::memory::desc ad({m, k}, dt::bf16, tag::ab), bd({k, n}, dt::bf16, tag::ab), cd({m, n}, dt::f32, tag::ab);
+  const auto type = dnnl_type(a.scalar_type());
+  const dnnl::memory::desc ad({m, k}, type, tag::ab), bd({k, n}, type, tag::ab), cd({m, n}, dt::f32, tag::ab);
   dnnl::post_ops ops;
   ops.append_sum(1.f);
   dnnl::primitive_attr attr;
@@ -72,14 +77,21 @@ struct Padding {
 };
 Padding same_padding(int64_t k) { return {{k / 2, k / 2}, {k / 2, k / 2}}; }
 
-// A kh x kw convolution (stride 1) over an NHWC bf16 input.
+// The activations' element type and memory layouts of a plan: src for the
+// input of a convolution, dst for its output (any: oneDNN's choice).
+struct Layout {
+  dt type;
+  tag src, dst;
+};
+
+// A kh x kw convolution (stride 1); weights and bias of the layout's type.
 Conv make_conv(const FoldedConv& f, WeightCache& cache, int64_t n, int64_t h, int64_t w, Post post, dt dst_type,
-               const Padding& padding) {
+               const Padding& padding, const Layout& layout) {
   const int64_t O = f.w.size(0), I = f.w.size(1), kh = f.w.size(2), kw = f.w.size(3);
   Conv c;
-  c.src = dnnl::memory::desc({n, I, h, w}, dt::bf16, tag::nhwc);
-  c.dst = dnnl::memory::desc({n, O, h, w}, dst_type, tag::nhwc);
-  const dnnl::memory::desc weights_any({O, I, kh, kw}, dt::bf16, tag::any);
+  c.src = dnnl::memory::desc({n, I, h, w}, layout.type, layout.src);
+  c.dst = dnnl::memory::desc({n, O, h, w}, dst_type, layout.dst);
+  const dnnl::memory::desc weights_any({O, I, kh, kw}, layout.type, tag::any);
   dnnl::post_ops ops;
   if (post == Post::SumRelu) ops.append_sum(1.f);
   if (post != Post::None) ops.append_eltwise(1.f, dnnl::algorithm::eltwise_relu, 0.f, 0.f);
@@ -90,7 +102,7 @@ Conv make_conv(const FoldedConv& f, WeightCache& cache, int64_t n, int64_t h, in
   const auto alg = dnnl::algorithm::convolution_direct;
   const dnnl::memory::dims strides{1, 1};
   if (f.b.defined()) {
-    c.bias = dnnl::memory::desc({O}, dt::bf16, tag::a);
+    c.bias = dnnl::memory::desc({O}, layout.type, tag::a);
     c.bias_storage = f.b.contiguous();
   }
   const auto desc = f.b.defined() ? dnnl::convolution_forward::desc(kind, alg, c.src, weights_any, c.bias, c.dst,
@@ -103,7 +115,7 @@ Conv make_conv(const FoldedConv& f, WeightCache& cache, int64_t n, int64_t h, in
     if (m.get_desc() == pd.weights_desc()) c.weights = m;
   if (!c.weights) {
     const auto ohwi = f.w.contiguous(at::MemoryFormat::ChannelsLast);
-    dnnl::memory user({{O, I, kh, kw}, dt::bf16, tag::ohwi}, cpu_engine(), ohwi.data_ptr());
+    dnnl::memory user({{O, I, kh, kw}, layout.type, tag::ohwi}, cpu_engine(), ohwi.data_ptr());
     c.weights = dnnl::memory(pd.weights_desc(), cpu_engine());
     dnnl::stream stream(cpu_engine());
     dnnl::reorder(user, c.weights).execute(stream, user, c.weights);
@@ -111,11 +123,13 @@ Conv make_conv(const FoldedConv& f, WeightCache& cache, int64_t n, int64_t h, in
     cache.push_back(c.weights);
   }
   c.scratchpad = pd.scratchpad_desc();
+  if (layout.src == tag::any) c.src = pd.src_desc();
+  if (layout.dst == tag::any) c.dst = pd.dst_desc();
   c.prim = dnnl::convolution_forward(pd);
   return c;
 }
 
-// The activations of one pass (NHWC): per level k the skip s; the
+// The activations of one pass (in the plan's layout): per level k the skip s; the
 // bottleneck's two outputs; and two buffers sized for the largest level,
 // stage[0] and stage[1], that hold everything else: the encoder's first
 // convolutions write to stage[e], e = (depth - 1) % 2, which the last pass's
@@ -125,12 +139,13 @@ Conv make_conv(const FoldedConv& f, WeightCache& cache, int64_t n, int64_t h, in
 // from) and writes its output to stage[j % 2], which the next stage reads.
 // A destination is then memory just read, still in the cache, where a
 // buffer of its own would be fetched for the writes (the per-step profile
-// of docs/performance.md); the zero-padded bf16 input and the float32 head
-// output.
+// of docs/performance.md); the input (zero-padded for bf16) and the float32
+// head output.
 struct Workspace {
   std::vector<torch::Tensor> s;
   std::array<torch::Tensor, 2> stage;
   torch::Tensor bottleneck_a, bottleneck_y, input, out, scratch;
+  torch::Tensor input_blocked;  // float32: the input in the first convolution's layout (Plan::input)
   // The real channels of the last input; the others are kept zero (the
   // padded weights are zero too, but 0 x NaN is not).
   int64_t input_channels = 0;
@@ -215,33 +230,40 @@ std::shared_ptr<WorkspacePool> shared_pool(const std::string& key,
   return pool;
 }
 
-// The four sub-pixel outputs t_(dy, dx) [n, hl, wl, c] (t_s at t + s q) ->
-// a [n, 2 hl, 2 wl, c], a(2y + dy, 2x + dx) = t_(dy, dx)(y, x), plus the bias
-// corrections of the border pixels: border [4, 4, c] float32 by (row class,
-// column class), the class of index i in an image of size m being 0 for
-// i = 0, 3 for i = m - 1 and otherwise 1 (odd) or 2 (even); the inner
+// Both activation layouts of the plans (NHWC, and oneDNN's channel blocks
+// nChw8c / nChw16c) are g images [h, w, c] of c-element pixels: NHWC with
+// g = n and c the channels, the blocked ones with g = n x channels / block
+// and c the block, image b holding channels (b % (channels / c)) c onwards.
+// The loops below run on that view.
+
+// The four sub-pixel outputs t_(dy, dx) [g, hl, wl, c] (t_s at t + s q) ->
+// a [g, 2 hl, 2 wl, c], a(2y + dy, 2x + dx) = t_(dy, dx)(y, x), plus the bias
+// corrections of the border pixels: border [4, 4, channels] float32 by (row
+// class, column class), the class of index i in an image of size m being 0
+// for i = 0, 3 for i = m - 1 and otherwise 1 (odd) or 2 (even); the inner
 // classes 1 and 2 carry no correction and are skipped.
-void shuffle_sub_pixels(const torch::Tensor& t, int64_t q, const torch::Tensor& a, int64_t n, int64_t hl, int64_t wl,
-                        int64_t c, const torch::Tensor& border) {
-  using bf16 = c10::BFloat16;
-  const auto* src = static_cast<const bf16*>(t.data_ptr());
-  auto* dst = static_cast<bf16*>(a.data_ptr());
+template <typename T>
+void shuffle_sub_pixels(const torch::Tensor& t, int64_t q, const torch::Tensor& a, int64_t g, int64_t hl, int64_t wl,
+                        int64_t c, int64_t channels, const torch::Tensor& border) {
+  const auto* src = static_cast<const T*>(t.data_ptr());
+  auto* dst = static_cast<T*>(a.data_ptr());
   const auto* fix = border.data_ptr<float>();
-  const int64_t h = 2 * hl, w = 2 * wl;
+  const int64_t h = 2 * hl, w = 2 * wl, blocks = channels / c;
   auto cls = [](int64_t i, int64_t m) -> int64_t { return i == 0 ? 0 : i == m - 1 ? 3 : (i % 2 ? 1 : 2); };
-  auto correct = [&](bf16* px, int64_t cy, int64_t cx) {
-    const float* f = fix + (cy * 4 + cx) * c;
-    for (int64_t k = 0; k < c; ++k) px[k] = static_cast<bf16>(static_cast<float>(px[k]) + f[k]);
-  };
-  at::parallel_for(0, n * h, 1, [&](int64_t begin, int64_t end) {
+  at::parallel_for(0, g * h, 1, [&](int64_t begin, int64_t end) {
     for (int64_t r = begin; r < end; ++r) {
       const int64_t b = r / h, y = r % h, dy = y % 2;
-      bf16* row = dst + r * w * c;
-      const bf16* even = src + (2 * dy) * q + ((b * hl + y / 2) * wl) * c;
-      const bf16* odd = even + q;
+      const float* fix_b = fix + (b % blocks) * c;
+      auto correct = [&](T* px, int64_t cy, int64_t cx) {
+        const float* f = fix_b + (cy * 4 + cx) * channels;
+        for (int64_t k = 0; k < c; ++k) px[k] = static_cast<T>(static_cast<float>(px[k]) + f[k]);
+      };
+      T* row = dst + r * w * c;
+      const T* even = src + (2 * dy) * q + ((b * hl + y / 2) * wl) * c;
+      const T* odd = even + q;
       for (int64_t x = 0; x < wl; ++x) {
-        std::memcpy(row + 2 * x * c, even + x * c, c * sizeof(bf16));
-        std::memcpy(row + (2 * x + 1) * c, odd + x * c, c * sizeof(bf16));
+        std::memcpy(row + 2 * x * c, even + x * c, c * sizeof(T));
+        std::memcpy(row + (2 * x + 1) * c, odd + x * c, c * sizeof(T));
       }
       const int64_t cy = cls(y, h);
       if (cy == 0 || cy == 3) {
@@ -254,25 +276,28 @@ void shuffle_sub_pixels(const torch::Tensor& t, int64_t q, const torch::Tensor& 
   });
 }
 
-// 2x2 max pooling, s [n, h, w, c] -> p [n, h/2, w/2, c], of ReLU outputs:
-// non-negative, so their bf16 bit patterns order as int16 and the maximum
-// is exact in integer lanes. A plain loop the compiler vectorises: 0.74 ms
-// for 256 x 256 x 64 inside a one-thread pass, where oneDNN 2.6's pooling
-// primitive took 1.76 ms (docs/performance.md).
-void max_pool_relu(const torch::Tensor& s, const torch::Tensor& p, int64_t n, int64_t h, int64_t w, int64_t c) {
-  const auto* src = static_cast<const int16_t*>(s.data_ptr());
-  auto* dst = static_cast<int16_t*>(p.data_ptr());
+// 2x2 max pooling, s [g, h, w, c] -> p [g, h/2, w/2, c], of ReLU outputs:
+// non-negative (or -0, whose bits order below +0 and every positive value),
+// so their bf16 or float32 bit patterns order as the signed integers Int of
+// their width (int16_t, int32_t) and the maximum is exact in integer lanes.
+// A plain loop the compiler vectorises: 0.74 ms for 256 x 256 x 64 bf16
+// inside a one-thread pass, where oneDNN 2.6's pooling primitive took
+// 1.76 ms (docs/performance.md).
+template <typename Int>
+void max_pool_relu(const torch::Tensor& s, const torch::Tensor& p, int64_t g, int64_t h, int64_t w, int64_t c) {
+  const auto* src = static_cast<const Int*>(s.data_ptr());
+  auto* dst = static_cast<Int*>(p.data_ptr());
   const int64_t ho = h / 2, wo = w / 2;
-  at::parallel_for(0, n * ho, 1, [&](int64_t begin, int64_t end) {
+  at::parallel_for(0, g * ho, 1, [&](int64_t begin, int64_t end) {
     for (int64_t r = begin; r < end; ++r) {
       const int64_t b = r / ho, y = r % ho;
-      const int16_t* top = src + (b * h + 2 * y) * w * c;
-      const int16_t* bottom = top + w * c;
-      int16_t* out = dst + r * wo * c;
+      const Int* top = src + (b * h + 2 * y) * w * c;
+      const Int* bottom = top + w * c;
+      Int* out = dst + r * wo * c;
       for (int64_t x = 0; x < wo; ++x) {
-        const int16_t* __restrict a = top + 2 * x * c;
-        const int16_t* __restrict e = bottom + 2 * x * c;
-        int16_t* __restrict o = out + x * c;
+        const Int* __restrict a = top + 2 * x * c;
+        const Int* __restrict e = bottom + 2 * x * c;
+        Int* __restrict o = out + x * c;
         for (int64_t k = 0; k < c; ++k) o[k] = std::max(std::max(a[k], a[c + k]), std::max(e[k], e[c + k]));
       }
     }
@@ -295,6 +320,22 @@ struct DnnlUNet::Impl {
   FoldedConv head;
   std::vector<int64_t> widths;  // channels of level k
   int64_t depth = 0, in_channels = 0, out_channels = 0;
+  // The activations' type, bf16 or float32; their layout: NHWC (block 0),
+  // or for float32 oneDNN's channel blocks of the CPU's vector width (its
+  // fast float32 kernels need them: on AVX2 NHWC ran at half their speed,
+  // docs/performance.md), block = 8 (AVX2) or 16 (AVX-512) channels.
+  torch::ScalarType type = torch::kBFloat16;
+  int64_t block = 0;
+  // The activations between the layers; the network's input: NHWC for
+  // bf16, padded to an even channel count; for float32 NCHW below a block's
+  // channels (oneDNN's first-layer kernels read it as it is), otherwise
+  // oneDNN's choice, reordered into from NCHW by Plan::input; the head's
+  // float32 output: NHWC for bf16, for float32 oneDNN's choice (its only
+  // fast kernels for few output channels write them as one padded block),
+  // reordered into NCHW by Plan::output.
+  tag inner() const { return block == 0 ? tag::nhwc : block == 8 ? tag::nChw8c : tag::nChw16c; }
+  tag outer() const { return block == 0 ? tag::nhwc : in_channels < block ? tag::nchw : tag::any; }
+  tag head_out() const { return block == 0 ? tag::nhwc : tag::any; }
   mutable std::map<const FoldedConv*, WeightCache> weight_cache;
 
   struct Plan {
@@ -303,6 +344,10 @@ struct DnnlUNet::Impl {
     std::vector<std::array<Conv, 4>> sub_pixel;
     std::vector<std::array<Conv, 2>> dec;
     Conv head;
+    // float32: the NCHW input into the first convolution's layout, where
+    // that is not NCHW; the head's output into the NCHW result.
+    std::optional<dnnl::reorder> input, output;
+    dnnl::memory::desc source, result;
     std::shared_ptr<WorkspacePool> workspaces;
     size_t scratchpad = 0;
     bool reference = false;
@@ -318,7 +363,8 @@ struct DnnlUNet::Impl {
     try {
       return build_plan(n, h, w);
     } catch (const dnnl::error& e) {
-      throw Error(std::string("oneDNN could not build the bf16 network for this input size: ") + e.what());
+      throw Error(std::string("oneDNN could not build the ") + (type == torch::kBFloat16 ? "bf16" : "float32") +
+                  " network for this input size: " + e.what());
     }
   }
 
@@ -331,53 +377,82 @@ struct DnnlUNet::Impl {
       p->reference = p->reference || reference;
       p->scratchpad = std::max(p->scratchpad, scratchpad.get_size());
     };
-    auto padded = [&](const FoldedConv& f, int64_t hk, int64_t wk, Post post, dt type, const Padding& padding) {
-      auto c = make_conv(f, weight_cache[&f], n, hk, wk, post, type, padding);
+    // The blocked layouts hold whole blocks: widths that are not multiples
+    // of the block run on ATen.
+    if (block > 0 && std::any_of(widths.begin(), widths.end(), [&](int64_t c) { return c % block != 0; })) {
+      p->reference = true;
+      slot = std::move(p);
+      return *slot;
+    }
+    const dt act = dnnl_type(type);
+    const Layout between{act, inner(), inner()}, first{act, outer(), inner()}, last{act, inner(), head_out()};
+    auto padded = [&](const FoldedConv& f, int64_t hk, int64_t wk, Post post, dt type, const Padding& padding,
+                      const Layout& layout) {
+      auto c = make_conv(f, weight_cache[&f], n, hk, wk, post, type, padding, layout);
       note(c.reference, c.scratchpad);
       return c;
     };
-    auto conv = [&](const FoldedConv& f, int64_t hk, int64_t wk, Post post, dt type = dt::bf16) {
-      return padded(f, hk, wk, post, type, same_padding(f.w.size(2)));
+    auto conv = [&](const FoldedConv& f, int64_t hk, int64_t wk, Post post, dt type, const Layout& layout) {
+      return padded(f, hk, wk, post, type, same_padding(f.w.size(2)), layout);
     };
     for (int64_t k = 0; k < depth; ++k) {
       const int64_t hk = h >> k, wk = w >> k;
-      p->enc.push_back({conv(enc[k][0], hk, wk, Post::Relu), conv(enc[k][1], hk, wk, Post::Relu)});
+      p->enc.push_back({conv(enc[k][0], hk, wk, Post::Relu, act, k == 0 ? first : between),
+                        conv(enc[k][1], hk, wk, Post::Relu, act, between)});
     }
     const int64_t hb = h >> depth, wb = w >> depth;
-    p->bottleneck = {conv(bottleneck[0], hb, wb, Post::Relu), conv(bottleneck[1], hb, wb, Post::Relu)};
+    p->bottleneck = {conv(bottleneck[0], hb, wb, Post::Relu, act, between),
+                     conv(bottleneck[1], hb, wb, Post::Relu, act, between)};
     for (int64_t j = 0; j < depth; ++j) {
       const int64_t k = depth - 1 - j, hk = h >> k, wk = w >> k;
       std::array<Conv, 4> sub;
       for (int64_t sp = 0; sp < 4; ++sp) {
         const int64_t dy = sp / 2, dx = sp % 2;
-        sub[sp] = padded(sub_pixel[j][sp], hk / 2, wk / 2, Post::None, dt::bf16, {{1 - dy, 1 - dx}, {dy, dx}});
+        sub[sp] = padded(sub_pixel[j][sp], hk / 2, wk / 2, Post::None, act, {{1 - dy, 1 - dx}, {dy, dx}}, between);
       }
       p->sub_pixel.push_back(std::move(sub));
       // The skip part sums onto the sub-pixel outputs shuffled into its output.
-      p->dec.push_back({conv(dec[j][0], hk, wk, Post::SumRelu), conv(dec[j][1], hk, wk, Post::Relu)});
+      p->dec.push_back(
+          {conv(dec[j][0], hk, wk, Post::SumRelu, act, between), conv(dec[j][1], hk, wk, Post::Relu, act, between)});
     }
-    p->head = conv(head, h, w, Post::None, dt::f32);
-    std::string key = std::to_string(n) + "x" + std::to_string(h) + "x" + std::to_string(w) + ":" +
+    p->head = conv(head, h, w, Post::None, dt::f32, last);
+    if (block > 0) {
+      p->source = dnnl::memory::desc({n, in_channels, h, w}, act, tag::nchw);
+      if (p->enc[0][0].src != p->source)
+        p->input =
+            dnnl::reorder(dnnl::reorder::primitive_desc(cpu_engine(), p->source, cpu_engine(), p->enc[0][0].src));
+      p->result = dnnl::memory::desc({n, out_channels, h, w}, dt::f32, tag::nchw);
+      p->output = dnnl::reorder(dnnl::reorder::primitive_desc(cpu_engine(), p->head.dst, cpu_engine(), p->result));
+    }
+    const int64_t out_size = static_cast<int64_t>(p->head.dst.get_size() / sizeof(float));
+    const int64_t input_blocked_size = p->input ? static_cast<int64_t>(p->enc[0][0].src.get_size() / sizeof(float)) : 0;
+    std::string key = std::string(type == torch::kBFloat16 ? "bf16:" : "f32:") + std::to_string(block) + ":" +
+                      std::to_string(n) + "x" + std::to_string(h) + "x" + std::to_string(w) + ":" +
                       std::to_string(in_channels) + ":" + std::to_string(out_channels);
     for (const auto c : widths) key += ":" + std::to_string(c);
     key += ":" + std::to_string(bottleneck[1].w.size(0));
     const std::vector<int64_t> widths_k = widths;
     const int64_t bottleneck_in = bottleneck[0].w.size(0), bottleneck_out = bottleneck[1].w.size(0);
     const int64_t in_c = in_channels, out_c = out_channels, levels = depth;
+    const bool nhwc = block == 0;
+    const auto scalar = type;
     p->workspaces = shared_pool(key, [=] {
       auto ws = std::make_unique<Workspace>();
-      const auto bf16 = torch::TensorOptions().dtype(torch::kBFloat16);
+      // Every buffer but the input and output holds whole blocks: as many
+      // elements as in NHWC.
+      const auto act = torch::TensorOptions().dtype(scalar);
       int64_t stage_size = 0;
       for (int64_t k = 0; k < levels; ++k) {
         const std::vector<int64_t> shape{n, h >> k, w >> k, widths_k[k]};
-        ws->s.push_back(torch::empty(shape, bf16));
+        ws->s.push_back(torch::empty(shape, act));
         stage_size = std::max(stage_size, n * (h >> k) * (w >> k) * widths_k[k]);
       }
-      ws->bottleneck_a = torch::empty({n, hb, wb, bottleneck_in}, bf16);
-      ws->bottleneck_y = torch::empty({n, hb, wb, bottleneck_out}, bf16);
-      for (auto& b : ws->stage) b = torch::empty({stage_size}, bf16);
-      ws->input = torch::zeros({n, h, w, in_c}, bf16);
-      ws->out = torch::empty({n, h, w, out_c}, torch::kFloat32);
+      ws->bottleneck_a = torch::empty({n, hb, wb, bottleneck_in}, act);
+      ws->bottleneck_y = torch::empty({n, hb, wb, bottleneck_out}, act);
+      for (auto& b : ws->stage) b = torch::empty({stage_size}, act);
+      ws->input = nhwc ? torch::zeros({n, h, w, in_c}, act) : torch::zeros({n, in_c, h, w}, act);
+      if (input_blocked_size > 0) ws->input_blocked = torch::zeros({input_blocked_size}, act);
+      ws->out = nhwc ? torch::empty({n, h, w, out_c}, torch::kFloat32) : torch::empty({out_size}, torch::kFloat32);
       return ws;
     });
     slot = std::move(p);
@@ -385,18 +460,19 @@ struct DnnlUNet::Impl {
   }
 };
 
-DnnlUNet::DnnlUNet(const FoldedUNetWeights& weights) : impl_(new Impl) {
+DnnlUNet::DnnlUNet(const FoldedUNetWeights& weights, torch::ScalarType type) : impl_(new Impl) {
   auto& m = *impl_;
+  if (type != torch::kBFloat16 && type != torch::kFloat32) throw Error("DnnlUNet: the plan is bf16 or float32");
+  m.type = type;
+  m.block = type == torch::kBFloat16 ? 0 : cpu_has_avx512() ? 16 : 8;
   m.depth = static_cast<int64_t>(weights.enc.size());
   if (m.depth == 0 || weights.dec.size() != weights.enc.size() || weights.up.size() != weights.enc.size())
     throw Error("DnnlUNet: the encoder, upsampling and decoder lists must have the network's depth");
   // Channels-last, oneDNN's ohwi: InferenceUNet's weights are shared as they are.
-  auto bf16 = [](const torch::Tensor& t) {
-    return t.detach()
-        .to(torch::kBFloat16)
-        .contiguous(t.dim() == 4 ? at::MemoryFormat::ChannelsLast : at::MemoryFormat::Contiguous);
+  auto cast = [type](const torch::Tensor& t) {
+    return t.detach().to(type).contiguous(t.dim() == 4 ? at::MemoryFormat::ChannelsLast : at::MemoryFormat::Contiguous);
   };
-  auto copy = [&](const FoldedConv& f) { return FoldedConv{bf16(f.w), f.b.defined() ? bf16(f.b) : torch::Tensor()}; };
+  auto copy = [&](const FoldedConv& f) { return FoldedConv{cast(f.w), f.b.defined() ? cast(f.b) : torch::Tensor()}; };
   for (const auto& b : weights.enc) {
     m.enc.push_back({copy(b[0]), copy(b[1])});
     m.widths.push_back(b[1].w.size(0));
@@ -419,14 +495,14 @@ DnnlUNet::DnnlUNet(const FoldedUNetWeights& weights) : impl_(new Impl) {
     // there of W_dec(ty, tx) W_up(sub-pixel of the row and column read).
     // 8 c^2 instead of 11 c^2 multiply-adds per output pixel, and no
     // upsampled image, for 32 c^2 weights instead of 17 c^2 (10 MB more per
-    // width-64 network). The products of the bf16 weights summed in float32
-    // on oneDNN's matmul (144 c^3 multiply-adds per stage: about 40 ms per
-    // width-64 network in all, where ATen's float32 mm took 4.4 s here),
-    // rounded to bf16 once.
+    // width-64 network). The products of the plan's weights (bf16 or
+    // float32) summed in float32 on oneDNN's matmul (144 c^3 multiply-adds
+    // per stage: about 40 ms per width-64 network in all, where ATen's
+    // float32 mm took 4.4 s here), rounded to bf16 once for the bf16 plan.
     const auto f32 = torch::kFloat32;
-    const auto w_up = u.w.detach().to(torch::kBFloat16).reshape({c, 4, in});           // channel o * 4 + dy * 2 + dx
-    const auto b_up = u.b.detach().to(torch::kBFloat16).reshape({c, 4}).contiguous();  // [o, sub-pixel]
-    const auto w_dec = d[0].w.detach().to(torch::kBFloat16).narrow(1, skip, c);
+    const auto w_up = u.w.detach().to(type).reshape({c, 4, in});           // channel o * 4 + dy * 2 + dx
+    const auto b_up = u.b.detach().to(type).reshape({c, 4}).contiguous();  // [o, sub-pixel]
+    const auto w_dec = d[0].w.detach().to(type).narrow(1, skip, c);
     const auto w_dec_taps = w_dec.permute({2, 3, 0, 1}).contiguous();  // [ty][tx] -> [out, c]
     const auto w_up_subs = w_up.permute({1, 0, 2}).contiguous();       // [sub-pixel] -> [c, in]
     auto floor_div = [](int64_t a) { return a >= 0 ? a / 2 : -((1 - a) / 2); };
@@ -461,26 +537,26 @@ DnnlUNet::DnnlUNet(const FoldedUNetWeights& weights) : impl_(new Impl) {
       // 0 (dy = 0) or 3 (dy = 1) on its border; likewise the columns.
       const int64_t inner_y = 2 - dy, inner_x = 2 - dx, edge_y = 3 * dy, edge_x = 3 * dx;
       const auto inner = bias_map[inner_y][inner_x];
-      sub[sp] = {bf16(k.permute({2, 3, 0, 1})), bf16(inner)};
+      sub[sp] = {cast(k.permute({2, 3, 0, 1})), cast(inner)};
       for (int64_t cy : {edge_y, inner_y})
         for (int64_t cx : {edge_x, inner_x})
           if (cy != inner_y || cx != inner_x) border[cy][cx] = bias_map[cy][cx] - inner;
     }
     m.sub_pixel.push_back(std::move(sub));
     m.border.push_back(border.contiguous());
-    m.dec.push_back({FoldedConv{bf16(d[0].w.narrow(1, 0, skip)), bf16(d[0].b)}, copy(d[1])});
+    m.dec.push_back({FoldedConv{cast(d[0].w.narrow(1, 0, skip)), cast(d[0].b)}, copy(d[1])});
   }
   m.head = copy(weights.head);
-  // The first convolution reads the real channels padded to an even count:
-  // bf16 pairs are what AMX multiplies, and with 2 channels for 1 oneDNN
-  // runs it 1.6x faster than with the 8 that InferenceUNet pads to for
-  // ATen (0.86 against 1.40 ms at 256 x 256 on one core).
+  // The first convolution reads the real channels, for bf16 padded to an
+  // even count: bf16 pairs are what AMX multiplies, and with 2 channels for
+  // 1 oneDNN runs it 1.6x faster than with the 8 that InferenceUNet pads to
+  // for ATen (0.86 against 1.40 ms at 256 x 256 on one core).
   {
     auto& first = m.enc[0][0].w;
     if (weights.in_channels > first.size(1))
       throw Error("DnnlUNet: in_channels exceeds the first convolution's input channels");
     const int64_t real = weights.in_channels > 0 ? weights.in_channels : first.size(1);
-    const int64_t even = std::max<int64_t>(2, (real + 1) / 2 * 2);
+    const int64_t even = type == torch::kBFloat16 ? std::max<int64_t>(2, (real + 1) / 2 * 2) : real;
     if (even != first.size(1)) {
       auto w = torch::zeros({first.size(0), even, first.size(2), first.size(3)}, first.options());
       const int64_t kept = std::min(even, first.size(1));
@@ -494,26 +570,36 @@ DnnlUNet::DnnlUNet(const FoldedUNetWeights& weights) : impl_(new Impl) {
 
 DnnlUNet::~DnnlUNet() = default;
 
-bool DnnlUNet::available() {
+bool DnnlUNet::available(torch::ScalarType type) {
   // oneDNN has bf16 kernels only on CPUs with AVX-512 (natively with
   // AVX-512-BF16 or AMX); on AVX2-only CPUs it cannot create the plan's bf16
-  // convolutions and matmul, or only as reference kernels. Asked once.
-  static const bool ok = [] {
+  // convolutions and matmul, or only as reference kernels. Asked once per type.
+  auto probe = [](torch::ScalarType t) {
     try {
-      const dnnl::memory::desc src({1, 16, 8, 8}, dt::bf16, tag::nhwc), dst({1, 16, 8, 8}, dt::bf16, tag::nhwc),
-          weights({16, 16, 3, 3}, dt::bf16, tag::any);
+      const dt type = dnnl_type(t);
+      const tag layout = t == torch::kBFloat16 ? tag::nhwc : cpu_has_avx512() ? tag::nChw16c : tag::nChw8c;
+      const dnnl::memory::desc src({1, 16, 8, 8}, type, layout), dst({1, 16, 8, 8}, type, layout),
+          weights({16, 16, 3, 3}, type, tag::any);
       const dnnl::convolution_forward::primitive_desc conv(
           dnnl::convolution_forward::desc(dnnl::prop_kind::forward_inference, dnnl::algorithm::convolution_direct, src,
                                           weights, dst, {1, 1}, {1, 1}, {1, 1}),
           cpu_engine());
-      const dnnl::memory::desc a({16, 16}, dt::bf16, tag::ab), c({16, 16}, dt::f32, tag::ab);
+      const dnnl::memory::desc a({16, 16}, type, tag::ab), c({16, 16}, dt::f32, tag::ab);
       const dnnl::matmul::primitive_desc product(dnnl::matmul::desc(a, a, c), cpu_engine());
       return !is_reference(conv.impl_info_str()) && !is_reference(product.impl_info_str());
     } catch (const dnnl::error&) {
       return false;
     }
-  }();
-  return ok;
+  };
+  if (type == torch::kBFloat16) {
+    static const bool bf16 = probe(torch::kBFloat16);
+    return bf16;
+  }
+  if (type == torch::kFloat32) {
+    static const bool f32 = probe(torch::kFloat32);
+    return f32;
+  }
+  return false;
 }
 
 torch::Tensor DnnlUNet::forward(const torch::Tensor& x, std::vector<PassStep>* profile) const {
@@ -550,7 +636,17 @@ torch::Tensor DnnlUNet::forward(const torch::Tensor& x, std::vector<PassStep>* p
     ws.input.zero_();
     ws.input_channels = x.size(1);
   }
-  ws.input.narrow(3, 0, x.size(1)).copy_(x.permute({0, 2, 3, 1}));
+  if (m.block == 0)
+    ws.input.narrow(3, 0, x.size(1)).copy_(x.permute({0, 2, 3, 1}));
+  else
+    ws.input.narrow(1, 0, x.size(1)).copy_(x);
+  const torch::Tensor* in = &ws.input;
+  if (plan->input) {
+    dnnl::memory from(plan->source, engine, ws.input.data_ptr()),
+        to(plan->enc[0][0].src, engine, ws.input_blocked.data_ptr());
+    plan->input->execute(stream, from, to);
+    in = &ws.input_blocked;
+  }
   step("input", 0);
   auto run = [&](const Conv& c, const torch::Tensor& src, const torch::Tensor& dst) {
     std::unordered_map<int, dnnl::memory> args{
@@ -561,16 +657,22 @@ torch::Tensor DnnlUNet::forward(const torch::Tensor& x, std::vector<PassStep>* p
     if (c.bias_storage.defined()) args.emplace(DNNL_ARG_BIAS, dnnl::memory(c.bias, engine, c.bias_storage.data_ptr()));
     c.prim.execute(stream, args);
   };
-  const torch::Tensor* in = &ws.input;
   const int64_t e = (m.depth - 1) % 2;
   const torch::Tensor &encoded = ws.stage[e], &pooled = ws.stage[1 - e];
+  // The [g, h, w, c] view of level k's activations (see shuffle_sub_pixels).
+  auto images = [&](int64_t k) { return m.block == 0 ? n : n * m.widths[k] / m.block; };
+  auto pixel = [&](int64_t k) { return m.block == 0 ? m.widths[k] : m.block; };
+  const bool bf16 = m.type == torch::kBFloat16;
   for (int64_t k = 0; k < m.depth; ++k) {
     run(plan->enc[k][0], *in, encoded);
     step("enc_a", k);
     run(plan->enc[k][1], encoded, ws.s[k]);
     step("enc_b", k);
     stream.wait();
-    max_pool_relu(ws.s[k], pooled, n, h >> k, w >> k, m.widths[k]);
+    if (bf16)
+      max_pool_relu<int16_t>(ws.s[k], pooled, images(k), h >> k, w >> k, pixel(k));
+    else
+      max_pool_relu<int32_t>(ws.s[k], pooled, images(k), h >> k, w >> k, pixel(k));
     step("pool", k);
     in = &pooled;
   }
@@ -586,7 +688,10 @@ torch::Tensor DnnlUNet::forward(const torch::Tensor& x, std::vector<PassStep>* p
     for (int64_t sp = 0; sp < 4; ++sp) run(plan->sub_pixel[j][sp], *in, t.narrow(0, sp * q, q));
     step("sub_pixel", k);
     stream.wait();
-    shuffle_sub_pixels(t, q, a, n, hl, wl, m.widths[k], m.border[j]);
+    if (bf16)
+      shuffle_sub_pixels<c10::BFloat16>(t, q, a, images(k), hl, wl, pixel(k), m.widths[k], m.border[j]);
+    else
+      shuffle_sub_pixels<float>(t, q, a, images(k), hl, wl, pixel(k), m.widths[k], m.border[j]);
     step("interleave", k);
     run(plan->dec[j][0], ws.s[k], a);  // sum post-op: adds the skip part onto the shuffled sub-pixels
     step("dec_a", k);
@@ -598,7 +703,15 @@ torch::Tensor DnnlUNet::forward(const torch::Tensor& x, std::vector<PassStep>* p
   stream.wait();
   step("head", 0);
   // A copy: the buffer is the next pass's (contiguous() would alias it for one channel).
-  auto y = ws.out.permute({0, 3, 1, 2}).clone(at::MemoryFormat::Contiguous);
+  torch::Tensor y;
+  if (plan->output) {
+    y = torch::empty({n, m.out_channels, h, w}, torch::kFloat32);
+    dnnl::memory from(plan->head.dst, engine, ws.out.data_ptr()), to(plan->result, engine, y.data_ptr());
+    plan->output->execute(stream, from, to);
+    stream.wait();
+  } else {
+    y = ws.out.permute({0, 3, 1, 2}).clone(at::MemoryFormat::Contiguous);
+  }
   step("output", 0);
   return y;
 }
@@ -618,11 +731,11 @@ bool DnnlUNet::prepare(int64_t n, int64_t h, int64_t w, int workspaces) const {
 #else
 
 struct DnnlUNet::Impl {};
-DnnlUNet::DnnlUNet(const FoldedUNetWeights&) {
+DnnlUNet::DnnlUNet(const FoldedUNetWeights&, torch::ScalarType) {
   throw std::logic_error("DnnlUNet: this build has no shared oneDNN (see src/model/CMakeLists.txt)");
 }
 DnnlUNet::~DnnlUNet() = default;
-bool DnnlUNet::available() { return false; }
+bool DnnlUNet::available(torch::ScalarType) { return false; }
 torch::Tensor DnnlUNet::forward(const torch::Tensor&, std::vector<PassStep>*) const {
   throw std::logic_error("DnnlUNet: not available in this build");
 }

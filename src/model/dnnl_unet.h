@@ -1,5 +1,5 @@
 #pragma once
-// The bf16 CPU forward pass of a folded UNet as one plan of oneDNN
+// The bf16 or float32 CPU forward pass of a folded UNet as one plan of oneDNN
 // primitives over buffers allocated once per input size. ATen 1.13 reorders
 // every convolution's weights into oneDNN's blocked layout on every call,
 // allocates (and page-faults) every activation anew and runs ReLU, the skip
@@ -10,11 +10,14 @@
 // convolution of its output are merged into four 2x2 convolutions of the
 // low-resolution input, one per output sub-pixel (27% fewer multiply-adds
 // for that pair, no upsampled image), whose outputs one copy interleaves,
-// and max pooling is a vectorised loop. Available where the build found the
-// system oneDNN that LibTorch itself uses (src/model/CMakeLists.txt) and the
-// CPU has AVX-512 (oneDNN has no bf16 kernels for AVX2-only CPUs);
-// tests/test_model.cpp bounds it against the float64 network of its
-// weights, the fp32 network and ATen's bf16 path.
+// and max pooling is a vectorised loop. bf16 activations are NHWC; float32
+// ones are in oneDNN's channel blocks (8 channels on AVX2, 16 on AVX-512),
+// the layout of its fast float32 kernels, which ATen reorders into and out
+// of around every convolution. Available where the build found the system
+// oneDNN that LibTorch itself uses (src/model/CMakeLists.txt); bf16 where
+// the CPU has AVX-512 (oneDNN has no bf16 kernels for AVX2-only CPUs);
+// tests/test_model.cpp bounds both against the float64 network of their
+// weights, the fp32 network and ATen's path of the same precision.
 #include <torch/torch.h>
 
 #include <array>
@@ -24,7 +27,7 @@
 
 namespace hsure::model {
 
-// One folded convolution: weight [O, I, kh, kw] and bias [O], both bf16.
+// One folded convolution: weight [O, I, kh, kw] and bias [O].
 struct FoldedConv {
   torch::Tensor w, b;
 };
@@ -45,12 +48,12 @@ struct FoldedUNetWeights {
 // level (0 the full resolution; the bottleneck at the network's depth), and
 // its wall time, each step waited for before the next starts.
 struct PassStep {
-  // input: the NCHW float32 input into the padded NHWC bf16 buffer;
+  // input: the NCHW float32 input into the plan's input buffer;
   // enc_a, enc_b: the encoder convolutions; pool: max pooling; bottleneck_a,
   // bottleneck_b; sub_pixel: the four 2x2 convolutions of a decoder stage;
   // interleave: their outputs into the decoder's, with the border bias
   // corrections; dec_a: the skip part, summed onto them; dec_b; head; output:
-  // the NHWC float32 head output into the returned NCHW tensor.
+  // the float32 head output into the returned NCHW tensor.
   const char* name;
   int64_t level;
   double seconds;
@@ -58,12 +61,14 @@ struct PassStep {
 
 class DnnlUNet {
  public:
-  explicit DnnlUNet(const FoldedUNetWeights& weights);
+  // type: the activations' and weights' type, bf16 or float32.
+  explicit DnnlUNet(const FoldedUNetWeights& weights, torch::ScalarType type = torch::kBFloat16);
   ~DnnlUNet();
   // x: [N, C, H, W] float32 on the CPU, H and W multiples of 2^depth, C at
   // most the first convolution's input channels (the others read as zero).
   // Returns [N, out, H, W] float32, or an undefined tensor where oneDNN has
-  // only its reference kernels for these shapes (the caller then uses ATen).
+  // only its reference kernels for these shapes, or a float32 network's
+  // widths are not multiples of the channel block (the caller then uses ATen).
   // Networks of one shape share a pool of activation buffers: a call takes a
   // free set (or makes one), so calls may run at the same time.
   // With profile, each step is waited for, timed and appended to it
@@ -75,9 +80,9 @@ class DnnlUNet {
   // the networks of this shape, their pages touched. Returns false where
   // forward() would fall back to ATen (reference kernels for these shapes).
   bool prepare(int64_t n, int64_t h, int64_t w, int workspaces = 1) const;
-  // True where this build has the shared oneDNN and oneDNN has bf16 kernels
-  // for this CPU (AVX-512 or AMX; not AVX2-only CPUs).
-  static bool available();
+  // True where this build has the shared oneDNN and oneDNN has kernels of
+  // this type for this CPU (bf16: AVX-512 or AMX, not AVX2-only CPUs).
+  static bool available(torch::ScalarType type = torch::kBFloat16);
 
  private:
   struct Impl;

@@ -97,8 +97,8 @@ InferenceUNetImpl::InferenceUNetImpl(UNet& net, torch::ScalarType dtype, bool us
   for (auto& b : dec_)
     for (auto& c : b) reg(c);
   reg(head_);
-  if (use_dnnl && dtype == torch::kBFloat16 && DnnlUNet::available())
-    dnnl_ = std::make_shared<DnnlUNet>(FoldedUNetWeights{enc_, dec_, bottleneck_, up_, head_, in_channels_});
+  if (use_dnnl && (dtype == torch::kBFloat16 || dtype == torch::kFloat32) && DnnlUNet::available(dtype))
+    dnnl_ = std::make_shared<DnnlUNet>(FoldedUNetWeights{enc_, dec_, bottleneck_, up_, head_, in_channels_}, dtype);
 }
 
 torch::Tensor InferenceUNetImpl::conv(const torch::Tensor& x, const Conv& c, int64_t padding) const {
@@ -337,7 +337,7 @@ std::vector<InferenceUNet> fold_concurrently(std::vector<UNet>& trained, torch::
       std::all_of(trained.begin(), trained.end(), [](UNet& n) { return n->parameters().front().device().is_cpu(); });
   // Folding is mostly first touches of new memory (page faults), which two
   // cores take in parallel; only where the lanes exist (the oneDNN build).
-  const int lanes = cpu && dtype == torch::kBFloat16 && DnnlUNet::available() ? at::get_num_threads() : 1;
+  const int lanes = cpu && DnnlUNet::available(dtype) ? at::get_num_threads() : 1;
   in_lanes(trained.size(), lanes, [&](std::size_t k) {
     trained[k]->eval();
     nets[k] = InferenceUNet(trained[k], dtype);

@@ -2,10 +2,11 @@
 // An inference-only copy of a trained UNet: BatchNorm folded into the
 // preceding convolutions (W' = W g / sqrt(v + eps), b' = b - m g / sqrt(v + eps)),
 // dropout removed, the transposed convolutions as 1x1 conv + pixel shuffle,
-// channels-last weights, optionally in bf16; in bf16 on the CPU the whole
-// pass runs as one oneDNN plan (model::DnnlUNet) where the build has the
-// shared oneDNN. The same function as the eval-mode network up to rounding
-// (tests/test_model.cpp bounds it).
+// channels-last weights, optionally in bf16; on the CPU the whole pass runs
+// as one oneDNN plan (model::DnnlUNet, bf16 or float32) where the build has
+// the shared oneDNN and oneDNN has kernels of that type for the CPU. The same
+// function as the eval-mode network up to rounding (tests/test_model.cpp
+// bounds it).
 #include <torch/torch.h>
 
 #include <memory>
@@ -19,11 +20,11 @@ namespace hsure::model {
 
 class InferenceUNetImpl : public torch::nn::Module {
  public:
-  // use_dnnl: the oneDNN plan for bf16 on the CPU where available (off only
-  // to measure what it gains over ATen's convolutions). channels_last: the
-  // ATen path's memory format; by default channels-last except for fp32 on
-  // CPUs without AVX-512, where ATen's fp32 convolutions are faster on NCHW
-  // (docs/performance.md).
+  // use_dnnl: the oneDNN plan (bf16 or float32) on the CPU where available
+  // (off only to measure what it gains over ATen's convolutions).
+  // channels_last: the ATen path's memory format; by default channels-last
+  // except for fp32 on CPUs without AVX-512, where ATen's fp32 convolutions
+  // are faster on NCHW (docs/performance.md).
   InferenceUNetImpl(UNet& trained, torch::ScalarType dtype = torch::kFloat32, bool use_dnnl = true,
                     std::optional<bool> channels_last = std::nullopt);
   // x: [B, in, H, W] float32; returns float32 outputs like UNet::forward in eval mode.
