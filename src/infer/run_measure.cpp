@@ -166,75 +166,78 @@ std::vector<std::string> expand_frames(const std::vector<std::string>& inputs) {
   return files;
 }
 
-}  // namespace
+// The output must not replace anything measure reads: the dataset, the
+// captures and their calibration and rig, or any file of the runs.
+void check_output_is_not_a_measure_input(const MeasureRequest& q) {
+  std::vector<std::string> inputs = {q.data, q.captures.calib, q.captures.rig};
+  inputs.insert(inputs.end(), q.captures.frames.begin(), q.captures.frames.end());
+  for (const auto& r : q.runs)
+    if (fs::is_directory(r))
+      for (const auto& e : fs::recursive_directory_iterator(r)) inputs.push_back(e.path().string());
+  check_output_is_not_an_input(q.out, inputs);
+}
 
-nlohmann::json run_measure(const MeasureRequest& q) {
-  nlohmann::json t = {{"load", 0.0}, {"network", 0.0}, {"write", 0.0}};
-  StageTimes stages;
-  const auto start0 = Clock::now();
-  auto t0 = start0;
-  {
-    // The output must not replace anything measure reads: the dataset, the
-    // captures and their calibration and rig, or any file of the runs.
-    std::vector<std::string> inputs = {q.data, q.captures.calib, q.captures.rig};
-    inputs.insert(inputs.end(), q.captures.frames.begin(), q.captures.frames.end());
-    for (const auto& r : q.runs)
-      if (fs::is_directory(r))
-        for (const auto& e : fs::recursive_directory_iterator(r)) inputs.push_back(e.path().string());
-    check_output_is_not_an_input(q.out, inputs);
-  }
-  std::vector<RunModel> runs;
-  for (const auto& r : q.runs) runs.push_back(load_run(r, q.snapshots, q.device));
-  check(!runs.empty(), "measure needs one --run per frequency");
-  t["load_runs"] = since(t0);
+// The frames of a dataset split, the fringe set, calibration and label
+// limits the dataset was made with.
+Source dataset_source(const MeasureRequest& q) {
+  auto ds = std::make_shared<data::DatasetReader>(q.data);
+  const auto& info = ds->info();
   Source src;
-  std::unique_ptr<data::DatasetReader> ds;
-  if (!q.data.empty()) {
-    ds = std::make_unique<data::DatasetReader>(q.data);
-    const auto& info = ds->info();
-    src.size = info.size;
-    src.fringes = info.fringes;
-    src.calib = fpp::calibration_from_yaml(info.calibration_yaml, q.data + ":calibration_yaml");
-    data::check_calibration_matches(src.fringes, q.data, src.calib, q.data + ":calibration_yaml");
-    src.options.amplitude_threshold = info.labels.amplitude_threshold;
-    src.options.min_height_mm = info.labels.min_height_mm;
-    src.options.max_height_mm = info.labels.max_height_mm;
-    src.split = effective_split(q.split, info.kind);
-    src.ids = select_split(ds->split(), src.split);
-    src.dataset = fs::absolute(q.data).string();
-    src.frame = [&](int id) { return data::network_input(ds->hfcf(id)); };
-  } else {
-    const CaptureInput& c = q.captures;
-    check(!c.calib.empty() && !c.rig.empty(), "measuring captured frames needs --calib and --rig");
-    check(c.crop == "centre" || c.crop == "none", "--crop must be centre or none");
-    src.calib = fpp::load_calibration(c.calib);
-    src.fringes = data::RigConfig::Load(c.rig).fringes;
-    data::check_calibration_matches(src.fringes, c.rig, src.calib, c.calib);
-    check(std::isfinite(c.full_scale) && c.full_scale > 0,
-          "--full-scale must be the frames' saturation value (> 0, e.g. 255 for 8-bit frames)");
-    check(std::isfinite(c.amplitude_threshold) && c.amplitude_threshold >= 0 && c.amplitude_threshold < 1,
-          "--amplitude-threshold is a modulation / full scale in [0, 1)");
-    src.size = src.calib.camera.size;
-    src.options.amplitude_threshold = c.amplitude_threshold;
-    src.options.min_height_mm = c.min_height_mm;
-    src.options.max_height_mm = c.max_height_mm;
-    src.files = expand_frames(c.frames);
-    check_output_is_not_an_input(q.out, src.files);
-    for (std::size_t i = 0; i < src.files.size(); ++i) src.ids.push_back(static_cast<int>(i));
-    src.frame = [&files = src.files, c, size = src.size](int id) {
-      const cv::Mat raw = fpp::read_gray_float(files[id]);
-      double max_value = 0;
-      cv::minMaxLoc(raw, nullptr, &max_value);
-      check(max_value <= c.full_scale, "'" + files[id] + "' has values up to " + std::to_string(max_value) +
-                                           ", above --full-scale " + std::to_string(c.full_scale) +
-                                           ": give the sensor's saturation value (e.g. 4095 for 12-bit frames)");
-      const data::Preprocess pre =
-          c.crop == "centre" ? data::Preprocess::CentreSquare(raw.size(), size) : data::Preprocess{cv::Rect(), size};
-      cv::Mat f = pre.apply(raw);
-      f.convertTo(f, CV_8U, 255.0 / c.full_scale);
-      return data::network_input(f);
-    };
-  }
+  src.size = info.size;
+  src.fringes = info.fringes;
+  src.calib = fpp::calibration_from_yaml(info.calibration_yaml, q.data + ":calibration_yaml");
+  data::check_calibration_matches(src.fringes, q.data, src.calib, q.data + ":calibration_yaml");
+  src.options.amplitude_threshold = info.labels.amplitude_threshold;
+  src.options.min_height_mm = info.labels.min_height_mm;
+  src.options.max_height_mm = info.labels.max_height_mm;
+  src.split = effective_split(q.split, info.kind);
+  src.ids = select_split(ds->split(), src.split);
+  src.dataset = fs::absolute(q.data).string();
+  src.frame = [ds](int id) { return data::network_input(ds->hfcf(id)); };
+  return src;
+}
+
+// Captured frames, preprocessed as `hsure-data import` does, with the
+// calibration and rig given beside them.
+Source capture_source(const MeasureRequest& q) {
+  const CaptureInput& c = q.captures;
+  check(!c.calib.empty() && !c.rig.empty(), "measuring captured frames needs --calib and --rig");
+  check(c.crop == "centre" || c.crop == "none", "--crop must be centre or none");
+  Source src;
+  src.calib = fpp::load_calibration(c.calib);
+  src.fringes = data::RigConfig::Load(c.rig).fringes;
+  data::check_calibration_matches(src.fringes, c.rig, src.calib, c.calib);
+  check(std::isfinite(c.full_scale) && c.full_scale > 0,
+        "--full-scale must be the frames' saturation value (> 0, e.g. 255 for 8-bit frames)");
+  check(std::isfinite(c.amplitude_threshold) && c.amplitude_threshold >= 0 && c.amplitude_threshold < 1,
+        "--amplitude-threshold is a modulation / full scale in [0, 1)");
+  src.size = src.calib.camera.size;
+  src.options.amplitude_threshold = c.amplitude_threshold;
+  src.options.min_height_mm = c.min_height_mm;
+  src.options.max_height_mm = c.max_height_mm;
+  src.files = expand_frames(c.frames);
+  check_output_is_not_an_input(q.out, src.files);
+  for (std::size_t i = 0; i < src.files.size(); ++i) src.ids.push_back(static_cast<int>(i));
+  src.frame = [files = src.files, c, size = src.size](int id) {
+    const cv::Mat raw = fpp::read_gray_float(files[id]);
+    double max_value = 0;
+    cv::minMaxLoc(raw, nullptr, &max_value);
+    check(max_value <= c.full_scale, "'" + files[id] + "' has values up to " + std::to_string(max_value) +
+                                         ", above --full-scale " + std::to_string(c.full_scale) +
+                                         ": give the sensor's saturation value (e.g. 4095 for 12-bit frames)");
+    const data::Preprocess pre =
+        c.crop == "centre" ? data::Preprocess::CentreSquare(raw.size(), size) : data::Preprocess{cv::Rect(), size};
+    cv::Mat f = pre.apply(raw);
+    f.convertTo(f, CV_8U, 255.0 / c.full_scale);
+    return data::network_input(f);
+  };
+  return src;
+}
+
+// The runs measure these frames: one per frequency of the fringe set, in
+// order, trained on frames of this size; MC dropout has the passes and the
+// dropout it needs.
+void check_runs_fit(const std::vector<RunModel>& runs, const Source& src, const MeasureRequest& q) {
   const std::size_t nf = src.fringes.num_frequencies();
   std::vector<std::string> freqs;
   for (std::size_t i = 0; i < nf; ++i) freqs.push_back(fpp::FringeSet::frequency_name(i, nf));
@@ -250,10 +253,10 @@ nlohmann::json run_measure(const MeasureRequest& q) {
                                         [](const RunModel& r) { return r.snapshots.back()->options().dropout() > 0; }),
         "--mc-dropout needs networks trained with dropout (model.dropout > 0), but every run given was trained "
         "without: measure without --mc-dropout, or train with dropout");
-  MeasureOptions& mo = src.options;
-  if (q.recalibration)
-    for (const auto& r : runs) mo.variance_recalibration.push_back(read_variance_map(r.dir));
-  const std::vector<int>& rows = src.ids;
+}
+
+// What the prediction file says about how it was made.
+nlohmann::json prediction_attributes(const MeasureRequest& q, const std::vector<RunModel>& runs, const Source& src) {
   nlohmann::json attrs = {{"method", q.name.empty() ? runs[0].kind : q.name},
                           {"kind", runs[0].kind},
                           {"dataset", src.dataset},
@@ -263,24 +266,147 @@ nlohmann::json run_measure(const MeasureRequest& q) {
                           {"precision", model::to_string(q.precision)},
                           {"network_path", q.mc_passes > 0 || q.eager ? "eager" : "folded"},
                           {"variance_recalibration", nlohmann::json::array()}};
-  for (const auto& m : mo.variance_recalibration) attrs["variance_recalibration"].push_back(variance_map_json(m));
+  for (const auto& m : src.options.variance_recalibration)
+    attrs["variance_recalibration"].push_back(variance_map_json(m));
   if (!src.files.empty()) attrs["frames"] = src.files;
   for (const auto& r : runs)
     attrs["runs"].push_back({{"dir", fs::absolute(r.dir).string()},
                              {"snapshot_files", r.snapshot_files},
                              {"dropout", r.snapshots.back()->options().dropout()}});
+  return attrs;
+}
+
+// One batch of frames through the three stages.
+struct Batch {
+  std::size_t start = 0, end = 0;  // rows [start, end) of the frames measured
+  torch::Tensor x;
+  std::vector<NetworkOutputs> outs;
+};
+
+// Frame b of a batch's network outputs as measure_frame reads them: per
+// frequency, per snapshot (or pass), the numerator and denominator means
+// and (with a variance head) their log-variances.
+struct SnapshotMaps {
+  std::vector<std::vector<cv::Mat>> num_mean, den_mean, num_log_s2, den_log_s2;
+};
+SnapshotMaps frame_maps(const std::vector<NetworkOutputs>& outs, int64_t b) {
+  const std::size_t nf = outs.size();
+  const bool variance = outs[0].log_s2.defined();
+  SnapshotMaps m;
+  m.num_mean.resize(nf);
+  m.den_mean.resize(nf);
+  if (variance) {
+    m.num_log_s2.resize(nf);
+    m.den_log_s2.resize(nf);
+  }
+  for (std::size_t i = 0; i < nf; ++i)
+    for (int64_t s = 0; s < outs[i].mu.size(0); ++s) {
+      m.num_mean[i].push_back(to_mat(outs[i].mu[s][b][0]));
+      m.den_mean[i].push_back(to_mat(outs[i].mu[s][b][1]));
+      if (variance) {
+        m.num_log_s2[i].push_back(to_mat(outs[i].log_s2[s][b][0]));
+        m.den_log_s2[i].push_back(to_mat(outs[i].log_s2[s][b][1]));
+      }
+    }
+  return m;
+}
+
+// One-time work kept out of the per-frame figures: folding the networks,
+// their oneDNN primitives and reordered weights for the input size, the
+// activation buffers (prepare_ensemble, no pass); for --eager and on CUDA
+// one pass over zeros. MC dropout is left out: a pass would move the random
+// stream its masks come from. Returns the lanes the folded networks run in
+// (q.lanes where the setup does not choose).
+int prepare_networks(std::vector<RunModel>& runs, const MeasureRequest& q, std::size_t frames, cv::Size size) {
+  if (q.mc_passes != 0 || frames == 0) return q.lanes;
+  const std::vector<int64_t> shape{static_cast<int64_t>(std::min<std::size_t>(q.batch, frames)), 1, size.height,
+                                   size.width};
+  if (q.eager || q.device.is_cuda()) {
+    // ATen's and cuDNN's kernels are chosen on the first pass.
+    run_ensemble(runs, torch::zeros(shape), q.precision, 0, q.eager, q.lanes);
+    return q.lanes;
+  }
+  if (q.tune_lanes) return tune_lanes(runs, torch::zeros(shape), q.precision);
+  return prepare_ensemble(runs, shape, q.precision, q.lanes);
+}
+
+// The batches starting at 0, step, 2 step, ... below count through decode
+// (load), the networks (infer) and post-processing + writing (finish). In
+// streaming mode as a pipeline, decode and write on their own threads and
+// two batches in flight, the first failure of any stage stopping all;
+// otherwise one after another. The same results either way.
+void run_stages(std::size_t count, std::size_t step, bool stream, const std::function<Batch(std::size_t)>& load,
+                const std::function<void(Batch&)>& infer, const std::function<void(const Batch&)>& finish) {
+  if (!stream) {
+    for (std::size_t start = 0; start < count; start += step) {
+      Batch b = load(start);
+      infer(b);
+      finish(b);
+    }
+    return;
+  }
+  BoundedQueue<Batch> decoded(2), inferred(2);
+  std::exception_ptr failure;
+  std::mutex failure_mutex;
+  auto guard = [&](const std::function<void()>& f) {
+    try {
+      f();
+    } catch (...) {
+      std::lock_guard<std::mutex> l(failure_mutex);
+      if (!failure) failure = std::current_exception();
+      decoded.close();
+      inferred.close();
+    }
+  };
+  std::thread reader([&] {
+    guard([&] {
+      for (std::size_t start = 0; start < count; start += step)
+        if (!decoded.push(load(start))) break;
+      decoded.close();
+    });
+  });
+  std::thread writer([&] {
+    guard([&] {
+      Batch b;
+      while (inferred.pop(b)) finish(b);
+    });
+  });
+  guard([&] {
+    Batch b;
+    while (decoded.pop(b)) {
+      infer(b);
+      if (!inferred.push(std::move(b))) break;
+    }
+    inferred.close();
+  });
+  reader.join();
+  writer.join();
+  if (failure) std::rethrow_exception(failure);
+}
+
+}  // namespace
+
+nlohmann::json run_measure(const MeasureRequest& q) {
+  nlohmann::json t = {{"load", 0.0}, {"network", 0.0}, {"write", 0.0}};
+  StageTimes stages;
+  const auto start0 = Clock::now();
+  auto t0 = start0;
+  check_output_is_not_a_measure_input(q);
+  std::vector<RunModel> runs;
+  for (const auto& r : q.runs) runs.push_back(load_run(r, q.snapshots, q.device));
+  check(!runs.empty(), "measure needs one --run per frequency");
+  t["load_runs"] = since(t0);
+  Source src = q.data.empty() ? capture_source(q) : dataset_source(q);
+  check_runs_fit(runs, src, q);
+  if (q.recalibration)
+    for (const auto& r : runs) src.options.variance_recalibration.push_back(read_variance_map(r.dir));
+  const std::vector<int>& rows = src.ids;
+  const std::size_t nf = src.fringes.num_frequencies();
   const bool uncertainty = runs[0].heteroscedastic() || runs[0].snapshots.size() > 1 || q.mc_passes > 0;
-  PredictionWriter writer(q.out, static_cast<int>(rows.size()), static_cast<int>(nf), src.size, uncertainty, attrs);
+  PredictionWriter writer(q.out, static_cast<int>(rows.size()), static_cast<int>(nf), src.size, uncertainty,
+                          prediction_attributes(q, runs, src));
   t["load"] = since(t0);
 
-  // Three stages: decode, networks, post-processing + writing. In streaming
-  // mode they run in a pipeline (decode and write on their own threads, two
-  // batches in flight); otherwise one after another. Same results either way.
-  struct Batch {
-    std::size_t start = 0, end = 0;
-    torch::Tensor x;
-    std::vector<NetworkOutputs> outs;
-  };
   double load_s = 0, network_s = 0, write_s = 0;
   auto load = [&](std::size_t start) {
     const auto t1 = Clock::now();
@@ -301,7 +427,7 @@ nlohmann::json run_measure(const MeasureRequest& q) {
     load_s += since(t1);
     return b;
   };
-  // 0 (auto) until the setup picks the folded networks' lanes.
+  // q.lanes (0: auto) until the setup picks the folded networks' lanes.
   int lanes = q.lanes;
   auto infer = [&](Batch& b) {
     const auto t1 = Clock::now();
@@ -310,24 +436,10 @@ nlohmann::json run_measure(const MeasureRequest& q) {
   };
   bool first_done = false;
   auto finish = [&](const Batch& batch) {
-    const auto& outs = batch.outs;
     for (std::size_t k = batch.start; k < batch.end; ++k) {
-      const int64_t b = static_cast<int64_t>(k - batch.start);
-      std::vector<std::vector<cv::Mat>> mn(nf), md(nf), ln, ld;
-      if (outs[0].log_s2.defined()) {
-        ln.resize(nf);
-        ld.resize(nf);
-      }
-      for (std::size_t i = 0; i < nf; ++i)
-        for (int64_t s = 0; s < outs[i].mu.size(0); ++s) {
-          mn[i].push_back(to_mat(outs[i].mu[s][b][0]));
-          md[i].push_back(to_mat(outs[i].mu[s][b][1]));
-          if (outs[i].log_s2.defined()) {
-            ln[i].push_back(to_mat(outs[i].log_s2[s][b][0]));
-            ld[i].push_back(to_mat(outs[i].log_s2[s][b][1]));
-          }
-        }
-      const FrameResult r = measure_frame(mn, md, ln, ld, src.fringes, src.calib, mo, &stages);
+      const SnapshotMaps m = frame_maps(batch.outs, static_cast<int64_t>(k - batch.start));
+      const FrameResult r = measure_frame(m.num_mean, m.den_mean, m.num_log_s2, m.den_log_s2, src.fringes, src.calib,
+                                          src.options, &stages);
       const auto t1 = Clock::now();
       writer.write(static_cast<int>(k), rows[k], r);
       if (static_cast<int>(k) < q.maps) write_maps(maps_dir(q.out, rows[k]), r);
@@ -339,72 +451,12 @@ nlohmann::json run_measure(const MeasureRequest& q) {
       }
     }
   };
-  // One-time work kept out of the per-frame figures: folding the networks,
-  // their oneDNN primitives and reordered weights for the input size, the
-  // activation buffers (prepare_ensemble, no pass); for --eager and on CUDA
-  // one pass over zeros. MC dropout is left out: a pass would
-  // move the random stream its masks come from.
   const auto setup0 = Clock::now();
-  if (q.mc_passes == 0 && !rows.empty()) {
-    const std::vector<int64_t> shape{static_cast<int64_t>(std::min<std::size_t>(q.batch, rows.size())), 1,
-                                     src.size.height, src.size.width};
-    if (q.eager || q.device.is_cuda()) {
-      // ATen's and cuDNN's kernels are chosen on the first pass.
-      run_ensemble(runs, torch::zeros(shape), q.precision, 0, q.eager, q.lanes);
-    } else if (q.tune_lanes) {
-      lanes = tune_lanes(runs, torch::zeros(shape), q.precision);
-    } else {
-      lanes = prepare_ensemble(runs, shape, q.precision, q.lanes);
-    }
-  }
+  lanes = prepare_networks(runs, q, rows.size(), src.size);
   t["setup"] = since(setup0);
   t["lanes"] = lanes;
   const auto wall0 = Clock::now();
-  if (!q.stream) {
-    for (std::size_t start = 0; start < rows.size(); start += q.batch) {
-      Batch b = load(start);
-      infer(b);
-      finish(b);
-    }
-  } else {
-    BoundedQueue<Batch> decoded(2), inferred(2);
-    std::exception_ptr failure;
-    std::mutex failure_mutex;
-    auto guard = [&](const std::function<void()>& f) {
-      try {
-        f();
-      } catch (...) {
-        std::lock_guard<std::mutex> l(failure_mutex);
-        if (!failure) failure = std::current_exception();
-        decoded.close();
-        inferred.close();
-      }
-    };
-    std::thread reader([&] {
-      guard([&] {
-        for (std::size_t start = 0; start < rows.size(); start += q.batch)
-          if (!decoded.push(load(start))) break;
-        decoded.close();
-      });
-    });
-    std::thread writer_thread([&] {
-      guard([&] {
-        Batch b;
-        while (inferred.pop(b)) finish(b);
-      });
-    });
-    guard([&] {
-      Batch b;
-      while (decoded.pop(b)) {
-        infer(b);
-        if (!inferred.push(std::move(b))) break;
-      }
-      inferred.close();
-    });
-    reader.join();
-    writer_thread.join();
-    if (failure) std::rethrow_exception(failure);
-  }
+  run_stages(rows.size(), static_cast<std::size_t>(q.batch), q.stream, load, infer, finish);
   t["wall"] = since(wall0);
   t["frames_per_second"] = rows.size() / std::max(1e-9, t["wall"].get<double>());
   t["load"] = t["load"].get<double>() + load_s;

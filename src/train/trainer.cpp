@@ -389,8 +389,10 @@ std::string checkpoint_config(const std::string& path) {
   }
 }
 
-TrainResult train(const TrainConfig& c, TrainData& train_data, TrainData& val_data, const TrainOptions& o) {
-  c.Check();
+namespace {
+
+// The data fit the configuration: checked before anything is built.
+void check_data_fits(const TrainConfig& c, TrainData& train_data, TrainData& val_data) {
   const auto size = train_data.image_size();
   check(size == std::vector<int64_t>{c.input_size[0], c.input_size[1]} && val_data.image_size() == size,
         "the dataset's images are " + std::to_string(size[0]) + "x" + std::to_string(size[1]) +
@@ -400,6 +402,217 @@ TrainResult train(const TrainConfig& c, TrainData& train_data, TrainData& val_da
   check(!c.flip_along_fringes || train_data.fringe_dim() == 2 || train_data.fringe_dim() == 3,
         "train.flip_along_fringes needs to know the fringe direction of the data, which this data source does not "
         "say: set it to false");
+}
+
+// The fields of run.json fixed for the whole run.
+model::RunInfo run_info_for(const TrainConfig& c, const TrainOptions& o, int world, int accumulation,
+                            Precision precision) {
+  model::RunInfo info = o.run;
+  info.kind = c.kind;
+  info.width = c.width;
+  info.depth = c.depth;
+  info.dropout = c.dropout;
+  info.logvar_min = c.loss.logvar_min;
+  info.logvar_max = c.loss.logvar_max;
+  info.input_size.assign(c.input_size.begin(), c.input_size.end());
+  info.world_size = world;
+  info.accumulation = accumulation;
+  info.precision = model::to_string(precision);
+  info.hsure_version = version();
+  info.git_commit = git_commit();
+  return info;
+}
+
+// What the epochs of one training run use, owned by train().
+struct Run {
+  const TrainConfig& c;
+  const TrainOptions& o;
+  TrainData& train_data;
+  TrainData& val_data;
+  Group& group;
+  model::UNet& net;
+  torch::optim::AdamW& opt;
+  CosineAnnealingWarmRestarts& sched;
+  GradScaler& scaler;
+  GradBuckets& buckets;
+  RunningStatsSync& bn_sync;
+  torch::Device dev;
+  Precision precision;
+  bool channels_last;
+  int world, rank, accumulation, replicas;
+  int64_t images, per_replica, iters;  // training images; per replica; steps per epoch
+  fs::path out;
+  std::string last, best;  // the checkpoints
+  bool writer() const { return rank == 0; }
+  torch::Tensor to_dev(const torch::Tensor& t) const {
+    auto x = t.to(dev);
+    return channels_last ? x.contiguous(at::MemoryFormat::ChannelsLast) : x;
+  }
+};
+
+// [loss, mse, nll] per image over the validation split at this beta, over the whole group.
+std::array<double, 3> validate(Run& r, double beta) {
+  torch::NoGradGuard ng;
+  r.net->eval();
+  std::vector<int64_t> mine;
+  for (int64_t k = r.rank; k < r.val_data.size(); k += r.world) mine.push_back(k);
+  std::array<double, 4> sums{0, 0, 0, 0};  // [loss, mse, nll] weighted by images, and the image count
+  for (std::size_t s = 0; s < mine.size(); s += r.c.batch_size) {
+    const std::vector<int64_t> idx(mine.begin() + s, mine.begin() + std::min(mine.size(), s + r.c.batch_size));
+    const Batch b = r.val_data.get(idx);
+    torch::Tensor pred;
+    {
+      AutocastGuard ag(r.dev.type(), r.precision);
+      pred = forward_trained(r.net, r.to_dev(b.input), r.c.logvar_lr_multiplier);
+    }
+    const LossTerms t = hsu_loss(pred, b.target.to(r.dev), b.mask.to(r.dev), r.c.loss, beta);
+    sums[0] += t.loss.item<double>() * idx.size();
+    sums[1] += t.mse.item<double>() * idx.size();
+    sums[2] += t.nll.item<double>() * idx.size();
+    sums[3] += idx.size();
+  }
+  reduce_sums(r.group, sums, "the validation reduction");
+  return {sums[0] / sums[3], sums[1] / sums[3], sums[2] / sums[3]};
+}
+
+// One optimiser step: the micro-batches of step `it` (batches[k][it] for
+// each of the accumulation's k), their gradients averaged over the group,
+// clipped and applied; a step the scaler skips is counted in rec. Returns
+// [loss, mse, nll] summed over the finite micro-batches, their count and
+// the count of non-finite ones, over the group.
+std::array<double, 5> train_step(Run& r, const std::vector<std::vector<std::vector<int64_t>>>& batches, int epoch,
+                                 int64_t it, double beta, EpochRecord& rec) {
+  const TrainConfig& c = r.c;
+  r.opt.zero_grad();
+  r.bn_sync.begin();
+  std::array<double, 5> sums{0, 0, 0, 0, 0};
+  for (int k = 0; k < r.accumulation; ++k) {
+    const int replica = r.rank * r.accumulation + k;
+    // Dropout masks from (seed, step, replica): the same whichever process runs the micro-batch.
+    torch::manual_seed(
+        mix64(c.seed ^ mix64(static_cast<std::uint64_t>((epoch * r.iters + it) * r.replicas + replica))));
+    // The named scopes are what bench/train_bench --profile groups a
+    // step's time by (free unless a profiler is on).
+    Batch b;
+    {
+      RECORD_USER_SCOPE("hsure::data");
+      b = r.train_data.get(batches[k][it]);
+      if (c.flip_along_fringes) flip_along_fringes(b, r.train_data.fringe_dim());
+    }
+    torch::Tensor pred;
+    {
+      RECORD_USER_SCOPE("hsure::forward");
+      AutocastGuard ag(r.dev.type(), r.precision);
+      pred = forward_trained(r.net, r.to_dev(b.input), c.logvar_lr_multiplier);
+    }
+    LossTerms t;
+    {
+      RECORD_USER_SCOPE("hsure::loss");
+      t = hsu_loss(pred, b.target.to(r.dev), b.mask.to(r.dev), c.loss, beta);
+    }
+    const double lv = t.loss.item<double>();
+    if (std::isfinite(lv)) {
+      sums[0] += lv;
+      sums[1] += t.mse.item<double>();
+      sums[2] += t.nll.item<double>();
+      sums[3] += 1;
+    } else {
+      sums[4] += 1;
+    }
+    RECORD_USER_SCOPE("hsure::backward");
+    r.scaler.scale(t.loss / r.accumulation).backward();
+  }
+  r.buckets.all_reduce_mean(r.group);
+  r.bn_sync.finish(r.group);
+  reduce_sums(r.group, sums, "the loss reduction");
+  if (sums[4] > 0 && !r.scaler.enabled())
+    throw Error("training diverged: the loss became inf/NaN at epoch " + std::to_string(epoch + 1) + ", step " +
+                std::to_string(it + 1) + "; the last good checkpoint is kept in " + r.last + " (try a lower optim.lr)");
+  RECORD_USER_SCOPE("hsure::optimizer");
+  r.scaler.unscale(r.opt);
+  if (!r.scaler.found_inf() && c.grad_clip_norm > 0)
+    torch::nn::utils::clip_grad_norm_(r.net->parameters(), c.grad_clip_norm);
+  if (!r.scaler.step(r.opt)) ++rec.skipped_steps;
+  r.scaler.update();
+  r.sched.step();
+  return sums;
+}
+
+// The steps of one epoch and its validation (judged at the final beta, so
+// that epochs stay comparable through the warm-up): its record.
+EpochRecord run_epoch(Run& r, int epoch, Progress& bar) {
+  const TrainConfig& c = r.c;
+  const auto t0 = std::chrono::steady_clock::now();
+  const double beta = beta_at_epoch(c.loss, epoch);
+  std::vector<std::vector<std::vector<int64_t>>> batches;  // [accumulation][step] -> images
+  for (int k = 0; k < r.accumulation; ++k)
+    batches.push_back(replica_batches(r.images, c.batch_size, c.seed, epoch, r.replicas, r.rank * r.accumulation + k));
+  r.net->train();
+  EpochRecord rec;
+  rec.epoch = epoch + 1;
+  rec.beta = beta;
+  rec.lr = r.opt.param_groups()[0].options().get_lr();
+  // [loss, mse, nll] summed over finite micro-batches, their count, the count of non-finite ones
+  std::array<double, 5> epoch_sums{0, 0, 0, 0, 0};
+  for (int64_t it = 0; it < r.iters; ++it) {
+    const auto sums = train_step(r, batches, epoch, it, beta, rec);
+    for (std::size_t k = 0; k < sums.size(); ++k) epoch_sums[k] += sums[k];
+    bar.step(1, "epoch " + std::to_string(epoch + 1) + "/" + std::to_string(c.epochs) + " loss " +
+                    std::to_string(sums[3] > 0 ? sums[0] / sums[3] : NAN));
+  }
+  check(rec.skipped_steps < r.iters, "training diverged: every step of epoch " + std::to_string(epoch + 1) +
+                                         " had inf/NaN gradients; the last good checkpoint is kept in " + r.last);
+  rec.loss = epoch_sums[0] / epoch_sums[3];
+  rec.mse = epoch_sums[1] / epoch_sums[3];
+  rec.nll = epoch_sums[2] / epoch_sums[3];
+  const auto v = validate(r, c.loss.beta_max);
+  rec.val_loss = v[0];
+  rec.val_mse = v[1];
+  rec.val_nll = v[2];
+  rec.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  rec.images_per_second = static_cast<double>(r.per_replica * r.replicas) / rec.seconds;
+  check(std::isfinite(rec.val_loss), "training diverged: the validation loss is not finite at epoch " +
+                                         std::to_string(epoch + 1) + "; the last good checkpoint is kept in " + r.last);
+  return rec;
+}
+
+// After an epoch (st.next_epoch already past it): its snapshot where
+// train.snapshots lists it, the best validation loss so far, the last
+// checkpoint and, where it improved, the best one.
+void keep_epoch(Run& r, const EpochRecord& rec, State& st, const model::RunInfo& info) {
+  const std::set<int> snapshot_epochs(r.c.snapshots.begin(), r.c.snapshots.end());
+  if (snapshot_epochs.count(rec.epoch)) {
+    char name[32];
+    std::snprintf(name, sizeof name, "epoch_%04d.pt", rec.epoch);
+    nlohmann::json sm = info.setup_json();
+    sm["epoch"] = rec.epoch;
+    if (r.writer()) save_folded_snapshot((r.out / "snapshots" / name).string(), r.net, sm, r.c.logvar_lr_multiplier);
+    st.snapshots.push_back(std::string("snapshots/") + name);
+  }
+  const bool improved = rec.val_loss < st.best_val;
+  if (improved) {
+    st.best_val = rec.val_loss;
+    st.best_epoch = rec.epoch;
+    st.since_best = 0;
+  } else {
+    ++st.since_best;
+  }
+  if (!r.writer()) return;
+  save_checkpoint(r.last, r.net, r.opt, r.sched, r.scaler, st, r.replicas, r.o.config_yaml);
+  if (improved) {
+    AtomicOutput copy(r.best);
+    std::error_code ec;
+    fs::copy_file(r.last, copy.tmp(), ec);
+    check(!ec, "cannot write '" + r.best + "': " + ec.message());
+    copy.commit();
+  }
+}
+
+}  // namespace
+
+TrainResult train(const TrainConfig& c, TrainData& train_data, TrainData& val_data, const TrainOptions& o) {
+  c.Check();
+  check_data_fits(c, train_data, val_data);
   Group single;
   Group& group = o.group ? *o.group : single;
   const int world = group.size(), rank = group.rank(), A = c.accumulation, replicas = world * A;
@@ -444,20 +657,7 @@ TrainResult train(const TrainConfig& c, TrainData& train_data, TrainData& val_da
     write_file_atomic((out / "config.yaml").string(), o.config_yaml);
     metrics.emplace(out, o.resume, st.next_epoch);
   }
-
-  model::RunInfo info = o.run;
-  info.kind = c.kind;
-  info.width = c.width;
-  info.depth = c.depth;
-  info.dropout = c.dropout;
-  info.logvar_min = c.loss.logvar_min;
-  info.logvar_max = c.loss.logvar_max;
-  info.input_size.assign(c.input_size.begin(), c.input_size.end());
-  info.world_size = world;
-  info.accumulation = A;
-  info.precision = model::to_string(precision);
-  info.hsure_version = version();
-  info.git_commit = git_commit();
+  model::RunInfo info = run_info_for(c, o, world, A, precision);
   auto write_run_json = [&](const std::string& status) {
     if (!writer) return;
     info.status = status;
@@ -469,160 +669,22 @@ TrainResult train(const TrainConfig& c, TrainData& train_data, TrainData& val_da
   };
   write_run_json("running");
 
-  auto to_dev = [&](const torch::Tensor& t) {
-    auto x = t.to(dev);
-    return channels_last ? x.contiguous(at::MemoryFormat::ChannelsLast) : x;
-  };
-  // Sums over the whole group: [loss, mse, nll] weighted by images, and the image count.
-  auto validate = [&](double beta) {
-    torch::NoGradGuard ng;
-    net->eval();
-    std::vector<int64_t> mine;
-    for (int64_t k = rank; k < val_data.size(); k += world) mine.push_back(k);
-    std::array<double, 4> sums{0, 0, 0, 0};
-    for (std::size_t s = 0; s < mine.size(); s += c.batch_size) {
-      const std::vector<int64_t> idx(mine.begin() + s, mine.begin() + std::min(mine.size(), s + c.batch_size));
-      const Batch b = val_data.get(idx);
-      torch::Tensor pred;
-      {
-        AutocastGuard ag(dev.type(), precision);
-        pred = forward_trained(net, to_dev(b.input), c.logvar_lr_multiplier);
-      }
-      const LossTerms t = hsu_loss(pred, b.target.to(dev), b.mask.to(dev), c.loss, beta);
-      sums[0] += t.loss.item<double>() * idx.size();
-      sums[1] += t.mse.item<double>() * idx.size();
-      sums[2] += t.nll.item<double>() * idx.size();
-      sums[3] += idx.size();
-    }
-    reduce_sums(group, sums, "the validation reduction");
-    return std::array<double, 3>{sums[0] / sums[3], sums[1] / sums[3], sums[2] / sums[3]};
-  };
-
+  Run r{c,      o,        train_data, val_data,    group,     net,           opt,   sched,
+        scaler, buckets,  bn_sync,    dev,         precision, channels_last, world, rank,
+        A,      replicas, n,          per_replica, iters,     out,           last,  best};
   TrainResult result;
   result.status = "completed";
-  const std::set<int> snapshot_epochs(c.snapshots.begin(), c.snapshots.end());
   Progress bar("train", static_cast<long>((c.epochs - st.next_epoch) * iters), o.progress && writer);
   for (int epoch = st.next_epoch; epoch < c.epochs; ++epoch) {
-    const auto t0 = std::chrono::steady_clock::now();
-    const double beta = beta_at_epoch(c.loss, epoch);
-    std::vector<std::vector<std::vector<int64_t>>> batches;  // [accumulation][step] -> images
-    for (int k = 0; k < A; ++k)
-      batches.push_back(replica_batches(n, c.batch_size, c.seed, epoch, replicas, rank * A + k));
-    net->train();
-    EpochRecord rec;
-    rec.epoch = epoch + 1;
-    rec.beta = beta;
-    rec.lr = opt.param_groups()[0].options().get_lr();
-    // [loss, mse, nll] summed over finite micro-batches, their count, the count of non-finite ones
-    std::array<double, 5> epoch_sums{0, 0, 0, 0, 0};
-    for (int64_t it = 0; it < iters; ++it) {
-      opt.zero_grad();
-      bn_sync.begin();
-      std::array<double, 5> sums{0, 0, 0, 0, 0};
-      for (int k = 0; k < A; ++k) {
-        const int replica = rank * A + k;
-        // Dropout masks from (seed, step, replica): the same whichever process runs the micro-batch.
-        torch::manual_seed(
-            mix64(c.seed ^ mix64(static_cast<std::uint64_t>((epoch * iters + it) * replicas + replica))));
-        // The named scopes are what bench/train_bench --profile groups a
-        // step's time by (free unless a profiler is on).
-        Batch b;
-        {
-          RECORD_USER_SCOPE("hsure::data");
-          b = train_data.get(batches[k][it]);
-          if (c.flip_along_fringes) flip_along_fringes(b, train_data.fringe_dim());
-        }
-        torch::Tensor pred;
-        {
-          RECORD_USER_SCOPE("hsure::forward");
-          AutocastGuard ag(dev.type(), precision);
-          pred = forward_trained(net, to_dev(b.input), c.logvar_lr_multiplier);
-        }
-        LossTerms t;
-        {
-          RECORD_USER_SCOPE("hsure::loss");
-          t = hsu_loss(pred, b.target.to(dev), b.mask.to(dev), c.loss, beta);
-        }
-        const double lv = t.loss.item<double>();
-        if (std::isfinite(lv)) {
-          sums[0] += lv;
-          sums[1] += t.mse.item<double>();
-          sums[2] += t.nll.item<double>();
-          sums[3] += 1;
-        } else {
-          sums[4] += 1;
-        }
-        RECORD_USER_SCOPE("hsure::backward");
-        scaler.scale(t.loss / A).backward();
-      }
-      buckets.all_reduce_mean(group);
-      bn_sync.finish(group);
-      reduce_sums(group, sums, "the loss reduction");
-      if (sums[4] > 0 && !scaler.enabled())
-        throw Error("training diverged: the loss became inf/NaN at epoch " + std::to_string(epoch + 1) + ", step " +
-                    std::to_string(it + 1) + "; the last good checkpoint is kept in " + last +
-                    " (try a lower optim.lr)");
-      {
-        RECORD_USER_SCOPE("hsure::optimizer");
-        scaler.unscale(opt);
-        if (!scaler.found_inf() && c.grad_clip_norm > 0)
-          torch::nn::utils::clip_grad_norm_(net->parameters(), c.grad_clip_norm);
-        if (!scaler.step(opt)) ++rec.skipped_steps;
-        scaler.update();
-        sched.step();
-      }
-      for (std::size_t k = 0; k < sums.size(); ++k) epoch_sums[k] += sums[k];
-      bar.step(1, "epoch " + std::to_string(epoch + 1) + "/" + std::to_string(c.epochs) + " loss " +
-                      std::to_string(sums[3] > 0 ? sums[0] / sums[3] : NAN));
-    }
-    check(rec.skipped_steps < iters, "training diverged: every step of epoch " + std::to_string(epoch + 1) +
-                                         " had inf/NaN gradients; the last good checkpoint is kept in " + last);
-    rec.loss = epoch_sums[0] / epoch_sums[3];
-    rec.mse = epoch_sums[1] / epoch_sums[3];
-    rec.nll = epoch_sums[2] / epoch_sums[3];
-    // Validation is judged at the final beta, so epochs stay comparable through the warm-up.
-    const auto v = validate(c.loss.beta_max);
-    rec.val_loss = v[0];
-    rec.val_mse = v[1];
-    rec.val_nll = v[2];
-    rec.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    rec.images_per_second = static_cast<double>(per_replica * replicas) / rec.seconds;
-    check(std::isfinite(rec.val_loss), "training diverged: the validation loss is not finite at epoch " +
-                                           std::to_string(epoch + 1) + "; the last good checkpoint is kept in " + last);
+    const EpochRecord rec = run_epoch(r, epoch, bar);
     if (metrics) metrics->write(rec);
     log("epoch " + std::to_string(rec.epoch) + ": loss " + std::to_string(rec.loss) + " (mse " +
         std::to_string(rec.mse) + ", nll " + std::to_string(rec.nll) + "), val " + std::to_string(rec.val_loss) +
-        " (mse " + std::to_string(rec.val_mse) + "), lr " + std::to_string(rec.lr) + ", beta " + std::to_string(beta) +
-        ", " + std::to_string(rec.images_per_second) + " img/s");
+        " (mse " + std::to_string(rec.val_mse) + "), lr " + std::to_string(rec.lr) + ", beta " +
+        std::to_string(rec.beta) + ", " + std::to_string(rec.images_per_second) + " img/s");
     result.history.push_back(rec);
-
     st.next_epoch = epoch + 1;
-    if (snapshot_epochs.count(epoch + 1)) {
-      char name[32];
-      std::snprintf(name, sizeof name, "epoch_%04d.pt", epoch + 1);
-      nlohmann::json sm = info.setup_json();
-      sm["epoch"] = epoch + 1;
-      if (writer) save_folded_snapshot((out / "snapshots" / name).string(), net, sm, c.logvar_lr_multiplier);
-      st.snapshots.push_back(std::string("snapshots/") + name);
-    }
-    const bool improved = rec.val_loss < st.best_val;
-    if (improved) {
-      st.best_val = rec.val_loss;
-      st.best_epoch = epoch + 1;
-      st.since_best = 0;
-    } else {
-      ++st.since_best;
-    }
-    if (writer) {
-      save_checkpoint(last, net, opt, sched, scaler, st, replicas, o.config_yaml);
-      if (improved) {
-        AtomicOutput copy(best);
-        std::error_code ec;
-        fs::copy_file(last, copy.tmp(), ec);
-        check(!ec, "cannot write '" + best + "': " + ec.message());
-        copy.commit();
-      }
-    }
+    keep_epoch(r, rec, st, info);
     write_run_json("running");
     if (st.since_best >= c.early_stopping_patience) {
       result.status = "early_stopped";
