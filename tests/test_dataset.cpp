@@ -11,6 +11,7 @@
 #include "data/dataset.h"
 #include "data/import.h"
 #include "data/inspect.h"
+#include "data/manifest.h"
 #include "data/simulate.h"
 #include "fpp/image_io.h"
 #include "fuzz/h5_fuzz_file.h"
@@ -191,6 +192,45 @@ TEST(Dataset, ImportRejectsBadCapturesAndWritesNothing) {
   m = YAML::Clone(good);
   m["scenes"][0]["psp"].remove("low");
   EXPECT_NE(try_import(m).find("no PSP frames for the low frequency"), std::string::npos);
+
+  // A misspelt frequency is named, not ignored.
+  m = YAML::Clone(good);
+  m["scenes"][0]["psp"]["lwo"] = m["scenes"][0]["psp"]["low"];
+  EXPECT_NE(try_import(m).find("lists PSP frames for 'lwo', which is not a frequency"), std::string::npos);
+}
+
+// The manifest's one owner: what the simulator writes reads back as the
+// same document, every key; shift_sign -1 lists the +2 pi m / M sequence
+// in the order 0, M-1, ..., 1; unknown keys are refused.
+TEST(Dataset, TheCaptureManifestRoundTripsAndReordersNegativeShifts) {
+  const fs::path d = tmp_dir("manifest");
+  simulate_to(d / "sim.h5", 1, (d / "frames").string());
+  const std::string path = (d / "frames" / "manifest.yaml").string();
+  const CaptureManifest m = CaptureManifest::Load(path);
+  ASSERT_EQ(m.scenes.size(), 1u);
+  ASSERT_EQ(m.scenes[0].psp.size(), 3u);
+  EXPECT_EQ(m.crop, "none");
+  EXPECT_EQ(m.output.size(), 2u);
+  const std::string again = (d / "frames" / "again.yaml").string();
+  std::ofstream(again) << m.ToYaml();
+  const CaptureManifest back = CaptureManifest::Load(again);
+  EXPECT_EQ(back.ToYaml(), m.ToYaml());
+  EXPECT_EQ(YAML::Dump(YAML::Load(m.ToYaml())), YAML::Dump(YAML::LoadFile(path)));
+  EXPECT_EQ(back.labels.amplitude_threshold, m.labels.amplitude_threshold);
+  EXPECT_EQ(back.scenes[0].psp[1].frames, m.scenes[0].psp[1].frames);
+
+  CaptureManifest negative = m;
+  negative.scenes[0].psp[0].shift_sign = -1;
+  const auto plus = m.psp_frames(m.scenes[0], "high"), minus = negative.psp_frames(negative.scenes[0], "high");
+  const std::size_t steps = plus.size();
+  ASSERT_GE(steps, 3u);
+  for (std::size_t k = 0; k < steps; ++k) EXPECT_EQ(minus[k], plus[(steps - k) % steps]) << k;
+  EXPECT_EQ(plus[0], (d / "frames" / m.scenes[0].psp[0].frames[0]).string());
+
+  YAML::Node bad = YAML::LoadFile(path);
+  bad["preprocess"]["crp"] = "none";
+  std::ofstream(again) << YAML::Dump(bad);
+  EXPECT_NE(error_of([&] { CaptureManifest::Load(again); }).find("crp"), std::string::npos);
 }
 
 TEST(Dataset, CorruptOrForeignFilesGetClearErrors) {

@@ -312,9 +312,8 @@ TEST(Model, Float32PlanComputesWhatAtenComputes) {
     }
     net->eval();
     InferenceUNet plan(net, torch::kFloat32), aten(net, torch::kFloat32, false);
-    ASSERT_TRUE(plan->uses_dnnl());
+    ASSERT_EQ(plan->uses_dnnl(), width == 16);
     ASSERT_FALSE(aten->uses_dnnl());
-    EXPECT_EQ(plan->dnnl()->forward(torch::rand({1, 1, 32, 32})).defined(), width == 16);
     for (const auto& shape : std::vector<std::array<int64_t, 3>>{{1, 32, 32}, {3, 24, 40}, {2, 37, 29}}) {
       const auto x = torch::rand({shape[0], 1, shape[1], shape[2]});
       const auto y = plan->forward(x), ref = aten->forward(x);

@@ -1,5 +1,5 @@
 hsure_library(hsure_data
-  SOURCES rig.cpp board.cpp mesh.cpp pattern_export.cpp h5_io.cpp h5_maps.cpp scene.cpp render.cpp labels.cpp dataset.cpp simulate.cpp merge.cpp import.cpp inspect.cpp
+  SOURCES rig.cpp board.cpp mesh.cpp pattern_export.cpp h5_io.cpp h5_maps.cpp scene.cpp render.cpp labels.cpp dataset.cpp simulate.cpp merge.cpp manifest.cpp import.cpp inspect.cpp
   PUBLIC hsure_fpp hsure_util ${HDF5_CXX_LIBRARIES}
   PRIVATE CLI11::CLI11 embree assimp::assimp)
 target_include_directories(hsure_data SYSTEM PUBLIC ${HDF5_INCLUDE_DIRS})

@@ -1,20 +1,17 @@
 #include "data/import.h"
 
-#include <yaml-cpp/yaml.h>
 #include <nlohmann/json.hpp>
 
-#include <filesystem>
+#include <algorithm>
 
 #include "data/dataset.h"
 #include "data/labels.h"
+#include "data/manifest.h"
 #include "data/rig.h"
 #include "fpp/image_io.h"
 #include "util/atomic_file.h"
-#include "util/config.h"
 #include "util/error.h"
 #include "util/progress.h"
-
-namespace fs = std::filesystem;
 
 namespace hsure::data {
 
@@ -61,90 +58,47 @@ cv::Mat read_frame(const std::string& path, cv::Size expected, int expected_dept
 
 ImportSummary import_captures(const std::string& manifest_path, const std::string& out, bool progress) {
   check_output_is_not_an_input(out, {manifest_path});
-  const fs::path base = fs::path(manifest_path).parent_path();
-  auto resolve = [&](const std::string& p) { return fs::path(p).is_absolute() ? p : (base / p).string(); };
-  YamlMap root(load_yaml(manifest_path), "", manifest_path);
-  std::string calib_path, rig_path;
-  root.require("calibration", calib_path);
-  root.require("rig", rig_path);
-  const RigConfig rig = RigConfig::Load(resolve(rig_path), {}, RigConfig::Use::kImport);
-  const fpp::Calibration calib = fpp::load_calibration(resolve(calib_path));
-  LabelOptions lo;
-  root.get("full_scale", lo.full_scale);
-  root.get("amplitude_threshold", lo.amplitude_threshold);
-  std::vector<double> vh = {lo.min_height_mm, lo.max_height_mm};
-  root.get("valid_height_mm", vh);
-  check(vh.size() == 2, "import: valid_height_mm must be [min, max]");
-  lo.min_height_mm = vh[0];
-  lo.max_height_mm = vh[1];
-  lo.Check("import: " + manifest_path);
-  check_calibration_matches(rig.fringes, resolve(rig_path), calib, resolve(calib_path));
-  std::string crop = "centre";
-  std::vector<int> crop_rect, output = {calib.camera.size.width, calib.camera.size.height};
-  {
-    YamlMap p = root.child("preprocess");
-    if (p.has("crop")) {
-      try {
-        p.require("crop", crop);
-      } catch (const Error&) {
-        p.require("crop", crop_rect);
-        check(crop_rect.size() == 4, "import: preprocess.crop must be centre, none or [x, y, width, height]");
-        crop = "rect";
-      }
-    }
-    p.get("output", output);
-    p.finish();
-  }
-  check(crop == "centre" || crop == "none" || crop == "rect",
-        "import: preprocess.crop must be centre, none or [x, y, w, h]");
-  check(output.size() == 2, "import: preprocess.output must be [width, height]");
+  const CaptureManifest manifest = CaptureManifest::Load(manifest_path);
+  const std::string rig_path = manifest.resolve(manifest.rig), calib_path = manifest.resolve(manifest.calibration);
+  const RigConfig rig = RigConfig::Load(rig_path, {}, RigConfig::Use::kImport);
+  const fpp::Calibration calib = fpp::load_calibration(calib_path);
+  const LabelOptions& lo = manifest.labels;
+  check_calibration_matches(rig.fringes, rig_path, calib, calib_path);
+  const std::vector<int> output =
+      manifest.output.empty() ? std::vector<int>{calib.camera.size.width, calib.camera.size.height} : manifest.output;
 
   const std::size_t nf = rig.fringes.num_frequencies();
+  std::vector<std::string> freqs;
+  for (std::size_t i = 0; i < nf; ++i) freqs.push_back(fpp::FringeSet::frequency_name(i, nf));
   std::vector<SceneEntry> entries;
-  check(root.has("scenes"), "import: the manifest lists no scenes");
-  YAML::Node scenes_node;
-  root.get("scenes", scenes_node);
-  root.finish();
-  check(scenes_node.IsSequence() && scenes_node.size() > 0, "import: 'scenes' must be a non-empty list");
-  for (std::size_t k = 0; k < scenes_node.size(); ++k) {
-    YamlMap s(scenes_node[k], "scenes[" + std::to_string(k) + "]", manifest_path);
+  for (const CaptureScene& scene : manifest.scenes) {
+    for (const auto& f : scene.psp)
+      check(std::find(freqs.begin(), freqs.end(), f.frequency) != freqs.end(),
+            "import: scene '" + scene.name + "' lists PSP frames for '" + f.frequency +
+                "', which is not a frequency of the rig's fringe set (" + std::to_string(nf) +
+                " frequencies: " + freqs.front() + " .. " + freqs.back() + ")");
     SceneEntry e;
-    e.name = "scene_" + std::to_string(k);
-    s.get("name", e.name);
-    s.require("hfcf", e.hfcf);
-    e.hfcf = resolve(e.hfcf);
-    YamlMap psp = s.child("psp");
+    e.name = scene.name;
+    e.hfcf = manifest.resolve(scene.hfcf);
     for (std::size_t i = 0; i < nf; ++i) {
-      const std::string freq = fpp::FringeSet::frequency_name(i, nf);
-      check(psp.has_child(freq), "import: scene '" + e.name + "' has no PSP frames for the " + freq + " frequency");
-      YamlMap f = psp.child(freq);
-      std::vector<std::string> frames;
-      int sign = 1;
-      f.require("frames", frames);
-      f.get("shift_sign", sign);
-      f.finish();
-      check(sign == 1 || sign == -1, "import: shift_sign must be 1 or -1 (scene '" + e.name + "')");
+      std::vector<std::string> frames = manifest.psp_frames(scene, freqs[i]);
       check(static_cast<int>(frames.size()) == rig.fringes.psp_steps[i],
-            "import: scene '" + e.name + "' has " + std::to_string(frames.size()) + " " + freq +
+            "import: scene '" + e.name + "' has " + std::to_string(frames.size()) + " " + freqs[i] +
                 " frames but the rig's fringe set has " + std::to_string(rig.fringes.psp_steps[i]) + " steps");
-      // Frames shot with shifts -2 pi m / M are the +2 pi m / M sequence in the order 0, M-1, ..., 1.
-      std::vector<std::string> ordered(frames.size());
-      for (std::size_t m = 0; m < frames.size(); ++m)
-        ordered[m] = resolve(frames[sign > 0 ? m : (frames.size() - m) % frames.size()]);
-      e.psp.push_back(ordered);
+      e.psp.push_back(std::move(frames));
     }
-    psp.finish();
-    s.finish();
     entries.push_back(e);
   }
   {
-    std::vector<std::string> inputs = {resolve(rig_path), resolve(calib_path)};
+    std::vector<std::string> inputs = {rig_path, calib_path};
     for (const auto& e : entries) {
       inputs.push_back(e.hfcf);
       for (const auto& f : e.psp) inputs.insert(inputs.end(), f.begin(), f.end());
     }
     check_output_is_not_an_input(out, inputs);
   }
+  const std::string& crop = manifest.crop;
+  const std::vector<int>& crop_rect = manifest.crop_rect;
 
   DatasetInfo info;
   info.kind = "imported";

@@ -1,6 +1,5 @@
 #include "data/simulate.h"
 
-#include <yaml-cpp/yaml.h>
 #include <nlohmann/json.hpp>
 
 #include <chrono>
@@ -10,6 +9,7 @@
 
 #include "data/dataset.h"
 #include "data/labels.h"
+#include "data/manifest.h"
 #include "data/render.h"
 #include "fpp/image_io.h"
 #include "util/atomic_file.h"
@@ -21,23 +21,22 @@ namespace hsure::data {
 namespace {
 
 // Writes the sensor frames of one scene and returns its manifest entry.
-YAML::Node dump_scene(const std::string& dir, const std::string& name, const SensorFrames& f,
-                      const fpp::FringeSet& fringes) {
-  YAML::Node entry;
-  entry["name"] = name;
+CaptureScene dump_scene(const std::string& dir, const std::string& name, const SensorFrames& f,
+                        const fpp::FringeSet& fringes) {
+  CaptureScene entry;
+  entry.name = name;
   fpp::write_png8(dir + "/" + name + "/hfcf.png", f.hfcf);
-  entry["hfcf"] = name + "/hfcf.png";
+  entry.hfcf = name + "/hfcf.png";
   for (std::size_t i = 0; i < f.psp.size(); ++i) {
-    const std::string freq = fpp::FringeSet::frequency_name(i, fringes.num_frequencies());
-    YAML::Node frames;
+    PspFrames frames;
+    frames.frequency = fpp::FringeSet::frequency_name(i, fringes.num_frequencies());
     for (std::size_t m = 0; m < f.psp[i].size(); ++m) {
       char file[64];
-      std::snprintf(file, sizeof file, "%s/%s_%02zu.png", name.c_str(), freq.c_str(), m);
+      std::snprintf(file, sizeof file, "%s/%s_%02zu.png", name.c_str(), frames.frequency.c_str(), m);
       fpp::write_png8(dir + "/" + file, f.psp[i][m]);
-      frames.push_back(file);
+      frames.frames.push_back(file);
     }
-    entry["psp"][freq]["frames"] = frames;
-    entry["psp"][freq]["shift_sign"] = 1;
+    entry.psp.push_back(frames);
   }
   return entry;
 }
@@ -93,20 +92,17 @@ SimulateSummary simulate(const RigConfig& rig, const SceneConfig& sc, const Simu
 
   DatasetWriter writer(o.out, info);
   const Preprocess pre{cv::Rect(), calib.camera.size};
-  YAML::Node manifest;
+  CaptureManifest manifest;
   if (!o.dump_frames.empty()) {
     std::filesystem::create_directories(o.dump_frames);
     save_calibration(calib, o.dump_frames + "/calibration.yaml");
     write_file_atomic(o.dump_frames + "/rig.yaml", info.rig_yaml);
-    manifest["calibration"] = "calibration.yaml";
-    manifest["rig"] = "rig.yaml";
-    manifest["preprocess"]["crop"] = "none";
-    manifest["preprocess"]["output"].push_back(calib.camera.size.width);
-    manifest["preprocess"]["output"].push_back(calib.camera.size.height);
-    manifest["full_scale"] = 255;
-    manifest["amplitude_threshold"] = sc.amplitude_threshold;
-    manifest["valid_height_mm"].push_back(sc.min_valid_height_mm);
-    manifest["valid_height_mm"].push_back(sc.max_valid_height_mm);
+    manifest.calibration = "calibration.yaml";
+    manifest.rig = "rig.yaml";
+    manifest.crop = "none";
+    manifest.output = {calib.camera.size.width, calib.camera.size.height};
+    manifest.labels = info.labels;
+    manifest.labels.full_scale = 255;  // the frames are written as 8-bit PNG
   }
   // The per-scene record beside the dataset, written once the dataset is.
   std::string log;
@@ -135,7 +131,7 @@ SimulateSummary simulate(const RigConfig& rig, const SceneConfig& sc, const Simu
     if (!o.dump_frames.empty()) {
       char name[32];
       std::snprintf(name, sizeof name, "scene_%05d", i);
-      manifest["scenes"].push_back(dump_scene(o.dump_frames, name, r.frames, rig.fringes));
+      manifest.scenes.push_back(dump_scene(o.dump_frames, name, r.frames, rig.fringes));
     }
     const double mask_fraction = cv::countNonZero(labels.mask) / static_cast<double>(labels.mask.total());
     mask_sum += mask_fraction;
@@ -153,11 +149,7 @@ SimulateSummary simulate(const RigConfig& rig, const SceneConfig& sc, const Simu
   progress.finish();
   writer.commit();
   write_file_atomic(o.out + ".jsonl", log);
-  if (!o.dump_frames.empty()) {
-    YAML::Emitter e;
-    e << manifest;
-    write_file_atomic(o.dump_frames + "/manifest.yaml", std::string(e.c_str()) + "\n");
-  }
+  if (!o.dump_frames.empty()) write_file_atomic(o.dump_frames + "/manifest.yaml", manifest.ToYaml());
   SimulateSummary s;
   s.scenes = end - begin;
   s.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

@@ -336,6 +336,10 @@ struct DnnlUNet::Impl {
   tag inner() const { return block == 0 ? tag::nhwc : block == 8 ? tag::nChw8c : tag::nChw16c; }
   tag outer() const { return block == 0 ? tag::nhwc : in_channels < block ? tag::nchw : tag::any; }
   tag head_out() const { return block == 0 ? tag::nhwc : tag::any; }
+  // The blocked layouts hold whole blocks: networks with other widths run on ATen.
+  bool fits() const {
+    return block == 0 || std::all_of(widths.begin(), widths.end(), [&](int64_t c) { return c % block == 0; });
+  }
   mutable std::map<const FoldedConv*, WeightCache> weight_cache;
 
   struct Plan {
@@ -377,9 +381,7 @@ struct DnnlUNet::Impl {
       p->reference = p->reference || reference;
       p->scratchpad = std::max(p->scratchpad, scratchpad.get_size());
     };
-    // The blocked layouts hold whole blocks: widths that are not multiples
-    // of the block run on ATen.
-    if (block > 0 && std::any_of(widths.begin(), widths.end(), [&](int64_t c) { return c % block != 0; })) {
+    if (!fits()) {
       p->reference = true;
       slot = std::move(p);
       return *slot;
@@ -504,7 +506,12 @@ DnnlUNet::DnnlUNet(const FoldedUNetWeights& weights, torch::ScalarType type) : i
     const auto b_up = u.b.detach().to(type).reshape({c, 4}).contiguous();  // [o, sub-pixel]
     const auto w_dec = d[0].w.detach().to(type).narrow(1, skip, c);
     const auto w_dec_taps = w_dec.permute({2, 3, 0, 1}).contiguous();  // [ty][tx] -> [out, c]
-    const auto w_up_subs = w_up.permute({1, 0, 2}).contiguous();       // [sub-pixel] -> [c, in]
+    // Each tap's product with all four sub-pixels' upsampling weights in one
+    // matmul, [out, c] x [c, 4 in] (column block s: sub-pixel s): 9 products
+    // per stage instead of 36 of a quarter the size.
+    const auto w_up_all = w_up.reshape({c, 4 * in}).contiguous();
+    auto tap_products = torch::zeros({9, out, 4 * in}, f32);
+    for (int64_t t = 0; t < 9; ++t) add_product(w_dec_taps[t / 3][t % 3], w_up_all, tap_products[t]);
     auto floor_div = [](int64_t a) { return a >= 0 ? a / 2 : -((1 - a) / 2); };
     // The upsampling's bias through the 3x3 convolution: where all taps fall
     // inside the image, a constant per sub-pixel, added by the 2x2
@@ -531,7 +538,7 @@ DnnlUNet::DnnlUNet(const FoldedUNetWeights& weights, torch::ScalarType type) : i
         for (int64_t tx = -1; tx <= 1; ++tx) {
           const int64_t ly = floor_div(dy + ty) + 1 - dy, lx = floor_div(dx + tx) + 1 - dx;
           const int64_t sub_read = ((dy + ty + 2) % 2) * 2 + (dx + tx + 2) % 2;
-          add_product(w_dec_taps[ty + 1][tx + 1], w_up_subs[sub_read], k[ly][lx]);
+          k[ly][lx] += tap_products[(ty + 1) * 3 + tx + 1].narrow(1, sub_read * in, in);
         }
       // This sub-pixel's pixels have row class 2 - dy inside the image and
       // 0 (dy = 0) or 3 (dy = 1) on its border; likewise the columns.
@@ -569,6 +576,8 @@ DnnlUNet::DnnlUNet(const FoldedUNetWeights& weights, torch::ScalarType type) : i
 }
 
 DnnlUNet::~DnnlUNet() = default;
+
+bool DnnlUNet::fits() const { return impl_->fits(); }
 
 bool DnnlUNet::available(torch::ScalarType type) {
   // oneDNN has bf16 kernels only on CPUs with AVX-512 (natively with
@@ -735,6 +744,7 @@ DnnlUNet::DnnlUNet(const FoldedUNetWeights&, torch::ScalarType) {
   throw std::logic_error("DnnlUNet: this build has no shared oneDNN (see src/model/CMakeLists.txt)");
 }
 DnnlUNet::~DnnlUNet() = default;
+bool DnnlUNet::fits() const { return false; }
 bool DnnlUNet::available(torch::ScalarType) { return false; }
 torch::Tensor DnnlUNet::forward(const torch::Tensor&, std::vector<PassStep>*) const {
   throw std::logic_error("DnnlUNet: not available in this build");

@@ -67,8 +67,8 @@ class DnnlUNet {
   // x: [N, C, H, W] float32 on the CPU, H and W multiples of 2^depth, C at
   // most the first convolution's input channels (the others read as zero).
   // Returns [N, out, H, W] float32, or an undefined tensor where oneDNN has
-  // only its reference kernels for these shapes, or a float32 network's
-  // widths are not multiples of the channel block (the caller then uses ATen).
+  // only its reference kernels for these shapes or the network does not fit
+  // the layout (fits() false; the caller then uses ATen).
   // Networks of one shape share a pool of activation buffers: a call takes a
   // free set (or makes one), so calls may run at the same time.
   // With profile, each step is waited for, timed and appended to it
@@ -80,6 +80,9 @@ class DnnlUNet {
   // the networks of this shape, their pages touched. Returns false where
   // forward() would fall back to ATen (reference kernels for these shapes).
   bool prepare(int64_t n, int64_t h, int64_t w, int workspaces = 1) const;
+  // False for a float32 network whose widths are not whole channel blocks
+  // (the blocked layout holds whole blocks); forward() then runs nothing.
+  bool fits() const;
   // True where this build has the shared oneDNN and oneDNN has kernels of
   // this type for this CPU (bf16: AVX-512 or AMX, not AVX2-only CPUs).
   static bool available(torch::ScalarType type = torch::kBFloat16);

@@ -97,8 +97,10 @@ InferenceUNetImpl::InferenceUNetImpl(UNet& net, torch::ScalarType dtype, bool us
   for (auto& b : dec_)
     for (auto& c : b) reg(c);
   reg(head_);
-  if (use_dnnl && (dtype == torch::kBFloat16 || dtype == torch::kFloat32) && DnnlUNet::available(dtype))
+  if (use_dnnl && (dtype == torch::kBFloat16 || dtype == torch::kFloat32) && DnnlUNet::available(dtype)) {
     dnnl_ = std::make_shared<DnnlUNet>(FoldedUNetWeights{enc_, dec_, bottleneck_, up_, head_, in_channels_}, dtype);
+    if (!dnnl_->fits()) dnnl_.reset();
+  }
 }
 
 torch::Tensor InferenceUNetImpl::conv(const torch::Tensor& x, const Conv& c, int64_t padding) const {

@@ -7,69 +7,58 @@
 namespace hsure::train {
 
 namespace {
+
+// Every key of a training configuration, once: f(section, key, field) for
+// each, in the order of the file. The reader and the writer both walk it,
+// so a key cannot be read but not written (and so fall back to its default
+// on --resume) or written but not read; tests/test_train.cpp checks the docs
+// table against the writer's keys.
+template <class Config, class F>
+void for_each_field(Config& c, F&& f) {
+  f("model", "kind", c.kind);
+  f("model", "width", c.width);
+  f("model", "depth", c.depth);
+  f("model", "dropout", c.dropout);
+  f("model", "upsample", c.upsample);
+  f("loss", "alpha", c.loss.alpha);
+  f("loss", "beta_max", c.loss.beta_max);
+  f("loss", "beta_warmup_epochs", c.loss.beta_warmup_epochs);
+  f("loss", "logvar_min", c.loss.logvar_min);
+  f("loss", "logvar_max", c.loss.logvar_max);
+  f("loss", "logvar_init", c.loss.logvar_init);
+  f("loss", "nll", c.loss.nll);
+  f("loss", "beta_nll_exponent", c.loss.beta_nll_exponent);
+  f("optim", "lr", c.lr);
+  f("optim", "weight_decay", c.weight_decay);
+  f("optim", "grad_clip_norm", c.grad_clip_norm);
+  f("optim", "logvar_lr_multiplier", c.logvar_lr_multiplier);
+  f("schedule", "T_0", c.T_0);
+  f("schedule", "T_mult", c.T_mult);
+  f("schedule", "eta_min", c.eta_min);
+  f("schedule", "first_cycle_epochs", c.first_cycle_epochs);
+  f("train", "epochs", c.epochs);
+  f("train", "batch_size", c.batch_size);
+  f("train", "accumulation", c.accumulation);
+  f("train", "early_stopping_patience", c.early_stopping_patience);
+  f("train", "snapshots", c.snapshots);
+  f("train", "seed", c.seed);
+  f("train", "flip_along_fringes", c.flip_along_fringes);
+  f("precision", "cpu", c.precision_cpu);
+  f("precision", "cuda", c.precision_cuda);
+  f("precision", "channels_last", c.channels_last);
+  f("data", "input_size", c.input_size);
+}
+
 TrainConfig from_node(YAML::Node node, const std::string& name) {
   YamlMap root(node, "", name);
   TrainConfig c;
-  {
-    YamlMap m = root.child("model");
-    m.get("kind", c.kind);
-    m.get("width", c.width);
-    m.get("depth", c.depth);
-    m.get("dropout", c.dropout);
-    m.get("upsample", c.upsample);
-    m.finish();
-  }
-  {
-    YamlMap m = root.child("loss");
-    m.get("alpha", c.loss.alpha);
-    m.get("beta_max", c.loss.beta_max);
-    m.get("beta_warmup_epochs", c.loss.beta_warmup_epochs);
-    m.get("logvar_min", c.loss.logvar_min);
-    m.get("logvar_max", c.loss.logvar_max);
-    m.get("logvar_init", c.loss.logvar_init);
-    m.get("nll", c.loss.nll);
-    m.get("beta_nll_exponent", c.loss.beta_nll_exponent);
-    m.finish();
-  }
-  {
-    YamlMap m = root.child("optim");
-    m.get("lr", c.lr);
-    m.get("weight_decay", c.weight_decay);
-    m.get("grad_clip_norm", c.grad_clip_norm);
-    m.get("logvar_lr_multiplier", c.logvar_lr_multiplier);
-    m.finish();
-  }
-  {
-    YamlMap m = root.child("schedule");
-    m.get("T_0", c.T_0);
-    m.get("T_mult", c.T_mult);
-    m.get("eta_min", c.eta_min);
-    m.get("first_cycle_epochs", c.first_cycle_epochs);
-    m.finish();
-  }
-  {
-    YamlMap m = root.child("train");
-    m.get("epochs", c.epochs);
-    m.get("batch_size", c.batch_size);
-    m.get("accumulation", c.accumulation);
-    m.get("early_stopping_patience", c.early_stopping_patience);
-    m.get("snapshots", c.snapshots);
-    m.get("seed", c.seed);
-    m.get("flip_along_fringes", c.flip_along_fringes);
-    m.finish();
-  }
-  {
-    YamlMap m = root.child("precision");
-    m.get("cpu", c.precision_cpu);
-    m.get("cuda", c.precision_cuda);
-    m.get("channels_last", c.channels_last);
-    m.finish();
-  }
-  {
-    YamlMap m = root.child("data");
-    m.get("input_size", c.input_size);
-    m.finish();
-  }
+  // One reader per section, each rejecting the keys it was never asked for.
+  std::vector<std::pair<std::string, YamlMap>> sections;
+  for_each_field(c, [&](const char* section, const char* key, auto& field) {
+    if (sections.empty() || sections.back().first != section) sections.emplace_back(section, root.child(section));
+    sections.back().second.get(key, field);
+  });
+  for (const auto& s : sections) s.second.finish();
   root.finish();
   try {
     c.Check();
@@ -100,43 +89,11 @@ TrainConfig parse_train_config(const std::string& text, const std::string& name,
 
 std::string to_yaml(const TrainConfig& c) {
   YAML::Node n;
-  auto flow = [](const std::vector<int>& v) {
-    YAML::Node s(v);
-    s.SetStyle(YAML::EmitterStyle::Flow);
-    return s;
-  };
-  n["model"]["kind"] = c.kind;
-  n["model"]["width"] = c.width;
-  n["model"]["depth"] = c.depth;
-  n["model"]["dropout"] = c.dropout;
-  n["model"]["upsample"] = c.upsample;
-  n["loss"]["alpha"] = c.loss.alpha;
-  n["loss"]["beta_max"] = c.loss.beta_max;
-  n["loss"]["beta_warmup_epochs"] = c.loss.beta_warmup_epochs;
-  n["loss"]["logvar_min"] = c.loss.logvar_min;
-  n["loss"]["logvar_max"] = c.loss.logvar_max;
-  n["loss"]["logvar_init"] = c.loss.logvar_init;
-  n["loss"]["nll"] = c.loss.nll;
-  n["loss"]["beta_nll_exponent"] = c.loss.beta_nll_exponent;
-  n["optim"]["lr"] = c.lr;
-  n["optim"]["weight_decay"] = c.weight_decay;
-  n["optim"]["grad_clip_norm"] = c.grad_clip_norm;
-  n["optim"]["logvar_lr_multiplier"] = c.logvar_lr_multiplier;
-  n["schedule"]["T_0"] = c.T_0;
-  n["schedule"]["T_mult"] = c.T_mult;
-  n["schedule"]["eta_min"] = c.eta_min;
-  n["schedule"]["first_cycle_epochs"] = c.first_cycle_epochs;
-  n["train"]["epochs"] = c.epochs;
-  n["train"]["batch_size"] = c.batch_size;
-  n["train"]["accumulation"] = c.accumulation;
-  n["train"]["early_stopping_patience"] = c.early_stopping_patience;
-  n["train"]["snapshots"] = flow(c.snapshots);
-  n["train"]["seed"] = c.seed;
-  n["train"]["flip_along_fringes"] = c.flip_along_fringes;
-  n["precision"]["cpu"] = c.precision_cpu;
-  n["precision"]["cuda"] = c.precision_cuda;
-  n["precision"]["channels_last"] = c.channels_last;
-  n["data"]["input_size"] = flow(c.input_size);
+  for_each_field(c, [&](const char* section, const char* key, const auto& field) {
+    YAML::Node v(field);
+    if (v.IsSequence()) v.SetStyle(YAML::EmitterStyle::Flow);
+    n[section][key] = v;
+  });
   YAML::Emitter e;
   e << n;
   return std::string(e.c_str()) + "\n";
