@@ -36,8 +36,11 @@ struct Layer {
 // plan runs (model::DnnlUNet: per decoder stage, the upsampling and the
 // upsampled part as four 2x2 sub-pixel convolutions at the low resolution,
 // padded 1 - dy, 1 - dx before and dy, dx after; timed here with square
-// padding, the mixed sub-pixels as (1, 1): the same work).
-inline std::vector<Layer> unet_layers(int64_t width, int64_t depth, int64_t size, int64_t in, bool plan = false) {
+// padding, the mixed sub-pixels as (1, 1): the same work); merged[j] false
+// (stage j, the deepest first): that stage unmerged, its upsampling as
+// four 1x1 convolutions and the upsampled part's 3x3 convolution.
+inline std::vector<Layer> unet_layers(int64_t width, int64_t depth, int64_t size, int64_t in, bool plan = false,
+                                      const std::vector<bool>& merged = {}) {
   std::vector<Layer> layers;
   int64_t s = size;
   for (int64_t k = 0; k < depth; ++k) {
@@ -53,15 +56,19 @@ inline std::vector<Layer> unet_layers(int64_t width, int64_t depth, int64_t size
   in = wb;
   for (int64_t k = depth - 1; k >= 0; --k) {
     const int64_t w = width << k;
-    if (plan) {
+    const std::size_t j = static_cast<std::size_t>(depth - 1 - k);
+    const bool merge = plan && (merged.empty() || merged[j]);
+    if (merge) {
       for (int64_t d : {0, 1, 1, 1}) layers.push_back({in, w, 2, s, 1 - d, d, "sub_pixel", k});
+    } else if (plan) {
+      for (int d = 0; d < 4; ++d) layers.push_back({in, in / 2, 1, s, -1, -1, "sub_pixel", k});
     } else {
       // the upsampling, as a 1x1 conv at the low resolution
       layers.push_back({in, 4 * (in / 2), 1, s, -1, -1, "upsampling", k});
     }
     s *= 2;
     layers.push_back({w, w, 3, s, -1, -1, "dec_a", k});
-    if (!plan) layers.push_back({in / 2, w, 3, s, -1, -1, "dec_a", k});
+    if (!merge) layers.push_back({in / 2, w, 3, s, -1, -1, plan ? "dec_up" : "dec_a", k});
     layers.push_back({w, w, 3, s, -1, -1, "dec_b", k});
     in = w;
   }

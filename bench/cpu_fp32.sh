@@ -55,8 +55,9 @@ for f in 4 1; do
   measure skilled-jemalloc-$f "${PY_JEMALLOC[@]}" $PY bench/reference/infer_reference.py --width 64 --size 256 \
     --frames $f --threads "$CORES" --skilled --dtype fp32
 done
-# Eager, folded and the roofline in one process.
-measure paths "$IB" --precision fp32 --width 64 --size 256 --frames 4 --repeats 1 --rounds 1 --threads "$CORES"
+# Eager, ATen, the plans and the roofline in one process, two interleaved
+# rounds (the best of each kept: the speed of this VM drifts).
+measure paths "$IB" --precision fp32 --width 64 --size 256 --frames 4 --repeats 1 --rounds 2 --threads "$CORES"
 # Training twice, ours and the skilled path alternating: this virtual
 # machine has slow phases of minutes (up to 1.4x); the best of each is kept.
 for round in "" -2; do
@@ -122,15 +123,21 @@ for f in ("4", "1"):
     print(f"| {f} | {g['ms_per_frame']:.0f} | {je['ms_per_frame']:.0f} | {ours:.0f} | {st['lanes']} | "
           f"**{best / ours:.2f}x** |")
 skilled_tflops = p["gflop_per_frame"] / min(j("skilled-glibc-4")["ms_per_frame"], j("skilled-jemalloc-4")["ms_per_frame"])
-print(f"\nRoofline: the fastest large fp32 3x3 convolution (256 -> 256 channels on 4 x 128 x 128, 512 -> 512 on "
-      f"4 x 32 x 32) measured in that process, through ATen in either format ({p['roofline_aten_fp32_tflops']:.3f} "
-      f"TFLOP/s) and as a bare oneDNN primitive in its channel blocks ({p['roofline_dnnl_blocked_fp32_tflops']:.3f}) "
-      f"and on NHWC ({p['roofline_dnnl_nhwc_fp32_tflops']:.3f}): **{p['roofline_fp32_tflops']:.3f} TFLOP/s**. "
-      f"The network's FLOPs over the time, four frames per pass: ours ({p['hsure_path']}) "
-      f"{p['achieved_fp32_tflops']:.3f} TFLOP/s (**{100 * p['achieved_fp32_tflops'] / p['roofline_fp32_tflops']:.0f}%** "
-      f"of the roofline), ATen ({fmt}) {p['achieved_aten_fp32_tflops']:.3f} "
-      f"({100 * p['achieved_aten_fp32_tflops'] / p['roofline_fp32_tflops']:.0f}%), the skilled path "
-      f"{skilled_tflops:.3f} ({100 * skilled_tflops / p['roofline_fp32_tflops']:.0f}%, in its own process).\n")
+peak = p["fma_peak_fp32_tflops"]
+print(f"\nRoofline: the float32 FMA peak of {cores} threads measured by a register-only loop (12 independent "
+      f"chains of {'AVX-512' if 'avx512f' in flags else 'AVX2'} FMAs per thread, `bench/conv_probe.h`): "
+      f"**{peak:.3f} TFLOP/s**. The fastest large fp32 3x3 convolution measured in the same process (256 -> 256 "
+      f"channels on 4 x 128 x 128, 512 -> 512 on 4 x 32 x 32): {p['roofline_aten_fp32_tflops']:.3f} through ATen in "
+      f"either format, {p['roofline_dnnl_blocked_fp32_tflops']:.3f} as a bare oneDNN primitive in its channel "
+      f"blocks, {p['roofline_dnnl_nhwc_fp32_tflops']:.3f} on NHWC.\n")
+print(f"Four frames per pass, ours ({p['hsure_path']}): the FLOPs it executes ({p['plan_gflop_per_frame']:.0f} "
+      f"GFLOP per frame; the upsampling merged into the decoder convolution, model::DnnlUNet) over its time, "
+      f"{p['achieved_executed_fp32_tflops']:.3f} TFLOP/s = "
+      f"**{100 * p['achieved_executed_fp32_tflops'] / peak:.0f}% of the FMA peak**; the article network's FLOPs "
+      f"({p['gflop_per_frame']:.0f} GFLOP per frame) over the same time, {p['achieved_fp32_tflops']:.3f} TFLOP/s "
+      f"({100 * p['achieved_fp32_tflops'] / peak:.0f}%). ATen ({fmt}): {p['achieved_aten_fp32_tflops']:.3f} "
+      f"({100 * p['achieved_aten_fp32_tflops'] / peak:.0f}%); the skilled path (its own process): "
+      f"{skilled_tflops:.3f} ({100 * skilled_tflops / peak:.0f}%).\n")
 print("**Start-up of the 12 networks** (seconds; random weights saved as snapshots):\n")
 print("| frames per pass | load 12 snapshots | fold | setup | first pass | first result after | skilled first result after |")
 print("|---|---|---|---|---|---|---|")

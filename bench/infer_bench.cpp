@@ -219,7 +219,9 @@ int fp32_figures(int width, int size, int frames, int repeats, int rounds) {
   const double roof = std::max({roof_aten, roof_dnnl, roof_dnnl_nhwc});
   const double peak = hsure::bench::fma_peak_flops(at::get_num_threads(), channels_last);
   const double flops = 12 * unet_flops(unet_layers(width, 4, size, 1)) * frames;
-  const double plan_flops = 12 * unet_flops(unet_layers(width, 4, size, 1, true)) * frames;
+  const std::vector<bool> merged =
+      have_plans ? plans.front()->dnnl()->merged_stages(frames, size, size) : std::vector<bool>{};
+  const double plan_flops = 12 * unet_flops(unet_layers(width, 4, size, 1, true, merged)) * frames;
   const double ours = have_plans ? std::min(plan_one, plan_side) : fast;
   auto ms = [&](double s) { return s < 1e29 ? nlohmann::json(1e3 * s / frames) : nlohmann::json(nullptr); };
   std::cout << nlohmann::json{{"precision", "fp32"},
@@ -239,6 +241,7 @@ int fp32_figures(int width, int size, int frames, int repeats, int rounds) {
                               {"hsure_fp32_ms_per_frame", ms(ours)},
                               {"gflop_per_frame", flops / frames / 1e9},
                               {"plan_gflop_per_frame", plan_flops / frames / 1e9},
+                              {"plan_merged_stages", merged},
                               {"achieved_fp32_tflops", flops / ours / 1e12},
                               {"achieved_executed_fp32_tflops", (have_plans ? plan_flops : flops) / ours / 1e12},
                               {"achieved_aten_fp32_tflops", flops / fast / 1e12},

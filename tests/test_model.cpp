@@ -282,18 +282,24 @@ TEST_P(DnnlPlan, EqualsTheFloat64NetworkOfItsWeights) {
     const auto [w, b] = d(weights.head);
     return torch::conv2d(y, w, b);
   };
-  const DnnlUNet plan(weights, type);
-  for (const auto& shape : std::vector<std::array<int64_t, 3>>{{2, 16, 16}, {1, 8, 20}, {1, 4, 4}}) {
-    const auto x = torch::rand({shape[0], in, shape[1], shape[2]});
-    const auto y = plan.forward(x), ref = reference(x);
-    ASSERT_TRUE(y.defined());
-    ASSERT_EQ(y.sizes(), ref.sizes());
-    const double scale = ref.abs().max().item<double>();
-    // bf16 activations: a few roundings of 0.4% each. Measured: 0.3% at
-    // most, 0.1% mean; without the border corrections 37%, with one bias
-    // for all sub-pixels 29%. float32: sums in another order only.
-    EXPECT_LT((y - ref).abs().max().item<double>() / scale, bf16 ? 0.01 : 1e-5) << shape[1] << " x " << shape[2];
-    EXPECT_LT((y - ref).abs().mean().item<double>() / ref.abs().mean().item<double>(), bf16 ? 0.005 : 1e-6);
+  // The decoder stages merged (the 2x2 sub-pixel convolutions) and not
+  // (the upsampling's 1x1 convolution, then the 3x3 one), and auto, which
+  // for float32 merges by size (here: the larger images' shallow stage).
+  for (const auto merge : {SubPixelMerge::kAlways, SubPixelMerge::kNever, SubPixelMerge::kAuto}) {
+    const DnnlUNet plan(weights, type, merge);
+    for (const auto& shape : std::vector<std::array<int64_t, 3>>{{2, 16, 16}, {1, 8, 20}, {1, 4, 4}}) {
+      const auto x = torch::rand({shape[0], in, shape[1], shape[2]});
+      const auto y = plan.forward(x), ref = reference(x);
+      ASSERT_TRUE(y.defined());
+      ASSERT_EQ(y.sizes(), ref.sizes());
+      const double scale = ref.abs().max().item<double>();
+      // bf16 activations: a few roundings of 0.4% each. Measured: 0.3% at
+      // most, 0.1% mean; without the border corrections 37%, with one bias
+      // for all sub-pixels 29%. float32: sums in another order only.
+      EXPECT_LT((y - ref).abs().max().item<double>() / scale, bf16 ? 0.01 : 1e-5)
+          << shape[1] << " x " << shape[2] << ", merge " << static_cast<int>(merge);
+      EXPECT_LT((y - ref).abs().mean().item<double>() / ref.abs().mean().item<double>(), bf16 ? 0.005 : 1e-6);
+    }
   }
 }
 

@@ -314,8 +314,18 @@ struct DnnlUNet::Impl {
   // output sub-pixel (dy, dx) (see the constructor); the bias corrections of
   // the border pixels (shuffle_sub_pixels); the skip part of the first
   // convolution and the second convolution.
-  std::vector<std::array<FoldedConv, 4>> sub_pixel;
-  std::vector<torch::Tensor> border;
+  // Computed by merge_stage on a stage's first merged plan (under mutex),
+  // sized to the depth first: the plans' weight cache keys by address.
+  mutable std::vector<std::array<FoldedConv, 4>> sub_pixel;
+  mutable std::vector<torch::Tensor> border;
+  mutable std::vector<bool> merged;  // sub_pixel[j] and border[j] computed
+  // The stage unmerged: the upsampling as a 1x1 convolution per sub-pixel,
+  // the 3x3 convolution of its upsampled part (no bias), zero border
+  // corrections for the interleaving.
+  std::vector<std::array<FoldedConv, 4>> up_pixel;
+  std::vector<FoldedConv> dec_up;
+  std::vector<torch::Tensor> no_border;
+  SubPixelMerge merge = SubPixelMerge::kAuto;
   std::vector<std::array<FoldedConv, 2>> dec;
   FoldedConv head;
   std::vector<int64_t> widths;  // channels of level k
@@ -342,10 +352,107 @@ struct DnnlUNet::Impl {
   }
   mutable std::map<const FoldedConv*, WeightCache> weight_cache;
 
+  // Whether plans merge decoder stage j for passes of `pixels` output
+  // pixels (frames x stage height x width). Merging costs 36 out c in
+  // multiply-adds once; unmerged, the stage does in c + 9 c out - 4 in out
+  // more per output pixel of every pass (3 c^2 for in = 2 c, out = c).
+  // float32 merges where that pays back within two passes of this size:
+  // for 256 x 256 frames all stages but the deepest, which would cost the
+  // FLOPs of about 12 one-frame passes of it (about 60% of the setup of 12
+  // width-64 networks on AVX2, docs/performance.md). bf16 merges every
+  // stage (its products run at the bf16 rate: about 40 ms per width-64
+  // network on AMX), unless asked otherwise.
+  bool merge_pays(int64_t j, int64_t pixels) const {
+    if (merge != SubPixelMerge::kAuto) return merge == SubPixelMerge::kAlways;
+    if (type == torch::kBFloat16) return true;
+    const double c = static_cast<double>(up_pixel[j][0].w.size(0)), in = static_cast<double>(up_pixel[j][0].w.size(1)),
+                 out = static_cast<double>(dec_up[j].w.size(0));
+    return 36 * out * c * in <= 2 * (in * c + 9 * c * out - 4 * in * out) * static_cast<double>(pixels);
+  }
+
+  // Stage j merged (see the constructor for the map): sub_pixel[j] and
+  // border[j] from up_pixel[j] and dec_up[j], once.
+  void merge_stage(int64_t j) const {
+    if (merged[j]) return;
+    auto cast = [this](const torch::Tensor& t) {
+      return t.to(type).contiguous(t.dim() == 4 ? at::MemoryFormat::ChannelsLast : at::MemoryFormat::Contiguous);
+    };
+    // The upsampling (a 1x1 convolution to the sub-pixels, no activation)
+    // followed by the 3x3 convolution of its output is one linear map. The
+    // output sub-pixel (dy, dx) of high-resolution pixel (2y + dy, 2x + dx)
+    // reads low-resolution rows y - 1 + dy .. y + dy and likewise columns: a
+    // 2x2 convolution of the low-resolution input (padding 1 - dy before, dy
+    // after), its tap (ly, lx) the sum over the 3x3 taps (ty, tx) landing
+    // there of W_dec(ty, tx) W_up(sub-pixel of the row and column read).
+    // 8 c^2 instead of 11 c^2 multiply-adds per output pixel, and no
+    // upsampled image, for 32 c^2 weights instead of 17 c^2 (10 MB more per
+    // width-64 network). The products of the plan's weights (bf16 or
+    // float32) summed in float32 on oneDNN's matmul (144 c^3 multiply-adds
+    // per stage: about 40 ms per width-64 network in all, where ATen's
+    // float32 mm took 4.4 s here), rounded to bf16 once for the bf16 plan.
+    const auto f32 = torch::kFloat32;
+    const int64_t c = up_pixel[j][0].w.size(0), in = up_pixel[j][0].w.size(1), out = dec_up[j].w.size(0);
+    std::vector<torch::Tensor> ws, bs;
+    for (const auto& f : up_pixel[j]) {
+      ws.push_back(f.w.reshape({c, in}));
+      bs.push_back(f.b);
+    }
+    const auto w_up = torch::stack(ws, 1);                                   // [c, 4, in]: channel o * 4 + dy * 2 + dx
+    const auto b_up = torch::stack(bs, 1).contiguous();                      // [o, sub-pixel]
+    const auto w_dec_taps = dec_up[j].w.permute({2, 3, 0, 1}).contiguous();  // [ty][tx] -> [out, c]
+    // Each tap's product with all four sub-pixels' upsampling weights in one
+    // matmul, [out, c] x [c, 4 in] (column block s: sub-pixel s): 9 products
+    // per stage instead of 36 of a quarter the size.
+    const auto w_up_all = w_up.reshape({c, 4 * in}).contiguous();
+    auto tap_products = torch::zeros({9, out, 4 * in}, f32);
+    for (int64_t t = 0; t < 9; ++t) add_product(w_dec_taps[t / 3][t % 3], w_up_all, tap_products[t]);
+    auto floor_div = [](int64_t a) { return a >= 0 ? a / 2 : -((1 - a) / 2); };
+    // The upsampling's bias through the 3x3 convolution: where all taps fall
+    // inside the image, a constant per sub-pixel, added by the 2x2
+    // convolutions; the taps falling into the zero padding of the border
+    // pixels are corrected in shuffle_sub_pixels. The bias map of a 4 x 4
+    // image holds every class of pixel there, so it is exact for any even
+    // image size.
+    auto tap_bias = torch::zeros({3, 3, out, 4}, f32);  // W_dec(ty, tx) b_up(sub-pixel)
+    for (int64_t t = 0; t < 9; ++t) add_product(w_dec_taps[t / 3][t % 3], b_up, tap_bias[t / 3][t % 3]);
+    auto bias_map = torch::zeros({4, 4, out}, f32);
+    for (int64_t y = 0; y < 4; ++y)
+      for (int64_t x = 0; x < 4; ++x)
+        for (int64_t t = 0; t < 9; ++t) {
+          const int64_t yy = y + t / 3 - 1, xx = x + t % 3 - 1;
+          if (yy >= 0 && yy < 4 && xx >= 0 && xx < 4)
+            bias_map[y][x] += tap_bias[t / 3][t % 3].select(1, (yy % 2) * 2 + xx % 2);
+        }
+    auto& sub = sub_pixel[j];
+    auto border = torch::zeros({4, 4, out}, f32);
+    for (int64_t sp = 0; sp < 4; ++sp) {
+      const int64_t dy = sp / 2, dx = sp % 2;
+      auto k = torch::zeros({2, 2, out, in}, f32);
+      for (int64_t ty = -1; ty <= 1; ++ty)
+        for (int64_t tx = -1; tx <= 1; ++tx) {
+          const int64_t ly = floor_div(dy + ty) + 1 - dy, lx = floor_div(dx + tx) + 1 - dx;
+          const int64_t sub_read = ((dy + ty + 2) % 2) * 2 + (dx + tx + 2) % 2;
+          k[ly][lx] += tap_products[(ty + 1) * 3 + tx + 1].narrow(1, sub_read * in, in);
+        }
+      // This sub-pixel's pixels have row class 2 - dy inside the image and
+      // 0 (dy = 0) or 3 (dy = 1) on its border; likewise the columns.
+      const int64_t inner_y = 2 - dy, inner_x = 2 - dx, edge_y = 3 * dy, edge_x = 3 * dx;
+      const auto inner = bias_map[inner_y][inner_x];
+      sub[sp] = {cast(k.permute({2, 3, 0, 1})), cast(inner)};
+      for (int64_t cy : {edge_y, inner_y})
+        for (int64_t cx : {edge_x, inner_x})
+          if (cy != inner_y || cx != inner_x) border[cy][cx] = bias_map[cy][cx] - inner;
+    }
+    this->border[j] = border.contiguous();
+    merged[j] = true;
+  }
+
   struct Plan {
     std::vector<std::array<Conv, 2>> enc;
     std::array<Conv, 2> bottleneck;
-    std::vector<std::array<Conv, 4>> sub_pixel;
+    std::vector<std::array<Conv, 4>> sub_pixel;  // merged: 2x2; unmerged: the 1x1 upsampling
+    std::vector<bool> merged;
+    std::vector<Conv> dec_up;  // unmerged stages only
     std::vector<std::array<Conv, 2>> dec;
     Conv head;
     // float32: the NCHW input into the first convolution's layout, where
@@ -408,11 +515,17 @@ struct DnnlUNet::Impl {
     for (int64_t j = 0; j < depth; ++j) {
       const int64_t k = depth - 1 - j, hk = h >> k, wk = w >> k;
       std::array<Conv, 4> sub;
+      const bool merge_here = merge_pays(j, n * hk * wk);
+      if (merge_here) merge_stage(j);
       for (int64_t sp = 0; sp < 4; ++sp) {
         const int64_t dy = sp / 2, dx = sp % 2;
-        sub[sp] = padded(sub_pixel[j][sp], hk / 2, wk / 2, Post::None, act, {{1 - dy, 1 - dx}, {dy, dx}}, between);
+        sub[sp] = merge_here
+                      ? padded(sub_pixel[j][sp], hk / 2, wk / 2, Post::None, act, {{1 - dy, 1 - dx}, {dy, dx}}, between)
+                      : conv(up_pixel[j][sp], hk / 2, wk / 2, Post::None, act, between);
       }
       p->sub_pixel.push_back(std::move(sub));
+      p->merged.push_back(merge_here);
+      p->dec_up.push_back(merge_here ? Conv() : conv(dec_up[j], hk, wk, Post::None, act, between));
       // The skip part sums onto the sub-pixel outputs shuffled into its output.
       p->dec.push_back(
           {conv(dec[j][0], hk, wk, Post::SumRelu, act, between), conv(dec[j][1], hk, wk, Post::Relu, act, between)});
@@ -462,7 +575,7 @@ struct DnnlUNet::Impl {
   }
 };
 
-DnnlUNet::DnnlUNet(const FoldedUNetWeights& weights, torch::ScalarType type) : impl_(new Impl) {
+DnnlUNet::DnnlUNet(const FoldedUNetWeights& weights, torch::ScalarType type, SubPixelMerge merge) : impl_(new Impl) {
   auto& m = *impl_;
   if (type != torch::kBFloat16 && type != torch::kFloat32) throw Error("DnnlUNet: the plan is bf16 or float32");
   m.type = type;
@@ -488,71 +601,25 @@ DnnlUNet::DnnlUNet(const FoldedUNetWeights& weights, torch::ScalarType type) : i
     if (d[0].w.size(1) != skip + c || out != skip)
       throw Error("DnnlUNet: decoder stage " + std::to_string(j) +
                   " does not read the skip and the upsampled channels into the skip's width");
-    // The upsampling (a 1x1 convolution to the sub-pixels, no activation)
-    // followed by the 3x3 convolution of its output is one linear map. The
-    // output sub-pixel (dy, dx) of high-resolution pixel (2y + dy, 2x + dx)
-    // reads low-resolution rows y - 1 + dy .. y + dy and likewise columns: a
-    // 2x2 convolution of the low-resolution input (padding 1 - dy before, dy
-    // after), its tap (ly, lx) the sum over the 3x3 taps (ty, tx) landing
-    // there of W_dec(ty, tx) W_up(sub-pixel of the row and column read).
-    // 8 c^2 instead of 11 c^2 multiply-adds per output pixel, and no
-    // upsampled image, for 32 c^2 weights instead of 17 c^2 (10 MB more per
-    // width-64 network). The products of the plan's weights (bf16 or
-    // float32) summed in float32 on oneDNN's matmul (144 c^3 multiply-adds
-    // per stage: about 40 ms per width-64 network in all, where ATen's
-    // float32 mm took 4.4 s here), rounded to bf16 once for the bf16 plan.
-    const auto f32 = torch::kFloat32;
-    const auto w_up = u.w.detach().to(type).reshape({c, 4, in});           // channel o * 4 + dy * 2 + dx
-    const auto b_up = u.b.detach().to(type).reshape({c, 4}).contiguous();  // [o, sub-pixel]
-    const auto w_dec = d[0].w.detach().to(type).narrow(1, skip, c);
-    const auto w_dec_taps = w_dec.permute({2, 3, 0, 1}).contiguous();  // [ty][tx] -> [out, c]
-    // Each tap's product with all four sub-pixels' upsampling weights in one
-    // matmul, [out, c] x [c, 4 in] (column block s: sub-pixel s): 9 products
-    // per stage instead of 36 of a quarter the size.
-    const auto w_up_all = w_up.reshape({c, 4 * in}).contiguous();
-    auto tap_products = torch::zeros({9, out, 4 * in}, f32);
-    for (int64_t t = 0; t < 9; ++t) add_product(w_dec_taps[t / 3][t % 3], w_up_all, tap_products[t]);
-    auto floor_div = [](int64_t a) { return a >= 0 ? a / 2 : -((1 - a) / 2); };
-    // The upsampling's bias through the 3x3 convolution: where all taps fall
-    // inside the image, a constant per sub-pixel, added by the 2x2
-    // convolutions; the taps falling into the zero padding of the border
-    // pixels are corrected in shuffle_sub_pixels. The bias map of a 4 x 4
-    // image holds every class of pixel there, so it is exact for any even
-    // image size.
-    auto tap_bias = torch::zeros({3, 3, out, 4}, f32);  // W_dec(ty, tx) b_up(sub-pixel)
-    for (int64_t t = 0; t < 9; ++t) add_product(w_dec_taps[t / 3][t % 3], b_up, tap_bias[t / 3][t % 3]);
-    auto bias_map = torch::zeros({4, 4, out}, f32);
-    for (int64_t y = 0; y < 4; ++y)
-      for (int64_t x = 0; x < 4; ++x)
-        for (int64_t t = 0; t < 9; ++t) {
-          const int64_t yy = y + t / 3 - 1, xx = x + t % 3 - 1;
-          if (yy >= 0 && yy < 4 && xx >= 0 && xx < 4)
-            bias_map[y][x] += tap_bias[t / 3][t % 3].select(1, (yy % 2) * 2 + xx % 2);
-        }
-    std::array<FoldedConv, 4> sub;
-    auto border = torch::zeros({4, 4, out}, f32);
-    for (int64_t sp = 0; sp < 4; ++sp) {
-      const int64_t dy = sp / 2, dx = sp % 2;
-      auto k = torch::zeros({2, 2, out, in}, f32);
-      for (int64_t ty = -1; ty <= 1; ++ty)
-        for (int64_t tx = -1; tx <= 1; ++tx) {
-          const int64_t ly = floor_div(dy + ty) + 1 - dy, lx = floor_div(dx + tx) + 1 - dx;
-          const int64_t sub_read = ((dy + ty + 2) % 2) * 2 + (dx + tx + 2) % 2;
-          k[ly][lx] += tap_products[(ty + 1) * 3 + tx + 1].narrow(1, sub_read * in, in);
-        }
-      // This sub-pixel's pixels have row class 2 - dy inside the image and
-      // 0 (dy = 0) or 3 (dy = 1) on its border; likewise the columns.
-      const int64_t inner_y = 2 - dy, inner_x = 2 - dx, edge_y = 3 * dy, edge_x = 3 * dx;
-      const auto inner = bias_map[inner_y][inner_x];
-      sub[sp] = {cast(k.permute({2, 3, 0, 1})), cast(inner)};
-      for (int64_t cy : {edge_y, inner_y})
-        for (int64_t cx : {edge_x, inner_x})
-          if (cy != inner_y || cx != inner_x) border[cy][cx] = bias_map[cy][cx] - inner;
-    }
-    m.sub_pixel.push_back(std::move(sub));
-    m.border.push_back(border.contiguous());
+    // Unmerged: the upsampling as one 1x1 convolution per sub-pixel (its
+    // output channels o * 4 + sub-pixel), then the 3x3 convolution of the
+    // upsampled part; merged (merge_stage) from these on first use.
+    const auto w_up = cast(u.w.reshape({c, 4, in, 1, 1}).contiguous());
+    const auto b_up = cast(u.b.reshape({c, 4}).contiguous());
+    std::array<FoldedConv, 4> up;
+    for (int64_t sp = 0; sp < 4; ++sp)
+      up[sp] = {cast(w_up.select(1, sp).contiguous()), cast(b_up.select(1, sp).contiguous())};
+    m.up_pixel.push_back(std::move(up));
+    m.dec_up.push_back({cast(d[0].w.narrow(1, skip, c)), torch::Tensor()});
+    m.no_border.push_back(torch::zeros({4, 4, out}, torch::kFloat32));
     m.dec.push_back({FoldedConv{cast(d[0].w.narrow(1, 0, skip)), cast(d[0].b)}, copy(d[1])});
   }
+  m.sub_pixel.resize(m.depth);
+  m.border.resize(m.depth);
+  m.merged.assign(m.depth, false);
+  m.merge = merge;
+  if (merge == SubPixelMerge::kAlways || (merge == SubPixelMerge::kAuto && type == torch::kBFloat16))
+    for (int64_t j = 0; j < m.depth; ++j) m.merge_stage(j);
   m.head = copy(weights.head);
   // The first convolution reads the real channels, for bf16 padded to an
   // even count: bf16 pairs are what AMX multiplies, and with 2 channels for
@@ -690,23 +757,40 @@ torch::Tensor DnnlUNet::forward(const torch::Tensor& x, std::vector<PassStep>* p
   run(plan->bottleneck[1], ws.bottleneck_a, ws.bottleneck_y);
   step("bottleneck_b", m.depth);
   in = &ws.bottleneck_y;
+  // Decoder stage j writes its four sub-pixel outputs (one after another)
+  // to t, the stage buffer its input is not in, and interleaves them into
+  // a, the other one (its input, read by then). Merged: the skip part sums
+  // onto a, the second convolution writes t, the stage's output; unmerged:
+  // the upsampled part's convolution writes t, the skip part sums onto it,
+  // the second convolution writes a, the output.
+  const torch::Tensor* spare = &ws.stage[0];
   for (int64_t j = 0; j < m.depth; ++j) {
     const int64_t k = m.depth - 1 - j;
     const int64_t hl = h >> (k + 1), wl = w >> (k + 1), q = n * hl * wl * m.widths[k];
-    const torch::Tensor &t = ws.stage[j % 2], &a = ws.stage[(j + 1) % 2];
+    const torch::Tensor& t = *spare;
+    const torch::Tensor& a = spare == &ws.stage[0] ? ws.stage[1] : ws.stage[0];
+    const bool merged = plan->merged[j];
     for (int64_t sp = 0; sp < 4; ++sp) run(plan->sub_pixel[j][sp], *in, t.narrow(0, sp * q, q));
     step("sub_pixel", k);
     stream.wait();
+    const torch::Tensor& border = merged ? m.border[j] : m.no_border[j];
     if (bf16)
-      shuffle_sub_pixels<c10::BFloat16>(t, q, a, images(k), hl, wl, pixel(k), m.widths[k], m.border[j]);
+      shuffle_sub_pixels<c10::BFloat16>(t, q, a, images(k), hl, wl, pixel(k), m.widths[k], border);
     else
-      shuffle_sub_pixels<float>(t, q, a, images(k), hl, wl, pixel(k), m.widths[k], m.border[j]);
+      shuffle_sub_pixels<float>(t, q, a, images(k), hl, wl, pixel(k), m.widths[k], border);
     step("interleave", k);
-    run(plan->dec[j][0], ws.s[k], a);  // sum post-op: adds the skip part onto the shuffled sub-pixels
+    const torch::Tensor& sum = merged ? a : t;
+    if (!merged) {
+      run(plan->dec_up[j], a, t);
+      step("dec_up", k);
+    }
+    run(plan->dec[j][0], ws.s[k], sum);  // sum post-op: adds the skip part onto the upsampled part
     step("dec_a", k);
-    run(plan->dec[j][1], a, t);  // the sub-pixel outputs are interleaved: t is free
+    const torch::Tensor& out = merged ? t : a;
+    run(plan->dec[j][1], sum, out);
     step("dec_b", k);
-    in = &t;
+    in = &out;
+    spare = &sum;
   }
   run(plan->head, *in, ws.out);
   stream.wait();
@@ -737,10 +821,12 @@ bool DnnlUNet::prepare(int64_t n, int64_t h, int64_t w, int workspaces) const {
   return true;
 }
 
+std::vector<bool> DnnlUNet::merged_stages(int64_t n, int64_t h, int64_t w) const { return impl_->plan(n, h, w).merged; }
+
 #else
 
 struct DnnlUNet::Impl {};
-DnnlUNet::DnnlUNet(const FoldedUNetWeights&, torch::ScalarType) {
+DnnlUNet::DnnlUNet(const FoldedUNetWeights&, torch::ScalarType, SubPixelMerge) {
   throw std::logic_error("DnnlUNet: this build has no shared oneDNN (see src/model/CMakeLists.txt)");
 }
 DnnlUNet::~DnnlUNet() = default;
@@ -750,6 +836,9 @@ torch::Tensor DnnlUNet::forward(const torch::Tensor&, std::vector<PassStep>*) co
   throw std::logic_error("DnnlUNet: not available in this build");
 }
 bool DnnlUNet::prepare(int64_t, int64_t, int64_t, int) const {
+  throw std::logic_error("DnnlUNet: not available in this build");
+}
+std::vector<bool> DnnlUNet::merged_stages(int64_t, int64_t, int64_t) const {
   throw std::logic_error("DnnlUNet: not available in this build");
 }
 

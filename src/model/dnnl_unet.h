@@ -9,8 +9,8 @@
 // conv(s, W_s) + conv(u, W_u), oneDNN's sum post-op), the upsampling and the
 // convolution of its output are merged into four 2x2 convolutions of the
 // low-resolution input, one per output sub-pixel (27% fewer multiply-adds
-// for that pair, no upsampled image), whose outputs one copy interleaves,
-// and max pooling is a vectorised loop. bf16 activations are NHWC; float32
+// for that pair, no upsampled image; see SubPixelMerge), whose outputs one
+// copy interleaves, and max pooling is a vectorised loop. bf16 activations are NHWC; float32
 // ones are in oneDNN's channel blocks (8 channels on AVX2, 16 on AVX-512),
 // the layout of its fast float32 kernels, which ATen reorders into and out
 // of around every convolution. Available where the build found the system
@@ -52,17 +52,26 @@ struct PassStep {
   // enc_a, enc_b: the encoder convolutions; pool: max pooling; bottleneck_a,
   // bottleneck_b; sub_pixel: the four 2x2 convolutions of a decoder stage;
   // interleave: their outputs into the decoder's, with the border bias
-  // corrections; dec_a: the skip part, summed onto them; dec_b; head; output:
+  // corrections; dec_up: an unmerged stage's 3x3 convolution of the
+  // interleaved upsampling; dec_a: the skip part, summed onto them; dec_b; head; output:
   // the float32 head output into the returned NCHW tensor.
   const char* name;
   int64_t level;
   double seconds;
 };
 
+// Which decoder stages run merged (the 2x2 sub-pixel convolutions) or as
+// the upsampling's 1x1 convolution followed by the 3x3 one. Merging a stage
+// costs one matmul of its weights, paid on its first plan; auto: bf16 every
+// stage, float32 where that pays back within two passes of the input size
+// (Impl::merge_pays); always, never: for tests.
+enum class SubPixelMerge { kAuto, kAlways, kNever };
+
 class DnnlUNet {
  public:
   // type: the activations' and weights' type, bf16 or float32.
-  explicit DnnlUNet(const FoldedUNetWeights& weights, torch::ScalarType type = torch::kBFloat16);
+  explicit DnnlUNet(const FoldedUNetWeights& weights, torch::ScalarType type = torch::kBFloat16,
+                    SubPixelMerge merge = SubPixelMerge::kAuto);
   ~DnnlUNet();
   // x: [N, C, H, W] float32 on the CPU, H and W multiples of 2^depth, C at
   // most the first convolution's input channels (the others read as zero).
@@ -80,6 +89,9 @@ class DnnlUNet {
   // the networks of this shape, their pages touched. Returns false where
   // forward() would fall back to ATen (reference kernels for these shapes).
   bool prepare(int64_t n, int64_t h, int64_t w, int workspaces = 1) const;
+  // Per decoder stage j (the deepest first), whether the plan for inputs
+  // [n, *, h, w] runs it merged (SubPixelMerge); builds that plan.
+  std::vector<bool> merged_stages(int64_t n, int64_t h, int64_t w) const;
   // False for a float32 network whose widths are not whole channel blocks
   // (the blocked layout holds whole blocks); forward() then runs nothing.
   bool fits() const;
