@@ -130,8 +130,10 @@ print(f"\nRoofline: the float32 FMA peak of {cores} threads measured by a regist
       f"channels on 4 x 128 x 128, 512 -> 512 on 4 x 32 x 32): {p['roofline_aten_fp32_tflops']:.3f} through ATen in "
       f"either format, {p['roofline_dnnl_blocked_fp32_tflops']:.3f} as a bare oneDNN primitive in its channel "
       f"blocks, {p['roofline_dnnl_nhwc_fp32_tflops']:.3f} on NHWC.\n")
+merged = p.get("plan_merged_stages") or []
+merged_text = ", ".join("merged" if m else "unmerged" for m in merged) or "all merged"
 print(f"Four frames per pass, ours ({p['hsure_path']}): the FLOPs it executes ({p['plan_gflop_per_frame']:.0f} "
-      f"GFLOP per frame; the upsampling merged into the decoder convolution, model::DnnlUNet) over its time, "
+      f"GFLOP per frame; decoder stages, the deepest first: {merged_text}, model::DnnlUNet's SubPixelMerge) over its time, "
       f"{p['achieved_executed_fp32_tflops']:.3f} TFLOP/s = "
       f"**{100 * p['achieved_executed_fp32_tflops'] / peak:.0f}% of the FMA peak**; the article network's FLOPs "
       f"({p['gflop_per_frame']:.0f} GFLOP per frame) over the same time, {p['achieved_fp32_tflops']:.3f} TFLOP/s "
