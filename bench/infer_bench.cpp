@@ -4,7 +4,8 @@
 //   infer_bench --width W --size S [--frames F] [--threads T] [--plans-only]
 //   infer_bench --startup new|old --width W --size S --frames F [--threads T] [--precision P]
 //   infer_bench --precision fp32 --width W --size S [--frames F] [--threads T]
-// prints JSON: ms per frame for eager fp32, folded fp32, folded bf16 on
+// prints JSON: ms per frame for eager fp32, folded fp32 (the float32 plans
+// where oneDNN has float32 kernels, as hsure-infer runs fp32), folded bf16 on
 // ATen's convolutions, folded bf16 (the oneDNN plans where the build has
 // them) one network after another and side by side, and the faster of the
 // two, which hsure-infer picks; the network's FLOPs and those the plan

@@ -12,7 +12,6 @@
 #include <map>
 #include <mutex>
 #include <optional>
-#include <stdexcept>
 #include <string>
 #include <tuple>
 #include <unordered_map>
@@ -827,19 +826,17 @@ std::vector<bool> DnnlUNet::merged_stages(int64_t n, int64_t h, int64_t w) const
 
 struct DnnlUNet::Impl {};
 DnnlUNet::DnnlUNet(const FoldedUNetWeights&, torch::ScalarType, SubPixelMerge) {
-  throw std::logic_error("DnnlUNet: this build has no shared oneDNN (see src/model/CMakeLists.txt)");
+  throw Error("DnnlUNet: this build has no shared oneDNN (see src/model/CMakeLists.txt)");
 }
 DnnlUNet::~DnnlUNet() = default;
 bool DnnlUNet::fits() const { return false; }
 bool DnnlUNet::available(torch::ScalarType) { return false; }
 torch::Tensor DnnlUNet::forward(const torch::Tensor&, std::vector<PassStep>*) const {
-  throw std::logic_error("DnnlUNet: not available in this build");
+  throw Error("DnnlUNet: not available in this build");
 }
-bool DnnlUNet::prepare(int64_t, int64_t, int64_t, int) const {
-  throw std::logic_error("DnnlUNet: not available in this build");
-}
+bool DnnlUNet::prepare(int64_t, int64_t, int64_t, int) const { throw Error("DnnlUNet: not available in this build"); }
 std::vector<bool> DnnlUNet::merged_stages(int64_t, int64_t, int64_t) const {
-  throw std::logic_error("DnnlUNet: not available in this build");
+  throw Error("DnnlUNet: not available in this build");
 }
 
 #endif
