@@ -3,6 +3,7 @@
 #include <yaml-cpp/yaml.h>
 
 #include <cmath>
+#include <type_traits>
 
 #include "util/config.h"
 
@@ -32,76 +33,79 @@ void RigConfig::Check() const {
   radiometry.Check();
 }
 
+namespace {
+
+// Whether a rig key must be present: always, only where the rig renders
+// (an import needs only what labelling phase-shifted frames needs), or
+// never (it has a default).
+enum class Need { kAlways, kRender, kOptional };
+
+// Every key of a rig file, once: f(section, key, field, need) in the order
+// of the file. The reader and the writer both walk it; tests/test_simulator.cpp
+// checks the docs table against the writer's keys.
+template <class Rig, class F>
+void for_each_field(Rig& r, F&& f) {
+  f("projector", "width", r.fringes.projector_width, Need::kAlways);
+  f("projector", "height", r.fringes.projector_height, Need::kAlways);
+  f("projector", "pitch_mm", r.sampling.projector_pitch_mm, Need::kRender);
+  f("camera", "width", r.sampling.camera_width, Need::kRender);
+  f("camera", "height", r.sampling.camera_height, Need::kRender);
+  f("camera", "pitch_mm", r.sampling.camera_pitch_mm, Need::kRender);
+  f("fringes", "axis", r.fringes.axis, Need::kOptional);
+  f("fringes", "unwrapping", r.fringes.unwrapping, Need::kOptional);
+  f("fringes", "fringe_counts", r.fringes.fringe_counts, Need::kAlways);
+  f("fringes", "carrier_periods_px", r.fringes.carrier_periods_px, Need::kRender);
+  f("fringes", "psp_steps", r.fringes.psp_steps, Need::kAlways);
+  f("fringes", "a", r.fringes.a, Need::kOptional);
+  f("fringes", "b", r.fringes.b, Need::kOptional);
+  f("optics", "mtf_cycles_per_mm", r.sampling.mtf_cycles_per_mm, Need::kOptional);
+  f("optics", "max_phase_gradient", r.sampling.max_phase_gradient, Need::kOptional);
+  f("geometry", "working_distance_mm", r.geometry.working_distance_mm, Need::kOptional);
+  f("geometry", "projector_distance_mm", r.geometry.projector_distance_mm, Need::kOptional);
+  f("geometry", "triangulation_angle_deg", r.geometry.triangulation_angle_deg, Need::kOptional);
+  f("radiometry", "supersample", r.radiometry.supersample, Need::kOptional);
+  f("radiometry", "projector_gamma", r.radiometry.projector_gamma, Need::kOptional);
+  f("radiometry", "projector_defocus_px", r.radiometry.projector_defocus_px, Need::kOptional);
+  f("radiometry", "camera_defocus_px", r.radiometry.camera_defocus_px, Need::kOptional);
+  f("radiometry", "background", r.radiometry.background, Need::kOptional);
+  f("radiometry", "ambient", r.radiometry.ambient, Need::kOptional);
+  f("radiometry", "exposure", r.radiometry.exposure, Need::kOptional);
+  f("radiometry", "full_well_e", r.radiometry.full_well_e, Need::kOptional);
+  f("radiometry", "read_noise_dn", r.radiometry.read_noise_dn, Need::kOptional);
+}
+
+// The phase axis and the unwrapping scheme are written by name.
+template <class T>
+constexpr bool is_named_v = std::is_same_v<T, fpp::PhaseAxis> || std::is_same_v<T, fpp::Unwrapping>;
+fpp::PhaseAxis parse_named(const std::string& s, fpp::PhaseAxis) { return fpp::parse_phase_axis(s); }
+fpp::Unwrapping parse_named(const std::string& s, fpp::Unwrapping) { return fpp::parse_unwrapping(s); }
+
+}  // namespace
+
 RigConfig RigConfig::Load(const std::string& path, const std::vector<std::string>& overrides, Use use) {
   YamlMap root(load_yaml_with_overrides(path, overrides), "", path);
   RigConfig r;
   const bool render = use == Use::kRender;
-  // Keys rendering needs, optional for an import.
-  auto rendering = [render](YamlMap& m, const std::string& key, auto& value) {
-    if (render)
-      m.require(key, value);
-    else
-      m.get(key, value);
-  };
-  {
-    YamlMap p = root.child("projector");
-    p.require("width", r.fringes.projector_width);
-    p.require("height", r.fringes.projector_height);
-    rendering(p, "pitch_mm", r.sampling.projector_pitch_mm);
-    p.finish();
-  }
-  {
-    YamlMap c = root.child("camera");
-    rendering(c, "width", r.sampling.camera_width);
-    rendering(c, "height", r.sampling.camera_height);
-    rendering(c, "pitch_mm", r.sampling.camera_pitch_mm);
-    c.finish();
-  }
-  {
-    YamlMap f = root.child("fringes");
-    std::string axis = "rows";
-    f.get("axis", axis);
-    r.fringes.axis = fpp::parse_phase_axis(axis);
-    std::string unwrapping = "hierarchical";
-    f.get("unwrapping", unwrapping);
-    r.fringes.unwrapping = fpp::parse_unwrapping(unwrapping);
-    f.require("fringe_counts", r.fringes.fringe_counts);
-    if (render || f.has("carrier_periods_px"))
-      f.require("carrier_periods_px", r.fringes.carrier_periods_px);
-    else
-      r.fringes.carrier_periods_px.assign(r.fringes.fringe_counts.size(), 0.0);
-    f.require("psp_steps", r.fringes.psp_steps);
-    f.get("a", r.fringes.a);
-    f.get("b", r.fringes.b);
-    f.finish();
-  }
-  {
-    YamlMap o = root.child("optics");
-    o.get("mtf_cycles_per_mm", r.sampling.mtf_cycles_per_mm);
-    o.get("max_phase_gradient", r.sampling.max_phase_gradient);
-    o.finish();
-  }
-  {
-    YamlMap g = root.child("geometry");
-    g.get("working_distance_mm", r.geometry.working_distance_mm);
-    g.get("projector_distance_mm", r.geometry.projector_distance_mm);
-    g.get("triangulation_angle_deg", r.geometry.triangulation_angle_deg);
-    g.finish();
-  }
-  {
-    YamlMap m = root.child("radiometry");
-    Radiometry& q = r.radiometry;
-    m.get("supersample", q.supersample);
-    m.get("projector_gamma", q.projector_gamma);
-    m.get("projector_defocus_px", q.projector_defocus_px);
-    m.get("camera_defocus_px", q.camera_defocus_px);
-    m.get("background", q.background);
-    m.get("ambient", q.ambient);
-    m.get("exposure", q.exposure);
-    m.get("full_well_e", q.full_well_e);
-    m.get("read_noise_dn", q.read_noise_dn);
-    m.finish();
-  }
+  bool carriers = false;  // carrier_periods_px given
+  std::vector<std::pair<std::string, YamlMap>> sections;
+  for_each_field(r, [&](const char* section, const char* key, auto& field, Need need) {
+    using T = std::decay_t<decltype(field)>;
+    if (sections.empty() || sections.back().first != section) sections.emplace_back(section, root.child(section));
+    YamlMap& m = sections.back().second;
+    if (std::string(key) == "carrier_periods_px") carriers = m.has(key);
+    if constexpr (is_named_v<T>) {
+      std::string name = fpp::to_string(field);
+      m.get(key, name);
+      field = parse_named(name, field);
+    } else if (need == Need::kAlways || (need == Need::kRender && render)) {
+      m.require(key, field);
+    } else {
+      m.get(key, field);
+    }
+  });
+  // An import's rig may leave the carriers out: stored as 0 (no FTP).
+  if (!carriers) r.fringes.carrier_periods_px.assign(r.fringes.fringe_counts.size(), 0.0);
+  for (const auto& s : sections) s.second.finish();
   root.finish();
   try {
     if (render)
@@ -125,34 +129,16 @@ YAML::Node flow(const std::vector<T>& v) {
 
 std::string RigConfig::ToYaml() const {
   YAML::Node n;
-  n["projector"]["width"] = fringes.projector_width;
-  n["projector"]["height"] = fringes.projector_height;
-  n["projector"]["pitch_mm"] = sampling.projector_pitch_mm;
-  n["camera"]["width"] = sampling.camera_width;
-  n["camera"]["height"] = sampling.camera_height;
-  n["camera"]["pitch_mm"] = sampling.camera_pitch_mm;
-  n["fringes"]["axis"] = fpp::to_string(fringes.axis);
-  n["fringes"]["unwrapping"] = fpp::to_string(fringes.unwrapping);
-  n["fringes"]["fringe_counts"] = flow(fringes.fringe_counts);
-  n["fringes"]["carrier_periods_px"] = flow(fringes.carrier_periods_px);
-  n["fringes"]["psp_steps"] = flow(fringes.psp_steps);
-  n["fringes"]["a"] = fringes.a;
-  n["fringes"]["b"] = fringes.b;
-  n["optics"]["mtf_cycles_per_mm"] = sampling.mtf_cycles_per_mm;
-  n["optics"]["max_phase_gradient"] = sampling.max_phase_gradient;
-  n["geometry"]["working_distance_mm"] = geometry.working_distance_mm;
-  n["geometry"]["projector_distance_mm"] = geometry.projector_distance_mm;
-  n["geometry"]["triangulation_angle_deg"] = geometry.triangulation_angle_deg;
-  const Radiometry& q = radiometry;
-  n["radiometry"]["supersample"] = q.supersample;
-  n["radiometry"]["projector_gamma"] = q.projector_gamma;
-  n["radiometry"]["projector_defocus_px"] = q.projector_defocus_px;
-  n["radiometry"]["camera_defocus_px"] = q.camera_defocus_px;
-  n["radiometry"]["background"] = q.background;
-  n["radiometry"]["ambient"] = q.ambient;
-  n["radiometry"]["exposure"] = q.exposure;
-  n["radiometry"]["full_well_e"] = q.full_well_e;
-  n["radiometry"]["read_noise_dn"] = q.read_noise_dn;
+  for_each_field(*this, [&](const char* section, const char* key, const auto& field, Need) {
+    using T = std::decay_t<decltype(field)>;
+    if constexpr (is_named_v<T>) {
+      n[section][key] = fpp::to_string(field);
+    } else if constexpr (std::is_same_v<T, std::vector<int>> || std::is_same_v<T, std::vector<double>>) {
+      n[section][key] = flow(field);
+    } else {
+      n[section][key] = field;
+    }
+  });
   YAML::Emitter e;
   e << n;
   return std::string(e.c_str()) + "\n";
