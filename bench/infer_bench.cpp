@@ -176,7 +176,7 @@ int fp32_figures(int width, int size, int frames, int repeats, int rounds) {
     other.emplace_back(n, torch::kFloat32, false, !channels_last);
     plans.emplace_back(n, torch::kFloat32);
   }
-  const bool have_plans = model::DnnlUNet::available(torch::kFloat32);
+  const bool have_plans = plans.front()->uses_dnnl();  // false also for widths that are not whole blocks
   const int side_lanes = model::auto_lanes(plans);
   const auto x = torch::rand({frames, 1, size, size});
   double eager = 1e30, fast = 1e30, slow = 1e30, plan_one = 1e30, plan_side = 1e30;

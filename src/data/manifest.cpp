@@ -73,19 +73,14 @@ CaptureManifest CaptureManifest::Load(const std::string& path) {
 }
 
 std::string CaptureManifest::ToYaml() const {
-  auto flow = [](const auto& v) {
-    YAML::Node n(v);
-    n.SetStyle(YAML::EmitterStyle::Flow);
-    return n;
-  };
   YAML::Node n;
   n["calibration"] = calibration;
   n["rig"] = rig;
-  n["preprocess"]["crop"] = crop == "rect" ? flow(crop_rect) : YAML::Node(crop);
-  if (!output.empty()) n["preprocess"]["output"] = flow(output);
+  n["preprocess"]["crop"] = crop == "rect" ? flow_style(YAML::Node(crop_rect)) : YAML::Node(crop);
+  if (!output.empty()) n["preprocess"]["output"] = flow_style(YAML::Node(output));
   n["full_scale"] = labels.full_scale;
   n["amplitude_threshold"] = labels.amplitude_threshold;
-  n["valid_height_mm"] = flow(std::vector<double>{labels.min_height_mm, labels.max_height_mm});
+  n["valid_height_mm"] = flow_style(YAML::Node(std::vector<double>{labels.min_height_mm, labels.max_height_mm}));
   for (const auto& s : scenes) {
     YAML::Node e;
     e["name"] = s.name;
@@ -96,9 +91,7 @@ std::string CaptureManifest::ToYaml() const {
     }
     n["scenes"].push_back(e);
   }
-  YAML::Emitter out;
-  out << n;
-  return std::string(out.c_str()) + "\n";
+  return yaml_text(n);
 }
 
 std::string CaptureManifest::resolve(const std::string& path) const {

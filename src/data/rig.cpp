@@ -118,30 +118,16 @@ RigConfig RigConfig::Load(const std::string& path, const std::vector<std::string
   return r;
 }
 
-namespace {
-template <class T>
-YAML::Node flow(const std::vector<T>& v) {
-  YAML::Node n(v);
-  n.SetStyle(YAML::EmitterStyle::Flow);
-  return n;
-}
-}  // namespace
-
 std::string RigConfig::ToYaml() const {
   YAML::Node n;
   for_each_field(*this, [&](const char* section, const char* key, const auto& field, Need) {
     using T = std::decay_t<decltype(field)>;
-    if constexpr (is_named_v<T>) {
+    if constexpr (is_named_v<T>)
       n[section][key] = fpp::to_string(field);
-    } else if constexpr (std::is_same_v<T, std::vector<int>> || std::is_same_v<T, std::vector<double>>) {
-      n[section][key] = flow(field);
-    } else {
-      n[section][key] = field;
-    }
+    else
+      n[section][key] = flow_style(YAML::Node(field));
   });
-  YAML::Emitter e;
-  e << n;
-  return std::string(e.c_str()) + "\n";
+  return yaml_text(n);
 }
 
 fpp::Calibration RigConfig::calibration() const {

@@ -362,8 +362,7 @@ std::string SceneConfig::ToYaml() const {
     YAML::Node r;
     r.push_back(a);
     r.push_back(b);
-    r.SetStyle(YAML::EmitterStyle::Flow);
-    return r;
+    return flow_style(r);
   };
   n["count"] = count;
   n["seed"] = seed;
@@ -392,9 +391,7 @@ std::string SceneConfig::ToYaml() const {
   n["amplitude_threshold"] = amplitude_threshold;
   n["sequence"]["rotation_deg_per_frame"] = sequence_rotation_deg;
   n["sequence"]["translation_mm_per_frame"] = sequence_translation_mm;
-  YAML::Emitter e;
-  e << n;
-  return std::string(e.c_str()) + "\n";
+  return yaml_text(n);
 }
 
 namespace {

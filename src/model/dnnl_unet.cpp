@@ -132,10 +132,9 @@ Conv make_conv(const FoldedConv& f, WeightCache& cache, int64_t n, int64_t h, in
 // bottleneck's two outputs; and two buffers sized for the largest level,
 // stage[0] and stage[1], that hold everything else: the encoder's first
 // convolutions write to stage[e], e = (depth - 1) % 2, which the last pass's
-// head read, and the poolings to stage[1 - e]; decoder stage j writes its
-// four sub-pixel outputs (one after another) to stage[j % 2], interleaves
-// them into stage[(j + 1) % 2] (whose input to the stage they were computed
-// from) and writes its output to stage[j % 2], which the next stage reads.
+// head read, and the poolings to stage[1 - e]; each decoder stage writes
+// its sub-pixel outputs to the one its input is not in and interleaves them
+// into the other (DnnlUNet::forward says which writes follow).
 // A destination is then memory just read, still in the cache, where a
 // buffer of its own would be fetched for the writes (the per-step profile
 // of docs/performance.md); the input (zero-padded for bf16) and the float32
@@ -246,17 +245,12 @@ void shuffle_sub_pixels(const torch::Tensor& t, int64_t q, const torch::Tensor& 
                         int64_t c, int64_t channels, const torch::Tensor& border) {
   const auto* src = static_cast<const T*>(t.data_ptr());
   auto* dst = static_cast<T*>(a.data_ptr());
-  const auto* fix = border.data_ptr<float>();
+  const float* fix = border.defined() ? border.data_ptr<float>() : nullptr;
   const int64_t h = 2 * hl, w = 2 * wl, blocks = channels / c;
   auto cls = [](int64_t i, int64_t m) -> int64_t { return i == 0 ? 0 : i == m - 1 ? 3 : (i % 2 ? 1 : 2); };
   at::parallel_for(0, g * h, 1, [&](int64_t begin, int64_t end) {
     for (int64_t r = begin; r < end; ++r) {
       const int64_t b = r / h, y = r % h, dy = y % 2;
-      const float* fix_b = fix + (b % blocks) * c;
-      auto correct = [&](T* px, int64_t cy, int64_t cx) {
-        const float* f = fix_b + (cy * 4 + cx) * channels;
-        for (int64_t k = 0; k < c; ++k) px[k] = static_cast<T>(static_cast<float>(px[k]) + f[k]);
-      };
       T* row = dst + r * w * c;
       const T* even = src + (2 * dy) * q + ((b * hl + y / 2) * wl) * c;
       const T* odd = even + q;
@@ -264,6 +258,12 @@ void shuffle_sub_pixels(const torch::Tensor& t, int64_t q, const torch::Tensor& 
         std::memcpy(row + 2 * x * c, even + x * c, c * sizeof(T));
         std::memcpy(row + (2 * x + 1) * c, odd + x * c, c * sizeof(T));
       }
+      if (!fix) continue;
+      const float* fix_b = fix + (b % blocks) * c;
+      auto correct = [&](T* px, int64_t cy, int64_t cx) {
+        const float* f = fix_b + (cy * 4 + cx) * channels;
+        for (int64_t k = 0; k < c; ++k) px[k] = static_cast<T>(static_cast<float>(px[k]) + f[k]);
+      };
       const int64_t cy = cls(y, h);
       if (cy == 0 || cy == 3) {
         for (int64_t x = 0; x < w; ++x) correct(row + x * c, cy, cls(x, w));
@@ -313,17 +313,15 @@ struct DnnlUNet::Impl {
   // output sub-pixel (dy, dx) (see the constructor); the bias corrections of
   // the border pixels (shuffle_sub_pixels); the skip part of the first
   // convolution and the second convolution.
-  // Computed by merge_stage on a stage's first merged plan (under mutex),
-  // sized to the depth first: the plans' weight cache keys by address.
+  // Computed by merge_stage on a stage's first merged plan (under mutex;
+  // border[j] defined once it is), sized to the depth first: the plans'
+  // weight cache keys by address.
   mutable std::vector<std::array<FoldedConv, 4>> sub_pixel;
   mutable std::vector<torch::Tensor> border;
-  mutable std::vector<bool> merged;  // sub_pixel[j] and border[j] computed
   // The stage unmerged: the upsampling as a 1x1 convolution per sub-pixel,
-  // the 3x3 convolution of its upsampled part (no bias), zero border
-  // corrections for the interleaving.
+  // the 3x3 convolution of its upsampled part (no bias).
   std::vector<std::array<FoldedConv, 4>> up_pixel;
   std::vector<FoldedConv> dec_up;
-  std::vector<torch::Tensor> no_border;
   SubPixelMerge merge = SubPixelMerge::kAuto;
   std::vector<std::array<FoldedConv, 2>> dec;
   FoldedConv head;
@@ -349,6 +347,10 @@ struct DnnlUNet::Impl {
   bool fits() const {
     return block == 0 || std::all_of(widths.begin(), widths.end(), [&](int64_t c) { return c % block == 0; });
   }
+  // A weight in the plan's type and oneDNN's ohwi (channels-last) layout.
+  torch::Tensor cast(const torch::Tensor& t) const {
+    return t.detach().to(type).contiguous(t.dim() == 4 ? at::MemoryFormat::ChannelsLast : at::MemoryFormat::Contiguous);
+  }
   mutable std::map<const FoldedConv*, WeightCache> weight_cache;
 
   // Whether plans merge decoder stage j for passes of `pixels` output
@@ -372,10 +374,7 @@ struct DnnlUNet::Impl {
   // Stage j merged (see the constructor for the map): sub_pixel[j] and
   // border[j] from up_pixel[j] and dec_up[j], once.
   void merge_stage(int64_t j) const {
-    if (merged[j]) return;
-    auto cast = [this](const torch::Tensor& t) {
-      return t.to(type).contiguous(t.dim() == 4 ? at::MemoryFormat::ChannelsLast : at::MemoryFormat::Contiguous);
-    };
+    if (border[j].defined()) return;
     // The upsampling (a 1x1 convolution to the sub-pixels, no activation)
     // followed by the 3x3 convolution of its output is one linear map. The
     // output sub-pixel (dy, dx) of high-resolution pixel (2y + dy, 2x + dx)
@@ -386,9 +385,10 @@ struct DnnlUNet::Impl {
     // 8 c^2 instead of 11 c^2 multiply-adds per output pixel, and no
     // upsampled image, for 32 c^2 weights instead of 17 c^2 (10 MB more per
     // width-64 network). The products of the plan's weights (bf16 or
-    // float32) summed in float32 on oneDNN's matmul (144 c^3 multiply-adds
-    // per stage: about 40 ms per width-64 network in all, where ATen's
-    // float32 mm took 4.4 s here), rounded to bf16 once for the bf16 plan.
+    // float32) summed in float32 on oneDNN's matmul (36 out c in
+    // multiply-adds per stage, 72 c^3 for in = 2 c, out = c; in bf16 on AMX
+    // about 40 ms per width-64 network in all, where ATen's float32 mm took
+    // 4.4 s), rounded to bf16 once for the bf16 plan.
     const auto f32 = torch::kFloat32;
     const int64_t c = up_pixel[j][0].w.size(0), in = up_pixel[j][0].w.size(1), out = dec_up[j].w.size(0);
     std::vector<torch::Tensor> ws, bs;
@@ -443,7 +443,6 @@ struct DnnlUNet::Impl {
           if (cy != inner_y || cx != inner_x) border[cy][cx] = bias_map[cy][cx] - inner;
     }
     this->border[j] = border.contiguous();
-    merged[j] = true;
   }
 
   struct Plan {
@@ -583,9 +582,7 @@ DnnlUNet::DnnlUNet(const FoldedUNetWeights& weights, torch::ScalarType type, Sub
   if (m.depth == 0 || weights.dec.size() != weights.enc.size() || weights.up.size() != weights.enc.size())
     throw Error("DnnlUNet: the encoder, upsampling and decoder lists must have the network's depth");
   // Channels-last, oneDNN's ohwi: InferenceUNet's weights are shared as they are.
-  auto cast = [type](const torch::Tensor& t) {
-    return t.detach().to(type).contiguous(t.dim() == 4 ? at::MemoryFormat::ChannelsLast : at::MemoryFormat::Contiguous);
-  };
+  auto cast = [&m](const torch::Tensor& t) { return m.cast(t); };
   auto copy = [&](const FoldedConv& f) { return FoldedConv{cast(f.w), f.b.defined() ? cast(f.b) : torch::Tensor()}; };
   for (const auto& b : weights.enc) {
     m.enc.push_back({copy(b[0]), copy(b[1])});
@@ -610,12 +607,10 @@ DnnlUNet::DnnlUNet(const FoldedUNetWeights& weights, torch::ScalarType type, Sub
       up[sp] = {cast(w_up.select(1, sp).contiguous()), cast(b_up.select(1, sp).contiguous())};
     m.up_pixel.push_back(std::move(up));
     m.dec_up.push_back({cast(d[0].w.narrow(1, skip, c)), torch::Tensor()});
-    m.no_border.push_back(torch::zeros({4, 4, out}, torch::kFloat32));
     m.dec.push_back({FoldedConv{cast(d[0].w.narrow(1, 0, skip)), cast(d[0].b)}, copy(d[1])});
   }
   m.sub_pixel.resize(m.depth);
   m.border.resize(m.depth);
-  m.merged.assign(m.depth, false);
   m.merge = merge;
   if (merge == SubPixelMerge::kAlways || (merge == SubPixelMerge::kAuto && type == torch::kBFloat16))
     for (int64_t j = 0; j < m.depth; ++j) m.merge_stage(j);
@@ -772,7 +767,7 @@ torch::Tensor DnnlUNet::forward(const torch::Tensor& x, std::vector<PassStep>* p
     for (int64_t sp = 0; sp < 4; ++sp) run(plan->sub_pixel[j][sp], *in, t.narrow(0, sp * q, q));
     step("sub_pixel", k);
     stream.wait();
-    const torch::Tensor& border = merged ? m.border[j] : m.no_border[j];
+    const torch::Tensor border = merged ? m.border[j] : torch::Tensor();
     if (bf16)
       shuffle_sub_pixels<c10::BFloat16>(t, q, a, images(k), hl, wl, pixel(k), m.widths[k], border);
     else

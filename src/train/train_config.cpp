@@ -90,13 +90,9 @@ TrainConfig parse_train_config(const std::string& text, const std::string& name,
 std::string to_yaml(const TrainConfig& c) {
   YAML::Node n;
   for_each_field(c, [&](const char* section, const char* key, const auto& field) {
-    YAML::Node v(field);
-    if (v.IsSequence()) v.SetStyle(YAML::EmitterStyle::Flow);
-    n[section][key] = v;
+    n[section][key] = flow_style(YAML::Node(field));
   });
-  YAML::Emitter e;
-  e << n;
-  return std::string(e.c_str()) + "\n";
+  return yaml_text(n);
 }
 
 }  // namespace hsure::train

@@ -2,13 +2,13 @@
 
 #include <ATen/record_function.h>
 
+#include <algorithm>
 #include <array>
 #include <chrono>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <optional>
-#include <set>
 #include <sstream>
 
 #include "train/scheduler.h"
@@ -580,8 +580,7 @@ EpochRecord run_epoch(Run& r, int epoch, Progress& bar) {
 // train.snapshots lists it, the best validation loss so far, the last
 // checkpoint and, where it improved, the best one.
 void keep_epoch(Run& r, const EpochRecord& rec, State& st, const model::RunInfo& info) {
-  const std::set<int> snapshot_epochs(r.c.snapshots.begin(), r.c.snapshots.end());
-  if (snapshot_epochs.count(rec.epoch)) {
+  if (std::find(r.c.snapshots.begin(), r.c.snapshots.end(), rec.epoch) != r.c.snapshots.end()) {
     char name[32];
     std::snprintf(name, sizeof name, "epoch_%04d.pt", rec.epoch);
     nlohmann::json sm = info.setup_json();

@@ -106,4 +106,15 @@ YAML::Node load_yaml_with_overrides(const std::string& path, const std::vector<s
   return root;
 }
 
+YAML::Node flow_style(YAML::Node node) {
+  if (node.IsSequence()) node.SetStyle(YAML::EmitterStyle::Flow);
+  return node;
+}
+
+std::string yaml_text(const YAML::Node& document) {
+  YAML::Emitter e;
+  e << document;
+  return std::string(e.c_str()) + "\n";
+}
+
 }  // namespace hsure

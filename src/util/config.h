@@ -70,4 +70,9 @@ void apply_override(YAML::Node& root, const std::string& assignment);
 
 YAML::Node load_yaml_with_overrides(const std::string& path, const std::vector<std::string>& overrides);
 
+// What our writers emit: a sequence of scalars on one line ([64, 8, 1]),
+// any other node as it is; and a document as newline-terminated text.
+YAML::Node flow_style(YAML::Node node);
+std::string yaml_text(const YAML::Node& document);
+
 }  // namespace hsure
