@@ -12,7 +12,7 @@ BUILD_DIR=${HSURE_TIDY_BUILD_DIR:-build-tidy}
 cmake -S . -B "$BUILD_DIR" -G Ninja -DCMAKE_EXPORT_COMPILE_COMMANDS=ON > /dev/null
 FILES=()
 for f in src/util/*.cpp src/fpp/*.cpp src/data/*.cpp src/calib/*.cpp src/eval/*.cpp \
-         src/infer/{measure,prediction,reconstruct,recalibration}.cpp; do
+         src/infer/{measure,prediction,reconstruct,recalibration}.cpp src/model/{run_info,run_directory}.cpp; do
   [ "$f" = src/data/torch_dataset.cpp ] || FILES+=("$f")
 done
 if printf '%s\n' "${FILES[@]}" | xargs -P "$(nproc)" -n 4 clang-tidy-14 -p "$BUILD_DIR" --quiet \

@@ -9,8 +9,11 @@
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <set>
+#include <sstream>
 #include <thread>
 
+#include "model/run_directory.h"
 #include "train/trainer.h"
 
 namespace fs = std::filesystem;
@@ -60,16 +63,43 @@ std::vector<torch::Tensor> weights(const fs::path& p) {
   for (const auto& t : hsure::train::load_snapshot(p.string()).net->parameters()) w.push_back(t.detach().clone());
   return w;
 }
+// The files docs/training.md lists under "Run directory": the first word of
+// each line of its code block that starts in the first column.
+std::vector<std::string> documented_run_layout() {
+  std::istringstream in(slurp(HSURE_SOURCE_DIR "/docs/training.md"));
+  std::string line;
+  while (std::getline(in, line) && line != "## Run directory") {
+  }
+  std::getline(in, line);
+  EXPECT_EQ(line, "```") << "docs/training.md: no code block under '## Run directory'";
+  std::vector<std::string> files;
+  while (std::getline(in, line) && line != "```")
+    if (!line.empty() && line[0] != ' ') files.push_back(line.substr(0, line.find(' ')));
+  return files;
+}
 }  // namespace
 
 TEST(TrainCli, TrainsAndWritesTheDocumentedRunDirectory) {
   const fs::path out = dir() / "run";
   const auto r = run(kTrain + " --data " + dataset() + " --freq mid --out " + out.string() + kTiny + " --threads 1");
   ASSERT_EQ(r.code, 0) << r.output;
-  for (const char* f :
-       {"config.yaml", "run.json", "metrics.jsonl", "metrics.csv", "train.log", "checkpoints/last.pt",
-        "checkpoints/best.pt", "snapshots/epoch_0002.pt", "snapshots/epoch_0004.pt", "snapshots/epoch_0006.pt"})
-    EXPECT_TRUE(fs::exists(out / f)) << f;
+  // The layout's one owner against the docs' list and the run: every entry
+  // of the layout is there (but the recalibration, which hsure-eval adds
+  // later), and nothing else is (but the writer's lock).
+  const std::vector<std::string> layout = hsure::model::RunDirectory::layout();
+  EXPECT_EQ(documented_run_layout(), layout);
+  std::set<std::string> expected = {".lock", "snapshots/epoch_0002.pt", "snapshots/epoch_0004.pt",
+                                    "snapshots/epoch_0006.pt"};
+  for (const auto& f : layout)
+    if (f.find("NNNN") == std::string::npos && f != "recalibration.json") expected.insert(f);
+  std::set<std::string> present;
+  for (const auto& e : fs::recursive_directory_iterator(out))
+    if (e.is_regular_file()) present.insert(fs::relative(e.path(), out).generic_string());
+  EXPECT_EQ(present, expected);
+  const hsure::model::RunDirectory run_dir(out);
+  EXPECT_EQ(run_dir.read_info().snapshots, std::vector<std::string>({hsure::model::RunDirectory::snapshot_name(2),
+                                                                     hsure::model::RunDirectory::snapshot_name(4),
+                                                                     hsure::model::RunDirectory::snapshot_name(6)}));
   const auto run_json = nlohmann::json::parse(std::ifstream(out / "run.json"));
   EXPECT_EQ(run_json["frequency"], "mid");
   EXPECT_EQ(run_json["status"], "completed");

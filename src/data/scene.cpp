@@ -4,6 +4,7 @@
 #include <cmath>
 #include <filesystem>
 #include <limits>
+#include <map>
 #include <random>
 
 #include "util/config.h"
@@ -284,70 +285,134 @@ void SceneConfig::Check() const {
 }
 
 namespace {
-void read_range(YamlMap& m, const std::string& key, double& lo, double& hi) {
-  if (!m.has(key)) return;
-  std::vector<double> v;
-  m.require(key, v);
-  check(v.size() == 2, "key '" + m.qualified(key) + "' must be [min, max]");
-  lo = v[0];
-  hi = v[1];
+
+// Every key of a scene file, once, in the file's order: v.value(section, key,
+// field) (section "" at the root), v.range(key, min, max) for a [min, max]
+// pair, v.meshes(key, parts). The reader and the writer both walk it;
+// tests/test_simulator.cpp checks the docs table against the writer's keys.
+template <class Config, class V>
+void for_each_field(Config& c, V& v) {
+  v.value("", "count", c.count);
+  v.value("", "seed", c.seed);
+  v.range("objects_per_scene", c.min_objects, c.max_objects);
+  v.value("shape_weights", "freeform", c.weight_freeform);
+  v.value("shape_weights", "sphere", c.weight_sphere);
+  v.value("shape_weights", "cylinder", c.weight_cylinder);
+  v.value("shape_weights", "box_steps", c.weight_box_steps);
+  v.meshes("meshes", c.meshes);
+  v.range("object_size", c.min_size, c.max_size);
+  v.range("object_height_mm", c.min_height_mm, c.max_height_mm);
+  v.value("", "max_plane_tilt_deg", c.max_plane_tilt_deg);
+  v.range("albedo", c.min_albedo, c.max_albedo);
+  v.value("", "max_albedo_patches", c.max_albedo_patches);
+  v.value("", "max_texture_amplitude", c.max_texture_amplitude);
+  v.range("ambient_scale", c.min_ambient_scale, c.max_ambient_scale);
+  v.range("exposure_scale", c.min_exposure_scale, c.max_exposure_scale);
+  v.range("valid_height_mm", c.min_valid_height_mm, c.max_valid_height_mm);
+  v.value("", "amplitude_threshold", c.amplitude_threshold);
+  v.value("sequence", "rotation_deg_per_frame", c.sequence_rotation_deg);
+  v.value("sequence", "translation_mm_per_frame", c.sequence_translation_mm);
 }
+
+// The keys of one entry of `meshes`: f(key, field, required).
+template <class Part, class F>
+void for_each_mesh_field(Part& m, F&& f) {
+  f("file", m.file, true);
+  f("scale", m.scale, false);
+  f("weight", m.weight, false);
+  f("max_tilt_deg", m.max_tilt_deg, false);
+}
+
+class SceneReader {
+ public:
+  SceneReader(YamlMap& root, std::string path) : root_(root), path_(std::move(path)) {}
+
+  template <class T>
+  void value(const std::string& section, const char* key, T& field) {
+    if (section.empty()) return root_.get(key, field);
+    auto it = sections_.find(section);
+    if (it == sections_.end()) it = sections_.emplace(section, root_.child(section)).first;
+    it->second.get(key, field);
+  }
+  template <class T>
+  void range(const char* key, T& lo, T& hi) {
+    if (!root_.has(key)) return;
+    std::vector<double> v;
+    root_.require(key, v);
+    check(v.size() == 2, "key '" + root_.qualified(key) + "' must be [min, max]");
+    lo = static_cast<T>(v[0]);
+    hi = static_cast<T>(v[1]);
+  }
+  void meshes(const char* key, std::vector<MeshPart>& parts) {
+    if (!root_.has(key)) return;
+    YAML::Node list;
+    root_.get(key, list);
+    check(list.IsSequence(),
+          "scene config '" + path_ + "': '" + key + "' must be a list of {file, scale, weight, max_tilt_deg}");
+    for (std::size_t i = 0; i < list.size(); ++i) {
+      YamlMap e(list[i], std::string(key) + "[" + std::to_string(i) + "]", path_);
+      MeshPart m;
+      for_each_mesh_field(m, [&](const char* k, auto& field, bool required) {
+        if (required)
+          e.require(k, field);
+        else
+          e.get(k, field);
+      });
+      e.finish();
+      const std::filesystem::path f(m.file);
+      if (f.is_relative()) m.file = (std::filesystem::path(path_).parent_path() / f).lexically_normal().string();
+      // Read now, so that a bad file stops the command before any scene is rendered.
+      TriangleMesh::Load(m.file, m.scale);
+      parts.push_back(m);
+    }
+  }
+  void finish() const {
+    for (const auto& [name, map] : sections_) map.finish();
+    root_.finish();
+  }
+
+ private:
+  YamlMap& root_;
+  std::string path_;
+  std::map<std::string, YamlMap> sections_;
+};
+
+struct SceneWriter {
+  YAML::Node n;
+  template <class T>
+  void value(const std::string& section, const char* key, const T& field) {
+    if (section.empty())
+      n[key] = field;
+    else
+      n[section][key] = field;
+  }
+  template <class T>
+  void range(const char* key, const T& lo, const T& hi) {
+    YAML::Node r;
+    r.push_back(lo);
+    r.push_back(hi);
+    n[key] = flow_style(r);
+  }
+  // A mesh's file as an absolute path: the written config may be read from
+  // another folder (a dataset's attribute).
+  void meshes(const char* key, const std::vector<MeshPart>& parts) {
+    for (const auto& m : parts) {
+      YAML::Node e;
+      for_each_mesh_field(m, [&](const char* k, const auto& field, bool) { e[k] = field; });
+      e["file"] = std::filesystem::absolute(m.file).lexically_normal().string();
+      n[key].push_back(e);
+    }
+  }
+};
+
 }  // namespace
 
 SceneConfig SceneConfig::Load(const std::string& path, const std::vector<std::string>& overrides) {
   YamlMap root(load_yaml_with_overrides(path, overrides), "", path);
   SceneConfig c;
-  root.get("count", c.count);
-  root.get("seed", c.seed);
-  double lo = c.min_objects, hi = c.max_objects;
-  read_range(root, "objects_per_scene", lo, hi);
-  c.min_objects = static_cast<int>(lo);
-  c.max_objects = static_cast<int>(hi);
-  {
-    YamlMap w = root.child("shape_weights");
-    w.get("freeform", c.weight_freeform);
-    w.get("sphere", c.weight_sphere);
-    w.get("cylinder", c.weight_cylinder);
-    w.get("box_steps", c.weight_box_steps);
-    w.finish();
-  }
-  if (root.has("meshes")) {
-    YAML::Node meshes;
-    root.get("meshes", meshes);
-    check(meshes.IsSequence(),
-          "scene config '" + path + "': 'meshes' must be a list of {file, scale, weight, max_tilt_deg}");
-    for (std::size_t i = 0; i < meshes.size(); ++i) {
-      YamlMap e(meshes[i], "meshes[" + std::to_string(i) + "]", path);
-      MeshPart m;
-      e.require("file", m.file);
-      e.get("scale", m.scale);
-      e.get("weight", m.weight);
-      e.get("max_tilt_deg", m.max_tilt_deg);
-      e.finish();
-      const std::filesystem::path f(m.file);
-      if (f.is_relative()) m.file = (std::filesystem::path(path).parent_path() / f).lexically_normal().string();
-      // Read now, so that a bad file stops the command before any scene is rendered.
-      TriangleMesh::Load(m.file, m.scale);
-      c.meshes.push_back(m);
-    }
-  }
-  read_range(root, "object_size", c.min_size, c.max_size);
-  read_range(root, "object_height_mm", c.min_height_mm, c.max_height_mm);
-  root.get("max_plane_tilt_deg", c.max_plane_tilt_deg);
-  read_range(root, "albedo", c.min_albedo, c.max_albedo);
-  root.get("max_albedo_patches", c.max_albedo_patches);
-  root.get("max_texture_amplitude", c.max_texture_amplitude);
-  read_range(root, "ambient_scale", c.min_ambient_scale, c.max_ambient_scale);
-  read_range(root, "exposure_scale", c.min_exposure_scale, c.max_exposure_scale);
-  read_range(root, "valid_height_mm", c.min_valid_height_mm, c.max_valid_height_mm);
-  root.get("amplitude_threshold", c.amplitude_threshold);
-  {
-    YamlMap s = root.child("sequence");
-    s.get("rotation_deg_per_frame", c.sequence_rotation_deg);
-    s.get("translation_mm_per_frame", c.sequence_translation_mm);
-    s.finish();
-  }
-  root.finish();
+  SceneReader reader(root, path);
+  for_each_field(c, reader);
+  reader.finish();
   try {
     c.Check();
   } catch (const Error& e) {
@@ -357,41 +422,9 @@ SceneConfig SceneConfig::Load(const std::string& path, const std::vector<std::st
 }
 
 std::string SceneConfig::ToYaml() const {
-  YAML::Node n;
-  auto range = [](double a, double b) {
-    YAML::Node r;
-    r.push_back(a);
-    r.push_back(b);
-    return flow_style(r);
-  };
-  n["count"] = count;
-  n["seed"] = seed;
-  n["objects_per_scene"] = range(min_objects, max_objects);
-  n["shape_weights"]["freeform"] = weight_freeform;
-  n["shape_weights"]["sphere"] = weight_sphere;
-  n["shape_weights"]["cylinder"] = weight_cylinder;
-  n["shape_weights"]["box_steps"] = weight_box_steps;
-  for (const auto& m : meshes) {
-    YAML::Node e;
-    e["file"] = std::filesystem::absolute(m.file).lexically_normal().string();
-    e["scale"] = m.scale;
-    e["weight"] = m.weight;
-    e["max_tilt_deg"] = m.max_tilt_deg;
-    n["meshes"].push_back(e);
-  }
-  n["object_size"] = range(min_size, max_size);
-  n["object_height_mm"] = range(min_height_mm, max_height_mm);
-  n["max_plane_tilt_deg"] = max_plane_tilt_deg;
-  n["albedo"] = range(min_albedo, max_albedo);
-  n["max_albedo_patches"] = max_albedo_patches;
-  n["max_texture_amplitude"] = max_texture_amplitude;
-  n["ambient_scale"] = range(min_ambient_scale, max_ambient_scale);
-  n["exposure_scale"] = range(min_exposure_scale, max_exposure_scale);
-  n["valid_height_mm"] = range(min_valid_height_mm, max_valid_height_mm);
-  n["amplitude_threshold"] = amplitude_threshold;
-  n["sequence"]["rotation_deg_per_frame"] = sequence_rotation_deg;
-  n["sequence"]["translation_mm_per_frame"] = sequence_translation_mm;
-  return yaml_text(n);
+  SceneWriter writer;
+  for_each_field(*this, writer);
+  return yaml_text(writer.n);
 }
 
 namespace {

@@ -11,6 +11,7 @@
 #include "eval/metrics.h"
 #include "infer/prediction.h"
 #include "infer/recalibration.h"
+#include "model/run_directory.h"
 #include "util/atomic_file.h"
 #include "util/error.h"
 #include "util/version.h"
@@ -60,7 +61,7 @@ std::vector<std::optional<IntervalRecalibration>> interval_recalibrations(const 
   const auto& a = p.attributes();
   if (!a.contains("runs") || a["runs"].size() != nf) return out;
   for (std::size_t i = 0; i < nf; ++i) {
-    const fs::path file = fs::path(a["runs"][i].value("dir", "")) / "recalibration.json";
+    const fs::path file = model::RunDirectory(a["runs"][i].value("dir", "")).recalibration_json();
     if (!fs::is_regular_file(file)) continue;
     nlohmann::json j;
     try {
@@ -403,7 +404,7 @@ nlohmann::json fit_recalibration(const std::string& prediction, const std::strin
                               {"hsure_version", version()},
                               {"git_commit", git_commit()}};
     const std::string dir = runs[i].at("dir").get<std::string>();
-    write_file_atomic(dir + "/recalibration.json", j.dump(2) + "\n");
+    write_file_atomic(model::RunDirectory(dir).recalibration_json().string(), j.dump(2) + "\n");
     out[fpp::FringeSet::frequency_name(i, nf)] = j;
   }
   return out;

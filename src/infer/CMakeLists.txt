@@ -8,7 +8,7 @@ endif()
 # The physics after the networks, reconstruction and the prediction files:
 # OpenCV and HDF5, no LibTorch, so that hsure-eval and the tests of this
 # chain build and run without it.
-hsure_library(hsure_measure SOURCES reconstruct.cpp measure.cpp prediction.cpp recalibration.cpp PUBLIC hsure_fpp hsure_data)
+hsure_library(hsure_measure SOURCES reconstruct.cpp measure.cpp prediction.cpp recalibration.cpp PUBLIC hsure_fpp hsure_data hsure_run)
 # The measurement driver: the networks (LibTorch) feeding that chain.
 hsure_library(hsure_infer SOURCES run_measure.cpp PUBLIC hsure_measure hsure_infer_core)
 hsure_use_torch(hsure_infer)

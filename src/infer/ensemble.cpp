@@ -2,19 +2,17 @@
 
 #include <chrono>
 #include <cmath>
-#include <filesystem>
 #include <set>
 
-#include "model/run_info.h"
+#include "model/run_directory.h"
 #include "model/snapshot.h"
 #include "util/error.h"
-
-namespace fs = std::filesystem;
 
 namespace hsure::infer {
 
 RunModel load_run(const std::string& dir, int last_snapshots, torch::Device device) {
-  const model::RunInfo info = model::read_run_info(dir);
+  const model::RunDirectory run_dir(dir);
+  const model::RunInfo info = run_dir.read_info();
   RunModel r;
   r.dir = dir;
   r.frequency = info.frequency;
@@ -37,7 +35,7 @@ RunModel load_run(const std::string& dir, int last_snapshots, torch::Device devi
     files.erase(files.begin(), files.end() - last_snapshots);
   }
   for (const auto& f : files) {
-    model::Snapshot s = model::load_snapshot((fs::path(dir) / f).string(), device);
+    model::Snapshot s = model::load_snapshot(run_dir.file(f).string(), device);
     check(s.meta.value("kind", "") == r.kind && s.meta.value("frequency", "") == r.frequency &&
               s.meta.value("input_size", std::vector<int64_t>{}) == r.input_size,
           "snapshot '" + f + "' of run '" + dir + "' does not match its run.json (kind, frequency or input size)");

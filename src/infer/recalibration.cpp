@@ -3,6 +3,7 @@
 #include <filesystem>
 #include <fstream>
 
+#include "model/run_directory.h"
 #include "util/error.h"
 
 namespace hsure::infer {
@@ -10,7 +11,7 @@ namespace hsure::infer {
 nlohmann::json variance_map_json(const fpp::VarianceMap& map) { return {{"s2_phi", map.s2_phi}, {"scale", map.scale}}; }
 
 fpp::VarianceMap read_variance_map(const std::string& dir) {
-  const std::filesystem::path path = std::filesystem::path(dir) / "recalibration.json";
+  const std::filesystem::path path = model::RunDirectory(dir).recalibration_json();
   if (!std::filesystem::is_regular_file(path)) return {};
   const std::string advice = ": refit it with hsure-eval --fit-recalibration, or measure with --no-recalibration";
   fpp::VarianceMap map;

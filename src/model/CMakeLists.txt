@@ -1,7 +1,10 @@
 # Networks: LibTorch only (no OpenCV, no HDF5) so that the GPU check builds
 # against a CUDA LibTorch with nothing else.
-hsure_library(hsure_model SOURCES unet.cpp inference_unet.cpp dnnl_unet.cpp precision.cpp snapshot.cpp run_info.cpp
-  PUBLIC hsure_files nlohmann_json::nlohmann_json)
+# A run directory's layout and its run.json: torch-free, so that hsure-eval
+# (which reads a run's recalibration) links no LibTorch.
+hsure_library(hsure_run SOURCES run_info.cpp run_directory.cpp PUBLIC hsure_files nlohmann_json::nlohmann_json)
+hsure_library(hsure_model SOURCES unet.cpp inference_unet.cpp dnnl_unet.cpp precision.cpp snapshot.cpp
+  PUBLIC hsure_run hsure_files nlohmann_json::nlohmann_json)
 hsure_use_torch(hsure_model)
 
 # Debian's LibTorch runs its CPU convolutions on the system oneDNN

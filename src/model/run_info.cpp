@@ -1,9 +1,5 @@
 #include "model/run_info.h"
 
-#include <filesystem>
-#include <fstream>
-
-#include "util/atomic_file.h"
 #include "util/error.h"
 
 namespace hsure::model {
@@ -45,23 +41,6 @@ RunInfo RunInfo::from_json(const nlohmann::json& j, const std::string& where) {
   check(r.input_size.size() == 2 && r.input_size[0] > 0 && r.input_size[1] > 0,
         "'" + where + "': input_size must be [height, width]");
   return r;
-}
-
-RunInfo read_run_info(const std::string& dir) {
-  const std::filesystem::path path = std::filesystem::path(dir) / "run.json";
-  check(std::filesystem::is_regular_file(path),
-        "'" + dir + "' is not a run directory (no run.json): train it with hsure-train");
-  nlohmann::json j;
-  try {
-    j = nlohmann::json::parse(std::ifstream(path));
-  } catch (const nlohmann::json::exception& e) {
-    throw Error("'" + path.string() + "' is not valid JSON: " + e.what());
-  }
-  return RunInfo::from_json(j, path.string());
-}
-
-void write_run_info(const std::string& dir, const RunInfo& info) {
-  write_file_atomic((std::filesystem::path(dir) / "run.json").string(), info.to_json().dump(2) + "\n");
 }
 
 }  // namespace hsure::model

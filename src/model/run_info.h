@@ -1,7 +1,8 @@
 #pragma once
 // run.json, the record of a run directory: written by hsure-train after every
 // epoch, read by hsure-infer (which networks, trained on what) and by the
-// scripts (status). One owner for its keys; torch-free.
+// scripts (status), both through model::RunDirectory. One owner for its
+// keys; torch-free.
 #include <nlohmann/json.hpp>
 
 #include <cstdint>
@@ -67,11 +68,5 @@ struct RunInfo {
     f("epochs_run", r.epochs_run, false);
   }
 };
-
-// DIR/run.json; clear errors for a folder that is not a run directory or a
-// file that is not valid JSON.
-RunInfo read_run_info(const std::string& dir);
-// Written atomically (util/atomic_file.h).
-void write_run_info(const std::string& dir, const RunInfo& info);
 
 }  // namespace hsure::model

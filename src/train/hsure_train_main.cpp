@@ -8,6 +8,7 @@
 #include <thread>
 
 #include "data/torch_dataset.h"
+#include "model/run_directory.h"
 #include "train/train_config.h"
 #include "util/atomic_file.h"
 #include "util/cli_options.h"
@@ -76,7 +77,8 @@ int main(int argc, char** argv) {
     const int cores = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
     torch::set_num_threads(threads > 0 ? threads : std::max(1, cores / env.local_world_size));
     hsure::check_output_is_not_an_input(out, {data, config_path});
-    hsure::check(resume || !std::filesystem::exists(out + "/checkpoints/last.pt"),
+    const hsure::model::RunDirectory run_dir(out);
+    hsure::check(resume || !std::filesystem::exists(run_dir.last_checkpoint()),
                  "'" + out +
                      "' already holds a run (checkpoints/last.pt): continue it with --resume, or choose another "
                      "--out");
@@ -94,8 +96,8 @@ int main(int argc, char** argv) {
                          "and train.accumulation may change on --resume (start a new run for the rest)");
       }
       // The run's own configuration; --set may still change e.g. train.epochs.
-      config = hsure::train::parse_train_config(hsure::train::checkpoint_config(out + "/checkpoints/last.pt"),
-                                                out + "/checkpoints/last.pt", overrides);
+      const std::string last = run_dir.last_checkpoint().string();
+      config = hsure::train::parse_train_config(hsure::train::checkpoint_config(last), last, overrides);
     } else {
       hsure::check(!config_path.empty(), "--config is required unless --resume is given");
       config = hsure::train::load_train_config(config_path, overrides);
@@ -114,9 +116,9 @@ int main(int argc, char** argv) {
     // refused for a bad configuration leaves no directory behind.
     hsure::RunLock run_lock;
     if (env.rank == 0) {
-      std::filesystem::create_directories(out);
-      run_lock = hsure::RunLock(out);
-      logger->sinks().push_back(std::make_shared<spdlog::sinks::basic_file_sink_mt>(out + "/train.log", !resume));
+      run_dir.create();
+      run_lock = run_dir.lock();
+      logger->sinks().push_back(std::make_shared<spdlog::sinks::basic_file_sink_mt>(run_dir.log().string(), !resume));
     }
     std::unique_ptr<hsure::train::Group> group;
     if (env.distributed()) {

@@ -11,6 +11,7 @@
 #include <optional>
 #include <sstream>
 
+#include "model/run_directory.h"
 #include "train/scheduler.h"
 #include "util/atomic_file.h"
 #include "util/error.h"
@@ -348,14 +349,14 @@ void start_ranks_alike(model::UNet& net, Group& group, const std::string& config
 // written; a resumed run first drops the records after its checkpoint.
 class MetricFiles {
  public:
-  MetricFiles(const fs::path& out, bool resume, int next_epoch) : out_(out) {
+  MetricFiles(const model::RunDirectory& dir, bool resume, int next_epoch) : jsonl_path_(dir.metrics_jsonl()) {
     if (resume) {
-      keep_records_up_to(out / "metrics.jsonl", next_epoch, false);
-      keep_records_up_to(out / "metrics.csv", next_epoch, true);
+      keep_records_up_to(dir.metrics_jsonl(), next_epoch, false);
+      keep_records_up_to(dir.metrics_csv(), next_epoch, true);
     }
-    jsonl_.open(out / "metrics.jsonl", resume ? std::ios::app : std::ios::trunc);
-    const bool csv_new = !resume || !fs::exists(out / "metrics.csv");
-    csv_.open(out / "metrics.csv", resume ? std::ios::app : std::ios::trunc);
+    jsonl_.open(dir.metrics_jsonl(), resume ? std::ios::app : std::ios::trunc);
+    const bool csv_new = !resume || !fs::exists(dir.metrics_csv());
+    csv_.open(dir.metrics_csv(), resume ? std::ios::app : std::ios::trunc);
     if (csv_new)
       csv_ << "epoch,lr,beta,loss,mse,nll,val_loss,val_mse,val_nll,seconds,images_per_second,skipped_steps\n";
   }
@@ -365,11 +366,11 @@ class MetricFiles {
          << r.val_loss << "," << r.val_mse << "," << r.val_nll << "," << r.seconds << "," << r.images_per_second << ","
          << r.skipped_steps << "\n"
          << std::flush;
-    check(jsonl_.good() && csv_.good(), "writing " + (out_ / "metrics.jsonl").string() + " failed (is the disk full?)");
+    check(jsonl_.good() && csv_.good(), "writing " + jsonl_path_.string() + " failed (is the disk full?)");
   }
 
  private:
-  fs::path out_;
+  fs::path jsonl_path_;
   std::ofstream jsonl_, csv_;
 };
 
@@ -441,7 +442,7 @@ struct Run {
   bool channels_last;
   int world, rank, accumulation, replicas;
   int64_t images, per_replica, iters;  // training images; per replica; steps per epoch
-  fs::path out;
+  const model::RunDirectory& dir;
   std::string last, best;  // the checkpoints
   bool writer() const { return rank == 0; }
   torch::Tensor to_dev(const torch::Tensor& t) const {
@@ -581,12 +582,11 @@ EpochRecord run_epoch(Run& r, int epoch, Progress& bar) {
 // checkpoint and, where it improved, the best one.
 void keep_epoch(Run& r, const EpochRecord& rec, State& st, const model::RunInfo& info) {
   if (std::find(r.c.snapshots.begin(), r.c.snapshots.end(), rec.epoch) != r.c.snapshots.end()) {
-    char name[32];
-    std::snprintf(name, sizeof name, "epoch_%04d.pt", rec.epoch);
+    const std::string name = model::RunDirectory::snapshot_name(rec.epoch);
     nlohmann::json sm = info.setup_json();
     sm["epoch"] = rec.epoch;
-    if (r.writer()) save_folded_snapshot((r.out / "snapshots" / name).string(), r.net, sm, r.c.logvar_lr_multiplier);
-    st.snapshots.push_back(std::string("snapshots/") + name);
+    if (r.writer()) save_folded_snapshot(r.dir.file(name).string(), r.net, sm, r.c.logvar_lr_multiplier);
+    st.snapshots.push_back(name);
   }
   const bool improved = rec.val_loss < st.best_val;
   if (improved) {
@@ -634,9 +634,8 @@ TrainResult train(const TrainConfig& c, TrainData& train_data, TrainData& val_da
   CosineAnnealingWarmRestarts sched(opt, c.T_0, c.T_mult, c.eta_min, iters, c.first_cycle_epochs);
   GradScaler scaler(dev.is_cuda() && precision == Precision::Fp16);
 
-  const fs::path out(o.out_dir);
-  const std::string last = (out / "checkpoints" / "last.pt").string(),
-                    best = (out / "checkpoints" / "best.pt").string();
+  const model::RunDirectory dir(o.out_dir);
+  const std::string last = dir.last_checkpoint().string(), best = dir.best_checkpoint().string();
   State st;
   if (model::emulated_bf16(precision, dev.type()))
     log("warning: this CPU has no native bf16 arithmetic: bf16 autocast is emulated, slower than fp32 "
@@ -652,9 +651,9 @@ TrainResult train(const TrainConfig& c, TrainData& train_data, TrainData& val_da
 
   std::optional<MetricFiles> metrics;
   if (writer) {
-    fs::create_directories(out / "snapshots");
-    write_file_atomic((out / "config.yaml").string(), o.config_yaml);
-    metrics.emplace(out, o.resume, st.next_epoch);
+    dir.create();
+    write_file_atomic(dir.config_yaml().string(), o.config_yaml);
+    metrics.emplace(dir, o.resume, st.next_epoch);
   }
   model::RunInfo info = run_info_for(c, o, world, A, precision);
   auto write_run_json = [&](const std::string& status) {
@@ -664,13 +663,13 @@ TrainResult train(const TrainConfig& c, TrainData& train_data, TrainData& val_da
     info.best_epoch = st.best_epoch;
     info.best_val = std::isfinite(st.best_val) ? std::optional<double>(st.best_val) : std::nullopt;
     info.epochs_run = st.next_epoch;
-    model::write_run_info(out.string(), info);
+    dir.write_info(info);
   };
   write_run_json("running");
 
   Run r{c,      o,        train_data, val_data,    group,     net,           opt,   sched,
         scaler, buckets,  bn_sync,    dev,         precision, channels_last, world, rank,
-        A,      replicas, n,          per_replica, iters,     out,           last,  best};
+        A,      replicas, n,          per_replica, iters,     dir,           last,  best};
   TrainResult result;
   result.status = "completed";
   Progress bar("train", static_cast<long>((c.epochs - st.next_epoch) * iters), o.progress && writer);
