@@ -17,6 +17,7 @@
 #include "data/dataset.h"
 #include "data/labels.h"
 #include "data/rig.h"
+#include "doc_keys.h"
 #include "fpp/image_io.h"
 #include "fpp/triangulation.h"
 #include "run_command.h"
@@ -127,6 +128,27 @@ TEST(Board, FeaturesAndAlbedoFollowOpenCVsLayout) {
   EXPECT_EQ(b.albedo(q[8].x + 0.5 * b.spacing_mm, q[8].y), b.light_albedo);
   b.circle_diameter_mm = 2 * b.spacing_mm;
   EXPECT_THROW(b.Check(), Error);
+}
+
+TEST(Board, TheDocsTableListsExactlyTheKeysABoardFileHoldsAndEachReadsBack) {
+  const data::BoardConfig b = data::BoardConfig::Load(HSURE_SOURCE_DIR "/configs/boards/charuco-256.yaml");
+  EXPECT_EQ(test::yaml_keys(b.ToYaml()),
+            test::documented_keys(HSURE_SOURCE_DIR "/docs/calibration.md", {"`hsure-calib`"}));
+  // Every value back to its last digit (a board file written by hsure-data
+  // board is what hsure-calib reads), and every key read: one not read would
+  // be refused as unknown.
+  data::BoardConfig odd = b;
+  odd.spacing_mm = 1.0 / 3;
+  odd.marker_ratio = 0.7123456789012345;
+  odd.dark_albedo = 0.1 + 1e-12;
+  fs::create_directories(kDir);
+  std::ofstream(kDir / "board.yaml") << odd.ToYaml();
+  const data::BoardConfig back = data::BoardConfig::Load((kDir / "board.yaml").string());
+  EXPECT_EQ(back.spacing_mm, odd.spacing_mm);
+  EXPECT_EQ(back.marker_ratio, odd.marker_ratio);
+  EXPECT_EQ(back.dark_albedo, odd.dark_albedo);
+  EXPECT_EQ(back.ToYaml(), odd.ToYaml());
+  fs::remove(kDir / "board.yaml");
 }
 
 TEST(Board, CharucoPrintIsOpenCVsBoard) {

@@ -10,7 +10,7 @@
 #include <mutex>
 #include <nlohmann/json.hpp>
 #include <random>
-#include <sstream>
+#include <type_traits>
 
 #include "data/render.h"
 #include "fpp/image_io.h"
@@ -113,21 +113,39 @@ void BoardConfig::Check() const {
   }
 }
 
+namespace {
+
+// Every key of a board file, once, in the file's order: f(key, field). The
+// reader and the writer both walk it; tests/test_calib.cpp checks the docs
+// table (docs/calibration.md) against the writer's keys.
+template <class Board, class F>
+void for_each_field(Board& b, F&& f) {
+  f("pattern", b.pattern);
+  f("cols", b.cols);
+  f("rows", b.rows);
+  f("spacing_mm", b.spacing_mm);
+  f("circle_diameter_mm", b.circle_diameter_mm);
+  f("dictionary", b.dictionary);
+  f("marker_ratio", b.marker_ratio);
+  f("margin_mm", b.margin_mm);
+  f("dark_albedo", b.dark_albedo);
+  f("light_albedo", b.light_albedo);
+}
+
+}  // namespace
+
 BoardConfig BoardConfig::Load(const std::string& path, const std::vector<std::string>& overrides) {
   YamlMap m(load_yaml_with_overrides(path, overrides), "", path);
   BoardConfig b;
-  std::string pattern = to_string(b.pattern);
-  m.get("pattern", pattern);
-  b.pattern = parse_board_pattern(pattern);
-  m.get("cols", b.cols);
-  m.get("rows", b.rows);
-  m.get("spacing_mm", b.spacing_mm);
-  m.get("circle_diameter_mm", b.circle_diameter_mm);
-  m.get("dictionary", b.dictionary);
-  m.get("marker_ratio", b.marker_ratio);
-  m.get("margin_mm", b.margin_mm);
-  m.get("dark_albedo", b.dark_albedo);
-  m.get("light_albedo", b.light_albedo);
+  for_each_field(b, [&](const char* key, auto& field) {
+    if constexpr (std::is_same_v<std::decay_t<decltype(field)>, BoardPattern>) {
+      std::string name = to_string(field);
+      m.get(key, name);
+      field = parse_board_pattern(name);
+    } else {
+      m.get(key, field);
+    }
+  });
   m.finish();
   try {
     b.Check();
@@ -138,12 +156,14 @@ BoardConfig BoardConfig::Load(const std::string& path, const std::vector<std::st
 }
 
 std::string BoardConfig::ToYaml() const {
-  std::ostringstream o;
-  o << "pattern: " << to_string(pattern) << "\ncols: " << cols << "\nrows: " << rows << "\nspacing_mm: " << spacing_mm
-    << "\ncircle_diameter_mm: " << circle_diameter_mm << "\ndictionary: " << dictionary
-    << "\nmarker_ratio: " << marker_ratio << "\nmargin_mm: " << margin_mm << "\ndark_albedo: " << dark_albedo
-    << "\nlight_albedo: " << light_albedo << "\n";
-  return o.str();
+  YAML::Node n;
+  for_each_field(*this, [&](const char* key, const auto& field) {
+    if constexpr (std::is_same_v<std::decay_t<decltype(field)>, BoardPattern>)
+      n[key] = to_string(field);
+    else
+      n[key] = field;
+  });
+  return yaml_text(n);
 }
 
 std::vector<cv::Point3f> BoardConfig::object_points() const {
