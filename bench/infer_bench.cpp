@@ -16,7 +16,8 @@
 // --startup measures only the one-time work of the bf16 ensemble in a fresh
 // process, as hsure-infer measure does it: loading the 12 snapshots (saved
 // to a temporary folder first), folding, preparing the input size, and the
-// first pass (the first result's latency), then the per-frame time. "new"
+// first pass (the first result's latency), then the per-frame time, and for
+// "new" the setup once more in the same process (warm memory). "new"
 // is today's setup (model::fold_concurrently, model::prepare_concurrently,
 // no pass); "old" the setup before it (folding one network after another,
 // then two passes each way to choose the lanes, infer::tune_lanes).
@@ -134,6 +135,18 @@ int startup_figures(bool today, int width, int size, int frames, torch::ScalarTy
   model::forward_concurrently(nets, x, lanes);
   const double first = since(t4);
   const double steady = seconds([&] { model::forward_concurrently(nets, x, lanes); }, 2);
+  // Today's setup once more in this process, the first networks released,
+  // into memory the allocator already holds: what the first setup spent on
+  // first touches of fresh memory (page faults, on a VM also the host's) is
+  // the difference.
+  double setup_again = 0;
+  if (today) {
+    nets.clear();
+    const auto t5 = Clock::now();
+    auto again = model::fold_concurrently(trained, dtype);
+    model::prepare_concurrently(again, {frames, 1, size, size}, lanes);
+    setup_again = since(t5);
+  }
   std::cout << nlohmann::json{{"setup", today ? "new" : "old"},
                               {"precision", dtype == torch::kFloat32 ? "fp32" : "bf16"},
                               {"width", width},
@@ -144,6 +157,7 @@ int startup_figures(bool today, int width, int size, int frames, torch::ScalarTy
                               {"fold_s", fold},
                               {"prepare_s", prepare},
                               {"setup_s", setup},
+                              {"setup_again_s", setup_again},
                               {"first_pass_s", first},
                               {"first_result_after_s", load + setup + first},
                               {"steady_ms_per_frame", 1e3 * steady / frames},

@@ -113,8 +113,11 @@ Conv make_conv(const FoldedConv& f, WeightCache& cache, int64_t n, int64_t h, in
   for (const auto& m : cache)
     if (m.get_desc() == pd.weights_desc()) c.weights = m;
   if (!c.weights) {
-    const auto ohwi = f.w.contiguous(at::MemoryFormat::ChannelsLast);
-    dnnl::memory user({{O, I, kh, kw}, layout.type, tag::ohwi}, cpu_engine(), ohwi.data_ptr());
+    // Read in whatever layout the weight has (a view of InferenceUNet's, a
+    // slice of one), so that no copy of it is made first.
+    const auto strides = f.w.strides();
+    dnnl::memory user({{O, I, kh, kw}, layout.type, dnnl::memory::dims(strides.begin(), strides.end())}, cpu_engine(),
+                      f.w.data_ptr());
     c.weights = dnnl::memory(pd.weights_desc(), cpu_engine());
     dnnl::stream stream(cpu_engine());
     dnnl::reorder(user, c.weights).execute(stream, user, c.weights);
@@ -347,10 +350,10 @@ struct DnnlUNet::Impl {
   bool fits() const {
     return block == 0 || std::all_of(widths.begin(), widths.end(), [&](int64_t c) { return c % block == 0; });
   }
-  // A weight in the plan's type and oneDNN's ohwi (channels-last) layout.
-  torch::Tensor cast(const torch::Tensor& t) const {
-    return t.detach().to(type).contiguous(t.dim() == 4 ? at::MemoryFormat::ChannelsLast : at::MemoryFormat::Contiguous);
-  }
+  // A weight in the plan's type, in any layout (make_conv reorders from its
+  // strides): InferenceUNet's float32 weights and slices of them are shared,
+  // not copied (12 width-64 networks: 1.5 GB less to allocate and touch).
+  torch::Tensor cast(const torch::Tensor& t) const { return t.detach().to(type); }
   mutable std::map<const FoldedConv*, WeightCache> weight_cache;
 
   // Whether plans merge decoder stage j for passes of `pixels` output
@@ -581,7 +584,6 @@ DnnlUNet::DnnlUNet(const FoldedUNetWeights& weights, torch::ScalarType type, Sub
   m.depth = static_cast<int64_t>(weights.enc.size());
   if (m.depth == 0 || weights.dec.size() != weights.enc.size() || weights.up.size() != weights.enc.size())
     throw Error("DnnlUNet: the encoder, upsampling and decoder lists must have the network's depth");
-  // Channels-last, oneDNN's ohwi: InferenceUNet's weights are shared as they are.
   auto cast = [&m](const torch::Tensor& t) { return m.cast(t); };
   auto copy = [&](const FoldedConv& f) { return FoldedConv{cast(f.w), f.b.defined() ? cast(f.b) : torch::Tensor()}; };
   for (const auto& b : weights.enc) {
