@@ -141,13 +141,16 @@ print(f"Four frames per pass, ours ({p['hsure_path']}): the FLOPs it executes ({
       f"({100 * p['achieved_aten_fp32_tflops'] / peak:.0f}%); the skilled path (its own process): "
       f"{skilled_tflops:.3f} ({100 * skilled_tflops / peak:.0f}%).\n")
 print("**Start-up of the 12 networks** (seconds; random weights saved as snapshots):\n")
-print("| frames per pass | load 12 snapshots | fold | setup | first pass | first result after | skilled first result after |")
-print("|---|---|---|---|---|---|---|")
+print("| frames per pass | load 12 snapshots | fold | setup | setup again, same process | first pass | first result after | skilled first result after |")
+print("|---|---|---|---|---|---|---|---|")
 for f in ("4", "1"):
     rng = lambda k: f"{j(f'startup-{f}')[k]:.2f}"
     sk = min(j(f"skilled-glibc-{f}")["first_result_after_s"], j(f"skilled-jemalloc-{f}")["first_result_after_s"])
-    print(f"| {f} | {rng('load_s')} | {rng('fold_s')} | **{rng('setup_s')}** | {rng('first_pass_s')} | "
-          f"{rng('first_result_after_s')} | {sk:.1f} |")
+    print(f"| {f} | {rng('load_s')} | {rng('fold_s')} | **{rng('setup_s')}** | {rng('setup_again_s')} | "
+          f"{rng('first_pass_s')} | {rng('first_result_after_s')} | {sk:.1f} |")
+print("\nSetup again: the 12 networks folded and prepared once more in the same process after the first ones are "
+      "released, into memory the allocator already holds; the difference to the setup is the first touches of fresh "
+      "memory (page faults; on a virtual machine also the host's).")
 print("\n**Training step** (batch 4, fp32, channels-last, pixel shuffle; ms, the best of two rounds, ours and the "
       "skilled path alternating), against the skilled PyTorch path in fp32 "
       "(`bench/reference/train_reference.py speed --skilled --dtype fp32`):\n")
