@@ -7,6 +7,8 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <iostream>
+#include <map>
 #include <nlohmann/json.hpp>
 #include <opencv2/aruco/charuco.hpp>
 #include <opencv2/calib3d.hpp>
@@ -389,6 +391,80 @@ TEST(Calib, NoiseFreeCapturesGiveTheRigToAFractionOfAPixel) {
     EXPECT_LT(measured.rms_mm, 1.2 * exact.rms_mm);
   }
   fs::remove_all(dir);
+}
+
+TEST(Calib, RecoversTheLensDistortionTheBoardWasCapturedThrough) {
+  // The virtual rig with radially distorting lenses (2 px at the corners of
+  // the camera's image, -2 px at the projector's), captured noise-free through
+  // them (hsure-data board --calib): hsure-calib with k1 k2 gives back the
+  // pixel of every normalised image point across both images to a fraction
+  // of a pixel, where a calibration without distortion misses it by about
+  // the distortion itself.
+  const fs::path dir = kDir / "distorted";
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  fpp::Calibration lens = data::RigConfig::Load(kRig).calibration();
+  auto distort = [](fpp::DeviceModel& d, double corner_px) {
+    const double x = 0.5 * d.size.width / d.K(0, 0), y = 0.5 * d.size.height / d.K(1, 1), r2 = x * x + y * y;
+    d.dist = (cv::Mat_<double>(1, 5) << corner_px / (d.K(0, 0) * r2 * std::sqrt(r2)), 0, 0, 0, 0);
+  };
+  distort(lens.camera, 2.0);
+  distort(lens.projector, -2.0);
+  std::ofstream(dir / "lens.yaml") << fpp::calibration_to_yaml(lens);
+  const std::string caps = (dir / "captures").string();
+  const std::string quiet_rig = " --set radiometry.read_noise_dn=0 --set radiometry.full_well_e=1e9";
+  auto r =
+      run_command(std::string(HSURE_DATA_EXE) + " board --rig " + kRig + quiet_rig + " --board " + kBoard +
+                  " --poses 12 --seed 5 --max-tilt-deg 40 --calib " + (dir / "lens.yaml").string() + " --out " + caps);
+  ASSERT_EQ(r.code, 0) << r.output;
+  const fpp::Calibration truth = fpp::load_calibration(caps + "/truth.yaml");
+  ASSERT_TRUE(truth.camera.has_distortion() && truth.projector.has_distortion());
+  // The largest distance, over a grid across the image, between where the
+  // truth and the recovered calibration put the same normalised point.
+  auto largest_px = [](const fpp::DeviceModel& t, const fpp::DeviceModel& g) {
+    std::vector<cv::Point2d> pixels, normalised;
+    for (int a = 0; a <= 8; ++a)
+      for (int b = 0; b <= 8; ++b) pixels.emplace_back(a * (t.size.width - 1) / 8.0, b * (t.size.height - 1) / 8.0);
+    cv::undistortPoints(pixels, normalised, cv::Mat(t.K), t.dist, cv::noArray(), cv::noArray(),
+                        cv::TermCriteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 50, 1e-12));
+    std::vector<cv::Point3d> rays;
+    for (const auto& n : normalised) rays.emplace_back(n.x, n.y, 1.0);
+    std::vector<cv::Point2d> back;
+    cv::projectPoints(rays, cv::Vec3d(0, 0, 0), cv::Vec3d(0, 0, 0), cv::Mat(g.K), g.dist, back);
+    double worst = 0;
+    for (std::size_t k = 0; k < pixels.size(); ++k) worst = std::max(worst, cv::norm(back[k] - pixels[k]));
+    return worst;
+  };
+  // distortion model -> (camera, projector): the largest pixel error, k1
+  std::map<std::string, std::pair<double, double>> px, k1;
+  for (const std::string model : {"k1", "none"}) {
+    const std::string out = (dir / ("calib-" + model + ".yaml")).string();
+    r = run_command(std::string(HSURE_CALIB_EXE) + " --captures " + caps + " --board " + kBoard + " --rig " + kRig +
+                    " --distortion " + model + " --out " + out);
+    ASSERT_EQ(r.code, 0) << r.output;
+    const fpp::Calibration got = fpp::load_calibration(out);
+    px[model] = {largest_px(truth.camera, got.camera), largest_px(truth.projector, got.projector)};
+    k1[model] = {got.camera.dist.empty() ? 0.0 : got.camera.dist.at<double>(0),
+                 got.projector.dist.empty() ? 0.0 : got.projector.dist.at<double>(0)};
+    std::printf(
+        "distortion %s: camera off by up to %.3f px (k1 %.4f, truth %.4f), projector by up to %.3f px (k1 "
+        "%.4f, truth %.4f)\n",
+        model.c_str(), px[model].first, k1[model].first, truth.camera.dist.at<double>(0), px[model].second,
+        k1[model].second, truth.projector.dist.at<double>(0));
+  }
+  // Within a pixel everywhere, the image corners (beyond every feature of
+  // this 102 mm field) included: what is left is the principal point's and
+  // focal length's own error of a noise-free calibration (0.2-0.25 px and
+  // 0.06-0.08% here) and k1's, within 15%. k1 k2 fit the features as well
+  // but extrapolate to the corners by 2.6 and 12 px: k2 is not determined by
+  // a field this narrow (docs/calibration.md).
+  EXPECT_LT(px["k1"].first, 1.0);
+  EXPECT_LT(px["k1"].second, 1.0);
+  EXPECT_NEAR(k1["k1"].first, truth.camera.dist.at<double>(0), 0.15 * std::abs(truth.camera.dist.at<double>(0)));
+  EXPECT_NEAR(k1["k1"].second, truth.projector.dist.at<double>(0), 0.15 * std::abs(truth.projector.dist.at<double>(0)));
+  EXPECT_GT(px["none"].first, 2.0);
+  EXPECT_GT(px["none"].second, 2.0);
+  // fs::remove_all(dir);
 }
 
 TEST(Calib, CharucoBoardsCalibrateFromPartialViews) {

@@ -29,8 +29,9 @@ void CalibOptions::Check() const {
   check(min_window_pixels >= 3, "the phase fit needs at least 3 pixels");
   check(amplitude_threshold >= 0 && amplitude_threshold < 1, "the amplitude threshold must be in [0, 1)");
   check(min_pose_spread_deg >= 0 && min_pose_spread_deg < 90, "the pose spread must be in [0, 90) degrees");
-  check(distortion == "none" || distortion == "k1k2" || distortion == "k1k2p1p2" || distortion == "k1k2p1p2k3",
-        "distortion '" + distortion + "' is not one of none, k1k2, k1k2p1p2, k1k2p1p2k3");
+  check(distortion == "none" || distortion == "k1" || distortion == "k1k2" || distortion == "k1k2p1p2" ||
+            distortion == "k1k2p1p2k3",
+        "distortion '" + distortion + "' is not one of none, k1, k1k2, k1k2p1p2, k1k2p1p2k3");
 }
 
 namespace {
@@ -285,6 +286,7 @@ CalibResult calibrate_from_captures(const std::string& captures_dir, const data:
   int flags = 0;
   if (o.distortion == "none")
     flags = cv::CALIB_FIX_K1 | cv::CALIB_FIX_K2 | cv::CALIB_FIX_K3 | cv::CALIB_ZERO_TANGENT_DIST;
+  if (o.distortion == "k1") flags = cv::CALIB_FIX_K2 | cv::CALIB_FIX_K3 | cv::CALIB_ZERO_TANGENT_DIST;
   if (o.distortion == "k1k2") flags = cv::CALIB_FIX_K3 | cv::CALIB_ZERO_TANGENT_DIST;
   if (o.distortion == "k1k2p1p2") flags = cv::CALIB_FIX_K3;
   const cv::TermCriteria criteria(cv::TermCriteria::COUNT + cv::TermCriteria::EPS, 200, 1e-12);

@@ -24,8 +24,9 @@ struct CalibOptions {
   double amplitude_threshold = 0.02;  // modulation / full scale below which a pixel has no phase
   double min_pose_spread_deg = 5.0;   // largest angle between two board normals must exceed this
   // Lens distortion estimated for both devices: "none" (a narrow field of
-  // view, where distortion and focal length cannot be told apart), "k1k2",
-  // "k1k2p1p2" (the default: k3 is rarely observable from a few poses) or "k1k2p1p2k3".
+  // view, where distortion and focal length cannot be told apart), "k1"
+  // (radial only, one term: what a field too narrow to separate k1 from k2
+  // still determines), "k1k2", "k1k2p1p2" (the default: k3 is rarely observable from a few poses) or "k1k2p1p2k3".
   std::string distortion = "k1k2p1p2";
   std::string reference_pose;  // pose whose board plane becomes the reference plane ("" = the first used)
   void Check() const;

@@ -322,15 +322,31 @@ std::vector<NamedImage> render_board_captures(const BoardConfig& board, const Bo
   const cv::Vec3d o = calib.camera.centre(), proj_centre = calib.projector.centre();
   const cv::Vec3d n = pose.R * cv::Vec3d(0, 0, 1);
   const cv::Rect2d e = board.extent();
-  const cv::Matx33d ray_R = calib.camera.R.t() * calib.camera.K.inv();
   const cv::Size proj_size = calib.projector.size;
+  // Each sensor sample's ray: through the lens (undistorted) where the
+  // calibration has distortion, as data/render.cpp's camera rays.
+  std::vector<cv::Point2d> samples;
+  samples.reserve(static_cast<std::size_t>(sensor_size.area()));
+  for (int j = 0; j < sensor_size.height; ++j)
+    for (int i = 0; i < sensor_size.width; ++i) samples.emplace_back((i + 0.5) / S - 0.5, (j + 0.5) / S - 0.5);
+  std::vector<cv::Point2d> normalised;
+  if (calib.camera.has_distortion())
+    cv::undistortPoints(samples, normalised, cv::Mat(calib.camera.K), calib.camera.dist, cv::noArray(), cv::noArray(),
+                        cv::TermCriteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 50, 1e-12));
+  const cv::Matx33d K_inv = calib.camera.K.inv();
+  auto ray = [&](int i, int j) {
+    const std::size_t k = static_cast<std::size_t>(j) * sensor_size.width + i;
+    const cv::Vec3d v = normalised.empty() ? K_inv * cv::Vec3d(samples[k].x, samples[k].y, 1.0)
+                                           : cv::Vec3d(normalised[k].x, normalised[k].y, 1.0);
+    return cv::normalize(calib.camera.R.t() * v);
+  };
 
   LightTransport lt{cv::Mat(sensor_size, CV_32F, cv::Scalar(-1)), cv::Mat(sensor_size, CV_32F, cv::Scalar(-1)),
                     cv::Mat(sensor_size, CV_32F, cv::Scalar(0))};
   cv::parallel_for_(cv::Range(0, sensor_size.height), [&](const cv::Range& r) {
     for (int j = r.start; j < r.end; ++j)
       for (int i = 0; i < sensor_size.width; ++i) {
-        const cv::Vec3d d = cv::normalize(ray_R * cv::Vec3d((i + 0.5) / S - 0.5, (j + 0.5) / S - 0.5, 1.0));
+        const cv::Vec3d d = ray(i, j);
         const double along = n.dot(d);
         if (std::abs(along) < 1e-12) continue;
         const double t = n.dot(pose.t - o) / along;
@@ -369,9 +385,9 @@ void export_calibration_patterns(const fpp::FringeSet& fringes, const std::strin
 }
 
 void simulate_board_captures(const RigConfig& rig, const BoardConfig& board, int count, std::uint64_t seed,
-                             double max_tilt_deg, const std::string& out_dir) {
+                             double max_tilt_deg, const std::string& out_dir, const std::string& calibration_path) {
   rig.Check();
-  const fpp::Calibration calib = rig.calibration();
+  const fpp::Calibration calib = rendering_calibration(rig, calibration_path);
   // pose_00 lies flat on the reference plane, centred, as a user lays the
   // board on the measuring table first: its plane becomes the reference.
   BoardPose flat;

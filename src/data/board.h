@@ -114,10 +114,13 @@ void export_calibration_patterns(const fpp::FringeSet& fringes, const std::strin
 // `hsure-data board`: the board captured by the virtual rig lying flat on
 // the reference plane (pose_00), then at count - 1 random poses, in the
 // capture layout above (out_dir/pose_NN/...), with what
-// hsure-calib must recover beside them: truth.yaml (the virtual rig's
-// calibration, world frame) and poses.json (each pose's R and t, board to
+// hsure-calib must recover beside them: truth.yaml (the calibration
+// rendered with, world frame) and poses.json (each pose's R and t, board to
 // world), and the board and rig files used.
+// With calibration_path, the rig is that calibration instead (lens
+// distortion included; data::rendering_calibration), so that distortion
+// has a truth to be recovered against.
 void simulate_board_captures(const RigConfig& rig, const BoardConfig& board, int count, std::uint64_t seed,
-                             double max_tilt_deg, const std::string& out_dir);
+                             double max_tilt_deg, const std::string& out_dir, const std::string& calibration_path = "");
 
 }  // namespace hsure::data

@@ -55,6 +55,12 @@ int main(int argc, char** argv) {
     board->add_option("--max-tilt-deg", max_tilt_deg, "largest tilt of the board from the reference plane")
         ->check(CLI::Range(0.0, 60.0));
     board->add_option("--out", out, "captures folder (one folder per pose)")->required();
+    std::string board_calib;
+    board
+        ->add_option("--calib", board_calib,
+                     "capture with this calibration (its lens distortion included) instead of the rig's virtual "
+                     "geometry")
+        ->check(CLI::ExistingFile);
     hsure::cli::add_overrides(*board, rig_overrides, "override a rig value (rig.key=value)");
 
     auto* sim = app.add_subcommand("simulate", "render scenes with the virtual rig into an HDF5 dataset");
@@ -106,11 +112,11 @@ int main(int argc, char** argv) {
         spdlog::info("wrote the calibration sequence to {}/calibration (white.png, rows/, cols/)", out);
       }
     } else if (*board) {
-      hsure::check_output_is_not_an_input(out, {rig_path, board_path});
+      hsure::check_output_is_not_an_input(out, {rig_path, board_path, board_calib});
       const auto rig = hsure::data::RigConfig::Load(rig_path, rig_overrides);
       const auto b = hsure::data::BoardConfig::Load(board_path);
-      hsure::data::simulate_board_captures(rig, b, poses, seed, max_tilt_deg, out);
-      spdlog::info("wrote {} board poses to {} (truth.yaml: the virtual rig's calibration)", poses, out);
+      hsure::data::simulate_board_captures(rig, b, poses, seed, max_tilt_deg, out, board_calib);
+      spdlog::info("wrote {} board poses to {} (truth.yaml: the calibration they were captured with)", poses, out);
     } else if (*sim) {
       hsure::check_output_is_not_an_input(out, {rig_path, scenes_path, sim_calib});
       const auto rig = hsure::data::RigConfig::Load(rig_path, rig_overrides);

@@ -169,4 +169,18 @@ void check_calibration_matches(const fpp::FringeSet& fringes, const std::string&
             " periods: make them agree (the calibration's fringe_count is the rig's first fringe count)");
 }
 
+fpp::Calibration rendering_calibration(const RigConfig& rig, const std::string& calibration_path) {
+  if (calibration_path.empty()) return rig.calibration();
+  const fpp::Calibration calib = fpp::in_reference_frame(fpp::load_calibration(calibration_path));
+  check_calibration_matches(rig.fringes, "the rig file", calib, calibration_path);
+  check(calib.camera.size == cv::Size(rig.sampling.camera_width, rig.sampling.camera_height) &&
+            calib.projector.size == cv::Size(rig.fringes.projector_width, rig.fringes.projector_height),
+        "calibration '" + calibration_path + "' is of a " + std::to_string(calib.camera.size.width) + "x" +
+            std::to_string(calib.camera.size.height) + " camera and a " + std::to_string(calib.projector.size.width) +
+            "x" + std::to_string(calib.projector.size.height) + " projector, but the rig file's are " +
+            std::to_string(rig.sampling.camera_width) + "x" + std::to_string(rig.sampling.camera_height) + " and " +
+            std::to_string(rig.fringes.projector_width) + "x" + std::to_string(rig.fringes.projector_height));
+  return calib;
+}
+
 }  // namespace hsure::data

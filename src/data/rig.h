@@ -69,4 +69,10 @@ struct RigConfig {
 void check_calibration_matches(const fpp::FringeSet& fringes, const std::string& fringes_source,
                                const fpp::Calibration& calib, const std::string& calib_source);
 
+// What the simulator renders with: the rig's virtual geometry, or (a path
+// given) that calibration file, lens distortion included, in the frame of
+// its reference plane (fpp::in_reference_frame), checked against the rig's
+// fringes and sizes.
+fpp::Calibration rendering_calibration(const RigConfig& rig, const std::string& calibration_path);
+
 }  // namespace hsure::data

@@ -47,21 +47,11 @@ SimulateSummary simulate(const RigConfig& rig, const SceneConfig& sc, const Simu
   rig.Check();
   sc.Check();
   check(!o.out.empty(), "simulate needs an output path");
-  fpp::Calibration calib = rig.calibration();
-  double field_mm = rig.sampling.camera_width * rig.sampling.camera_pitch_mm;
-  if (!o.calibration.empty()) {
-    calib = fpp::in_reference_frame(fpp::load_calibration(o.calibration));
-    check_calibration_matches(rig.fringes, "the rig file", calib, o.calibration);
-    check(calib.camera.size == cv::Size(rig.sampling.camera_width, rig.sampling.camera_height) &&
-              calib.projector.size == cv::Size(rig.fringes.projector_width, rig.fringes.projector_height),
-          "calibration '" + o.calibration + "' is of a " + std::to_string(calib.camera.size.width) + "x" +
-              std::to_string(calib.camera.size.height) + " camera and a " + std::to_string(calib.projector.size.width) +
-              "x" + std::to_string(calib.projector.size.height) + " projector, but the rig file's are " +
-              std::to_string(rig.sampling.camera_width) + "x" + std::to_string(rig.sampling.camera_height) + " and " +
-              std::to_string(rig.fringes.projector_width) + "x" + std::to_string(rig.fringes.projector_height));
-    // The camera's field on the reference plane.
-    field_mm = calib.camera.size.width * calib.camera.centre()[2] / calib.camera.K(0, 0);
-  }
+  const fpp::Calibration calib = rendering_calibration(rig, o.calibration);
+  // The camera's field on the reference plane.
+  const double field_mm = o.calibration.empty()
+                              ? rig.sampling.camera_width * rig.sampling.camera_pitch_mm
+                              : calib.camera.size.width * calib.camera.centre()[2] / calib.camera.K(0, 0);
   const ProjectorImages projector = make_projector_images(rig);
   const int n = o.sequence > 0 ? o.sequence : sc.count;
   const auto [begin, end] = shard_range(n, o.shard_index, o.shard_count);
