@@ -352,7 +352,8 @@ struct DnnlUNet::Impl {
   }
   // A weight in the plan's type, in any layout (make_conv reorders from its
   // strides): InferenceUNet's float32 weights and slices of them are shared,
-  // not copied (12 width-64 networks: 1.5 GB less to allocate and touch).
+  // not copied (where its layout is NCHW, float32 without AVX-512, 12
+  // width-64 networks touch 1.4 GB less memory in their setup).
   torch::Tensor cast(const torch::Tensor& t) const { return t.detach().to(type); }
   mutable std::map<const FoldedConv*, WeightCache> weight_cache;
 

@@ -24,7 +24,7 @@ fs::path RunDirectory::recalibration_json() const { return root_ / "recalibratio
 std::string RunDirectory::snapshot_name(int epoch) {
   char name[32];
   std::snprintf(name, sizeof name, "epoch_%04d.pt", epoch);
-  return "snapshots/" + std::string(name);
+  return (RunDirectory("").snapshots() / name).generic_string();
 }
 
 fs::path RunDirectory::file(const std::string& relative) const { return root_ / relative; }
