@@ -171,7 +171,7 @@ void check_calibration_matches(const fpp::FringeSet& fringes, const std::string&
 
 fpp::Calibration rendering_calibration(const RigConfig& rig, const std::string& calibration_path) {
   if (calibration_path.empty()) return rig.calibration();
-  const fpp::Calibration calib = fpp::in_reference_frame(fpp::load_calibration(calibration_path));
+  fpp::Calibration calib = fpp::in_reference_frame(fpp::load_calibration(calibration_path));
   check_calibration_matches(rig.fringes, "the rig file", calib, calibration_path);
   check(calib.camera.size == cv::Size(rig.sampling.camera_width, rig.sampling.camera_height) &&
             calib.projector.size == cv::Size(rig.fringes.projector_width, rig.fringes.projector_height),
