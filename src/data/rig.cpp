@@ -87,11 +87,10 @@ RigConfig RigConfig::Load(const std::string& path, const std::vector<std::string
   RigConfig r;
   const bool render = use == Use::kRender;
   bool carriers = false;  // carrier_periods_px given
-  std::vector<std::pair<std::string, YamlMap>> sections;
+  YamlSections sections(root);
   for_each_field(r, [&](const char* section, const char* key, auto& field, Need need) {
     using T = std::decay_t<decltype(field)>;
-    if (sections.empty() || sections.back().first != section) sections.emplace_back(section, root.child(section));
-    YamlMap& m = sections.back().second;
+    YamlMap& m = sections[section];
     if (std::string(key) == "carrier_periods_px") carriers = m.has(key);
     if constexpr (is_named_v<T>) {
       std::string name = fpp::to_string(field);
@@ -105,8 +104,7 @@ RigConfig RigConfig::Load(const std::string& path, const std::vector<std::string
   });
   // An import's rig may leave the carriers out: stored as 0 (no FTP).
   if (!carriers) r.fringes.carrier_periods_px.assign(r.fringes.fringe_counts.size(), 0.0);
-  for (const auto& s : sections) s.second.finish();
-  root.finish();
+  sections.finish();
   try {
     if (render)
       r.Check();

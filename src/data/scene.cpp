@@ -4,7 +4,6 @@
 #include <cmath>
 #include <filesystem>
 #include <limits>
-#include <map>
 #include <random>
 
 #include "util/config.h"
@@ -325,14 +324,11 @@ void for_each_mesh_field(Part& m, F&& f) {
 
 class SceneReader {
  public:
-  SceneReader(YamlMap& root, std::string path) : root_(root), path_(std::move(path)) {}
+  SceneReader(YamlMap& root, std::string path) : root_(root), sections_(root), path_(std::move(path)) {}
 
   template <class T>
   void value(const std::string& section, const char* key, T& field) {
-    if (section.empty()) return root_.get(key, field);
-    auto it = sections_.find(section);
-    if (it == sections_.end()) it = sections_.emplace(section, root_.child(section)).first;
-    it->second.get(key, field);
+    sections_[section].get(key, field);
   }
   template <class T>
   void range(const char* key, T& lo, T& hi) {
@@ -366,15 +362,12 @@ class SceneReader {
       parts.push_back(m);
     }
   }
-  void finish() const {
-    for (const auto& [name, map] : sections_) map.finish();
-    root_.finish();
-  }
+  void finish() const { sections_.finish(); }
 
  private:
   YamlMap& root_;
+  YamlSections sections_;
   std::string path_;
-  std::map<std::string, YamlMap> sections_;
 };
 
 struct SceneWriter {

@@ -52,18 +52,11 @@ void for_each_field(Config& c, F&& f) {
 TrainConfig from_node(YAML::Node node, const std::string& name) {
   YamlMap root(node, "", name);
   TrainConfig c;
-  // One reader per section, each rejecting the keys it was never asked for.
-  std::vector<std::pair<std::string, YamlMap>> sections;
-  for_each_field(c, [&](const char* section, const char* key, auto& field) {
-    if (sections.empty() || sections.back().first != section) sections.emplace_back(section, root.child(section));
-    sections.back().second.get(key, field);
-  });
-  for (const auto& s : sections) s.second.finish();
-  root.finish();
+  YamlSections sections(root);
+  for_each_field(c, [&](const char* section, const char* key, auto& field) { sections[section].get(key, field); });
+  sections.finish();
   try {
     c.Check();
-  } catch (const Error& e) {
-    throw Error("training config '" + name + "': " + e.what());
   } catch (const std::exception& e) {
     throw Error("training config '" + name + "': " + e.what());
   }

@@ -31,6 +31,18 @@ YamlMap YamlMap::child(const std::string& key) {
   return YamlMap(node_[key], qualified(key), source_);
 }
 
+YamlMap& YamlSections::operator[](const std::string& section) {
+  if (section.empty()) return root_;
+  for (auto& [name, map] : sections_)
+    if (name == section) return map;
+  return sections_.emplace_back(section, root_.child(section)).second;
+}
+
+void YamlSections::finish() const {
+  for (const auto& s : sections_) s.second.finish();
+  root_.finish();
+}
+
 void YamlMap::finish() const {
   if (!node_.IsMap()) return;
   std::vector<std::string> unknown;

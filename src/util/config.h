@@ -6,8 +6,10 @@
 // so every value in a file can be overridden without a flag per value.
 #include <yaml-cpp/yaml.h>
 
+#include <deque>
 #include <set>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "util/error.h"
@@ -59,6 +61,22 @@ class YamlMap {
   std::set<std::string> read_;
   // Every key a reader asked about, present or not: the keys this map knows.
   mutable std::set<std::string> known_;
+};
+
+// The maps of a document's sections for a field visitor that reads
+// "section.key": each made on first use, in that order, and finished with
+// the root, so that a key nobody asked for is refused wherever it is.
+class YamlSections {
+ public:
+  explicit YamlSections(YamlMap& root) : root_(root) {}
+  // The section's map ("": the root itself).
+  YamlMap& operator[](const std::string& section);
+  // finish() of every section used, then of the root.
+  void finish() const;
+
+ private:
+  YamlMap& root_;
+  std::deque<std::pair<std::string, YamlMap>> sections_;  // references stay valid as it grows
 };
 
 // Loads a YAML file (clear errors for a missing file or a syntax error).
