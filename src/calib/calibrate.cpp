@@ -23,15 +23,47 @@ namespace hsure::calib {
 
 namespace fs = std::filesystem;
 
+namespace {
+
+// Each distortion model and the OpenCV flags that leave only its terms free.
+struct DistortionModel {
+  const char* name;
+  int flags;
+};
+constexpr std::array<DistortionModel, 5> kDistortionModels{{
+    {"none", cv::CALIB_FIX_K1 | cv::CALIB_FIX_K2 | cv::CALIB_FIX_K3 | cv::CALIB_ZERO_TANGENT_DIST},
+    {"k1", cv::CALIB_FIX_K2 | cv::CALIB_FIX_K3 | cv::CALIB_ZERO_TANGENT_DIST},
+    {"k1k2", cv::CALIB_FIX_K3 | cv::CALIB_ZERO_TANGENT_DIST},
+    {"k1k2p1p2", cv::CALIB_FIX_K3},
+    {"k1k2p1p2k3", 0},
+}};
+
+const DistortionModel* find_distortion_model(const std::string& name) {
+  for (const auto& m : kDistortionModels)
+    if (name == m.name) return &m;
+  return nullptr;
+}
+
+}  // namespace
+
+std::vector<std::string> distortion_models() {
+  std::vector<std::string> names;
+  names.reserve(kDistortionModels.size());
+  for (const auto& m : kDistortionModels) names.emplace_back(m.name);
+  return names;
+}
+
 void CalibOptions::Check() const {
   check(min_poses >= 3, "the minimum number of poses must be at least 3 (OpenCV needs 3 views of a plane)");
   check(window_px >= 1 && window_px <= 50, "the phase-fit window must be 1-50 camera pixels");
   check(min_window_pixels >= 3, "the phase fit needs at least 3 pixels");
   check(amplitude_threshold >= 0 && amplitude_threshold < 1, "the amplitude threshold must be in [0, 1)");
   check(min_pose_spread_deg >= 0 && min_pose_spread_deg < 90, "the pose spread must be in [0, 90) degrees");
-  check(distortion == "none" || distortion == "k1" || distortion == "k1k2" || distortion == "k1k2p1p2" ||
-            distortion == "k1k2p1p2k3",
-        "distortion '" + distortion + "' is not one of none, k1, k1k2, k1k2p1p2, k1k2p1p2k3");
+  if (find_distortion_model(distortion) == nullptr) {
+    std::string names;
+    for (const auto& m : kDistortionModels) names += std::string(names.empty() ? "" : ", ") + m.name;
+    throw Error("distortion '" + distortion + "' is not one of " + names);
+  }
 }
 
 namespace {
@@ -283,12 +315,7 @@ CalibResult calibrate_from_captures(const std::string& captures_dir, const data:
             " are needed: recapture the board so that it is whole in view, lit and sharp" +
             (skipped.empty() ? "" : "; skipped:" + skipped));
 
-  int flags = 0;
-  if (o.distortion == "none")
-    flags = cv::CALIB_FIX_K1 | cv::CALIB_FIX_K2 | cv::CALIB_FIX_K3 | cv::CALIB_ZERO_TANGENT_DIST;
-  if (o.distortion == "k1") flags = cv::CALIB_FIX_K2 | cv::CALIB_FIX_K3 | cv::CALIB_ZERO_TANGENT_DIST;
-  if (o.distortion == "k1k2") flags = cv::CALIB_FIX_K3 | cv::CALIB_ZERO_TANGENT_DIST;
-  if (o.distortion == "k1k2p1p2") flags = cv::CALIB_FIX_K3;
+  const int flags = find_distortion_model(o.distortion)->flags;
   const cv::TermCriteria criteria(cv::TermCriteria::COUNT + cv::TermCriteria::EPS, 200, 1e-12);
   cv::Mat Kc, Dc, Kp, Dp;
   std::vector<cv::Mat> rvecs, tvecs, prvecs, ptvecs;

@@ -17,6 +17,10 @@
 
 namespace hsure::calib {
 
+// The names CalibOptions::distortion accepts, in order of more terms
+// (none, k1, k1k2, k1k2p1p2, k1k2p1p2k3).
+std::vector<std::string> distortion_models();
+
 struct CalibOptions {
   int min_poses = 4;                  // fewer usable poses: an error that says what to recapture
   double window_px = 4.0;             // radius of the local phase fit around each feature, camera px

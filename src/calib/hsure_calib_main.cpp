@@ -36,8 +36,8 @@ int main(int argc, char** argv) {
         ->required();
     app.add_option("--min-poses", o.min_poses, "fewest usable poses accepted");
     app.add_option("--reference-pose", o.reference_pose, "pose folder whose board plane is the reference plane");
-    app.add_option("--distortion", o.distortion, "lens distortion to estimate: none, k1, k1k2, k1k2p1p2, k1k2p1p2k3")
-        ->check(CLI::IsMember({"none", "k1", "k1k2", "k1k2p1p2", "k1k2p1p2k3"}));
+    app.add_option("--distortion", o.distortion, "lens distortion terms to estimate for both devices")
+        ->check(CLI::IsMember(hsure::calib::distortion_models()));
     app.add_option("--window-px", o.window_px, "radius of the phase fit around each feature, camera px");
     hsure::cli::add_overrides(app, rig_overrides, "override a rig value (rig.key=value)");
     hsure::cli::add_overrides(app, board_overrides, "override a board value, e.g. --board-set spacing_mm=2",
