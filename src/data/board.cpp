@@ -312,9 +312,33 @@ std::vector<NamedImage> calibration_radiance(const RigConfig& rig) {
   return out;
 }
 
+cv::Mat_<cv::Vec3d> camera_rays(const fpp::Calibration& calib, int supersample) {
+  const int S = supersample;
+  const cv::Size sensor_size(calib.camera.size.width * S, calib.camera.size.height * S);
+  // The sample positions in pixels, then normalised image coordinates
+  // (undistorted, as data/render.cpp's camera rays, where there is a lens).
+  std::vector<cv::Point2d> points;
+  points.reserve(static_cast<std::size_t>(sensor_size.area()));
+  for (int j = 0; j < sensor_size.height; ++j)
+    for (int i = 0; i < sensor_size.width; ++i) points.emplace_back((i + 0.5) / S - 0.5, (j + 0.5) / S - 0.5);
+  const bool lens = calib.camera.has_distortion();
+  if (lens)
+    cv::undistortPoints(std::vector<cv::Point2d>(points), points, cv::Mat(calib.camera.K), calib.camera.dist,
+                        cv::noArray(), cv::noArray(),
+                        cv::TermCriteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 50, 1e-12));
+  const cv::Matx33d to_world = calib.camera.R.t(), pixel_to_world = to_world * calib.camera.K.inv();
+  cv::Mat_<cv::Vec3d> rays(sensor_size);
+  for (int j = 0; j < sensor_size.height; ++j)
+    for (int i = 0; i < sensor_size.width; ++i) {
+      const cv::Point2d& p = points[static_cast<std::size_t>(j) * sensor_size.width + i];
+      rays(j, i) = cv::normalize((lens ? to_world : pixel_to_world) * cv::Vec3d(p.x, p.y, 1.0));
+    }
+  return rays;
+}
+
 std::vector<NamedImage> render_board_captures(const BoardConfig& board, const BoardPose& pose, const RigConfig& rig,
                                               const fpp::Calibration& calib, const std::vector<NamedImage>& radiance,
-                                              std::uint64_t seed) {
+                                              const cv::Mat_<cv::Vec3d>& rays, std::uint64_t seed) {
   board.Check();
   const Radiometry& q = rig.radiometry;
   const int S = q.supersample;
@@ -323,30 +347,14 @@ std::vector<NamedImage> render_board_captures(const BoardConfig& board, const Bo
   const cv::Vec3d n = pose.R * cv::Vec3d(0, 0, 1);
   const cv::Rect2d e = board.extent();
   const cv::Size proj_size = calib.projector.size;
-  // Each sensor sample's ray: through the lens (undistorted) where the
-  // calibration has distortion, as data/render.cpp's camera rays.
-  std::vector<cv::Point2d> samples;
-  samples.reserve(static_cast<std::size_t>(sensor_size.area()));
-  for (int j = 0; j < sensor_size.height; ++j)
-    for (int i = 0; i < sensor_size.width; ++i) samples.emplace_back((i + 0.5) / S - 0.5, (j + 0.5) / S - 0.5);
-  std::vector<cv::Point2d> normalised;
-  if (calib.camera.has_distortion())
-    cv::undistortPoints(samples, normalised, cv::Mat(calib.camera.K), calib.camera.dist, cv::noArray(), cv::noArray(),
-                        cv::TermCriteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 50, 1e-12));
-  const cv::Matx33d K_inv = calib.camera.K.inv();
-  auto ray = [&](int i, int j) {
-    const std::size_t k = static_cast<std::size_t>(j) * sensor_size.width + i;
-    const cv::Vec3d v = normalised.empty() ? K_inv * cv::Vec3d(samples[k].x, samples[k].y, 1.0)
-                                           : cv::Vec3d(normalised[k].x, normalised[k].y, 1.0);
-    return cv::normalize(calib.camera.R.t() * v);
-  };
+  check(rays.size() == sensor_size, "render_board_captures: the rays are not of this camera's sensor samples");
 
   LightTransport lt{cv::Mat(sensor_size, CV_32F, cv::Scalar(-1)), cv::Mat(sensor_size, CV_32F, cv::Scalar(-1)),
                     cv::Mat(sensor_size, CV_32F, cv::Scalar(0))};
   cv::parallel_for_(cv::Range(0, sensor_size.height), [&](const cv::Range& r) {
     for (int j = r.start; j < r.end; ++j)
       for (int i = 0; i < sensor_size.width; ++i) {
-        const cv::Vec3d d = ray(i, j);
+        const cv::Vec3d& d = rays(j, i);
         const double along = n.dot(d);
         if (std::abs(along) < 1e-12) continue;
         const double t = n.dot(pose.t - o) / along;
@@ -398,12 +406,14 @@ void simulate_board_captures(const RigConfig& rig, const BoardConfig& board, int
   if (count > 1)
     for (const auto& p : random_board_poses(board, calib, count - 1, seed, max_tilt_deg)) poses.push_back(p);
   const auto radiance = calibration_radiance(rig);
+  const auto rays = camera_rays(calib, rig.radiometry.supersample);
   nlohmann::json record = nlohmann::json::array();
   for (std::size_t k = 0; k < poses.size(); ++k) {
     char name[32];
     std::snprintf(name, sizeof name, "pose_%02zu", k);
     const std::filesystem::path dir = std::filesystem::path(out_dir) / name;
-    for (const auto& image : render_board_captures(board, poses[k], rig, calib, radiance, mix64(seed ^ mix64(k + 1)))) {
+    for (const auto& image :
+         render_board_captures(board, poses[k], rig, calib, radiance, rays, mix64(seed ^ mix64(k + 1)))) {
       std::filesystem::create_directories((dir / image.name).parent_path());
       fpp::write_png8((dir / image.name).string(), image.image);
     }

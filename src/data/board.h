@@ -101,12 +101,18 @@ std::vector<BoardPose> random_board_poses(const BoardConfig& board, const fpp::C
 // shared by every pose.
 std::vector<NamedImage> calibration_radiance(const RigConfig& rig);
 
+// The world direction of each sensor sample's camera ray (supersample x
+// supersample per pixel), through the lens where the calibration has
+// distortion: computed once, shared by every pose.
+cv::Mat_<cv::Vec3d> camera_rays(const fpp::Calibration& calib, int supersample);
+
 // The calibration sequence of one pose as the rig's camera records it:
 // CV_8U at camera resolution, named as in calibration_patterns(). The rays
 // that miss the board see only the ambient light.
+// rays: camera_rays(calib, rig.radiometry.supersample).
 std::vector<NamedImage> render_board_captures(const BoardConfig& board, const BoardPose& pose, const RigConfig& rig,
                                               const fpp::Calibration& calib, const std::vector<NamedImage>& radiance,
-                                              std::uint64_t seed);
+                                              const cv::Mat_<cv::Vec3d>& rays, std::uint64_t seed);
 
 // `hsure-data pattern --calibration`: calibration_patterns() as 8-bit PNGs under out_dir.
 void export_calibration_patterns(const fpp::FringeSet& fringes, const std::string& out_dir);
