@@ -92,12 +92,14 @@ int startup_figures(bool today, int width, int size, int frames, torch::ScalarTy
     model::save_snapshot((dir / (std::to_string(i) + ".pt")).string(), net,
                          {{"kind", "hsunet"}, {"width", width}, {"depth", 4}, {"dropout", 0.1}});
   }
+  auto load_all = [&] {
+    std::vector<model::UNet> nets;
+    for (int i = 0; i < 12; ++i) nets.push_back(model::load_snapshot((dir / (std::to_string(i) + ".pt")).string()).net);
+    return nets;
+  };
   auto t0 = Clock::now();
-  std::vector<model::UNet> trained;
-  for (int i = 0; i < 12; ++i)
-    trained.push_back(model::load_snapshot((dir / (std::to_string(i) + ".pt")).string()).net);
+  std::vector<model::UNet> trained = load_all();
   const double load = since(t0);
-  std::filesystem::remove_all(dir);
   const auto x = torch::rand({frames, 1, size, size});
   t0 = Clock::now();
   std::vector<model::InferenceUNet> nets;
@@ -106,6 +108,9 @@ int startup_figures(bool today, int width, int size, int frames, torch::ScalarTy
   if (today) {
     nets = model::fold_concurrently(trained, dtype);
     fold = since(t0);
+    // As hsure-infer (infer::release_trained): the trained networks go
+    // before the plans are prepared.
+    trained.clear();
     lanes = model::auto_lanes(nets);
     const auto t1 = Clock::now();
     model::prepare_concurrently(nets, {frames, 1, size, size}, lanes);
@@ -142,11 +147,14 @@ int startup_figures(bool today, int width, int size, int frames, torch::ScalarTy
   double setup_again = 0;
   if (today) {
     nets.clear();
+    trained = load_all();
     const auto t5 = Clock::now();
     auto again = model::fold_concurrently(trained, dtype);
+    trained.clear();
     model::prepare_concurrently(again, {frames, 1, size, size}, lanes);
     setup_again = since(t5);
   }
+  std::filesystem::remove_all(dir);
   std::cout << nlohmann::json{{"setup", today ? "new" : "old"},
                               {"precision", dtype == torch::kFloat32 ? "fp32" : "bf16"},
                               {"width", width},

@@ -7,10 +7,12 @@
 #include <fstream>
 #include <sstream>
 #include <thread>
+#include <tuple>
 
 #include "model/inference_unet.h"
 #include "model/precision.h"
 #include "model/run_info.h"
+#include "model/snapshot.h"
 #include "model/unet.h"
 #include "util/error.h"
 
@@ -37,6 +39,46 @@ TEST(Model, ArticleNetworkHas31MParameters) {
   UNet base = make_network("unet", 64, 4, 0.1);
   EXPECT_EQ(net->num_parameters() - base->num_parameters(), 2 * 64 + 2);
   EXPECT_THROW(make_network("resnet", 8, 2, 0.1), hsure::Error);
+}
+
+TEST(Model, OurConvolutionIsTorchNnConv2dWithTheSameDrawsNamesAndOutputs) {
+  for (const auto& [in, out, k, bias] :
+       std::vector<std::tuple<int64_t, int64_t, int64_t, bool>>{{3, 5, 3, false}, {6, 4, 1, true}, {2, 7, 3, true}}) {
+    // The same draws in the same order: the parameters and the generator's
+    // state after them (the draw that follows) are equal.
+    torch::manual_seed(7);
+    torch::nn::Conv2d theirs(torch::nn::Conv2dOptions(in, out, k).padding(k / 2).bias(bias));
+    const auto after_theirs = torch::rand({4});
+    torch::manual_seed(7);
+    Conv2d ours(in, out, k, bias, true);
+    const auto after_ours = torch::rand({4});
+    EXPECT_TRUE(torch::equal(after_theirs, after_ours));
+    const auto a = theirs->named_parameters(), b = ours->named_parameters();
+    ASSERT_EQ(a.keys(), b.keys());
+    for (const auto& key : a.keys()) {
+      EXPECT_TRUE(torch::equal(a[key], b[key])) << key;
+      EXPECT_EQ(a[key].requires_grad(), b[key].requires_grad()) << key;
+    }
+    const auto x = torch::randn({2, in, 9, 11});
+    EXPECT_TRUE(torch::equal(theirs->forward(x), ours->forward(x)));
+  }
+}
+
+TEST(Model, ASnapshotReadsIntoAnUndrawnNetworkAndComputesWhatItsNetworkComputed) {
+  torch::manual_seed(3);
+  UNet net = make_network("hsunet", 4, 2, 0.1);
+  // Non-default BatchNorm statistics, so that buffers are read too.
+  net->train();
+  net->forward(torch::rand({2, 1, 16, 16}));
+  net->eval();
+  const auto path = tmp("undrawn.pt");
+  save_snapshot(path.string(), net, {{"kind", "hsunet"}, {"width", 4}, {"depth", 2}, {"dropout", 0.1}});
+  Snapshot s = load_snapshot(path.string());
+  const auto x = torch::rand({1, 1, 16, 16});
+  EXPECT_TRUE(torch::equal(net->forward(x), s.net->forward(x)));
+  const auto a = net->named_parameters(), b = s.net->named_parameters();
+  ASSERT_EQ(a.keys(), b.keys());
+  for (const auto& key : a.keys()) EXPECT_TRUE(torch::equal(a[key], b[key])) << key;
 }
 
 TEST(Model, PixelShuffleUpsamplingEqualsTheTransposedConvolution) {

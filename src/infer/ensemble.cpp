@@ -20,6 +20,7 @@ RunModel load_run(const std::string& dir, int last_snapshots, torch::Device devi
   r.input_size = info.input_size;
   r.logvar_min = info.logvar_min;
   r.logvar_max = info.logvar_max;
+  r.device = device;
   std::vector<std::string> files = info.snapshots;
   check(!files.empty(),
         "run '" + dir + "' has no snapshot yet (status: " + info.status + "): finish or resume its training");
@@ -70,10 +71,9 @@ torch::Device checked_device(const RunModel& run, const torch::Tensor& x, Precis
   check(x.size(2) == run.input_size.at(0) && x.size(3) == run.input_size.at(1),
         "input frames are " + std::to_string(x.size(2)) + "x" + std::to_string(x.size(3)) + " but run '" + run.dir +
             "' was trained on " + std::to_string(run.input_size[0]) + "x" + std::to_string(run.input_size[1]));
-  const auto device = run.snapshots.front()->parameters().front().device();
-  check(precision != Precision::Fp16 || device.is_cuda(),
+  check(precision != Precision::Fp16 || run.device.is_cuda(),
         "fp16 inference needs a CUDA device: use bf16 or fp32 on a CPU");
-  return device;
+  return run.device;
 }
 
 // The folded copies in the precision's dtype, built on first use, those of
@@ -84,6 +84,7 @@ void ensure_folded(const std::vector<RunModel*>& runs, Precision precision) {
   std::vector<RunModel*> todo;
   for (auto* run : runs)
     if (run->folded.empty() || run->folded_dtype != dtype) {
+      check(!run->snapshots.empty(), "run '" + run->dir + "': its trained networks were released after folding");
       todo.push_back(run);
       trained.insert(trained.end(), run->snapshots.begin(), run->snapshots.end());
     }
@@ -91,10 +92,9 @@ void ensure_folded(const std::vector<RunModel*>& runs, Precision precision) {
   auto folded = model::fold_concurrently(trained, dtype);
   std::size_t k = 0;
   for (auto* run : todo) {
-    const auto device = run->snapshots.front()->parameters().front().device();
     run->folded.assign(folded.begin() + k, folded.begin() + k + run->snapshots.size());
     k += run->snapshots.size();
-    for (auto& f : run->folded) f->to(device);
+    for (auto& f : run->folded) f->to(run->device);
     run->folded_dtype = dtype;
   }
 }
@@ -134,6 +134,8 @@ NetworkOutputs run_networks(RunModel& run, const torch::Tensor& x, Precision pre
   torch::NoGradGuard ng;
   const auto device = checked_device(run, x, precision);
   const auto input = x.to(device);
+  check(!(mc_passes > 0 || eager) || !run.snapshots.empty(),
+        "run '" + run.dir + "': its trained networks were released after folding");
   std::vector<torch::Tensor> outs;
   auto once = [&](model::UNet& net) {
     model::AutocastGuard ag(device.type(), precision);
@@ -185,6 +187,13 @@ int prepare_ensemble(std::vector<RunModel>& runs, const std::vector<int64_t>& sh
   if (lanes == 0) lanes = model::auto_lanes(nets);
   model::prepare_concurrently(nets, shape, lanes);
   return lanes;
+}
+
+void release_trained(std::vector<RunModel>& runs, Precision precision) {
+  std::vector<RunModel*> all;
+  for (auto& r : runs) all.push_back(&r);
+  ensure_folded(all, precision);
+  for (auto& r : runs) r.snapshots.clear();
 }
 
 int tune_lanes(std::vector<RunModel>& runs, const torch::Tensor& x, Precision precision) {

@@ -20,8 +20,10 @@ struct RunModel {
   std::string dir, frequency, kind;
   std::vector<int64_t> input_size;  // [H, W]
   double logvar_min = -16, logvar_max = 2;
+  // The trained networks; empty once released (release_trained).
   std::vector<model::UNet> snapshots;
   std::vector<std::string> snapshot_files;
+  torch::Device device = torch::kCPU;  // of the networks
   // BatchNorm-folded, dropout-free copies for plain inference, built on first use per dtype.
   std::vector<model::InferenceUNet> folded;
   torch::ScalarType folded_dtype = torch::kFloat32;
@@ -69,6 +71,13 @@ std::vector<NetworkOutputs> run_ensemble(std::vector<RunModel>& runs, const torc
 // (faster on the CPUs measured in docs/performance.md, or within a few
 // percent; tune_lanes times both where asked).
 int prepare_ensemble(std::vector<RunModel>& runs, const std::vector<int64_t>& shape, Precision precision, int lanes);
+
+// Folds every run's networks for `precision` and releases the trained ones
+// (snapshots), which only MC dropout, eager passes and folding again for
+// another precision need: done before prepare_ensemble, the reordered
+// weights of the plans reuse the memory they held instead of touching
+// fresh memory (1.7 GB for 12 width-64 networks; docs/performance.md).
+void release_trained(std::vector<RunModel>& runs, Precision precision);
 
 // The lanes for the folded networks on inputs shaped like x: model::auto_lanes
 // where one timed pass of the ensemble side by side beats one with the

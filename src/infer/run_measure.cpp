@@ -311,7 +311,8 @@ SnapshotMaps frame_maps(const std::vector<NetworkOutputs>& outs, int64_t b) {
   return m;
 }
 
-// One-time work kept out of the per-frame figures: folding the networks,
+// One-time work kept out of the per-frame figures: folding the networks
+// (the trained ones released then, where nothing runs them again),
 // their oneDNN primitives and reordered weights for the input size, the
 // activation buffers (prepare_ensemble, no pass); for --eager and on CUDA
 // one pass over zeros. MC dropout is left out: a pass would move the random
@@ -321,6 +322,8 @@ int prepare_networks(std::vector<RunModel>& runs, const MeasureRequest& q, std::
   if (q.mc_passes != 0 || frames == 0) return q.lanes;
   const std::vector<int64_t> shape{static_cast<int64_t>(std::min<std::size_t>(q.batch, frames)), 1, size.height,
                                    size.width};
+  // Only MC dropout and eager passes run the trained networks.
+  if (!q.eager) release_trained(runs, q.precision);
   if (q.eager || q.device.is_cuda()) {
     // ATen's and cuDNN's kernels are chosen on the first pass.
     run_ensemble(runs, torch::zeros(shape), q.precision, 0, q.eager, q.lanes);

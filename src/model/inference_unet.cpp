@@ -54,7 +54,7 @@ InferenceUNetImpl::InferenceUNetImpl(UNet& net, torch::ScalarType dtype, bool us
                                                                                    : at::MemoryFormat::Contiguous),
       dtype_(dtype) {
   torch::NoGradGuard ng;
-  auto fold = [&](const torch::nn::Conv2d& c, const torch::nn::BatchNorm2d& bn) {
+  auto fold = [&](const Conv2d& c, const torch::nn::BatchNorm2d& bn) {
     const auto scale = bn->weight / torch::sqrt(bn->running_var + bn->options.eps());
     const auto w = c->weight * scale.view({-1, 1, 1, 1});
     auto b = bn->bias - bn->running_mean * scale;

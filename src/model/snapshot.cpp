@@ -38,7 +38,8 @@ Snapshot load_snapshot(const std::string& path, torch::Device device) {
     c10::IValue meta;
     a.read("meta", meta);
     s.meta = nlohmann::json::parse(meta.toStringRef());
-    s.net = make_network(s.meta.at("kind"), s.meta.at("width"), s.meta.at("depth"), s.meta.at("dropout"));
+    // Not drawn: every parameter is read next (a missing one is an error).
+    s.net = make_network(s.meta.at("kind"), s.meta.at("width"), s.meta.at("depth"), s.meta.at("dropout"), false);
     a.read("model", m);
     s.net->load(m);
   } catch (const c10::Error& e) {

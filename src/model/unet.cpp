@@ -2,17 +2,39 @@
 
 #include "util/error.h"
 
+#include <cmath>
 #include <stdexcept>
 
 namespace hsure::model {
 
 namespace F = torch::nn::functional;
 
-ConvBlockImpl::ConvBlockImpl(int64_t in, int64_t out, double dropout) {
-  conv1 = register_module("conv1", torch::nn::Conv2d(torch::nn::Conv2dOptions(in, out, 3).padding(1).bias(false)));
+Conv2dImpl::Conv2dImpl(int64_t in, int64_t out, int64_t kernel, bool with_bias, bool initialise) {
+  // Registered as torch::nn::Conv2d registers them (a bias-free one has an
+  // undefined "bias", which save and load skip), so that snapshots and
+  // checkpoints read and write the same keys and the optimiser sees the
+  // same parameters in the same order.
+  weight = register_parameter("weight", torch::empty({out, in, kernel, kernel}));
+  bias = register_parameter("bias", with_bias ? torch::empty({out}) : torch::Tensor(), with_bias);
+  if (!initialise) return;
+  // torch.nn.Conv2d.reset_parameters: kaiming_uniform with a = sqrt(5), the
+  // bias uniform in +-1/sqrt(fan_in), fan_in = in * k * k.
+  torch::nn::init::kaiming_uniform_(weight, std::sqrt(5.0));
+  if (with_bias) {
+    const double bound = 1.0 / std::sqrt(static_cast<double>(in * kernel * kernel));
+    torch::nn::init::uniform_(bias, -bound, bound);
+  }
+}
+
+torch::Tensor Conv2dImpl::forward(const torch::Tensor& x) {
+  return torch::conv2d(x, weight, bias, 1, weight.size(2) / 2);
+}
+
+ConvBlockImpl::ConvBlockImpl(int64_t in, int64_t out, double dropout, bool initialise) {
+  conv1 = register_module("conv1", Conv2d(in, out, 3, false, initialise));
   bn1 = register_module("bn1", torch::nn::BatchNorm2d(out));
   drop = register_module("drop", torch::nn::Dropout2d(dropout));
-  conv2 = register_module("conv2", torch::nn::Conv2d(torch::nn::Conv2dOptions(out, out, 3).padding(1).bias(false)));
+  conv2 = register_module("conv2", Conv2d(out, out, 3, false, initialise));
   bn2 = register_module("bn2", torch::nn::BatchNorm2d(out));
 }
 
@@ -21,11 +43,12 @@ torch::Tensor ConvBlockImpl::forward(const torch::Tensor& x) {
   return torch::relu(bn2(conv2(y)));
 }
 
-UpsampleImpl::UpsampleImpl(int64_t in, int64_t out, UpsampleMode mode_) : mode(mode_) {
+UpsampleImpl::UpsampleImpl(int64_t in, int64_t out, UpsampleMode mode_, bool initialise) : mode(mode_) {
   // PyTorch's ConvTranspose2d initialisation (kaiming_uniform with a = sqrt(5)
   // over fan_in = weight.size(1) * k * k, bias uniform in +-1/sqrt(fan_in)).
   weight = register_parameter("weight", torch::empty({in, out, 2, 2}));
   bias = register_parameter("bias", torch::empty({out}));
+  if (!initialise) return;
   torch::nn::init::kaiming_uniform_(weight, std::sqrt(5.0));
   const double bound = 1.0 / std::sqrt(static_cast<double>(out * 4));
   torch::nn::init::uniform_(bias, -bound, bound);
@@ -52,19 +75,19 @@ UNetImpl::UNetImpl(const UNetOptions& o) : options_(o) {
   int64_t in = o.in_channels();
   for (int64_t k = 0; k < o.depth(); ++k) {
     const int64_t w = o.width() << k;
-    enc->push_back(ConvBlock(in, w, o.dropout()));
+    enc->push_back(ConvBlock(in, w, o.dropout(), o.initialise()));
     in = w;
   }
   const int64_t wb = o.width() << o.depth();
-  bottleneck = register_module("bottleneck", ConvBlock(in, wb, o.dropout()));
+  bottleneck = register_module("bottleneck", ConvBlock(in, wb, o.dropout(), o.initialise()));
   in = wb;
   for (int64_t k = o.depth() - 1; k >= 0; --k) {
     const int64_t w = o.width() << k;
-    up->push_back(Upsample(in, in / 2, o.upsample()));
-    dec->push_back(ConvBlock(in / 2 + w, w, o.dropout()));
+    up->push_back(Upsample(in, in / 2, o.upsample(), o.initialise()));
+    dec->push_back(ConvBlock(in / 2 + w, w, o.dropout(), o.initialise()));
     in = w;
   }
-  head = register_module("head", torch::nn::Conv2d(torch::nn::Conv2dOptions(in, o.out_channels(), 1)));
+  head = register_module("head", Conv2d(in, o.out_channels(), 1, true, o.initialise()));
 }
 
 void UNetImpl::set_upsample(UpsampleMode mode) {
@@ -101,9 +124,14 @@ torch::Tensor UNetImpl::forward(torch::Tensor x) {
   return x;
 }
 
-UNet make_network(const std::string& kind, int64_t width, int64_t depth, double dropout) {
+UNet make_network(const std::string& kind, int64_t width, int64_t depth, double dropout, bool initialise) {
   if (kind != "hsunet" && kind != "unet") throw Error("unknown network '" + kind + "': use hsunet or unet");
-  return UNet(UNetOptions().out_channels(kind == "hsunet" ? 4 : 2).width(width).depth(depth).dropout(dropout));
+  return UNet(UNetOptions()
+                  .out_channels(kind == "hsunet" ? 4 : 2)
+                  .width(width)
+                  .depth(depth)
+                  .dropout(dropout)
+                  .initialise(initialise));
 }
 
 torch::Tensor bound_log_variance(const torch::Tensor& raw, double lo, double hi) {

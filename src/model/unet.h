@@ -29,13 +29,31 @@ struct UNetOptions {
   // shuffle, shared bias): same function, same parameters, and several times
   // faster in LibTorch 1.13 on a CPU.
   TORCH_ARG(UpsampleMode, upsample) = UpsampleMode::PixelShuffle;
+  // false: the parameters are allocated but not drawn, for a network whose
+  // weights are read next (load_snapshot). LibTorch 1.13 draws uniform
+  // numbers one at a time on one thread: for 12 width-64 networks the draws
+  // took longer than reading their snapshots (docs/performance.md).
+  TORCH_ARG(bool, initialise) = true;
 };
+
+// torch.nn.Conv2d(in, out, kernel, padding=kernel // 2, bias=bias): its
+// parameters (weight [out, in, k, k], bias [out] or none), their names, its
+// initialisation and its forward pass, where the initialisation can be left
+// out (UNetOptions::initialise), which torch::nn::Conv2d cannot.
+class Conv2dImpl : public torch::nn::Module {
+ public:
+  Conv2dImpl(int64_t in, int64_t out, int64_t kernel, bool bias, bool initialise);
+  torch::Tensor forward(const torch::Tensor& x);
+  int64_t out_channels() const { return weight.size(0); }
+  torch::Tensor weight, bias;
+};
+TORCH_MODULE(Conv2d);
 
 class ConvBlockImpl : public torch::nn::Module {
  public:
-  ConvBlockImpl(int64_t in, int64_t out, double dropout);
+  ConvBlockImpl(int64_t in, int64_t out, double dropout, bool initialise = true);
   torch::Tensor forward(const torch::Tensor& x);
-  torch::nn::Conv2d conv1{nullptr}, conv2{nullptr};
+  Conv2d conv1{nullptr}, conv2{nullptr};
   torch::nn::BatchNorm2d bn1{nullptr}, bn2{nullptr};
   torch::nn::Dropout2d drop{nullptr};
 };
@@ -45,7 +63,7 @@ TORCH_MODULE(ConvBlock);
 // weight [in, out, 2, 2], bias [out].
 class UpsampleImpl : public torch::nn::Module {
  public:
-  UpsampleImpl(int64_t in, int64_t out, UpsampleMode mode);
+  UpsampleImpl(int64_t in, int64_t out, UpsampleMode mode, bool initialise = true);
   torch::Tensor forward(const torch::Tensor& x);
   torch::Tensor weight, bias;
   UpsampleMode mode;
@@ -63,7 +81,7 @@ class UNetImpl : public torch::nn::Module {
 
   torch::nn::ModuleList enc{nullptr}, up{nullptr}, dec{nullptr};
   ConvBlock bottleneck{nullptr};
-  torch::nn::Conv2d head{nullptr};
+  Conv2d head{nullptr};
 
  private:
   UNetOptions options_;
@@ -71,7 +89,8 @@ class UNetImpl : public torch::nn::Module {
 TORCH_MODULE(UNet);
 
 // Networks by name: "hsunet" (4 outputs) or "unet" (the enhanced U-Net baseline, 2 outputs).
-UNet make_network(const std::string& kind, int64_t width, int64_t depth, double dropout);
+// initialise = false leaves the parameters undrawn (UNetOptions::initialise).
+UNet make_network(const std::string& kind, int64_t width, int64_t depth, double dropout, bool initialise = true);
 
 // The log-variance channels are bounded smoothly to [lo, hi]: identity well
 // inside, softplus-saturated at the ends, so gradients never vanish abruptly

@@ -116,12 +116,12 @@ model::UNet build(const TrainConfig& c) {
   if (c.upsample == "transposed") net->set_upsample(model::UpsampleMode::Transposed);
   // 0 keeps the layer's own initialisation (a bias uniform in +-1/sqrt(fan_in)
   // around 0, as the article's network starts).
-  if (net->head->options.out_channels() == 4 && c.loss.logvar_init != 0.0) {
+  if (net->head->out_channels() == 4 && c.loss.logvar_init != 0.0) {
     torch::NoGradGuard ng;
     net->head->bias.slice(0, 2, 4).fill_(c.loss.logvar_init);
   }
   // theta = (initial weights) / k: the network starts as the same function.
-  if (net->head->options.out_channels() == 4 && c.logvar_lr_multiplier != 1.0) {
+  if (net->head->out_channels() == 4 && c.logvar_lr_multiplier != 1.0) {
     torch::NoGradGuard ng;
     net->head->weight.slice(0, 2, 4).div_(c.logvar_lr_multiplier);
     net->head->bias.slice(0, 2, 4).div_(c.logvar_lr_multiplier);
@@ -142,7 +142,7 @@ torch::Tensor forward_trained(model::UNet& net, const torch::Tensor& x, double l
 // (k * theta), the training parameters restored exactly afterwards.
 void save_folded_snapshot(const std::string& path, model::UNet& net, const nlohmann::json& meta,
                           double logvar_multiplier) {
-  if (logvar_multiplier == 1.0 || net->head->options.out_channels() != 4) return model::save_snapshot(path, net, meta);
+  if (logvar_multiplier == 1.0 || net->head->out_channels() != 4) return model::save_snapshot(path, net, meta);
   torch::NoGradGuard ng;
   const auto weight = net->head->weight.detach().clone(), bias = net->head->bias.detach().clone();
   net->head->weight.slice(0, 2, 4).mul_(logvar_multiplier);
