@@ -55,6 +55,11 @@ for f in 4 1; do
   measure skilled-jemalloc-$f "${PY_JEMALLOC[@]}" $PY bench/reference/infer_reference.py --width 64 --size 256 \
     --frames $f --threads "$CORES" --skilled --dtype fp32
 done
+# The start-up in two more fresh processes: this virtual machine's first
+# touches of fresh memory vary several times from one process to the next.
+for r in 2 3; do
+  measure startup-1-$r "$IB" --startup new --width 64 --size 256 --frames 1 --threads "$CORES" --precision fp32
+done
 # Eager, ATen, the plans and the roofline in one process, two interleaved
 # rounds (the best of each kept: the speed of this VM drifts).
 measure paths "$IB" --precision fp32 --width 64 --size 256 --frames 4 --repeats 1 --rounds 2 --threads "$CORES"
@@ -148,6 +153,11 @@ for f in ("4", "1"):
     sk = min(j(f"skilled-glibc-{f}")["first_result_after_s"], j(f"skilled-jemalloc-{f}")["first_result_after_s"])
     print(f"| {f} | {rng('load_s')} | {rng('fold_s')} | **{rng('setup_s')}** | {rng('setup_again_s')} | "
           f"{rng('first_pass_s')} | {rng('first_result_after_s')} | {sk:.1f} |")
+fresh = [j(n) for n in ("startup-1", "startup-1-2", "startup-1-3") if os.path.exists(os.path.join(tmp, n + ".json"))]
+if len(fresh) > 1:
+    col = lambda k: ", ".join(f"{x[k]:.2f}" for x in fresh)
+    print(f"\nOne frame per pass in {len(fresh)} fresh processes: load {col('load_s')} s; setup **{col('setup_s')}** s; "
+          f"first result after {col('first_result_after_s')} s.")
 print("\nSetup again: the 12 networks folded and prepared once more in the same process after the first ones are "
       "released, into memory the allocator already holds; the difference to the setup is the first touches of fresh "
       "memory (page faults; on a virtual machine also the host's).")

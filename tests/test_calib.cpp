@@ -16,6 +16,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "calib/calibrate.h"
+#include "data/board.h"
 #include "data/dataset.h"
 #include "data/labels.h"
 #include "data/rig.h"
@@ -107,6 +108,28 @@ std::vector<cv::Vec3d> sphere_points(const std::string& frames_dir, const data::
     for (int x = 0; x < mask.cols; ++x)
       if (tri.valid.at<uchar>(y, x)) points.push_back(tri.xyz.at<cv::Vec3f>(y, x));
   return points;
+}
+
+// The contrast of the finest column fringes of pose_00 (B / A, B the
+// modulation of the N phase steps, (2 / N) |sum_n I_n exp(-2 pi i n / N)|,
+// A the white frame), averaged over the board's bright squares.
+double finest_fringe_contrast(const std::string& captures, const data::RigConfig& rig) {
+  const int n = rig.fringes.psp_steps[0];
+  const cv::Mat white = fpp::read_gray_float(captures + "/pose_00/white.png");
+  double brightest = 0;
+  cv::minMaxLoc(white, nullptr, &brightest);
+  const cv::Mat bright = white > 0.5 * brightest;
+  cv::Mat re = cv::Mat::zeros(white.size(), CV_32F), im = re.clone();
+  for (int m = 0; m < n; ++m) {
+    const cv::Mat f =
+        fpp::read_gray_float(captures + "/pose_00/" +
+                             data::calibration_frame_name(fpp::PhaseAxis::Cols, 0, rig.fringes.num_frequencies(), m));
+    re += f * std::cos(2 * M_PI * m / n);
+    im -= f * std::sin(2 * M_PI * m / n);
+  }
+  cv::Mat modulation;
+  cv::magnitude(re, im, modulation);
+  return cv::mean(modulation, bright)[0] * 2.0 / n / cv::mean(white, bright)[0];
 }
 
 }  // namespace
@@ -393,6 +416,61 @@ TEST(Calib, NoiseFreeCapturesGiveTheRigToAFractionOfAPixel) {
   fs::remove_all(dir);
 }
 
+TEST(Calib, AStronglyDefocusedProjectorCalibratesLikeAFocusedOne) {
+  // The projector as an inverse camera needs no sharp projector image of the
+  // board (Li, Karpinsky and Zhang 2014): each feature is mapped to the
+  // projector through the absolute phase, and a symmetric blur of a sinusoid
+  // lowers its modulation but keeps its phase. Same poses and noise, the
+  // projector's defocus at the rig's 0.5 px and at 2.5 px (Gaussian sigma):
+  // the modulation of the finest calibration fringes (32 over 320 px, period
+  // 10 px) falls from exp(-2 pi^2 sigma^2 / p^2) = 0.95 to 0.29.
+  const fs::path dir = kDir / "defocus";
+  fs::remove_all(dir);
+  for (const double sigma : {0.5, 2.5}) {
+    const std::string tag = sigma < 1 ? "focused" : "defocused";
+    const std::string caps = (dir / tag).string(), out = (dir / (tag + ".yaml")).string();
+    auto r = run_command(std::string(HSURE_DATA_EXE) + " board --rig " + kRig +
+                         " --set radiometry.projector_defocus_px=" + std::to_string(sigma) + " --board " + kBoard +
+                         " --poses 9 --seed 3 --max-tilt-deg 40 --out " + caps);
+    ASSERT_EQ(r.code, 0) << r.output;
+    r = run_command(std::string(HSURE_CALIB_EXE) + " --captures " + caps + " --board " + kBoard + " --rig " + kRig +
+                    " --distortion k1 --out " + out);
+    ASSERT_EQ(r.code, 0) << r.output;
+    const fpp::Calibration got = fpp::load_calibration(out);
+    const fpp::Calibration truth = fpp::load_calibration(caps + "/truth.yaml");
+    for (const auto& [g, t] : {std::pair{got.camera, truth.camera}, std::pair{got.projector, truth.projector}}) {
+      EXPECT_NEAR(g.K(0, 0), t.K(0, 0), 0.005 * t.K(0, 0)) << tag;
+      EXPECT_NEAR(g.K(1, 1), t.K(1, 1), 0.005 * t.K(1, 1)) << tag;
+      EXPECT_NEAR(g.K(0, 2), t.K(0, 2), 1.0) << tag;
+      EXPECT_NEAR(g.K(1, 2), t.K(1, 2), 1.0) << tag;
+    }
+    const cv::Matx33d R_truth = truth.projector.R * truth.camera.R.t();
+    const cv::Vec3d T_truth = truth.projector.t - R_truth * truth.camera.t;
+    EXPECT_LT(rotation_deg(got.projector.R, R_truth), 0.1) << tag;
+    EXPECT_LT(cv::norm(got.projector.t - T_truth), 0.005 * cv::norm(T_truth)) << tag;
+    const auto rep = nlohmann::json::parse(std::ifstream(dir / (tag + ".report.json")));
+    const double rms = rep["joint_rms_px"].get<double>();
+    EXPECT_LT(rms, 0.3) << tag;
+    std::printf(
+        "projector defocus %.1f px: camera fx %+.3f%%, projector fx %+.3f%% fy %+.3f%%, baseline %+.3f%%, rotation "
+        "error %.4f deg, joint RMS %.4f px\n",
+        sigma, 100 * (got.camera.K(0, 0) / truth.camera.K(0, 0) - 1),
+        100 * (got.projector.K(0, 0) / truth.projector.K(0, 0) - 1),
+        100 * (got.projector.K(1, 1) / truth.projector.K(1, 1) - 1),
+        100 * (cv::norm(got.projector.t) / cv::norm(T_truth) - 1), rotation_deg(got.projector.R, R_truth), rms);
+  }
+  // The captures were that blurred: the contrast ratio of the finest
+  // fringes is the blur's, 0.29 / 0.95 (the camera's blur, the same in both,
+  // cancels).
+  const data::RigConfig rig = data::RigConfig::Load(kRig, {});
+  const double ratio = finest_fringe_contrast((dir / "defocused").string(), rig) /
+                       finest_fringe_contrast((dir / "focused").string(), rig);
+  std::printf("finest fringes' contrast, defocused / focused: %.3f (a Gaussian blur of 2.5 against 0.5 px: %.3f)\n",
+              ratio, std::exp(-2 * M_PI * M_PI * (2.5 * 2.5 - 0.5 * 0.5) / 100));
+  EXPECT_NEAR(ratio, std::exp(-2 * M_PI * M_PI * (2.5 * 2.5 - 0.5 * 0.5) / 100), 0.05);
+  fs::remove_all(dir);
+}
+
 TEST(Calib, RecoversTheLensDistortionTheBoardWasCapturedThrough) {
   // The virtual rig with radially distorting lenses (2 px at the corners of
   // the camera's image, -2 px at the projector's), captured noise-free through
@@ -464,7 +542,7 @@ TEST(Calib, RecoversTheLensDistortionTheBoardWasCapturedThrough) {
   EXPECT_NEAR(k1["k1"].second, truth.projector.dist.at<double>(0), 0.15 * std::abs(truth.projector.dist.at<double>(0)));
   EXPECT_GT(px["none"].first, 2.0);
   EXPECT_GT(px["none"].second, 2.0);
-  // fs::remove_all(dir);
+  fs::remove_all(dir);
 }
 
 TEST(Calib, CharucoBoardsCalibrateFromPartialViews) {

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <random>
 
 #include "fpp/uncertainty.h"
@@ -88,6 +89,34 @@ TEST(Infer, EnsembleOfRunsGivesEachRunItsNetworksOutputs) {
   }
   EXPECT_THROW(run_ensemble(runs, x, Precision::Fp32, 0, false, -1), Error);
   EXPECT_THROW(run_ensemble(runs, torch::rand({1, 1, 32, 32}), Precision::Bf16), Error);
+}
+
+TEST(Infer, ReleasedRunsComputeWhatTheyComputedAndRefuseWhatNeedsTheTrainedNetworks) {
+  std::vector<RunModel> runs = {load_run(fake_run("rh", "high", 2), kAllSnapshots, torch::kCPU),
+                                load_run(fake_run("rm", "mid", 1), kAllSnapshots, torch::kCPU)};
+  const auto x = torch::rand({1, 1, 16, 16});
+  const auto before = run_ensemble(runs, x, Precision::Fp32, 0, false, 1);
+  release_trained(runs, Precision::Fp32);
+  for (const auto& r : runs) {
+    EXPECT_TRUE(r.snapshots.empty());
+    EXPECT_FALSE(r.folded.empty());
+  }
+  const auto after = run_ensemble(runs, x, Precision::Fp32, 0, false, 1);
+  for (std::size_t r = 0; r < runs.size(); ++r) {
+    EXPECT_TRUE(torch::equal(before[r].mu, after[r].mu)) << "run " << r;
+    EXPECT_TRUE(torch::equal(before[r].log_s2, after[r].log_s2)) << "run " << r;
+  }
+  // MC dropout, eager passes and another precision need the trained networks.
+  for (const auto& f : std::vector<std::function<void()>>{[&] { run_ensemble(runs, x, Precision::Fp32, 2); },
+                                                          [&] { run_ensemble(runs, x, Precision::Fp32, 0, true); },
+                                                          [&] { run_ensemble(runs, x, Precision::Bf16); }}) {
+    try {
+      f();
+      ADD_FAILURE() << "a released run ran its trained networks";
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find("released"), std::string::npos) << e.what();
+    }
+  }
 }
 
 TEST(Infer, FrameStatisticsMatchAFloat64Reference) {
