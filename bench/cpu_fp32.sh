@@ -170,6 +170,16 @@ step = lambda name: min(j(name + r)["ms_per_step"] for r in ("", "-2") if os.pat
 for w, s in (("16", 128), ("32", 256)):
     g, je, a = step(f"train-skilled-glibc-{w}"), step(f"train-skilled-jemalloc-{w}"), step(f"train-{w}")
     print(f"| {w}, {s}x{s} | {g:.0f} | {je:.0f} | {a:.0f} | **{min(g, je) / a:.2f}x** | {g / a:.2f}x |")
+trained = {w: j(f"train-{w}") for w in ("16", "32")}
+if all("conv_gflop_per_step" in t for t in trained.values()):
+    parts = []
+    for w, s in (("16", 128), ("32", 256)):
+        g, je = step(f"train-skilled-glibc-{w}"), step(f"train-skilled-jemalloc-{w}")
+        gflop = trained[w]["conv_gflop_per_step"]
+        parts.append(f"width {w} at {s} x {s}, {gflop:.1f} GFLOP: **{gflop / peak:.0f} ms**, where twice the better "
+                     f"skilled path's speed is {min(g, je) / 2:.0f} ms")
+    print("\nThe roofline of a step: its convolutions alone (the forward pass's FLOPs and twice them for the "
+          "gradients of inputs and weights) at the FMA peak above take " + "; ".join(parts) + ".")
 print("\n**Where our training step's time goes** (`train_bench --profile`, ms per step, the profiler's cost included):\n")
 rows = sorted({k for w in ("16", "32") for k in j(f"profile-{w}")["profile_ms_per_step"]})
 print("| part of the step | 16, 128x128 | 32, 256x256 |")

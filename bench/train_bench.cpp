@@ -24,6 +24,7 @@
 #include <map>
 #include <regex>
 
+#include "conv_probe.h"
 #include "train/trainer.h"
 #include "util/cli_options.h"
 #include "util/malloc_tuning.h"
@@ -138,7 +139,11 @@ int main(int argc, char** argv) {
   const double ms = 1000.0 * batch / r.history.back().images_per_second;
   // Minor page faults (first touches of memory) per step over both epochs.
   const double faults = static_cast<double>(usage.ru_minflt - faults0) / (2.0 * steps);
+  // A step's convolution FLOPs: the forward pass's and twice them backward
+  // (the gradients of the inputs and of the weights).
+  const double conv_flops = 3.0 * batch * hsure::bench::unet_flops(hsure::bench::unet_layers(width, c.depth, size, 1));
   std::cout << nlohmann::json{{"ms_per_step", ms},
+                              {"conv_gflop_per_step", conv_flops / 1e9},
                               {"precision", precision},
                               {"width", width},
                               {"size", size},

@@ -79,6 +79,16 @@ TEST(Model, ASnapshotReadsIntoAnUndrawnNetworkAndComputesWhatItsNetworkComputed)
   const auto a = net->named_parameters(), b = s.net->named_parameters();
   ASSERT_EQ(a.keys(), b.keys());
   for (const auto& key : a.keys()) EXPECT_TRUE(torch::equal(a[key], b[key])) << key;
+  // Metadata that describe another network than the tensors: a clear error,
+  // not a network whose pass fails later.
+  const auto wrong = tmp("wrong_width.pt");
+  save_snapshot(wrong.string(), net, {{"kind", "hsunet"}, {"width", 8}, {"depth", 2}, {"dropout", 0.1}});
+  try {
+    load_snapshot(wrong.string());
+    ADD_FAILURE() << "a snapshot whose tensors disagree with its metadata was read";
+  } catch (const hsure::Error& e) {
+    EXPECT_NE(std::string(e.what()).find("not the network its metadata describe"), std::string::npos) << e.what();
+  }
 }
 
 TEST(Model, PixelShuffleUpsamplingEqualsTheTransposedConvolution) {

@@ -40,8 +40,31 @@ Snapshot load_snapshot(const std::string& path, torch::Device device) {
     s.meta = nlohmann::json::parse(meta.toStringRef());
     // Not drawn: every parameter is read next (a missing one is an error).
     s.net = make_network(s.meta.at("kind"), s.meta.at("width"), s.meta.at("depth"), s.meta.at("dropout"), false);
+    // load() puts the file's tensors in place of the network's without
+    // comparing shapes: a file whose tensors disagree with its metadata
+    // would otherwise fail only in a pass, with LibTorch's message.
+    struct Expected {
+      std::string key;
+      std::vector<int64_t> shape;
+      torch::ScalarType type;
+    };
+    std::vector<Expected> expected;
+    for (const auto& t : s.net->named_parameters())
+      expected.push_back({t.key(), t.value().sizes().vec(), t.value().scalar_type()});
+    for (const auto& t : s.net->named_buffers())
+      expected.push_back({t.key(), t.value().sizes().vec(), t.value().scalar_type()});
     a.read("model", m);
     s.net->load(m);
+    const auto params = s.net->named_parameters();
+    const auto buffers = s.net->named_buffers();
+    for (const auto& e : expected) {
+      const torch::Tensor* t = params.find(e.key);
+      if (!t) t = buffers.find(e.key);
+      check(t && t->sizes().vec() == e.shape && t->scalar_type() == e.type,
+            "snapshot '" + path + "' is corrupt or not the network its metadata describe: its '" + e.key +
+                "' has another shape or type than the metadata give (" + s.meta.dump() +
+                "); write it again or use another snapshot");
+    }
   } catch (const c10::Error& e) {
     throw Error("cannot read snapshot '" + path + "': " + e.what_without_backtrace());
   } catch (const nlohmann::json::exception& e) {
