@@ -76,7 +76,7 @@ int prepare_ensemble(std::vector<RunModel>& runs, const std::vector<int64_t>& sh
 // (snapshots), which only MC dropout, eager passes and folding again for
 // another precision need: done before prepare_ensemble, the reordered
 // weights of the plans reuse the memory they held instead of touching
-// fresh memory (1.7 GB for 12 width-64 networks; docs/performance.md).
+// fresh memory (1.5 GB for 12 width-64 networks; docs/performance.md).
 void release_trained(std::vector<RunModel>& runs, Precision precision);
 
 // The lanes for the folded networks on inputs shaped like x: model::auto_lanes
