@@ -8,6 +8,7 @@
 #include <filesystem>
 #include <fstream>
 #include <string>
+#include <system_error>
 
 namespace hsure::test {
 
@@ -20,8 +21,14 @@ inline CommandResult run_command(const std::string& args) {
   const std::filesystem::path log =
       std::filesystem::temp_directory_path() / ("hsure_cli_log_" + std::to_string(::getpid()) + ".txt");
   const int status = std::system((args + " > " + log.string() + " 2>&1").c_str());
-  std::ifstream in(log);
-  return {WEXITSTATUS(status), std::string((std::istreambuf_iterator<char>(in)), {})};
+  std::string output;
+  {
+    std::ifstream in(log);
+    output.assign(std::istreambuf_iterator<char>(in), {});
+  }
+  std::error_code ignored;
+  std::filesystem::remove(log, ignored);
+  return {WEXITSTATUS(status), output};
 }
 
 }  // namespace hsure::test

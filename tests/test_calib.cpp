@@ -24,6 +24,7 @@
 #include "fpp/image_io.h"
 #include "fpp/triangulation.h"
 #include "run_command.h"
+#include "scratch_dir.h"
 #include "util/error.h"
 
 using namespace hsure;
@@ -32,7 +33,7 @@ using hsure::test::run_command;
 
 namespace {
 
-const fs::path kDir = fs::temp_directory_path() / ("hsure_calib_" + std::to_string(::getpid()));
+const fs::path kDir = hsure::test::scratch_dir("hsure_calib");
 const std::string kRig = HSURE_SOURCE_DIR "/configs/rigs/calib-256.yaml";
 const std::string kBoard = HSURE_SOURCE_DIR "/configs/boards/calib-256.yaml";
 

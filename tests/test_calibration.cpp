@@ -6,6 +6,7 @@
 #include <opencv2/core.hpp>
 
 #include "fpp/calibration.h"
+#include "scratch_dir.h"
 #include "synthetic_rig.h"
 #include "util/error.h"
 
@@ -13,8 +14,9 @@ using namespace hsure;
 using namespace hsure::fpp;
 
 namespace {
+const std::filesystem::path kScratch = hsure::test::scratch_dir("hsure_test_calibration");
 std::string tmp_path(const std::string& name) {
-  const auto dir = std::filesystem::temp_directory_path() / ("hsure_test_calibration_" + std::to_string(::getpid()));
+  const auto& dir = kScratch;
   std::filesystem::create_directories(dir);
   return (dir / name).string();
 }

@@ -15,6 +15,7 @@
 #include "data/h5_io.h"
 #include "fpp/image_io.h"
 #include "fpp/ply.h"
+#include "scratch_dir.h"
 #include "synthetic_rig.h"
 
 using namespace hsure;
@@ -24,8 +25,9 @@ namespace {
 using test::CommandResult;
 CommandResult run(const std::string& args) { return test::run_command(args); }
 // ctest runs tests as parallel processes: each gets its own folder.
+const fs::path kScratch = test::scratch_dir("hsure_cli");
 fs::path fresh_dir(const std::string& name) {
-  const fs::path d = fs::temp_directory_path() / ("hsure_cli_" + std::to_string(::getpid())) / name;
+  const fs::path d = kScratch / name;
   fs::remove_all(d);
   fs::create_directories(d);
   return d;

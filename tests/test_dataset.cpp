@@ -16,6 +16,7 @@
 #include "fpp/image_io.h"
 #include "fuzz/h5_fuzz_file.h"
 #include "fuzz/layouts.h"
+#include "scratch_dir.h"
 #include "util/atomic_file.h"
 #include "util/error.h"
 
@@ -27,8 +28,9 @@ namespace {
 const std::string kRig = HSURE_SOURCE_DIR "/configs/rigs/cpu-128.yaml";
 const std::string kScenes = HSURE_SOURCE_DIR "/configs/scenes/demo.yaml";
 
+const fs::path kScratch = hsure::test::scratch_dir("hsure_test_dataset");
 fs::path tmp_dir(const std::string& name) {
-  const fs::path d = fs::temp_directory_path() / ("hsure_test_dataset_" + std::to_string(::getpid())) / name;
+  const fs::path d = kScratch / name;
   fs::remove_all(d);
   fs::create_directories(d);
   return d;

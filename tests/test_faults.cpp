@@ -14,6 +14,7 @@
 #include <sys/mount.h>
 #include <unistd.h>
 #include "run_command.h"
+#include "scratch_dir.h"
 
 #include <cstdlib>
 #include <filesystem>
@@ -32,7 +33,7 @@ CommandResult run(const std::string& args) { return hsure::test::run_command(arg
 const std::string kData = HSURE_DATA_EXE, kTrain = HSURE_TRAIN_EXE, kInfer = HSURE_INFER_EXE, kEval = HSURE_EVAL_EXE;
 const std::string kRig = HSURE_SOURCE_DIR "/configs/rigs/cpu-128.yaml";
 const std::string kScenes = HSURE_SOURCE_DIR "/configs/scenes/demo.yaml";
-const fs::path kDir = fs::temp_directory_path() / ("hsure_faults_" + std::to_string(::getpid()));
+const fs::path kDir = hsure::test::scratch_dir("hsure_faults");
 bool long_mode() { return std::getenv("HSURE_FAULTS_LONG") && std::string(std::getenv("HSURE_FAULTS_LONG")) == "1"; }
 
 std::string q(const fs::path& p) { return "'" + p.string() + "'"; }

@@ -11,6 +11,7 @@
 #include "infer/ensemble.h"
 #include "infer/measure.h"
 #include "model/snapshot.h"
+#include "scratch_dir.h"
 #include "util/error.h"
 
 using namespace hsure;
@@ -18,8 +19,9 @@ using namespace hsure::infer;
 namespace fs = std::filesystem;
 
 namespace {
+const fs::path kScratch = hsure::test::scratch_dir("hsure_test_infer");
 fs::path tmp(const std::string& name) {
-  const fs::path d = fs::temp_directory_path() / ("hsure_test_infer_" + std::to_string(::getpid())) / name;
+  const fs::path d = kScratch / name;
   fs::remove_all(d);
   fs::create_directories(d / "snapshots");
   return d;

@@ -5,6 +5,7 @@
 #include "infer/prediction.h"
 #include "infer/recalibration.h"
 #include "run_command.h"
+#include "scratch_dir.h"
 
 #include <yaml-cpp/yaml.h>
 #include <cstdlib>
@@ -19,7 +20,7 @@ namespace {
 using test::CommandResult;
 CommandResult run(const std::string& args) { return test::run_command(args); }
 
-const fs::path kDir = fs::temp_directory_path() / ("hsure_infer_cli_" + std::to_string(::getpid()));
+const fs::path kDir = hsure::test::scratch_dir("hsure_infer_cli");
 
 // True when two prediction files hold the same values (NaN equal to NaN) in
 // the space-separated datasets.

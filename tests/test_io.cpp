@@ -11,6 +11,7 @@
 #include "data/h5_io.h"
 #include "data/rig.h"
 #include "fpp/image_io.h"
+#include "scratch_dir.h"
 #include "util/config.h"
 #include "util/error.h"
 
@@ -18,8 +19,9 @@ using namespace hsure;
 namespace fs = std::filesystem;
 
 namespace {
+const fs::path kScratch = hsure::test::scratch_dir("hsure_test_io");
 std::string tmp(const std::string& name) {
-  const auto dir = fs::temp_directory_path() / ("hsure_test_io_" + std::to_string(::getpid()));
+  const auto& dir = kScratch;
   fs::create_directories(dir);
   return (dir / name).string();
 }

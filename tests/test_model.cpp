@@ -14,14 +14,16 @@
 #include "model/run_info.h"
 #include "model/snapshot.h"
 #include "model/unet.h"
+#include "scratch_dir.h"
 #include "util/error.h"
 
 using namespace hsure::model;
 namespace fs = std::filesystem;
 
 namespace {
+const fs::path kScratch = hsure::test::scratch_dir("hsure_test_model");
 fs::path tmp(const std::string& name) {
-  const fs::path d = fs::temp_directory_path() / ("hsure_test_model_" + std::to_string(::getpid()));
+  const fs::path& d = kScratch;
   fs::create_directories(d);
   return d / name;
 }

@@ -14,6 +14,7 @@
 #include "data/rig.h"
 #include "data/scene.h"
 #include "doc_keys.h"
+#include "scratch_dir.h"
 #include "util/error.h"
 
 using namespace hsure;
@@ -299,8 +300,10 @@ std::string box_stl(double a, double b, double h) {
   return s.str();
 }
 
+const std::filesystem::path kScratch = hsure::test::scratch_dir("hsure_sim");
 std::string write_temp(const std::string& name, const std::string& text) {
-  const auto path = std::filesystem::temp_directory_path() / ("hsure_sim_" + std::to_string(::getpid()) + "_" + name);
+  std::filesystem::create_directories(kScratch);
+  const auto path = kScratch / name;
   std::ofstream(path) << text;
   return path.string();
 }

@@ -6,6 +6,7 @@
 
 #include "data/simulate.h"
 #include "data/torch_dataset.h"
+#include "scratch_dir.h"
 #include "util/error.h"
 
 using namespace hsure;
@@ -13,8 +14,9 @@ using namespace hsure::data;
 namespace fs = std::filesystem;
 
 namespace {
+const fs::path kScratch = hsure::test::scratch_dir("hsure_test_torch_dataset");
 std::string make_dataset() {
-  const fs::path d = fs::temp_directory_path() / ("hsure_test_torch_dataset_" + std::to_string(::getpid()));
+  const fs::path& d = kScratch;
   fs::create_directories(d);
   SimulateOptions o;
   o.out = (d / "ds.h5").string();

@@ -14,6 +14,7 @@
 
 #include "doc_keys.h"
 #include "model/unet.h"
+#include "scratch_dir.h"
 #include "train/amp.h"
 #include "train/loss.h"
 #include "train/scheduler.h"
@@ -27,8 +28,9 @@ namespace fs = std::filesystem;
 
 namespace {
 
+const fs::path kScratch = hsure::test::scratch_dir("hsure_test_train");
 fs::path tmp(const std::string& name) {
-  const fs::path d = fs::temp_directory_path() / ("hsure_test_train_" + std::to_string(::getpid())) / name;
+  const fs::path d = kScratch / name;
   fs::remove_all(d);
   fs::create_directories(d);
   return d;

@@ -14,6 +14,7 @@
 #include <thread>
 
 #include "model/run_directory.h"
+#include "scratch_dir.h"
 #include "train/trainer.h"
 
 namespace fs = std::filesystem;
@@ -25,9 +26,10 @@ const std::string kData = HSURE_DATA_EXE, kTrain = HSURE_TRAIN_EXE;
 using test::CommandResult;
 CommandResult run(const std::string& args) { return test::run_command(args); }
 
+const fs::path kScratch = hsure::test::scratch_dir("hsure_train_cli");
 fs::path dir() {
   static const fs::path d = [] {
-    const fs::path p = fs::temp_directory_path() / ("hsure_train_cli_" + std::to_string(::getpid()));
+    const fs::path& p = kScratch;
     fs::remove_all(p);
     fs::create_directories(p);
     return p;

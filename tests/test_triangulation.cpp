@@ -1,4 +1,5 @@
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <cmath>
 #include <filesystem>
@@ -102,11 +103,14 @@ TEST(Ply, BinaryLittleEndianRoundTripWithScalars) {
   }
   valid.at<uchar>(0, 1) = 0;
   xyz.at<cv::Vec3f>(1, 2)[2] = NAN;
-  const std::string path = (std::filesystem::temp_directory_path() / "hsure_test.ply").string();
+  // Per process: ctest runs the tests in parallel.
+  const std::string path =
+      (std::filesystem::temp_directory_path() / ("hsure_test_" + std::to_string(::getpid()) + ".ply")).string();
   EXPECT_EQ(write_ply(path, xyz, valid, {{"height_mm", h}}), 4u);
   const PlyCloud c = read_ply(path);
   ASSERT_EQ(c.properties, (std::vector<std::string>{"x", "y", "z", "height_mm"}));
   ASSERT_EQ(c.vertices.size(), 4u);
   EXPECT_EQ(c.vertices[1], (std::vector<float>{2, 12, 102, 1.0f}));
   EXPECT_THROW(write_ply(path, xyz, valid, {{"bad name", h}}), Error);
+  std::filesystem::remove(path);
 }

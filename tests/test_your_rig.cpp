@@ -12,6 +12,7 @@
 #include <sstream>
 
 #include "run_command.h"
+#include "scratch_dir.h"
 
 namespace fs = std::filesystem;
 using hsure::test::run_command;
@@ -21,6 +22,7 @@ namespace {
 const std::string kSrc = HSURE_SOURCE_DIR;
 const std::string kData = HSURE_DATA_EXE, kCalib = HSURE_CALIB_EXE, kTrain = HSURE_TRAIN_EXE, kInfer = HSURE_INFER_EXE,
                   kEval = HSURE_EVAL_EXE;
+const fs::path kScratch = hsure::test::scratch_dir("hsure_your_rig");
 
 void step(const std::string& command) {
   const auto r = run_command(command);
@@ -30,7 +32,7 @@ void step(const std::string& command) {
 }  // namespace
 
 TEST(YourRig, FromBoardCapturesToAMeasuredPart) {
-  const fs::path dir = fs::temp_directory_path() / ("hsure_your_rig_" + std::to_string(::getpid()));
+  const fs::path& dir = kScratch;
   fs::remove_all(dir);
   fs::create_directories(dir);
   const std::string D = dir.string(), rig = kSrc + "/configs/rigs/wide-128.yaml",
