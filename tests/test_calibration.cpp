@@ -166,7 +166,7 @@ TEST(Calibration, TheReferenceFrameKeepsEveryPixelAndHeight) {
   EXPECT_NEAR(r.camera.centre()[2], c.height(c.camera.centre()), 1e-9);
   // Points keep their pixels in both devices and their heights: map a point
   // of the old world to the new one through the camera frame.
-  for (const cv::Vec3d X : {cv::Vec3d(1, 2, 3), cv::Vec3d(-4, 0.5, -2), cv::Vec3d(0.3, -3, 1)}) {
+  for (const cv::Vec3d& X : {cv::Vec3d(1, 2, 3), cv::Vec3d(-4, 0.5, -2), cv::Vec3d(0.3, -3, 1)}) {
     const cv::Vec3d X_cam = c.camera.R * X + c.camera.t;
     const cv::Vec3d Y = r.camera.R.t() * (X_cam - r.camera.t);
     EXPECT_LT(cv::norm(r.camera.project(Y) - c.camera.project(X)), 1e-9);
