@@ -64,6 +64,13 @@ TEST(Model, OurConvolutionIsTorchNnConv2dWithTheSameDrawsNamesAndOutputs) {
     const auto x = torch::randn({2, in, 9, 11});
     EXPECT_TRUE(torch::equal(theirs->forward(x), ours->forward(x)));
   }
+  // The upsampling draws as torch.nn.ConvTranspose2d(in, out, 2, stride=2).
+  torch::manual_seed(8);
+  torch::nn::ConvTranspose2d theirs(torch::nn::ConvTranspose2dOptions(6, 3, 2).stride(2));
+  torch::manual_seed(8);
+  Upsample ours(6, 3, UpsampleMode::Transposed);
+  EXPECT_TRUE(torch::equal(theirs->weight, ours->weight));
+  EXPECT_TRUE(torch::equal(theirs->bias, ours->bias));
 }
 
 TEST(Model, ASnapshotReadsIntoAnUndrawnNetworkAndComputesWhatItsNetworkComputed) {

@@ -9,6 +9,18 @@ namespace hsure::model {
 
 namespace F = torch::nn::functional;
 
+namespace {
+// torch.nn.Conv2d's and ConvTranspose2d's reset_parameters: the weight
+// kaiming_uniform with a = sqrt(5), the bias (where there is one) uniform in
+// +-1/sqrt(fan_in), fan_in = weight.size(1) * kh * kw for both layouts.
+void initialise_like_pytorch(torch::Tensor& weight, torch::Tensor& bias) {
+  torch::nn::init::kaiming_uniform_(weight, std::sqrt(5.0));
+  if (!bias.defined()) return;
+  const double bound = 1.0 / std::sqrt(static_cast<double>(weight.size(1) * weight.size(2) * weight.size(3)));
+  torch::nn::init::uniform_(bias, -bound, bound);
+}
+}  // namespace
+
 Conv2dImpl::Conv2dImpl(int64_t in, int64_t out, int64_t kernel, bool with_bias, bool initialise) {
   // Registered as torch::nn::Conv2d registers them (a bias-free one has an
   // undefined "bias", which save and load skip), so that snapshots and
@@ -16,14 +28,7 @@ Conv2dImpl::Conv2dImpl(int64_t in, int64_t out, int64_t kernel, bool with_bias, 
   // same parameters in the same order.
   weight = register_parameter("weight", torch::empty({out, in, kernel, kernel}));
   bias = register_parameter("bias", with_bias ? torch::empty({out}) : torch::Tensor(), with_bias);
-  if (!initialise) return;
-  // torch.nn.Conv2d.reset_parameters: kaiming_uniform with a = sqrt(5), the
-  // bias uniform in +-1/sqrt(fan_in), fan_in = in * k * k.
-  torch::nn::init::kaiming_uniform_(weight, std::sqrt(5.0));
-  if (with_bias) {
-    const double bound = 1.0 / std::sqrt(static_cast<double>(in * kernel * kernel));
-    torch::nn::init::uniform_(bias, -bound, bound);
-  }
+  if (initialise) initialise_like_pytorch(weight, bias);
 }
 
 torch::Tensor Conv2dImpl::forward(const torch::Tensor& x) {
@@ -44,14 +49,9 @@ torch::Tensor ConvBlockImpl::forward(const torch::Tensor& x) {
 }
 
 UpsampleImpl::UpsampleImpl(int64_t in, int64_t out, UpsampleMode mode_, bool initialise) : mode(mode_) {
-  // PyTorch's ConvTranspose2d initialisation (kaiming_uniform with a = sqrt(5)
-  // over fan_in = weight.size(1) * k * k, bias uniform in +-1/sqrt(fan_in)).
   weight = register_parameter("weight", torch::empty({in, out, 2, 2}));
   bias = register_parameter("bias", torch::empty({out}));
-  if (!initialise) return;
-  torch::nn::init::kaiming_uniform_(weight, std::sqrt(5.0));
-  const double bound = 1.0 / std::sqrt(static_cast<double>(out * 4));
-  torch::nn::init::uniform_(bias, -bound, bound);
+  if (initialise) initialise_like_pytorch(weight, bias);
 }
 
 torch::Tensor UpsampleImpl::forward(const torch::Tensor& x) {
