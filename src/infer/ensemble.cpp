@@ -76,6 +76,12 @@ torch::Device checked_device(const RunModel& run, const torch::Tensor& x, Precis
   return run.device;
 }
 
+// The run's trained networks, which release_trained gives up.
+std::vector<model::UNet>& trained_networks(RunModel& run) {
+  check(!run.snapshots.empty(), "run '" + run.dir + "': its trained networks were released after folding");
+  return run.snapshots;
+}
+
 // The folded copies in the precision's dtype, built on first use, those of
 // all runs given together (model::fold_concurrently).
 void ensure_folded(const std::vector<RunModel*>& runs, Precision precision) {
@@ -84,9 +90,9 @@ void ensure_folded(const std::vector<RunModel*>& runs, Precision precision) {
   std::vector<RunModel*> todo;
   for (auto* run : runs)
     if (run->folded.empty() || run->folded_dtype != dtype) {
-      check(!run->snapshots.empty(), "run '" + run->dir + "': its trained networks were released after folding");
       todo.push_back(run);
-      trained.insert(trained.end(), run->snapshots.begin(), run->snapshots.end());
+      const auto& nets = trained_networks(*run);
+      trained.insert(trained.end(), nets.begin(), nets.end());
     }
   if (todo.empty()) return;
   auto folded = model::fold_concurrently(trained, dtype);
@@ -134,21 +140,19 @@ NetworkOutputs run_networks(RunModel& run, const torch::Tensor& x, Precision pre
   torch::NoGradGuard ng;
   const auto device = checked_device(run, x, precision);
   const auto input = x.to(device);
-  check(!(mc_passes > 0 || eager) || !run.snapshots.empty(),
-        "run '" + run.dir + "': its trained networks were released after folding");
   std::vector<torch::Tensor> outs;
   auto once = [&](model::UNet& net) {
     model::AutocastGuard ag(device.type(), precision);
     outs.push_back(net->forward(input));
   };
   if (mc_passes > 0) {
-    model::UNet& net = run.snapshots.back();
+    model::UNet& net = trained_networks(run).back();
     net->eval();
     model::set_dropout_active(net, true);
     for (int t = 0; t < mc_passes; ++t) once(net);
     net->eval();
   } else if (eager) {
-    for (auto& net : run.snapshots) {
+    for (auto& net : trained_networks(run)) {
       net->eval();
       once(net);
     }
