@@ -16,9 +16,8 @@ using namespace hsure::fpp;
 namespace {
 const std::filesystem::path kScratch = hsure::test::scratch_dir("hsure_test_calibration");
 std::string tmp_path(const std::string& name) {
-  const auto& dir = kScratch;
-  std::filesystem::create_directories(dir);
-  return (dir / name).string();
+  std::filesystem::create_directories(kScratch);
+  return (kScratch / name).string();
 }
 void write_text(const std::string& path, const std::string& text) { std::ofstream(path) << text; }
 

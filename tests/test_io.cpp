@@ -21,9 +21,8 @@ namespace fs = std::filesystem;
 namespace {
 const fs::path kScratch = hsure::test::scratch_dir("hsure_test_io");
 std::string tmp(const std::string& name) {
-  const auto& dir = kScratch;
-  fs::create_directories(dir);
-  return (dir / name).string();
+  fs::create_directories(kScratch);
+  return (kScratch / name).string();
 }
 }  // namespace
 

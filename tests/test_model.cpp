@@ -23,9 +23,8 @@ namespace fs = std::filesystem;
 namespace {
 const fs::path kScratch = hsure::test::scratch_dir("hsure_test_model");
 fs::path tmp(const std::string& name) {
-  const fs::path& d = kScratch;
-  fs::create_directories(d);
-  return d / name;
+  fs::create_directories(kScratch);
+  return kScratch / name;
 }
 
 void save_case(const fs::path& path, const c10::impl::GenericDict& d) {

@@ -61,7 +61,7 @@ void CalibOptions::Check() const {
   check(min_pose_spread_deg >= 0 && min_pose_spread_deg < 90, "the pose spread must be in [0, 90) degrees");
   if (find_distortion_model(distortion) == nullptr) {
     std::string names;
-    for (const auto& m : kDistortionModels) names += std::string(names.empty() ? "" : ", ") + m.name;
+    for (const auto& name : distortion_models()) names += (names.empty() ? "" : ", ") + name;
     throw Error("distortion '" + distortion + "' is not one of " + names);
   }
 }
