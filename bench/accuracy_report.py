@@ -653,7 +653,10 @@ def main():
     snapshots = ours_config["train"]["snapshots"]
     epochs = ours_config["train"]["epochs"]
     steps = epochs * int(inspect.get("split", {}).get("train", 0)) // ours_config["train"]["batch_size"]
-    s.append(f"- **ours**: `configs/cpu-accuracy.yaml` ({recipe(out, 'ours-high')}; the article's joint NLL; the "
+    nll = ("the NLL of the residual across the predicted phasor only, `loss.nll_residual: phase`, measured in "
+           "[accuracy-levers.md](accuracy-levers.md)" if ours_config["loss"].get("nll_residual") == "phase"
+           else "the article's joint NLL")
+    s.append(f"- **ours**: `configs/cpu-accuracy.yaml` ({recipe(out, 'ours-high')}; {nll}; the "
              "log-variance head starts at -5 and its rows learn 100x faster, `optim.logvar_lr_multiplier: 100`).")
     s.append(f"- **article recipe**: `configs/cpu-demo.yaml` at the same budget ({recipe(out, 'article-high')}): "
              "the article's objective and schedule unchanged but for their length.")

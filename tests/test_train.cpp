@@ -12,7 +12,10 @@
 #include <set>
 #include <sstream>
 
+#include <opencv2/core.hpp>
+
 #include "doc_keys.h"
+#include "fpp/uncertainty.h"
 #include "model/unet.h"
 #include "scratch_dir.h"
 #include "train/amp.h"
@@ -107,67 +110,137 @@ bool same(const std::vector<torch::Tensor>& a, const std::vector<torch::Tensor>&
 }  // namespace
 
 TEST(Loss, ValueAndGradientMatchAFloat64Reference) {
-  // Every NLL mode (joint, the means detached from the NLL, beta-NLL) against
+  // Every NLL mode (joint, the means detached from the NLL, beta-NLL) on
+  // either residual (each channel; the phase direction's component) against
   // its value and gradient written out per pixel in float64.
-  for (const std::string mode : {"joint", "detached_mean", "beta_nll"}) {
-    torch::manual_seed(2);
-    const int B = 2, H = 5, W = 6;
-    auto pred = (torch::randn({B, 4, H, W}) * 0.5).requires_grad_(true);
-    const auto target = torch::randn({B, 2, H, W}) * 0.3;
-    auto mask = (torch::rand({B, 1, H, W}) > 0.3).to(torch::kFloat32);
-    LossOptions lo;
-    lo.nll = mode;
-    lo.beta_nll_exponent = 0.7;
-    const double beta = 0.04;
-    const LossTerms t = hsu_loss(pred, target, mask, lo, beta);
-    t.loss.backward();
-    const auto P = pred.detach().to(torch::kFloat64), T = target.to(torch::kFloat64), M = mask.to(torch::kFloat64);
-    double loss = 0, mse_sum = 0, nll_sum = 0;
-    std::vector<double> grad(static_cast<std::size_t>(B * 4 * H * W), 0.0);
-    for (int b = 0; b < B; ++b) {
-      double n = 0, mse = 0, nll = 0;
-      for (int y = 0; y < H; ++y)
-        for (int x = 0; x < W; ++x) n += M[b][0][y][x].item<double>();
-      for (int y = 0; y < H; ++y)
-        for (int x = 0; x < W; ++x) {
-          if (M[b][0][y][x].item<double>() == 0) continue;
-          for (int v = 0; v < 2; ++v) {
-            const double mu = P[b][v][y][x].item<double>(), raw = P[b][2 + v][y][x].item<double>();
-            const double ls = bound(raw, lo.logvar_min, lo.logvar_max), s2 = std::exp(ls),
-                         r = T[b][v][y][x].item<double>() - mu;
-            // beta-NLL's per-pixel weight s2^exponent, a constant to the gradient.
-            const double w = mode == "beta_nll" ? std::pow(s2, lo.beta_nll_exponent) : 1.0;
-            mse += r * r;
-            nll += w * (r * r / (2 * s2) + 0.5 * ls);
-            // d/dmu and d/draw (chain rule through the two softplus bounds).
-            const double sig = [](double z) { return 1 / (1 + std::exp(-z)); }(lo.logvar_max - raw);
-            const double inner = lo.logvar_max - softplus(lo.logvar_max - raw);
-            const double dls_draw = (1 / (1 + std::exp(-(inner - lo.logvar_min)))) * sig;
-            const double dmu_nll = mode == "detached_mean" ? 0.0 : w * (-r / s2);
-            const double dmu = (-2 * r + beta * dmu_nll) / n / B;
-            const double dls = beta * w * (0.5 - r * r / (2 * s2)) / n / B;
-            grad[((b * 4 + v) * H + y) * W + x] = dmu;
-            grad[((b * 4 + 2 + v) * H + y) * W + x] = dls * dls_draw;
+  for (const std::string residual : {"channels", "phase"})
+    for (const std::string mode : {"joint", "detached_mean", "beta_nll"}) {
+      SCOPED_TRACE(residual + " " + mode);
+      torch::manual_seed(2);
+      const int B = 2, H = 5, W = 6;
+      auto pred = (torch::randn({B, 4, H, W}) * 0.5).requires_grad_(true);
+      const auto target = torch::randn({B, 2, H, W}) * 0.3;
+      auto mask = (torch::rand({B, 1, H, W}) > 0.3).to(torch::kFloat32);
+      LossOptions lo;
+      lo.nll = mode;
+      lo.nll_residual = residual;
+      lo.beta_nll_exponent = 0.7;
+      const double beta = 0.04;
+      const LossTerms t = hsu_loss(pred, target, mask, lo, beta);
+      t.loss.backward();
+      const auto P = pred.detach().to(torch::kFloat64), T = target.to(torch::kFloat64), M = mask.to(torch::kFloat64);
+      double loss = 0, mse_sum = 0, nll_sum = 0;
+      std::vector<double> grad(static_cast<std::size_t>(B * 4 * H * W), 0.0);
+      const auto at = [&](int b, int c, int y, int x) { return ((b * 4 + c) * H + y) * W + x; };
+      for (int b = 0; b < B; ++b) {
+        double n = 0, mse = 0, nll = 0;
+        for (int y = 0; y < H; ++y)
+          for (int x = 0; x < W; ++x) n += M[b][0][y][x].item<double>();
+        for (int y = 0; y < H; ++y)
+          for (int x = 0; x < W; ++x) {
+            if (M[b][0][y][x].item<double>() == 0) continue;
+            double mu[2], r[2], ls[2], s2[2], dls_draw[2];
+            for (int v = 0; v < 2; ++v) {
+              mu[v] = P[b][v][y][x].item<double>();
+              r[v] = T[b][v][y][x].item<double>() - mu[v];
+              const double raw = P[b][2 + v][y][x].item<double>();
+              ls[v] = bound(raw, lo.logvar_min, lo.logvar_max);
+              s2[v] = std::exp(ls[v]);
+              // d ls / d raw, the chain rule through the two softplus bounds.
+              const double sig = 1 / (1 + std::exp(-(lo.logvar_max - raw)));
+              const double inner = lo.logvar_max - softplus(lo.logvar_max - raw);
+              dls_draw[v] = (1 / (1 + std::exp(-(inner - lo.logvar_min)))) * sig;
+              mse += r[v] * r[v];
+              grad[at(b, v, y, x)] = -2 * r[v] / n / B;
+            }
+            if (residual == "channels") {
+              for (int v = 0; v < 2; ++v) {
+                // beta-NLL's per-pixel weight s2^exponent, a constant to the gradient.
+                const double w = mode == "beta_nll" ? std::pow(s2[v], lo.beta_nll_exponent) : 1.0;
+                nll += w * (r[v] * r[v] / (2 * s2[v]) + 0.5 * ls[v]);
+                const double dmu_nll = mode == "detached_mean" ? 0.0 : w * (-r[v] / s2[v]);
+                grad[at(b, v, y, x)] += beta * dmu_nll / n / B;
+                grad[at(b, 2 + v, y, x)] = beta * w * (0.5 - r[v] * r[v] / (2 * s2[v])) / n / B * dls_draw[v];
+              }
+            } else {
+              // The residual across the phasor's direction u (a constant) and
+              // its variance: a = -(r_N u_D - r_D u_N), s2_a = u_D^2 s2_N + u_N^2 s2_D.
+              const double len = std::sqrt(mu[0] * mu[0] + mu[1] * mu[1]);
+              const double u_n = mu[0] / len, u_d = mu[1] / len;
+              const double a = -(r[0] * u_d - r[1] * u_n);
+              const double s2_a = u_d * u_d * s2[0] + u_n * u_n * s2[1];
+              const double w = mode == "beta_nll" ? std::pow(s2_a, lo.beta_nll_exponent) : 1.0;
+              nll += w * (a * a / (2 * s2_a) + 0.5 * std::log(s2_a));
+              const double dnll_da = mode == "detached_mean" ? 0.0 : w * a / s2_a;
+              grad[at(b, 0, y, x)] += beta * dnll_da * u_d / n / B;
+              grad[at(b, 1, y, x)] -= beta * dnll_da * u_n / n / B;
+              const double dnll_ds2a = w * (0.5 / s2_a - a * a / (2 * s2_a * s2_a));
+              grad[at(b, 2, y, x)] = beta * dnll_ds2a * u_d * u_d * s2[0] / n / B * dls_draw[0];
+              grad[at(b, 3, y, x)] = beta * dnll_ds2a * u_n * u_n * s2[1] / n / B * dls_draw[1];
+            }
           }
-        }
-      mse_sum += mse / n;
-      nll_sum += nll / n;
+        mse_sum += mse / n;
+        nll_sum += nll / n;
+      }
+      loss = (mse_sum + beta * nll_sum) / B;
+      EXPECT_NEAR(t.loss.item<double>(), loss, 1e-5 * std::abs(loss));
+      EXPECT_NEAR(t.mse.item<double>(), mse_sum / B, 1e-5 * mse_sum / B);
+      EXPECT_NEAR(t.nll.item<double>(), nll_sum / B, 1e-5 * std::abs(nll_sum / B) + 1e-7);
+      const auto g = pred.grad().to(torch::kFloat64).flatten();
+      double worst = 0, scale = 0;
+      for (std::size_t i = 0; i < grad.size(); ++i) {
+        worst = std::max(worst, std::abs(g[static_cast<int64_t>(i)].item<double>() - grad[i]));
+        scale = std::max(scale, std::abs(grad[i]));
+      }
+      EXPECT_LT(worst, 1e-5 * scale);
     }
-    loss = (mse_sum + beta * nll_sum) / B;
-    EXPECT_NEAR(t.loss.item<double>(), loss, 1e-5 * std::abs(loss)) << mode;
-    EXPECT_NEAR(t.mse.item<double>(), mse_sum / B, 1e-5 * mse_sum / B) << mode;
-    EXPECT_NEAR(t.nll.item<double>(), nll_sum / B, 1e-5 * std::abs(nll_sum / B) + 1e-7) << mode;
-    const auto g = pred.grad().to(torch::kFloat64).flatten();
-    double worst = 0, scale = 0;
-    for (std::size_t i = 0; i < grad.size(); ++i) {
-      worst = std::max(worst, std::abs(g[static_cast<int64_t>(i)].item<double>() - grad[i]));
-      scale = std::max(scale, std::abs(grad[i]));
-    }
-    EXPECT_LT(worst, 1e-5 * scale) << mode;
-  }
   LossOptions bad;
   bad.nll = "robust";
   EXPECT_THROW(bad.Check(), std::runtime_error);
+  LossOptions bad_residual;
+  bad_residual.nll_residual = "amplitude";
+  EXPECT_THROW(bad_residual.Check(), std::runtime_error);
+}
+
+TEST(Loss, ThePhaseResidualsVarianceIsThePhaseVarianceOfInference) {
+  // Under nll_residual phase the NLL's variance, divided by |mu|^2, is the
+  // s2_phi that fpp::phase_variance propagates from the same outputs; and an
+  // error of the amplitude alone (along the phasor) costs that NLL nothing
+  // more than no error at all, while it raises the per-channel NLL.
+  const double len = 0.4, phi = 0.7;
+  const float n = static_cast<float>(len * std::sin(phi)), d = static_cast<float>(len * std::cos(phi));
+  const float raw_n = std::log(2e-4f), raw_d = std::log(5e-4f);
+  auto pred = torch::tensor({n, d, raw_n, raw_d}).view({1, 4, 1, 1});
+  // The variances the loss sees, through the log-variance's soft bounds.
+  const LossOptions defaults;
+  const double s2_n = std::exp(bound(raw_n, defaults.logvar_min, defaults.logvar_max)),
+               s2_d = std::exp(bound(raw_d, defaults.logvar_min, defaults.logvar_max));
+  const auto mask = torch::ones({1, 1, 1, 1});
+  const auto nll_of = [&](const torch::Tensor& target, const std::string& residual) {
+    LossOptions lo;
+    lo.nll_residual = residual;
+    return hsu_loss(pred, target, mask, lo, 0.04).nll.item<double>();
+  };
+  const auto exact = torch::tensor({n, d}).view({1, 2, 1, 1});
+  const auto shorter = exact * 0.9f;  // the same phase, 10% less amplitude
+  EXPECT_NEAR(nll_of(shorter, "phase"), nll_of(exact, "phase"), 1e-6);
+  EXPECT_GT(nll_of(shorter, "channels") - nll_of(exact, "channels"), 1.0);
+  // The NLL with no error is 0.5 log s2_a: recover s2_a and compare.
+  const double s2_a = std::exp(2 * nll_of(exact, "phase"));
+  const cv::Mat N(1, 1, CV_32F, cv::Scalar(n)), D(1, 1, CV_32F, cv::Scalar(d)), SN(1, 1, CV_32F, cv::Scalar(s2_n)),
+      SD(1, 1, CV_32F, cv::Scalar(s2_d));
+  const double s2_phi = fpp::phase_variance(N, D, SN, SD).at<float>(0, 0);
+  EXPECT_NEAR(s2_a / (len * len), s2_phi, 1e-4 * s2_phi);
+  // A phasor of exactly zero, valid or masked, leaves the loss finite.
+  auto zero = pred.clone().repeat({1, 1, 1, 2});
+  zero.index_put_({0, torch::indexing::Slice(0, 2)}, 0.0f);
+  const auto half_mask = torch::tensor({1.0f, 0.0f}).view({1, 1, 1, 2});
+  LossOptions phase;
+  phase.nll_residual = "phase";
+  EXPECT_TRUE(std::isfinite(hsu_loss(zero, torch::zeros({1, 2, 1, 2}), half_mask, phase, 0.04).loss.item<double>()));
+  // Analytically: s2_phi = (cos^2 s2_N + sin^2 s2_D) / len^2.
+  EXPECT_NEAR(s2_phi, (std::cos(phi) * std::cos(phi) * s2_n + std::sin(phi) * std::sin(phi) * s2_d) / (len * len),
+              1e-4 * s2_phi);
 }
 
 TEST(Loss, TheLogVarianceHeadStartsAtItsConfiguredBias) {
@@ -626,6 +699,7 @@ TEST(Config, EveryKeyTheWriterWritesIsReadBackAndDocumented) {
                                                     {"loss.logvar_init", "-4"},
                                                     {"loss.nll", "beta_nll"},
                                                     {"loss.beta_nll_exponent", "0.25"},
+                                                    {"loss.nll_residual", "phase"},
                                                     {"optim.lr", "0.001"},
                                                     {"optim.weight_decay", "0.001"},
                                                     {"optim.grad_clip_norm", "2"},

@@ -16,6 +16,8 @@ void LossOptions::Check() const {
     throw Error("loss.logvar_init must lie between loss.logvar_min and loss.logvar_max");
   if (nll != "joint" && nll != "detached_mean" && nll != "beta_nll")
     throw Error("loss.nll must be joint, detached_mean or beta_nll, got '" + nll + "'");
+  if (nll_residual != "channels" && nll_residual != "phase")
+    throw Error("loss.nll_residual must be channels or phase, got '" + nll_residual + "'");
   if (!(beta_nll_exponent >= 0 && beta_nll_exponent <= 1)) throw Error("loss.beta_nll_exponent must be in [0, 1]");
 }
 
@@ -41,10 +43,30 @@ LossTerms hsu_loss(const torch::Tensor& pred_in, const torch::Tensor& target_in,
   t.mse = ((r2.sum(1, true) * mask).sum({1, 2, 3}) / count).mean();
   if (pred.size(1) == 4) {
     const auto log_s2 = model::bound_log_variance(pred.slice(1, 2, 4), o.logvar_min, o.logvar_max);
-    const auto r2_nll = o.nll == "detached_mean" ? (mu.detach() - target).pow(2) : r2;
-    auto nll_v = r2_nll * torch::exp(-log_s2) * 0.5 + 0.5 * log_s2;
-    if (o.nll == "beta_nll") nll_v = nll_v * torch::exp(o.beta_nll_exponent * log_s2).detach();
-    const auto nll_px = nll_v.sum(1, true);
+    const auto mu_nll = o.nll == "detached_mean" ? mu.detach() : mu;
+    torch::Tensor nll_px;
+    if (o.nll_residual == "phase") {
+      // u = mu / |mu|, held constant. phi = atan2(N, D), so a change of the
+      // phasor moves the phase by (u_D dN - u_N dD) / |mu|: only its
+      // component across u. Written with mu itself and a tiny floor so that a
+      // phasor of exactly zero (an untrained network, a masked pixel) gives
+      // the mean of the two variances instead of 0 / 0.
+      constexpr double kFloor = 1e-12;
+      const auto m = mu.detach();
+      const auto m_n = m.slice(1, 0, 1), m_d = m.slice(1, 1, 2);
+      const auto e = mu_nll - target;
+      const auto across =
+          (e.slice(1, 0, 1) * m_d - e.slice(1, 1, 2) * m_n) * torch::rsqrt(m_n.pow(2) + m_d.pow(2) + 2 * kFloor);
+      const auto w_n = m_d.pow(2) + kFloor, w_d = m_n.pow(2) + kFloor;
+      const auto s2_t =
+          (w_n * torch::exp(log_s2.slice(1, 0, 1)) + w_d * torch::exp(log_s2.slice(1, 1, 2))) / (w_n + w_d);
+      nll_px = across.pow(2) / (2 * s2_t) + 0.5 * torch::log(s2_t);
+      if (o.nll == "beta_nll") nll_px = nll_px * s2_t.detach().pow(o.beta_nll_exponent);
+    } else {
+      auto nll_v = (mu_nll - target).pow(2) * torch::exp(-log_s2) * 0.5 + 0.5 * log_s2;
+      if (o.nll == "beta_nll") nll_v = nll_v * torch::exp(o.beta_nll_exponent * log_s2).detach();
+      nll_px = nll_v.sum(1, true);
+    }
     t.nll = ((nll_px * mask).sum({1, 2, 3}) / count).mean();
   } else {
     t.nll = torch::zeros({}, pred.options());

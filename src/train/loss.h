@@ -26,6 +26,17 @@ struct LossOptions {
   //                  (exponent 0: joint; 1: the means' gradient is the MSE's)
   std::string nll = "joint";
   double beta_nll_exponent = 0.5;
+  // Which residual the NLL fits:
+  //   channels  the article: N and D each, with its own variance
+  //   phase     only the component along the phase direction,
+  //             t = (mu_N - N*) u_D - (mu_D - D*) u_N with u = mu / |mu|
+  //             (a constant to the gradient), under the variance the
+  //             propagation of docs/method.md gives it, s2_t = u_D^2 s2_N
+  //             + u_N^2 s2_D, so that s2_t / |mu|^2 is the s2_phi of
+  //             inference. An error of the amplitude (along u) moves no
+  //             phase, but under `channels` it widens s2_N and s2_D and so
+  //             s2_phi; the means keep the MSE of both channels.
+  std::string nll_residual = "channels";
   void Check() const;
 };
 
@@ -40,11 +51,12 @@ struct LossTerms {
 // pred [B, 4 | 2, H, W]: mu_N, mu_D(, raw log s2_N, raw log s2_D); target [B, 2, H, W]
 // (N*, D*); mask [B, 1, H, W] (1 = valid). Per pixel
 //   MSE_s = (mu_N - N*)^2 + (mu_D - D*)^2,
-//   NLL_s = sum_v (v* - mu_v)^2 / (2 s2_v) + 0.5 log s2_v,
+//   NLL_s = sum_v (v* - mu_v)^2 / (2 s2_v) + 0.5 log s2_v
+// (nll_residual phase: t^2 / (2 s2_t) + 0.5 log s2_t, see LossOptions),
 // each averaged over the valid pixels of an image, then over the batch;
 // loss = alpha MSE + beta NLL (the NLL's gradient as options.nll says; its
 // value is the same in every mode except beta_nll, whose per-pixel weights
-// multiply it). Computed in float32 whatever the input dtype.
+// multiply it, s2 being s2_t under nll_residual phase). Computed in float32 whatever the input dtype.
 // Throws hsure-style std::runtime_error when an image has no valid pixel.
 LossTerms hsu_loss(const torch::Tensor& pred, const torch::Tensor& target, const torch::Tensor& mask,
                    const LossOptions& options, double beta);

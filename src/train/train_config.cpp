@@ -28,6 +28,7 @@ void for_each_field(Config& c, F&& f) {
   f("loss", "logvar_init", c.loss.logvar_init);
   f("loss", "nll", c.loss.nll);
   f("loss", "beta_nll_exponent", c.loss.beta_nll_exponent);
+  f("loss", "nll_residual", c.loss.nll_residual);
   f("optim", "lr", c.lr);
   f("optim", "weight_decay", c.weight_decay);
   f("optim", "grad_clip_norm", c.grad_clip_norm);

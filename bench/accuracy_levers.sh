@@ -1,0 +1,129 @@
+#!/usr/bin/env bash
+# Levers of our recipe measured at the demo's scale, where bench/accuracy.sh
+# (about 100 minutes with bf16, several hours on an fp32-only CPU) does not
+# fit: each lever against configs/cpu-accuracy.yaml on all three frequencies,
+# seeds 1, 2, 3, every figure the mean and the range over seeds; results in
+# docs/accuracy-levers.md (bench/accuracy_levers_report.py).
+#
+#   bench/accuracy_levers.sh [OUT]   (default out/accuracy-levers; resumable: rerun to continue)
+#
+# Data: the demo's dataset (100 scenes of configs/rigs/cpu-128.yaml and
+# configs/scenes/demo.yaml, 80 train, 10 val, 10 test, as scripts/demo.sh
+# simulates it) and the shifted test set of bench/accuracy.sh (30 scenes:
+# projector gamma 1.2, more sensor noise, no free-form surfaces, taller
+# objects), never seen in training.
+# Levers (HSURE_LEVERS, default "phase"):
+#   phase   loss.nll_residual=phase: the NLL of the residual across the
+#           predicted phasor only (the component that moves the phase)
+# Per seed: ours and each lever as an ensemble (raw, and with the variance
+# map fitted on the val split) and as its last snapshot (raw); and, unless
+# HSURE_LEVERS_UNET=0, the enhanced U-Net (ours with model.kind=unet, its
+# last snapshot; the levers leave it unchanged).
+# Run it alone: two heavy jobs on 2 cores slow each other several times.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+scripts/setup.sh > /dev/null
+BUILD=${HSURE_BUILD_DIR:-build}
+OUT=${1:-out/accuracy-levers}
+SEEDS=${HSURE_ACCURACY_SEEDS:-"1 2 3"}
+LEVERS=${HSURE_LEVERS:-phase}
+DATA_EXE="$BUILD/src/data/hsure-data"
+TRAIN="$BUILD/src/train/hsure-train"
+INFER="$BUILD/src/infer/hsure-infer"
+EVAL="$BUILD/src/eval/hsure-eval"
+mkdir -p "$OUT/data" "$OUT/runs" "$OUT/pred" "$OUT/report"
+# shellcheck source=bench/cpu_id.sh
+. bench/cpu_id.sh
+echo "$MODEL ($FLAGS)" >> "$OUT/report/cpu_per_invocation"
+log() { echo "[levers $(date +%H:%M:%S)] $*"; }
+start_s=$(date +%s)
+
+RIG=configs/rigs/cpu-128.yaml
+SCENES=configs/scenes/demo.yaml
+ID="$OUT/data/demo.h5"
+SHIFTED="$OUT/data/shifted.h5"
+if ! "$DATA_EXE" inspect "$ID" > /dev/null 2>&1; then
+  log "simulating the demo dataset"
+  "$DATA_EXE" simulate --quiet --rig "$RIG" --scenes "$SCENES" --out "$ID"
+fi
+if ! "$DATA_EXE" inspect "$SHIFTED" > /dev/null 2>&1; then
+  log "simulating the shifted test set"
+  "$DATA_EXE" simulate --quiet --rig "$RIG" --set radiometry.projector_gamma=1.2 --set radiometry.read_noise_dn=1.5 \
+    --set radiometry.full_well_e=4000 --scenes "$SCENES" --scene-set count=30 --scene-set seed=12 \
+    --scene-set "shape_weights={freeform: 0, sphere: 2, cylinder: 2, box_steps: 3}" \
+    --scene-set "object_height_mm=[4, 9]" --out "$SHIFTED"
+fi
+"$DATA_EXE" inspect --json "$ID" > "$OUT/data/demo.inspect.json"
+
+lever_settings() {
+  case $1 in
+    ours) ;;
+    phase) echo "--set loss.nll_residual=phase" ;;
+    *) echo "unknown lever '$1' (known: phase)" >&2; exit 2 ;;
+  esac
+}
+completed() { [ -f "$1/run.json" ] && grep -q '"status": "\(completed\|early_stopped\)"' "$1/run.json"; }
+train() {  # run-dir freq seed [--set ...]
+  local run=$1 freq=$2 seed=$3
+  shift 3
+  completed "$run" && return 0
+  log "training $(basename "$(dirname "$run")")/$(basename "$run")"
+  if [ -f "$run/checkpoints/last.pt" ]; then
+    "$TRAIN" --data "$ID" --freq "$freq" --out "$run" --quiet --resume > /dev/null
+  else
+    "$TRAIN" --config configs/cpu-accuracy.yaml --data "$ID" --freq "$freq" --out "$run" --quiet \
+      --set train.seed="$seed" "$@" > /dev/null
+  fi
+}
+measure() {  # output data split arguments...
+  local out=$1 data=$2 split=$3
+  shift 3
+  [ -f "$out" ] || "$INFER" measure --data "$data" --split "$split" --out "$out" "$@" > /dev/null
+}
+
+for seed in $SEEDS; do
+  R="$OUT/runs/s$seed"
+  P="$OUT/pred/s$seed"
+  mkdir -p "$R" "$P"
+  for recipe in ours $LEVERS; do
+    for freq in high mid low; do
+      # shellcheck disable=SC2046  # the settings are words
+      train "$R/$recipe-$freq" $freq $seed $(lever_settings $recipe)
+    done
+  done
+  if [ "${HSURE_LEVERS_UNET:-1}" = 1 ]; then
+    # One U-Net per seed: it has no variance and so no NLL, which is all the levers change.
+    for freq in high mid low; do train "$R/unet-$freq" $freq $seed --set model.kind=unet; done
+  fi
+  log "predictions of seed $seed"
+  for recipe in ours $LEVERS; do
+    runs=(--run "$R/$recipe-high" --run "$R/$recipe-mid" --run "$R/$recipe-low")
+    measure "$P/val-$recipe.h5" "$ID" val "${runs[@]}" --no-recalibration
+    [ -f "$R/$recipe-high/recalibration.json" ] ||
+      "$EVAL" --data "$ID" --pred "val=$P/val-$recipe.h5" --fit-recalibration val > /dev/null
+  done
+  for set in test shifted; do
+    data=$ID split=test
+    [ $set = shifted ] && data=$SHIFTED split=all
+    preds=()
+    for recipe in ours $LEVERS; do
+      runs=(--run "$R/$recipe-high" --run "$R/$recipe-mid" --run "$R/$recipe-low")
+      measure "$P/$set-$recipe-raw.h5" "$data" $split "${runs[@]}" --no-recalibration
+      measure "$P/$set-$recipe.h5" "$data" $split "${runs[@]}"
+      measure "$P/$set-$recipe-last.h5" "$data" $split "${runs[@]}" --snapshots last --no-recalibration
+      preds+=(--pred "$recipe-raw=$P/$set-$recipe-raw.h5" --pred "$recipe=$P/$set-$recipe.h5"
+              --pred "$recipe-last=$P/$set-$recipe-last.h5")
+    done
+    if [ "${HSURE_LEVERS_UNET:-1}" = 1 ]; then
+      measure "$P/$set-unet.h5" "$data" $split --run "$R/unet-high" --run "$R/unet-mid" --run "$R/unet-low" \
+        --snapshots last
+      preds+=(--pred "unet=$P/$set-unet.h5")
+    fi
+    report="$OUT/report/s$seed-$set"
+    [ -f "$report/report.json" ] || "$EVAL" --data "$data" --out "$report" "${preds[@]}" > /dev/null
+  done
+  log "seed $seed done after $(( ($(date +%s) - start_s) / 60 )) min"
+done
+echo $(( $(date +%s) - start_s )) >> "$OUT/report/seconds_per_invocation"
+/usr/bin/python3 bench/accuracy_levers_report.py "$OUT" docs/accuracy-levers.md $LEVERS
+log "wrote docs/accuracy-levers.md"

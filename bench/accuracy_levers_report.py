@@ -1,0 +1,242 @@
+"""Writes docs/accuracy-levers.md from the reports of bench/accuracy_levers.sh.
+
+Usage: accuracy_levers_report.py OUT DOC LEVER...
+
+Reads OUT/report/s<seed>-<set>/report.json (set: test, shifted), the CPU of
+each invocation (OUT/report/cpu_per_invocation), the effective config and
+metrics of each run (OUT/runs/s<seed>/<recipe>-<freq>/); every figure is the
+mean over the seeds found with the range [min, max] beside it, and every
+verdict is computed here, per seed, from the same numbers.
+"""
+import glob
+import json
+import os
+import re
+import sys
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from accuracy_report import FREQS, get, method, stats, unc, wrapped  # noqa: E402
+
+LEVER_WORDS = {
+    "phase": "`loss.nll_residual: phase`: the NLL of the residual across the predicted phasor only "
+             "(the component that moves the phase), under its propagated variance",
+}
+
+
+def load(out):
+    reports = {}
+    for path in sorted(glob.glob(os.path.join(out, "report", "s*-*", "report.json"))):
+        m = re.match(r"s(\d+)-(\w+)$", os.path.basename(os.path.dirname(path)))
+        if m:
+            reports.setdefault(m.group(2), {})[int(m.group(1))] = json.load(open(path))
+    return reports
+
+
+def training_minutes(out, recipes):
+    total = 0.0
+    for recipe in recipes:
+        for path in glob.glob(os.path.join(out, "runs", "s*", f"{recipe}-*", "metrics.jsonl")):
+            total += sum(json.loads(line)["seconds"] for line in open(path) if line.strip())
+    return total / 60
+
+
+def precision_of(out):
+    values = set()
+    for path in glob.glob(os.path.join(out, "runs", "s*", "*", "run.json")):
+        values.add(json.load(open(path)).get("precision", "?"))
+    return ", ".join(sorted(values))
+
+
+def rows_of(recipes):
+    rows = [("enhanced U-Net (ours, model.kind unet, last snapshot)", "unet")]
+    for r in recipes:
+        label = "ours" if r == "ours" else f"lever {r}"
+        rows += [(f"{label}, ensemble (4 snapshots)", f"{r}-raw"), (f"{label}, last snapshot alone", f"{r}-last")]
+    return rows
+
+
+def accuracy_table(reports, rows):
+    lines = ["| method | wrapped MAE high (rad) | mid | low | unwrapped MAE (rad) | order errors (%) "
+             "| height MAE (mm) | height RMSE (mm) |", "|---|---|---|---|---|---|---|---|"]
+    rs = [r for _, r in sorted(reports.items())]
+    for label, name in rows:
+        ms = [method(r, name) for r in rs]
+        if not any(ms):
+            continue
+        cells = [stats([wrapped(m, f) for m in ms], "{:.4f}") for f in range(3)]
+        cells.append(stats([get(m, "unwrapped_phase_mae_rad") for m in ms], "{:.4f}"))
+        cells.append(stats([100 * get(m, "fringe_order_error_rate") for m in ms if m], "{:.2f}"))
+        cells.append(stats([get(m, "height_mae_mm") for m in ms], "{:.4f}"))
+        cells.append(stats([get(m, "height_rmse_mm") for m in ms], "{:.4f}"))
+        lines.append(f"| {label} | " + " | ".join(cells) + " |")
+    floor = [r.get("label_floor") for r in rs]
+    cells = [stats([wrapped(m, f) for m in floor], "{:.4f}") for f in range(3)]
+    cells += [stats([get(m, "unwrapped_phase_mae_rad") for m in floor], "{:.4f}"),
+              stats([100 * get(m, "fringe_order_error_rate") for m in floor if m], "{:.2f}"),
+              stats([get(m, "height_mae_mm") for m in floor], "{:.4f}"),
+              stats([get(m, "height_rmse_mm") for m in floor], "{:.4f}")]
+    lines.append("| PSP + TPU (the label floor) | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def uncertainty_table(reports, recipes, f):
+    lines = [f"| {FREQS[f]} frequency | Spearman | NLL | 1-sigma coverage | 2-sigma coverage | ENCE | AUSE |",
+             "|---|---|---|---|---|---|---|"]
+    rs = [r for _, r in sorted(reports.items())]
+    for r in recipes:
+        label = "ours" if r == "ours" else f"lever {r}"
+        for what, name, kind in [("ensemble, raw", f"{r}-raw", "phi"), ("last snapshot, raw", f"{r}-last", "phi"),
+                                 ("ensemble, variance map (val)", r, "phi"),
+                                 ("ensemble, recalibrated intervals (val)", r, "phi_interval_recalibrated")]:
+            ms = [method(x, name) for x in rs]
+            if kind == "phi_interval_recalibrated":
+                cells = ["(as above)", "-", stats([unc(m, f, "coverage_1sigma", kind) for m in ms], "{:.3f}"),
+                         stats([unc(m, f, "coverage_2sigma", kind) for m in ms], "{:.3f}"), "-", "-"]
+            else:
+                cells = [stats([unc(m, f, k) for m in ms], "{:.3f}")
+                         for k in ("spearman", "nll", "coverage_1sigma", "coverage_2sigma", "ence", "ause")]
+            lines.append(f"| {label} {what} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def reading(reports, lever):
+    """The lever against ours, seed by seed: ratio of the means and on how many seeds it is lower."""
+    rs = [r for _, r in sorted(reports.items())]
+    metrics = [(f"{FREQS[f]}-frequency wrapped MAE", (lambda f: lambda m: wrapped(m, f))(f)) for f in range(3)]
+    metrics += [("order errors", lambda m: get(m, "fringe_order_error_rate")),
+                ("height MAE", lambda m: get(m, "height_mae_mm"))]
+    parts = []
+    for label, key in metrics:
+        pairs = [(key(method(r, "ours-raw")), key(method(r, f"{lever}-raw"))) for r in rs]
+        pairs = [(a, b) for a, b in pairs if a is not None and b is not None]
+        if pairs:
+            ratio = sum(b for _, b in pairs) / max(sum(a for a, _ in pairs), 1e-30)
+            parts.append(f"{label} x{ratio:.2f} (lower on {sum(b < a for a, b in pairs)} of {len(pairs)} seeds)")
+    return "; ".join(parts)
+
+
+def targets(reports, recipe):
+    """The targets of the accuracy benchmark on this scale, per seed (ensemble unless stated)."""
+    rs = [r for _, r in sorted(reports.items())]
+    ens = [method(r, f"{recipe}-raw") for r in rs]
+    cal = [method(r, recipe) for r in rs]
+    last = [method(r, f"{recipe}-last") for r in rs]
+    floors = [r.get("label_floor") for r in rs]
+    out = []
+
+    def line(target, oks, figures):
+        n = len(oks)
+        verdict = "holds" if n and all(oks) else "does not hold"
+        out.append(f"| {target} | {verdict} ({sum(oks)} of {n} seeds) | {figures} |")
+
+    def trio(ms, key, fmt):
+        return "; ".join("/".join(fmt.format(unc(m, f, key)) for f in range(3)) for m in ms)
+
+    unets = [method(r, "unet") for r in rs]
+    if all(unets):
+        ratio = [get(u, "height_mae_mm") / get(e, "height_mae_mm") for u, e in zip(unets, ens)]
+        line("ensemble height MAE below the enhanced U-Net's (same data, budget, seed)", [x > 1 for x in ratio],
+             "U-Net / ensemble per seed: " + ", ".join(f"{x:.2f}" for x in ratio))
+        mean = sum(get(u, "height_mae_mm") for u in unets) / sum(get(e, "height_mae_mm") for e in ens)
+        out.append(f"| ... and at least 1.2x lower on the mean over seeds (the article: 1.8x) | "
+                   f"{'holds' if mean >= 1.2 else 'does not hold'} (on the mean) | mean U-Net / mean ensemble = "
+                   f"{mean:.2f} |")
+    ratio = [get(e, "height_mae_mm") / get(s, "height_mae_mm") for e, s in zip(ens, last)]
+    line("the ensemble no worse than its last snapshot (height MAE)", [x <= 1 for x in ratio],
+         "ensemble / last snapshot per seed: " + ", ".join(f"{x:.3f}" for x in ratio))
+    ratio = [wrapped(e, 0) / wrapped(s, 0) for e, s in zip(ens, last)]
+    line("... (wrapped MAE high)", [x <= 1 for x in ratio],
+         "ensemble / last snapshot per seed: " + ", ".join(f"{x:.3f}" for x in ratio))
+    oe = [100 * get(m, "fringe_order_error_rate") for m in ens]
+    line("fringe-order error rate below 0.5%", [x < 0.5 for x in oe], "per seed: " + ", ".join(f"{x:.2f}%" for x in oe))
+    fl = [wrapped(m, 0) / wrapped(fm, 0) for m, fm in zip(ens, floors)]
+    line("high-frequency wrapped MAE at most 5x the PSP label floor", [x <= 5 for x in fl],
+         "ratio per seed: " + ", ".join(f"{x:.1f}x" for x in fl))
+    sp = [[unc(m, f, "spearman") for f in range(3)] for m in ens]
+    line("Spearman(s_phi, |error|) >= 0.3 on every frequency", [min(x) >= 0.3 for x in sp],
+         "per seed (high/mid/low): " + trio(ens, "spearman", "{:.2f}"))
+    c1 = [[unc(m, f, "coverage_1sigma") for f in range(3)] for m in ens]
+    line("raw 1-sigma coverage within 0.55-0.80", [all(0.55 <= x <= 0.80 for x in c) for c in c1],
+         "per seed: " + trio(ens, "coverage_1sigma", "{:.2f}"))
+    c1 = [[unc(m, f, "coverage_1sigma") for f in range(3)] for m in cal]
+    line("after recalibration (variance map): 1-sigma within 0.65-0.72",
+         [all(0.65 <= x <= 0.72 for x in c) for c in c1], "per seed: " + trio(cal, "coverage_1sigma", "{:.3f}"))
+    c2 = [[unc(m, f, "coverage_2sigma") for f in range(3)] for m in cal]
+    line("after recalibration (variance map): 2-sigma within 0.93-0.97",
+         [all(0.93 <= x <= 0.97 for x in c) for c in c2], "per seed: " + trio(cal, "coverage_2sigma", "{:.3f}"))
+    kind = "phi_interval_recalibrated"
+    i1 = [[unc(m, f, "coverage_1sigma", kind) for f in range(3)] for m in cal]
+    line("after recalibration (recalibrated intervals): 1-sigma within 0.65-0.72",
+         [all(0.65 <= x <= 0.72 for x in c) for c in i1],
+         "per seed: " + "; ".join("/".join(f"{x:.3f}" for x in c) for c in i1))
+    i2 = [[unc(m, f, "coverage_2sigma", kind) for f in range(3)] for m in cal]
+    line("after recalibration (recalibrated intervals): 2-sigma within 0.93-0.97",
+         [all(0.93 <= x <= 0.97 for x in c) for c in i2],
+         "per seed: " + "; ".join("/".join(f"{x:.3f}" for x in c) for c in i2))
+    en = [[unc(m, f, "ence") for f in range(3)] for m in cal]
+    line("after recalibration (variance map): ENCE < 0.15", [max(e) < 0.15 for e in en],
+         "per seed: " + trio(cal, "ence", "{:.3f}"))
+    return "\n".join(["| target | verdict | figures |", "|---|---|---|"] + out)
+
+
+def main():
+    out, doc, levers = sys.argv[1], sys.argv[2], sys.argv[3:]
+    reports = load(out)
+    if "test" not in reports:
+        sys.exit("accuracy_levers_report: no report under " + out + "/report: run bench/accuracy_levers.sh first")
+    recipes = ["ours"] + levers
+    seeds = sorted(reports["test"])
+    first = reports["test"][seeds[0]]
+    cpus = sorted(set(open(os.path.join(out, "report", "cpu_per_invocation")).read().split("\n")) - {""})
+    seconds = sum(int(x) for x in open(os.path.join(out, "report", "seconds_per_invocation")).read().split())
+    inspect = json.load(open(os.path.join(out, "data", "demo.inspect.json")))
+    rows = rows_of(recipes)
+    s = ["# Levers of our recipe, measured at the demo's scale\n",
+         "Generated by `bench/accuracy_levers.sh` (tables and verdicts by `bench/accuracy_levers_report.py`; do not "
+         "edit by hand). [accuracy.md](accuracy.md) is the full benchmark (a larger dataset, the article's recipe, "
+         "the U-Net, MC dropout, FTP); it takes about 100 minutes on a CPU with bf16 and several hours on one without, "
+         "so a lever is first measured here, on all three frequencies, against our recipe in the same run.\n",
+         f"Run: code `{first.get('git_commit', '?')}`, CPU {'; '.join(cpus)}, training precision "
+         f"{precision_of(out)}, seeds {', '.join(map(str, seeds))}, {seconds / 60:.0f} min of the script "
+         f"({training_minutes(out, recipes + ['unet']):.0f} min of it "
+         "training). Each cell is the mean over the seeds with the range [min, max] beside it. Reference: the exact "
+         "simulated phase and height, over the composite mask.\n",
+         "## Setup\n",
+         f"- Dataset: the demo's, {inspect['scenes']} simulated scenes of `configs/rigs/cpu-128.yaml` "
+         "(`configs/scenes/demo.yaml`), split 8:1:1, as `scripts/demo.sh` simulates it. The shifted test set: that of "
+         "[accuracy.md](accuracy.md) (30 scenes, projector gamma 1.2, more sensor noise, no free-form surfaces, "
+         "objects 4-9 mm tall), never seen in training.",
+         "- **ours**: `configs/cpu-accuracy.yaml` as it was when each run started (its effective config is in the "
+         "run's folder); every lever changes one setting of it, on all three frequencies."]
+    for lever in levers:
+        s.append(f"- **lever {lever}**: {LEVER_WORDS.get(lever, lever)}.")
+    s.append("")
+    for name, title in [("test", "in-distribution test split"), ("shifted", "shifted test set")]:
+        if name not in reports:
+            continue
+        s += [f"## Accuracy: {title}\n", accuracy_table(reports[name], rows), ""]
+    s.append("## Uncertainty of the phase (test split)\n")
+    s.append("Raw: the variances as the networks give them; variance map and recalibrated intervals: fitted on the "
+             "val split, as in [accuracy.md](accuracy.md) and [metrics.md](metrics.md).\n")
+    for f in range(3):
+        s += [uncertainty_table(reports["test"], recipes, f), ""]
+    s.append("## What each lever does (test split, ensembles, raw)\n")
+    for lever in levers:
+        s.append(f"- lever {lever} against ours: {reading(reports['test'], lever)}.")
+        if "shifted" in reports:
+            s.append(f"- on the shifted set: {reading(reports['shifted'], lever)}.")
+    s.append("")
+    s.append("## Targets of the accuracy benchmark at this scale (test split, every seed)\n")
+    for r in recipes:
+        s += [f"**{'ours' if r == 'ours' else 'lever ' + r}**\n", targets(reports["test"], r), ""]
+    s.append("## How this page is made\n")
+    s.append("`bench/accuracy_levers.sh [OUT]` simulates the two datasets, trains ours and every lever for each seed "
+             "(resumable: rerun it to continue), predicts, fits the variance maps on the val split, evaluates each "
+             "seed with `hsure-eval` into `OUT/report/s<seed>-<set>/` and runs `bench/accuracy_levers_report.py`. "
+             "Set `HSURE_LEVERS` to the levers to measure and `HSURE_LEVERS_UNET=0` to leave out the enhanced U-Net. Run "
+             "it alone on the machine.")
+    open(doc, "w").write("\n".join(s) + "\n")
+
+
+if __name__ == "__main__":
+    main()
