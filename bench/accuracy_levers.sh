@@ -12,11 +12,15 @@
 # simulates it) and the shifted test set of bench/accuracy.sh (30 scenes:
 # projector gamma 1.2, more sensor noise, no free-form surfaces, taller
 # objects), never seen in training.
-# Levers (HSURE_LEVERS, default "phase"):
-#   phase   loss.nll_residual=phase: the NLL of the residual across the
-#           predicted phasor only (the component that moves the phase)
+# Levers (HSURE_LEVERS, default "channels"):
+#   phase     loss.nll_residual=phase: the NLL of the residual across the
+#             predicted phasor only (the component that moves the phase)
+#   channels  loss.nll_residual=channels: the article's NLL of N and D each
+# The run in docs/accuracy-levers.md was made with HSURE_LEVERS=phase while
+# ours still had the article's NLL; ours has had the phase NLL since, so
+# the same comparison is now the lever "channels".
 # Per seed: ours and each lever as an ensemble (raw, and with the variance
-# map fitted on the val split) and as its last snapshot (raw); and, unless
+# map fitted on the val split) and each of its snapshots alone (raw); and, unless
 # HSURE_LEVERS_UNET=0, the enhanced U-Net (ours with model.kind=unet, its
 # last snapshot; the levers leave it unchanged).
 # Run it alone: two heavy jobs on 2 cores slow each other several times.
@@ -26,7 +30,7 @@ scripts/setup.sh > /dev/null
 BUILD=${HSURE_BUILD_DIR:-build}
 OUT=${1:-out/accuracy-levers}
 SEEDS=${HSURE_ACCURACY_SEEDS:-"1 2 3"}
-LEVERS=${HSURE_LEVERS:-phase}
+LEVERS=${HSURE_LEVERS:-channels}
 DATA_EXE="$BUILD/src/data/hsure-data"
 TRAIN="$BUILD/src/train/hsure-train"
 INFER="$BUILD/src/infer/hsure-infer"
@@ -59,7 +63,8 @@ lever_settings() {
   case $1 in
     ours) ;;
     phase) echo "--set loss.nll_residual=phase" ;;
-    *) echo "unknown lever '$1' (known: phase)" >&2; exit 2 ;;
+    channels) echo "--set loss.nll_residual=channels" ;;
+    *) echo "unknown lever '$1' (known: phase, channels)" >&2; exit 2 ;;
   esac
 }
 completed() { [ -f "$1/run.json" ] && grep -q '"status": "\(completed\|early_stopped\)"' "$1/run.json"; }
@@ -110,9 +115,11 @@ for seed in $SEEDS; do
       runs=(--run "$R/$recipe-high" --run "$R/$recipe-mid" --run "$R/$recipe-low")
       measure "$P/$set-$recipe-raw.h5" "$data" $split "${runs[@]}" --no-recalibration
       measure "$P/$set-$recipe.h5" "$data" $split "${runs[@]}"
-      measure "$P/$set-$recipe-last.h5" "$data" $split "${runs[@]}" --snapshots last --no-recalibration
-      preds+=(--pred "$recipe-raw=$P/$set-$recipe-raw.h5" --pred "$recipe=$P/$set-$recipe.h5"
-              --pred "$recipe-last=$P/$set-$recipe-last.h5")
+      preds+=(--pred "$recipe-raw=$P/$set-$recipe-raw.h5" --pred "$recipe=$P/$set-$recipe.h5")
+      for k in 1 2 3 4; do
+        measure "$P/$set-$recipe-only$k.h5" "$data" $split "${runs[@]}" --snapshots only:$k --no-recalibration
+        preds+=(--pred "$recipe-only$k=$P/$set-$recipe-only$k.h5")
+      done
     done
     if [ "${HSURE_LEVERS_UNET:-1}" = 1 ]; then
       measure "$P/$set-unet.h5" "$data" $split --run "$R/unet-high" --run "$R/unet-mid" --run "$R/unet-low" \

@@ -20,6 +20,7 @@ from accuracy_report import FREQS, get, method, stats, unc, wrapped  # noqa: E40
 LEVER_WORDS = {
     "phase": "`loss.nll_residual: phase`: the NLL of the residual across the predicted phasor only "
              "(the component that moves the phase), under its propagated variance",
+    "channels": "`loss.nll_residual: channels`: the article's NLL, of N and of D each under its own variance",
 }
 
 
@@ -40,6 +41,20 @@ def training_minutes(out, recipes):
     return total / 60
 
 
+def training_commits(out):
+    values = set()
+    for path in glob.glob(os.path.join(out, "runs", "s*", "*", "run.json")):
+        values.add(json.load(open(path)).get("git_commit", "?")[:12])
+    return ", ".join(sorted(values))
+
+
+def ours_residual(out):
+    import yaml
+    for path in sorted(glob.glob(os.path.join(out, "runs", "s*", "ours-high", "config.yaml"))):
+        return yaml.safe_load(open(path))["loss"].get("nll_residual", "channels")
+    return "?"
+
+
 def precision_of(out):
     values = set()
     for path in glob.glob(os.path.join(out, "runs", "s*", "*", "run.json")):
@@ -51,7 +66,8 @@ def rows_of(recipes):
     rows = [("enhanced U-Net (ours, model.kind unet, last snapshot)", "unet")]
     for r in recipes:
         label = "ours" if r == "ours" else f"lever {r}"
-        rows += [(f"{label}, ensemble (4 snapshots)", f"{r}-raw"), (f"{label}, last snapshot alone", f"{r}-last")]
+        rows += [(f"{label}, ensemble (4 snapshots)", f"{r}-raw")]
+        rows += [(f"{label}, snapshot {k} alone", f"{r}-only{k}") for k in range(1, 5)]
     return rows
 
 
@@ -85,7 +101,7 @@ def uncertainty_table(reports, recipes, f):
     rs = [r for _, r in sorted(reports.items())]
     for r in recipes:
         label = "ours" if r == "ours" else f"lever {r}"
-        for what, name, kind in [("ensemble, raw", f"{r}-raw", "phi"), ("last snapshot, raw", f"{r}-last", "phi"),
+        for what, name, kind in [("ensemble, raw", f"{r}-raw", "phi"), ("last snapshot, raw", f"{r}-only4", "phi"),
                                  ("ensemble, variance map (val)", r, "phi"),
                                  ("ensemble, recalibrated intervals (val)", r, "phi_interval_recalibrated")]:
             ms = [method(x, name) for x in rs]
@@ -120,7 +136,7 @@ def targets(reports, recipe):
     rs = [r for _, r in sorted(reports.items())]
     ens = [method(r, f"{recipe}-raw") for r in rs]
     cal = [method(r, recipe) for r in rs]
-    last = [method(r, f"{recipe}-last") for r in rs]
+    snapshots = [[method(r, f"{recipe}-only{k}") for k in range(1, 5)] for r in rs]
     floors = [r.get("label_floor") for r in rs]
     out = []
 
@@ -129,8 +145,14 @@ def targets(reports, recipe):
         verdict = "holds" if n and all(oks) else "does not hold"
         out.append(f"| {target} | {verdict} ({sum(oks)} of {n} seeds) | {figures} |")
 
-    def trio(ms, key, fmt):
-        return "; ".join("/".join(fmt.format(unc(m, f, key)) for f in range(3)) for m in ms)
+    def within(values, lo, hi):
+        return all(v is not None and lo <= v <= hi for v in values)
+
+    def show(v, fmt):
+        return "n/a" if v is None else fmt.format(v)
+
+    def trio(ms, key, fmt, kind="phi"):
+        return "; ".join("/".join(show(unc(m, f, key, kind), fmt) for f in range(3)) for m in ms)
 
     unets = [method(r, "unet") for r in rs]
     if all(unets):
@@ -141,42 +163,84 @@ def targets(reports, recipe):
         out.append(f"| ... and at least 1.2x lower on the mean over seeds (the article: 1.8x) | "
                    f"{'holds' if mean >= 1.2 else 'does not hold'} (on the mean) | mean U-Net / mean ensemble = "
                    f"{mean:.2f} |")
-    ratio = [get(e, "height_mae_mm") / get(s, "height_mae_mm") for e, s in zip(ens, last)]
-    line("the ensemble no worse than its last snapshot (height MAE)", [x <= 1 for x in ratio],
-         "ensemble / last snapshot per seed: " + ", ".join(f"{x:.3f}" for x in ratio))
-    ratio = [wrapped(e, 0) / wrapped(s, 0) for e, s in zip(ens, last)]
-    line("... (wrapped MAE high)", [x <= 1 for x in ratio],
-         "ensemble / last snapshot per seed: " + ", ".join(f"{x:.3f}" for x in ratio))
+    for what, key in [("height MAE", lambda m: get(m, "height_mae_mm")), ("wrapped MAE high", lambda m: wrapped(m, 0))]:
+        ratio = [key(e) / min(key(m) for m in snaps) for e, snaps in zip(ens, snapshots)]
+        line(f"the ensemble no worse than its best single snapshot ({what})", [x <= 1 for x in ratio],
+             "ensemble / best snapshot per seed: " + ", ".join(f"{x:.3f}" for x in ratio))
     oe = [100 * get(m, "fringe_order_error_rate") for m in ens]
     line("fringe-order error rate below 0.5%", [x < 0.5 for x in oe], "per seed: " + ", ".join(f"{x:.2f}%" for x in oe))
     fl = [wrapped(m, 0) / wrapped(fm, 0) for m, fm in zip(ens, floors)]
     line("high-frequency wrapped MAE at most 5x the PSP label floor", [x <= 5 for x in fl],
          "ratio per seed: " + ", ".join(f"{x:.1f}x" for x in fl))
     sp = [[unc(m, f, "spearman") for f in range(3)] for m in ens]
-    line("Spearman(s_phi, |error|) >= 0.3 on every frequency", [min(x) >= 0.3 for x in sp],
+    line("Spearman(s_phi, |error|) >= 0.3 on every frequency", [within(x, 0.3, 1) for x in sp],
          "per seed (high/mid/low): " + trio(ens, "spearman", "{:.2f}"))
     c1 = [[unc(m, f, "coverage_1sigma") for f in range(3)] for m in ens]
-    line("raw 1-sigma coverage within 0.55-0.80", [all(0.55 <= x <= 0.80 for x in c) for c in c1],
+    line("raw 1-sigma coverage within 0.55-0.80", [within(c, 0.55, 0.80) for c in c1],
          "per seed: " + trio(ens, "coverage_1sigma", "{:.2f}"))
     c1 = [[unc(m, f, "coverage_1sigma") for f in range(3)] for m in cal]
     line("after recalibration (variance map): 1-sigma within 0.65-0.72",
-         [all(0.65 <= x <= 0.72 for x in c) for c in c1], "per seed: " + trio(cal, "coverage_1sigma", "{:.3f}"))
+         [within(c, 0.65, 0.72) for c in c1], "per seed: " + trio(cal, "coverage_1sigma", "{:.3f}"))
     c2 = [[unc(m, f, "coverage_2sigma") for f in range(3)] for m in cal]
     line("after recalibration (variance map): 2-sigma within 0.93-0.97",
-         [all(0.93 <= x <= 0.97 for x in c) for c in c2], "per seed: " + trio(cal, "coverage_2sigma", "{:.3f}"))
+         [within(c, 0.93, 0.97) for c in c2], "per seed: " + trio(cal, "coverage_2sigma", "{:.3f}"))
     kind = "phi_interval_recalibrated"
     i1 = [[unc(m, f, "coverage_1sigma", kind) for f in range(3)] for m in cal]
     line("after recalibration (recalibrated intervals): 1-sigma within 0.65-0.72",
-         [all(0.65 <= x <= 0.72 for x in c) for c in i1],
-         "per seed: " + "; ".join("/".join(f"{x:.3f}" for x in c) for c in i1))
+         [within(c, 0.65, 0.72) for c in i1], "per seed: " + trio(cal, "coverage_1sigma", "{:.3f}", kind))
     i2 = [[unc(m, f, "coverage_2sigma", kind) for f in range(3)] for m in cal]
     line("after recalibration (recalibrated intervals): 2-sigma within 0.93-0.97",
-         [all(0.93 <= x <= 0.97 for x in c) for c in i2],
-         "per seed: " + "; ".join("/".join(f"{x:.3f}" for x in c) for c in i2))
+         [within(c, 0.93, 0.97) for c in i2], "per seed: " + trio(cal, "coverage_2sigma", "{:.3f}", kind))
     en = [[unc(m, f, "ence") for f in range(3)] for m in cal]
-    line("after recalibration (variance map): ENCE < 0.15", [max(e) < 0.15 for e in en],
+    line("after recalibration (variance map): ENCE < 0.15", [within(e, 0, 0.15) for e in en],
          "per seed: " + trio(cal, "ence", "{:.3f}"))
     return "\n".join(["| target | verdict | figures |", "|---|---|---|"] + out)
+
+
+def ranking_headroom(out, seeds, recipes, sigma_px=2.0):
+    """Spearman of s_phi and of a leave-one-out oracle, per recipe and frequency (test split, ensembles, raw).
+
+    The oracle's sigma at a pixel is the RMS wrapped error of its neighbours (a Gaussian window of sigma_px,
+    the pixel itself left out): what a sigma could reach from the errors' spatial structure alone. It needs
+    the truth, so no network can have it; a Spearman well above s_phi's says the errors come in patches a
+    sigma map could follow.
+    """
+    import h5py
+    import numpy as np
+    from scipy.ndimage import gaussian_filter
+    from scipy.stats import spearmanr
+    data = h5py.File(os.path.join(out, "data", "demo.h5"), "r")
+    truth, valid = data["truth/phase"], data["mask"]
+    delta = np.zeros((65, 65))
+    delta[32, 32] = 1
+    w0 = gaussian_filter(delta, sigma_px)[32, 32]
+    rows = {}
+    for recipe in recipes:
+        for seed in seeds:
+            path = os.path.join(out, "pred", f"s{seed}", f"test-{recipe}-raw.h5")
+            if not os.path.exists(path):
+                continue
+            p = h5py.File(path, "r")
+            idx = list(p["scene_index"][:])
+            for f in range(3):
+                own, oracle = [], []
+                for k, i in enumerate(idx):
+                    m = (valid[i] > 0) & (p["mask_pred"][k] > 0)
+                    e = np.where(m, np.angle(np.exp(1j * (p["phase_wrapped"][k, f] - truth[i, f]))), 0.0)
+                    mf = m.astype(float)
+                    num = gaussian_filter(e * e, sigma_px) - w0 * e * e
+                    den = gaussian_filter(mf, sigma_px) - w0 * mf
+                    own.append((p["s2_phi"][k, f][m], np.abs(e[m])))
+                    oracle.append(np.sqrt(np.maximum(num, 0) / np.maximum(den, 1e-9))[m])
+                s_own = np.concatenate([a for a, _ in own])
+                err = np.concatenate([b for _, b in own])
+                rows.setdefault((recipe, f), []).append((spearmanr(s_own, err).correlation,
+                                                         spearmanr(np.concatenate(oracle), err).correlation))
+    lines = ["| recipe | frequency | Spearman of s_phi | Spearman of the oracle |", "|---|---|---|---|"]
+    for (recipe, f), vals in rows.items():
+        lines.append(f"| {'ours' if recipe == 'ours' else 'lever ' + recipe} | {FREQS[f]} | "
+                     f"{stats([a for a, _ in vals], '{:.3f}')} | {stats([b for _, b in vals], '{:.3f}')} |")
+    return "\n".join(lines)
 
 
 def main():
@@ -187,7 +251,8 @@ def main():
     recipes = ["ours"] + levers
     seeds = sorted(reports["test"])
     first = reports["test"][seeds[0]]
-    cpus = sorted(set(open(os.path.join(out, "report", "cpu_per_invocation")).read().split("\n")) - {""})
+    cpus = sorted(set(line.replace(" )", ")") for line in
+                      open(os.path.join(out, "report", "cpu_per_invocation")).read().split("\n")) - {""})
     seconds = sum(int(x) for x in open(os.path.join(out, "report", "seconds_per_invocation")).read().split())
     inspect = json.load(open(os.path.join(out, "data", "demo.inspect.json")))
     rows = rows_of(recipes)
@@ -196,8 +261,9 @@ def main():
          "edit by hand). [accuracy.md](accuracy.md) is the full benchmark (a larger dataset, the article's recipe, "
          "the U-Net, MC dropout, FTP); it takes about 100 minutes on a CPU with bf16 and several hours on one without, "
          "so a lever is first measured here, on all three frequencies, against our recipe in the same run.\n",
-         f"Run: code `{first.get('git_commit', '?')}`, CPU {'; '.join(cpus)}, training precision "
-         f"{precision_of(out)}, seeds {', '.join(map(str, seeds))}, {seconds / 60:.0f} min of the script "
+         f"Run: code `{training_commits(out)}` (training) and `{first.get('git_commit', '?')[:12]}` (predictions "
+         f"and evaluation), CPU {'; '.join(cpus)}, training precision "
+         f"{precision_of(out)}, seeds {', '.join(map(str, seeds))}; {seconds / 60:.0f} min of the script "
          f"({training_minutes(out, recipes + ['unet']):.0f} min of it "
          "training). Each cell is the mean over the seeds with the range [min, max] beside it. Reference: the exact "
          "simulated phase and height, over the composite mask.\n",
@@ -207,7 +273,8 @@ def main():
          "[accuracy.md](accuracy.md) (30 scenes, projector gamma 1.2, more sensor noise, no free-form surfaces, "
          "objects 4-9 mm tall), never seen in training.",
          "- **ours**: `configs/cpu-accuracy.yaml` as it was when each run started (its effective config is in the "
-         "run's folder); every lever changes one setting of it, on all three frequencies."]
+         f"run's folder; here `loss.nll_residual: {ours_residual(out)}`); every lever changes one setting of it, on "
+         "all three frequencies."]
     for lever in levers:
         s.append(f"- **lever {lever}**: {LEVER_WORDS.get(lever, lever)}.")
     s.append("")
@@ -226,6 +293,16 @@ def main():
         if "shifted" in reports:
             s.append(f"- on the shifted set: {reading(reports['shifted'], lever)}.")
     s.append("")
+    s.append("## How far the variance's ranking is from what the errors allow (test split, ensembles, raw)\n")
+    s.append("Spearman(s_phi, |error|) asks the variance to rank the pixels by their error. The oracle is a sigma "
+             "no network can have: at each pixel the RMS wrapped error of its neighbours (a Gaussian window of 2 px, "
+             "the pixel itself left out). Where it ranks the errors far better than s_phi, the errors come in patches "
+             "that a sigma map could follow and the variance head does not (whether the input shows where the "
+             "patches are is what a better head would find out); where it does not, no smooth sigma could (errors "
+             "that are noise of one level everywhere have no ranking to find). Both columns are computed "
+             "here over the dataset's composite mask and the prediction's, so they differ slightly from "
+             "hsure-eval's Spearman above.\n")
+    s += [ranking_headroom(out, seeds, recipes), ""]
     s.append("## Targets of the accuracy benchmark at this scale (test split, every seed)\n")
     for r in recipes:
         s += [f"**{'ours' if r == 'ours' else 'lever ' + r}**\n", targets(reports["test"], r), ""]

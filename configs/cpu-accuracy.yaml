@@ -1,6 +1,6 @@
 # Our CPU-scale recipe (bench/accuracy.sh measures it against the article's
 # recipe at the same budget, docs/accuracy.md): the article's network and
-# objective at 128 x 128, width 16, 44 epochs, with four changes:
+# objective at 128 x 128, width 16, 44 epochs, with five changes:
 # - the log-variance head starts at a variance near the early residuals
 #   (loss.logvar_init: -5, a standard deviation of 0.08 full-scale units)
 #   instead of near 1. Not lower: a first try at -8 (near the residual a
@@ -22,6 +22,18 @@
 #   learns, it learns the larger residuals of the training-mode network.
 #   MC dropout needs a network trained with dropout (bench/accuracy.sh trains
 #   one for that row).
+# - the NLL of the phase residual only (loss.nll_residual: phase): of the
+#   component of the (N, D) residual across the predicted phasor, under the
+#   variance the propagation gives it, so the variance fits the phase error
+#   and an amplitude error no longer widens it; and the means' NLL-weighted
+#   fit (beta / s2 outweighs the MSE's 2 once the variances are small) goes
+#   to the phase instead of the amplitude. Measured by bench/accuracy_levers.sh
+#   against the article's NLL on all three frequencies (docs/accuracy-levers.md,
+#   3 seeds at the demo's scale, commit fb90ccc): x0.77 the height MAE, x0.89 /
+#   x0.81 / x0.63 the wrapped MAE high / mid / low, x0.80 the order errors, lower
+#   on every seed, in distribution and on the shifted set; Spearman(s_phi,
+#   |error|) 0.48 / 0.44 / 0.25 against 0.39 / 0.32 / 0.20, and a raw
+#   high-frequency 1-sigma coverage of 0.72 against 0.84.
 # The NLL trains means and variances jointly, as in the article: the
 # detached-mean NLL (the means from the MSE alone), which the first benchmark
 # used, gave a 1.4x larger high-frequency wrapped MAE on every seed.
@@ -39,6 +51,7 @@ loss:
   logvar_init: -5
   nll: joint
   beta_nll_exponent: 0.5
+  nll_residual: phase
 optim:
   lr: 5.0e-4
   weight_decay: 1.0e-4

@@ -28,8 +28,8 @@ struct LossOptions {
   double beta_nll_exponent = 0.5;
   // Which residual the NLL fits:
   //   channels  the article: N and D each, with its own variance
-  //   phase     only the component along the phase direction,
-  //             t = (mu_N - N*) u_D - (mu_D - D*) u_N with u = mu / |mu|
+  //   phase     only the component across the phasor (the one that moves
+  //             the phase), t = (mu_N - N*) u_D - (mu_D - D*) u_N with u = mu / |mu|
   //             (a constant to the gradient), under the variance the
   //             propagation of docs/method.md gives it, s2_t = u_D^2 s2_N
   //             + u_N^2 s2_D, so that s2_t / |mu|^2 is the s2_phi of
@@ -56,7 +56,8 @@ struct LossTerms {
 // each averaged over the valid pixels of an image, then over the batch;
 // loss = alpha MSE + beta NLL (the NLL's gradient as options.nll says; its
 // value is the same in every mode except beta_nll, whose per-pixel weights
-// multiply it, s2 being s2_t under nll_residual phase). Computed in float32 whatever the input dtype.
+// multiply it, s2 being s2_t under nll_residual phase). Computed in float32
+// whatever the input dtype.
 // Throws hsure-style std::runtime_error when an image has no valid pixel.
 LossTerms hsu_loss(const torch::Tensor& pred, const torch::Tensor& target, const torch::Tensor& mask,
                    const LossOptions& options, double beta);
