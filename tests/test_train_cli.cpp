@@ -268,7 +268,10 @@ TEST(TrainCli, TwoGlooProcessesEqualOneProcessAccumulatingTheSameMicroBatches) {
   const auto m1 = nlohmann::json::parse(slurp(two / "run.json")), m2 = nlohmann::json::parse(slurp(one / "run.json"));
   EXPECT_EQ(m1["world_size"], 2);
   EXPECT_EQ(m2["accumulation"], 2);
-  EXPECT_DOUBLE_EQ(m1["best_val"].get<double>(), m2["best_val"].get<double>());
+  // As close as the weights it is computed from (the all-reduce and the
+  // accumulation add the same gradients in another order).
+  EXPECT_NEAR(m1["best_val"].get<double>(), m2["best_val"].get<double>(),
+              1e-6 * std::max(1.0, std::abs(m1["best_val"].get<double>())));
 
   // --resume needs the same micro-batches per step.
   const auto bad = run(kTrain + " --data " + dataset() + " --freq high --out " + two.string() +

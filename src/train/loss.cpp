@@ -63,7 +63,10 @@ LossTerms hsu_loss(const torch::Tensor& pred_in, const torch::Tensor& target_in,
       nll_px = across.pow(2) / (2 * s2_t) + 0.5 * torch::log(s2_t);
       if (o.nll == "beta_nll") nll_px = nll_px * s2_t.detach().pow(o.beta_nll_exponent);
     } else {
-      auto nll_v = (mu_nll - target).pow(2) * torch::exp(-log_s2) * 0.5 + 0.5 * log_s2;
+      // r2 itself under joint and beta_nll: the graph, and so the rounding of
+      // the gradient, of the article's loss as it always was.
+      const auto r2_nll = o.nll == "detached_mean" ? (mu_nll - target).pow(2) : r2;
+      auto nll_v = r2_nll * torch::exp(-log_s2) * 0.5 + 0.5 * log_s2;
       if (o.nll == "beta_nll") nll_v = nll_v * torch::exp(o.beta_nll_exponent * log_s2).detach();
       nll_px = nll_v.sum(1, true);
     }
