@@ -42,21 +42,12 @@ echo "$MODEL ($FLAGS)" >> "$OUT/report/cpu_per_invocation"
 log() { echo "[levers $(date +%H:%M:%S)] $*"; }
 start_s=$(date +%s)
 
-RIG=configs/rigs/cpu-128.yaml
-SCENES=configs/scenes/demo.yaml
+# shellcheck source=bench/accuracy_data.sh
+. bench/accuracy_data.sh
 ID="$OUT/data/demo.h5"
 SHIFTED="$OUT/data/shifted.h5"
-if ! "$DATA_EXE" inspect "$ID" > /dev/null 2>&1; then
-  log "simulating the demo dataset"
-  "$DATA_EXE" simulate --quiet --rig "$RIG" --scenes "$SCENES" --out "$ID"
-fi
-if ! "$DATA_EXE" inspect "$SHIFTED" > /dev/null 2>&1; then
-  log "simulating the shifted test set"
-  "$DATA_EXE" simulate --quiet --rig "$RIG" --set radiometry.projector_gamma=1.2 --set radiometry.read_noise_dn=1.5 \
-    --set radiometry.full_well_e=4000 --scenes "$SCENES" --scene-set count=30 --scene-set seed=12 \
-    --scene-set "shape_weights={freeform: 0, sphere: 2, cylinder: 2, box_steps: 3}" \
-    --scene-set "object_height_mm=[4, 9]" --out "$SHIFTED"
-fi
+simulate_missing "$ID"
+simulate_missing "$SHIFTED" "${shifted_set_args[@]}"
 "$DATA_EXE" inspect --json "$ID" > "$OUT/data/demo.inspect.json"
 
 lever_settings() {
