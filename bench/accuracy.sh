@@ -51,7 +51,6 @@ simulate_missing "$SHIFTED" "${shifted_set_args[@]}"
 "$DATA_EXE" inspect --json "$ID" > "$OUT/data/test.inspect.json"
 "$DATA_EXE" inspect --json "$SHIFTED" > "$OUT/data/shifted.inspect.json"
 
-completed() { [ -f "$1/run.json" ] && grep -q '"status": "\(completed\|early_stopped\)"' "$1/run.json"; }
 train() {  # run-dir freq seed config [--set ...]
   local run=$1 freq=$2 seed=$3 config=$4
   shift 4
@@ -83,11 +82,6 @@ lever_settings() {
 }
 ARTICLE=(--set train.epochs=44 --set schedule.T_0=11 --set loss.beta_warmup_epochs=16
          --set "train.snapshots=[11, 22, 33, 44]" --set train.early_stopping_patience=44)
-measure() {  # output data split arguments...
-  local out=$1 data=$2 split=$3
-  shift 3
-  [ -f "$out" ] || "$INFER" measure --data "$data" --split "$split" --out "$out" "$@" > /dev/null
-}
 recalibrate() {  # val-prediction  (writes recalibration.json into its runs)
   "$EVAL" --data "$ID" --pred "val=$1" --fit-recalibration val > /dev/null
 }

@@ -1,6 +1,6 @@
 # shellcheck shell=bash
 # Sourced by bench/accuracy.sh and bench/accuracy_levers.sh: the rig, the
-# scenes and the shifted test set they share, defined once.
+# scenes, the shifted test set and the steps they share, defined once.
 #   simulate_missing FILE [hsure-data simulate arguments...]
 # simulates FILE unless it is already a readable dataset; shifted_set_args
 # holds the arguments of the shifted test set: 30 scenes (seed 12) with
@@ -20,4 +20,13 @@ simulate_missing() {
   "$DATA_EXE" inspect "$file" > /dev/null 2>&1 && return 0
   log "simulating $(basename "$file")"
   "$DATA_EXE" simulate --quiet --rig "$RIG" --scenes "$SCENES" "$@" --out "$file"
+}
+# Whether the run directory holds a finished training.
+completed() { [ -f "$1/run.json" ] && grep -q '"status": "\(completed\|early_stopped\)"' "$1/run.json"; }
+# One prediction file, unless it is already there (hsure-infer writes it
+# under a temporary name, so one that exists is complete).
+measure() {  # output data split arguments...
+  local out=$1 data=$2 split=$3
+  shift 3
+  [ -f "$out" ] || "$INFER" measure --data "$data" --split "$split" --out "$out" "$@" > /dev/null
 }

@@ -58,7 +58,6 @@ lever_settings() {
     *) echo "unknown lever '$1' (known: phase, channels)" >&2; exit 2 ;;
   esac
 }
-completed() { [ -f "$1/run.json" ] && grep -q '"status": "\(completed\|early_stopped\)"' "$1/run.json"; }
 train() {  # run-dir freq seed [--set ...]
   local run=$1 freq=$2 seed=$3
   shift 3
@@ -70,11 +69,6 @@ train() {  # run-dir freq seed [--set ...]
     "$TRAIN" --config configs/cpu-accuracy.yaml --data "$ID" --freq "$freq" --out "$run" --quiet \
       --set train.seed="$seed" "$@" > /dev/null
   fi
-}
-measure() {  # output data split arguments...
-  local out=$1 data=$2 split=$3
-  shift 3
-  [ -f "$out" ] || "$INFER" measure --data "$data" --split "$split" --out "$out" "$@" > /dev/null
 }
 
 for seed in $SEEDS; do
