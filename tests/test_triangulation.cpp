@@ -1,5 +1,4 @@
 #include <gtest/gtest.h>
-#include <unistd.h>
 
 #include <cmath>
 #include <filesystem>
@@ -8,6 +7,7 @@
 
 #include "fpp/ply.h"
 #include "fpp/triangulation.h"
+#include "scratch_dir.h"
 #include "synthetic_rig.h"
 #include "util/error.h"
 
@@ -15,6 +15,8 @@ using namespace hsure;
 using namespace hsure::fpp;
 
 namespace {
+const std::filesystem::path kScratch = hsure::test::scratch_dir("hsure_triangulation");
+
 // Random points in a 40 x 40 x 20 mm box around the origin.
 std::vector<cv::Vec3d> random_points(int n, unsigned seed) {
   std::mt19937 rng(seed);
@@ -103,14 +105,12 @@ TEST(Ply, BinaryLittleEndianRoundTripWithScalars) {
   }
   valid.at<uchar>(0, 1) = 0;
   xyz.at<cv::Vec3f>(1, 2)[2] = NAN;
-  // Per process: ctest runs the tests in parallel.
-  const std::string path =
-      (std::filesystem::temp_directory_path() / ("hsure_test_" + std::to_string(::getpid()) + ".ply")).string();
+  std::filesystem::create_directories(kScratch);
+  const std::string path = (kScratch / "cloud.ply").string();
   EXPECT_EQ(write_ply(path, xyz, valid, {{"height_mm", h}}), 4u);
   const PlyCloud c = read_ply(path);
   ASSERT_EQ(c.properties, (std::vector<std::string>{"x", "y", "z", "height_mm"}));
   ASSERT_EQ(c.vertices.size(), 4u);
   EXPECT_EQ(c.vertices[1], (std::vector<float>{2, 12, 102, 1.0f}));
   EXPECT_THROW(write_ply(path, xyz, valid, {{"bad name", h}}), Error);
-  std::filesystem::remove(path);
 }
