@@ -11,26 +11,16 @@ verdict is computed here, per seed, from the same numbers.
 import glob
 import json
 import os
-import re
 import sys
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from accuracy_report import FREQS, get, method, stats, unc, wrapped  # noqa: E402
+from accuracy_report import FREQS, get, load, method, stats, unc, wrapped  # noqa: E402
 
 LEVER_WORDS = {
     "phase": "`loss.nll_residual: phase`: the NLL of the residual across the predicted phasor only "
              "(the component that moves the phase), under its propagated variance",
     "channels": "`loss.nll_residual: channels`: the article's NLL, of N and of D each under its own variance",
 }
-
-
-def load(out):
-    reports = {}
-    for path in sorted(glob.glob(os.path.join(out, "report", "s*-*", "report.json"))):
-        m = re.match(r"s(\d+)-(\w+)$", os.path.basename(os.path.dirname(path)))
-        if m:
-            reports.setdefault(m.group(2), {})[int(m.group(1))] = json.load(open(path))
-    return reports
 
 
 def training_minutes(out, recipes):
