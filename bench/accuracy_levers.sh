@@ -16,9 +16,13 @@
 #   phase     loss.nll_residual=phase: the NLL of the residual across the
 #             predicted phasor only (the component that moves the phase)
 #   channels  loss.nll_residual=channels: the article's NLL of N and D each
-# The run in docs/accuracy-levers.md was made with HSURE_LEVERS=phase while
-# ours still had the article's NLL; ours has had the phase NLL since, so
-# the same comparison is now the lever "channels".
+#   restartS  schedule.restart_lr_scale=S (e.g. restart0.2): the short cycles
+#             after the long first one restart at S x optim.lr
+# docs/accuracy-levers.md: HSURE_LEVERS="channels restart0.2 restart0.5".
+# Its ours and channels networks are those of an earlier invocation, made
+# with HSURE_LEVERS=phase while ours still had the article's NLL (then
+# "phase" and "ours"; their effective configs are those of ours and channels
+# now), their folders renamed; the restart levers were trained after.
 # Per seed: ours and each lever as an ensemble (raw, and with the variance
 # map fitted on the val split) and each of its snapshots alone (raw); and, unless
 # HSURE_LEVERS_UNET=0, the enhanced U-Net (ours with model.kind=unet, its
@@ -55,7 +59,8 @@ lever_settings() {
     ours) ;;
     phase) echo "--set loss.nll_residual=phase" ;;
     channels) echo "--set loss.nll_residual=channels" ;;
-    *) echo "unknown lever '$1' (known: phase, channels)" >&2; exit 2 ;;
+    restart*) echo "--set schedule.restart_lr_scale=${1#restart}" ;;
+    *) echo "unknown lever '$1' (known: phase, channels, restart<scale>)" >&2; exit 2 ;;
   esac
 }
 train() {  # run-dir freq seed [--set ...]

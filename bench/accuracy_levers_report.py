@@ -23,6 +23,14 @@ LEVER_WORDS = {
 }
 
 
+def lever_words(lever):
+    if lever.startswith("restart"):
+        scale = lever[len("restart"):]
+        return (f"`schedule.restart_lr_scale: {scale}`: every short cycle after the long first one restarts at "
+                f"{scale} x `optim.lr` instead of `optim.lr` (fast geometric ensembling's small cycles)")
+    return LEVER_WORDS.get(lever, lever)
+
+
 def training_minutes(out, recipes):
     total = 0.0
     for recipe in recipes:
@@ -266,7 +274,7 @@ def main():
          f"run's folder; here `loss.nll_residual: {ours_residual(out)}`); every lever changes one setting of it, on "
          "all three frequencies."]
     for lever in levers:
-        s.append(f"- **lever {lever}**: {LEVER_WORDS.get(lever, lever)}.")
+        s.append(f"- **lever {lever}**: {lever_words(lever)}.")
     s.append("")
     for name, title in [("test", "in-distribution test split"), ("shifted", "shifted test set")]:
         if name not in reports:

@@ -387,6 +387,45 @@ TEST(Scheduler, AFirstLongCycleThenPyTorchsCycles) {
   }
 }
 
+TEST(Scheduler, RestartsAfterTheFirstCyclePeakAtTheScaledRate) {
+  // restart_lr_scale s: the first cycle as without it, every later one with
+  // (f - eta_min) scaled by s, so a restart starts at eta_min + s (base -
+  // eta_min); with and without a long first cycle, for T_mult 1 and 2.
+  const int iters = 5, epochs = 12;
+  const double eta_min = 1e-5, base = 5e-4, s = 0.25;
+  for (int F : {0, 4})
+    for (int T_mult : {1, 2}) {
+      const int T_0 = 2;
+      auto p = torch::zeros({1}, torch::requires_grad());
+      torch::optim::AdamW plain_opt({p}, torch::optim::AdamWOptions(base)),
+          scaled_opt({p}, torch::optim::AdamWOptions(base));
+      CosineAnnealingWarmRestarts plain(plain_opt, T_0, T_mult, eta_min, iters, F);
+      CosineAnnealingWarmRestarts scaled(scaled_opt, T_0, T_mult, eta_min, iters, F, s);
+      const int first_cycle_steps = (F > 0 ? F : T_0) * iters;
+      int restarts = 0;
+      for (int k = 0; k < iters * epochs; ++k) {
+        const double a = plain_opt.param_groups()[0].options().get_lr(),
+                     b = scaled_opt.param_groups()[0].options().get_lr();
+        // The rate of step k is f((k - 1) / iters), one step behind (see above).
+        const bool in_first = k <= first_cycle_steps;
+        EXPECT_NEAR(b - eta_min, (in_first ? 1.0 : s) * (a - eta_min), 1e-12 * base)
+            << "step " << k << " F " << F << " T_mult " << T_mult;
+        if (!in_first && std::abs(a - base) < 1e-12 * base) {
+          EXPECT_NEAR(b, eta_min + s * (base - eta_min), 1e-12 * base);
+          ++restarts;
+        }
+        if (k > 0) EXPECT_NEAR(scaled.lr_at((k - 1.0) / iters), b, 1e-12 * base);
+        plain.step();
+        scaled.step();
+      }
+      EXPECT_GE(restarts, 2) << "F " << F << " T_mult " << T_mult;
+    }
+  auto p = torch::zeros({1}, torch::requires_grad());
+  torch::optim::AdamW opt({p}, torch::optim::AdamWOptions(base));
+  for (double bad : {0.0, -0.5, 1.5, std::nan("")})
+    EXPECT_THROW(CosineAnnealingWarmRestarts(opt, 2, 1, eta_min, iters, 0, bad), hsure::Error) << bad;
+}
+
 TEST(GradScaler, SkipsStepsWithInfOrNanGradientsAndAdaptsTheScale) {
   auto w = torch::ones({3}, torch::requires_grad());
   torch::optim::SGD opt({w}, torch::optim::SGDOptions(0.1));
@@ -708,6 +747,7 @@ TEST(Config, EveryKeyTheWriterWritesIsReadBackAndDocumented) {
                                                     {"schedule.T_mult", "2"},
                                                     {"schedule.eta_min", "0.0001"},
                                                     {"schedule.first_cycle_epochs", "9"},
+                                                    {"schedule.restart_lr_scale", "0.25"},
                                                     {"train.epochs", "81"},
                                                     {"train.batch_size", "2"},
                                                     {"train.accumulation", "3"},

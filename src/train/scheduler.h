@@ -7,6 +7,10 @@
 // With first_cycle epochs > 0 one cycle of that length comes first, and the
 // T_0 (T_mult) cycles follow it: f(e) is the cosine over [0, first_cycle)
 // for e < first_cycle and PyTorch's schedule at e - first_cycle after.
+// With restart_lr_scale s < 1 every cycle after the first peaks at s base_lr
+// instead of base_lr (f - eta_min scaled by s there), as fast geometric
+// ensembling restarts at a fraction of the first cycle's rate: each short
+// cycle then leaves the converged network less far and comes back to it.
 #include <torch/torch.h>
 
 namespace hsure::train {
@@ -14,7 +18,7 @@ namespace hsure::train {
 class CosineAnnealingWarmRestarts : public torch::optim::LRScheduler {
  public:
   CosineAnnealingWarmRestarts(torch::optim::Optimizer& optimizer, int64_t T_0, int64_t T_mult, double eta_min,
-                              int64_t iters_per_epoch, int64_t first_cycle = 0);
+                              int64_t iters_per_epoch, int64_t first_cycle = 0, double restart_lr_scale = 1.0);
   unsigned steps() const { return step_count_; }
   // For resuming: the learning rates are set as if `steps` steps had been taken.
   void restore(unsigned steps);
@@ -27,7 +31,7 @@ class CosineAnnealingWarmRestarts : public torch::optim::LRScheduler {
  private:
   torch::optim::Optimizer& opt_;
   int64_t T_0_, T_mult_, iters_, first_cycle_;
-  double eta_min_;
+  double eta_min_, restart_lr_scale_;
   std::vector<double> base_lrs_;
 };
 

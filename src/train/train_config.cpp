@@ -37,6 +37,7 @@ void for_each_field(Config& c, F&& f) {
   f("schedule", "T_mult", c.T_mult);
   f("schedule", "eta_min", c.eta_min);
   f("schedule", "first_cycle_epochs", c.first_cycle_epochs);
+  f("schedule", "restart_lr_scale", c.restart_lr_scale);
   f("train", "epochs", c.epochs);
   f("train", "batch_size", c.batch_size);
   f("train", "accumulation", c.accumulation);

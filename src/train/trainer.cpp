@@ -35,6 +35,8 @@ void TrainConfig::Check() const {
         "optim.logvar_lr_multiplier must be a finite number > 0 (1: the article)");
   check(T_0 >= 1 && T_mult >= 1 && eta_min >= 0, "schedule.T_0 >= 1, schedule.T_mult >= 1, schedule.eta_min >= 0");
   check(first_cycle_epochs >= 0, "schedule.first_cycle_epochs must be >= 0 (0: every cycle lasts T_0)");
+  check(restart_lr_scale > 0 && restart_lr_scale <= 1,
+        "schedule.restart_lr_scale must be in (0, 1] (1: every restart returns to optim.lr)");
   check(epochs >= 1 && batch_size >= 1 && early_stopping_patience >= 1 && accumulation >= 1,
         "train.epochs, train.batch_size, train.early_stopping_patience and train.accumulation must be >= 1");
   for (int s : snapshots) {
@@ -631,7 +633,7 @@ TrainResult train(const TrainConfig& c, TrainData& train_data, TrainData& val_da
                 iters = (per_replica + c.batch_size - 1) / c.batch_size;
   check(n >= replicas, "the training split has " + std::to_string(n) + " images, fewer than the " +
                            std::to_string(replicas) + " micro-batches of a step (processes x train.accumulation)");
-  CosineAnnealingWarmRestarts sched(opt, c.T_0, c.T_mult, c.eta_min, iters, c.first_cycle_epochs);
+  CosineAnnealingWarmRestarts sched(opt, c.T_0, c.T_mult, c.eta_min, iters, c.first_cycle_epochs, c.restart_lr_scale);
   GradScaler scaler(dev.is_cuda() && precision == Precision::Fp16);
 
   const model::RunDirectory dir(o.out_dir);

@@ -47,6 +47,9 @@ struct TrainConfig {
   // that the snapshots at the ends of the short cycles after it are all taken
   // from a converged network (fast geometric ensembling, Garipov et al. 2018).
   int64_t first_cycle_epochs = 0;
+  // The peak rate of every cycle after the first, as a fraction of optim.lr
+  // (1: every restart returns to optim.lr, as in the article).
+  double restart_lr_scale = 1.0;
   // loop
   int epochs = 80, batch_size = 4, early_stopping_patience = 25;
   // Micro-batches of batch_size accumulated per optimiser step (per process).
