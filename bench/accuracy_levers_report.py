@@ -195,13 +195,38 @@ def targets(reports, recipe):
     return "\n".join(["| target | verdict | figures |", "|---|---|---|"] + out)
 
 
-def ranking_headroom(out, seeds, recipes, sigma_px=2.0):
-    """Spearman of s_phi and of a leave-one-out oracle, per recipe and frequency (test split, ensembles, raw).
+def order_probability_table(reports, recipes):
+    """hsure-eval's order_error_probability of each recipe's ensemble, raw and with the variance map."""
+    lines = ["| ensemble | order errors (%) | mean p_order_error (%) | Brier | AUROC | flagged, p > 0.5 (%) | "
+             "precision | recall | order errors left (%) |", "|---|---|---|---|---|---|---|---|---|"]
+    rs = [r for _, r in sorted(reports.items())]
+    for r in recipes:
+        label = "ours" if r == "ours" else f"lever {r}"
+        for name, kind in [(f"{r}-raw", "raw"), (r, "variance map (val)")]:
+            os_ = [m["order_error_probability"] for m in (method(x, name) for x in rs)
+                   if m and "order_error_probability" in m]
+            if not os_:
+                continue
 
-    The oracle's sigma at a pixel is the RMS wrapped error of its neighbours (a Gaussian window of sigma_px,
-    the pixel itself left out): what a sigma could reach from the errors' spatial structure alone. It needs
-    the truth, so no network can have it; a Spearman well above s_phi's says the errors come in patches a
-    sigma map could follow.
+            def col(key, scale=1.0, fmt="{:.3f}"):
+                vals = [o[key] * scale for o in os_ if o[key] is not None]
+                return stats(vals, fmt) if vals else "n/a"
+            lines.append(f"| {label}, {kind} | {col('observed_rate', 100, '{:.2f}')} | "
+                         f"{col('mean_probability', 100, '{:.2f}')} | {col('brier', 1, '{:.4f}')} | {col('auroc')} | "
+                         f"{col('flagged', 100, '{:.2f}')} | {col('precision')} | {col('recall')} | "
+                         f"{col('unflagged_rate', 100, '{:.2f}')} |")
+    return "\n".join(lines) if len(lines) > 2 else ""
+
+
+def error_structure(out, seeds, recipes, sigma_px=2.0):
+    """Two tables per recipe and frequency (test split, ensembles, raw): the ranking and the shape.
+
+    Ranking: Spearman of s_phi and of a leave-one-out oracle. The oracle's sigma at a pixel is the RMS wrapped
+    error of its neighbours (a Gaussian window of sigma_px, the pixel itself left out): what a sigma could
+    reach from the errors' spatial structure alone. It needs the truth, so no network can have it; a Spearman
+    well above s_phi's says the errors come in patches a sigma map could follow.
+    Shape: the standardised squared error z^2 = e^2 / s2_phi, whose mean, median and share beyond 3 sigma a
+    calibrated Gaussian fixes at 1, 0.455 and 0.27 %.
     """
     import h5py
     import numpy as np
@@ -212,7 +237,7 @@ def ranking_headroom(out, seeds, recipes, sigma_px=2.0):
     delta = np.zeros((65, 65))
     delta[32, 32] = 1
     w0 = gaussian_filter(delta, sigma_px)[32, 32]
-    rows = {}
+    rows, shape = {}, {}
     for recipe in recipes:
         for seed in seeds:
             path = os.path.join(out, "pred", f"s{seed}", f"test-{recipe}-raw.h5")
@@ -221,7 +246,7 @@ def ranking_headroom(out, seeds, recipes, sigma_px=2.0):
             p = h5py.File(path, "r")
             idx = list(p["scene_index"][:])
             for f in range(3):
-                own, oracle = [], []
+                own, oracle, z2 = [], [], []
                 for k, i in enumerate(idx):
                     m = (valid[i] > 0) & (p["mask_pred"][k] > 0)
                     e = np.where(m, np.angle(np.exp(1j * (p["phase_wrapped"][k, f] - truth[i, f]))), 0.0)
@@ -229,16 +254,28 @@ def ranking_headroom(out, seeds, recipes, sigma_px=2.0):
                     num = gaussian_filter(e * e, sigma_px) - w0 * e * e
                     den = gaussian_filter(mf, sigma_px) - w0 * mf
                     own.append((p["s2_phi"][k, f][m], np.abs(e[m])))
+                    z2.append(e[m] ** 2 / p["s2_phi"][k, f][m])
                     oracle.append(np.sqrt(np.maximum(num, 0) / np.maximum(den, 1e-9))[m])
                 s_own = np.concatenate([a for a, _ in own])
                 err = np.concatenate([b for _, b in own])
                 rows.setdefault((recipe, f), []).append((spearmanr(s_own, err).correlation,
                                                          spearmanr(np.concatenate(oracle), err).correlation))
-    lines = ["| recipe | frequency | Spearman of s_phi | Spearman of the oracle |", "|---|---|---|---|"]
+                z2 = np.concatenate(z2)
+                shape.setdefault((recipe, f), []).append((np.mean(z2), np.median(z2), 100 * np.mean(z2 > 9)))
+    def name(recipe):
+        return "ours" if recipe == "ours" else "lever " + recipe
+
+    ranking = ["| recipe | frequency | Spearman of s_phi | Spearman of the oracle |", "|---|---|---|---|"]
     for (recipe, f), vals in rows.items():
-        lines.append(f"| {'ours' if recipe == 'ours' else 'lever ' + recipe} | {FREQS[f]} | "
-                     f"{stats([a for a, _ in vals], '{:.3f}')} | {stats([b for _, b in vals], '{:.3f}')} |")
-    return "\n".join(lines)
+        ranking.append(f"| {name(recipe)} | {FREQS[f]} | "
+                       f"{stats([a for a, _ in vals], '{:.3f}')} | {stats([b for _, b in vals], '{:.3f}')} |")
+    tails = ["| recipe | frequency | mean z^2 (Gaussian: 1) | median z^2 (0.455) | beyond 3 sigma, % (0.27) |",
+             "|---|---|---|---|---|"]
+    for (recipe, f), vals in shape.items():
+        tails.append(f"| {name(recipe)} | {FREQS[f]} | " +
+                     " | ".join(stats([v[i] for v in vals], fmt) for i, fmt in
+                                enumerate(['{:.3f}', '{:.3f}', '{:.2f}'])) + " |")
+    return "\n".join(ranking), "\n".join(tails)
 
 
 def main():
@@ -300,7 +337,26 @@ def main():
              "that are noise of one level everywhere have no ranking to find). Both columns are computed "
              "here over the dataset's composite mask and the prediction's, so they differ slightly from "
              "hsure-eval's Spearman above.\n")
-    s += [ranking_headroom(out, seeds, recipes), ""]
+    ranking, tails = error_structure(out, seeds, recipes)
+    s += [ranking, ""]
+    s.append("## The shape of the errors against their sigma (test split, ensembles, raw)\n")
+    s.append("The standardised squared error z^2 = e^2 / s2_phi over the same pixels. A Gaussian sigma that is "
+             "right has a mean z^2 of 1, a median of 0.455 and 0.27 % of the pixels beyond 3 sigma, whatever the "
+             "sigmas are. A median far below 0.455 with a mean near 1 and many pixels beyond 3 sigma is a heavy "
+             "tail: for most pixels the sigma is wider than their error, while a few errors lie far beyond theirs. "
+             "Then 1-sigma coverage is high and 2-sigma coverage near its target at the same time, and no "
+             "rescaling of sigma that depends on sigma alone (one scale, the variance map) can set both; the "
+             "recalibrated intervals, quantiles of z fitted on val, can.\n")
+    s += [tails, ""]
+    order_table = order_probability_table(reports["test"], recipes)
+    if order_table:
+        s.append("## Fringe-order errors against p_order_error (test split)\n")
+        s.append("`p_order_error`, the probability of a wrong fringe order that hsure-infer derives from the "
+                 "phase variances, judged by hsure-eval against the order errors that happened "
+                 "([metrics.md](metrics.md)): right on average when its mean equals the observed rate; AUROC 0.5 "
+                 "knows nothing, 1 separates them; precision and recall of masking the pixels with p > 0.5, and the "
+                 "order-error rate of the pixels left.\n")
+        s += [order_table, ""]
     s.append("## Targets of the accuracy benchmark at this scale (test split, every seed)\n")
     for r in recipes:
         s += [f"**{'ours' if r == 'ours' else 'lever ' + r}**\n", targets(reports["test"], r), ""]

@@ -113,6 +113,15 @@ TEST(InferCli, InferThenEvaluateATinyTrainedModel) {
   }
   EXPECT_TRUE(j["methods"][0]["frequencies"][0]["uncertainty"]["phi"]["spearman"].is_number());
   EXPECT_FALSE(j["methods"][3]["frequencies"][0].contains("uncertainty"));  // FTP has none
+  // p_order_error is judged on the pixels whose order errors the report counts.
+  for (int k : {0, 1, 2}) {
+    const auto& o = j["methods"][k]["order_error_probability"];
+    ASSERT_TRUE(o.is_object()) << j["methods"][k]["name"];
+    EXPECT_GT(o["n"].get<double>(), 0);
+    EXPECT_NEAR(o["events"].get<double>() / o["n"].get<double>(),
+                j["methods"][k]["frequencies"][0]["fringe_order_error_rate"].get<double>(), 1e-12);
+  }
+  EXPECT_FALSE(j["methods"][3].contains("order_error_probability"));
   EXPECT_TRUE(j["label_floor"]["height_mae_mm"].is_number());
   EXPECT_TRUE(fs::exists(report + "/report.md"));
 

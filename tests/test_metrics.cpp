@@ -249,3 +249,55 @@ TEST(Metrics, VarianceMapIsExactOnKnownSets) {
   EXPECT_THROW(fit_variance_map(std::vector<double>(s2.size(), 0.0), s2, 4), hsure::Error);
   EXPECT_THROW(fit_variance_map(flat, s2, 0), hsure::Error);
 }
+
+TEST(Metrics, EventProbabilityOnAHandComputedSet) {
+  // Events at p = 0.35 and 0.8, none at 0.1 and 0.4: of the four (event,
+  // non-event) pairs the event has the higher p in three.
+  const auto m = event_probability_metrics({0.1, 0.4, 0.35, 0.8}, {false, false, true, true});
+  EXPECT_EQ(m.n, 4u);
+  EXPECT_EQ(m.events, 2u);
+  EXPECT_DOUBLE_EQ(m.observed_rate, 0.5);
+  EXPECT_DOUBLE_EQ(m.mean_probability, 0.4125);
+  EXPECT_DOUBLE_EQ(m.brier, (0.01 + 0.16 + 0.4225 + 0.04) / 4);
+  EXPECT_DOUBLE_EQ(m.auroc, 0.75);
+  EXPECT_DOUBLE_EQ(m.flagged, 0.25);
+  EXPECT_DOUBLE_EQ(m.precision, 1.0);
+  EXPECT_DOUBLE_EQ(m.recall, 0.5);
+  EXPECT_DOUBLE_EQ(m.unflagged_rate, 1.0 / 3);
+  EXPECT_TRUE(std::isnan(event_probability_metrics({0.9, 0.8}, {true, false}).unflagged_rate));
+  EXPECT_DOUBLE_EQ(event_probability_metrics({0.1, 0.2, 0.7, 0.9}, {false, false, true, true}).auroc, 1.0);
+  EXPECT_DOUBLE_EQ(event_probability_metrics({0.1, 0.2, 0.7, 0.9}, {true, true, false, false}).auroc, 0.0);
+  EXPECT_DOUBLE_EQ(event_probability_metrics({0.3, 0.3, 0.3}, {true, false, false}).auroc, 0.5);
+  const auto none = event_probability_metrics({0.1, 0.2}, {false, false});
+  EXPECT_TRUE(std::isnan(none.auroc) && std::isnan(none.recall) && std::isnan(none.precision));
+  EXPECT_THROW(event_probability_metrics({0.1, 1.5}, {false, true}), hsure::Error);
+  EXPECT_THROW(event_probability_metrics({0.1, NAN}, {false, true}), hsure::Error);
+  EXPECT_THROW(event_probability_metrics({0.1}, {false, true}), hsure::Error);
+  EXPECT_THROW(event_probability_metrics({}, {}), hsure::Error);
+}
+
+TEST(Metrics, EventProbabilityAurocIsThePairCountAndRightProbabilitiesAreCalibrated) {
+  // Events drawn with the stated probability: on average the observed rate is
+  // the mean probability and the Brier score is mean(p (1 - p)); the AUROC is
+  // the brute-force count over all pairs, ties one half.
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> u(0, 1);
+  std::vector<double> p;
+  std::vector<bool> y;
+  double p_var = 0;
+  for (int i = 0; i < 20000; ++i) {
+    p.push_back(std::round(u(rng) * 20) / 20);  // ties on purpose
+    y.push_back(u(rng) < p.back());
+    p_var += p.back() * (1 - p.back());
+  }
+  const auto m = event_probability_metrics(p, y);
+  const double n = static_cast<double>(p.size()), sd_rate = std::sqrt(p_var) / n;
+  EXPECT_NEAR(m.observed_rate, m.mean_probability, 4 * sd_rate);
+  EXPECT_NEAR(m.brier, p_var / n, 0.01);
+  std::vector<double> pos, neg;
+  for (std::size_t i = 0; i < p.size(); ++i) (y[i] ? pos : neg).push_back(p[i]);
+  double wins = 0;
+  for (double a : pos)
+    for (double b : neg) wins += a > b ? 1.0 : a == b ? 0.5 : 0.0;
+  EXPECT_NEAR(m.auroc, wins / (static_cast<double>(pos.size()) * neg.size()), 1e-12);
+}

@@ -116,10 +116,15 @@ nlohmann::json evaluate_one(const infer::PredictionReader& p, const data::Datase
   // second moment of s2_phi); s_phi_raw: the root of the phase variance before
   // any recalibration, whose multiples the recalibrated intervals are.
   std::vector<std::vector<double>> r_phi(nf), s_phi(nf), s_phi_raw(nf), r_n(nf), s_n(nf), r_d(nf), s_d(nf);
+  // p_order_error against the order errors of the highest frequency, which
+  // is where an error anywhere in the chain ends up.
+  const bool has_p_order = unc && p.has("/p_order_error");
+  std::vector<double> p_order;
+  std::vector<bool> order_event;
   for (int row = 0; row < p.size(); ++row) {
     const int scene = p.scene_index(row);
     const Reference ref = reference(ds, scene);
-    const cv::Mat h = p.map("/height_mm", row);
+    const cv::Mat h = p.map("/height_mm", row), po = has_p_order ? p.map("/p_order_error", row) : cv::Mat();
     std::vector<cv::Mat> pw, pa, s2, s2_raw, mn, md, sn, sd, ln, ld;
     for (std::size_t i = 0; i < nf; ++i) {
       const int fi = static_cast<int>(i);
@@ -166,6 +171,10 @@ nlohmann::json evaluate_one(const infer::PredictionReader& p, const data::Datase
           const double eu = pa[i].at<float>(y, x) - t;
           unwrapped[i].add(eu);
           order_err[i] += std::abs(eu) > M_PI;
+          if (i == 0 && has_p_order && std::isfinite(po.at<float>(y, x))) {
+            p_order.push_back(po.at<float>(y, x));
+            order_event.push_back(std::abs(eu) > M_PI);
+          }
         }
         const double hv = h.at<float>(y, x), ht = ref.height.at<float>(y, x);
         if (std::isfinite(hv) && std::isfinite(ht)) {
@@ -181,6 +190,7 @@ nlohmann::json evaluate_one(const infer::PredictionReader& p, const data::Datase
   j["height_rmse_mm"] = num(height.rmse());
   j["unwrapped_phase_mae_rad"] = num(unwrapped[0].mae());
   j["fringe_order_error_rate"] = unwrapped[0].n ? static_cast<double>(order_err[0]) / unwrapped[0].n : 0.0;
+  if (!p_order.empty()) j["order_error_probability"] = event_probability_metrics(p_order, order_event).to_json();
   for (const auto& [label, a] : height_by_object)
     if (label != 255) j["height_mae_mm_by_object"][std::to_string(label)] = num(a.mae());
   UncertaintyOptions uo;
@@ -338,6 +348,26 @@ std::string format_report(const nlohmann::json& r) {
         << cell(u["mace"], "%.3f") << " | " << cell(u["miscalibration_area"], "%.3f") << " | "
         << cell(u["ence"], "%.3f") << " | " << cell(u["ause"], "%.4f") << " |\n";
     }
+  bool any_p_order = false;
+  for (const auto& m : r["methods"]) any_p_order |= m.contains("order_error_probability");
+  if (any_p_order) {
+    s << "\n## Fringe-order errors against p_order_error\n\n| method | order errors | mean p_order_error | Brier | "
+         "AUROC | flagged (p > 0.5) | precision | recall | order errors left "
+         "|\n|---|---|---|---|---|---|---|---|---|\n";
+    for (const auto& m : r["methods"]) {
+      if (!m.contains("order_error_probability")) continue;
+      const auto& o = m["order_error_probability"];
+      s << "| " << m["name"].get<std::string>() << " | "
+        << cell(nlohmann::json(100.0 * o["observed_rate"].get<double>()), "%.3f%%") << " | "
+        << cell(nlohmann::json(100.0 * o["mean_probability"].get<double>()), "%.3f%%") << " | "
+        << cell(o["brier"], "%.5f") << " | " << cell(o["auroc"], "%.3f") << " | "
+        << cell(nlohmann::json(100.0 * o["flagged"].get<double>()), "%.3f%%") << " | " << cell(o["precision"], "%.3f")
+        << " | " << cell(o["recall"], "%.3f") << " | "
+        << (o["unflagged_rate"].is_null() ? std::string("n/a")
+                                          : cell(nlohmann::json(100.0 * o["unflagged_rate"].get<double>()), "%.3f%%"))
+        << " |\n";
+    }
+  }
   for (const auto& m : r["methods"])
     if (m.contains("height_mae_mm_by_object")) {
       s << "\nHeight MAE by object (" << m["name"].get<std::string>() << "):";

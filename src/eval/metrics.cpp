@@ -59,6 +59,63 @@ double pearson(const std::vector<double>& x, const std::vector<double>& y) {
 
 double spearman(const std::vector<double>& x, const std::vector<double>& y) { return pearson(ranks(x), ranks(y)); }
 
+EventProbabilityMetrics event_probability_metrics(const std::vector<double>& probability,
+                                                  const std::vector<bool>& event, double threshold) {
+  check(probability.size() == event.size(), "event_probability_metrics needs one event flag per probability");
+  check(!probability.empty(), "event_probability_metrics needs at least one pixel");
+  for (double p : probability) check(p >= 0 && p <= 1, "a probability must lie in [0, 1], got " + std::to_string(p));
+  EventProbabilityMetrics m;
+  m.n = probability.size();
+  m.threshold = threshold;
+  std::size_t flagged = 0, flagged_events = 0;
+  double sum_p = 0, sum_sq = 0;
+  for (std::size_t i = 0; i < m.n; ++i) {
+    const double y = event[i] ? 1.0 : 0.0;
+    m.events += event[i];
+    sum_p += probability[i];
+    sum_sq += (probability[i] - y) * (probability[i] - y);
+    if (probability[i] > threshold) {
+      ++flagged;
+      flagged_events += event[i];
+    }
+  }
+  const double n = static_cast<double>(m.n), events = static_cast<double>(m.events);
+  m.observed_rate = events / n;
+  m.mean_probability = sum_p / n;
+  m.brier = sum_sq / n;
+  m.flagged = static_cast<double>(flagged) / n;
+  m.precision = flagged ? static_cast<double>(flagged_events) / flagged : NAN;
+  m.recall = m.events ? static_cast<double>(flagged_events) / events : NAN;
+  m.unflagged_rate = flagged < m.n ? static_cast<double>(m.events - flagged_events) / (m.n - flagged) : NAN;
+  if (m.events == 0 || m.events == m.n) {
+    m.auroc = NAN;
+  } else {
+    // Mann-Whitney: the events' rank sum (average ranks for ties) less its minimum.
+    const std::vector<double> r = ranks(probability);
+    double rank_sum = 0;
+    for (std::size_t i = 0; i < m.n; ++i)
+      if (event[i]) rank_sum += r[i];
+    const double negatives = n - events;
+    m.auroc = (rank_sum - events * (events + 1) / 2) / (events * negatives);
+  }
+  return m;
+}
+
+nlohmann::json EventProbabilityMetrics::to_json() const {
+  auto num = [](double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); };
+  return {{"n", n},
+          {"events", events},
+          {"observed_rate", observed_rate},
+          {"mean_probability", mean_probability},
+          {"brier", brier},
+          {"auroc", num(auroc)},
+          {"threshold", threshold},
+          {"flagged", flagged},
+          {"precision", num(precision)},
+          {"recall", num(recall)},
+          {"unflagged_rate", num(unflagged_rate)}};
+}
+
 double normal_quantile(double p) {
   if (!(p > 0 && p < 1)) throw Error("normal_quantile needs 0 < p < 1");
   static const double a[] = {-3.969683028665376e+01, 2.209460984245205e+02,  -2.759285104469687e+02,

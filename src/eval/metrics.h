@@ -37,6 +37,26 @@ struct UncertaintyMetrics {
 UncertaintyMetrics uncertainty_metrics(const std::vector<double>& residual, const std::vector<double>& sigma,
                                        const UncertaintyOptions& options = {});
 
+// How well a predicted probability foretells an event (hsure-infer's
+// p_order_error against the fringe-order errors that happened): the observed
+// rate beside the mean predicted probability (equal when the probabilities
+// are right on average); the Brier score mean((p - y)^2); AUROC, the chance
+// that a pixel with the event has the higher p than one without, ties
+// counting one half (Mann-Whitney; NaN when either class is empty); and what
+// flagging the pixels with p > threshold does: the share flagged, the share
+// of flagged pixels that had the event (precision; NaN when none is
+// flagged), the share of events flagged (recall; NaN without events) and
+// the event rate among the pixels left (NaN when every pixel is flagged).
+struct EventProbabilityMetrics {
+  std::size_t n = 0, events = 0;
+  double observed_rate = 0, mean_probability = 0, brier = 0, auroc = 0;
+  double threshold = 0.5, flagged = 0, precision = 0, recall = 0, unflagged_rate = 0;
+  nlohmann::json to_json() const;
+};
+
+EventProbabilityMetrics event_probability_metrics(const std::vector<double>& probability,
+                                                  const std::vector<bool>& event, double threshold = 0.5);
+
 // Recalibration of centred intervals (the isotonic recalibration of
 // Kuleshov et al., ICML 2018, for the symmetric intervals we report): from a
 // calibration set, the empirical quantiles of z = |residual| / sigma. An
