@@ -129,7 +129,17 @@ def reading(reports, lever):
     return "; ".join(parts)
 
 
-def targets(reports, recipe):
+def val_picked_snapshot(out, seed, recipe, freq="high"):
+    """1-based index of the run's snapshot with the lowest validation loss (metrics.jsonl at its epoch)."""
+    import yaml
+    run = os.path.join(out, "runs", f"s{seed}", f"{recipe}-{freq}")
+    epochs = yaml.safe_load(open(os.path.join(run, "config.yaml")))["train"]["snapshots"]
+    val = {d["epoch"]: d["val_loss"] for d in (json.loads(line) for line in open(os.path.join(run, "metrics.jsonl"))
+                                               if line.strip())}
+    return 1 + min(range(len(epochs)), key=lambda k: val[epochs[k]])
+
+
+def targets(reports, recipe, out_dir=None):
     """The targets of the accuracy benchmark on this scale, per seed (ensemble unless stated)."""
     rs = [r for _, r in sorted(reports.items())]
     ens = [method(r, f"{recipe}-raw") for r in rs]
@@ -165,6 +175,16 @@ def targets(reports, recipe):
         ratio = [key(e) / min(key(m) for m in snaps) for e, snaps in zip(ens, snapshots)]
         line(f"the ensemble no worse than its best single snapshot ({what})", [x <= 1 for x in ratio],
              "ensemble / best snapshot per seed: " + ", ".join(f"{x:.3f}" for x in ratio))
+    if out_dir:
+        # The best snapshot above is picked on the test split itself, which favours it by chance (the least of
+        # four correlated errors); the one a user could pick is the snapshot with the lowest validation loss.
+        picks = [val_picked_snapshot(out_dir, seed, recipe) for seed, _ in sorted(reports.items())]
+        ratio = [wrapped(e, 0) / wrapped(snaps[k - 1], 0) for e, snaps, k in zip(ens, snapshots, picks)]
+        ok = [x <= 1 for x in ratio]
+        out.append(f"| (not a target) the ensemble against the high-frequency snapshot with the lowest validation "
+                   f"loss (wrapped MAE high) | no worse on {sum(ok)} of {len(ok)} seeds | ensemble / "
+                   "that snapshot per seed: " + ", ".join(f"{x:.3f} (snapshot {k})" for x, k in zip(ratio, picks)) +
+                   " |")
     oe = [100 * get(m, "fringe_order_error_rate") for m in ens]
     line("fringe-order error rate below 0.5%", [x < 0.5 for x in oe], "per seed: " + ", ".join(f"{x:.2f}%" for x in oe))
     fl = [wrapped(m, 0) / wrapped(fm, 0) for m, fm in zip(ens, floors)]
@@ -359,7 +379,7 @@ def main():
         s += [order_table, ""]
     s.append("## Targets of the accuracy benchmark at this scale (test split, every seed)\n")
     for r in recipes:
-        s += [f"**{'ours' if r == 'ours' else 'lever ' + r}**\n", targets(reports["test"], r), ""]
+        s += [f"**{'ours' if r == 'ours' else 'lever ' + r}**\n", targets(reports["test"], r, out), ""]
     s.append("## How this page is made\n")
     s.append("`bench/accuracy_levers.sh [OUT]` simulates the two datasets, trains ours and every lever for each seed "
              "(resumable: rerun it to continue), predicts, fits the variance maps on the val split, evaluates each "
