@@ -36,8 +36,6 @@ struct Acc {
   double rmse() const { return n ? std::sqrt(sq / n) : NAN; }
 };
 
-nlohmann::json num(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); }
-
 // Reference phase and height of a scene: exact (simulated) or PSP (captures).
 struct Reference {
   std::vector<cv::Mat> phase;
@@ -186,21 +184,21 @@ nlohmann::json evaluate_one(const infer::PredictionReader& p, const data::Datase
   nlohmann::json j;
   j["frames"] = p.size();
   j["coverage"] = mask_px ? static_cast<double>(valid_px) / mask_px : 0.0;
-  j["height_mae_mm"] = num(height.mae());
-  j["height_rmse_mm"] = num(height.rmse());
-  j["unwrapped_phase_mae_rad"] = num(unwrapped[0].mae());
+  j["height_mae_mm"] = finite_or_null(height.mae());
+  j["height_rmse_mm"] = finite_or_null(height.rmse());
+  j["unwrapped_phase_mae_rad"] = finite_or_null(unwrapped[0].mae());
   j["fringe_order_error_rate"] = unwrapped[0].n ? static_cast<double>(order_err[0]) / unwrapped[0].n : 0.0;
   if (!p_order.empty()) j["order_error_probability"] = event_probability_metrics(p_order, order_event).to_json();
   for (const auto& [label, a] : height_by_object)
-    if (label != 255) j["height_mae_mm_by_object"][std::to_string(label)] = num(a.mae());
+    if (label != 255) j["height_mae_mm_by_object"][std::to_string(label)] = finite_or_null(a.mae());
   UncertaintyOptions uo;
   uo.ence_bins = ence_bins;
   const auto intervals = interval_recalibrations(p, nf);
   for (std::size_t i = 0; i < nf; ++i) {
     nlohmann::json f = {
         {"name", fpp::FringeSet::frequency_name(i, nf)},
-        {"wrapped_phase_mae_rad", num(wrapped[i].mae())},
-        {"unwrapped_phase_mae_rad", num(unwrapped[i].mae())},
+        {"wrapped_phase_mae_rad", finite_or_null(wrapped[i].mae())},
+        {"unwrapped_phase_mae_rad", finite_or_null(unwrapped[i].mae())},
         {"fringe_order_error_rate", unwrapped[i].n ? static_cast<double>(order_err[i]) / unwrapped[i].n : 0.0}};
     if (unc && r_phi[i].size() >= 2) {
       f["uncertainty"]["phi"] = uncertainty_metrics(r_phi[i], s_phi[i], uo).to_json();
@@ -254,14 +252,14 @@ nlohmann::json psp_floor(const data::DatasetReader& ds, const std::vector<int>& 
         if (std::isfinite(hv) && std::isfinite(ht)) height.add(hv - ht);
       }
   }
-  nlohmann::json j = {{"height_mae_mm", num(height.mae())},
-                      {"height_rmse_mm", num(height.rmse())},
-                      {"unwrapped_phase_mae_rad", num(unwrapped.mae())},
+  nlohmann::json j = {{"height_mae_mm", finite_or_null(height.mae())},
+                      {"height_rmse_mm", finite_or_null(height.rmse())},
+                      {"unwrapped_phase_mae_rad", finite_or_null(unwrapped.mae())},
                       {"fringe_order_error_rate", unwrapped.n ? static_cast<double>(order) / unwrapped.n : 0.0},
                       {"coverage", 1.0}};
   for (std::size_t i = 0; i < nf; ++i)
     j["frequencies"].push_back(
-        {{"name", fpp::FringeSet::frequency_name(i, nf)}, {"wrapped_phase_mae_rad", num(wrapped[i].mae())}});
+        {{"name", fpp::FringeSet::frequency_name(i, nf)}, {"wrapped_phase_mae_rad", finite_or_null(wrapped[i].mae())}});
   return j;
 }
 
@@ -270,6 +268,11 @@ std::string cell(const nlohmann::json& v, const char* fmt) {
   char b[64];
   std::snprintf(b, sizeof b, fmt, v.get<double>());
   return b;
+}
+
+// A fraction shown in per cent.
+std::string percent_cell(const nlohmann::json& v) {
+  return v.is_null() ? "n/a" : cell(nlohmann::json(100.0 * v.get<double>()), "%.3f%%");
 }
 
 }  // namespace
@@ -328,8 +331,7 @@ std::string format_report(const nlohmann::json& r) {
     for (const auto& f : m["frequencies"]) w += (w.empty() ? "" : " / ") + cell(f["wrapped_phase_mae_rad"], "%.4f");
     s << "| " << m["name"].get<std::string>() << " | " << w << " | " << cell(m["unwrapped_phase_mae_rad"], "%.4f")
       << " | " << cell(m["height_mae_mm"], "%.4f") << " | " << cell(m["height_rmse_mm"], "%.4f") << " | "
-      << cell(nlohmann::json(100.0 * m["fringe_order_error_rate"].get<double>()), "%.3f%%") << " | "
-      << cell(m["coverage"], "%.3f") << " | "
+      << percent_cell(m["fringe_order_error_rate"]) << " | " << cell(m["coverage"], "%.3f") << " | "
       << (m.contains("network_ms_per_frame") ? cell(m["network_ms_per_frame"], "%.1f") : "-") << " |\n";
   }
   s << "\n## Phase uncertainty (s_phi against |wrapped-phase error|)\n\n| method | frequency | Spearman | Pearson | "
@@ -357,15 +359,10 @@ std::string format_report(const nlohmann::json& r) {
     for (const auto& m : r["methods"]) {
       if (!m.contains("order_error_probability")) continue;
       const auto& o = m["order_error_probability"];
-      s << "| " << m["name"].get<std::string>() << " | "
-        << cell(nlohmann::json(100.0 * o["observed_rate"].get<double>()), "%.3f%%") << " | "
-        << cell(nlohmann::json(100.0 * o["mean_probability"].get<double>()), "%.3f%%") << " | "
-        << cell(o["brier"], "%.5f") << " | " << cell(o["auroc"], "%.3f") << " | "
-        << cell(nlohmann::json(100.0 * o["flagged"].get<double>()), "%.3f%%") << " | " << cell(o["precision"], "%.3f")
-        << " | " << cell(o["recall"], "%.3f") << " | "
-        << (o["unflagged_rate"].is_null() ? std::string("n/a")
-                                          : cell(nlohmann::json(100.0 * o["unflagged_rate"].get<double>()), "%.3f%%"))
-        << " |\n";
+      s << "| " << m["name"].get<std::string>() << " | " << percent_cell(o["observed_rate"]) << " | "
+        << percent_cell(o["mean_probability"]) << " | " << cell(o["brier"], "%.5f") << " | " << cell(o["auroc"], "%.3f")
+        << " | " << percent_cell(o["flagged"]) << " | " << cell(o["precision"], "%.3f") << " | "
+        << cell(o["recall"], "%.3f") << " | " << percent_cell(o["unflagged_rate"]) << " |\n";
     }
   }
   for (const auto& m : r["methods"])

@@ -59,6 +59,8 @@ double pearson(const std::vector<double>& x, const std::vector<double>& y) {
 
 double spearman(const std::vector<double>& x, const std::vector<double>& y) { return pearson(ranks(x), ranks(y)); }
 
+nlohmann::json finite_or_null(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); }
+
 EventProbabilityMetrics event_probability_metrics(const std::vector<double>& probability,
                                                   const std::vector<bool>& event, double threshold) {
   check(probability.size() == event.size(), "event_probability_metrics needs one event flag per probability");
@@ -102,18 +104,17 @@ EventProbabilityMetrics event_probability_metrics(const std::vector<double>& pro
 }
 
 nlohmann::json EventProbabilityMetrics::to_json() const {
-  auto num = [](double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); };
   return {{"n", n},
           {"events", events},
           {"observed_rate", observed_rate},
           {"mean_probability", mean_probability},
           {"brier", brier},
-          {"auroc", num(auroc)},
+          {"auroc", finite_or_null(auroc)},
           {"threshold", threshold},
           {"flagged", flagged},
-          {"precision", num(precision)},
-          {"recall", num(recall)},
-          {"unflagged_rate", num(unflagged_rate)}};
+          {"precision", finite_or_null(precision)},
+          {"recall", finite_or_null(recall)},
+          {"unflagged_rate", finite_or_null(unflagged_rate)}};
 }
 
 double normal_quantile(double p) {

@@ -10,6 +10,10 @@
 
 namespace hsure::eval {
 
+// A number for a report: null where it is not finite (an empty set's mean,
+// an AUROC without events), as JSON has no NaN.
+nlohmann::json finite_or_null(double v);
+
 double pearson(const std::vector<double>& x, const std::vector<double>& y);
 // Pearson correlation of the ranks, ties given their average rank.
 double spearman(const std::vector<double>& x, const std::vector<double>& y);
