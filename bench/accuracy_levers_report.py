@@ -31,19 +31,33 @@ def lever_words(lever):
     return LEVER_WORDS.get(lever, lever)
 
 
+def recipe_label(recipe):
+    return "ours" if recipe == "ours" else f"lever {recipe}"
+
+
+def epochs_of(path):
+    """The epoch records of a run's metrics.jsonl."""
+    return [json.loads(line) for line in open(path) if line.strip()]
+
+
+def run_values(out, key):
+    """The values of one key of every run's run.json, joined."""
+    values = set()
+    for path in glob.glob(os.path.join(out, "runs", "s*", "*", "run.json")):
+        values.add(str(json.load(open(path)).get(key, "?")))
+    return values
+
+
 def training_minutes(out, recipes):
     total = 0.0
     for recipe in recipes:
         for path in glob.glob(os.path.join(out, "runs", "s*", f"{recipe}-*", "metrics.jsonl")):
-            total += sum(json.loads(line)["seconds"] for line in open(path) if line.strip())
+            total += sum(d["seconds"] for d in epochs_of(path))
     return total / 60
 
 
 def training_commits(out):
-    values = set()
-    for path in glob.glob(os.path.join(out, "runs", "s*", "*", "run.json")):
-        values.add(json.load(open(path)).get("git_commit", "?")[:12])
-    return ", ".join(sorted(values))
+    return ", ".join(sorted({v[:12] for v in run_values(out, "git_commit")}))
 
 
 def ours_residual(out):
@@ -54,18 +68,14 @@ def ours_residual(out):
 
 
 def precision_of(out):
-    values = set()
-    for path in glob.glob(os.path.join(out, "runs", "s*", "*", "run.json")):
-        values.add(json.load(open(path)).get("precision", "?"))
-    return ", ".join(sorted(values))
+    return ", ".join(sorted(run_values(out, "precision")))
 
 
 def rows_of(recipes):
     rows = [("enhanced U-Net (ours, model.kind unet, last snapshot)", "unet")]
     for r in recipes:
-        label = "ours" if r == "ours" else f"lever {r}"
-        rows += [(f"{label}, ensemble (4 snapshots)", f"{r}-raw")]
-        rows += [(f"{label}, snapshot {k} alone", f"{r}-only{k}") for k in range(1, 5)]
+        rows += [(f"{recipe_label(r)}, ensemble (4 snapshots)", f"{r}-raw")]
+        rows += [(f"{recipe_label(r)}, snapshot {k} alone", f"{r}-only{k}") for k in range(1, 5)]
     return rows
 
 
@@ -98,7 +108,6 @@ def uncertainty_table(reports, recipes, f):
              "|---|---|---|---|---|---|---|"]
     rs = [r for _, r in sorted(reports.items())]
     for r in recipes:
-        label = "ours" if r == "ours" else f"lever {r}"
         for what, name, kind in [("ensemble, raw", f"{r}-raw", "phi"), ("last snapshot, raw", f"{r}-only4", "phi"),
                                  ("ensemble, variance map (val)", r, "phi"),
                                  ("ensemble, recalibrated intervals (val)", r, "phi_interval_recalibrated")]:
@@ -109,7 +118,7 @@ def uncertainty_table(reports, recipes, f):
             else:
                 cells = [stats([unc(m, f, k) for m in ms], "{:.3f}")
                          for k in ("spearman", "nll", "coverage_1sigma", "coverage_2sigma", "ence", "ause")]
-            lines.append(f"| {label} {what} | " + " | ".join(cells) + " |")
+            lines.append(f"| {recipe_label(r)} {what} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
 
@@ -134,8 +143,7 @@ def val_picked_snapshot(out, seed, recipe, freq="high"):
     import yaml
     run = os.path.join(out, "runs", f"s{seed}", f"{recipe}-{freq}")
     epochs = yaml.safe_load(open(os.path.join(run, "config.yaml")))["train"]["snapshots"]
-    val = {d["epoch"]: d["val_loss"] for d in (json.loads(line) for line in open(os.path.join(run, "metrics.jsonl"))
-                                               if line.strip())}
+    val = {d["epoch"]: d["val_loss"] for d in epochs_of(os.path.join(run, "metrics.jsonl"))}
     return 1 + min(range(len(epochs)), key=lambda k: val[epochs[k]])
 
 
@@ -221,7 +229,6 @@ def order_probability_table(reports, recipes):
              "precision | recall | order errors left (%) |", "|---|---|---|---|---|---|---|---|---|"]
     rs = [r for _, r in sorted(reports.items())]
     for r in recipes:
-        label = "ours" if r == "ours" else f"lever {r}"
         for name, kind in [(f"{r}-raw", "raw"), (r, "variance map (val)")]:
             os_ = [m["order_error_probability"] for m in (method(x, name) for x in rs)
                    if m and "order_error_probability" in m]
@@ -231,7 +238,7 @@ def order_probability_table(reports, recipes):
             def col(key, scale=1.0, fmt="{:.3f}"):
                 vals = [o[key] * scale for o in os_ if o[key] is not None]
                 return stats(vals, fmt) if vals else "n/a"
-            lines.append(f"| {label}, {kind} | {col('observed_rate', 100, '{:.2f}')} | "
+            lines.append(f"| {recipe_label(r)}, {kind} | {col('observed_rate', 100, '{:.2f}')} | "
                          f"{col('mean_probability', 100, '{:.2f}')} | {col('brier', 1, '{:.4f}')} | {col('auroc')} | "
                          f"{col('flagged', 100, '{:.2f}')} | {col('precision')} | {col('recall')} | "
                          f"{col('unflagged_rate', 100, '{:.2f}')} |")
@@ -282,17 +289,14 @@ def error_structure(out, seeds, recipes, sigma_px=2.0):
                                                          spearmanr(np.concatenate(oracle), err).correlation))
                 z2 = np.concatenate(z2)
                 shape.setdefault((recipe, f), []).append((np.mean(z2), np.median(z2), 100 * np.mean(z2 > 9)))
-    def name(recipe):
-        return "ours" if recipe == "ours" else "lever " + recipe
-
     ranking = ["| recipe | frequency | Spearman of s_phi | Spearman of the oracle |", "|---|---|---|---|"]
     for (recipe, f), vals in rows.items():
-        ranking.append(f"| {name(recipe)} | {FREQS[f]} | "
+        ranking.append(f"| {recipe_label(recipe)} | {FREQS[f]} | "
                        f"{stats([a for a, _ in vals], '{:.3f}')} | {stats([b for _, b in vals], '{:.3f}')} |")
     tails = ["| recipe | frequency | mean z^2 (Gaussian: 1) | median z^2 (0.455) | beyond 3 sigma, % (0.27) |",
              "|---|---|---|---|---|"]
     for (recipe, f), vals in shape.items():
-        tails.append(f"| {name(recipe)} | {FREQS[f]} | " +
+        tails.append(f"| {recipe_label(recipe)} | {FREQS[f]} | " +
                      " | ".join(stats([v[i] for v in vals], fmt) for i, fmt in
                                 enumerate(['{:.3f}', '{:.3f}', '{:.2f}'])) + " |")
     return "\n".join(ranking), "\n".join(tails)
@@ -379,7 +383,7 @@ def main():
         s += [order_table, ""]
     s.append("## Targets of the accuracy benchmark at this scale (test split, every seed)\n")
     for r in recipes:
-        s += [f"**{'ours' if r == 'ours' else 'lever ' + r}**\n", targets(reports["test"], r, out), ""]
+        s += [f"**{recipe_label(r)}**\n", targets(reports["test"], r, out), ""]
     s.append("## How this page is made\n")
     s.append("`bench/accuracy_levers.sh [OUT]` simulates the two datasets, trains ours and every lever for each seed "
              "(resumable: rerun it to continue), predicts, fits the variance maps on the val split, evaluates each "
