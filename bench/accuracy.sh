@@ -18,7 +18,7 @@
 #            44 epochs, four 11-epoch cycles, beta warm-up 16 epochs
 #   levers   ours with one setting changed, high frequency only (mid and low
 #            from ours): dropout 0.1 (the article's, and our recipe's until
-#            commit bbc76ff); the flip along the fringes (train.flip_along_fringes)
+#            commit bbc76ff)
 # Predictions: ours as an ensemble (raw and recalibrated on the val split),
 # the ensemble of its last two snapshots, each of its snapshots alone, MC
 # dropout (8 passes of the dropout-0.1 high-frequency network; ours, without
@@ -68,16 +68,15 @@ train() {  # run-dir freq seed config [--set ...]
 # Levers, each one setting of ours changed on the high-frequency network:
 # dropout 0.1, which our recipe dropped after the run of commit bbc76ff (does
 # it still cost accuracy, and how wide does it make the raw variance?; the
-# network also gives the MC dropout row), and the flip along the fringes,
-# which doubles the distinct training images at no cost per step.
+# network also gives the MC dropout row).
 # The levers of the earlier runs (width 24 for half the epochs, log-variance
 # rate x10 and x1, detached-mean NLL, beta-NLL, logvar_init 0, uniform
-# cycles) are kept in docs/accuracy.md.
-LEVERS="dropout01 flip"
+# cycles, the flip along the fringes) are kept in docs/accuracy.md; those of
+# the demo's scale in docs/accuracy-levers.md.
+LEVERS="dropout01"
 lever_settings() {
   case $1 in
     dropout01) echo "--set model.dropout=0.1" ;;
-    flip) echo "--set train.flip_along_fringes=true" ;;
   esac
 }
 ARTICLE=(--set train.epochs=44 --set schedule.T_0=11 --set loss.beta_warmup_epochs=16
