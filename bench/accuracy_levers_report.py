@@ -14,7 +14,8 @@ import os
 import sys
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from accuracy_report import FREQS, get, load, method, stats, unc, wrapped  # noqa: E402
+from accuracy_report import (FREQS, get, load, method, order_probability_table, precision_of, run_values,  # noqa: E402
+                             stats, unc, wrapped)
 
 LEVER_WORDS = {
     "phase": "`loss.nll_residual: phase`: the NLL of the residual across the predicted phasor only "
@@ -40,14 +41,6 @@ def epochs_of(path):
     return [json.loads(line) for line in open(path) if line.strip()]
 
 
-def run_values(out, key):
-    """The values of one key of every run's run.json, joined."""
-    values = set()
-    for path in glob.glob(os.path.join(out, "runs", "s*", "*", "run.json")):
-        values.add(str(json.load(open(path)).get(key, "?")))
-    return values
-
-
 def training_minutes(out, recipes):
     total = 0.0
     for recipe in recipes:
@@ -65,10 +58,6 @@ def ours_residual(out):
     for path in sorted(glob.glob(os.path.join(out, "runs", "s*", "ours-high", "config.yaml"))):
         return yaml.safe_load(open(path))["loss"].get("nll_residual", "channels")
     return "?"
-
-
-def precision_of(out):
-    return ", ".join(sorted(run_values(out, "precision")))
 
 
 def rows_of(recipes):
@@ -223,28 +212,6 @@ def targets(reports, recipe, out_dir=None):
     return "\n".join(["| target | verdict | figures |", "|---|---|---|"] + out)
 
 
-def order_probability_table(reports, recipes):
-    """hsure-eval's order_error_probability of each recipe's ensemble, raw and with the variance map."""
-    lines = ["| ensemble | order errors (%) | mean p_order_error (%) | Brier | AUROC | flagged, p > 0.5 (%) | "
-             "precision | recall | order errors left (%) |", "|---|---|---|---|---|---|---|---|---|"]
-    rs = [r for _, r in sorted(reports.items())]
-    for r in recipes:
-        for name, kind in [(f"{r}-raw", "raw"), (r, "variance map (val)")]:
-            os_ = [m["order_error_probability"] for m in (method(x, name) for x in rs)
-                   if m and "order_error_probability" in m]
-            if not os_:
-                continue
-
-            def col(key, scale=1.0, fmt="{:.3f}"):
-                vals = [o[key] * scale for o in os_ if o[key] is not None]
-                return stats(vals, fmt) if vals else "n/a"
-            lines.append(f"| {recipe_label(r)}, {kind} | {col('observed_rate', 100, '{:.2f}')} | "
-                         f"{col('mean_probability', 100, '{:.2f}')} | {col('brier', 1, '{:.4f}')} | {col('auroc')} | "
-                         f"{col('flagged', 100, '{:.2f}')} | {col('precision')} | {col('recall')} | "
-                         f"{col('unflagged_rate', 100, '{:.2f}')} |")
-    return "\n".join(lines) if len(lines) > 2 else ""
-
-
 def error_structure(out, seeds, recipes, sigma_px=2.0):
     """Two tables per recipe and frequency (test split, ensembles, raw): the ranking and the shape.
 
@@ -372,7 +339,9 @@ def main():
              "rescaling of sigma that depends on sigma alone (one scale, the variance map) can set both; the "
              "recalibrated intervals, quantiles of z fitted on val, can.\n")
     s += [tails, ""]
-    order_table = order_probability_table(reports["test"], recipes)
+    order_rows = [(f"{recipe_label(r)}, {kind}", name) for r in recipes
+                  for name, kind in [(f"{r}-raw", "raw"), (r, "variance map (val)")]]
+    order_table = order_probability_table(reports["test"], order_rows)
     if order_table:
         s.append("## Fringe-order errors against p_order_error (test split)\n")
         s.append("`p_order_error`, the probability of a wrong fringe order that hsure-infer derives from the "

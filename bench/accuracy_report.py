@@ -173,10 +173,35 @@ def uncertainty_table(reports, f):
     return "\n".join(lines)
 
 
+def order_probability_table(reports, rows):
+    """hsure-eval's order_error_probability (the judged p_order_error map) of each (label, prediction) row."""
+    lines = ["| ensemble | order errors (%) | mean p_order_error (%) | Brier | AUROC | flagged, p > 0.5 (%) | "
+             "precision | recall | order errors left (%) |", "|---|---|---|---|---|---|---|---|---|"]
+    rs = [r for _, r in sorted(reports.items())]
+    for label, name in rows:
+        os_ = [m["order_error_probability"] for m in (method(x, name) for x in rs)
+               if m and "order_error_probability" in m]
+        if not os_:
+            continue
+
+        def col(key, scale=1.0, fmt="{:.3f}"):
+            vals = [o[key] * scale for o in os_ if o[key] is not None]
+            return stats(vals, fmt) if vals else "n/a"
+        lines.append(f"| {label} | {col('observed_rate', 100, '{:.2f}')} | "
+                     f"{col('mean_probability', 100, '{:.2f}')} | {col('brier', 1, '{:.4f}')} | {col('auroc')} | "
+                     f"{col('flagged', 100, '{:.2f}')} | {col('precision')} | {col('recall')} | "
+                     f"{col('unflagged_rate', 100, '{:.2f}')} |")
+    return "\n".join(lines) if len(lines) > 2 else ""
+
+
+ORDER_PROBABILITY_ROWS = [("ours, raw", "ours-raw"), ("ours, variance map (val)", "ours"),
+                          ("ours MC dropout, raw", "ours-mc"), ("article recipe, raw", "article-raw"),
+                          ("article recipe, variance map (val)", "article")]
+
+
 LEVERS = [
     ("ours (no dropout, width 16)", "ours-raw"),
     ("dropout 0.1 (model.dropout 0.1: the article's, and ours until commit bbc76ff)", "lever-dropout01"),
-    ("flip along the fringes (train.flip_along_fringes)", "lever-flip"),
     ("the article's recipe (all undone)", "article-raw"),
 ]
 
@@ -185,6 +210,8 @@ def lever_table(reports):
              "| Spearman high | NLL high | raw 1-sigma coverage high |", "|---|---|---|---|---|---|---|"]
     for label, name in LEVERS:
         ms = per_seed(reports, lambda r: method(r, name))
+        if not any(ms):
+            continue
         cells = [stats([wrapped(m, 0) for m in ms], "{:.4f}"),
                  stats([get(m, "height_mae_mm") for m in ms], "{:.4f}"),
                  stats([100 * get(m, "fringe_order_error_rate") if m else None for m in ms], "{:.2f}"),
@@ -239,12 +266,12 @@ def lever_reading(reports):
             better = sum(b < a for a, b in pairs)
             ratio = sum(b for _, b in pairs) / sum(a for a, _ in pairs)
             parts.append(f"{metric} x{ratio:.2f} (lower on {better} of {len(pairs)} seeds)")
-        out.append(f"- {label}: " + "; ".join(parts) + ".")
+        if parts:
+            out.append(f"- {label}: " + "; ".join(parts) + ".")
     return "\n".join(out)
 
 
-VARIANCE_ROWS = [("ours (no dropout)", "ours-raw"), ("dropout 0.1", "lever-dropout01"),
-                 ("flip along the fringes", "lever-flip")]
+VARIANCE_ROWS = [("ours (no dropout)", "ours-raw"), ("dropout 0.1", "lever-dropout01")]
 
 
 def seed_predictions(out, seeds, name):
@@ -295,6 +322,18 @@ def variance_diagnosis(out, seeds):
             stats(cells["ratio"], "{:.3f}"), stats(cells["ratio_data"], "{:.3f}"), stats(cells["spread"], "{:.2f} nats"),
             stats(cells["rspread"], "{:.2f} nats")]) + " |")
     return "\n".join(rows)
+
+
+def run_values(out, key):
+    """The values of one key of every run's run.json, joined."""
+    values = set()
+    for path in glob.glob(os.path.join(out, "runs", "s*", "*", "run.json")):
+        values.add(str(json.load(open(path)).get(key, "?")))
+    return values
+
+
+def precision_of(out):
+    return ", ".join(sorted(run_values(out, "precision")))
 
 
 def training_minutes(out):
@@ -639,7 +678,8 @@ def main():
                 + ", ".join(f"{x / 60:.0f}" for x in runs) + " min; networks an invocation finds completed and "
                 "unchanged by the settings are reused, not trained again)" if seconds else "") + ". "
              "Each cell is the mean over the seeds with the range [min, max] beside it. "
-             f"Training time of every network on this page, from a clean start: {training_minutes(out):.0f} min "
+             f"Training time of every network on this page, from a clean start: {training_minutes(out):.0f} min, "
+             f"in {precision_of(out)} (`precision.cpu: auto`: bf16 where the CPU has native bf16) "
              "(the sum of their epochs' seconds in metrics.jsonl; the script's own time adds the simulation, "
              "predictions and evaluations, and a resumed run sums its invocations).\n")
     s.append("## Setup\n")
@@ -681,6 +721,21 @@ def main():
     if "shifted" in reports:
         s.append("On the shifted set (ours ensemble, variance map from the in-distribution validation split):\n")
         s.append(uncertainty_table({k: v for k, v in reports["shifted"].items()}, 0) + "\n")
+    order_tables = [(name, order_probability_table(reports[name], ORDER_PROBABILITY_ROWS))
+                    for name in ("test", "shifted") if name in reports]
+    if any(table for _, table in order_tables):
+        s.append("## Which pixels may be a fringe off\n")
+        s.append("`p_order_error` is the probability, from the propagated phase variances, that a pixel's fringe "
+                 "order is wrong ([inference.md](inference.md)); `hsure-eval` judges it against the order errors "
+                 "the networks made, over the mask's pixels where it is defined ([metrics.md](metrics.md)): its mean "
+                 "beside the observed rate (equal when calibrated), the Brier score, the AUROC (the chance that an "
+                 "order error has a larger p than a correct pixel; 0.5 is chance), and what masking the pixels with "
+                 "p > 0.5 would do: their share, the share of them that are order errors (precision), the share of "
+                 "the order errors they catch (recall) and the order-error rate of the pixels kept.\n")
+        for name, table in order_tables:
+            if table:
+                s.append(f"{'Test split' if name == 'test' else 'Shifted set'}:\n")
+                s.append(table + "\n")
     s.append("## The snapshots and the ensembles made of them (test split)\n")
     s.append("The article's ensemble averages every snapshot, so it can only help when every snapshot is about as "
              "good as the best; the fifth column divides by the best snapshot of the same seed (below 1: the row "
@@ -776,6 +831,10 @@ def main():
              "same ordering); beta-NLL (exponent 0.5) x1.24 and x1.05; the log-variance head at its default "
              "initialisation (about 0) instead of -5 x1.54 and x1.20, with a raw 1-sigma coverage of 1.000; four "
              "uniform 8-epoch cycles instead of 20 + 3 x 4 x1.19 and x1.03.")
+    s.append("- The flip along the fringes (`train.flip_along_fringes`), measured on 3 seeds in the benchmark of "
+             "commit d04f23c (the recipe with the article's NLL): x1.04 the high-frequency wrapped MAE and x1.01 "
+             "the height MAE (each lower on 1 of 3 seeds), a raw 1-sigma coverage of 0.852 against 0.845. Not "
+             "kept, not run again.")
     s.append("- `loss.logvar_init: -8` (near the residual variance a trained network reaches at this budget, "
              "e^-6.9 in the demo), one network, seed 1, stopped at epoch 16: its high-frequency train MSE was "
              "0.035 there, about 4x the demo recipe's at that epoch (another dataset and schedule, so only "
