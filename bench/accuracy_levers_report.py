@@ -15,7 +15,7 @@ import sys
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from accuracy_report import (FREQS, get, load, method, order_probability_table, precision_of, run_values,  # noqa: E402
-                             stats, unc, wrapped)
+                             stats, targets, training_minutes, unc, wrapped)
 
 LEVER_WORDS = {
     "phase": "`loss.nll_residual: phase`: the NLL of the residual across the predicted phasor only "
@@ -34,19 +34,6 @@ def lever_words(lever):
 
 def recipe_label(recipe):
     return "ours" if recipe == "ours" else f"lever {recipe}"
-
-
-def epochs_of(path):
-    """The epoch records of a run's metrics.jsonl."""
-    return [json.loads(line) for line in open(path) if line.strip()]
-
-
-def training_minutes(out, recipes):
-    total = 0.0
-    for recipe in recipes:
-        for path in glob.glob(os.path.join(out, "runs", "s*", f"{recipe}-*", "metrics.jsonl")):
-            total += sum(d["seconds"] for d in epochs_of(path))
-    return total / 60
 
 
 def training_commits(out):
@@ -125,91 +112,6 @@ def reading(reports, lever):
             ratio = sum(b for _, b in pairs) / max(sum(a for a, _ in pairs), 1e-30)
             parts.append(f"{label} x{ratio:.2f} (lower on {sum(b < a for a, b in pairs)} of {len(pairs)} seeds)")
     return "; ".join(parts)
-
-
-def val_picked_snapshot(out, seed, recipe, freq="high"):
-    """1-based index of the run's snapshot with the lowest validation loss (metrics.jsonl at its epoch)."""
-    import yaml
-    run = os.path.join(out, "runs", f"s{seed}", f"{recipe}-{freq}")
-    epochs = yaml.safe_load(open(os.path.join(run, "config.yaml")))["train"]["snapshots"]
-    val = {d["epoch"]: d["val_loss"] for d in epochs_of(os.path.join(run, "metrics.jsonl"))}
-    return 1 + min(range(len(epochs)), key=lambda k: val[epochs[k]])
-
-
-def targets(reports, recipe, out_dir=None):
-    """The targets of the accuracy benchmark on this scale, per seed (ensemble unless stated)."""
-    rs = [r for _, r in sorted(reports.items())]
-    ens = [method(r, f"{recipe}-raw") for r in rs]
-    cal = [method(r, recipe) for r in rs]
-    snapshots = [[method(r, f"{recipe}-only{k}") for k in range(1, 5)] for r in rs]
-    floors = [r.get("label_floor") for r in rs]
-    out = []
-
-    def line(target, oks, figures):
-        n = len(oks)
-        verdict = "holds" if n and all(oks) else "does not hold"
-        out.append(f"| {target} | {verdict} ({sum(oks)} of {n} seeds) | {figures} |")
-
-    def within(values, lo, hi):
-        return all(v is not None and lo <= v <= hi for v in values)
-
-    def show(v, fmt):
-        return "n/a" if v is None else fmt.format(v)
-
-    def trio(ms, key, fmt, kind="phi"):
-        return "; ".join("/".join(show(unc(m, f, key, kind), fmt) for f in range(3)) for m in ms)
-
-    unets = [method(r, "unet") for r in rs]
-    if all(unets):
-        ratio = [get(u, "height_mae_mm") / get(e, "height_mae_mm") for u, e in zip(unets, ens)]
-        line("ensemble height MAE below the enhanced U-Net's (same data, budget, seed)", [x > 1 for x in ratio],
-             "U-Net / ensemble per seed: " + ", ".join(f"{x:.2f}" for x in ratio))
-        mean = sum(get(u, "height_mae_mm") for u in unets) / sum(get(e, "height_mae_mm") for e in ens)
-        out.append(f"| ... and at least 1.2x lower on the mean over seeds (the article: 1.8x) | "
-                   f"{'holds' if mean >= 1.2 else 'does not hold'} (on the mean) | mean U-Net / mean ensemble = "
-                   f"{mean:.2f} |")
-    for what, key in [("height MAE", lambda m: get(m, "height_mae_mm")), ("wrapped MAE high", lambda m: wrapped(m, 0))]:
-        ratio = [key(e) / min(key(m) for m in snaps) for e, snaps in zip(ens, snapshots)]
-        line(f"the ensemble no worse than its best single snapshot ({what})", [x <= 1 for x in ratio],
-             "ensemble / best snapshot per seed: " + ", ".join(f"{x:.3f}" for x in ratio))
-    if out_dir:
-        # The best snapshot above is picked on the test split itself, which favours it by chance (the least of
-        # four correlated errors); the one a user could pick is the snapshot with the lowest validation loss.
-        picks = [val_picked_snapshot(out_dir, seed, recipe) for seed, _ in sorted(reports.items())]
-        ratio = [wrapped(e, 0) / wrapped(snaps[k - 1], 0) for e, snaps, k in zip(ens, snapshots, picks)]
-        ok = [x <= 1 for x in ratio]
-        out.append(f"| (not a target) the ensemble against the high-frequency snapshot with the lowest validation "
-                   f"loss (wrapped MAE high) | no worse on {sum(ok)} of {len(ok)} seeds | ensemble / "
-                   "that snapshot per seed: " + ", ".join(f"{x:.3f} (snapshot {k})" for x, k in zip(ratio, picks)) +
-                   " |")
-    oe = [100 * get(m, "fringe_order_error_rate") for m in ens]
-    line("fringe-order error rate below 0.5%", [x < 0.5 for x in oe], "per seed: " + ", ".join(f"{x:.2f}%" for x in oe))
-    fl = [wrapped(m, 0) / wrapped(fm, 0) for m, fm in zip(ens, floors)]
-    line("high-frequency wrapped MAE at most 5x the PSP label floor", [x <= 5 for x in fl],
-         "ratio per seed: " + ", ".join(f"{x:.1f}x" for x in fl))
-    sp = [[unc(m, f, "spearman") for f in range(3)] for m in ens]
-    line("Spearman(s_phi, |error|) >= 0.3 on every frequency", [within(x, 0.3, 1) for x in sp],
-         "per seed (high/mid/low): " + trio(ens, "spearman", "{:.2f}"))
-    c1 = [[unc(m, f, "coverage_1sigma") for f in range(3)] for m in ens]
-    line("raw 1-sigma coverage within 0.55-0.80", [within(c, 0.55, 0.80) for c in c1],
-         "per seed: " + trio(ens, "coverage_1sigma", "{:.2f}"))
-    c1 = [[unc(m, f, "coverage_1sigma") for f in range(3)] for m in cal]
-    line("after recalibration (variance map): 1-sigma within 0.65-0.72",
-         [within(c, 0.65, 0.72) for c in c1], "per seed: " + trio(cal, "coverage_1sigma", "{:.3f}"))
-    c2 = [[unc(m, f, "coverage_2sigma") for f in range(3)] for m in cal]
-    line("after recalibration (variance map): 2-sigma within 0.93-0.97",
-         [within(c, 0.93, 0.97) for c in c2], "per seed: " + trio(cal, "coverage_2sigma", "{:.3f}"))
-    kind = "phi_interval_recalibrated"
-    i1 = [[unc(m, f, "coverage_1sigma", kind) for f in range(3)] for m in cal]
-    line("after recalibration (recalibrated intervals): 1-sigma within 0.65-0.72",
-         [within(c, 0.65, 0.72) for c in i1], "per seed: " + trio(cal, "coverage_1sigma", "{:.3f}", kind))
-    i2 = [[unc(m, f, "coverage_2sigma", kind) for f in range(3)] for m in cal]
-    line("after recalibration (recalibrated intervals): 2-sigma within 0.93-0.97",
-         [within(c, 0.93, 0.97) for c in i2], "per seed: " + trio(cal, "coverage_2sigma", "{:.3f}", kind))
-    en = [[unc(m, f, "ence") for f in range(3)] for m in cal]
-    line("after recalibration (variance map): ENCE < 0.15", [within(e, 0, 0.15) for e in en],
-         "per seed: " + trio(cal, "ence", "{:.3f}"))
-    return "\n".join(["| target | verdict | figures |", "|---|---|---|"] + out)
 
 
 def error_structure(out, seeds, recipes, sigma_px=2.0):

@@ -336,12 +336,17 @@ def precision_of(out):
     return ", ".join(sorted(run_values(out, "precision")))
 
 
-def training_minutes(out):
-    """Minutes of training of every network on this page: the sum of its epochs' seconds (metrics.jsonl)."""
+def epochs_of(path):
+    """The epoch records of a run's metrics.jsonl."""
+    return [json.loads(line) for line in open(path) if line.strip()]
+
+
+def training_minutes(out, recipes=None):
+    """Minutes of training of the networks (of the recipes given, else all): the sum of their epochs' seconds."""
     total = 0.0
-    for path in glob.glob(os.path.join(out, "runs", "s*", "*", "metrics.jsonl")):
-        for line in open(path):
-            total += json.loads(line).get("seconds", 0.0)
+    for pattern in [f"{r}-*" for r in recipes] if recipes else ["*"]:
+        for path in glob.glob(os.path.join(out, "runs", "s*", pattern, "metrics.jsonl")):
+            total += sum(d["seconds"] for d in epochs_of(path))
     return total / 60
 
 
@@ -581,64 +586,95 @@ def recalibration_probe(out, seeds):
     return "\n".join(lines)
 
 
-def verdicts(reports):
-    seeds = sorted(reports)
-    rs = [reports[s] for s in seeds]
+def val_picked_snapshot(out, seed, recipe, freq="high"):
+    """1-based index of the run's snapshot with the lowest validation loss (metrics.jsonl at its epoch)."""
+    import yaml
+    run = os.path.join(out, "runs", f"s{seed}", f"{recipe}-{freq}")
+    epochs = yaml.safe_load(open(os.path.join(run, "config.yaml")))["train"]["snapshots"]
+    val = {d["epoch"]: d["val_loss"] for d in epochs_of(os.path.join(run, "metrics.jsonl"))}
+    return 1 + min(range(len(epochs)), key=lambda k: val[epochs[k]])
+
+
+def targets(reports, recipe, out_dir=None):
+    """The targets of the accuracy benchmark, per seed, for one recipe's predictions (ensemble unless stated)."""
+    rs = [r for _, r in sorted(reports.items())]
+    ens = [method(r, f"{recipe}-raw") for r in rs]
+    cal = [method(r, recipe) for r in rs]
+    snapshots = [[method(r, f"{recipe}-only{k}") for k in range(1, 5)] for r in rs]
+    floors = [r.get("label_floor") for r in rs]
     out = []
 
-    def line(claim, per_seed_ok, detail, over_seeds=False):
-        ok = all(per_seed_ok) and len(per_seed_ok) > 0
-        count = "on the mean" if over_seeds else f"{sum(per_seed_ok)} of {len(per_seed_ok)} seeds"
-        out.append(f"| {claim} | {'holds' if ok else 'does not hold'} ({count}) | {detail} |")
+    def line(target, oks, figures):
+        n = len(oks)
+        verdict = "holds" if n and all(oks) else "does not hold"
+        out.append(f"| {target} | {verdict} ({sum(oks)} of {n} seeds) | {figures} |")
 
-    ens_h = [get(method(r, "ours-raw"), "height_mae_mm") for r in rs]
-    unet_h = [get(method(r, "unet"), "height_mae_mm") for r in rs]
-    ratios = [u / e for u, e in zip(unet_h, ens_h) if u and e]
-    mean_ratio = (sum(unet_h) / len(unet_h)) / (sum(ens_h) / len(ens_h)) if rs else float("nan")
-    line("HSU-Net ensemble height MAE below the enhanced U-Net's (same data, budget, seed)",
-         [e < u for e, u in zip(ens_h, unet_h)],
-         "U-Net / ensemble per seed: " + ", ".join(f"{x:.2f}" for x in ratios))
-    line("... and at least 1.2x lower on the mean over seeds (the article: 1.8x)", [mean_ratio >= 1.2],
-         f"mean U-Net / mean ensemble = {mean_ratio:.2f}", over_seeds=True)
-    for label, key in [("wrapped MAE high", lambda m: wrapped(m, 0)), ("height MAE", lambda m: get(m, "height_mae_mm"))]:
-        ens = [key(method(r, "ours-raw")) for r in rs]
-        best = [best_snapshot(r, key) for r in rs]
-        line(f"the ensemble no worse than its best single snapshot ({label})",
-             [e <= b for e, b in zip(ens, best)],
-             "ensemble / best snapshot per seed: " + ", ".join(f"{e / b:.3f}" for e, b in zip(ens, best)))
-    last2 = [method(r, "ours-last2") for r in rs]
+    def within(values, lo, hi):
+        return all(v is not None and lo <= v <= hi for v in values)
+
+    def show(v, fmt):
+        return "n/a" if v is None else fmt.format(v)
+
+    def trio(ms, key, fmt, kind="phi"):
+        return "; ".join("/".join(show(unc(m, f, key, kind), fmt) for f in range(3)) for m in ms)
+
+    unets = [method(r, "unet") for r in rs]
+    if all(unets):
+        ratio = [get(u, "height_mae_mm") / get(e, "height_mae_mm") for u, e in zip(unets, ens)]
+        line("ensemble height MAE below the enhanced U-Net's (same data, budget, seed)", [x > 1 for x in ratio],
+             "U-Net / ensemble per seed: " + ", ".join(f"{x:.2f}" for x in ratio))
+        mean = sum(get(u, "height_mae_mm") for u in unets) / sum(get(e, "height_mae_mm") for e in ens)
+        out.append(f"| ... and at least 1.2x lower on the mean over seeds (the article: 1.8x) | "
+                   f"{'holds' if mean >= 1.2 else 'does not hold'} (on the mean) | mean U-Net / mean ensemble = "
+                   f"{mean:.2f} |")
+    for what, key in [("height MAE", lambda m: get(m, "height_mae_mm")), ("wrapped MAE high", lambda m: wrapped(m, 0))]:
+        ratio = [key(e) / min(key(m) for m in snaps) for e, snaps in zip(ens, snapshots)]
+        line(f"the ensemble no worse than its best single snapshot ({what})", [x <= 1 for x in ratio],
+             "ensemble / best snapshot per seed: " + ", ".join(f"{x:.3f}" for x in ratio))
+    last2 = [method(r, f"{recipe}-last2") for r in rs]
     if all(last2):
-        for label, key in [("wrapped MAE high", lambda m: wrapped(m, 0)),
-                           ("height MAE", lambda m: get(m, "height_mae_mm"))]:
-            ens = [key(m) for m in last2]
-            best = [best_snapshot(r, key) for r in rs]
-            line(f"... the ensemble of the last 2 snapshots instead ({label})", [e <= b for e, b in zip(ens, best)],
-                 "ensemble / best snapshot per seed: " + ", ".join(f"{e / b:.3f}" for e, b in zip(ens, best)))
-    orders = [get(method(r, "ours-raw"), "fringe_order_error_rate") for r in rs]
-    line("fringe-order error rate below 0.5%", [o < 0.005 for o in orders],
-         "per seed: " + ", ".join(f"{100 * o:.2f}%" for o in orders))
-    floor = [wrapped(r["label_floor"], 0) for r in rs]
-    wh = [wrapped(method(r, "ours-raw"), 0) for r in rs]
-    line("high-frequency wrapped MAE at most 5x the PSP label floor", [w <= 5 * f for w, f in zip(wh, floor)],
-         "ratio per seed: " + ", ".join(f"{w / f:.1f}x" for w, f in zip(wh, floor)))
-    sp = [[unc(method(r, "ours-raw"), f, "spearman") for f in range(3)] for r in rs]
-    line("Spearman(s_phi, |error|) >= 0.3 on every frequency", [min(s) >= 0.3 for s in sp],
-         "per seed (high/mid/low): " + "; ".join("/".join(f"{x:.2f}" for x in s) for s in sp))
-    c1 = [[unc(method(r, "ours-raw"), f, "coverage_1sigma") for f in range(3)] for r in rs]
-    line("raw 1-sigma coverage within 0.55-0.80", [all(0.55 <= x <= 0.80 for x in c) for c in c1],
-         "per seed: " + "; ".join("/".join(f"{x:.2f}" for x in c) for c in c1))
-    for label, kind in [("variance map", "phi"), ("recalibrated intervals", "phi_interval_recalibrated")]:
-        c1 = [[unc(method(r, "ours"), f, "coverage_1sigma", kind) for f in range(3)] for r in rs]
-        c2 = [[unc(method(r, "ours"), f, "coverage_2sigma", kind) for f in range(3)] for r in rs]
-        line(f"after recalibration ({label}): 1-sigma within 0.65-0.72",
-             [all(x is not None and 0.65 <= x <= 0.72 for x in c) for c in c1],
-             "per seed: " + "; ".join("/".join(f"{x:.3f}" for x in c if x is not None) for c in c1))
-        line(f"after recalibration ({label}): 2-sigma within 0.93-0.97",
-             [all(x is not None and 0.93 <= x <= 0.97 for x in c) for c in c2],
-             "per seed: " + "; ".join("/".join(f"{x:.3f}" for x in c if x is not None) for c in c2))
-    en = [[unc(method(r, "ours"), f, "ence") for f in range(3)] for r in rs]
-    line("after recalibration (variance map): ENCE < 0.15", [max(e) < 0.15 for e in en],
-         "per seed: " + "; ".join("/".join(f"{x:.3f}" for x in e) for e in en))
+        for what, key in [("height MAE", lambda m: get(m, "height_mae_mm")),
+                          ("wrapped MAE high", lambda m: wrapped(m, 0))]:
+            ratio = [key(e) / min(key(m) for m in snaps) for e, snaps in zip(last2, snapshots)]
+            line(f"... the ensemble of the last 2 snapshots instead ({what})", [x <= 1 for x in ratio],
+                 "ensemble / best snapshot per seed: " + ", ".join(f"{x:.3f}" for x in ratio))
+    if out_dir:
+        # The best snapshot above is picked on the test split itself, which favours it by chance (the least of
+        # four correlated errors); the one a user could pick is the snapshot with the lowest validation loss.
+        picks = [val_picked_snapshot(out_dir, seed, recipe) for seed, _ in sorted(reports.items())]
+        ratio = [wrapped(e, 0) / wrapped(snaps[k - 1], 0) for e, snaps, k in zip(ens, snapshots, picks)]
+        ok = [x <= 1 for x in ratio]
+        out.append(f"| (not a target) the ensemble against the high-frequency snapshot with the lowest validation "
+                   f"loss (wrapped MAE high) | no worse on {sum(ok)} of {len(ok)} seeds | ensemble / "
+                   "that snapshot per seed: " + ", ".join(f"{x:.3f} (snapshot {k})" for x, k in zip(ratio, picks)) +
+                   " |")
+    oe = [100 * get(m, "fringe_order_error_rate") for m in ens]
+    line("fringe-order error rate below 0.5%", [x < 0.5 for x in oe], "per seed: " + ", ".join(f"{x:.2f}%" for x in oe))
+    fl = [wrapped(m, 0) / wrapped(fm, 0) for m, fm in zip(ens, floors)]
+    line("high-frequency wrapped MAE at most 5x the PSP label floor", [x <= 5 for x in fl],
+         "ratio per seed: " + ", ".join(f"{x:.1f}x" for x in fl))
+    sp = [[unc(m, f, "spearman") for f in range(3)] for m in ens]
+    line("Spearman(s_phi, |error|) >= 0.3 on every frequency", [within(x, 0.3, 1) for x in sp],
+         "per seed (high/mid/low): " + trio(ens, "spearman", "{:.2f}"))
+    c1 = [[unc(m, f, "coverage_1sigma") for f in range(3)] for m in ens]
+    line("raw 1-sigma coverage within 0.55-0.80", [within(c, 0.55, 0.80) for c in c1],
+         "per seed: " + trio(ens, "coverage_1sigma", "{:.2f}"))
+    c1 = [[unc(m, f, "coverage_1sigma") for f in range(3)] for m in cal]
+    line("after recalibration (variance map): 1-sigma within 0.65-0.72",
+         [within(c, 0.65, 0.72) for c in c1], "per seed: " + trio(cal, "coverage_1sigma", "{:.3f}"))
+    c2 = [[unc(m, f, "coverage_2sigma") for f in range(3)] for m in cal]
+    line("after recalibration (variance map): 2-sigma within 0.93-0.97",
+         [within(c, 0.93, 0.97) for c in c2], "per seed: " + trio(cal, "coverage_2sigma", "{:.3f}"))
+    kind = "phi_interval_recalibrated"
+    i1 = [[unc(m, f, "coverage_1sigma", kind) for f in range(3)] for m in cal]
+    line("after recalibration (recalibrated intervals): 1-sigma within 0.65-0.72",
+         [within(c, 0.65, 0.72) for c in i1], "per seed: " + trio(cal, "coverage_1sigma", "{:.3f}", kind))
+    i2 = [[unc(m, f, "coverage_2sigma", kind) for f in range(3)] for m in cal]
+    line("after recalibration (recalibrated intervals): 2-sigma within 0.93-0.97",
+         [within(c, 0.93, 0.97) for c in i2], "per seed: " + trio(cal, "coverage_2sigma", "{:.3f}", kind))
+    en = [[unc(m, f, "ence") for f in range(3)] for m in cal]
+    line("after recalibration (variance map): ENCE < 0.15", [within(e, 0, 0.15) for e in en],
+         "per seed: " + trio(cal, "ence", "{:.3f}"))
     return "\n".join(["| target | verdict | figures |", "|---|---|---|"] + out)
 
 
@@ -812,7 +848,7 @@ def main():
              "kurtosis 3, covers 0.76), which is what the recalibrated intervals are for.\n")
     s.append(recalibration_probe(out, seeds) + "\n")
     s.append("## Targets (test split, every seed)\n")
-    s.append(verdicts(reports["test"]) + "\n")
+    s.append(targets(reports["test"], "ours", out) + "\n")
     s.append("## What was tried and not kept\n")
     s.append("- The log-variance rows' rate (`optim.logvar_lr_multiplier`), measured on 3 seeds in the benchmark of "
              "commit a405ab8 (120 scenes, 32 epochs): 10x instead of ours 100x gave x0.99 the high-frequency "
