@@ -678,6 +678,115 @@ def targets(reports, recipe, out_dir=None):
     return "\n".join(["| target | verdict | figures |", "|---|---|---|"] + out)
 
 
+def uncertainty_parts(out, seed, dataset):
+    """Per frequency, from seed's raw ensemble prediction of ours on dataset ("test" or "shifted"), over the
+    composite mask: the 1-sigma coverage of s_phi from the total variance and from the data variance alone
+    (the same first-order propagation through atan2 as hsure-infer, docs/method.md), and the model
+    variance's share of the total (mean s2_model / mean s2_total over N and D). None without the files."""
+    import h5py
+    import numpy as np
+    pred = os.path.join(out, "pred", f"s{seed}", f"{dataset}-ours-raw.h5")
+    if not os.path.exists(pred):
+        return None
+    f = h5py.File(pred, "r")
+    ds = h5py.File(os.path.join(out, "data", f"{dataset}.h5"), "r")
+    idx = list(f["scene_index"][:])
+    mask = ds["mask"][idx] > 0
+    truth = ds["truth/phase"][idx]
+    parts = []
+    for k in range(3):
+        n, d = f["mu_n"][:, k][mask], f["mu_d"][:, k][mask]
+        e = np.angle(np.exp(1j * (f["phase_wrapped"][:, k][mask] - truth[:, k][mask])))
+        amp2 = (n * n + d * d + 1e-12) ** 2
+
+        def cover(s2n, s2d):
+            s2 = (d * d * s2n + n * n * s2d) / amp2
+            ok = np.isfinite(s2) & np.isfinite(e)
+            return float(np.mean(np.abs(e[ok]) <= np.sqrt(s2[ok])))
+        s2n, s2d = f["s2_data_n"][:, k][mask], f["s2_data_d"][:, k][mask]
+        mn, md = f["s2_model_n"][:, k][mask], f["s2_model_d"][:, k][mask]
+        parts.append({"total": cover(s2n + mn, s2d + md), "data": cover(s2n, s2d),
+                      "model_share": float((mn.mean() + md.mean()) / (s2n.mean() + mn.mean() + s2d.mean() + md.mean()))})
+    return parts
+
+
+def claims_section(out, reports):
+    """The article's claims, one line each: holds / does not hold at this scale, per seed, with the numbers."""
+    test = reports["test"]
+    seeds = sorted(test)
+    rs = [test[k] for k in seeds]
+    lines = ["| the article's claim | at this scale | figures (per seed) |", "|---|---|---|"]
+
+    def line(claim, oks, figures):
+        oks = [bool(x) for x in oks]
+        verdict = "holds" if oks and all(oks) else "does not hold"
+        lines.append(f"| {claim} | {verdict} ({sum(oks)} of {len(oks)} seeds) | {figures} |")
+
+    def height(r, name):
+        return get(method(r, name), "height_mae_mm")
+    ens = [height(r, "ours-raw") for r in rs]
+    for name, claim in [("unet", "HSU-Net measures height more accurately than the enhanced U-Net trained on the same "
+                                 "data (its two scenes: 1.8x and 3.7x lower height MAE)"),
+                        ("ftp", "... and far more accurately than FTP (11x and 32x)")]:
+        other = [height(r, name) for r in rs]
+        if all(other) and all(ens):
+            ratio = [o / e for o, e in zip(other, ens)]
+            line(claim, [x > 1 for x in ratio], f"{'U-Net' if name == 'unet' else 'FTP'} / ensemble height MAE: "
+                 + ", ".join(f"{x:.2f}" for x in ratio) + f" (mean {sum(other) / sum(ens):.2f})")
+    for dataset in ("test", "shifted"):
+        if dataset not in reports:
+            continue
+        rr = [reports[dataset][k] for k in sorted(reports[dataset])]
+        single = [height(r, "ours-only4") for r in rr]
+        both = [(height(r, "ours-raw"), x) for r, x in zip(rr, single)]
+        if all(a and b for a, b in both):
+            line(f"the snapshot ensemble is more accurate than one snapshot (\"aggregates multiple checkpoints to "
+                 f"improve robustness\"; {'test split' if dataset == 'test' else 'shifted set'})",
+                 [a < b for a, b in both], "ensemble / last snapshot height MAE: "
+                 + ", ".join(f"{a / b:.3f}" for a, b in both))
+    sp = [[unc(method(r, "ours-raw"), k, "spearman") for k in range(3)] for r in rs]
+    kept = [[get(method(r, "ours-raw"), "frequencies", k, "uncertainty", "phi", "sparsification", "model", 2)
+             for k in range(3)] for r in rs]
+    line("regions of higher estimated uncertainty have larger errors (s_phi against the wrapped error, every "
+         "frequency)", [all(x is not None and x > 0 for x in s) and all(x is not None and x < 1 for x in k)
+                        for s, k in zip(sp, kept)],
+         "Spearman high/mid/low: " + "; ".join("/".join(f"{x:.2f}" for x in s) for s in sp)
+         + "; wrapped MAE of the pixels kept after removing the 10% most uncertain, over all: "
+         + "; ".join("/".join(f"{x:.2f}" for x in k) for k in kept))
+    c1 = [[unc(method(r, "ours-raw"), k, "coverage_1sigma") for k in range(3)] for r in rs]
+    line("the total uncertainty is well calibrated as the network gives it (read here: raw 1-sigma coverage "
+         "within 0.55-0.80 on every frequency, the target of this benchmark)",
+         [all(0.55 <= x <= 0.80 for x in c) for c in c1],
+         "1-sigma coverage high/mid/low: " + "; ".join("/".join(f"{x:.2f}" for x in c) for c in c1))
+    parts = {d: [uncertainty_parts(out, k, d) for k in seeds] for d in ("test", "shifted")}
+    if all(parts["shifted"]) and all(parts["test"]):
+        sh = parts["shifted"]
+        line("data uncertainty alone is overconfident out of distribution, the total less so (shifted set, high "
+             "frequency: 1-sigma coverage of s_phi from the data variance alone below 0.683 and below the "
+             "total's)", [p[0]["data"] < 0.683 and p[0]["data"] < p[0]["total"] for p in sh],
+             "1-sigma coverage, data alone / total: " + "; ".join(f"{p[0]['data']:.3f} / {p[0]['total']:.3f}"
+                                                                  for p in sh))
+        pairs = [(t[0]["model_share"], x[0]["model_share"]) for t, x in zip(parts["test"], sh)]
+        line("model uncertainty is larger on surfaces unlike the training data (high frequency: the model "
+             "variance's share of the total, test split against the shifted set)", [b > a for a, b in pairs],
+             "share, test / shifted: " + "; ".join(f"{a:.3f} / {b:.3f}" for a, b in pairs))
+    mc = [get(method(r, "ours-mc"), "network_ms_per_frame") for r in rs]
+    en = [get(method(r, "ours-raw"), "network_ms_per_frame") for r in rs]
+    if all(mc) and all(en):
+        nll = [(unc(method(r, "ours-raw"), 0, "nll"), unc(method(r, "ours-mc"), 0, "nll")) for r in rs]
+        line("the snapshot ensemble costs less at inference than MC dropout (network time per frame, 4 snapshots "
+             "against 8 dropout passes of the high-frequency network, in this run)", [a < b for a, b in zip(en, mc)],
+             "ms per frame, ensemble / MC dropout: " + ", ".join(f"{a:.0f} / {b:.0f}" for a, b in zip(en, mc))
+             + "; NLL high, ensemble / MC dropout: " + ", ".join(f"{a:.3f} / {b:.3f}" for a, b in nll))
+    notes = []
+    if all(parts["test"]):
+        gap = max(abs(p[k]["total"] - c[k]) for p, c in zip(parts["test"], c1) for k in range(3))
+        notes.append(f"\nThe data-alone coverage is computed here from the prediction files; the same code gives "
+                     f"the total's within {gap:.3f} of hsure-eval's raw 1-sigma coverage on the test split (which "
+                     "judges each sigma through the wrapped normal's second moment, [metrics.md](metrics.md)).")
+    return "\n".join(lines + notes)
+
+
 def cpu_model():
     for line in open("/proc/cpuinfo"):
         if line.startswith("model name"):
@@ -738,6 +847,10 @@ def main():
              "the article's objective and schedule unchanged but for their length.")
     s.append("- **enhanced U-Net**: ours with `model.kind=unet` (2 outputs, MSE only), its last snapshot.")
     s.append("- Reference: the exact simulated phase and height, over the composite mask.\n")
+    s.append("## The article's claims at this scale\n")
+    s.append("Each claim of the article read as a test on this benchmark (test split unless stated; ours: the "
+             "ensemble of 4 snapshots, raw), judged on every seed. The tables below hold the figures in full.\n")
+    s.append(claims_section(out, reports) + "\n")
     for name, title in [("test", "In-distribution test split"), ("shifted", "Shifted test set")]:
         if name not in reports:
             continue
