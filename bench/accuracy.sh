@@ -26,7 +26,8 @@
 # article recipe's ensemble (raw and recalibrated), FTP; on the test split
 # and on the shifted set. Then bench/accuracy_report.py writes docs/accuracy.md
 # (with HSURE_ACCURACY_EARLIER=DIR, the OUT of an earlier run at a smaller
-# budget, its figures beside this run's).
+# budget, its figures beside this run's: of this script, or of
+# bench/accuracy_levers.sh, the same recipe on the demo's 80 training scenes).
 # Run it alone: two heavy jobs on 2 cores slow each other several times.
 set -euo pipefail
 cd "$(dirname "$0")/.."

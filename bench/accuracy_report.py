@@ -435,12 +435,21 @@ def budget_table(runs):
     return "\n".join(lines)
 
 
+def inspection(out):
+    """hsure-data inspect of the dataset the networks of OUT trained on: this benchmark's, or the lever study's."""
+    for name in ("test", "demo"):
+        path = os.path.join(out, "data", f"{name}.inspect.json")
+        if os.path.exists(path):
+            return json.load(open(path))
+    sys.exit(f"accuracy_report: no data/test.inspect.json under {out}")
+
+
 def budget_label(out):
-    inspect = json.load(open(os.path.join(out, "data", "test.inspect.json")))
     c = run_config(out, "ours-high")
-    train = inspect.get("split", {}).get("train", "?")
-    return (f"{train} training scenes x {c['train']['epochs']} epochs, ours with dropout {c['model']['dropout']:g} "
-            f"({training_minutes(out):.0f} min of training)")
+    train = inspection(out).get("split", {}).get("train", "?")
+    return (f"{train} training scenes x {c['train']['epochs']} epochs, ours with dropout {c['model']['dropout']:g}, "
+            f"{c['loss'].get('nll_residual', 'channels')} NLL ({training_minutes(out, ['ours']):.0f} min of "
+            "training of ours)")
 
 
 def wrapped_second_moment(s2):
@@ -935,14 +944,16 @@ def main():
     if earlier:
         earlier_test = load(earlier)["test"]
         earlier_commit = str(earlier_test[min(earlier_test)].get("git_commit", "?"))[:7]
-        earlier_inspect = json.load(open(os.path.join(earlier, "data", "test.inspect.json")))
+        earlier_inspect = inspection(earlier)
         same_data = earlier_inspect["scenes"] == inspect["scenes"]
         s.append("## Against an earlier run (test split)\n")
-        s.append(f"The same benchmark in an earlier run (`{os.path.basename(os.path.normpath(earlier))}`, code "
+        s.append(f"An earlier run at another budget (`{os.path.basename(os.path.normpath(earlier))}`: this "
+                 "benchmark, or bench/accuracy_levers.sh at the demo's scale; code "
                  f"{earlier_commit}; ours there: {recipe(earlier, 'ours-high')}) beside this run: what the changes "
                  "between the two buy. "
                  + ("Both used the same scenes, so the test splits are the same." if same_data else
-                    "The same scene generator and seed but fewer scenes, so its test split holds other scenes.")
+                    "Another dataset of the same scene generator (fewer scenes), so its test split holds other "
+                    "scenes.")
                  + "\n")
         s.append(budget_table([(budget_label(earlier), earlier_test), (budget_label(out), reports["test"])])
                  + "\n")
