@@ -4,6 +4,7 @@
 #include <cmath>
 #include <random>
 
+#include "eval/evaluate.h"
 #include "eval/metrics.h"
 #include "util/error.h"
 
@@ -300,4 +301,43 @@ TEST(Metrics, EventProbabilityAurocIsThePairCountAndRightProbabilitiesAreCalibra
   for (double a : pos)
     for (double b : neg) wins += a > b ? 1.0 : a == b ? 0.5 : 0.0;
   EXPECT_NEAR(m.auroc, wins / (static_cast<double>(pos.size()) * neg.size()), 1e-12);
+}
+
+// report.md lists the recalibrated intervals' coverages where a method has
+// them (what meets the coverage targets when the errors are heavy-tailed),
+// with report.json's numbers, and no such table where none has them.
+TEST(Report, ListsTheRecalibratedIntervalsOfTheMethodsThatHaveThem) {
+  const nlohmann::json none = nullptr;
+  const nlohmann::json phi = {{"spearman", 0.5},
+                              {"pearson", none},
+                              {"nll", none},
+                              {"coverage_1sigma", 0.8},
+                              {"coverage_2sigma", 0.97},
+                              {"mace", none},
+                              {"miscalibration_area", none},
+                              {"ence", none},
+                              {"ause", none}};
+  auto frequency = [&](const char* name, bool interval) {
+    nlohmann::json f = {{"name", name}, {"wrapped_phase_mae_rad", 0.1}, {"uncertainty", {{"phi", phi}}}};
+    if (interval)
+      f["uncertainty"]["phi_interval_recalibrated"] = {
+          {"coverage_1sigma", 0.68712}, {"coverage_2sigma", 0.95049}, {"mace", 0.01234}};
+    return f;
+  };
+  auto method = [&](const char* name, nlohmann::json frequencies) {
+    return nlohmann::json{{"name", name},          {"frequencies", frequencies}, {"unwrapped_phase_mae_rad", 0.2},
+                          {"height_mae_mm", 0.05}, {"height_rmse_mm", 0.3},      {"fringe_order_error_rate", 0.004},
+                          {"coverage", 0.99}};
+  };
+  nlohmann::json report = {{"dataset", "d.h5"}, {"reference", "exact"}, {"ence_bins", 10}};
+  report["methods"] = {method("raw", {frequency("high", false), frequency("low", false)}),
+                       method("recalibrated", {frequency("high", true), frequency("low", false)})};
+  const std::string md = format_report(report);
+  EXPECT_NE(md.find("## Recalibrated intervals"), std::string::npos) << md;
+  EXPECT_NE(md.find("| recalibrated | high | 0.687 | 0.950 | 0.012 |\n"), std::string::npos) << md;
+  EXPECT_EQ(md.find("| recalibrated | low | 0.687"), std::string::npos) << md;
+  EXPECT_EQ(md.find("| raw | high | 0.687"), std::string::npos) << md;
+
+  report["methods"].erase(1);
+  EXPECT_EQ(format_report(report).find("## Recalibrated intervals"), std::string::npos);
 }

@@ -350,6 +350,24 @@ std::string format_report(const nlohmann::json& r) {
         << cell(u["mace"], "%.3f") << " | " << cell(u["miscalibration_area"], "%.3f") << " | "
         << cell(u["ence"], "%.3f") << " | " << cell(u["ause"], "%.4f") << " |\n";
     }
+  // The coverages that meet a target under heavy tails: the variance map
+  // above fits the variance (ENCE), these intervals the quantiles.
+  bool any_interval = false;
+  for (const auto& m : r["methods"])
+    for (const auto& f : m["frequencies"])
+      any_interval |= f.contains("uncertainty") && f["uncertainty"].contains("phi_interval_recalibrated");
+  if (any_interval) {
+    s << "\n## Recalibrated intervals (+- s_phi times the quantiles of |r_phi| / s_phi fitted on the validation "
+         "split)\n\n| method | frequency | 1-sigma cov. | 2-sigma cov. | MACE |\n|---|---|---|---|---|\n";
+    for (const auto& m : r["methods"])
+      for (const auto& f : m["frequencies"]) {
+        if (!f.contains("uncertainty") || !f["uncertainty"].contains("phi_interval_recalibrated")) continue;
+        const auto& u = f["uncertainty"]["phi_interval_recalibrated"];
+        s << "| " << m["name"].get<std::string>() << " | " << f["name"].get<std::string>() << " | "
+          << cell(u["coverage_1sigma"], "%.3f") << " | " << cell(u["coverage_2sigma"], "%.3f") << " | "
+          << cell(u["mace"], "%.3f") << " |\n";
+      }
+  }
   bool any_p_order = false;
   for (const auto& m : r["methods"]) any_p_order |= m.contains("order_error_probability");
   if (any_p_order) {
