@@ -284,43 +284,57 @@ def seed_predictions(out, seeds, name):
             yield f, list(f["scene_index"][:])
 
 
-def variance_diagnosis(out, seeds):
-    """Where the raw variance of the high-frequency network stands against the residual it should predict.
+def phase_variances(f, ds, k):
+    """For frequency k of prediction file f on dataset ds: the wrapped phase error against the exact phase and
+    s2_phi from the data variances alone and from the total, by the first-order propagation through atan2 of
+    hsure-infer (docs/method.md), over the composite mask of the prediction's scenes."""
+    import numpy as np
+    idx = list(f["scene_index"][:])
+    mask = ds["mask"][idx] > 0
+    n, d = f["mu_n"][:, k][mask], f["mu_d"][:, k][mask]
+    e = np.angle(np.exp(1j * (f["phase_wrapped"][:, k][mask] - ds["truth/phase"][idx][:, k][mask])))
+    amp2 = (n * n + d * d + 1e-12) ** 2
+    data = (d * d * f["s2_data_n"][:, k][mask] + n * n * f["s2_data_d"][:, k][mask]) / amp2
+    total = data + (d * d * f["s2_model_n"][:, k][mask] + n * n * f["s2_model_d"][:, k][mask]) / amp2
+    ok = np.isfinite(e) & np.isfinite(total) & (data > 0)
+    return e[ok], data[ok], total[ok]
 
-    Per seed, on the test split over the composite mask, for the numerator channel: the median squared
-    residual of the ensemble's mean against the label beside the median data variance (a typical pixel),
-    the mean model variance, mean(r2 / s2_total) (what the variance-scale recalibration fits: 1 when
-    calibrated), and the 5-95% spread of log s2_data beside that of log r2 (a variance that tracks the
-    error must spread too)."""
+
+def variance_diagnosis(out, seeds):
+    """Where the raw phase variance of the high-frequency network stands against the error it should predict.
+
+    Per seed, on the test split over the composite mask: the median squared wrapped error beside the median
+    s2_phi of the data variances alone and of the total (a typical pixel), mean(e2 / s2_phi) of each (1 when
+    the variance is calibrated; below 1: too wide), and the 5-95% spread of log s2_phi beside that of log e2
+    (a variance that tracks the error must spread too)."""
     try:
         import h5py
         import numpy as np
     except ImportError:
         return "(h5py or numpy missing: no diagnosis)"
     ds = h5py.File(os.path.join(out, "data", "test.h5"), "r")
-    rows = ["| high-frequency network | median r^2 (label) | median s2_data | mean s2_model | mean r^2 / s2_total "
-            "| mean r^2 / s2_data | log s2_data, 5-95% | log r^2, 5-95% |", "|---|---|---|---|---|---|---|---|"]
+    rows = ["| high-frequency network | median e^2 | median s2_phi, data | median s2_phi, total | mean e^2 / s2_phi, "
+            "total | mean e^2 / s2_phi, data | log s2_phi, 5-95% | log e^2, 5-95% |", "|---|---|---|---|---|---|---|---|"]
     for label, name in VARIANCE_ROWS:
-        cells = {k: [] for k in ("r2", "data", "model", "ratio", "ratio_data", "spread", "rspread")}
-        for f, idx in seed_predictions(out, seeds, name):
-            mask = ds["mask"][idx] > 0
-            r2 = ((f["mu_n"][:, 0] - ds["n_star"][idx][:, 0])[mask]) ** 2
-            data = f["s2_data_n"][:, 0][mask]
-            cells["r2"].append(np.median(r2))
+        cells = {k: [] for k in ("e2", "data", "total", "ratio", "ratio_data", "spread", "espread")}
+        for f, _ in seed_predictions(out, seeds, name):
+            e, data, total = phase_variances(f, ds, 0)
+            e2 = e * e
+            cells["e2"].append(np.median(e2))
             cells["data"].append(np.median(data))
-            cells["model"].append(f["s2_model_n"][:, 0][mask].mean())
-            cells["ratio"].append((r2 / f["s2_total_n"][:, 0][mask]).mean())
-            cells["ratio_data"].append((r2 / data).mean())
-            lo, hi = np.percentile(np.log(data), [5, 95])
+            cells["total"].append(np.median(total))
+            cells["ratio"].append((e2 / total).mean())
+            cells["ratio_data"].append((e2 / data).mean())
+            lo, hi = np.percentile(np.log(total), [5, 95])
             cells["spread"].append(hi - lo)
-            lo, hi = np.percentile(np.log(r2 + 1e-30), [5, 95])
-            cells["rspread"].append(hi - lo)
-        if not cells["r2"]:
+            lo, hi = np.percentile(np.log(e2 + 1e-30), [5, 95])
+            cells["espread"].append(hi - lo)
+        if not cells["e2"]:
             continue
         rows.append(f"| {label} | " + " | ".join([
-            stats(cells["r2"], "{:.2e}"), stats(cells["data"], "{:.2e}"), stats(cells["model"], "{:.2e}"),
+            stats(cells["e2"], "{:.2e}"), stats(cells["data"], "{:.2e}"), stats(cells["total"], "{:.2e}"),
             stats(cells["ratio"], "{:.3f}"), stats(cells["ratio_data"], "{:.3f}"), stats(cells["spread"], "{:.2f} nats"),
-            stats(cells["rspread"], "{:.2f} nats")]) + " |")
+            stats(cells["espread"], "{:.2f} nats")]) + " |")
     return "\n".join(rows)
 
 
@@ -689,9 +703,9 @@ def targets(reports, recipe, out_dir=None):
 
 def uncertainty_parts(out, seed, dataset):
     """Per frequency, from seed's raw ensemble prediction of ours on dataset ("test" or "shifted"), over the
-    composite mask: the 1-sigma coverage of s_phi from the total variance and from the data variance alone
-    (the same first-order propagation through atan2 as hsure-infer, docs/method.md), and the model
-    variance's share of the total (mean s2_model / mean s2_total over N and D). None without the files."""
+    composite mask: the 1-sigma coverage of s_phi from the total variance and from the data variance alone,
+    and the median over the pixels of the model variance's share of s2_phi (phase_variances; a mean would be
+    that of the few pixels of tiny amplitude, whose s2_phi is huge). None without the files."""
     import h5py
     import numpy as np
     pred = os.path.join(out, "pred", f"s{seed}", f"{dataset}-ours-raw.h5")
@@ -699,23 +713,12 @@ def uncertainty_parts(out, seed, dataset):
         return None
     f = h5py.File(pred, "r")
     ds = h5py.File(os.path.join(out, "data", f"{dataset}.h5"), "r")
-    idx = list(f["scene_index"][:])
-    mask = ds["mask"][idx] > 0
-    truth = ds["truth/phase"][idx]
     parts = []
     for k in range(3):
-        n, d = f["mu_n"][:, k][mask], f["mu_d"][:, k][mask]
-        e = np.angle(np.exp(1j * (f["phase_wrapped"][:, k][mask] - truth[:, k][mask])))
-        amp2 = (n * n + d * d + 1e-12) ** 2
-
-        def cover(s2n, s2d):
-            s2 = (d * d * s2n + n * n * s2d) / amp2
-            ok = np.isfinite(s2) & np.isfinite(e)
-            return float(np.mean(np.abs(e[ok]) <= np.sqrt(s2[ok])))
-        s2n, s2d = f["s2_data_n"][:, k][mask], f["s2_data_d"][:, k][mask]
-        mn, md = f["s2_model_n"][:, k][mask], f["s2_model_d"][:, k][mask]
-        parts.append({"total": cover(s2n + mn, s2d + md), "data": cover(s2n, s2d),
-                      "model_share": float((mn.mean() + md.mean()) / (s2n.mean() + mn.mean() + s2d.mean() + md.mean()))})
+        e, data, total = phase_variances(f, ds, k)
+        parts.append({"total": float(np.mean(np.abs(e) <= np.sqrt(total))),
+                      "data": float(np.mean(np.abs(e) <= np.sqrt(data))),
+                      "model_share": float(np.median(1 - data / total))})
     return parts
 
 
@@ -777,7 +780,7 @@ def claims_section(out, reports):
                                                                   for p in sh))
         pairs = [(t[0]["model_share"], x[0]["model_share"]) for t, x in zip(parts["test"], sh)]
         line("model uncertainty is larger on surfaces unlike the training data (high frequency: the model "
-             "variance's share of the total, test split against the shifted set)", [b > a for a, b in pairs],
+             "variance's share of s2_phi, the median over the pixels, test split against the shifted set)", [b > a for a, b in pairs],
              "share, test / shifted: " + "; ".join(f"{a:.3f} / {b:.3f}" for a, b in pairs))
     mc = [get(method(r, "ours-mc"), "network_ms_per_frame") for r in rs]
     en = [get(method(r, "ours-raw"), "network_ms_per_frame") for r in rs]
@@ -907,33 +910,33 @@ def main():
     s.append(lever_table(reports["test"]) + "\n")
     s.append("Against ours, seed by seed (ratio of the means over seeds; below 1: the row's setting does better than ours):\n")
     s.append(lever_reading(reports["test"]) + "\n")
-    s.append("## Why the raw variance is too wide\n")
+    s.append("## Where the raw variance stands against the error\n")
     s.append("A network that learns its variance with the NLL should give, on data like its training data, "
-             "variances whose ratio to the squared residual averages 1 (the variance-scale recalibration fits that "
-             "mean; below 1: too wide). The table holds the high-frequency network's numerator channel on the test "
-             "split over the composite mask (r: the ensemble mean's residual against the PSP label; s2_data: the "
-             "mean of the snapshots' variances; s2_model: the spread of their means). Three causes, each with its "
-             "measurement on this page: (1) with dropout on while the variance learns, it learns training-mode "
-             "residuals, larger than those of the network that measures (the dropout-0.1 row; ours has none "
-             "since this was measured); (2) the ensemble "
-             "adds the spread of the snapshots' means to the mean of their variances, while at this budget most "
-             "of the residual is the networks' own error (the high-frequency wrapped MAE is several times the "
-             "label floor), which each snapshot's variance has already learnt from its residuals, so that error "
-             "is counted twice; how much this adds is the difference between the raw coverage of each snapshot "
-             "alone and of the ensembles in the snapshot table, and between mean r^2 / s2_data and "
-             "r^2 / s2_total here; (3) the variance head, "
-             "a 1x1 convolution of decoder features, spreads its log-variance over one to two nats. The squared "
-             "residuals spread over about seven, but a calibrated Gaussian already spreads log r^2 over 6.9 nats "
-             "between its 5th and 95th percentiles (log of the chi-square quantiles 3.84 / 0.0039), so only the "
-             "excess over 6.9 is structure the head could have followed. With "
-             f"Adam (each parameter moves by about lr per step) the log-variance bias could move by well under "
-             f"one nat in the ~{steps} steps of this budget at the article's rate, which is why its rows learn "
-             "100x faster in ours.\n")
+             "variances whose ratio to the squared error averages 1 (the variance map fits that mean per bin; "
+             "below 1: too wide). The table holds the high-frequency phase on the test split over the composite "
+             "mask (e: the ensemble's wrapped phase error against the exact phase; s2_phi propagated through atan2 "
+             "from the data variances alone, the mean of the snapshots', and from the total, which adds the "
+             "spread of the snapshots' means). Three effects, each with its measurement on this page: (1) with "
+             "dropout on while the variance learns, it learns training-mode residuals, larger than those of the "
+             "network that measures (the dropout-0.1 row); (2) the ensemble adds the spread of the snapshots' "
+             "means to the mean of their variances, while at this budget most of the error is the networks' own "
+             "(the high-frequency wrapped MAE is several times the label floor), which each snapshot's variance "
+             "has already learnt from its residuals, so that error is counted twice: the difference between the "
+             "two mean ratios here, and between the raw coverage of each snapshot alone and of the ensembles in the "
+             "snapshot table; (3) a calibrated Gaussian spreads log e^2 over 6.9 nats between its 5th and 95th "
+             "percentiles (log of the chi-square quantiles 3.84 / 0.0039), so only the excess of the errors' "
+             "spread over 6.9 nats is structure a variance could follow, and the spread of log s2_phi is how much "
+             "of it the head does follow. With Adam (each parameter moves by about lr per step) the log-variance "
+             f"bias could move by well under one nat in the ~{steps} steps of this budget at the article's rate, "
+             "which is why its rows learn 100x faster in ours.\n")
     s.append(variance_diagnosis(out, seeds) + "\n")
     s.append("## Learning curves\n")
     s.append("Validation MSE of the means (`val_mse` of `metrics.jsonl`, full-scale units squared) at a few epochs, "
              "mean [min, max] over seeds: how far each network is from converged when the budget ends, and how "
-             "fast the heteroscedastic networks learn their means next to the plain U-Net.\n")
+             "fast the heteroscedastic networks learn their means next to the plain U-Net. The MSE counts both "
+             "components of the (N, D) residual; with `loss.nll_residual: phase` (ours) the NLL's much larger "
+             "weight goes to the phase component alone and the amplitude is left to the MSE, so ours' val_mse "
+             "can stall or rise while its phase error falls (the accuracy tables).\n")
     s.append(learning_curves(out, epochs) + "\n")
     s.append("## Where the order errors are (test split)\n")
     s.append("An order error is a pixel whose absolute phase is off by more than pi, a whole fringe. Near an edge "
