@@ -89,9 +89,9 @@ def unc(m, f, key, kind="phi"):
     return get(m, "frequencies", f, "uncertainty", kind, key)
 
 
-def best_snapshot(report, key):
-    """The best of the ensemble's snapshots alone, by the metric key(m)."""
-    vals = [key(method(report, f"ours-only{k}")) for k in range(1, 5) if method(report, f"ours-only{k}")]
+def best_snapshot(report, key, recipe="ours"):
+    """The best of the recipe's snapshots alone, by the metric key(m)."""
+    vals = [key(method(report, f"{recipe}-only{k}")) for k in range(1, 5) if method(report, f"{recipe}-only{k}")]
     vals = [v for v in vals if v is not None]
     return min(vals) if vals else None
 
@@ -650,16 +650,15 @@ def targets(reports, recipe, out_dir=None):
         out.append(f"| ... and at least 1.2x lower on the mean over seeds (the article: 1.8x) | "
                    f"{'holds' if mean >= 1.2 else 'does not hold'} (on the mean) | mean U-Net / mean ensemble = "
                    f"{mean:.2f} |")
-    for what, key in [("height MAE", lambda m: get(m, "height_mae_mm")), ("wrapped MAE high", lambda m: wrapped(m, 0))]:
-        ratio = [key(e) / min(key(m) for m in snaps) for e, snaps in zip(ens, snapshots)]
-        line(f"the ensemble no worse than its best single snapshot ({what})", [x <= 1 for x in ratio],
-             "ensemble / best snapshot per seed: " + ", ".join(f"{x:.3f}" for x in ratio))
     last2 = [method(r, f"{recipe}-last2") for r in rs]
+    against_snapshots = [("the ensemble no worse than its best single snapshot", ens)]
     if all(last2):
+        against_snapshots.append(("... the ensemble of the last 2 snapshots instead", last2))
+    for claim, ms in against_snapshots:
         for what, key in [("height MAE", lambda m: get(m, "height_mae_mm")),
                           ("wrapped MAE high", lambda m: wrapped(m, 0))]:
-            ratio = [key(e) / min(key(m) for m in snaps) for e, snaps in zip(last2, snapshots)]
-            line(f"... the ensemble of the last 2 snapshots instead ({what})", [x <= 1 for x in ratio],
+            ratio = [key(e) / best_snapshot(r, key, recipe) for e, r in zip(ms, rs)]
+            line(f"{claim} ({what})", [x <= 1 for x in ratio],
                  "ensemble / best snapshot per seed: " + ", ".join(f"{x:.3f}" for x in ratio))
     if out_dir:
         # The best snapshot above is picked on the test split itself, which favours it by chance (the least of
