@@ -351,38 +351,35 @@ std::string format_report(const nlohmann::json& r) {
         << cell(u["ence"], "%.3f") << " | " << cell(u["ause"], "%.4f") << " |\n";
     }
   // The coverages that meet a target under heavy tails: the variance map
-  // above fits the variance (ENCE), these intervals the quantiles.
-  bool any_interval = false;
+  // above fits the variance (ENCE), these intervals the quantiles. Rows
+  // first, so each table is written only where a method has its numbers.
+  std::ostringstream intervals;
   for (const auto& m : r["methods"])
-    for (const auto& f : m["frequencies"])
-      any_interval |= f.contains("uncertainty") && f["uncertainty"].contains("phi_interval_recalibrated");
-  if (any_interval) {
+    for (const auto& f : m["frequencies"]) {
+      if (!f.contains("uncertainty") || !f["uncertainty"].contains("phi_interval_recalibrated")) continue;
+      const auto& u = f["uncertainty"]["phi_interval_recalibrated"];
+      intervals << "| " << m["name"].get<std::string>() << " | " << f["name"].get<std::string>() << " | "
+                << cell(u["coverage_1sigma"], "%.3f") << " | " << cell(u["coverage_2sigma"], "%.3f") << " | "
+                << cell(u["mace"], "%.3f") << " |\n";
+    }
+  if (!intervals.str().empty())
     s << "\n## Recalibrated intervals (+- s_phi times the quantiles of |r_phi| / s_phi fitted on the validation "
-         "split)\n\n| method | frequency | 1-sigma cov. | 2-sigma cov. | MACE |\n|---|---|---|---|---|\n";
-    for (const auto& m : r["methods"])
-      for (const auto& f : m["frequencies"]) {
-        if (!f.contains("uncertainty") || !f["uncertainty"].contains("phi_interval_recalibrated")) continue;
-        const auto& u = f["uncertainty"]["phi_interval_recalibrated"];
-        s << "| " << m["name"].get<std::string>() << " | " << f["name"].get<std::string>() << " | "
-          << cell(u["coverage_1sigma"], "%.3f") << " | " << cell(u["coverage_2sigma"], "%.3f") << " | "
-          << cell(u["mace"], "%.3f") << " |\n";
-      }
+         "split)\n\n| method | frequency | 1-sigma cov. | 2-sigma cov. | MACE |\n|---|---|---|---|---|\n"
+      << intervals.str();
+  std::ostringstream p_order;
+  for (const auto& m : r["methods"]) {
+    if (!m.contains("order_error_probability")) continue;
+    const auto& o = m["order_error_probability"];
+    p_order << "| " << m["name"].get<std::string>() << " | " << percent_cell(o["observed_rate"]) << " | "
+            << percent_cell(o["mean_probability"]) << " | " << cell(o["brier"], "%.5f") << " | "
+            << cell(o["auroc"], "%.3f") << " | " << percent_cell(o["flagged"]) << " | " << cell(o["precision"], "%.3f")
+            << " | " << cell(o["recall"], "%.3f") << " | " << percent_cell(o["unflagged_rate"]) << " |\n";
   }
-  bool any_p_order = false;
-  for (const auto& m : r["methods"]) any_p_order |= m.contains("order_error_probability");
-  if (any_p_order) {
+  if (!p_order.str().empty())
     s << "\n## Fringe-order errors against p_order_error\n\n| method | order errors | mean p_order_error | Brier | "
          "AUROC | flagged (p > 0.5) | precision | recall | order errors left "
-         "|\n|---|---|---|---|---|---|---|---|---|\n";
-    for (const auto& m : r["methods"]) {
-      if (!m.contains("order_error_probability")) continue;
-      const auto& o = m["order_error_probability"];
-      s << "| " << m["name"].get<std::string>() << " | " << percent_cell(o["observed_rate"]) << " | "
-        << percent_cell(o["mean_probability"]) << " | " << cell(o["brier"], "%.5f") << " | " << cell(o["auroc"], "%.3f")
-        << " | " << percent_cell(o["flagged"]) << " | " << cell(o["precision"], "%.3f") << " | "
-        << cell(o["recall"], "%.3f") << " | " << percent_cell(o["unflagged_rate"]) << " |\n";
-    }
-  }
+         "|\n|---|---|---|---|---|---|---|---|---|\n"
+      << p_order.str();
   for (const auto& m : r["methods"])
     if (m.contains("height_mae_mm_by_object")) {
       s << "\nHeight MAE by object (" << m["name"].get<std::string>() << "):";
