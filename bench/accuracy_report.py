@@ -271,7 +271,9 @@ def lever_reading(reports):
     return "\n".join(out)
 
 
-VARIANCE_ROWS = [("ours (no dropout)", "ours-raw"), ("dropout 0.1", "lever-dropout01")]
+# (label, prediction, frequency): ours on every frequency, the dropout lever on the one it changes.
+VARIANCE_ROWS = [("ours (no dropout), high", "ours-raw", 0), ("ours, mid", "ours-raw", 1), ("ours, low", "ours-raw", 2),
+                 ("dropout 0.1, high", "lever-dropout01", 0)]
 
 
 def seed_predictions(out, seeds, name):
@@ -301,30 +303,33 @@ def phase_variances(f, ds, k):
 
 
 def variance_diagnosis(out, seeds):
-    """Where the raw phase variance of the high-frequency network stands against the error it should predict.
+    """Where the raw phase variance stands against the error it should predict, per frequency.
 
     Per seed, on the test split over the composite mask: the median squared wrapped error beside the median
     s2_phi of the data variances alone and of the total (a typical pixel), mean(e2 / s2_phi) of each (1 when
-    the variance is calibrated; below 1: too wide), and the 5-95% spread of log s2_phi beside that of log e2
-    (a variance that tracks the error must spread too)."""
+    the variance is calibrated; below 1: too wide), the median of e2 / s2_phi (0.455 for Gaussian errors of the
+    stated variance; far below it with a mean near 1: heavy tails), and the 5-95% spread of log s2_phi beside
+    that of log e2 (a variance that tracks the error must spread too)."""
     try:
         import h5py
         import numpy as np
     except ImportError:
         return "(h5py or numpy missing: no diagnosis)"
     ds = h5py.File(os.path.join(out, "data", "test.h5"), "r")
-    rows = ["| high-frequency network | median e^2 | median s2_phi, data | median s2_phi, total | mean e^2 / s2_phi, "
-            "total | mean e^2 / s2_phi, data | log s2_phi, 5-95% | log e^2, 5-95% |", "|---|---|---|---|---|---|---|---|"]
-    for label, name in VARIANCE_ROWS:
-        cells = {k: [] for k in ("e2", "data", "total", "ratio", "ratio_data", "spread", "espread")}
+    rows = ["| network, frequency | median e^2 | median s2_phi, data | median s2_phi, total | mean e^2 / s2_phi, "
+            "total | mean e^2 / s2_phi, data | median e^2 / s2_phi, total (Gaussian: 0.455) | log s2_phi, 5-95% | "
+            "log e^2, 5-95% |", "|---|---|---|---|---|---|---|---|---|"]
+    for label, name, k in VARIANCE_ROWS:
+        cells = {c: [] for c in ("e2", "data", "total", "ratio", "ratio_data", "median_ratio", "spread", "espread")}
         for f, _ in seed_predictions(out, seeds, name):
-            e, data, total = phase_variances(f, ds, 0)
+            e, data, total = phase_variances(f, ds, k)
             e2 = e * e
             cells["e2"].append(np.median(e2))
             cells["data"].append(np.median(data))
             cells["total"].append(np.median(total))
             cells["ratio"].append((e2 / total).mean())
             cells["ratio_data"].append((e2 / data).mean())
+            cells["median_ratio"].append(np.median(e2 / total))
             lo, hi = np.percentile(np.log(total), [5, 95])
             cells["spread"].append(hi - lo)
             lo, hi = np.percentile(np.log(e2 + 1e-30), [5, 95])
@@ -333,8 +338,8 @@ def variance_diagnosis(out, seeds):
             continue
         rows.append(f"| {label} | " + " | ".join([
             stats(cells["e2"], "{:.2e}"), stats(cells["data"], "{:.2e}"), stats(cells["total"], "{:.2e}"),
-            stats(cells["ratio"], "{:.3f}"), stats(cells["ratio_data"], "{:.3f}"), stats(cells["spread"], "{:.2f} nats"),
-            stats(cells["espread"], "{:.2f} nats")]) + " |")
+            stats(cells["ratio"], "{:.3f}"), stats(cells["ratio_data"], "{:.3f}"), stats(cells["median_ratio"], "{:.3f}"),
+            stats(cells["spread"], "{:.2f} nats"), stats(cells["espread"], "{:.2f} nats")]) + " |")
     return "\n".join(rows)
 
 
@@ -618,6 +623,13 @@ def val_picked_snapshot(out, seed, recipe, freq="high"):
     return 1 + min(range(len(epochs)), key=lambda k: val[epochs[k]])
 
 
+def verdict(oks):
+    """A claim or target judged per seed: it holds only if it holds on every seed; either way, on how many."""
+    oks = [bool(x) for x in oks]
+    held = f"{sum(oks)} of {len(oks)} seeds"
+    return f"holds ({held})" if oks and all(oks) else f"does not hold (holds on {held})"
+
+
 def targets(reports, recipe, out_dir=None):
     """The targets of the accuracy benchmark, per seed, for one recipe's predictions (ensemble unless stated)."""
     rs = [r for _, r in sorted(reports.items())]
@@ -628,9 +640,7 @@ def targets(reports, recipe, out_dir=None):
     out = []
 
     def line(target, oks, figures):
-        n = len(oks)
-        verdict = "holds" if n and all(oks) else "does not hold"
-        out.append(f"| {target} | {verdict} ({sum(oks)} of {n} seeds) | {figures} |")
+        out.append(f"| {target} | {verdict(oks)} | {figures} |")
 
     def within(values, lo, hi):
         return all(v is not None and lo <= v <= hi for v in values)
@@ -729,9 +739,7 @@ def claims_section(out, reports):
     lines = ["| the article's claim | at this scale | figures (per seed) |", "|---|---|---|"]
 
     def line(claim, oks, figures):
-        oks = [bool(x) for x in oks]
-        verdict = "holds" if oks and all(oks) else "does not hold"
-        lines.append(f"| {claim} | {verdict} ({sum(oks)} of {len(oks)} seeds) | {figures} |")
+        lines.append(f"| {claim} | {verdict(oks)} | {figures} |")
 
     def height(r, name):
         return get(method(r, name), "height_mae_mm")
@@ -912,7 +920,7 @@ def main():
     s.append("## Where the raw variance stands against the error\n")
     s.append("A network that learns its variance with the NLL should give, on data like its training data, "
              "variances whose ratio to the squared error averages 1 (the variance map fits that mean per bin; "
-             "below 1: too wide). The table holds the high-frequency phase on the test split over the composite "
+             "below 1: too wide). The table holds each frequency's phase on the test split over the composite "
              "mask (e: the ensemble's wrapped phase error against the exact phase; s2_phi propagated through atan2 "
              "from the data variances alone, the mean of the snapshots', and from the total, which adds the "
              "spread of the snapshots' means). Three effects, each with its measurement on this page: (1) with "
@@ -949,8 +957,10 @@ def main():
         earlier_inspect = inspection(earlier)
         same_data = earlier_inspect["scenes"] == inspect["scenes"]
         s.append("## Against an earlier run (test split)\n")
-        s.append(f"An earlier run at another budget (`{os.path.basename(os.path.normpath(earlier))}`: this "
-                 "benchmark, or bench/accuracy_levers.sh at the demo's scale; code "
+        lever_study = os.path.exists(os.path.join(earlier, "data", "demo.inspect.json"))
+        s.append(f"An earlier run at another budget (`{os.path.basename(os.path.normpath(earlier))}`: "
+                 + ("bench/accuracy_levers.sh, the demo's dataset" if lever_study else "this benchmark")
+                 + "; code "
                  f"{earlier_commit}; ours there: {recipe(earlier, 'ours-high')}) beside this run: what the changes "
                  "between the two buy. "
                  + ("Both used the same scenes, so the test splits are the same." if same_data else
@@ -1010,7 +1020,8 @@ def main():
              "(table above), without assuming a form.")
     s.append("- Snapshot weighting by validation NLL: not implemented. Snapshot selection was measured instead (the "
              "ensemble of the last 2 snapshots, `hsure-infer measure --snapshots 2`, in the tables above): the "
-             "snapshots still improve from one cycle to the next at this budget (learning curves), so the earlier "
+             "snapshots still improve from one cycle to the next at this budget (the snapshot table: the high-frequency "
+             "wrapped MAE falls from each snapshot to the next), so the earlier "
              "ones pull an average of all four down.\n")
     s.append("## How this page is made\n")
     s.append("`bench/accuracy.sh [OUT]` simulates the two datasets, trains every network (resumable: rerun it to "
