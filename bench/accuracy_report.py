@@ -343,6 +343,101 @@ def variance_diagnosis(out, seeds):
     return "\n".join(rows)
 
 
+def batchnorm_modes(out, seeds, batch=4):
+    """The variance head under BatchNorm's two modes: the training loss fits the variance of a network whose
+    BatchNorm normalises by each batch's statistics; hsure-infer measures with the running statistics.
+
+    Per seed and frequency, the last snapshot of ours on the training split's images (the network's own training
+    data, so no generalisation gap), in batches of `batch` (the training batch size) in a fixed random order:
+    mean and median of z^2 = r^2 / s2 and the 1-sigma coverage |r| < s, with r the label residual across the
+    predicted phasor and s2 the variance the phase NLL gives it (src/train/loss.cpp), in eval mode (running
+    statistics) and in training mode (batch statistics; no dropout in ours). Needs PyTorch (Debian's python3-torch)
+    and the network oracle of tests/reference/hsunet.py, whose parameter names are the snapshots'."""
+    try:
+        import h5py
+        import numpy as np
+        import torch
+        import torch.nn.functional as F
+        import yaml
+        sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "tests", "reference"))
+        from hsunet import UNet
+    except ImportError:
+        return "(PyTorch, h5py or numpy missing: not measured)"
+    torch.set_num_threads(os.cpu_count() or 1)
+    ds = h5py.File(os.path.join(out, "data", "test.h5"), "r")
+    train_idx = [int(i) for i in np.where(ds["split"][:] == 0)[0]]
+    x = torch.from_numpy(ds["hfcf"][train_idx].astype(np.float32) / 255.0)[:, None]
+    mask = torch.from_numpy(ds["mask"][train_idx] > 0)
+    cells, shift = {}, {}  # shift: (seed, frequency) -> eval / training mean z^2
+    for seed in seeds:
+        for k, freq in enumerate(FREQS):
+            run = os.path.join(out, "runs", f"s{seed}", f"ours-{freq}")
+            snaps = sorted(glob.glob(os.path.join(run, "snapshots", "*.pt")))
+            if not snaps:
+                continue
+            c = yaml.safe_load(open(os.path.join(run, "config.yaml")))
+            lo, hi = c["loss"]["logvar_min"], c["loss"]["logvar_max"]
+            net = UNet(1, 4, c["model"]["width"], c["model"]["depth"], c["model"]["dropout"])
+            state = torch.jit.load(snaps[-1]).state_dict()
+            net.load_state_dict({name[len("model."):]: v for name, v in state.items()
+                                 if name.startswith("model.") and "num_batches_tracked" not in name})
+            tn = torch.from_numpy(ds["n_star"][train_idx][:, k])
+            td = torch.from_numpy(ds["d_star"][train_idx][:, k])
+            mean_z2 = {}
+            for mode in ("eval", "train"):
+                net.train(mode == "train")
+                torch.manual_seed(seed)
+                order = torch.randperm(len(train_idx))
+                z2 = []
+                with torch.no_grad():
+                    for b in range(0, len(order), batch):
+                        sel = order[b:b + batch]
+                        y = net(x[sel])
+                        n, d = y[:, 0], y[:, 1]
+                        log_s2 = lo + F.softplus(hi - F.softplus(hi - y[:, 2:4]) - lo)
+                        across = ((n - tn[sel]) * d - (d - td[sel]) * n) * torch.rsqrt(n * n + d * d + 2e-12)
+                        w_n, w_d = d * d + 1e-12, n * n + 1e-12
+                        s2 = (w_n * log_s2[:, 0].exp() + w_d * log_s2[:, 1].exp()) / (w_n + w_d)
+                        m = mask[sel]
+                        z2.append((across[m] ** 2 / s2[m]).double())
+                z2 = torch.cat(z2)
+                for key, v in (("mean", z2.mean()), ("median", z2.median()), ("cov", (z2 < 1).double().mean())):
+                    cells.setdefault((freq, mode, key), []).append(v.item())
+                mean_z2[mode] = z2.mean().item()
+            shift[(seed, freq)] = mean_z2["eval"] / mean_z2["train"]
+    if not cells:
+        return "(no snapshots of ours: not measured)"
+    # What undoing the shift would give where it matters, the ensemble on the test split: its s2_phi times
+    # each seed's eval / training ratio of the mean z^2 (a variance that eval mode widens by 1 / ratio).
+    for seed in seeds:
+        path = os.path.join(out, "pred", f"s{seed}", "test-ours-raw.h5")
+        if not os.path.exists(path):
+            continue
+        f = h5py.File(path, "r")
+        for k, freq in enumerate(FREQS):
+            if (seed, freq) not in shift:
+                continue
+            e, _, total = phase_variances(f, ds, k)
+            cells.setdefault((freq, "test", "raw"), []).append(float(np.mean(np.abs(e) < np.sqrt(total))))
+            cells.setdefault((freq, "test", "undone"), []).append(
+                float(np.mean(np.abs(e) < np.sqrt(shift[(seed, freq)] * total))))
+    rows = ["| frequency | mean z^2, eval mode | mean z^2, training mode | eval / training | median z^2, eval "
+            "(Gaussian: 0.455) | median z^2, training | 1-sigma coverage, eval (Gaussian: 0.683) | 1-sigma coverage, "
+            "training | test split, ensemble: raw 1-sigma coverage | ... with s2_phi x (eval / training) |",
+            "|---|---|---|---|---|---|---|---|---|---|"]
+    for freq in FREQS:
+        if (freq, "eval", "mean") not in cells:
+            continue
+        rows.append(f"| {freq} | " + " | ".join([
+            stats(cells[(freq, "eval", "mean")], "{:.3f}"), stats(cells[(freq, "train", "mean")], "{:.3f}"),
+            stats([v for (_, f), v in sorted(shift.items()) if f == freq], "{:.2f}"),
+            stats(cells[(freq, "eval", "median")], "{:.3f}"),
+            stats(cells[(freq, "train", "median")], "{:.3f}"), stats(cells[(freq, "eval", "cov")], "{:.3f}"),
+            stats(cells[(freq, "train", "cov")], "{:.3f}"), stats(cells.get((freq, "test", "raw"), []), "{:.3f}"),
+            stats(cells.get((freq, "test", "undone"), []), "{:.3f}")]) + " |")
+    return "\n".join(rows)
+
+
 def run_values(out, key):
     """The values of one key of every run's run.json, joined."""
     values = set()
@@ -937,6 +1032,18 @@ def main():
              f"bias could move by well under one nat in the ~{steps} steps of this budget at the article's rate, "
              "which is why its rows learn 100x faster in ours.\n")
     s.append(variance_diagnosis(out, seeds) + "\n")
+    s.append("A fourth effect, BatchNorm's two modes: the NLL fits the variance of the network in training mode, "
+             "whose BatchNorm layers normalise by the statistics of each batch of 4 images, while hsure-infer "
+             "measures in eval mode, with the running statistics. The table runs the last snapshot of ours on its "
+             "own training images (no generalisation gap) in both modes, in batches of 4 as in training, and "
+             "compares the label residual across the predicted phasor with the variance the phase NLL gives it "
+             "(z^2 = r^2 / s2; mean 1 where the NLL's fit is exact): where eval mode's mean z^2 is below "
+             "training mode's, the running statistics widen the variance head's output (the means move far less): "
+             "the NLL never sees it, since it only trains in training mode, while the variance map, fitted on val "
+             "in eval mode, does. A median z^2 below 0.455 in training mode too is the heavy tail, which no scale "
+             "corrects. The last two columns ask what undoing the shift alone would give the raw coverage of "
+             "the ensemble on the test split (its s2_phi times each seed's eval / training ratio).\n")
+    s.append(batchnorm_modes(out, seeds) + "\n")
     s.append("## Learning curves\n")
     s.append("Validation MSE of the means (`val_mse` of `metrics.jsonl`, full-scale units squared) at a few epochs, "
              "mean [min, max] over seeds: how far each network is from converged when the budget ends, and how "
