@@ -106,9 +106,9 @@ for seed in $SEEDS; do
   log "predictions of seed $seed"
   # Raw predictions first: the recalibration is fitted on the val split of each ensemble.
   measure "$P/ours-val.h5" "$ID" val "${ours[@]}" --no-recalibration
-  [ -f "$R/ours-high/recalibration.json" ] || recalibrate "$P/ours-val.h5"
+  grep -qs '"fitted_for"' "$R/ours-high/recalibration.json" || recalibrate "$P/ours-val.h5"
   measure "$P/article-val.h5" "$ID" val "${article[@]}" --no-recalibration
-  [ -f "$R/article-high/recalibration.json" ] || recalibrate "$P/article-val.h5"
+  grep -qs '"fitted_for"' "$R/article-high/recalibration.json" || recalibrate "$P/article-val.h5"
   for set in test shifted; do
     data=$ID split=test
     [ $set = shifted ] && data=$SHIFTED split=all

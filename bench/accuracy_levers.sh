@@ -94,7 +94,7 @@ for seed in $SEEDS; do
   for recipe in ours $LEVERS; do
     runs=(--run "$R/$recipe-high" --run "$R/$recipe-mid" --run "$R/$recipe-low")
     measure "$P/val-$recipe.h5" "$ID" val "${runs[@]}" --no-recalibration
-    [ -f "$R/$recipe-high/recalibration.json" ] ||
+    grep -qs '"fitted_for"' "$R/$recipe-high/recalibration.json" ||
       "$EVAL" --data "$ID" --pred "val=$P/val-$recipe.h5" --fit-recalibration val > /dev/null
   done
   for set in test shifted; do

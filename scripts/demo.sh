@@ -72,7 +72,7 @@ infer "$PRED/unet.h5" "${unet[@]}" --snapshots last --name "enhanced U-Net"
 [ -f "$PRED/ftp.h5" ] || "$INFER" ftp --data "$OUT/data/demo.h5" --out "$PRED/ftp.h5" --maps 2
 # Beyond the article: the ensemble's variance map fitted on the validation split, then applied.
 infer "$PRED/hsunet-ensemble-val.h5" "${hsu[@]}" --split val --name "HSU-Net ensemble (val)" --no-recalibration
-[ -f "$OUT/runs/hsunet-high/recalibration.json" ] || "$BUILD_DIR/src/eval/hsure-eval" --data "$OUT/data/demo.h5" \
+grep -qs '"fitted_for"' "$OUT/runs/hsunet-high/recalibration.json" || "$BUILD_DIR/src/eval/hsure-eval" --data "$OUT/data/demo.h5" \
   --pred "val=$PRED/hsunet-ensemble-val.h5" --fit-recalibration val
 infer "$PRED/hsunet-ensemble-recalibrated.h5" "${hsu[@]}" --name "HSU-Net ensemble, recalibrated" --maps 2
 

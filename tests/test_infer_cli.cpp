@@ -214,7 +214,10 @@ TEST(InferCli, InferThenEvaluateATinyTrainedModel) {
   ASSERT_EQ(run(kInfer + " measure" + runs + " --data " + ds + " --split val --out " + val).code, 0);
   r = run(kEval + " --data " + ds + " --pred val=" + val + " --fit-recalibration val");
   ASSERT_EQ(r.code, 0) << r.output;
-  const fpp::VarianceMap map = infer::read_variance_map((kDir / "run-high").string());
+  const infer::RecalibrationFor ensemble =
+      infer::RecalibrationFor::OfPrediction(infer::PredictionReader(val).attributes(), 0);
+  ASSERT_EQ(ensemble.snapshot_files.size(), 2u);
+  const fpp::VarianceMap map = infer::read_variance_map((kDir / "run-high").string(), ensemble);
   EXPECT_FALSE(map.identity());
   // Measured with it: each pixel's s2_phi is the raw one times the map's scale there.
   const std::string val_recal = (kDir / "val-recalibrated.h5").string();
@@ -228,11 +231,45 @@ TEST(InferCli, InferThenEvaluateATinyTrainedModel) {
   // Fitted again on the recalibrated prediction: the same map, since the fit
   // recomputes the raw variance.
   ASSERT_EQ(run(kEval + " --data " + ds + " --pred val=" + val_recal + " --fit-recalibration val").code, 0);
-  const fpp::VarianceMap refit = infer::read_variance_map((kDir / "run-high").string());
+  const fpp::VarianceMap refit = infer::read_variance_map((kDir / "run-high").string(), ensemble);
   ASSERT_EQ(refit.scale.size(), map.scale.size());
   for (std::size_t k = 0; k < map.scale.size(); ++k) {
     EXPECT_DOUBLE_EQ(refit.s2_phi[k], map.s2_phi[k]);
     EXPECT_DOUBLE_EQ(refit.scale[k], map.scale[k]);
+  }
+
+  // A fit holds only for predictions made the way it was fitted on: the
+  // 2-snapshot ensemble's fit is not applied to the last snapshot alone (its
+  // s2_phi stays raw, with a warning saying why), and hsure-eval lists the
+  // recalibrated intervals for the ensemble only.
+  {
+    const std::string single_raw = (kDir / "val-single-raw.h5").string(), single = (kDir / "val-single.h5").string();
+    ASSERT_EQ(run(kInfer + " measure" + runs + " --data " + ds + " --split val --snapshots last --no-recalibration" +
+                  " --out " + single_raw)
+                  .code,
+              0);
+    r = run(kInfer + " measure" + runs + " --data " + ds + " --split val --snapshots last --out " + single);
+    ASSERT_EQ(r.code, 0) << r.output;
+    EXPECT_NE(r.output.find("not applied: it was fitted for the ensemble of 2 snapshots"), std::string::npos)
+        << r.output;
+    EXPECT_TRUE(same_datasets(single_raw, single, "s2_phi"));
+    std::string skipped;
+    EXPECT_TRUE(infer::read_variance_map((kDir / "run-high").string(),
+                                         infer::RecalibrationFor::Of({ensemble.snapshot_files.back()}, 0), &skipped)
+                    .identity());
+    EXPECT_NE(skipped.find("the single snapshot"), std::string::npos) << skipped;
+    const std::string report = (kDir / "report-kinds").string();
+    ASSERT_EQ(
+        run(kEval + " --data " + ds + " --pred ensemble=" + val_recal + " --pred single=" + single + " --out " + report)
+            .code,
+        0);
+    const auto j = nlohmann::json::parse(std::ifstream(report + "/report.json"));
+    ASSERT_EQ(j["methods"].size(), 2u);
+    for (const auto& m : j["methods"]) {
+      const bool is_ensemble = m["name"] == "ensemble";
+      for (const auto& f : m["frequencies"])
+        EXPECT_EQ(f["uncertainty"].contains("phi_interval_recalibrated"), is_ensemble) << m["name"] << f["name"];
+    }
   }
 
   // Refusals: runs in the wrong order, a prediction from another dataset.

@@ -67,7 +67,10 @@ std::vector<std::optional<IntervalRecalibration>> interval_recalibrations(const 
     } catch (const nlohmann::json::exception& e) {
       throw Error("cannot read '" + file.string() + "': " + e.what() + " (fit it again with --fit-recalibration)");
     }
-    if (j.contains("interval")) out[i] = IntervalRecalibration::FromJson(j["interval"]);
+    // Quantiles fitted on another kind of prediction's sigma (the ensemble's
+    // for a single snapshot) do not hold for this one's.
+    if (j.contains("interval") && infer::recalibration_mismatch(j, infer::RecalibrationFor::OfPrediction(a, i)).empty())
+      out[i] = IntervalRecalibration::FromJson(j["interval"]);
   }
   return out;
 }
@@ -440,6 +443,7 @@ nlohmann::json fit_recalibration(const std::string& prediction, const std::strin
                                "mean(r_phi^2) over the composite mask, m the wrapped normal's second moment, "
                                "bins pooled where c s2_phi would decrease; multiplies s2_total"},
                               {"interval", IntervalRecalibration::Fit(residual[i], sigma_raw).to_json()},
+                              {"fitted_for", infer::RecalibrationFor::OfPrediction(p.attributes(), i).to_json()},
                               {"interval_definition",
                                "quantiles of |r_phi| / s_phi (raw) at the levels: the interval of probability p is "
                                "+- z(p) s_phi (raw); hsure-eval reports its coverage"},

@@ -117,6 +117,8 @@ int main(int argc, char** argv) {
       mq.recalibration = !no_recal;
       hsure::check(!mq.data.empty() || !mq.captures.frames.empty(), "measure needs --data or --frames");
       const auto t = hsure::infer::run_measure(mq);
+      for (const auto& skipped : t.value("recalibration_skipped", nlohmann::json::array()))
+        spdlog::warn("{}", skipped.get<std::string>());
       const double frames = t["frames"].get<double>();
       spdlog::info(
           "{} frames -> {}; per frame: load {:.1f} ms, network {:.1f} ms, uncertainty {:.1f} ms, "

@@ -401,8 +401,15 @@ nlohmann::json run_measure(const MeasureRequest& q) {
   t["load_runs"] = since(t0);
   Source src = q.data.empty() ? capture_source(q) : dataset_source(q);
   check_runs_fit(runs, src, q);
-  if (q.recalibration)
-    for (const auto& r : runs) src.options.variance_recalibration.push_back(read_variance_map(r.dir));
+  if (q.recalibration) {
+    t["recalibration_skipped"] = nlohmann::json::array();
+    for (const auto& r : runs) {
+      std::string skipped;
+      src.options.variance_recalibration.push_back(
+          read_variance_map(r.dir, RecalibrationFor::Of(r.snapshot_files, q.mc_passes), &skipped));
+      if (!skipped.empty()) t["recalibration_skipped"].push_back(skipped);
+    }
+  }
   const std::vector<int>& rows = src.ids;
   const std::size_t nf = src.fringes.num_frequencies();
   const bool uncertainty = runs[0].heteroscedastic() || runs[0].snapshots.size() > 1 || q.mc_passes > 0;
