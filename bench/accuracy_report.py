@@ -533,15 +533,17 @@ BUDGET_ROWS = [("ours, ensemble", "ours-raw"), ("ours, last 2 snapshots", "ours-
 
 def budget_table(runs):
     """The same figures for each run of the benchmark given: (label, reports) pairs."""
-    lines = ["| run | method | wrapped MAE high (rad) | order errors (%) | height MAE (mm) | Spearman high "
-             "| raw 1-sigma coverage high |", "|---|---|---|---|---|---|---|"]
+    lines = ["| run | method | wrapped MAE high (rad) | ... / label floor | order errors (%) | height MAE (mm) | "
+             "Spearman high | raw 1-sigma coverage high |", "|---|---|---|---|---|---|---|---|"]
     for budget, reports in runs:
+        floors = per_seed(reports, lambda r: r.get("label_floor"))
         for label, name in BUDGET_ROWS:
             ms = per_seed(reports, lambda r: method(r, name))
             if not any(ms):
                 continue
             lines.append(f"| {budget} | {label} | " + " | ".join([
                 stats([wrapped(m, 0) for m in ms], "{:.4f}"),
+                stats([wrapped(m, 0) / wrapped(f, 0) if m and f else None for m, f in zip(ms, floors)], "{:.1f}x"),
                 stats([100 * get(m, "fringe_order_error_rate") if m else None for m in ms], "{:.2f}"),
                 stats([get(m, "height_mae_mm") for m in ms], "{:.4f}"),
                 stats([unc(m, 0, "spearman") for m in ms], "{:.3f}"),
@@ -777,6 +779,13 @@ def targets(reports, recipe, out_dir=None):
                    " |")
     oe = [100 * get(m, "fringe_order_error_rate") for m in ens]
     line("fringe-order error rate below 0.5%", [x < 0.5 for x in oe], "per seed: " + ", ".join(f"{x:.2f}%" for x in oe))
+    probability = [m.get("order_error_probability") if m else None for m in ens]
+    if all(p and p.get("unflagged_rate") is not None for p in probability):
+        kept = [100 * p["unflagged_rate"] for p in probability]
+        out.append("| (not a target) ... over the pixels kept after masking those with p_order_error > 0.5 (the "
+                   f"map hsure-infer writes) | below 0.5% on {sum(x < 0.5 for x in kept)} of {len(kept)} seeds | "
+                   "per seed: " + ", ".join(f"{x:.2f}% ({100 * p['flagged']:.2f}% of the pixels masked)"
+                                            for x, p in zip(kept, probability)) + " |")
     fl = [wrapped(m, 0) / wrapped(fm, 0) for m, fm in zip(ens, floors)]
     line("high-frequency wrapped MAE at most 5x the PSP label floor", [x <= 5 for x in fl],
          "ratio per seed: " + ", ".join(f"{x:.1f}x" for x in fl))
