@@ -1134,6 +1134,13 @@ def main():
              "val by maximum likelihood: not kept, because the variance map lowers the test ENCE below the "
              "one scale's on every seed and frequency and below the power law's on the mean of every frequency "
              "(table above), without assuming a form.")
+    s.append("- More training scenes at the same recipe and epochs, measured for the high-frequency wrapped MAE "
+             "(the 5x target) on 3 seeds at commit 733d7da: 250 scenes of the same generator (`--scene-set "
+             "count=250`, seed 11; 200 training scenes against 144), one high-frequency network per seed, its "
+             "ensemble judged on that dataset's own test split (25 scenes, label floor 0.0137 rad): 6.4x / 5.8x / "
+             "6.2x the label floor against 6.5x / 5.5x / 5.9x at 144 scenes (80 scenes: 8.6x on the mean, the "
+             "earlier-run table). Past 144 scenes the data no longer lowers the error at this width and "
+             "number of epochs; 1.4x more training time bought nothing here.")
     s.append("- Snapshot weighting by validation NLL: not implemented. Snapshot selection was measured instead (the "
              "ensemble of the last 2 snapshots, `hsure-infer measure --snapshots 2`, in the tables above): the "
              "snapshots still improve from one cycle to the next at this budget (the snapshot table: the high-frequency "
