@@ -10,6 +10,7 @@ from the same numbers, per seed where the target says "every seed". EARLIER,
 when given, is the OUT folder of an earlier run of the benchmark: its
 figures are set beside this run's (what the changes between the runs buy).
 """
+import functools
 import glob
 import json
 import os
@@ -302,6 +303,21 @@ def phase_variances(f, ds, k):
     return e[ok], data[ok], total[ok]
 
 
+@functools.lru_cache(maxsize=None)
+def prediction_phase_variances(prediction, dataset, k):
+    """phase_variances of prediction file `prediction` on dataset file `dataset`, read once per report: the
+    claims, the variance diagnosis and the BatchNorm table all judge the same raw ensemble."""
+    import h5py
+    with h5py.File(prediction, "r") as f, h5py.File(dataset, "r") as ds:
+        return phase_variances(f, ds, k)
+
+
+def test_prediction(out, seed, name):
+    """The path of seed's test-split prediction called name, or None where it is missing."""
+    path = os.path.join(out, "pred", f"s{seed}", f"test-{name}.h5")
+    return path if os.path.exists(path) else None
+
+
 def variance_diagnosis(out, seeds):
     """Where the raw phase variance stands against the error it should predict, per frequency.
 
@@ -310,25 +326,24 @@ def variance_diagnosis(out, seeds):
     the variance is calibrated; below 1: too wide), the median of e2 / s2_phi (0.455 for Gaussian errors of the
     stated variance; far below it with a mean near 1: heavy tails), and the 5-95% spread of log s2_phi beside
     that of log e2 (a variance that tracks the error must spread too)."""
-    try:
-        import h5py
-        import numpy as np
-    except ImportError:
+    import importlib.util
+    if not all(importlib.util.find_spec(m) for m in ("h5py", "numpy")):
         return "(h5py or numpy missing: no diagnosis)"
-    ds = h5py.File(os.path.join(out, "data", "test.h5"), "r")
+    import numpy as np
+    data = os.path.join(out, "data", "test.h5")
     rows = ["| network, frequency | median e^2 | median s2_phi, data | median s2_phi, total | mean e^2 / s2_phi, "
             "total | mean e^2 / s2_phi, data | median e^2 / s2_phi, total (Gaussian: 0.455) | log s2_phi, 5-95% | "
             "log e^2, 5-95% |", "|---|---|---|---|---|---|---|---|---|"]
     for label, name, k in VARIANCE_ROWS:
         cells = {c: [] for c in ("e2", "data", "total", "ratio", "ratio_data", "median_ratio", "spread", "espread")}
-        for f, _ in seed_predictions(out, seeds, name):
-            e, data, total = phase_variances(f, ds, k)
+        for pred in filter(None, (test_prediction(out, seed, name) for seed in seeds)):
+            e, s2_data, total = prediction_phase_variances(pred, data, k)
             e2 = e * e
             cells["e2"].append(np.median(e2))
-            cells["data"].append(np.median(data))
+            cells["data"].append(np.median(s2_data))
             cells["total"].append(np.median(total))
             cells["ratio"].append((e2 / total).mean())
-            cells["ratio_data"].append((e2 / data).mean())
+            cells["ratio_data"].append((e2 / s2_data).mean())
             cells["median_ratio"].append(np.median(e2 / total))
             lo, hi = np.percentile(np.log(total), [5, 95])
             cells["spread"].append(hi - lo)
@@ -357,10 +372,9 @@ def batchnorm_modes(out, seeds, batch=4):
         import h5py
         import numpy as np
         import torch
-        import torch.nn.functional as F
         import yaml
         sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "tests", "reference"))
-        from hsunet import UNet
+        from hsunet import UNet, bound_log_variance
     except ImportError:
         return "(PyTorch, h5py or numpy missing: not measured)"
     torch.set_num_threads(os.cpu_count() or 1)
@@ -394,7 +408,7 @@ def batchnorm_modes(out, seeds, batch=4):
                         sel = order[b:b + batch]
                         y = net(x[sel])
                         n, d = y[:, 0], y[:, 1]
-                        log_s2 = lo + F.softplus(hi - F.softplus(hi - y[:, 2:4]) - lo)
+                        log_s2 = bound_log_variance(y[:, 2:4], lo, hi)
                         across = ((n - tn[sel]) * d - (d - td[sel]) * n) * torch.rsqrt(n * n + d * d + 2e-12)
                         w_n, w_d = d * d + 1e-12, n * n + 1e-12
                         s2 = (w_n * log_s2[:, 0].exp() + w_d * log_s2[:, 1].exp()) / (w_n + w_d)
@@ -410,14 +424,13 @@ def batchnorm_modes(out, seeds, batch=4):
     # What undoing the shift would give where it matters, the ensemble on the test split: its s2_phi times
     # each seed's eval / training ratio of the mean z^2 (a variance that eval mode widens by 1 / ratio).
     for seed in seeds:
-        path = os.path.join(out, "pred", f"s{seed}", "test-ours-raw.h5")
-        if not os.path.exists(path):
+        pred = test_prediction(out, seed, "ours-raw")
+        if pred is None:
             continue
-        f = h5py.File(path, "r")
         for k, freq in enumerate(FREQS):
             if (seed, freq) not in shift:
                 continue
-            e, _, total = phase_variances(f, ds, k)
+            e, _, total = prediction_phase_variances(pred, os.path.join(out, "data", "test.h5"), k)
             cells.setdefault((freq, "test", "raw"), []).append(float(np.mean(np.abs(e) < np.sqrt(total))))
             cells.setdefault((freq, "test", "undone"), []).append(
                 float(np.mean(np.abs(e) < np.sqrt(shift[(seed, freq)] * total))))
@@ -819,16 +832,13 @@ def uncertainty_parts(out, seed, dataset):
     composite mask: the 1-sigma coverage of s_phi from the total variance and from the data variance alone,
     and the median over the pixels of the model variance's share of s2_phi (phase_variances; a mean would be
     that of the few pixels of tiny amplitude, whose s2_phi is huge). None without the files."""
-    import h5py
     import numpy as np
     pred = os.path.join(out, "pred", f"s{seed}", f"{dataset}-ours-raw.h5")
     if not os.path.exists(pred):
         return None
-    f = h5py.File(pred, "r")
-    ds = h5py.File(os.path.join(out, "data", f"{dataset}.h5"), "r")
     parts = []
     for k in range(3):
-        e, data, total = phase_variances(f, ds, k)
+        e, data, total = prediction_phase_variances(pred, os.path.join(out, "data", f"{dataset}.h5"), k)
         parts.append({"total": float(np.mean(np.abs(e) <= np.sqrt(total))),
                       "data": float(np.mean(np.abs(e) <= np.sqrt(data))),
                       "model_share": float(np.median(1 - data / total))})

@@ -21,18 +21,14 @@ import time
 import torch
 
 sys.path.insert(0, __file__.rsplit("/", 1)[0] + "/../../tests/reference")  # the network oracle, hsunet.py
-from hsunet import UNet  # noqa: E402
-
-
-def bound(raw, lo=-16.0, hi=2.0):
-    return lo + torch.nn.functional.softplus((hi - torch.nn.functional.softplus(hi - raw)) - lo)
+from hsunet import UNet, bound_log_variance  # noqa: E402
 
 
 def loss_fn(pred, target, mask, beta):
     count = mask.sum((1, 2, 3))
     r2 = (pred[:, :2] - target) ** 2
     mse = ((r2.sum(1, keepdim=True) * mask).sum((1, 2, 3)) / count).mean()
-    ls = bound(pred[:, 2:4])
+    ls = bound_log_variance(pred[:, 2:4])
     nll_px = (r2 * torch.exp(-ls) * 0.5 + 0.5 * ls).sum(1, keepdim=True)
     nll = ((nll_px * mask).sum((1, 2, 3)) / count).mean()
     return mse + beta * nll, mse, nll

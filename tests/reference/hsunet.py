@@ -63,3 +63,8 @@ class UNet(nn.Module):
 
 def num_parameters(model):
     return sum(p.numel() for p in model.parameters())
+
+
+def bound_log_variance(raw, lo=-16.0, hi=2.0):
+    """model::bound_log_variance: the log-variance channels softly bounded to [lo, hi] (loss.logvar_min/max)."""
+    return lo + F.softplus((hi - F.softplus(hi - raw)) - lo)
