@@ -270,6 +270,71 @@ TEST(InferCli, InferThenEvaluateATinyTrainedModel) {
       for (const auto& f : m["frequencies"])
         EXPECT_EQ(f["uncertainty"].contains("phi_interval_recalibrated"), is_ensemble) << m["name"] << f["name"];
     }
+
+    // The single snapshot fitted too: each kind then has its own fit in the
+    // same file, and fitting a kind again replaces its fit.
+    const infer::RecalibrationFor last = infer::RecalibrationFor::Of({ensemble.snapshot_files.back()}, 0);
+    for (int fit = 0; fit < 2; ++fit) {
+      r = run(kEval + " --data " + ds + " --pred val=" + single_raw + " --fit-recalibration val");
+      ASSERT_EQ(r.code, 0) << r.output;
+      EXPECT_EQ(infer::read_recalibration_fits((kDir / "run-high").string()).size(), 2u);
+    }
+    const fpp::VarianceMap single_map = infer::read_variance_map((kDir / "run-high").string(), last);
+    EXPECT_FALSE(single_map.identity());
+    EXPECT_NE(single_map.scale, map.scale);
+    const fpp::VarianceMap kept = infer::read_variance_map((kDir / "run-high").string(), ensemble);
+    EXPECT_EQ(kept.s2_phi, map.s2_phi);
+    EXPECT_EQ(kept.scale, map.scale);
+    const std::string single_recal = (kDir / "val-single-recalibrated.h5").string();
+    r = run(kInfer + " measure" + runs + " --data " + ds + " --split val --snapshots last --out " + single_recal);
+    ASSERT_EQ(r.code, 0) << r.output;
+    EXPECT_EQ(r.output.find("not applied"), std::string::npos) << r.output;
+    {
+      const infer::PredictionReader raw(single_raw), recal(single_recal);
+      const cv::Mat a = raw.map("/s2_phi", 0, 0), b = recal.map("/s2_phi", 0, 0);
+      for (int k = 0; k < static_cast<int>(a.total()); ++k)
+        EXPECT_NEAR(b.at<float>(k), a.at<float>(k) * single_map.scale_at(a.at<float>(k)), 1e-5 * b.at<float>(k)) << k;
+    }
+    const std::string both = (kDir / "report-both").string();
+    ASSERT_EQ(run(kEval + " --data " + ds + " --pred ensemble=" + val_recal + " --pred single=" + single_recal +
+                  " --out " + both)
+                  .code,
+              0);
+    for (const auto& m : nlohmann::json::parse(std::ifstream(both + "/report.json"))["methods"])
+      for (const auto& f : m["frequencies"])
+        EXPECT_TRUE(f["uncertainty"].contains("phi_interval_recalibrated")) << m["name"] << f["name"];
+
+    // A file of one fit, as written before a file could hold several, reads as a list of one.
+    const fs::path file = kDir / "run-high" / "recalibration.json";
+    const nlohmann::json fits = infer::read_recalibration_fits((kDir / "run-high").string());
+    for (const auto& fit : fits)
+      if (infer::recalibration_mismatch(fit, ensemble).empty()) std::ofstream(file) << fit.dump(2) << "\n";
+    EXPECT_EQ(infer::read_recalibration_fits((kDir / "run-high").string()).size(), 1u);
+    EXPECT_EQ(infer::read_variance_map((kDir / "run-high").string(), ensemble).scale, map.scale);
+    EXPECT_TRUE(infer::read_variance_map((kDir / "run-high").string(), last).identity());
+    // Written again from there: the old fit kept beside the new one.
+    ASSERT_EQ(run(kEval + " --data " + ds + " --pred val=" + single_raw + " --fit-recalibration val").code, 0);
+    EXPECT_EQ(infer::read_recalibration_fits((kDir / "run-high").string()).size(), 2u);
+    // A file that is not JSON is left as it is and the fit refused.
+    const std::string text = "{ not json";
+    std::ofstream(kDir / "run-mid" / "recalibration.json") << text;
+    const auto text_of = [](const fs::path& f) {
+      std::ifstream in(f);
+      return std::string(std::istreambuf_iterator<char>(in), {});
+    };
+    // (run-high holds one fit in the older form, which any write would change)
+    for (const auto& fit : fits)
+      if (infer::recalibration_mismatch(fit, ensemble).empty()) std::ofstream(file) << fit.dump(2) << "\n";
+    const std::string high_before = text_of(file);
+    r = run(kEval + " --data " + ds + " --pred val=" + single_raw + " --fit-recalibration val");
+    EXPECT_NE(r.code, 0);
+    EXPECT_NE(r.output.find("is not JSON"), std::string::npos) << r.output;
+    // Nothing written: neither the file that is not JSON nor the one read before it.
+    EXPECT_EQ(text_of(file), high_before);
+    std::ifstream back(kDir / "run-mid" / "recalibration.json");
+    EXPECT_EQ(std::string(std::istreambuf_iterator<char>(back), {}), text);
+    fs::remove(kDir / "run-mid" / "recalibration.json");
+    ASSERT_EQ(run(kEval + " --data " + ds + " --pred val=" + val + " --fit-recalibration val").code, 0);
   }
 
   // Refusals: runs in the wrong order, a prediction from another dataset.

@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
-#include <fstream>
 #include <optional>
 #include <sstream>
 
@@ -11,7 +10,6 @@
 #include "eval/metrics.h"
 #include "infer/prediction.h"
 #include "infer/recalibration.h"
-#include "model/run_directory.h"
 #include "util/atomic_file.h"
 #include "util/error.h"
 #include "util/version.h"
@@ -58,19 +56,12 @@ std::vector<std::optional<IntervalRecalibration>> interval_recalibrations(const 
   std::vector<std::optional<IntervalRecalibration>> out(nf);
   const auto& a = p.attributes();
   if (!a.contains("runs") || a["runs"].size() != nf) return out;
+  // Quantiles fitted on another kind of prediction's sigma (the ensemble's
+  // for a single snapshot) do not hold for this one's.
   for (std::size_t i = 0; i < nf; ++i) {
-    const fs::path file = model::RunDirectory(a["runs"][i].value("dir", "")).recalibration_json();
-    if (!fs::is_regular_file(file)) continue;
-    nlohmann::json j;
-    try {
-      j = nlohmann::json::parse(std::ifstream(file));
-    } catch (const nlohmann::json::exception& e) {
-      throw Error("cannot read '" + file.string() + "': " + e.what() + " (fit it again with --fit-recalibration)");
-    }
-    // Quantiles fitted on another kind of prediction's sigma (the ensemble's
-    // for a single snapshot) do not hold for this one's.
-    if (j.contains("interval") && infer::recalibration_mismatch(j, infer::RecalibrationFor::OfPrediction(a, i)).empty())
-      out[i] = IntervalRecalibration::FromJson(j["interval"]);
+    const auto fit =
+        infer::recalibration_for(a["runs"][i].value("dir", ""), infer::RecalibrationFor::OfPrediction(a, i));
+    if (fit && fit->contains("interval")) out[i] = IntervalRecalibration::FromJson((*fit)["interval"]);
   }
   return out;
 }
@@ -422,6 +413,8 @@ nlohmann::json fit_recalibration(const std::string& prediction, const std::strin
   const auto& runs = p.attributes()["runs"];
   check(runs.size() == nf, "'" + prediction + "' does not list one run per frequency");
   nlohmann::json out;
+  std::vector<std::string> dirs;
+  std::vector<nlohmann::json> fits;
   for (std::size_t i = 0; i < nf; ++i) {
     const std::string name = fpp::FringeSet::frequency_name(i, nf);
     check(!residual[i].empty(), "no valid pixel to fit the recalibration of the " + name + " frequency");
@@ -449,10 +442,11 @@ nlohmann::json fit_recalibration(const std::string& prediction, const std::strin
                                "+- z(p) s_phi (raw); hsure-eval reports its coverage"},
                               {"hsure_version", version()},
                               {"git_commit", git_commit()}};
-    const std::string dir = runs[i].at("dir").get<std::string>();
-    write_file_atomic(model::RunDirectory(dir).recalibration_json().string(), j.dump(2) + "\n");
+    dirs.push_back(runs[i].at("dir").get<std::string>());
+    fits.push_back(j);
     out[fpp::FringeSet::frequency_name(i, nf)] = j;
   }
+  infer::write_recalibration_fits(dirs, fits);
   return out;
 }
 

@@ -4,6 +4,7 @@
 #include <fstream>
 
 #include "model/run_directory.h"
+#include "util/atomic_file.h"
 #include "util/error.h"
 
 namespace hsure::infer {
@@ -33,13 +34,13 @@ std::string RecalibrationFor::describe() const {
   return "the ensemble of " + std::to_string(snapshot_files.size()) + " snapshots (" + files + ")";
 }
 
-std::string recalibration_mismatch(const nlohmann::json& recal, const RecalibrationFor& made) {
-  if (!recal.is_object() || !recal.contains("fitted_for"))
+std::string recalibration_mismatch(const nlohmann::json& fit, const RecalibrationFor& made) {
+  if (!fit.is_object() || !fit.contains("fitted_for"))
     return "it does not say which prediction it was fitted for (written by an earlier version)";
   RecalibrationFor fitted;
   try {
-    fitted.snapshot_files = recal["fitted_for"].at("snapshot_files").get<std::vector<std::string>>();
-    fitted.mc_passes = recal["fitted_for"].at("mc_passes").get<int>();
+    fitted.snapshot_files = fit["fitted_for"].at("snapshot_files").get<std::vector<std::string>>();
+    fitted.mc_passes = fit["fitted_for"].at("mc_passes").get<int>();
   } catch (const nlohmann::json::exception& e) {
     return std::string("its fitted_for is not ours (") + e.what() + ")";
   }
@@ -47,35 +48,106 @@ std::string recalibration_mismatch(const nlohmann::json& recal, const Recalibrat
   return "it was fitted for " + fitted.describe() + ", this prediction is " + made.describe();
 }
 
-fpp::VarianceMap read_variance_map(const std::string& dir, const RecalibrationFor& made, std::string* skipped) {
-  const std::filesystem::path path = model::RunDirectory(dir).recalibration_json();
-  if (!std::filesystem::is_regular_file(path)) return {};
-  const std::string advice = ": refit it with hsure-eval --fit-recalibration, or measure with --no-recalibration";
-  fpp::VarianceMap map;
-  nlohmann::json j;
+namespace {
+
+const char* const kAdvice = ": refit it with hsure-eval --fit-recalibration, or measure with --no-recalibration";
+
+nlohmann::json parse_file(const std::filesystem::path& path) {
   try {
-    j = nlohmann::json::parse(std::ifstream(path));
-    check(j.is_object() && j.contains("variance_map"),
-          "'" + path.string() + "' has no variance_map (written by an earlier version, or not ours)" + advice);
-    map.s2_phi = j["variance_map"].at("s2_phi").get<std::vector<double>>();
-    map.scale = j["variance_map"].at("scale").get<std::vector<double>>();
+    return nlohmann::json::parse(std::ifstream(path));
   } catch (const nlohmann::json::exception& e) {
-    throw Error("'" + path.string() + "' is not a recalibration of ours (" + e.what() + ")" + advice);
+    throw Error("'" + path.string() + "' is not a recalibration of ours (" + e.what() + ")" + kAdvice);
+  }
+}
+
+// A file's fits: its "fits", or the file itself where it is one fit (before
+// a file could hold several).
+nlohmann::json fits_of(const nlohmann::json& j) {
+  if (j.is_object() && j.contains("fits")) return j["fits"];
+  return nlohmann::json::array({j});
+}
+
+fpp::VarianceMap variance_map_of(const nlohmann::json& fit, const std::filesystem::path& path) {
+  fpp::VarianceMap map;
+  try {
+    check(fit.is_object() && fit.contains("variance_map"),
+          "'" + path.string() + "' has no variance_map (written by an earlier version, or not ours)" + kAdvice);
+    map.s2_phi = fit["variance_map"].at("s2_phi").get<std::vector<double>>();
+    map.scale = fit["variance_map"].at("scale").get<std::vector<double>>();
+  } catch (const nlohmann::json::exception& e) {
+    throw Error("'" + path.string() + "' is not a recalibration of ours (" + e.what() + ")" + kAdvice);
   }
   try {
     map.Check();
   } catch (const Error& e) {
-    throw Error("'" + path.string() + "': " + e.what() + advice);
+    throw Error("'" + path.string() + "': " + e.what() + kAdvice);
   }
-  // A valid fit for another kind of prediction is not an error: this one is
+  return map;
+}
+
+}  // namespace
+
+nlohmann::json read_recalibration_fits(const std::string& dir) {
+  const std::filesystem::path path = model::RunDirectory(dir).recalibration_json();
+  if (!std::filesystem::is_regular_file(path)) return nlohmann::json::array();
+  const nlohmann::json fits = fits_of(parse_file(path));
+  check(fits.is_array(), "'" + path.string() + "': its fits are not a list" + std::string(kAdvice));
+  for (const auto& fit : fits) variance_map_of(fit, path);
+  return fits;
+}
+
+std::optional<nlohmann::json> recalibration_for(const std::string& dir, const RecalibrationFor& made,
+                                                std::string* skipped) {
+  const nlohmann::json fits = read_recalibration_fits(dir);
+  std::string why;
+  for (const auto& fit : fits) {
+    const std::string mismatch = recalibration_mismatch(fit, made);
+    if (mismatch.empty()) return fit;
+    why += (why.empty() ? "" : "; ") + mismatch;
+  }
+  // Fits for other kinds of prediction are not an error: this one is
   // measured raw, and the caller says why.
-  const std::string mismatch = recalibration_mismatch(j, made);
-  if (mismatch.empty()) return map;
-  if (skipped)
-    *skipped = "'" + path.string() + "' not applied: " + mismatch +
+  if (skipped && !fits.empty())
+    *skipped = "'" + model::RunDirectory(dir).recalibration_json().string() + "' not applied: " + why +
                "; measured with the raw variance (to recalibrate this kind of prediction, measure the val split "
                "the same way and fit it with hsure-eval --fit-recalibration)";
-  return {};
+  return std::nullopt;
+}
+
+fpp::VarianceMap read_variance_map(const std::string& dir, const RecalibrationFor& made, std::string* skipped) {
+  const auto fit = recalibration_for(dir, made, skipped);
+  if (!fit) return {};
+  return variance_map_of(*fit, model::RunDirectory(dir).recalibration_json());
+}
+
+void write_recalibration_fits(const std::vector<std::string>& dirs, const std::vector<nlohmann::json>& fits) {
+  check(dirs.size() == fits.size(), "one recalibration fit per run directory");
+  std::vector<std::pair<std::string, std::string>> files;  // path, new content
+  for (std::size_t i = 0; i < dirs.size(); ++i) {
+    const nlohmann::json& fit = fits[i];
+    check(fit.contains("fitted_for"), "a recalibration fit must say which prediction it was fitted for");
+    const std::filesystem::path path = model::RunDirectory(dirs[i]).recalibration_json();
+    RecalibrationFor made;
+    made.snapshot_files = fit["fitted_for"].at("snapshot_files").get<std::vector<std::string>>();
+    made.mc_passes = fit["fitted_for"].at("mc_passes").get<int>();
+    nlohmann::json kept = nlohmann::json::array();
+    if (std::filesystem::is_regular_file(path)) {
+      nlohmann::json old;
+      try {
+        old = nlohmann::json::parse(std::ifstream(path));
+      } catch (const nlohmann::json::exception& e) {
+        throw Error("'" + path.string() + "' is not JSON (" + e.what() +
+                    "): move it away and fit again; no recalibration was written");
+      }
+      const nlohmann::json old_fits = fits_of(old);
+      if (old_fits.is_array())
+        for (const auto& f : old_fits)
+          if (f.is_object() && f.contains("fitted_for") && !recalibration_mismatch(f, made).empty()) kept.push_back(f);
+    }
+    kept.push_back(fit);
+    files.emplace_back(path.string(), nlohmann::json({{"fits", kept}}).dump(2) + "\n");
+  }
+  for (const auto& [path, text] : files) write_file_atomic(path, text);
 }
 
 }  // namespace hsure::infer

@@ -1,8 +1,10 @@
 #pragma once
 // recalibration.json, which hsure-eval --fit-recalibration writes into a run
-// directory and hsure-infer measure applies: its variance map
-// (fpp::VarianceMap) in one place for the writer and the reader.
+// directory and hsure-infer measure applies: its fits (a variance map,
+// fpp::VarianceMap, and interval quantiles, each for one kind of prediction)
+// in one place for the writer and the readers.
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -31,17 +33,36 @@ struct RecalibrationFor {
   std::string describe() const;  // e.g. "the ensemble of 4 snapshots"
 };
 
-// Why recalibration.json content `recal` does not hold for a prediction made
-// as `made`, or "" when it does. A file without "fitted_for" (written before
-// fits recorded it) holds for none.
-std::string recalibration_mismatch(const nlohmann::json& recal, const RecalibrationFor& made);
+// Why one fit of recalibration.json, `fit`, does not hold for a prediction
+// made as `made`, or "" when it does. A fit without "fitted_for" (written
+// before fits recorded it) holds for none.
+std::string recalibration_mismatch(const nlohmann::json& fit, const RecalibrationFor& made);
 
-// The variance map of run directory `dir`'s recalibration.json for a
-// prediction made as `made`; the identity when the run has none, or when it
-// was fitted for another kind of prediction (then *skipped, when given, says
-// why). Throws Error naming the file and what to do when it is not one of
-// ours or its map is invalid.
+// The fits in run directory `dir`'s recalibration.json, one per kind of
+// prediction fitted (an ensemble, a single snapshot, MC dropout; an empty
+// array when the run has none), each with a valid variance map. A file of
+// one fit, as written before a file could hold several, reads as a list of
+// one. Throws Error naming the file and what to do when it is not one of
+// ours or a map is invalid.
+nlohmann::json read_recalibration_fits(const std::string& dir);
+
+// The fit of `dir` that holds for a prediction made as `made`; none when the
+// run has no recalibration or only fits for other kinds of prediction (then
+// *skipped, when given, says which and what to do).
+std::optional<nlohmann::json> recalibration_for(const std::string& dir, const RecalibrationFor& made,
+                                                std::string* skipped = nullptr);
+
+// The variance map of recalibration_for(dir, made, skipped); the identity
+// when there is none.
 fpp::VarianceMap read_variance_map(const std::string& dir, const RecalibrationFor& made,
                                    std::string* skipped = nullptr);
+
+// Writes fits[i] (each naming its "fitted_for") into dirs[i]'s
+// recalibration.json beside the fits there for other kinds of prediction,
+// replacing one for the same kind; fits that name none are dropped (they hold
+// for nothing). Every file is read before any is written, and each is
+// replaced atomically. Throws Error when a file there is not JSON (every file
+// is then left as it is).
+void write_recalibration_fits(const std::vector<std::string>& dirs, const std::vector<nlohmann::json>& fits);
 
 }  // namespace hsure::infer
