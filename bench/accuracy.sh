@@ -16,13 +16,13 @@
 #   unet     the enhanced U-Net, same recipe, data, budget and seed
 #   article  the article's recipe (configs/cpu-demo.yaml) at the same budget:
 #            44 epochs, four 11-epoch cycles, beta warm-up 16 epochs
-#   levers   ours with one setting changed, high frequency only (mid and low
-#            from ours): dropout 0.1 (the article's, and our recipe's until
-#            commit bbc76ff)
+#   levers   ours with one setting changed on one frequency (the others
+#            from ours): dropout 0.1 on the high frequency (the article's, and
+#            our recipe's until commit bbc76ff), the detached-mean NLL on the low
 # Predictions: ours as an ensemble (raw and recalibrated on the val split),
 # the ensemble of its last two snapshots, each of its snapshots alone, MC
 # dropout (8 passes of the dropout-0.1 high-frequency network; ours, without
-# dropout, for mid and low), the U-Net, the
+# dropout, for mid and low; raw and recalibrated on the val split), the U-Net, the
 # article recipe's ensemble (raw and recalibrated), FTP; on the test split
 # and on the shifted set. Then bench/accuracy_report.py writes docs/accuracy.md
 # (with HSURE_ACCURACY_EARLIER=DIR, the OUT of an earlier run at a smaller
@@ -66,19 +66,33 @@ train() {  # run-dir freq seed config [--set ...]
       > /dev/null
   fi
 }
-# Levers, each one setting of ours changed on the high-frequency network:
-# dropout 0.1, which our recipe dropped after the run of commit bbc76ff (does
-# it still cost accuracy, and how wide does it make the raw variance?; the
-# network also gives the MC dropout row).
+# Levers, each one setting of ours changed on one frequency's network (the
+# other two from ours), named NAME-FREQUENCY:
+# dropout01-high: dropout 0.1, which our recipe dropped after the run of
+#   commit bbc76ff (does it still cost accuracy, and how wide does it make
+#   the raw variance?; the network also gives the MC dropout row);
+# detached-low: the detached-mean NLL on the low frequency, whose variance
+#   head gives the pixels near edges about the variance of the rest though
+#   their error is several times larger: with the joint NLL the shared
+#   decoder serves the NLL's fit of the means (weighted by 1 / s2), with the
+#   means detached it learns what the variance needs.
 # The levers of the earlier runs (width 24 for half the epochs, log-variance
-# rate x10 and x1, detached-mean NLL, beta-NLL, logvar_init 0, uniform
-# cycles, the flip along the fringes) are kept in docs/accuracy.md; those of
-# the demo's scale in docs/accuracy-levers.md.
-LEVERS="dropout01"
+# rate x10 and x1, detached-mean NLL on the high frequency, beta-NLL,
+# logvar_init 0, uniform cycles, the flip along the fringes) are kept in
+# docs/accuracy.md; those of the demo's scale in docs/accuracy-levers.md.
+LEVERS="dropout01-high detached-low"
 lever_settings() {
   case $1 in
-    dropout01) echo "--set model.dropout=0.1" ;;
+    dropout01-high) echo "--set model.dropout=0.1" ;;
+    detached-low) echo "--set loss.nll=detached_mean" ;;
   esac
+}
+# The runs of a lever's prediction: the lever's on its frequency, ours on the others.
+lever_runs() {  # runs-dir lever
+  local freq
+  for freq in high mid low; do
+    if [ "${2##*-}" = $freq ]; then echo "--run $1/lever-$2"; else echo "--run $1/ours-$freq"; fi
+  done
 }
 ARTICLE=(--set train.epochs=44 --set schedule.T_0=11 --set loss.beta_warmup_epochs=16
          --set "train.snapshots=[11, 22, 33, 44]" --set train.early_stopping_patience=44)
@@ -97,7 +111,7 @@ for seed in $SEEDS; do
   done
   for lever in $LEVERS; do
     # shellcheck disable=SC2046  # the settings are words
-    train "$R/lever-$lever-high" high $seed configs/cpu-accuracy.yaml $(lever_settings $lever)
+    train "$R/lever-$lever" "${lever##*-}" $seed configs/cpu-accuracy.yaml $(lever_settings $lever)
   done
 
   ours=(--run "$R/ours-high" --run "$R/ours-mid" --run "$R/ours-low")
@@ -109,6 +123,10 @@ for seed in $SEEDS; do
   grep -qs '"fitted_for"' "$R/ours-high/recalibration.json" || recalibrate "$P/ours-val.h5"
   measure "$P/article-val.h5" "$ID" val "${article[@]}" --no-recalibration
   grep -qs '"fitted_for"' "$R/article-high/recalibration.json" || recalibrate "$P/article-val.h5"
+  # MC dropout's own fit (added after the first full runs), kept beside the ensemble's in the same files.
+  mc=(--run "$R/lever-dropout01-high" --run "$R/ours-mid" --run "$R/ours-low" --mc-dropout 8)
+  measure "$P/ours-mc-val.h5" "$ID" val "${mc[@]}" --no-recalibration
+  grep -qs '"mc_passes": 8' "$R/lever-dropout01-high/recalibration.json" || recalibrate "$P/ours-mc-val.h5"
   for set in test shifted; do
     data=$ID split=test
     [ $set = shifted ] && data=$SHIFTED split=all
@@ -118,15 +136,14 @@ for seed in $SEEDS; do
     for k in 1 2 3 4; do
       measure "$P/$set-ours-only$k.h5" "$data" $split "${ours[@]}" --snapshots only:$k --no-recalibration
     done
-    measure "$P/$set-ours-mc.h5" "$data" $split --run "$R/lever-dropout01-high" --run "$R/ours-mid" \
-      --run "$R/ours-low" --mc-dropout 8 --no-recalibration
+    measure "$P/$set-ours-mc.h5" "$data" $split "${mc[@]}" --no-recalibration
     measure "$P/$set-unet.h5" "$data" $split "${unet[@]}" --snapshots last
     measure "$P/$set-article.h5" "$data" $split "${article[@]}"
     measure "$P/$set-article-raw.h5" "$data" $split "${article[@]}" --no-recalibration
     measure "$P/$set-article-single.h5" "$data" $split "${article[@]}" --snapshots last --no-recalibration
     for lever in $LEVERS; do
-      measure "$P/$set-lever-$lever.h5" "$data" $split --run "$R/lever-$lever-high" --run "$R/ours-mid" \
-        --run "$R/ours-low" --no-recalibration
+      # shellcheck disable=SC2046  # the runs are words
+      measure "$P/$set-lever-${lever%-*}.h5" "$data" $split $(lever_runs "$R" $lever) --no-recalibration
     done
     [ -f "$OUT/pred/$set-ftp.h5" ] || "$INFER" ftp --data "$data" --split $split --out "$OUT/pred/$set-ftp.h5" > /dev/null
     report="$OUT/report/s$seed-$set"
@@ -136,19 +153,23 @@ for seed in $SEEDS; do
              --pred "article-raw=$P/$set-article-raw.h5" --pred "article-single=$P/$set-article-single.h5"
              --pred "ftp=$OUT/pred/$set-ftp.h5")
       for k in 1 2 3 4; do preds+=(--pred "ours-only$k=$P/$set-ours-only$k.h5"); done
-      for lever in $LEVERS; do preds+=(--pred "lever-$lever=$P/$set-lever-$lever.h5"); done
+      for lever in $LEVERS; do preds+=(--pred "lever-${lever%-*}=$P/$set-lever-${lever%-*}.h5"); done
       "$EVAL" --data "$data" --out "$report" "${preds[@]}" > /dev/null
     fi
   done
-  # Added after the first full run: the ensemble of the last two snapshots
-  # only (40 and 44), in a report of its own that accuracy_report.py joins
-  # to the seed's.
+  # Added after the first full runs, each in a report of its own that
+  # accuracy_report.py joins to the seed's: the ensemble of the last two
+  # snapshots only (40 and 44), and MC dropout with its own recalibration.
   for set in test shifted; do
     data=$ID split=test
     [ $set = shifted ] && data=$SHIFTED split=all
     measure "$P/$set-ours-last2.h5" "$data" $split "${ours[@]}" --snapshots 2 --no-recalibration
     extra="$OUT/report/s$seed-$set.last2"
     [ -f "$extra/report.json" ] || "$EVAL" --data "$data" --out "$extra" --pred "ours-last2=$P/$set-ours-last2.h5" \
+      > /dev/null
+    measure "$P/$set-ours-mc-recal.h5" "$data" $split "${mc[@]}"
+    extra="$OUT/report/s$seed-$set.mc"
+    [ -f "$extra/report.json" ] || "$EVAL" --data "$data" --out "$extra" --pred "ours-mc-recal=$P/$set-ours-mc-recal.h5" \
       > /dev/null
   done
   log "seed $seed done after $(( ($(date +%s) - start_s) / 60 )) min"

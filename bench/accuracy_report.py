@@ -150,6 +150,8 @@ UNC_ROWS = [
     ("ours ensemble, variance map (val)", "ours", "phi"),
     ("ours ensemble, recalibrated intervals (val)", "ours", "phi_interval_recalibrated"),
     ("ours MC dropout, raw", "ours-mc", "phi"),
+    ("ours MC dropout, variance map (val)", "ours-mc-recal", "phi"),
+    ("ours MC dropout, recalibrated intervals (val)", "ours-mc-recal", "phi_interval_recalibrated"),
     ("article ensemble, raw", "article-raw", "phi"),
     ("article ensemble, variance map (val)", "article", "phi"),
     ("article ensemble, recalibrated intervals (val)", "article", "phi_interval_recalibrated"),
@@ -196,29 +198,42 @@ def order_probability_table(reports, rows):
 
 
 ORDER_PROBABILITY_ROWS = [("ours, raw", "ours-raw"), ("ours, variance map (val)", "ours"),
-                          ("ours MC dropout, raw", "ours-mc"), ("article recipe, raw", "article-raw"),
+                          ("ours MC dropout, raw", "ours-mc"), ("ours MC dropout, variance map (val)", "ours-mc-recal"),
+                          ("article recipe, raw", "article-raw"),
                           ("article recipe, variance map (val)", "article")]
 
 
+# (label, prediction, frequency the lever changes): each lever beside ours and the article's recipe on the
+# frequency it changes.
 LEVERS = [
-    ("ours (no dropout, width 16)", "ours-raw"),
-    ("dropout 0.1 (model.dropout 0.1: the article's, and ours until commit bbc76ff)", "lever-dropout01"),
-    ("the article's recipe (all undone)", "article-raw"),
+    ("dropout 0.1 (model.dropout 0.1: the article's, and ours until commit bbc76ff)", "lever-dropout01", 0),
+    ("the detached-mean NLL (loss.nll detached_mean: the means from the MSE alone)", "lever-detached", 2),
 ]
 
-def lever_table(reports):
-    lines = ["| high-frequency network | wrapped MAE high (rad) | height MAE (mm) | order errors (%) "
-             "| Spearman high | NLL high | raw 1-sigma coverage high |", "|---|---|---|---|---|---|---|"]
-    for label, name in LEVERS:
+
+def lever_frequencies():
+    return sorted({k for _, _, k in LEVERS})
+
+
+def lever_rows(k):
+    return [("ours (no dropout, width 16)", "ours-raw")] + [(label, name) for label, name, f in LEVERS if f == k] + [
+        ("the article's recipe (all undone)", "article-raw")]
+
+
+def lever_table(reports, k):
+    f = FREQS[k]
+    lines = [f"| {f}-frequency network | wrapped MAE {f} (rad) | height MAE (mm) | order errors (%) "
+             f"| Spearman {f} | NLL {f} | raw 1-sigma coverage {f} |", "|---|---|---|---|---|---|---|"]
+    for label, name in lever_rows(k):
         ms = per_seed(reports, lambda r: method(r, name))
         if not any(ms):
             continue
-        cells = [stats([wrapped(m, 0) for m in ms], "{:.4f}"),
+        cells = [stats([wrapped(m, k) for m in ms], "{:.4f}"),
                  stats([get(m, "height_mae_mm") for m in ms], "{:.4f}"),
                  stats([100 * get(m, "fringe_order_error_rate") if m else None for m in ms], "{:.2f}"),
-                 stats([unc(m, 0, "spearman") for m in ms], "{:.3f}"),
-                 stats([unc(m, 0, "nll") for m in ms], "{:.3f}"),
-                 stats([unc(m, 0, "coverage_1sigma") for m in ms], "{:.3f}")]
+                 stats([unc(m, k, "spearman") for m in ms], "{:.3f}"),
+                 stats([unc(m, k, "nll") for m in ms], "{:.3f}"),
+                 stats([unc(m, k, "coverage_1sigma") for m in ms], "{:.3f}")]
         lines.append(f"| {label} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
@@ -253,12 +268,13 @@ def snapshot_table(reports, snapshots):
 
 
 def lever_reading(reports):
-    """One sentence per lever: its effect on the high wrapped MAE and the height MAE, seed by seed."""
+    """One sentence per lever: its effect on its frequency's wrapped MAE, the height MAE, and its frequency's
+    Spearman and raw 1-sigma coverage, seed by seed."""
     rs = [r for _, r in sorted(reports.items())]
     out = []
-    for label, name in LEVERS[1:]:
+    for label, name, k in LEVERS:
         parts = []
-        for metric, key in [("high-frequency wrapped MAE", lambda m: wrapped(m, 0)),
+        for metric, key in [(f"{FREQS[k]}-frequency wrapped MAE", lambda m: wrapped(m, k)),
                             ("height MAE", lambda m: get(m, "height_mae_mm"))]:
             pairs = [(key(method(r, "ours-raw")), key(method(r, name))) for r in rs]
             pairs = [(a, b) for a, b in pairs if a is not None and b is not None]
@@ -267,6 +283,12 @@ def lever_reading(reports):
             better = sum(b < a for a, b in pairs)
             ratio = sum(b for _, b in pairs) / sum(a for a, _ in pairs)
             parts.append(f"{metric} x{ratio:.2f} (lower on {better} of {len(pairs)} seeds)")
+        for metric, key in [(f"Spearman {FREQS[k]}", "spearman"), (f"raw 1-sigma coverage {FREQS[k]}",
+                                                                     "coverage_1sigma")]:
+            pairs = [(unc(method(r, "ours-raw"), k, key), unc(method(r, name), k, key)) for r in rs]
+            pairs = [(a, b) for a, b in pairs if a is not None and b is not None]
+            if pairs:
+                parts.append(f"{metric} " + ", ".join(f"{a:.3f} -> {b:.3f}" for a, b in pairs))
         if parts:
             out.append(f"- {label}: " + "; ".join(parts) + ".")
     return "\n".join(out)
@@ -290,7 +312,8 @@ def seed_predictions(out, seeds, name):
 def phase_variances(f, ds, k):
     """For frequency k of prediction file f on dataset ds: the wrapped phase error against the exact phase and
     s2_phi from the data variances alone and from the total, by the first-order propagation through atan2 of
-    hsure-infer (docs/method.md), over the composite mask of the prediction's scenes."""
+    hsure-infer (docs/method.md), over the composite mask of the prediction's scenes; and where those pixels
+    are (flat indices into the prediction's scenes x rows x columns)."""
     import numpy as np
     idx = list(f["scene_index"][:])
     mask = ds["mask"][idx] > 0
@@ -300,7 +323,7 @@ def phase_variances(f, ds, k):
     data = (d * d * f["s2_data_n"][:, k][mask] + n * n * f["s2_data_d"][:, k][mask]) / amp2
     total = data + (d * d * f["s2_model_n"][:, k][mask] + n * n * f["s2_model_d"][:, k][mask]) / amp2
     ok = np.isfinite(e) & np.isfinite(total) & (data > 0)
-    return e[ok], data[ok], total[ok]
+    return e[ok], data[ok], total[ok], np.flatnonzero(mask)[ok]
 
 
 @functools.lru_cache(maxsize=None)
@@ -337,7 +360,7 @@ def variance_diagnosis(out, seeds):
     for label, name, k in VARIANCE_ROWS:
         cells = {c: [] for c in ("e2", "data", "total", "ratio", "ratio_data", "median_ratio", "spread", "espread")}
         for pred in filter(None, (test_prediction(out, seed, name) for seed in seeds)):
-            e, s2_data, total = prediction_phase_variances(pred, data, k)
+            e, s2_data, total, _ = prediction_phase_variances(pred, data, k)
             e2 = e * e
             cells["e2"].append(np.median(e2))
             cells["data"].append(np.median(s2_data))
@@ -358,6 +381,107 @@ def variance_diagnosis(out, seeds):
     return "\n".join(rows)
 
 
+# The network oracle of the tests (tests/reference/hsunet.py) for the tables that run snapshots in PyTorch.
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "tests", "reference"))
+
+
+def last_snapshot(out, seed, freq):
+    """(network, logvar_min, logvar_max) of the last snapshot of ours for seed and freq, in PyTorch through the
+    network oracle of tests/reference/hsunet.py (whose parameter names are the snapshots'), or None where the run
+    has no snapshot. Needs PyTorch (Debian's python3-torch) and yaml."""
+    import torch
+    import yaml
+    from hsunet import UNet
+    run = os.path.join(out, "runs", f"s{seed}", f"ours-{freq}")
+    snaps = sorted(glob.glob(os.path.join(run, "snapshots", "*.pt")))
+    if not snaps:
+        return None
+    c = yaml.safe_load(open(os.path.join(run, "config.yaml")))
+    net = UNet(1, 4, c["model"]["width"], c["model"]["depth"], c["model"]["dropout"])
+    state = torch.jit.load(snaps[-1]).state_dict()
+    net.load_state_dict({name[len("model."):]: v for name, v in state.items()
+                         if name.startswith("model.") and "num_batches_tracked" not in name})
+    return net, c["loss"]["logvar_min"], c["loss"]["logvar_max"]
+
+
+def variance_probe(out, seeds, batch=4):
+    """Does the network's last feature map hold what its error depends on?
+
+    Per seed and frequency, the last snapshot of ours in eval mode: the log squared wrapped error (against the
+    exact phase, over the mask) regressed by least squares on the features the head sees (its input, one value
+    per channel) and the log amplitude of the predicted phasor, fitted on the val split and judged on the test
+    split by Spearman(prediction, |error|), beside the head's own Spearman(s_phi, |error|) (the phase variance
+    from its log-variance channels); then the same regression with two features added, each in turn: the
+    distance to the nearest edge (from the exact object ids and mask: what the network could know only from the
+    image) and the gradient magnitude of the log predicted amplitude (from the network's own output). A probe no
+    better than the head: the head already uses what the features hold; a probe that gains from a feature: the
+    features lack it."""
+    try:
+        import h5py
+        import numpy as np
+        import torch
+        from scipy import ndimage
+        from scipy.stats import spearmanr
+        from hsunet import bound_log_variance
+    except ImportError:
+        return "(PyTorch, h5py, numpy or scipy missing: not measured)"
+    torch.set_num_threads(os.cpu_count() or 1)
+    ds = h5py.File(os.path.join(out, "data", "test.h5"), "r")
+    split = ds["split"][:]
+
+    def pixels(net, lo, hi, k, code):
+        idx = [int(i) for i in np.where(split == code)[0]]
+        near = near_edges(ds, idx, 1)
+        dist = np.stack([ndimage.distance_transform_edt(~e) for e in near])
+        feats, rows = {}, []
+        hook = net.head.register_forward_hook(lambda m, i, o: feats.__setitem__("f", i[0]))
+        for b in range(0, len(idx), batch):
+            sel = idx[b:b + batch]
+            with torch.no_grad():
+                y = net(torch.from_numpy(ds["hfcf"][sel].astype(np.float32) / 255.0)[:, None])
+            n, d = y[:, 0].numpy().astype(np.float64), y[:, 1].numpy().astype(np.float64)
+            var = bound_log_variance(y[:, 2:4], lo, hi).exp().numpy()
+            amp2 = n * n + d * d + 1e-12
+            s2 = (d * d * var[:, 0] + n * n * var[:, 1]) / amp2 ** 2
+            truth = ds["truth/phase"][sel][:, k]
+            e = np.angle(np.exp(1j * (np.arctan2(n, d) - truth)))
+            m = (ds["mask"][sel] > 0) & np.isfinite(truth)
+            grad = np.stack([ndimage.gaussian_gradient_magnitude(0.5 * np.log(a), 1.0) for a in amp2])
+            rows.append(np.c_[np.log(e[m] ** 2 + 1e-12), np.sqrt(s2[m]), feats["f"].permute(0, 2, 3, 1).numpy()[m],
+                              0.5 * np.log(amp2[m]), np.log1p(dist[b:b + batch][m]),
+                              np.exp(-dist[b:b + batch][m] / 2), np.log(grad[m] + 1e-6)])
+        hook.remove()
+        return np.concatenate(rows)
+
+    net_cols = None
+    cells = {}
+    for seed in seeds:
+        for k, freq in enumerate(FREQS):
+            loaded = last_snapshot(out, seed, freq)
+            if loaded is None:
+                continue
+            net, lo, hi = loaded
+            net.eval()
+            val, test = pixels(net, lo, hi, k, 1), pixels(net, lo, hi, k, 2)
+            net_cols = list(range(2, val.shape[1] - 3))
+            abs_e = np.sqrt(np.exp(test[:, 0]))
+            cells.setdefault((freq, "head"), []).append(spearmanr(test[:, 1], abs_e).correlation)
+            for name, extra in (("probe", []), ("edges", [-3, -2]), ("gradient", [-1])):
+                cols = net_cols + [c % val.shape[1] for c in extra]
+                w, *_ = np.linalg.lstsq(np.c_[val[:, cols], np.ones(len(val))], val[:, 0], rcond=None)
+                guess = np.c_[test[:, cols], np.ones(len(test))] @ w
+                cells.setdefault((freq, name), []).append(spearmanr(guess, abs_e).correlation)
+    if not cells:
+        return "(no snapshots of ours: not measured)"
+    rows = ["| frequency | head: Spearman(s_phi, abs. error) | probe on the head's features | ... + distance to the "
+            "nearest edge | ... + gradient of the predicted amplitude |", "|---|---|---|---|---|"]
+    for freq in FREQS:
+        if (freq, "head") in cells:
+            rows.append(f"| {freq} | " + " | ".join(stats(cells[(freq, c)], "{:.3f}")
+                                                    for c in ("head", "probe", "edges", "gradient")) + " |")
+    return "\n".join(rows)
+
+
 def batchnorm_modes(out, seeds, batch=4):
     """The variance head under BatchNorm's two modes: the training loss fits the variance of a network whose
     BatchNorm normalises by each batch's statistics; hsure-infer measures with the running statistics.
@@ -372,9 +496,7 @@ def batchnorm_modes(out, seeds, batch=4):
         import h5py
         import numpy as np
         import torch
-        import yaml
-        sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "tests", "reference"))
-        from hsunet import UNet, bound_log_variance
+        from hsunet import bound_log_variance
     except ImportError:
         return "(PyTorch, h5py or numpy missing: not measured)"
     torch.set_num_threads(os.cpu_count() or 1)
@@ -385,20 +507,25 @@ def batchnorm_modes(out, seeds, batch=4):
     cells, shift = {}, {}  # shift: (seed, frequency) -> eval / training mean z^2
     for seed in seeds:
         for k, freq in enumerate(FREQS):
-            run = os.path.join(out, "runs", f"s{seed}", f"ours-{freq}")
-            snaps = sorted(glob.glob(os.path.join(run, "snapshots", "*.pt")))
-            if not snaps:
+            loaded = last_snapshot(out, seed, freq)
+            if loaded is None:
                 continue
-            c = yaml.safe_load(open(os.path.join(run, "config.yaml")))
-            lo, hi = c["loss"]["logvar_min"], c["loss"]["logvar_max"]
-            net = UNet(1, 4, c["model"]["width"], c["model"]["depth"], c["model"]["dropout"])
-            state = torch.jit.load(snaps[-1]).state_dict()
-            net.load_state_dict({name[len("model."):]: v for name, v in state.items()
-                                 if name.startswith("model.") and "num_batches_tracked" not in name})
+            net, lo, hi = loaded
             tn = torch.from_numpy(ds["n_star"][train_idx][:, k])
             td = torch.from_numpy(ds["d_star"][train_idx][:, k])
             mean_z2 = {}
-            for mode in ("eval", "train"):
+            for mode in ("eval", "train", "recomputed"):
+                if mode == "recomputed":
+                    # As SWA does (torch.optim.swa_utils.update_bn): the running statistics replaced by the
+                    # plain average of the batch statistics over one pass of the training split.
+                    for bn in net.modules():
+                        if isinstance(bn, torch.nn.modules.batchnorm._BatchNorm):
+                            bn.reset_running_stats()
+                            bn.momentum = None
+                    net.train()
+                    with torch.no_grad():
+                        for b in range(0, len(train_idx), batch):
+                            net(x[b:b + batch])
                 net.train(mode == "train")
                 torch.manual_seed(seed)
                 order = torch.randperm(len(train_idx))
@@ -430,14 +557,15 @@ def batchnorm_modes(out, seeds, batch=4):
         for k, freq in enumerate(FREQS):
             if (seed, freq) not in shift:
                 continue
-            e, _, total = prediction_phase_variances(pred, os.path.join(out, "data", "test.h5"), k)
+            e, _, total, _ = prediction_phase_variances(pred, os.path.join(out, "data", "test.h5"), k)
             cells.setdefault((freq, "test", "raw"), []).append(float(np.mean(np.abs(e) < np.sqrt(total))))
             cells.setdefault((freq, "test", "undone"), []).append(
                 float(np.mean(np.abs(e) < np.sqrt(shift[(seed, freq)] * total))))
     rows = ["| frequency | mean z^2, eval mode | mean z^2, training mode | eval / training | median z^2, eval "
             "(Gaussian: 0.455) | median z^2, training | 1-sigma coverage, eval (Gaussian: 0.683) | 1-sigma coverage, "
-            "training | test split, ensemble: raw 1-sigma coverage | ... with s2_phi x (eval / training) |",
-            "|---|---|---|---|---|---|---|---|---|---|"]
+            "training | test split, ensemble: raw 1-sigma coverage | ... with s2_phi x (eval / training) | "
+            "mean z^2, eval mode, running statistics recomputed | 1-sigma coverage, recomputed |",
+            "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for freq in FREQS:
         if (freq, "eval", "mean") not in cells:
             continue
@@ -447,7 +575,9 @@ def batchnorm_modes(out, seeds, batch=4):
             stats(cells[(freq, "eval", "median")], "{:.3f}"),
             stats(cells[(freq, "train", "median")], "{:.3f}"), stats(cells[(freq, "eval", "cov")], "{:.3f}"),
             stats(cells[(freq, "train", "cov")], "{:.3f}"), stats(cells.get((freq, "test", "raw"), []), "{:.3f}"),
-            stats(cells.get((freq, "test", "undone"), []), "{:.3f}")]) + " |")
+            stats(cells.get((freq, "test", "undone"), []), "{:.3f}"),
+            stats(cells[(freq, "recomputed", "mean")], "{:.3f}"), stats(cells[(freq, "recomputed", "cov")], "{:.3f}")
+        ]) + " |")
     return "\n".join(rows)
 
 
@@ -483,7 +613,7 @@ def learning_curves(out, epochs):
     lines = ["| network | " + " | ".join(f"epoch {e}" for e in curve_epochs) + " |",
              "|---|" + "---|" * len(curve_epochs)]
     names = [f"{k}-{f}" for f in FREQS for k in ("ours", "unet", "article")] + \
-            [f"{name}-high" for _, name in LEVERS if name.startswith("lever-")]
+            [f"{name}-{FREQS[k]}" for _, name, k in LEVERS]
     for name in names:
         per_epoch = {e: [] for e in curve_epochs}
         for path in sorted(glob.glob(os.path.join(out, "runs", "s*", name, "metrics.jsonl"))):
@@ -497,17 +627,72 @@ def learning_curves(out, epochs):
     return "\n".join(lines)
 
 
+def near_edges(ds, idx, edge_px):
+    """Per scene of dataset ds in idx, the pixels within edge_px of an edge: an object's outline or the mask's."""
+    import numpy as np
+    from scipy import ndimage
+    mask = ds["mask"][idx] > 0
+    obj = ds["truth/object_id"][idx].astype(int)
+    near = np.zeros_like(mask)
+    for i in range(len(idx)):
+        edge = (ndimage.morphological_gradient(obj[i], size=3) > 0) | \
+               (ndimage.morphological_gradient(mask[i].astype(int), size=3) > 0)
+        near[i] = ndimage.distance_transform_edt(~edge) < edge_px
+    return near
+
+
+EDGE_VARIANCE_ROWS = [("ours, high", "ours-raw", 0), ("ours, mid", "ours-raw", 1), ("ours, low", "ours-raw", 2),
+                      ("detached-mean NLL, low", "lever-detached", 2)]
+
+
+def variance_near_edges(out, seeds, edge_px=2):
+    """Does the variance head single out the pixels near edges, where the error is largest?
+
+    Per frequency, on the test split over the composite mask (the pixels of phase_variances): the share of the
+    pixels within edge_px of an edge, their share of the summed squared wrapped error, the ratio near / elsewhere
+    of the median e^2 and of the median s2_phi (total; equal ratios: the variance follows the error's rise), and
+    the raw 1-sigma coverage |e| < s_phi near edges and elsewhere."""
+    import importlib.util
+    if not all(importlib.util.find_spec(m) for m in ("h5py", "numpy", "scipy")):
+        return "(h5py, numpy or scipy missing: no analysis)"
+    import h5py
+    import numpy as np
+    data = os.path.join(out, "data", "test.h5")
+    rows = [f"| network, frequency | pixels within {edge_px} px of an edge | their share of the summed e^2 | "
+            "median e^2, near / elsewhere | median s2_phi, near / elsewhere | 1-sigma coverage near edges | "
+            "elsewhere |", "|---|---|---|---|---|---|---|"]
+    with h5py.File(data, "r") as ds:
+        for label, name, k in EDGE_VARIANCE_ROWS:
+            cells = {c: [] for c in ("share", "e2_share", "e2_ratio", "s2_ratio", "cov_near", "cov_far")}
+            for pred in filter(None, (test_prediction(out, seed, name) for seed in seeds)):
+                e, _, total, where = prediction_phase_variances(pred, data, k)
+                with h5py.File(pred, "r") as f:
+                    idx = list(f["scene_index"][:])
+                near = near_edges(ds, idx, edge_px).ravel()[where]
+                e2, inside = e * e, np.abs(e) < np.sqrt(total)
+                cells["share"].append(near.mean())
+                cells["e2_share"].append(e2[near].sum() / e2.sum())
+                cells["e2_ratio"].append(np.median(e2[near]) / np.median(e2[~near]))
+                cells["s2_ratio"].append(np.median(total[near]) / np.median(total[~near]))
+                cells["cov_near"].append(inside[near].mean())
+                cells["cov_far"].append(inside[~near].mean())
+            if cells["share"]:
+                rows.append(f"| {label} | " + " | ".join(stats(cells[c], fmt) for c, fmt in (
+                    ("share", "{:.3f}"), ("e2_share", "{:.2f}"), ("e2_ratio", "{:.1f}x"), ("s2_ratio", "{:.1f}x"),
+                    ("cov_near", "{:.3f}"), ("cov_far", "{:.3f}"))) + " |")
+    return "\n".join(rows)
+
+
 def order_error_location(out, seeds, edge_px=2):
     """Where the fringe-order errors are: within edge_px of an object's or the mask's edge, or inside.
 
     From the predictions on the test split (final order errors: |absolute phase - truth| > pi at the
     high frequency; the mid column: the same at the mid frequency, an error of the low-to-mid step)."""
-    try:
-        import h5py
-        import numpy as np
-        from scipy import ndimage
-    except ImportError:
+    import importlib.util
+    if not all(importlib.util.find_spec(m) for m in ("h5py", "numpy", "scipy")):
         return "(h5py, numpy or scipy missing: no analysis)"
+    import h5py
+    import numpy as np
     ds = h5py.File(os.path.join(out, "data", "test.h5"), "r")
     rows = [f"| method | pixels within {edge_px} px of an edge | order errors there (%) | order errors elsewhere (%) "
             "| share of all order errors near edges | mid-frequency order errors (%) |",
@@ -517,12 +702,7 @@ def order_error_location(out, seeds, edge_px=2):
         for f, idx in seed_predictions(out, seeds, name):
             truth = ds["truth/phase"][idx]
             mask = ds["mask"][idx] > 0
-            obj = ds["truth/object_id"][idx].astype(int)
-            near = np.zeros_like(mask)
-            for i in range(len(idx)):
-                edge = (ndimage.morphological_gradient(obj[i], size=3) > 0) | \
-                       (ndimage.morphological_gradient(mask[i].astype(int), size=3) > 0)
-                near[i] = ndimage.distance_transform_edt(~edge) < edge_px
+            near = near_edges(ds, idx, edge_px)
             pa = f["phase_abs"][:]
             ok = mask & np.isfinite(truth[:, 0])
             err = (np.abs(pa[:, 0] - truth[:, 0]) > np.pi) & ok
@@ -838,7 +1018,7 @@ def uncertainty_parts(out, seed, dataset):
         return None
     parts = []
     for k in range(3):
-        e, data, total = prediction_phase_variances(pred, os.path.join(out, "data", f"{dataset}.h5"), k)
+        e, data, total, _ = prediction_phase_variances(pred, os.path.join(out, "data", f"{dataset}.h5"), k)
         parts.append({"total": float(np.mean(np.abs(e) <= np.sqrt(total))),
                       "data": float(np.mean(np.abs(e) <= np.sqrt(data))),
                       "model_share": float(np.median(1 - data / total))})
@@ -911,6 +1091,17 @@ def claims_section(out, reports):
              "against 8 dropout passes of the high-frequency network, in this run)", [a < b for a, b in zip(en, mc)],
              "ms per frame, ensemble / MC dropout: " + ", ".join(f"{a:.0f} / {b:.0f}" for a, b in zip(en, mc))
              + "; NLL high, ensemble / MC dropout: " + ", ".join(f"{a:.3f} / {b:.3f}" for a, b in nll))
+    mc_raw, en_raw = ([unc(method(r, name), 0, "coverage_1sigma") for r in rs] for name in ("ours-mc", "ours-raw"))
+    if all(x is not None for x in mc_raw + en_raw):
+        line("MC dropout misestimates the uncertainty, the snapshot ensemble less (high frequency, raw: the 1-sigma "
+             "coverage's distance from 0.683)", [abs(a - 0.683) < abs(b - 0.683) for a, b in zip(en_raw, mc_raw)],
+             "1-sigma coverage, ensemble / MC dropout: " + ", ".join(f"{a:.3f} / {b:.3f}" for a, b in zip(en_raw, mc_raw)))
+    mc_recal = [method(r, "ours-mc-recal") for r in rs]
+    if all(mc_recal):
+        pairs = [(unc(method(r, "ours"), 0, "nll"), unc(m, 0, "nll")) for r, m in zip(rs, mc_recal)]
+        line("... and after each is recalibrated by its own variance map fitted on the val split (high frequency: "
+             "the NLL of the test split)", [a < b for a, b in pairs],
+             "NLL, ensemble / MC dropout: " + ", ".join(f"{a:.3f} / {b:.3f}" for a, b in pairs))
     notes = []
     if all(parts["test"]):
         gap = max(abs(p[k]["total"] - c[k]) for p, c in zip(parts["test"], c1) for k in range(3))
@@ -1026,9 +1217,11 @@ def main():
              "wider than any one snapshot's.\n")
     s.append(snapshot_table(reports["test"], snapshots) + "\n")
     s.append("## What each lever buys (test split)\n")
-    s.append("Each row changes one setting of ours for the high-frequency network (mid and low from ours); the last "
-             "row is the article's recipe on every frequency. Raw uncertainties.\n")
-    s.append(lever_table(reports["test"]) + "\n")
+    s.append("Each lever changes one setting of ours for one frequency's network (the other two from ours), shown "
+             "beside ours and, last, the article's recipe on every frequency, with the figures of the frequency "
+             "it changes. Raw uncertainties.\n")
+    for k in lever_frequencies():
+        s.append(lever_table(reports["test"], k) + "\n")
     s.append("Against ours, seed by seed (ratio of the means over seeds; below 1: the row's setting does better than ours):\n")
     s.append(lever_reading(reports["test"]) + "\n")
     s.append("## Where the raw variance stands against the error\n")
@@ -1060,8 +1253,12 @@ def main():
              "training mode's, the running statistics widen the variance head's output (the means move far less): "
              "the NLL never sees it, since it only trains in training mode, while the variance map, fitted on val "
              "in eval mode, does. A median z^2 below 0.455 in training mode too is the heavy tail, which no scale "
-             "corrects. The last two columns ask what undoing the shift alone would give the raw coverage of "
-             "the ensemble on the test split (its s2_phi times each seed's eval / training ratio).\n")
+             "corrects. The next two columns ask what undoing the shift alone would give the raw coverage of "
+             "the ensemble on the test split (its s2_phi times each seed's eval / training ratio). The last two "
+             "try the usual remedy, running statistics recomputed as the plain average of the batch statistics "
+             "over one pass of the training split (as SWA does): where they stay near eval mode's, the shift is "
+             "the difference between normalising by each batch's statistics and by their average, not a stale "
+             "running average.\n")
     s.append(batchnorm_modes(out, seeds) + "\n")
     s.append("## Learning curves\n")
     s.append("Validation MSE of the means (`val_mse` of `metrics.jsonl`, full-scale units squared) at a few epochs, "
@@ -1077,6 +1274,19 @@ def main():
              "error comes from the tail of the lower frequency's phase error, multiplied by the ratio of the "
              "fringe counts at each step.\n")
     s.append(order_error_location(out, seeds) + "\n")
+    s.append("Where the variance should rise: the same edges hold most of the squared phase error. A variance "
+             "head that follows the error gives the pixels near edges a median s2_phi larger than elsewhere by "
+             "about the ratio of their median e^2; one that does not spreads the tail's variance over every "
+             "pixel, which widens the rest (1-sigma coverage elsewhere above 0.683), narrows the edges and lowers "
+             "the Spearman correlation. The last row is the lever of that name (the low frequency's network "
+             "trained with the detached-mean NLL, ours on the other two).\n")
+    s.append(variance_near_edges(out, seeds) + "\n")
+    s.append("Whether the features hold it: the last snapshot of ours, its log squared error regressed on the "
+             "feature map its head sees (fitted on val, judged on test by Spearman against the absolute error), "
+             "beside the head's own Spearman, then with the distance to the nearest edge or the gradient of its "
+             "own predicted amplitude added to the features. Where the probe equals the head, the head already "
+             "draws what the features hold; where an added feature lifts it, the features lack that feature.\n")
+    s.append(variance_probe(out, seeds) + "\n")
     if earlier:
         earlier_test = load(earlier)["test"]
         earlier_commit = str(earlier_test[min(earlier_test)].get("git_commit", "?"))[:7]
