@@ -66,8 +66,8 @@ infer() {  # output, arguments...
 }
 infer "$PRED/hsunet-ensemble.h5" "${hsu[@]}" --name "HSU-Net ensemble" --no-recalibration
 infer "$PRED/hsunet-single.h5" "${hsu[@]}" --snapshots last --name "HSU-Net single snapshot" --no-recalibration
-infer "$PRED/mc-dropout.h5" --run "$OUT/runs/mc-high" --run "$OUT/runs/hsunet-mid" --run "$OUT/runs/hsunet-low" \
-  --mc-dropout 8 --name "MC dropout (8 passes)" --no-recalibration
+mc=(--run "$OUT/runs/mc-high" --run "$OUT/runs/hsunet-mid" --run "$OUT/runs/hsunet-low" --mc-dropout 8)
+infer "$PRED/mc-dropout.h5" "${mc[@]}" --name "MC dropout (8 passes)" --no-recalibration
 infer "$PRED/unet.h5" "${unet[@]}" --snapshots last --name "enhanced U-Net"
 [ -f "$PRED/ftp.h5" ] || "$INFER" ftp --data "$OUT/data/demo.h5" --out "$PRED/ftp.h5" --maps 2
 # Beyond the article: the ensemble's variance map fitted on the validation split, then applied.
@@ -75,12 +75,18 @@ infer "$PRED/hsunet-ensemble-val.h5" "${hsu[@]}" --split val --name "HSU-Net ens
 grep -qs '"fitted_for"' "$OUT/runs/hsunet-high/recalibration.json" || "$BUILD_DIR/src/eval/hsure-eval" --data "$OUT/data/demo.h5" \
   --pred "val=$PRED/hsunet-ensemble-val.h5" --fit-recalibration val
 infer "$PRED/hsunet-ensemble-recalibrated.h5" "${hsu[@]}" --name "HSU-Net ensemble, recalibrated" --maps 2
+# MC dropout recalibrated the same way, by a fit of its own (kept beside the ensemble's in the mid and low runs).
+infer "$PRED/mc-dropout-val.h5" "${mc[@]}" --split val --name "MC dropout (val)" --no-recalibration
+grep -qs '"mc_passes": 8' "$OUT/runs/mc-high/recalibration.json" || "$BUILD_DIR/src/eval/hsure-eval" \
+  --data "$OUT/data/demo.h5" --pred "val=$PRED/mc-dropout-val.h5" --fit-recalibration val
+infer "$PRED/mc-dropout-recalibrated.h5" "${mc[@]}" --name "MC dropout (8 passes), recalibrated"
 
 "$BUILD_DIR/src/eval/hsure-eval" --data "$OUT/data/demo.h5" --out "$OUT/report" \
   --pred "FTP=$PRED/ftp.h5" --pred "enhanced U-Net=$PRED/unet.h5" \
   --pred "HSU-Net single snapshot=$PRED/hsunet-single.h5" --pred "HSU-Net ensemble=$PRED/hsunet-ensemble.h5" \
   --pred "MC dropout (8 passes)=$PRED/mc-dropout.h5" \
-  --pred "HSU-Net ensemble, recalibrated=$PRED/hsunet-ensemble-recalibrated.h5"
+  --pred "HSU-Net ensemble, recalibrated=$PRED/hsunet-ensemble-recalibrated.h5" \
+  --pred "MC dropout (8 passes), recalibrated=$PRED/mc-dropout-recalibrated.h5"
 /usr/bin/python3 scripts/plot_report.py "$OUT/report" "HSU-Net ensemble, recalibrated"
 
 # The dynamic sequence: one object still, one moving; errors split by object.

@@ -82,6 +82,16 @@ TEST(InferCli, InferThenEvaluateATinyTrainedModel) {
         << bad;
   ASSERT_EQ(run(kInfer + " measure" + runs + " --data " + ds + " --out " + mc + " --mc-dropout 3").code, 0);
   {
+    // The masks are seeded: the same command gives the same file, another seed other masks.
+    const std::string again = (kDir / "mc-again.h5").string(), other = (kDir / "mc-other.h5").string();
+    ASSERT_EQ(run(kInfer + " measure" + runs + " --data " + ds + " --out " + again + " --mc-dropout 3").code, 0);
+    ASSERT_EQ(
+        run(kInfer + " measure" + runs + " --data " + ds + " --out " + other + " --mc-dropout 3 --mc-seed 7").code, 0);
+    EXPECT_TRUE(same_datasets(mc, again, "mu_n mu_d s2_model_n s2_data_n phase_abs height_mm"));
+    EXPECT_FALSE(same_datasets(mc, other, "s2_model_n"));
+    EXPECT_EQ(infer::PredictionReader(other).attributes().value("mc_seed", -1), 7);
+  }
+  {
     // Networks trained without dropout have nothing for MC dropout to sample.
     const std::string plain =
         train_tiny("plain", "--set model.dropout=0 --set train.epochs=1 --set 'train.snapshots=[1]'");

@@ -56,6 +56,7 @@ int main(int argc, char** argv) {
     mea->add_option("--snapshots", snapshots,
                     "all (the ensemble), last (a single snapshot), N (the last N) or only:K (the K-th snapshot alone)");
     mea->add_option("--mc-dropout", mq.mc_passes, "MC dropout: T stochastic passes of the last snapshot");
+    mea->add_option("--mc-seed", mq.mc_seed, "seed of MC dropout's masks (the same seed gives the same predictions)");
     hsure::cli::add_precision(*mea, precision);
     mea->add_option("--maps", mq.maps, "colour-mapped PNGs and a PLY for the first N frames");
     mea->add_option("--batch", mq.batch, "frames per network pass")->check(CLI::PositiveNumber);

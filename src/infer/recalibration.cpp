@@ -22,6 +22,10 @@ RecalibrationFor RecalibrationFor::OfPrediction(const nlohmann::json& prediction
   return Of(runs[run].value("snapshot_files", std::vector<std::string>{}), prediction_attributes.value("mc_passes", 0));
 }
 
+RecalibrationFor RecalibrationFor::FromJson(const nlohmann::json& j) {
+  return {j.at("snapshot_files").get<std::vector<std::string>>(), j.at("mc_passes").get<int>()};
+}
+
 nlohmann::json RecalibrationFor::to_json() const {
   return {{"snapshot_files", snapshot_files}, {"mc_passes", mc_passes}};
 }
@@ -39,8 +43,7 @@ std::string recalibration_mismatch(const nlohmann::json& fit, const Recalibratio
     return "it does not say which prediction it was fitted for (written by an earlier version)";
   RecalibrationFor fitted;
   try {
-    fitted.snapshot_files = fit["fitted_for"].at("snapshot_files").get<std::vector<std::string>>();
-    fitted.mc_passes = fit["fitted_for"].at("mc_passes").get<int>();
+    fitted = RecalibrationFor::FromJson(fit["fitted_for"]);
   } catch (const nlohmann::json::exception& e) {
     return std::string("its fitted_for is not ours (") + e.what() + ")";
   }
@@ -127,9 +130,7 @@ void write_recalibration_fits(const std::vector<std::string>& dirs, const std::v
     const nlohmann::json& fit = fits[i];
     check(fit.contains("fitted_for"), "a recalibration fit must say which prediction it was fitted for");
     const std::filesystem::path path = model::RunDirectory(dirs[i]).recalibration_json();
-    RecalibrationFor made;
-    made.snapshot_files = fit["fitted_for"].at("snapshot_files").get<std::vector<std::string>>();
-    made.mc_passes = fit["fitted_for"].at("mc_passes").get<int>();
+    const RecalibrationFor made = RecalibrationFor::FromJson(fit["fitted_for"]);
     nlohmann::json kept = nlohmann::json::array();
     if (std::filesystem::is_regular_file(path)) {
       nlohmann::json old;

@@ -29,6 +29,8 @@ struct RecalibrationFor {
   static RecalibrationFor Of(std::vector<std::string> loaded_files, int mc_passes);
   // Run `run` of a prediction file's attributes ("runs", "mc_passes").
   static RecalibrationFor OfPrediction(const nlohmann::json& prediction_attributes, std::size_t run);
+  // The inverse of to_json; throws nlohmann::json::exception when `j` is not one.
+  static RecalibrationFor FromJson(const nlohmann::json& j);
   nlohmann::json to_json() const;
   std::string describe() const;  // e.g. "the ensemble of 4 snapshots"
 };

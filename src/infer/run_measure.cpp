@@ -263,6 +263,7 @@ nlohmann::json prediction_attributes(const MeasureRequest& q, const std::vector<
                           {"split", q.data.empty() ? "captures" : src.split},
                           {"snapshots", runs[0].snapshots.size()},
                           {"mc_passes", q.mc_passes},
+                          {"mc_seed", q.mc_seed},
                           {"precision", model::to_string(q.precision)},
                           {"network_path", q.mc_passes > 0 || q.eager ? "eager" : "folded"},
                           {"variance_recalibration", nlohmann::json::array()}};
@@ -416,6 +417,9 @@ nlohmann::json run_measure(const MeasureRequest& q) {
   PredictionWriter writer(q.out, static_cast<int>(rows.size()), static_cast<int>(nf), src.size, uncertainty,
                           prediction_attributes(q, runs, src));
   t["load"] = since(t0);
+  // MC dropout draws its masks from LibTorch's default generator, which
+  // nothing else here draws from once the networks are loaded.
+  if (q.mc_passes > 0) torch::manual_seed(q.mc_seed);
 
   double load_s = 0, network_s = 0, write_s = 0;
   auto load = [&](std::size_t start) {

@@ -2,6 +2,7 @@
 // `hsure-infer measure` and `hsure-infer ftp` over an HDF5 dataset split.
 #include <torch/torch.h>
 
+#include <cstdint>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
@@ -27,6 +28,7 @@ struct MeasureRequest {
   CaptureInput captures;
   int snapshots = kAllSnapshots;  // or the last N
   int mc_passes = 0;              // > 0: MC dropout with the last snapshot
+  std::uint64_t mc_seed = 0;      // seeds MC dropout's masks: the same command gives the same file
   Precision precision = Precision::Fp32;
   bool recalibration = true;
   bool eager = false;   // the training networks instead of the folded inference copies
