@@ -404,6 +404,15 @@ def last_snapshot(out, seed, freq):
     return net, c["loss"]["logvar_min"], c["loss"]["logvar_max"]
 
 
+def each_last_snapshot(out, seeds):
+    """(seed, frequency index, frequency, network, logvar_min, logvar_max) of ours' last snapshots."""
+    for seed in seeds:
+        for k, freq in enumerate(FREQS):
+            loaded = last_snapshot(out, seed, freq)
+            if loaded is not None:
+                yield (seed, k, freq) + loaded
+
+
 def variance_probe(out, seeds, batch=4):
     """Does the network's last feature map hold what its error depends on?
 
@@ -453,24 +462,18 @@ def variance_probe(out, seeds, batch=4):
         hook.remove()
         return np.concatenate(rows)
 
-    net_cols = None
     cells = {}
-    for seed in seeds:
-        for k, freq in enumerate(FREQS):
-            loaded = last_snapshot(out, seed, freq)
-            if loaded is None:
-                continue
-            net, lo, hi = loaded
-            net.eval()
-            val, test = pixels(net, lo, hi, k, 1), pixels(net, lo, hi, k, 2)
-            net_cols = list(range(2, val.shape[1] - 3))
-            abs_e = np.sqrt(np.exp(test[:, 0]))
-            cells.setdefault((freq, "head"), []).append(spearmanr(test[:, 1], abs_e).correlation)
-            for name, extra in (("probe", []), ("edges", [-3, -2]), ("gradient", [-1])):
-                cols = net_cols + [c % val.shape[1] for c in extra]
-                w, *_ = np.linalg.lstsq(np.c_[val[:, cols], np.ones(len(val))], val[:, 0], rcond=None)
-                guess = np.c_[test[:, cols], np.ones(len(test))] @ w
-                cells.setdefault((freq, name), []).append(spearmanr(guess, abs_e).correlation)
+    for _, k, freq, net, lo, hi in each_last_snapshot(out, seeds):
+        net.eval()
+        val, test = pixels(net, lo, hi, k, 1), pixels(net, lo, hi, k, 2)
+        net_cols = list(range(2, val.shape[1] - 3))
+        abs_e = np.sqrt(np.exp(test[:, 0]))
+        cells.setdefault((freq, "head"), []).append(spearmanr(test[:, 1], abs_e).correlation)
+        for name, extra in (("probe", []), ("edges", [-3, -2]), ("gradient", [-1])):
+            cols = net_cols + [c % val.shape[1] for c in extra]
+            w, *_ = np.linalg.lstsq(np.c_[val[:, cols], np.ones(len(val))], val[:, 0], rcond=None)
+            guess = np.c_[test[:, cols], np.ones(len(test))] @ w
+            cells.setdefault((freq, name), []).append(spearmanr(guess, abs_e).correlation)
     if not cells:
         return "(no snapshots of ours: not measured)"
     rows = ["| frequency | head: Spearman(s_phi, abs. error) | probe on the head's features | ... + distance to the "
@@ -505,47 +508,42 @@ def batchnorm_modes(out, seeds, batch=4):
     x = torch.from_numpy(ds["hfcf"][train_idx].astype(np.float32) / 255.0)[:, None]
     mask = torch.from_numpy(ds["mask"][train_idx] > 0)
     cells, shift = {}, {}  # shift: (seed, frequency) -> eval / training mean z^2
-    for seed in seeds:
-        for k, freq in enumerate(FREQS):
-            loaded = last_snapshot(out, seed, freq)
-            if loaded is None:
-                continue
-            net, lo, hi = loaded
-            tn = torch.from_numpy(ds["n_star"][train_idx][:, k])
-            td = torch.from_numpy(ds["d_star"][train_idx][:, k])
-            mean_z2 = {}
-            for mode in ("eval", "train", "recomputed"):
-                if mode == "recomputed":
-                    # As SWA does (torch.optim.swa_utils.update_bn): the running statistics replaced by the
-                    # plain average of the batch statistics over one pass of the training split.
-                    for bn in net.modules():
-                        if isinstance(bn, torch.nn.modules.batchnorm._BatchNorm):
-                            bn.reset_running_stats()
-                            bn.momentum = None
-                    net.train()
-                    with torch.no_grad():
-                        for b in range(0, len(train_idx), batch):
-                            net(x[b:b + batch])
-                net.train(mode == "train")
-                torch.manual_seed(seed)
-                order = torch.randperm(len(train_idx))
-                z2 = []
+    for seed, k, freq, net, lo, hi in each_last_snapshot(out, seeds):
+        tn = torch.from_numpy(ds["n_star"][train_idx][:, k])
+        td = torch.from_numpy(ds["d_star"][train_idx][:, k])
+        mean_z2 = {}
+        for mode in ("eval", "train", "recomputed"):
+            if mode == "recomputed":
+                # As SWA does (torch.optim.swa_utils.update_bn): the running statistics replaced by the
+                # plain average of the batch statistics over one pass of the training split.
+                for bn in net.modules():
+                    if isinstance(bn, torch.nn.modules.batchnorm._BatchNorm):
+                        bn.reset_running_stats()
+                        bn.momentum = None
+                net.train()
                 with torch.no_grad():
-                    for b in range(0, len(order), batch):
-                        sel = order[b:b + batch]
-                        y = net(x[sel])
-                        n, d = y[:, 0], y[:, 1]
-                        log_s2 = bound_log_variance(y[:, 2:4], lo, hi)
-                        across = ((n - tn[sel]) * d - (d - td[sel]) * n) * torch.rsqrt(n * n + d * d + 2e-12)
-                        w_n, w_d = d * d + 1e-12, n * n + 1e-12
-                        s2 = (w_n * log_s2[:, 0].exp() + w_d * log_s2[:, 1].exp()) / (w_n + w_d)
-                        m = mask[sel]
-                        z2.append((across[m] ** 2 / s2[m]).double())
-                z2 = torch.cat(z2)
-                for key, v in (("mean", z2.mean()), ("median", z2.median()), ("cov", (z2 < 1).double().mean())):
-                    cells.setdefault((freq, mode, key), []).append(v.item())
-                mean_z2[mode] = z2.mean().item()
-            shift[(seed, freq)] = mean_z2["eval"] / mean_z2["train"]
+                    for b in range(0, len(train_idx), batch):
+                        net(x[b:b + batch])
+            net.train(mode == "train")
+            torch.manual_seed(seed)
+            order = torch.randperm(len(train_idx))
+            z2 = []
+            with torch.no_grad():
+                for b in range(0, len(order), batch):
+                    sel = order[b:b + batch]
+                    y = net(x[sel])
+                    n, d = y[:, 0], y[:, 1]
+                    log_s2 = bound_log_variance(y[:, 2:4], lo, hi)
+                    across = ((n - tn[sel]) * d - (d - td[sel]) * n) * torch.rsqrt(n * n + d * d + 2e-12)
+                    w_n, w_d = d * d + 1e-12, n * n + 1e-12
+                    s2 = (w_n * log_s2[:, 0].exp() + w_d * log_s2[:, 1].exp()) / (w_n + w_d)
+                    m = mask[sel]
+                    z2.append((across[m] ** 2 / s2[m]).double())
+            z2 = torch.cat(z2)
+            for key, v in (("mean", z2.mean()), ("median", z2.median()), ("cov", (z2 < 1).double().mean())):
+                cells.setdefault((freq, mode, key), []).append(v.item())
+            mean_z2[mode] = z2.mean().item()
+        shift[(seed, freq)] = mean_z2["eval"] / mean_z2["train"]
     if not cells:
         return "(no snapshots of ours: not measured)"
     # What undoing the shift would give where it matters, the ensemble on the test split: its s2_phi times
