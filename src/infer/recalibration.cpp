@@ -93,7 +93,7 @@ fpp::VarianceMap variance_map_of(const nlohmann::json& fit, const std::filesyste
 nlohmann::json read_recalibration_fits(const std::string& dir) {
   const std::filesystem::path path = model::RunDirectory(dir).recalibration_json();
   if (!std::filesystem::is_regular_file(path)) return nlohmann::json::array();
-  const nlohmann::json fits = fits_of(parse_file(path));
+  nlohmann::json fits = fits_of(parse_file(path));
   check(fits.is_array(), "'" + path.string() + "': its fits are not a list" + std::string(kAdvice));
   for (const auto& fit : fits) variance_map_of(fit, path);
   return fits;
