@@ -21,7 +21,7 @@ mkdir -p "$TMP"
 CORES=$(nproc)
 GLIBC_DEFAULTS=(env GLIBC_TUNABLES=glibc.malloc.check=0)  # any malloc tunable: configure_allocator steps aside
 JEMALLOC=/usr/lib/x86_64-linux-gnu/libjemalloc.so.2
-PY_JEMALLOC=(env LD_PRELOAD=$JEMALLOC MALLOC_CONF=thp:always,metadata_thp:auto,dirty_decay_ms:-1,muzzy_decay_ms:-1)
+PY_JEMALLOC=(env "LD_PRELOAD=$JEMALLOC" "MALLOC_CONF=thp:always,metadata_thp:auto,dirty_decay_ms:-1,muzzy_decay_ms:-1")
 PY=/usr/bin/python3
 
 [ "${HSURE_REPORT_ONLY:-0}" = 1 ] || {
