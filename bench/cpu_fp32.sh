@@ -24,7 +24,7 @@ TMP="$BUILD/bench/results/cpu_fp32"
 mkdir -p "$TMP"
 CORES=$(nproc)
 JEMALLOC=/usr/lib/x86_64-linux-gnu/libjemalloc.so.2
-PY_JEMALLOC=(env LD_PRELOAD=$JEMALLOC MALLOC_CONF=thp:always,metadata_thp:auto,dirty_decay_ms:-1,muzzy_decay_ms:-1)
+PY_JEMALLOC=(env "LD_PRELOAD=$JEMALLOC" "MALLOC_CONF=thp:always,metadata_thp:auto,dirty_decay_ms:-1,muzzy_decay_ms:-1")
 PY=/usr/bin/python3
 IB="$BUILD/bench/infer_bench"
 TB="$BUILD/bench/train_bench"

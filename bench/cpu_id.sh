@@ -1,3 +1,4 @@
+# shellcheck shell=bash disable=SC2034  # sourced: its variables are for the scripts that source it
 # Sourced by the CPU-family benchmarks: MODEL (lscpu's model name), FLAGS
 # (the ISA flags that choose our paths) and SLUG (the model as a section name).
 MODEL=$(lscpu | sed -n 's/^Model name: *//p')

@@ -46,8 +46,8 @@ launch2() {  # out, extra args...: two ranks on 127.0.0.1
   echo "| width | run | threads per process | images/s | vs 1 process | final val loss |"
   echo "|---|---|---|---|---|---|"
   for WIDTH in $WIDTHS; do
-    COMMON=(--config configs/cpu-demo.yaml --data "$TMP/ds.h5" --freq high --quiet --set model.width=$WIDTH
-            --set train.epochs=$EPOCHS --set "train.snapshots=[$EPOCHS]")
+    COMMON=(--config configs/cpu-demo.yaml --data "$TMP/ds.h5" --freq high --quiet --set "model.width=$WIDTH"
+            --set "train.epochs=$EPOCHS" --set "train.snapshots=[$EPOCHS]")
     "$TRAIN" "${COMMON[@]}" --out "$TMP/one$WIDTH" --threads "$CORES" > /dev/null 2>&1
     read -r one_ips one_val < <(summary "$TMP/one$WIDTH")
     "$TRAIN" "${COMMON[@]}" --out "$TMP/acc$WIDTH" --threads "$CORES" --set train.accumulation=2 > /dev/null 2>&1
