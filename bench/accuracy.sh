@@ -18,7 +18,8 @@
 #            44 epochs, four 11-epoch cycles, beta warm-up 16 epochs
 #   levers   ours with one setting changed on one frequency (the others
 #            from ours): dropout 0.1 on the high frequency (the article's, and
-#            our recipe's until commit bbc76ff), the detached-mean NLL on the low
+#            our recipe's until commit bbc76ff), the detached-mean NLL and
+#            beta-NLL on the low
 # Predictions: ours as an ensemble (raw and recalibrated on the val split),
 # the ensemble of its last two snapshots, each of its snapshots alone, MC
 # dropout (8 passes of the dropout-0.1 high-frequency network; ours, without
@@ -75,16 +76,20 @@ train() {  # run-dir freq seed config [--set ...]
 #   head gives the pixels near edges about the variance of the rest though
 #   their error is several times larger: with the joint NLL the shared
 #   decoder serves the NLL's fit of the means (weighted by 1 / s2), with the
-#   means detached it learns what the variance needs.
+#   means detached it learns what the variance needs;
+# betanll-low: beta-NLL (exponent 0.5) on the low frequency, which weights
+#   each pixel's NLL by its sigma, so the edges, where the error is, weigh
+#   more in the shared decoder's fit than under the joint NLL.
 # The levers of the earlier runs (width 24 for half the epochs, log-variance
 # rate x10 and x1, detached-mean NLL on the high frequency, beta-NLL,
 # logvar_init 0, uniform cycles, the flip along the fringes) are kept in
 # docs/accuracy.md; those of the demo's scale in docs/accuracy-levers.md.
-LEVERS="dropout01-high detached-low"
+LEVERS="dropout01-high detached-low betanll-low"
 lever_settings() {
   case $1 in
     dropout01-high) echo "--set model.dropout=0.1" ;;
     detached-low) echo "--set loss.nll=detached_mean" ;;
+    betanll-low) echo "--set loss.nll=beta_nll" ;;
   esac
 }
 # The runs of a lever's prediction: the lever's on its frequency, ours on the others.

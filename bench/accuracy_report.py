@@ -208,6 +208,7 @@ ORDER_PROBABILITY_ROWS = [("ours, raw", "ours-raw"), ("ours, variance map (val)"
 LEVERS = [
     ("dropout 0.1 (model.dropout 0.1: the article's, and ours until commit bbc76ff)", "lever-dropout01", 0),
     ("the detached-mean NLL (loss.nll detached_mean: the means from the MSE alone)", "lever-detached", 2),
+    ("beta-NLL (loss.nll beta_nll, exponent 0.5: each pixel's NLL weighted by its sigma)", "lever-betanll", 2),
 ]
 
 
@@ -640,7 +641,7 @@ def near_edges(ds, idx, edge_px):
 
 
 EDGE_VARIANCE_ROWS = [("ours, high", "ours-raw", 0), ("ours, mid", "ours-raw", 1), ("ours, low", "ours-raw", 2),
-                      ("detached-mean NLL, low", "lever-detached", 2)]
+                      ("detached-mean NLL, low", "lever-detached", 2), ("beta-NLL, low", "lever-betanll", 2)]
 
 
 def variance_near_edges(out, seeds, edge_px=2):
@@ -1276,8 +1277,8 @@ def main():
              "head that follows the error gives the pixels near edges a median s2_phi larger than elsewhere by "
              "about the ratio of their median e^2; one that does not spreads the tail's variance over every "
              "pixel, which widens the rest (1-sigma coverage elsewhere above 0.683), narrows the edges and lowers "
-             "the Spearman correlation. The last row is the lever of that name (the low frequency's network "
-             "trained with the detached-mean NLL, ours on the other two).\n")
+             "the Spearman correlation. The last rows are the levers of those names (the low frequency's network "
+             "trained with the detached-mean NLL or beta-NLL, ours on the other two).\n")
     s.append(variance_near_edges(out, seeds) + "\n")
     s.append("Whether the features hold it: the last snapshot of ours, its log squared error regressed on the "
              "feature map its head sees (fitted on val, judged on test by Spearman against the absolute error), "
