@@ -310,6 +310,11 @@ def seed_predictions(out, seeds, name):
             yield f, list(f["scene_index"][:])
 
 
+def propagated_phase_variance(n, d, var_n, var_d):
+    """s2_phi of phase atan2(n, d) from the variances of n and d, to first order (docs/method.md)."""
+    return (d * d * var_n + n * n * var_d) / (n * n + d * d + 1e-12) ** 2
+
+
 def phase_variances(f, ds, k):
     """For frequency k of prediction file f on dataset ds: the wrapped phase error against the exact phase and
     s2_phi from the data variances alone and from the total, by the first-order propagation through atan2 of
@@ -320,9 +325,8 @@ def phase_variances(f, ds, k):
     mask = ds["mask"][idx] > 0
     n, d = f["mu_n"][:, k][mask], f["mu_d"][:, k][mask]
     e = np.angle(np.exp(1j * (f["phase_wrapped"][:, k][mask] - ds["truth/phase"][idx][:, k][mask])))
-    amp2 = (n * n + d * d + 1e-12) ** 2
-    data = (d * d * f["s2_data_n"][:, k][mask] + n * n * f["s2_data_d"][:, k][mask]) / amp2
-    total = data + (d * d * f["s2_model_n"][:, k][mask] + n * n * f["s2_model_d"][:, k][mask]) / amp2
+    data = propagated_phase_variance(n, d, f["s2_data_n"][:, k][mask], f["s2_data_d"][:, k][mask])
+    total = data + propagated_phase_variance(n, d, f["s2_model_n"][:, k][mask], f["s2_model_d"][:, k][mask])
     ok = np.isfinite(e) & np.isfinite(total) & (data > 0)
     return e[ok], data[ok], total[ok], np.flatnonzero(mask)[ok]
 
@@ -452,7 +456,7 @@ def variance_probe(out, seeds, batch=4):
             n, d = y[:, 0].numpy().astype(np.float64), y[:, 1].numpy().astype(np.float64)
             var = bound_log_variance(y[:, 2:4], lo, hi).exp().numpy()
             amp2 = n * n + d * d + 1e-12
-            s2 = (d * d * var[:, 0] + n * n * var[:, 1]) / amp2 ** 2
+            s2 = propagated_phase_variance(n, d, var[:, 0], var[:, 1])
             truth = ds["truth/phase"][sel][:, k]
             e = np.angle(np.exp(1j * (np.arctan2(n, d) - truth)))
             m = (ds["mask"][sel] > 0) & np.isfinite(truth)
