@@ -8,7 +8,8 @@
 // (hsure::data, forward, loss, backward, optimizer) and, inside forward and
 // backward, by operator: convolutions, batch norm, dropout, the rest
 // (element-wise ops, pooling, copies). The profiler's own cost inflates the
-// total; the shares are what to read.
+// total; the shares are what to read. The 30 costliest operators (scope and
+// name) come beside the groups.
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
@@ -53,7 +54,7 @@ class RandomData : public hsure::train::TrainData {
 // Each operator's own time (ms) grouped as described above, per step.
 nlohmann::json profile_categories(const torch::autograd::profiler::thread_event_lists& lists, int steps) {
   using torch::autograd::profiler::EventKind;
-  std::map<std::string, double> ms;
+  std::map<std::string, double> ms, op_ms;
   const std::regex conv("conv|mkldnn"), bn("batch_norm"), dropout("dropout|bernoulli");
   auto category = [&](const std::string& scope, const std::string& op) -> std::string {
     if (scope.empty()) return "other (outside the step: validation, records, schedule)";
@@ -85,10 +86,19 @@ nlohmann::json profile_categories(const torch::autograd::profiler::thread_event_
         const std::string name = o.e->name();
         if (name.rfind("hsure::", 0) == 0) continue;
         ms[category(o.scope, name)] += (total - o.children_us) / 1e3 / steps;
+        op_ms[(o.scope.empty() ? std::string("other") : o.scope.substr(7)) + " " + name] +=
+            (total - o.children_us) / 1e3 / steps;
       }
     }
   }
-  return ms;
+  // The operators themselves, the costliest first: what to compare with
+  // PyTorch's profiler on the skilled path.
+  std::vector<std::pair<double, std::string>> ops;
+  for (const auto& [name, t] : op_ms) ops.emplace_back(t, name);
+  std::sort(ops.rbegin(), ops.rend());
+  nlohmann::json top = nlohmann::json::array();
+  for (size_t i = 0; i < ops.size() && i < 30; ++i) top.push_back({ops[i].second, ops[i].first});
+  return {{"categories", ms}, {"operators", top}};
 }
 
 }  // namespace
@@ -133,7 +143,7 @@ int main(int argc, char** argv) {
         torch::profiler::impl::ProfilerConfig(torch::profiler::impl::ProfilerState::CPU));
   const auto r = hsure::train::train(c, train, val, o);
   getrusage(RUSAGE_SELF, &usage);
-  const nlohmann::json categories =
+  const nlohmann::json prof =
       profile ? profile_categories(torch::autograd::profiler::disableProfilerLegacy(), 2 * steps) : nlohmann::json();
   std::filesystem::remove_all(o.out_dir);
   const double ms = 1000.0 * batch / r.history.back().images_per_second;
@@ -149,7 +159,8 @@ int main(int argc, char** argv) {
                               {"size", size},
                               {"page_faults_per_step", faults},
                               {"allocator", hsure::allocator_description()},
-                              {"profile_ms_per_step", categories}}
+                              {"profile_ms_per_step", profile ? prof["categories"] : nlohmann::json()},
+                              {"profile_operators_ms_per_step", profile ? prof["operators"] : nlohmann::json()}}
                    .dump()
             << std::endl;
   return 0;

@@ -58,11 +58,14 @@ torch::Tensor UpsampleImpl::forward(const torch::Tensor& x) {
   if (mode == UpsampleMode::Transposed)
     return F::conv_transpose2d(x, weight, F::ConvTranspose2dFuncOptions().bias(bias).stride(2));
   // out[c, 2y+i, 2x+j] = sum_k x[k, y, x] W[k, c, i, j] + b[c]: a 1x1 conv whose
-  // output channel c*4 + i*2 + j holds W[:, c, i, j], then pixel shuffle.
+  // output channel c*4 + i*2 + j holds W[:, c, i, j] and b[c], then pixel
+  // shuffle. The bias inside the convolution, not added after it: under
+  // bf16 autocast a float32 bias added to the bf16 output promoted the
+  // upsampled activation, the concatenation with its skip and their
+  // gradients to float32, each converted back at the next convolution.
   const int64_t in = weight.size(0), out = weight.size(1);
   const auto w1 = weight.permute({1, 2, 3, 0}).reshape({out * 4, in, 1, 1});
-  auto y = F::pixel_shuffle(F::conv2d(x, w1), F::PixelShuffleFuncOptions(2));
-  return y + bias.view({1, out, 1, 1});
+  return F::pixel_shuffle(torch::conv2d(x, w1, bias.repeat_interleave(4)), F::PixelShuffleFuncOptions(2));
 }
 
 UNetImpl::UNetImpl(const UNetOptions& o) : options_(o) {

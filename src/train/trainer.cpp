@@ -160,10 +160,21 @@ void save_folded_snapshot(const std::string& path, model::UNet& net, const nlohm
   model::save_snapshot(path, net, meta);
 }
 
+// contiguous(ChannelsLast) keeps a tensor whose strides fit channels-last
+// too (one channel: the network's input and its first convolution's
+// weights), and the convolutions read such a tensor as NCHW: the first
+// block then ran in NCHW, and its ReLU's backward met channels-last
+// gradients at a third of its speed. Restrided explicitly, as PyTorch's
+// Module.to(memory_format=...) does.
+torch::Tensor channels_last(const torch::Tensor& t) {
+  if (t.suggest_memory_format() == at::MemoryFormat::ChannelsLast) return t;
+  return torch::empty_like(t, at::MemoryFormat::ChannelsLast).copy_(t);
+}
+
 void to_channels_last(model::UNet& net) {
   torch::NoGradGuard ng;
   for (auto& p : net->parameters())
-    if (p.dim() == 4) p.set_data(p.contiguous(at::MemoryFormat::ChannelsLast));
+    if (p.dim() == 4) p.set_data(channels_last(p));
 }
 
 struct State {
@@ -449,7 +460,7 @@ struct Run {
   bool writer() const { return rank == 0; }
   torch::Tensor to_dev(const torch::Tensor& t) const {
     auto x = t.to(dev);
-    return channels_last ? x.contiguous(at::MemoryFormat::ChannelsLast) : x;
+    return channels_last ? hsure::train::channels_last(x) : x;
   }
 };
 
