@@ -18,6 +18,7 @@
 #include "fpp/uncertainty.h"
 #include "model/unet.h"
 #include "scratch_dir.h"
+#include "train/adamw.h"
 #include "train/amp.h"
 #include "train/loss.h"
 #include "train/scheduler.h"
@@ -481,6 +482,98 @@ TEST(GradScaler, SkipsStepsWithInfOrNanGradientsAndAdaptsTheScale) {
   EXPECT_TRUE(off.step(two));
   EXPECT_NEAR(a[0].item<double>(), 0.8, 1e-7);
   EXPECT_NEAR(b[0][0].item<double>(), 0.7, 1e-7);
+}
+
+// Parameters as a network has them: a channels-last 3x3 weight, a
+// one-input-channel weight, a bias; and a float64 one the fused loop leaves
+// to LibTorch's step.
+std::vector<torch::Tensor> optimiser_params(bool with_double) {
+  torch::manual_seed(3);
+  std::vector<torch::Tensor> ps = {torch::randn({8, 4, 3, 3}).contiguous(at::MemoryFormat::ChannelsLast),
+                                   torch::empty({8, 1, 3, 3}, at::MemoryFormat::ChannelsLast).normal_(),
+                                   torch::randn({8}), torch::randn({5, 7})};
+  if (with_double) ps.push_back(torch::randn({6}, torch::kFloat64));
+  for (auto& p : ps) p.requires_grad_(true);
+  return ps;
+}
+
+void set_gradients(const std::vector<torch::Tensor>& ps, int step) {
+  torch::manual_seed(100 + step);
+  for (const auto& p : ps) p.mutable_grad() = torch::randn_like(p, at::MemoryFormat::Preserve) * (0.1 * (step + 1));
+}
+
+TEST(AdamW, OnePassPerParameterStepsAsLibTorchsAdamWAndKeepsItsCheckpoints) {
+  for (const bool with_double : {false, true}) {
+    auto ours = optimiser_params(with_double), theirs = optimiser_params(with_double);
+    const auto options = torch::optim::AdamWOptions(5e-3).weight_decay(1e-2).betas({0.9, 0.99}).eps(1e-6);
+    torch::optim::AdamW a(ours, options), b(theirs, options);
+    for (int step = 0; step < 6; ++step) {
+      // The schedule changes the learning rate between steps.
+      for (auto* opt : {&a, &b}) opt->param_groups()[0].options().set_lr(5e-3 * (1.0 - 0.1 * step));
+      set_gradients(ours, step);
+      set_gradients(theirs, step);
+      adamw_step(a);
+      b.step();
+    }
+    for (std::size_t i = 0; i < ours.size(); ++i) {
+      EXPECT_TRUE(torch::allclose(ours[i], theirs[i], 1e-6, 1e-7)) << i << " " << with_double;
+      EXPECT_EQ(ours[i].strides(), theirs[i].strides()) << i;
+      const auto& sa = static_cast<torch::optim::AdamWParamState&>(
+          *a.state().at(c10::guts::to_string(ours[i].unsafeGetTensorImpl())));
+      const auto& sb = static_cast<torch::optim::AdamWParamState&>(
+          *b.state().at(c10::guts::to_string(theirs[i].unsafeGetTensorImpl())));
+      EXPECT_EQ(sa.step(), 6);
+      EXPECT_EQ(sb.step(), 6);
+      EXPECT_TRUE(torch::allclose(sa.exp_avg(), sb.exp_avg(), 1e-6, 1e-7)) << i;
+      EXPECT_TRUE(torch::allclose(sa.exp_avg_sq(), sb.exp_avg_sq(), 1e-6, 1e-12)) << i;
+      // The gradients the step saw are still there.
+      EXPECT_TRUE(ours[i].grad().defined()) << i;
+    }
+    // A checkpoint of our optimiser resumes in LibTorch's and the other way round.
+    std::stringstream saved_a, saved_b;
+    torch::save(a, saved_a);
+    torch::save(b, saved_b);
+    auto resumed_ours = optimiser_params(with_double), resumed_theirs = optimiser_params(with_double);
+    {
+      torch::NoGradGuard ng;
+      for (std::size_t i = 0; i < ours.size(); ++i) {
+        resumed_ours[i].copy_(theirs[i]);
+        resumed_theirs[i].copy_(ours[i]);
+      }
+    }
+    torch::optim::AdamW ra(resumed_ours, options), rb(resumed_theirs, options);
+    torch::load(ra, saved_b);
+    torch::load(rb, saved_a);
+    // (LibTorch's load keeps the new optimiser's learning rate; the trainer's schedule sets it each step.)
+    for (auto* opt : {&ra, &rb}) opt->param_groups()[0].options().set_lr(a.param_groups()[0].options().get_lr());
+    set_gradients(resumed_ours, 6);
+    set_gradients(resumed_theirs, 6);
+    set_gradients(ours, 6);
+    set_gradients(theirs, 6);
+    adamw_step(ra);
+    rb.step();
+    adamw_step(a);
+    b.step();
+    for (std::size_t i = 0; i < ours.size(); ++i) {
+      EXPECT_TRUE(torch::allclose(resumed_ours[i], theirs[i], 1e-6, 1e-7)) << i;
+      EXPECT_TRUE(torch::allclose(resumed_theirs[i], ours[i], 1e-6, 1e-7)) << i;
+    }
+  }
+}
+
+TEST(AdamW, ClippingByTheScalersNormEqualsClipGradNormBitwise) {
+  for (const double max_norm : {0.5, 1e3}) {  // clipping and not
+    auto ours = optimiser_params(false), theirs = optimiser_params(false);
+    set_gradients(ours, 4);
+    set_gradients(theirs, 4);
+    torch::optim::AdamW a(ours);
+    GradScaler off(false);
+    off.unscale(a);
+    const double expected = torch::nn::utils::clip_grad_norm_(theirs, max_norm);
+    EXPECT_EQ(off.grad_norm(), expected);
+    clip_gradients(ours, off.grad_norm(), max_norm);
+    for (std::size_t i = 0; i < ours.size(); ++i) EXPECT_TRUE(torch::equal(ours[i].grad(), theirs[i].grad())) << i;
+  }
 }
 
 TEST(Trainer, SnapshotsAtTheConfiguredEpochsAndARunDirectory) {

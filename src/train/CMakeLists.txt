@@ -1,6 +1,6 @@
 # The training core: LibTorch and header-only libraries only (no OpenCV,
 # HDF5 or yaml-cpp), so it builds against a CUDA LibTorch alone.
-hsure_library(hsure_train_core SOURCES loss.cpp scheduler.cpp amp.cpp distributed.cpp trainer.cpp
+hsure_library(hsure_train_core SOURCES loss.cpp scheduler.cpp amp.cpp adamw.cpp distributed.cpp trainer.cpp
   PUBLIC hsure_model hsure_version hsure_files nlohmann_json::nlohmann_json)
 hsure_use_torch(hsure_train_core)
 

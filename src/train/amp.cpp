@@ -15,26 +15,31 @@ GradScaler::GradScaler(bool enabled, double init_scale, double growth_factor, do
 torch::Tensor GradScaler::scale(const torch::Tensor& loss) const { return enabled_ ? loss * scale_ : loss; }
 
 void GradScaler::unscale(torch::optim::Optimizer& optimizer) {
-  // One pass over each gradient (its sum) and one synchronisation for all:
-  // a sum is inf or NaN when an element is, and also when finite elements
-  // sum beyond float's range, a step worth skipping too (isfinite and all
-  // per gradient took three passes and a synchronisation each).
-  std::vector<torch::Tensor> sums;
+  // One pass over each gradient (its norm) and one synchronisation for
+  // all: the norm that clipping needs, computed as clip_grad_norm_ does
+  // (each gradient's, then theirs), is inf or NaN when an element is, and
+  // also when it overflows float, a step worth skipping too.
+  std::vector<torch::Tensor> norms;
   for (auto& group : optimizer.param_groups())
     for (auto& p : group.params()) {
       if (!p.grad().defined()) continue;
       if (enabled_) p.mutable_grad().div_(scale_);
-      sums.push_back(p.grad().sum().to(torch::kFloat32));
+      norms.push_back(p.grad().norm().to(torch::kFloat32));
     }
-  found_inf_ = !sums.empty() && !torch::isfinite(torch::stack(sums)).all().item<bool>();
+  grad_norm_ = norms.empty() ? 0.0 : torch::stack(norms).norm().item<double>();
+  found_inf_ = !std::isfinite(grad_norm_);
   unscaled_ = true;
 }
 
 bool GradScaler::step(torch::optim::Optimizer& optimizer) {
+  return step(optimizer, [&] { optimizer.step(); });
+}
+
+bool GradScaler::step(torch::optim::Optimizer& optimizer, const std::function<void()>& apply) {
   if (!unscaled_) unscale(optimizer);
   unscaled_ = false;
   if (found_inf_) return false;
-  optimizer.step();
+  apply();
   return true;
 }
 

@@ -5,6 +5,8 @@
 // the scale), double the scale after `growth_interval` clean steps.
 #include <torch/torch.h>
 
+#include <functional>
+
 #include "model/precision.h"
 
 namespace hsure::train {
@@ -16,12 +18,17 @@ class GradScaler {
   bool enabled() const { return enabled_; }
   double scale() const { return scale_; }
   torch::Tensor scale(const torch::Tensor& loss) const;
-  // Divides the gradients by the scale; records whether all are finite.
+  // Divides the gradients by the scale; records their total 2-norm (as
+  // torch::nn::utils::clip_grad_norm_ computes it) and whether it is finite.
   void unscale(torch::optim::Optimizer& optimizer);
-  // Steps unless a gradient was inf/NaN; returns whether it stepped.
+  // Steps (optimizer.step(), or `apply`) unless a gradient was inf/NaN;
+  // returns whether it stepped.
   bool step(torch::optim::Optimizer& optimizer);
+  bool step(torch::optim::Optimizer& optimizer, const std::function<void()>& apply);
   void update();
   bool found_inf() const { return found_inf_; }
+  // The unscaled gradients' total 2-norm, from the last unscale.
+  double grad_norm() const { return grad_norm_; }
 
   void save(torch::serialize::OutputArchive& archive) const;
   void load(torch::serialize::InputArchive& archive);
@@ -31,6 +38,7 @@ class GradScaler {
   double scale_, growth_, backoff_;
   int64_t interval_, tracker_ = 0;
   bool found_inf_ = false, unscaled_ = false;
+  double grad_norm_ = 0;
 };
 
 // The precision a step runs at is the model's (model/precision.h).

@@ -12,6 +12,7 @@
 #include <sstream>
 
 #include "model/run_directory.h"
+#include "train/adamw.h"
 #include "train/scheduler.h"
 #include "util/atomic_file.h"
 #include "util/error.h"
@@ -545,8 +546,8 @@ std::array<double, 5> train_step(Run& r, const std::vector<std::vector<std::vect
   RECORD_USER_SCOPE("hsure::optimizer");
   r.scaler.unscale(r.opt);
   if (!r.scaler.found_inf() && c.grad_clip_norm > 0)
-    torch::nn::utils::clip_grad_norm_(r.net->parameters(), c.grad_clip_norm);
-  if (!r.scaler.step(r.opt)) ++rec.skipped_steps;
+    clip_gradients(r.net->parameters(), r.scaler.grad_norm(), c.grad_clip_norm);
+  if (!r.scaler.step(r.opt, [&] { adamw_step(r.opt); })) ++rec.skipped_steps;
   r.scaler.update();
   r.sched.step();
   return sums;
