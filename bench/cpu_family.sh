@@ -10,11 +10,15 @@
 # malloc as installed and with the executables' jemalloc settings preloaded
 # (a skilled user may do that too). Writes the section cpu-<family> of
 # docs/performance.md (one per CPU family) and keeps the JSON under
-# <build>/bench/results/cpu_family/. About 15 minutes on 2 cores; run it alone.
+# <build>/bench/results/cpu_family/. HSURE_PREVIOUS_BUILD, a build folder of
+# an earlier commit (its train_bench built), adds that commit's training
+# steps and profile beside them: what the changes since then bought.
+# About 15 minutes on 2 cores; run it alone.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 BUILD=${1:-build}
 BEFORE=${HSURE_BEFORE_BUILD:-build-glibc}
+PREVIOUS=${HSURE_PREVIOUS_BUILD:-}
 # The raw measurements stay there; HSURE_REPORT_ONLY=1 rewrites the section from them.
 TMP="$BUILD/bench/results/cpu_family"
 mkdir -p "$TMP"
@@ -50,6 +54,12 @@ for spec in "16 128 20" "32 256 6"; do
   "${GLIBC_DEFAULTS[@]}" "$BEFORE/bench/train_bench" --width $1 --size $2 --batch 4 --steps $3 --threads "$CORES" \
     > "$TMP/train-before-$1.json"
   "$BUILD/bench/train_bench" --width $1 --size $2 --batch 4 --steps $3 --threads "$CORES" > "$TMP/train-after-$1.json"
+  rm -f "$TMP/train-previous-$1.json" "$TMP/profile-previous-$1.json"
+  if [ -n "$PREVIOUS" ]; then
+    "$PREVIOUS/bench/train_bench" --width $1 --size $2 --batch 4 --steps $3 --threads "$CORES" \
+      > "$TMP/train-previous-$1.json"
+    "$PREVIOUS/bench/train_bench" --version > "$TMP/previous-version.txt"
+  fi
   $PY bench/reference/train_reference.py speed --width $1 --size $2 --batch 4 --steps $3 --threads "$CORES" --skilled \
     > "$TMP/train-skilled-glibc-$1.json"
   "${PY_JEMALLOC[@]}" $PY bench/reference/train_reference.py speed --width $1 --size $2 --batch 4 --steps $3 \
@@ -59,6 +69,8 @@ for spec in "16 128 20" "32 256 6"; do
     --profile > "$TMP/profile-before-$1.json"
   "$BUILD/bench/train_bench" --width $1 --size $2 --batch 4 --steps $3 --threads "$CORES" --profile \
     > "$TMP/profile-after-$1.json"
+  [ -z "$PREVIOUS" ] || "$PREVIOUS/bench/train_bench" --width $1 --size $2 --batch 4 --steps $3 --threads "$CORES" \
+    --profile > "$TMP/profile-previous-$1.json"
 done
 }
 . bench/cpu_id.sh
@@ -109,27 +121,43 @@ print(f"\nRoofline (one large bf16 3x3 convolution as a bare oneDNN primitive, t
       f"{p['achieved_bf16_tflops']:.3f} TFLOP/s (**{100 * p['achieved_bf16_tflops'] / p['roofline_bf16_tflops']:.0f}%**, "
       f"{p['folded_bf16_ms_per_frame']:.0f} ms per frame in that process), the skilled path "
       f"{skilled_tflops:.3f} TFLOP/s ({100 * skilled_tflops / p['roofline_bf16_tflops']:.0f}%).\n")
-print("**Training step** (batch 4, bf16, channels-last, pixel shuffle; ms; minor page faults per step):\n")
-print("| width, input | skilled PyTorch, glibc | skilled PyTorch, jemalloc | hsure before (glibc) | faults/step | hsure after | faults/step | after vs before | vs the better skilled |")
-print("|---|---|---|---|---|---|---|---|---|")
+have_previous = os.path.exists(os.path.join(tmp, "train-previous-16.json"))
+previous = open(os.path.join(tmp, "previous-version.txt")).read().split("commit ")[-1].strip(" )\n")[:7] if have_previous else ""
+print("**Training step** (batch 4, bf16, channels-last, pixel shuffle; ms; minor page faults per step)"
+      + (f"; *commit {previous}*: the same step built from that earlier commit, with jemalloc" if have_previous else "")
+      + ":\n")
+print("| width, input | skilled PyTorch, glibc | skilled PyTorch, jemalloc | hsure before (glibc) | faults/step |"
+      + (f" commit {previous} |" if have_previous else "") + " hsure after | faults/step | after vs before |"
+      + (f" after vs {previous} |" if have_previous else "") + " vs the better skilled |")
+print("|---" * (9 + 2 * have_previous) + "|")
 for w, s in (("16", 128), ("32", 256)):
     g, je = j(f"train-skilled-glibc-{w}"), j(f"train-skilled-jemalloc-{w}")
     b, a = j(f"train-before-{w}"), j(f"train-after-{w}")
     best = min(g["ms_per_step"], je["ms_per_step"])
+    pv = j(f"train-previous-{w}")["ms_per_step"] if have_previous else None
     print(f"| {w}, {s}x{s} | {g['ms_per_step']:.0f} | {je['ms_per_step']:.0f} | {b['ms_per_step']:.0f} | "
-          f"{b['page_faults_per_step']:.0f} | {a['ms_per_step']:.0f} | {a['page_faults_per_step']:.0f} | "
-          f"**{b['ms_per_step'] / a['ms_per_step']:.2f}x** | {best / a['ms_per_step']:.2f}x |")
+          f"{b['page_faults_per_step']:.0f} | " + (f"{pv:.0f} | " if have_previous else "")
+          + f"{a['ms_per_step']:.0f} | {a['page_faults_per_step']:.0f} | "
+          f"**{b['ms_per_step'] / a['ms_per_step']:.2f}x** | "
+          + (f"**{pv / a['ms_per_step']:.2f}x** | " if have_previous else "") + f"{best / a['ms_per_step']:.2f}x |")
 print("\n**Where a training step's time goes** (`train_bench --profile`: LibTorch's profiler, each operator's own "
       "time grouped by the trainer's scopes; ms per step, the profiler's cost included; the page faults fall inside "
       "the operators that first touch new memory):\n")
-rows = sorted({k for w in ("16", "32") for t in ("before", "after") for k in j(f"profile-{t}-{w}")["profile_ms_per_step"]})
-print("| part of the step | 16, 128x128 before | after | 32, 256x256 before | after |")
-print("|---|---|---|---|---|")
+kinds = ("before", "previous", "after") if have_previous else ("before", "after")
+label = {"before": "before", "previous": f"commit {previous}", "after": "after"}
+rows = sorted({k for w in ("16", "32") for t in kinds for k in j(f"profile-{t}-{w}")["profile_ms_per_step"]})
+print("| part of the step | " + " | ".join(f"{w} {label[t]}" for w in ("16, 128x128", "32, 256x256") for t in kinds) + " |")
+print("|---" * (1 + 2 * len(kinds)) + "|")
 for k in rows:
-    cells = [j(f"profile-{t}-{w}")["profile_ms_per_step"].get(k, 0.0) for w in ("16", "32") for t in ("before", "after")]
+    cells = [j(f"profile-{t}-{w}")["profile_ms_per_step"].get(k, 0.0) for w in ("16", "32") for t in kinds]
     print(f"| {k} | " + " | ".join(f"{c:.1f}" for c in cells) + " |")
-tot = [sum(j(f"profile-{t}-{w}")["profile_ms_per_step"].values()) for w in ("16", "32") for t in ("before", "after")]
+tot = [sum(j(f"profile-{t}-{w}")["profile_ms_per_step"].values()) for w in ("16", "32") for t in kinds]
 print("| total | " + " | ".join(f"**{c:.1f}**" for c in tot) + " |")
+print("\nThe costliest operators of the width-16 step after (ms per step, the profiler's cost included):\n")
+print("| scope and operator | ms |")
+print("|---|---|")
+for name, ms in j("profile-after-16").get("profile_operators_ms_per_step", [])[:12]:
+    print(f"| {name} | {ms:.2f} |")
 print(f"<!-- cpu-{slug}:end -->")
 PY
 $PY bench/doc_section.py docs/performance.md "cpu-$SLUG" "$TMP/section.md"
