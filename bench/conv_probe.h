@@ -121,24 +121,68 @@ __attribute__((target("avx512f"))) inline float fma_chains_avx512(int64_t iters)
   _mm512_storeu_ps(lanes, sum);
   return lanes[0] + lanes[15];
 }
+// The bf16 dot-product peak (AVX-512-BF16's vdpbf16ps: 16 lanes, each
+// adding two bf16 products to a float32, 4 FLOPs per lane): the bound of a
+// bf16 convolution on a CPU without AMX. 24 chains: with 12 the loop was
+// latency-bound on AMD Zen 5 (below what a convolution reached there).
+#define HSURE_DOT_CHAINS(DOT, n)                                                            \
+  a##n##0 = DOT(a##n##0, b, c), a##n##1 = DOT(a##n##1, b, c), a##n##2 = DOT(a##n##2, b, c), \
+  a##n##3 = DOT(a##n##3, b, c), a##n##4 = DOT(a##n##4, b, c), a##n##5 = DOT(a##n##5, b, c), \
+  a##n##6 = DOT(a##n##6, b, c), a##n##7 = DOT(a##n##7, b, c)
+__attribute__((target("avx512f"))) inline __m512 sum8(__m512 x0, __m512 x1, __m512 x2, __m512 x3, __m512 x4, __m512 x5,
+                                                      __m512 x6, __m512 x7) {
+  return _mm512_add_ps(_mm512_add_ps(_mm512_add_ps(x0, x1), _mm512_add_ps(x2, x3)),
+                       _mm512_add_ps(_mm512_add_ps(x4, x5), _mm512_add_ps(x6, x7)));
+}
+__attribute__((target("avx512f,avx512bf16"))) inline float bf16_dot_chains(int64_t iters) {
+  const __m512bh b = (__m512bh)_mm512_set1_epi16(0x3f80), c = (__m512bh)_mm512_set1_epi16(0x3380);  // 1, 6e-8
+  // Distinct starting values, or the compiler merges the identical chains.
+#define HSURE_START(n)                                                                            \
+  a##n##0 = _mm512_set1_ps(n##0), a##n##1 = _mm512_set1_ps(n##1), a##n##2 = _mm512_set1_ps(n##2), \
+  a##n##3 = _mm512_set1_ps(n##3), a##n##4 = _mm512_set1_ps(n##4), a##n##5 = _mm512_set1_ps(n##5), \
+  a##n##6 = _mm512_set1_ps(n##6), a##n##7 = _mm512_set1_ps(n##7)
+  __m512 HSURE_START(1), HSURE_START(2), HSURE_START(3);
+#undef HSURE_START
+  for (int64_t i = 0; i < iters / 2; ++i) {
+    HSURE_DOT_CHAINS(_mm512_dpbf16_ps, 1);
+    HSURE_DOT_CHAINS(_mm512_dpbf16_ps, 2);
+    HSURE_DOT_CHAINS(_mm512_dpbf16_ps, 3);
+  }
+  const __m512 sum = _mm512_add_ps(
+      _mm512_add_ps(sum8(a10, a11, a12, a13, a14, a15, a16, a17), sum8(a20, a21, a22, a23, a24, a25, a26, a27)),
+      sum8(a30, a31, a32, a33, a34, a35, a36, a37));
+  float lanes[16];
+  _mm512_storeu_ps(lanes, sum);
+  return lanes[0] + lanes[15];
+}
+#undef HSURE_DOT_CHAINS
 #undef HSURE_FMA_CHAINS
-inline double fma_peak_flops(int threads, bool avx512) {
+// FLOP/s of `chains(iters)` (12 x iters operations of `flops_per_op` each) on
+// `threads` threads, the best of 3 runs.
+template <typename Chains>
+double register_peak_flops(int threads, double flops_per_op, Chains chains) {
   const int64_t iters = 20'000'000;
-  const double lanes = avx512 ? 16 : 8;
   double best = 0;
   for (int run = 0; run < 3; ++run) {
     std::vector<float> sink(threads);
     std::vector<std::thread> pool;
     const auto t0 = std::chrono::steady_clock::now();
-    for (int t = 0; t < threads; ++t)
-      pool.emplace_back([&, t] { sink[t] = avx512 ? fma_chains_avx512(iters) : fma_chains_avx2(iters); });
+    for (int t = 0; t < threads; ++t) pool.emplace_back([&, t] { sink[t] = chains(iters); });
     for (auto& th : pool) th.join();
     const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     volatile float keep = sink[0];
     (void)keep;
-    best = std::max(best, threads * iters * 12 * lanes * 2 / s);
+    best = std::max(best, threads * iters * 12 * flops_per_op / s);
   }
   return best;
+}
+inline double fma_peak_flops(int threads, bool avx512) {
+  return avx512 ? register_peak_flops(threads, 16 * 2, fma_chains_avx512)
+                : register_peak_flops(threads, 8 * 2, fma_chains_avx2);
+}
+// 0 where the CPU lacks AVX-512-BF16.
+inline double bf16_dot_peak_flops(int threads) {
+  return __builtin_cpu_supports("avx512bf16") ? register_peak_flops(threads, 16 * 4, bf16_dot_chains) : 0.0;
 }
 
 #ifdef HSURE_HAVE_DNNL

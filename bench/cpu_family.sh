@@ -116,11 +116,20 @@ for f in ("4", "1"):
           f"**{best / ours:.2f}x** | {min(g['first_result_after_s'], je['first_result_after_s']):.1f} |")
 p = j("plans")
 skilled_tflops = p["gflop_per_frame"] / min(j("skilled-glibc-4")["ms_per_frame"], j("skilled-jemalloc-4")["ms_per_frame"])
+peak = p.get("dot_peak_bf16_tflops", 0.0)
 print(f"\nRoofline (one large bf16 3x3 convolution as a bare oneDNN primitive, this run): "
       f"{p['roofline_bf16_tflops']:.3f} TFLOP/s. Four frames per pass, the network's FLOPs over the time: hsure "
       f"{p['achieved_bf16_tflops']:.3f} TFLOP/s (**{100 * p['achieved_bf16_tflops'] / p['roofline_bf16_tflops']:.0f}%**, "
       f"{p['folded_bf16_ms_per_frame']:.0f} ms per frame in that process), the skilled path "
       f"{skilled_tflops:.3f} TFLOP/s ({100 * skilled_tflops / p['roofline_bf16_tflops']:.0f}%).\n")
+if peak > 0:
+    print(f"The bf16 dot-product peak of these {cores} threads (24 register chains of AVX-512-BF16 dot products, "
+          f"`bench/conv_probe.h`, same process): **{peak:.3f} TFLOP/s**; against it the large convolution reaches "
+          f"{100 * p['roofline_bf16_tflops'] / peak:.0f}%, hsure's plan {100 * p['plan_executed_bf16_tflops'] / peak:.0f}% "
+          f"(the FLOPs it executes, {p['plan_gflop_per_frame']:.0f} GFLOP per frame; "
+          f"{100 * p['achieved_bf16_tflops'] / peak:.0f}% counting the article network's "
+          f"{p['gflop_per_frame']:.0f}), the skilled path {100 * skilled_tflops / peak:.0f}%: no kernel can run more "
+          f"than {peak / skilled_tflops:.2f}x the skilled path's FLOP rate here.\n")
 have_previous = os.path.exists(os.path.join(tmp, "train-previous-16.json"))
 previous = open(os.path.join(tmp, "previous-version.txt")).read().split("commit ")[-1].strip(" )\n")[:7] if have_previous else ""
 print("**Training step** (batch 4, bf16, channels-last, pixel shuffle; ms; minor page faults per step)"

@@ -431,6 +431,7 @@ int main(int argc, char** argv) {
                               {"achieved_bf16_tflops", flops / fast / 1e12},
                               {"plan_executed_bf16_tflops", plan_flops / fast / 1e12},
                               {"roofline_bf16_tflops", roof / 1e12},
+                              {"dot_peak_bf16_tflops", hsure::bench::bf16_dot_peak_flops(at::get_num_threads()) / 1e12},
                               {"roofline_aten_bf16_tflops", roof_aten / 1e12},
                               {"roofline_dnnl_bf16_tflops", roof_dnnl / 1e12},
                               {"bare_layers_ms_per_pass", 1e3 * bare_layers},
