@@ -851,7 +851,8 @@ TEST(Config, EveryKeyTheWriterWritesIsReadBackAndDocumented) {
                                                     {"precision.cpu", "bf16"},
                                                     {"precision.cuda", "bf16"},
                                                     {"precision.channels_last", "false"},
-                                                    {"data.input_size", "[64, 96]"}};
+                                                    {"data.input_size", "[64, 96]"},
+                                                    {"data.cache_mb", "512"}};
   for (const auto& [k, line] : keys) {
     ASSERT_TRUE(other.count(k)) << "give the new key " << k << " another valid value in this test";
     const std::string changed = to_yaml(parse_train_config(base, "base", {k + "=" + other.at(k)}));

@@ -168,6 +168,22 @@ TEST(TrainCli, TheAllocatorsSettingsDoNotChangeTheSnapshots) {
   }
 }
 
+TEST(TrainCli, KeepingTheSplitsInMemoryDoesNotChangeTheSnapshots) {
+  const fs::path kept = dir() / "cache_kept", read = dir() / "cache_read";
+  auto r = run(kTrain + " --data " + dataset() + " --freq high --out " + kept.string() + kTiny + " --threads 2");
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("keeping the train split in memory"), std::string::npos) << r.output;
+  r = run(kTrain + " --data " + dataset() + " --freq high --out " + read.string() + kTiny +
+          " --threads 2 --set data.cache_mb=0");
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("reading the train split from the file for every batch"), std::string::npos) << r.output;
+  for (const char* s : {"snapshots/epoch_0002.pt", "snapshots/epoch_0006.pt"}) {
+    const auto a = weights(kept / s), b = weights(read / s);
+    ASSERT_EQ(a.size(), b.size());
+    for (std::size_t i = 0; i < a.size(); ++i) ASSERT_TRUE(torch::equal(a[i], b[i])) << s << " parameter " << i;
+  }
+}
+
 TEST(TrainCli, BadRequestsFailWithClearMessages) {
   const fs::path out = dir() / "bad";
   auto r = run(kTrain + " --data " + dataset() + " --freq ultra --out " + out.string() + kTiny);
@@ -180,6 +196,9 @@ TEST(TrainCli, BadRequestsFailWithClearMessages) {
           " --set 'data.input_size=[912, 912]'");
   EXPECT_NE(r.code, 0);
   EXPECT_NE(r.output.find("data.input_size"), std::string::npos) << r.output;
+  r = run(kTrain + " --data " + dataset() + " --freq high --out " + out.string() + kTiny + " --set data.cache_mb=-2");
+  EXPECT_NE(r.code, 0);
+  EXPECT_NE(r.output.find("data.cache_mb must be -1"), std::string::npos) << r.output;
   // A refused configuration leaves no run directory behind.
   const fs::path refused = dir() / "refused";
   r = run(kTrain + " --data " + dataset() + " --freq high --out " + refused.string() + kTiny + " --set train.epochs=3");

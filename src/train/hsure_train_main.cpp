@@ -4,6 +4,9 @@
 #include <spdlog/spdlog.h>
 #include <CLI/CLI.hpp>
 
+#include <unistd.h>
+
+#include <algorithm>
 #include <filesystem>
 #include <thread>
 
@@ -18,23 +21,63 @@
 
 namespace {
 
-// The HDF5 dataset seen through the trainer's data interface.
+// The HDF5 dataset seen through the trainer's data interface. A split is
+// kept in memory after its first read where all of it fits in what is left
+// of `budget_bytes` (shared by the splits of this process): reading four
+// examples from the file took 11% of a width-16 step at 128 x 128. The
+// batches are stacked copies, so a flip of one never reaches the kept
+// examples.
 class H5Data : public hsure::train::TrainData {
  public:
-  H5Data(const std::string& path, const std::string& freq, hsure::data::Split split) : ds_(path, freq, split) {}
+  H5Data(const std::string& path, const std::string& freq, hsure::data::Split split, int64_t& budget_bytes)
+      : ds_(path, freq, split), split_(split), budget_(budget_bytes) {}
   int64_t size() const override { return static_cast<int64_t>(*ds_.size()); }
   std::vector<int64_t> image_size() const override { return {ds_.info().size.height, ds_.info().size.width}; }
   int64_t fringe_dim() const override { return ds_.info().fringes.axis == hsure::fpp::PhaseAxis::Rows ? 3 : 2; }
   hsure::train::Batch get(const std::vector<int64_t>& indices) override {
     std::vector<hsure::data::FringeExample> ex;
-    for (auto i : indices) ex.push_back(ds_.get(static_cast<std::size_t>(i)));
+    for (auto i : indices) ex.push_back(example(static_cast<std::size_t>(i)));
     const auto b = hsure::data::collate(ex);
     return {b.input, b.target, b.mask};
   }
 
  private:
+  hsure::data::FringeExample example(std::size_t i) {
+    if (!kept_.empty() && kept_[i].input.defined()) return kept_[i];
+    auto e = ds_.get(i);
+    if (!decided_) {
+      decided_ = true;
+      const int64_t bytes = size() * (e.input.nbytes() + e.target.nbytes() + e.mask.nbytes());
+      const char* name = split_ == hsure::data::kTrain ? "train" : "validation";
+      if (bytes <= budget_) {
+        budget_ -= bytes;
+        kept_.resize(static_cast<std::size_t>(size()));
+        spdlog::info("keeping the {} split in memory after its first read ({} MB)", name, bytes >> 20);
+      } else {
+        spdlog::info(
+            "reading the {} split from the file for every batch: its {} MB exceed data.cache_mb's budget "
+            "({} MB left)",
+            name, bytes >> 20, budget_ >> 20);
+      }
+    }
+    if (!kept_.empty()) kept_[i] = e;
+    return e;
+  }
+
   hsure::data::FringeDataset ds_;
+  hsure::data::Split split_;
+  int64_t& budget_;
+  bool decided_ = false;
+  std::vector<hsure::data::FringeExample> kept_;
 };
+
+// data.cache_mb in bytes; -1: a quarter of the memory free now, shared by
+// this node's processes.
+int64_t cache_budget_bytes(int64_t cache_mb, int local_processes) {
+  if (cache_mb >= 0) return cache_mb << 20;
+  const long pages = ::sysconf(_SC_AVPHYS_PAGES), page = ::sysconf(_SC_PAGESIZE);
+  return pages > 0 && page > 0 ? static_cast<int64_t>(pages) * page / 4 / std::max(1, local_processes) : 0;
+}
 
 }  // namespace
 
@@ -110,7 +153,9 @@ int main(int argc, char** argv) {
                                               std::to_string(gpus) + " visible): start one process per GPU");
       dev = torch::Device(torch::kCUDA, static_cast<c10::DeviceIndex>(env.local_rank));
     }
-    H5Data train_data(data, freq, hsure::data::kTrain), val_data(data, freq, hsure::data::kVal);
+    int64_t cache_budget = cache_budget_bytes(config.cache_mb, env.local_world_size);
+    H5Data train_data(data, freq, hsure::data::kTrain, cache_budget),
+        val_data(data, freq, hsure::data::kVal, cache_budget);
     // Rank 0 writes the run directory and its log (appended to on --resume),
     // only once the configuration and the data have been accepted: a run
     // refused for a bad configuration leaves no directory behind.

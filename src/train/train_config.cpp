@@ -49,6 +49,7 @@ void for_each_field(Config& c, F&& f) {
   f("precision", "cuda", c.precision_cuda);
   f("precision", "channels_last", c.channels_last);
   f("data", "input_size", c.input_size);
+  f("data", "cache_mb", c.cache_mb);
 }
 
 TrainConfig from_node(YAML::Node node, const std::string& name) {

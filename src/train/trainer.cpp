@@ -51,6 +51,7 @@ void TrainConfig::Check() const {
   resolve_precision(precision_cuda, torch::kCUDA);
   check(precision_cpu != "fp16", "precision.cpu: fp16 autocast is not supported on CPUs, use bf16, fp32 or auto");
   check(input_size.size() == 2 && input_size[0] > 0 && input_size[1] > 0, "data.input_size must be [height, width]");
+  check(cache_mb >= -1, "data.cache_mb must be -1 (a quarter of the free memory), 0 (off) or a size in MB");
 }
 
 nlohmann::json EpochRecord::to_json() const {

@@ -65,6 +65,12 @@ struct TrainConfig {
   bool channels_last = true;
   // data
   std::vector<int> input_size = {912, 912};  // [height, width] the dataset must have
+  // The most memory (MB) the decoded splits may take to be kept after their
+  // first read instead of read from the file for every batch (a split that
+  // does not fit is read every time); -1: a quarter of the memory free at
+  // the start, divided among this node's processes; 0: never kept. The
+  // results do not depend on it.
+  int64_t cache_mb = -1;
 
   void Check() const;
 };
