@@ -518,10 +518,7 @@ TEST(AdamW, OnePassPerParameterStepsAsLibTorchsAdamWAndKeepsItsCheckpoints) {
     for (std::size_t i = 0; i < ours.size(); ++i) {
       EXPECT_TRUE(torch::allclose(ours[i], theirs[i], 1e-6, 1e-7)) << i << " " << with_double;
       EXPECT_EQ(ours[i].strides(), theirs[i].strides()) << i;
-      const auto& sa = static_cast<torch::optim::AdamWParamState&>(
-          *a.state().at(c10::guts::to_string(ours[i].unsafeGetTensorImpl())));
-      const auto& sb = static_cast<torch::optim::AdamWParamState&>(
-          *b.state().at(c10::guts::to_string(theirs[i].unsafeGetTensorImpl())));
+      const auto &sa = adamw_state(a, ours[i]), &sb = adamw_state(b, theirs[i]);
       EXPECT_EQ(sa.step(), 6);
       EXPECT_EQ(sb.step(), 6);
       EXPECT_TRUE(torch::allclose(sa.exp_avg(), sb.exp_avg(), 1e-6, 1e-7)) << i;

@@ -3,6 +3,9 @@
 #include <ATen/Parallel.h>
 
 #include <cmath>
+#include <sstream>
+#include <string>
+#include <type_traits>
 
 namespace hsure::train {
 namespace {
@@ -20,9 +23,26 @@ bool alike(const torch::Tensor& p, const torch::Tensor& moment) {
   return moment.scalar_type() == torch::kFloat32 && moment.is_cpu() && moment.strides() == p.strides();
 }
 
+// The optimiser state's key of a parameter: LibTorch 1.13 keys it by the
+// printed address of its TensorImpl, later versions by the address itself.
+template <typename Key>
+Key key_of(const torch::Tensor& p) {
+  if constexpr (std::is_same_v<Key, std::string>) {
+    std::ostringstream s;
+    s << static_cast<const void*>(p.unsafeGetTensorImpl());
+    return s.str();
+  } else {
+    return static_cast<Key>(p.unsafeGetTensorImpl());
+  }
+}
+auto state_key(const torch::Tensor& p) {
+  using StateMap = std::decay_t<decltype(std::declval<torch::optim::Optimizer&>().state())>;
+  return key_of<typename StateMap::key_type>(p);
+}
+
 // The parameter's state, made as AdamW::step makes it where it has none.
 torch::optim::AdamWParamState& state_of(torch::optim::AdamW& opt, const torch::Tensor& p) {
-  auto& slot = opt.state()[c10::guts::to_string(p.unsafeGetTensorImpl())];
+  auto& slot = opt.state()[state_key(p)];
   if (!slot) {
     auto s = std::make_unique<torch::optim::AdamWParamState>();
     s->step(0);
@@ -87,6 +107,12 @@ void adamw_step(torch::optim::AdamW& opt) {
   for (auto& [p, g] : stepped) p.mutable_grad() = torch::Tensor();
   opt.step();
   for (auto& [p, g] : stepped) p.mutable_grad() = g;
+}
+
+const torch::optim::AdamWParamState& adamw_state(torch::optim::AdamW& opt, const torch::Tensor& p) {
+  const auto it = opt.state().find(state_key(p));
+  TORCH_CHECK(it != opt.state().end() && it->second, "the parameter has no AdamW state yet");
+  return static_cast<const torch::optim::AdamWParamState&>(*it->second);
 }
 
 void clip_gradients(const std::vector<torch::Tensor>& params, double total_norm, double max_norm) {

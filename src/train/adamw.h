@@ -16,6 +16,10 @@ namespace hsure::train {
 // (CUDA, another dtype, amsgrad) through LibTorch's step.
 void adamw_step(torch::optim::AdamW& opt);
 
+// A parameter's state in `opt` (after its first step), whichever way this
+// LibTorch keys it.
+const torch::optim::AdamWParamState& adamw_state(torch::optim::AdamW& opt, const torch::Tensor& p);
+
 // Scales every gradient by min(1, max_norm / (total_norm + 1e-6)), as
 // torch::nn::utils::clip_grad_norm_ does, with the total norm computed
 // already (GradScaler::unscale's pass); a factor of 1 leaves them as they are.
