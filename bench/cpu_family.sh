@@ -149,6 +149,16 @@ for w, s in (("16", 128), ("32", 256)):
           + f"{a['ms_per_step']:.0f} | {a['page_faults_per_step']:.0f} | "
           f"**{b['ms_per_step'] / a['ms_per_step']:.2f}x** | "
           + (f"**{pv / a['ms_per_step']:.2f}x** | " if have_previous else "") + f"{best / a['ms_per_step']:.2f}x |")
+if peak > 0:
+    bound = {w: j(f"train-after-{w}")["conv_gflop_per_step"] / peak for w in ("16", "32")}
+    twice = {w: min(j(f"train-skilled-glibc-{w}")["ms_per_step"], j(f"train-skilled-jemalloc-{w}")["ms_per_step"]) / 2
+             for w in ("16", "32")}
+    print(f"\nThe roofline of a step: its convolutions alone (the forward pass's FLOPs and twice them for the "
+          f"gradients of inputs and weights) at the bf16 dot-product peak above take width 16 at 128 x 128, "
+          f"{j('train-after-16')['conv_gflop_per_step']:.1f} GFLOP: **{bound['16']:.0f} ms**, where twice the better "
+          f"skilled path's speed is {twice['16']:.0f} ms; width 32 at 256 x 256, "
+          f"{j('train-after-32')['conv_gflop_per_step']:.1f} GFLOP: **{bound['32']:.0f} ms**, where twice the better "
+          f"skilled path's speed is {twice['32']:.0f} ms.")
 print("\n**Where a training step's time goes** (`train_bench --profile`: LibTorch's profiler, each operator's own "
       "time grouped by the trainer's scopes; ms per step, the profiler's cost included; the page faults fall inside "
       "the operators that first touch new memory):\n")
