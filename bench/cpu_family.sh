@@ -48,7 +48,8 @@ for f in 4 1; do
     --skilled > "$TMP/skilled-jemalloc-$f.json"
 done
 # The roofline and our plan's per-frame time in one process (bench/infer_throughput.sh has the full table).
-"$BUILD/bench/infer_bench" --plans-only --width 64 --size 256 --frames 4 --repeats 1 --threads "$CORES" > "$TMP/plans.json"
+"$BUILD/bench/infer_bench" --plans-only --with-aten --width 64 --size 256 --frames 4 --repeats 1 --threads "$CORES" \
+  > "$TMP/plans.json"
 for spec in "16 128 20" "32 256 6"; do
   set -- $spec
   "${GLIBC_DEFAULTS[@]}" "$BEFORE/bench/train_bench" --width $1 --size $2 --batch 4 --steps $3 --threads "$CORES" \
@@ -117,6 +118,11 @@ for f in ("4", "1"):
 p = j("plans")
 skilled_tflops = p["gflop_per_frame"] / min(j("skilled-glibc-4")["ms_per_frame"], j("skilled-jemalloc-4")["ms_per_frame"])
 peak = p.get("dot_peak_bf16_tflops", 0.0)
+if p.get("folded_bf16_aten_ms_per_frame") is not None:
+    print(f"\nThe same folded networks on ATen's bf16 convolutions (channels-last), in the process of the roofline "
+          f"below, four frames per pass: {p['folded_bf16_aten_ms_per_frame']:.0f} ms per frame against the plans' "
+          f"{p['folded_bf16_ms_per_frame']:.0f}: the plans are **{p['folded_bf16_aten_ms_per_frame'] / p['folded_bf16_ms_per_frame']:.2f}x** "
+          f"faster, and `--precision auto` runs them on this CPU.")
 print(f"\nRoofline (one large bf16 3x3 convolution as a bare oneDNN primitive, this run): "
       f"{p['roofline_bf16_tflops']:.3f} TFLOP/s. Four frames per pass, the network's FLOPs over the time: hsure "
       f"{p['achieved_bf16_tflops']:.3f} TFLOP/s (**{100 * p['achieved_bf16_tflops'] / p['roofline_bf16_tflops']:.0f}%**, "

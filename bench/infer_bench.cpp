@@ -292,6 +292,8 @@ int main(int argc, char** argv) {
   app.add_option("--repeats", repeats);
   bool plans_only = false;
   app.add_flag("--plans-only", plans_only, "only the bf16 plans and the roofline (no eager, folded fp32 or ATen bf16)");
+  bool with_aten = false;
+  app.add_flag("--with-aten", with_aten, "with --plans-only: also the folded bf16 networks on ATen");
   std::string startup;
   app.add_option("--startup", startup, "only the one-time work, today's (new) or the previous (old) setup")
       ->check(CLI::IsMember({"new", "old"}));
@@ -361,11 +363,10 @@ int main(int argc, char** argv) {
   hsure::model::forward_concurrently(bf16, x, hsure::model::auto_lanes(bf16));
   for (auto& n : bf16) n->forward(x);
   const double setup = std::chrono::duration<double>(Clock::now() - setup0).count();
-  if (!plans_only) {
-    for (auto& n : nets) {
-      fp32.emplace_back(n, torch::kFloat32);
-      bf16_aten.emplace_back(n, torch::kBFloat16, false);
-    }
+  const bool aten_too = !plans_only || with_aten;
+  for (auto& n : nets) {
+    if (!plans_only) fp32.emplace_back(n, torch::kFloat32);
+    if (aten_too) bf16_aten.emplace_back(n, torch::kBFloat16, false);
   }
   const double folded = plans_only ? skipped
                                    : seconds(
@@ -379,7 +380,7 @@ int main(int argc, char** argv) {
   // The networks side by side (model::forward_concurrently, one per
   // thread) and one after another on all threads; hsure-infer's setup times
   // one pass each way and keeps the faster (infer::tune_lanes).
-  double side = 1e30, sequential = 1e30, aten = plans_only ? skipped : 1e30, one = 1e30;
+  double side = 1e30, sequential = 1e30, aten = aten_too ? 1e30 : skipped, one = 1e30;
   const int lanes = hsure::model::auto_lanes(bf16);
   double side_by_side_difference = 0;
   {
@@ -390,7 +391,7 @@ int main(int argc, char** argv) {
   }
   for (int r = 0; r < 4; ++r) {
     side = std::min(side, seconds([&] { hsure::model::forward_concurrently(bf16, x, lanes); }, repeats));
-    if (!plans_only)
+    if (aten_too)
       aten = std::min(aten, seconds(
                                 [&] {
                                   for (auto& n : bf16_aten) n->forward(x);
