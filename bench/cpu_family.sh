@@ -50,17 +50,15 @@ done
 # The roofline and our plan's per-frame time in one process (bench/infer_throughput.sh has the full table).
 "$BUILD/bench/infer_bench" --plans-only --with-aten --width 64 --size 256 --frames 4 --repeats 1 --threads "$CORES" \
   > "$TMP/plans.json"
+[ -z "$PREVIOUS" ] || "$PREVIOUS/bench/train_bench" --version > "$TMP/previous-version.txt"
 for spec in "16 128 20" "32 256 6"; do
   set -- $spec
   "${GLIBC_DEFAULTS[@]}" "$BEFORE/bench/train_bench" --width $1 --size $2 --batch 4 --steps $3 --threads "$CORES" \
     > "$TMP/train-before-$1.json"
   "$BUILD/bench/train_bench" --width $1 --size $2 --batch 4 --steps $3 --threads "$CORES" > "$TMP/train-after-$1.json"
   rm -f "$TMP/train-previous-$1.json" "$TMP/profile-previous-$1.json"
-  if [ -n "$PREVIOUS" ]; then
-    "$PREVIOUS/bench/train_bench" --width $1 --size $2 --batch 4 --steps $3 --threads "$CORES" \
-      > "$TMP/train-previous-$1.json"
-    "$PREVIOUS/bench/train_bench" --version > "$TMP/previous-version.txt"
-  fi
+  [ -z "$PREVIOUS" ] || "$PREVIOUS/bench/train_bench" --width $1 --size $2 --batch 4 --steps $3 --threads "$CORES" \
+    > "$TMP/train-previous-$1.json"
   $PY bench/reference/train_reference.py speed --width $1 --size $2 --batch 4 --steps $3 --threads "$CORES" --skilled \
     > "$TMP/train-skilled-glibc-$1.json"
   "${PY_JEMALLOC[@]}" $PY bench/reference/train_reference.py speed --width $1 --size $2 --batch 4 --steps $3 \
@@ -145,10 +143,11 @@ print("| width, input | skilled PyTorch, glibc | skilled PyTorch, jemalloc | hsu
       + (f" commit {previous} |" if have_previous else "") + " hsure after | faults/step | after vs before |"
       + (f" after vs {previous} |" if have_previous else "") + " vs the better skilled |")
 print("|---" * (9 + 2 * have_previous) + "|")
+best_skilled = lambda w: min(j(f"train-skilled-glibc-{w}")["ms_per_step"], j(f"train-skilled-jemalloc-{w}")["ms_per_step"])
 for w, s in (("16", 128), ("32", 256)):
     g, je = j(f"train-skilled-glibc-{w}"), j(f"train-skilled-jemalloc-{w}")
     b, a = j(f"train-before-{w}"), j(f"train-after-{w}")
-    best = min(g["ms_per_step"], je["ms_per_step"])
+    best = best_skilled(w)
     pv = j(f"train-previous-{w}")["ms_per_step"] if have_previous else None
     print(f"| {w}, {s}x{s} | {g['ms_per_step']:.0f} | {je['ms_per_step']:.0f} | {b['ms_per_step']:.0f} | "
           f"{b['page_faults_per_step']:.0f} | " + (f"{pv:.0f} | " if have_previous else "")
@@ -157,8 +156,7 @@ for w, s in (("16", 128), ("32", 256)):
           + (f"**{pv / a['ms_per_step']:.2f}x** | " if have_previous else "") + f"{best / a['ms_per_step']:.2f}x |")
 if peak > 0:
     bound = {w: j(f"train-after-{w}")["conv_gflop_per_step"] / peak for w in ("16", "32")}
-    twice = {w: min(j(f"train-skilled-glibc-{w}")["ms_per_step"], j(f"train-skilled-jemalloc-{w}")["ms_per_step"]) / 2
-             for w in ("16", "32")}
+    twice = {w: best_skilled(w) / 2 for w in ("16", "32")}
     print(f"\nThe roofline of a step: its convolutions alone (the forward pass's FLOPs and twice them for the "
           f"gradients of inputs and weights) at the bf16 dot-product peak above take width 16 at 128 x 128, "
           f"{j('train-after-16')['conv_gflop_per_step']:.1f} GFLOP: **{bound['16']:.0f} ms**, where twice the better "

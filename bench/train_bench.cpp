@@ -85,9 +85,9 @@ nlohmann::json profile_categories(const torch::autograd::profiler::thread_event_
         if (!stack.empty()) stack.back().children_us += total;
         const std::string name = o.e->name();
         if (name.rfind("hsure::", 0) == 0) continue;
-        ms[category(o.scope, name)] += (total - o.children_us) / 1e3 / steps;
-        op_ms[(o.scope.empty() ? std::string("other") : o.scope.substr(7)) + " " + name] +=
-            (total - o.children_us) / 1e3 / steps;
+        const double own_ms = (total - o.children_us) / 1e3 / steps;
+        ms[category(o.scope, name)] += own_ms;
+        op_ms[(o.scope.empty() ? std::string("other") : o.scope.substr(7)) + " " + name] += own_ms;
       }
     }
   }

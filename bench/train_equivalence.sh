@@ -24,9 +24,10 @@ for seed in 0 1 2; do
     rm -rf "$TMP/$which-$seed"
     "$bin" --config configs/cpu-accuracy.yaml --data "$DATA" --freq high --out "$TMP/$which-$seed" \
       --set train.seed=$seed --quiet > /dev/null 2>&1
-    "$bin" --version > "$TMP/$which-version.txt"
   done
 done
+"$BUILD/src/train/hsure-train" --version > "$TMP/current-version.txt"
+"$PREVIOUS/src/train/hsure-train" --version > "$TMP/previous-version.txt"
 . bench/cpu_id.sh
 /usr/bin/python3 - "$TMP" "$MODEL" "$FLAGS" "$(nproc)" "$(date +%F)" > "$TMP/section.md" <<'PY'
 import json, os, statistics, sys

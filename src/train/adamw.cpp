@@ -14,13 +14,13 @@ namespace {
 // CPU, dense and laid out alike (a channels-last weight's gradient is
 // channels-last too), and so are its moments, so that one flat index walks
 // all four.
-bool fusable(const torch::Tensor& p, const torch::Tensor& g, const torch::optim::AdamWOptions& o) {
-  return !o.amsgrad() && p.is_cpu() && p.scalar_type() == torch::kFloat32 && p.is_non_overlapping_and_dense() &&
-         g.is_cpu() && g.scalar_type() == torch::kFloat32 && g.strides() == p.strides();
+bool alike(const torch::Tensor& p, const torch::Tensor& t) {
+  return t.scalar_type() == torch::kFloat32 && t.is_cpu() && t.strides() == p.strides();
 }
 
-bool alike(const torch::Tensor& p, const torch::Tensor& moment) {
-  return moment.scalar_type() == torch::kFloat32 && moment.is_cpu() && moment.strides() == p.strides();
+bool fusable(const torch::Tensor& p, const torch::Tensor& g, const torch::optim::AdamWOptions& o) {
+  return !o.amsgrad() && p.is_cpu() && p.scalar_type() == torch::kFloat32 && p.is_non_overlapping_and_dense() &&
+         alike(p, g);
 }
 
 // The optimiser state's key of a parameter: LibTorch 1.13 keys it by the
