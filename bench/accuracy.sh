@@ -16,10 +16,10 @@
 #   unet     the enhanced U-Net, same recipe, data, budget and seed
 #   article  the article's recipe (configs/cpu-demo.yaml) at the same budget:
 #            44 epochs, four 11-epoch cycles, beta warm-up 16 epochs
-#   levers   ours with one setting changed on one frequency (the others
-#            from ours): dropout 0.1 on the high frequency (the article's, and
-#            our recipe's until commit bbc76ff), the detached-mean NLL and
-#            beta-NLL on the low
+#   levers   ours with one setting changed (on one frequency, the others
+#            from ours, or on all three): dropout 0.1 on the high frequency
+#            (the article's, and our recipe's until commit bbc76ff), and the
+#            same recipe at twice the epochs
 # Predictions: ours as an ensemble (raw and recalibrated on the val split),
 # the ensemble of its last two snapshots, each of its snapshots alone, MC
 # dropout (8 passes of the dropout-0.1 high-frequency network; ours, without
@@ -68,35 +68,37 @@ train() {  # run-dir freq seed config [--set ...]
   fi
 }
 # Levers, each one setting of ours changed on one frequency's network (the
-# other two from ours), named NAME-FREQUENCY:
+# other two from ours), named NAME-FREQUENCY (FREQUENCY "all": on the three):
 # dropout01-high: dropout 0.1, which our recipe dropped after the run of
 #   commit bbc76ff (does it still cost accuracy, and how wide does it make
 #   the raw variance?; the network also gives the MC dropout row);
-# detached-low: the detached-mean NLL on the low frequency, whose variance
-#   head gives the pixels near edges about the variance of the rest though
-#   their error is several times larger: with the joint NLL the shared
-#   decoder serves the NLL's fit of the means (weighted by 1 / s2), with the
-#   means detached it learns what the variance needs;
-# betanll-low: beta-NLL (exponent 0.5) on the low frequency, which weights
-#   each pixel's NLL by its sigma, so the edges, where the error is, weigh
-#   more in the shared decoder's fit than under the joint NLL.
+# epochs88-all: the same recipe at twice the epochs, every length in it
+#   doubled (88 epochs, a 64-epoch first cycle, then 8-epoch cycles,
+#   snapshots 64, 72, 80, 88, beta warm-up 24 epochs): is the budget what
+#   limits ours? On a CPU with native bf16 it costs about what 44 epochs
+#   cost in fp32.
 # The levers of the earlier runs (width 24 for half the epochs, log-variance
-# rate x10 and x1, detached-mean NLL on the high frequency, beta-NLL,
-# logvar_init 0, uniform cycles, the flip along the fringes) are kept in
-# docs/accuracy.md; those of the demo's scale in docs/accuracy-levers.md.
-LEVERS="dropout01-high detached-low betanll-low"
+# rate x10 and x1, detached-mean NLL on the high and the low frequency,
+# beta-NLL on the high and the low, logvar_init 0, uniform cycles, the flip
+# along the fringes) are kept in docs/accuracy.md; those of the demo's scale
+# in docs/accuracy-levers.md.
+LEVERS="dropout01-high epochs88-all"
 lever_settings() {
   case $1 in
     dropout01-high) echo "--set model.dropout=0.1" ;;
-    detached-low) echo "--set loss.nll=detached_mean" ;;
-    betanll-low) echo "--set loss.nll=beta_nll" ;;
+    epochs88-all) echo "--set train.epochs=88 --set schedule.first_cycle_epochs=64 --set schedule.T_0=8" \
+                       "--set loss.beta_warmup_epochs=24 --set train.snapshots=[64,72,80,88]" \
+                       "--set train.early_stopping_patience=88" ;;
   esac
 }
-# The runs of a lever's prediction: the lever's on its frequency, ours on the others.
+# The frequencies a lever changes.
+lever_frequencies() { if [ "${1##*-}" = all ]; then echo high mid low; else echo "${1##*-}"; fi; }
+# The runs of a lever's prediction: the lever's on its frequencies, ours on the others.
 lever_runs() {  # runs-dir lever
   local freq
   for freq in high mid low; do
-    if [ "${2##*-}" = $freq ]; then echo "--run $1/lever-$2"; else echo "--run $1/ours-$freq"; fi
+    if [[ " $(lever_frequencies "$2") " = *" $freq "* ]]; then echo "--run $1/lever-${2%-*}-$freq"
+    else echo "--run $1/ours-$freq"; fi
   done
 }
 ARTICLE=(--set train.epochs=44 --set schedule.T_0=11 --set loss.beta_warmup_epochs=16
@@ -115,8 +117,10 @@ for seed in $SEEDS; do
     train "$R/article-$freq" $freq $seed configs/cpu-demo.yaml "${ARTICLE[@]}"
   done
   for lever in $LEVERS; do
-    # shellcheck disable=SC2046  # the settings are words
-    train "$R/lever-$lever" "${lever##*-}" $seed configs/cpu-accuracy.yaml $(lever_settings $lever)
+    for freq in $(lever_frequencies $lever); do
+      # shellcheck disable=SC2046  # the settings are words
+      train "$R/lever-${lever%-*}-$freq" $freq $seed configs/cpu-accuracy.yaml $(lever_settings $lever)
+    done
   done
 
   ours=(--run "$R/ours-high" --run "$R/ours-mid" --run "$R/ours-low")
