@@ -27,6 +27,8 @@ GLIBC_DEFAULTS=(env GLIBC_TUNABLES=glibc.malloc.check=0)  # any malloc tunable: 
 JEMALLOC=/usr/lib/x86_64-linux-gnu/libjemalloc.so.2
 PY_JEMALLOC=(env "LD_PRELOAD=$JEMALLOC" "MALLOC_CONF=thp:always,metadata_thp:auto,dirty_decay_ms:-1,muzzy_decay_ms:-1")
 PY=/usr/bin/python3
+# shellcheck source=bench/cpu_id.sh
+. bench/cpu_id.sh
 
 [ "${HSURE_REPORT_ONLY:-0}" = 1 ] || {
 [ -f "$BEFORE/build.ninja" ] ||
@@ -50,7 +52,7 @@ done
 # The roofline and our plan's per-frame time in one process (bench/infer_throughput.sh has the full table).
 "$BUILD/bench/infer_bench" --plans-only --with-aten --width 64 --size 256 --frames 4 --repeats 1 --threads "$CORES" \
   > "$TMP/plans.json"
-[ -z "$PREVIOUS" ] || "$PREVIOUS/bench/train_bench" --version > "$TMP/previous-version.txt"
+[ -z "$PREVIOUS" ] || build_commit "$PREVIOUS/bench/train_bench" > "$TMP/previous-commit.txt"
 for spec in "16 128 20" "32 256 6"; do
   set -- $spec
   "${GLIBC_DEFAULTS[@]}" "$BEFORE/bench/train_bench" --width $1 --size $2 --batch 4 --steps $3 --threads "$CORES" \
@@ -72,7 +74,6 @@ for spec in "16 128 20" "32 256 6"; do
     --profile > "$TMP/profile-previous-$1.json"
 done
 }
-. bench/cpu_id.sh
 $PY - "$TMP" "$MODEL" "$FLAGS" "$CORES" "$SLUG" "$(date +%F)" > "$TMP/section.md" <<'PY'
 import json, os, sys
 tmp, model, flags, cores, slug, day = sys.argv[1:7]
@@ -135,7 +136,7 @@ if peak > 0:
           f"{p['gflop_per_frame']:.0f}), the skilled path {100 * skilled_tflops / peak:.0f}%: no kernel can run more "
           f"than {peak / skilled_tflops:.2f}x the skilled path's FLOP rate here.\n")
 have_previous = os.path.exists(os.path.join(tmp, "train-previous-16.json"))
-previous = open(os.path.join(tmp, "previous-version.txt")).read().split("commit ")[-1].strip(" )\n")[:7] if have_previous else ""
+previous = open(os.path.join(tmp, "previous-commit.txt")).read().strip() if have_previous else ""
 print("**Training step** (batch 4, bf16, channels-last, pixel shuffle; ms; minor page faults per step)"
       + (f"; *commit {previous}*: the same step built from that earlier commit, with jemalloc" if have_previous else "")
       + ":\n")

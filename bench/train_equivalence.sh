@@ -26,13 +26,12 @@ for seed in 0 1 2; do
       --set train.seed=$seed --quiet > /dev/null 2>&1
   done
 done
-"$BUILD/src/train/hsure-train" --version > "$TMP/current-version.txt"
-"$PREVIOUS/src/train/hsure-train" --version > "$TMP/previous-version.txt"
+# shellcheck source=bench/cpu_id.sh
 . bench/cpu_id.sh
-/usr/bin/python3 - "$TMP" "$MODEL" "$FLAGS" "$(nproc)" "$(date +%F)" > "$TMP/section.md" <<'PY'
+/usr/bin/python3 - "$TMP" "$MODEL" "$FLAGS" "$(nproc)" "$(date +%F)" "$(build_commit "$PREVIOUS/src/train/hsure-train")" \
+  "$(build_commit "$BUILD/src/train/hsure-train")" > "$TMP/section.md" <<'PY'
 import json, os, statistics, sys
-tmp, model, flags, cores, day = sys.argv[1:6]
-version = lambda w: open(os.path.join(tmp, f"{w}-version.txt")).read().split("commit ")[-1].strip(" )\n")[:7]
+tmp, model, flags, cores, day, prev, cur = sys.argv[1:8]
 def run(which, seed):
     rows = [json.loads(l) for l in open(os.path.join(tmp, f"{which}-{seed}", "metrics.jsonl"))]
     rows = [r for r in rows if "val_loss" in r]
@@ -40,7 +39,6 @@ def run(which, seed):
     first = int(snapshot.rsplit("_", 1)[1].split(".")[0])  # snapshots/epoch_0032.pt
     at = {r["epoch"]: r for r in rows}
     return at[first], rows[-1], statistics.median(r["images_per_second"] for r in rows)
-prev, cur = version("previous"), version("current")
 print("<!-- training-equivalence:begin -->")
 print("## Training: the same validation loss at the faster step\n")
 print(f"`bench/train_equivalence.sh`, {day}, {model}, {cores} threads; ISA flags: {flags.strip()}. "
