@@ -181,6 +181,27 @@ for seed in $SEEDS; do
     [ -f "$extra/report.json" ] || "$EVAL" --data "$data" --out "$extra" --pred "ours-mc-recal=$P/$set-ours-mc-recal.h5" \
       > /dev/null
   done
+  # The lever of twice the epochs as a recipe of its own, so that the targets
+  # can be judged on it too: recalibrated by its own fit on the val split,
+  # its snapshots alone and its last two, each in a report joined to the seed's.
+  # shellcheck disable=SC2207  # the runs are words
+  e88=($(lever_runs "$R" epochs88-all))
+  measure "$P/lever-epochs88-val.h5" "$ID" val "${e88[@]}" --no-recalibration
+  grep -qs '"fitted_for"' "$R/lever-epochs88-high/recalibration.json" || recalibrate "$P/lever-epochs88-val.h5"
+  for set in test shifted; do
+    data=$ID split=test
+    [ $set = shifted ] && data=$SHIFTED split=all
+    measure "$P/$set-lever-epochs88-recal.h5" "$data" $split "${e88[@]}"
+    preds=(--pred "lever-epochs88-recal=$P/$set-lever-epochs88-recal.h5")
+    for k in 1 2 3 4; do
+      measure "$P/$set-lever-epochs88-only$k.h5" "$data" $split "${e88[@]}" --snapshots only:$k --no-recalibration
+      preds+=(--pred "lever-epochs88-only$k=$P/$set-lever-epochs88-only$k.h5")
+    done
+    measure "$P/$set-lever-epochs88-last2.h5" "$data" $split "${e88[@]}" --snapshots 2 --no-recalibration
+    preds+=(--pred "lever-epochs88-last2=$P/$set-lever-epochs88-last2.h5")
+    extra="$OUT/report/s$seed-$set.epochs88"
+    [ -f "$extra/report.json" ] || "$EVAL" --data "$data" --out "$extra" "${preds[@]}" > /dev/null
+  done
   log "seed $seed done after $(( ($(date +%s) - start_s) / 60 )) min"
 done
 # One line per invocation: a resumed benchmark reports the sum.

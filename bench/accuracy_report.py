@@ -203,21 +203,28 @@ ORDER_PROBABILITY_ROWS = [("ours, raw", "ours-raw"), ("ours, variance map (val)"
                           ("article recipe, variance map (val)", "article")]
 
 
-# (label, prediction, frequency the lever changes): each lever beside ours and the article's recipe on the
-# frequency it changes.
+# (label, prediction, frequency the lever changes, None: all three): each lever beside ours and the article's
+# recipe on the frequencies it changes.
 LEVERS = [
     ("dropout 0.1 (model.dropout 0.1: the article's, and ours until commit bbc76ff)", "lever-dropout01", 0),
-    ("the detached-mean NLL (loss.nll detached_mean: the means from the MSE alone)", "lever-detached", 2),
-    ("beta-NLL (loss.nll beta_nll, exponent 0.5: each pixel's NLL weighted by its sigma)", "lever-betanll", 2),
+    ("twice the epochs (every length of ours doubled: 88 epochs, one 64-epoch cycle then 8-epoch cycles, "
+     "snapshots 64, 72, 80, 88, beta warm-up 24 epochs; on all three frequencies)", "lever-epochs88", None),
 ]
+EPOCHS88 = "lever-epochs88"
+
+
+def changes(f, k):
+    """Whether a lever of frequency f (None: all) changes frequency k."""
+    return f is None or f == k
 
 
 def lever_frequencies():
-    return sorted({k for _, _, k in LEVERS})
+    return [k for k in range(3) if any(changes(f, k) for _, _, f in LEVERS)]
 
 
 def lever_rows(k):
-    return [("ours (no dropout, width 16)", "ours-raw")] + [(label, name) for label, name, f in LEVERS if f == k] + [
+    return [("ours (no dropout, width 16)", "ours-raw")] + [
+        (label, name) for label, name, f in LEVERS if changes(f, k)] + [
         ("the article's recipe (all undone)", "article-raw")]
 
 
@@ -273,10 +280,12 @@ def lever_reading(reports):
     Spearman and raw 1-sigma coverage, seed by seed."""
     rs = [r for _, r in sorted(reports.items())]
     out = []
-    for label, name, k in LEVERS:
+    for label, name, f in LEVERS:
         parts = []
-        for metric, key in [(f"{FREQS[k]}-frequency wrapped MAE", lambda m: wrapped(m, k)),
-                            ("height MAE", lambda m: get(m, "height_mae_mm"))]:
+        ks = [k for k in range(3) if changes(f, k)]
+        for metric, key in [(f"{FREQS[k]}-frequency wrapped MAE", lambda m, k=k: wrapped(m, k)) for k in ks] + [
+                ("height MAE", lambda m: get(m, "height_mae_mm")),
+                ("order errors", lambda m: get(m, "fringe_order_error_rate"))]:
             pairs = [(key(method(r, "ours-raw")), key(method(r, name))) for r in rs]
             pairs = [(a, b) for a, b in pairs if a is not None and b is not None]
             if not pairs:
@@ -284,8 +293,8 @@ def lever_reading(reports):
             better = sum(b < a for a, b in pairs)
             ratio = sum(b for _, b in pairs) / sum(a for a, _ in pairs)
             parts.append(f"{metric} x{ratio:.2f} (lower on {better} of {len(pairs)} seeds)")
-        for metric, key in [(f"Spearman {FREQS[k]}", "spearman"), (f"raw 1-sigma coverage {FREQS[k]}",
-                                                                     "coverage_1sigma")]:
+        for metric, key, k in [(f"{what} {FREQS[k]}", key, k) for what, key in [
+                ("Spearman", "spearman"), ("raw 1-sigma coverage", "coverage_1sigma")] for k in ks]:
             pairs = [(unc(method(r, "ours-raw"), k, key), unc(method(r, name), k, key)) for r in rs]
             pairs = [(a, b) for a, b in pairs if a is not None and b is not None]
             if pairs:
@@ -616,7 +625,7 @@ def learning_curves(out, epochs):
     lines = ["| network | " + " | ".join(f"epoch {e}" for e in curve_epochs) + " |",
              "|---|" + "---|" * len(curve_epochs)]
     names = [f"{k}-{f}" for f in FREQS for k in ("ours", "unet", "article")] + \
-            [f"{name}-{FREQS[k]}" for _, name, k in LEVERS]
+            [f"{name}-{FREQS[k]}" for _, name, f in LEVERS for k in range(3) if changes(f, k)]
     for name in names:
         per_epoch = {e: [] for e in curve_epochs}
         for path in sorted(glob.glob(os.path.join(out, "runs", "s*", name, "metrics.jsonl"))):
@@ -645,7 +654,8 @@ def near_edges(ds, idx, edge_px):
 
 
 EDGE_VARIANCE_ROWS = [("ours, high", "ours-raw", 0), ("ours, mid", "ours-raw", 1), ("ours, low", "ours-raw", 2),
-                      ("detached-mean NLL, low", "lever-detached", 2), ("beta-NLL, low", "lever-betanll", 2)]
+                      ("twice the epochs, high", EPOCHS88, 0), ("twice the epochs, mid", EPOCHS88, 1),
+                      ("twice the epochs, low", EPOCHS88, 2)]
 
 
 def variance_near_edges(out, seeds, edge_px=2):
@@ -923,11 +933,13 @@ def verdict(oks):
     return f"holds ({held})" if oks and all(oks) else f"does not hold (holds on {held})"
 
 
-def targets(reports, recipe, out_dir=None):
-    """The targets of the accuracy benchmark, per seed, for one recipe's predictions (ensemble unless stated)."""
+def targets(reports, recipe, out_dir=None, raw=None, recalibrated=None, against_unet=True):
+    """The targets of the accuracy benchmark, per seed, for one recipe's predictions (ensemble unless stated):
+    raw and recalibrated name its two ensembles' predictions (default RECIPE-raw and RECIPE), RECIPE-onlyK its
+    snapshots alone, RECIPE-last2 the ensemble of its last two and RECIPE-FREQUENCY its runs."""
     rs = [r for _, r in sorted(reports.items())]
-    ens = [method(r, f"{recipe}-raw") for r in rs]
-    cal = [method(r, recipe) for r in rs]
+    ens = [method(r, raw or f"{recipe}-raw") for r in rs]
+    cal = [method(r, recalibrated or recipe) for r in rs]
     snapshots = [[method(r, f"{recipe}-only{k}") for k in range(1, 5)] for r in rs]
     floors = [r.get("label_floor") for r in rs]
     out = []
@@ -945,7 +957,7 @@ def targets(reports, recipe, out_dir=None):
         return "; ".join("/".join(show(unc(m, f, key, kind), fmt) for f in range(3)) for m in ms)
 
     unets = [method(r, "unet") for r in rs]
-    if all(unets):
+    if against_unet and all(unets):
         ratio = [get(u, "height_mae_mm") / get(e, "height_mae_mm") for u, e in zip(unets, ens)]
         line("ensemble height MAE below the enhanced U-Net's (same data, budget, seed)", [x > 1 for x in ratio],
              "U-Net / ensemble per seed: " + ", ".join(f"{x:.2f}" for x in ratio))
@@ -1220,7 +1232,8 @@ def main():
              "wider than any one snapshot's.\n")
     s.append(snapshot_table(reports["test"], snapshots) + "\n")
     s.append("## What each lever buys (test split)\n")
-    s.append("Each lever changes one setting of ours for one frequency's network (the other two from ours), shown "
+    s.append("Each lever changes one setting of ours for one frequency's network (the other two from ours) or, "
+             "for twice the epochs, for all three, shown "
              "beside ours and, last, the article's recipe on every frequency, with the figures of the frequency "
              "it changes. Raw uncertainties.\n")
     for k in lever_frequencies():
@@ -1281,8 +1294,7 @@ def main():
              "head that follows the error gives the pixels near edges a median s2_phi larger than elsewhere by "
              "about the ratio of their median e^2; one that does not spreads the tail's variance over every "
              "pixel, which widens the rest (1-sigma coverage elsewhere above 0.683), narrows the edges and lowers "
-             "the Spearman correlation. The last rows are the levers of those names (the low frequency's network "
-             "trained with the detached-mean NLL or beta-NLL, ours on the other two).\n")
+             "the Spearman correlation. The last rows are the networks trained for twice the epochs.\n")
     s.append(variance_near_edges(out, seeds) + "\n")
     s.append("Whether the features hold it: the last snapshot of ours, its log squared error regressed on the "
              "feature map its head sees (fitted on val, judged on test by Spearman against the absolute error), "
@@ -1324,6 +1336,12 @@ def main():
     s.append(recalibration_probe(out, seeds) + "\n")
     s.append("## Targets (test split, every seed)\n")
     s.append(targets(reports["test"], "ours", out) + "\n")
+    if all(method(r, f"{EPOCHS88}-recal") for r in reports["test"].values()):
+        s.append("The same targets for the lever of twice the epochs on all three frequencies (its own ensemble of 4 "
+                 "snapshots, recalibrated by its own fit on the val split; not against the U-Net, which trained "
+                 "for half its epochs):\n")
+        s.append(targets(reports["test"], EPOCHS88, out, raw=EPOCHS88, recalibrated=f"{EPOCHS88}-recal",
+                         against_unet=False) + "\n")
     s.append("## What was tried and not kept\n")
     s.append("- The log-variance rows' rate (`optim.logvar_lr_multiplier`), measured on 3 seeds in the benchmark of "
              "commit a405ab8 (120 scenes, 32 epochs): 10x instead of ours 100x gave x0.99 the high-frequency "
@@ -1342,6 +1360,17 @@ def main():
              "same ordering); beta-NLL (exponent 0.5) x1.24 and x1.05; the log-variance head at its default "
              "initialisation (about 0) instead of -5 x1.54 and x1.20, with a raw 1-sigma coverage of 1.000; four "
              "uniform 8-epoch cycles instead of 20 + 3 x 4 x1.19 and x1.03.")
+    s.append("- Two levers on the low frequency's network, measured on 3 seeds in the benchmark of commit "
+             "a6022af (this recipe, in fp32 on a CPU without native bf16), each worse than ours: the detached-mean "
+             "NLL (the means from the MSE alone, so the decoder serves the variance) lifted Spearman low from "
+             "0.27 to 0.37 (at least 0.3 on every seed) but gave x5.15 the low-frequency wrapped MAE and x3.05 "
+             "the height MAE (worse on every seed), order errors 1.33% against 0.41% and a raw 1-sigma coverage "
+             "low of 0.96 against 0.88 (its val MSE rose in the short late cycles); beta-NLL (exponent 0.5), so "
+             "the edges weigh more in the decoder's fit, gave x2.37 the low-frequency wrapped MAE (worse on every "
+             "seed), x0.91 the height MAE (lower on 1 of 3), Spearman low 0.22 against 0.27 and a raw 1-sigma "
+             "coverage low of 0.86 against 0.88. Neither taught the low head the edges: its median s2_phi near "
+             "edges / elsewhere was 1.5x and 1.2x (ours 1.2x) where the error's is 5.4x. Not kept, not run "
+             "again.")
     s.append("- The flip along the fringes (`train.flip_along_fringes`), measured on 3 seeds in the benchmark of "
              "commit d04f23c (the recipe with the article's NLL): x1.04 the high-frequency wrapped MAE and x1.01 "
              "the height MAE (each lower on 1 of 3 seeds), a raw 1-sigma coverage of 0.852 against 0.845. Not "

@@ -7,6 +7,7 @@
 # the test suite.)
 #
 #   bench/sphere.sh [OUT]        (default out/sphere; resumable: rerun to continue)
+#   HSURE_SPHERE_BUDGETS="44 88" bench/sphere.sh   (also networks trained for twice the epochs)
 #
 # The rig is configs/rigs/calib-256.yaml without noise (no read noise, no
 # shot noise); 12 board poses tilted by up to 40 degrees are calibrated with
@@ -70,22 +71,41 @@ for c in recovered exact; do
 done
 
 completed() { [ -f "$1/run.json" ] && grep -q '"status": "\(completed\|early_stopped\)"' "$1/run.json"; }
-runs=()
-for freq in high mid low; do
-  run="$OUT/runs/$freq"
-  runs+=(--run "$run")
-  completed "$run" && continue
-  log "training $freq"
-  if [ -f "$run/checkpoints/last.pt" ]; then
-    "$TRAIN" --data "$OUT/train.h5" --freq $freq --out "$run" --quiet --resume > /dev/null
-  else
-    "$TRAIN" --config configs/cpu-accuracy.yaml --data "$OUT/train.h5" --freq $freq --out "$run" --quiet \
-      --set train.seed=1 --set "data.input_size=[256, 256]" > /dev/null
-  fi
-done
-for c in recovered exact; do
-  [ -f "$OUT/pred-$c.h5" ] || "$INFER" measure "${runs[@]}" --data "$OUT/spheres-$c.h5" --split all \
-    --out "$OUT/pred-$c.h5" > /dev/null
+# The networks of each budget in HSURE_SPHERE_BUDGETS (default "44"; e.g.
+# "44 88"): 44 is the recipe as it is (runs/, pred-*.h5), 88 the same recipe
+# with every length doubled as the accuracy benchmark's lever of that name
+# (runs-88/, pred-*-88.h5), measured on the same spheres.
+budget_settings() {
+  case $1 in
+    44) ;;
+    88) echo "--set train.epochs=88 --set schedule.first_cycle_epochs=64 --set schedule.T_0=8" \
+             "--set loss.beta_warmup_epochs=24 --set train.snapshots=[64,72,80,88]" \
+             "--set train.early_stopping_patience=88" ;;
+    *) echo "sphere.sh: unknown budget '$1' in HSURE_SPHERE_BUDGETS (44 or 88)" >&2; exit 2 ;;
+  esac
+}
+for budget in ${HSURE_SPHERE_BUDGETS:-44}; do
+  settings=$(budget_settings "$budget")
+  suffix=""
+  [ "$budget" = 44 ] || suffix="-$budget"
+  runs=()
+  for freq in high mid low; do
+    run="$OUT/runs$suffix/$freq"
+    runs+=(--run "$run")
+    completed "$run" && continue
+    log "training $freq ($budget epochs)"
+    if [ -f "$run/checkpoints/last.pt" ]; then
+      "$TRAIN" --data "$OUT/train.h5" --freq $freq --out "$run" --quiet --resume > /dev/null
+    else
+      # shellcheck disable=SC2086  # the settings are words
+      "$TRAIN" --config configs/cpu-accuracy.yaml --data "$OUT/train.h5" --freq $freq --out "$run" --quiet \
+        --set train.seed=1 --set "data.input_size=[256, 256]" $settings > /dev/null
+    fi
+  done
+  for c in recovered exact; do
+    [ -f "$OUT/pred-$c$suffix.h5" ] || "$INFER" measure "${runs[@]}" --data "$OUT/spheres-$c.h5" --split all \
+      --out "$OUT/pred-$c$suffix.h5" > /dev/null
+  done
 done
 /usr/bin/python3 bench/sphere_report.py "$OUT" docs/sphere.md
 log "wrote docs/sphere.md"

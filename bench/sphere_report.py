@@ -42,9 +42,11 @@ def fit_sphere_clipped(p):
     return r, rms, 1 - keep.mean()
 
 
-def sphere_rows(out):
+def sphere_rows(out, suffix=""):
+    """Per sphere, its fits and height errors through both calibrations, from the networks of one budget
+    (suffix "": the recipe's 44 epochs; "-88": twice the epochs)."""
     truth = h5py.File(os.path.join(out, "spheres.h5"), "r")
-    preds = {c: h5py.File(os.path.join(out, f"pred-{c}.h5"), "r") for c in ("recovered", "exact")}
+    preds = {c: h5py.File(os.path.join(out, f"pred-{c}{suffix}.h5"), "r") for c in ("recovered", "exact")}
     rows = []
     for row in range(preds["exact"]["scene_index"].shape[0]):
         scene = int(preds["exact"]["scene_index"][row])
@@ -57,10 +59,12 @@ def sphere_rows(out):
         # labels of the import with the exact calibration).
         labels = h5py.File(os.path.join(out, "spheres-exact.h5"), "r")
         h_true = truth["truth/height_mm"][scene]
+        where = radial_position(sphere, h_true)
         for name, h in (("net", preds["exact"]["height_mm"][row]), ("psp", labels["height_psp_mm"][scene])):
             ok = sphere & np.isfinite(h) & np.isfinite(h_true)
             e = np.abs(h[ok] - h_true[ok])
             cells[name] = (float(e.mean()), float((e > 1).mean()))
+            cells[name + "_profile"] = (where[ok], (h - h_true)[ok])
         for c, f in preds.items():
             ok = sphere & (f["mask_pred"][row] > 0)
             xyz = f["xyz"][row].transpose(1, 2, 0)[ok].astype(np.float64)
@@ -69,6 +73,46 @@ def sphere_rows(out):
             cells[c] = (r, rms, len(xyz)) + fit_sphere_clipped(xyz)
         rows.append(cells)
     return rows
+
+
+def radial_position(sphere, h_true):
+    """Per pixel, its distance in the image from the sphere's apex (its highest true point) over the largest
+    such distance within the fitted pixels: 0 at the apex, 1 at the edge of the pixels fitted."""
+    y, x = np.nonzero(sphere)
+    apex = np.unravel_index(np.argmax(np.where(sphere, h_true, -np.inf)), h_true.shape)
+    d = np.hypot(*np.mgrid[:h_true.shape[0], :h_true.shape[1]] - np.array(apex)[:, None, None])
+    return d / d[y, x].max()
+
+
+PROFILE_BINS = (0, 0.2, 0.4, 0.6, 0.8, 1.0001)
+
+
+def profile_table(rows):
+    """The networks' height error over the spheres by the distance from the apex: where the shape goes wrong."""
+    lines = ["| distance from the apex / fitted edge | share of the pixels | networks: mean error (mm) | networks: "
+             "MAE (mm) | networks: pixels off by > 1 mm | phase shifting: mean error (mm) |",
+             "|---|---|---|---|---|---|"]
+    where = {n: np.concatenate([r[n + "_profile"][0] for r in rows]) for n in ("net", "psp")}
+    err = {n: np.concatenate([r[n + "_profile"][1] for r in rows]) for n in ("net", "psp")}
+    for lo, hi in zip(PROFILE_BINS[:-1], PROFILE_BINS[1:]):
+        b = {n: (where[n] >= lo) & (where[n] < hi) for n in where}
+        e = err["net"][b["net"]]
+        lines.append(f"| {lo:.1f}-{min(hi, 1):.1f} | {b['net'].mean():.2f} | {e.mean():+.3f} | {np.abs(e).mean():.3f} "
+                     f"| {100 * (np.abs(e) > 1).mean():.1f}% | {err['psp'][b['psp']].mean():+.4f} |")
+    return "\n".join(lines)
+
+
+def budget_table(rows, longer):
+    """The same spheres through the exact calibration, measured by the recipe's networks and by networks trained
+    for twice the epochs."""
+    lines = ["| scene | radius error, 44 epochs: least squares, clipped | 88 epochs | height MAE (mm), 44 / 88 "
+             "| pixels off by > 1 mm, 44 / 88 |", "|---|---|---|---|---|"]
+    for a, b in zip(rows, longer):
+        def errs(r):
+            return f"{100 * (r['exact'][0] / r['radius'] - 1):+.2f}%, {100 * (r['exact'][3] / r['radius'] - 1):+.2f}%"
+        lines.append(f"| {a['scene']} | {errs(a)} | {errs(b)} | {a['net'][0]:.3f} / {b['net'][0]:.3f} | "
+                     f"{100 * a['net'][1]:.1f}% / {100 * b['net'][1]:.1f}% |")
+    return "\n".join(lines)
 
 
 def disc(r):
@@ -139,9 +183,31 @@ def main():
              "or this rig's finer fringes limit them is not measured here. The radius "
              "target needs networks that measure a sphere to a few micrometres; what this page shows is that the "
              "recovered calibration adds nothing measurable to the networks' error.\n")
+    s.append("Where on the sphere the networks go wrong: their height error (networks minus truth, through the "
+             "exact calibration) over the six spheres' fitted pixels, by the distance from the apex in the image "
+             "(the highest true point) over the largest such distance. A sphere measured too flat (its radius "
+             "too large) has its apex too low and its flanks too high; an error of the same sign everywhere moves "
+             "the sphere instead of changing its radius.\n")
+    s.append(profile_table(rows) + "\n")
+    if os.path.exists(os.path.join(out, "pred-exact-88.h5")):
+        longer = sphere_rows(out, "-88")
+        s.append("## Networks trained for twice the epochs\n")
+        s.append("The same spheres and training set, measured by networks of the same recipe with every length "
+                 "doubled (88 epochs, one 64-epoch cycle then 8-epoch cycles, snapshots 64, 72, 80, 88, beta "
+                 "warm-up 24 epochs; `HSURE_SPHERE_BUDGETS=\"44 88\"`), through the exact calibration: whether "
+                 "the budget is what limits the networks on these spheres.\n")
+        s.append(budget_table(rows, longer) + "\n")
+        mean = [np.mean([abs(r["exact"][k] / r["radius"] - 1) for r in rs]) for rs in (rows, longer) for k in (0, 3)]
+        s.append(f"- Mean |radius error|, least squares / clipped: {100 * mean[0]:.2f}% / {100 * mean[1]:.2f}% at 44 "
+                 f"epochs, {100 * mean[2]:.2f}% / {100 * mean[3]:.2f}% at 88; height MAE over the spheres "
+                 f"{np.mean([r['net'][0] for r in rows]):.3f} mm and {np.mean([r['net'][0] for r in longer]):.3f} mm "
+                 "(mean of the six).\n")
+        s.append("Where the error is at 88 epochs:\n")
+        s.append(profile_table(longer) + "\n")
     s.append("## How this page is made\n")
     s.append("`bench/sphere.sh [OUT]` captures the board, calibrates, simulates the training set and the spheres, "
-             "trains the three networks (resumable: rerun it to continue), measures, and runs "
+             "trains the three networks (resumable: rerun it to continue; `HSURE_SPHERE_BUDGETS=\"44 88\"` also trains "
+             "and measures those of twice the epochs), measures, and runs "
              "`bench/sphere_report.py OUT docs/sphere.md`. Run it alone: two heavy jobs on 2 cores slow each other "
              "several times.")
     with open(doc + ".partial", "w") as f:
