@@ -620,8 +620,11 @@ def training_minutes(out, recipes=None):
 
 
 def learning_curves(out, epochs):
-    """Validation MSE of each network kind at a few epochs, mean over seeds."""
-    curve_epochs = sorted({*range(4, epochs + 1, 8), epochs})
+    """Validation MSE of each network kind at a few epochs, mean over seeds: every 8 epochs from the 4th up to
+    the longest network's last, and ours' last (epochs)."""
+    longest = max((epochs_of(path)[-1]["epoch"] for path in glob.glob(os.path.join(out, "runs", "s*", "*",
+                                                                                   "metrics.jsonl"))), default=epochs)
+    curve_epochs = sorted({*range(4, longest + 1, 8), epochs, longest})
     lines = ["| network | " + " | ".join(f"epoch {e}" for e in curve_epochs) + " |",
              "|---|" + "---|" * len(curve_epochs)]
     names = [f"{k}-{f}" for f in FREQS for k in ("ours", "unet", "article")] + \
