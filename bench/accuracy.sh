@@ -103,6 +103,11 @@ lever_runs() {  # runs-dir lever
 }
 ARTICLE=(--set train.epochs=44 --set schedule.T_0=11 --set loss.beta_warmup_epochs=16
          --set "train.snapshots=[11, 22, 33, 44]" --set train.early_stopping_patience=44)
+# The dataset and split of a test set (test: the test split; shifted: all of the shifted set) into data, split.
+test_set() {
+  data=$ID split=test
+  if [ "$1" = shifted ]; then data=$SHIFTED split=all; fi
+}
 recalibrate() {  # val-prediction  (writes recalibration.json into its runs)
   "$EVAL" --data "$ID" --pred "val=$1" --fit-recalibration val > /dev/null
 }
@@ -137,8 +142,7 @@ for seed in $SEEDS; do
   measure "$P/ours-mc-val.h5" "$ID" val "${mc[@]}" --no-recalibration
   grep -qs '"mc_passes": 8' "$R/lever-dropout01-high/recalibration.json" || recalibrate "$P/ours-mc-val.h5"
   for set in test shifted; do
-    data=$ID split=test
-    [ $set = shifted ] && data=$SHIFTED split=all
+    test_set $set
     measure "$P/$set-ours.h5" "$data" $split "${ours[@]}"
     measure "$P/$set-ours-raw.h5" "$data" $split "${ours[@]}" --no-recalibration
     # Raw, like the ensembles they are compared with in the snapshot table.
@@ -170,8 +174,7 @@ for seed in $SEEDS; do
   # accuracy_report.py joins to the seed's: the ensemble of the last two
   # snapshots only (40 and 44), and MC dropout with its own recalibration.
   for set in test shifted; do
-    data=$ID split=test
-    [ $set = shifted ] && data=$SHIFTED split=all
+    test_set $set
     measure "$P/$set-ours-last2.h5" "$data" $split "${ours[@]}" --snapshots 2 --no-recalibration
     extra="$OUT/report/s$seed-$set.last2"
     [ -f "$extra/report.json" ] || "$EVAL" --data "$data" --out "$extra" --pred "ours-last2=$P/$set-ours-last2.h5" \
@@ -189,8 +192,7 @@ for seed in $SEEDS; do
   measure "$P/lever-epochs88-val.h5" "$ID" val "${e88[@]}" --no-recalibration
   grep -qs '"fitted_for"' "$R/lever-epochs88-high/recalibration.json" || recalibrate "$P/lever-epochs88-val.h5"
   for set in test shifted; do
-    data=$ID split=test
-    [ $set = shifted ] && data=$SHIFTED split=all
+    test_set $set
     measure "$P/$set-lever-epochs88-recal.h5" "$data" $split "${e88[@]}"
     preds=(--pred "lever-epochs88-recal=$P/$set-lever-epochs88-recal.h5")
     for k in 1 2 3 4; do
