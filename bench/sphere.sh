@@ -7,7 +7,8 @@
 # the test suite.)
 #
 #   bench/sphere.sh [OUT]        (default out/sphere; resumable: rerun to continue)
-#   HSURE_SPHERE_BUDGETS="44 88" bench/sphere.sh   (also networks trained for twice the epochs)
+#   HSURE_SPHERE_VARIANTS="44 88 matched" bench/sphere.sh   (also networks trained for twice the
+#                                  epochs, and on a training set like the part: see below)
 #
 # The rig is configs/rigs/calib-256.yaml without noise (no read noise, no
 # shot noise); 12 board poses tilted by up to 40 degrees are calibrated with
@@ -71,34 +72,47 @@ for c in recovered exact; do
 done
 
 completed() { [ -f "$1/run.json" ] && grep -q '"status": "\(completed\|early_stopped\)"' "$1/run.json"; }
-# The networks of each budget in HSURE_SPHERE_BUDGETS (default "44"; e.g.
-# "44 88"): 44 is the recipe as it is (runs/, pred-*.h5), 88 the same recipe
-# with every length doubled as the accuracy benchmark's lever of that name
-# (runs-88/, pred-*-88.h5), measured on the same spheres.
-budget_settings() {
+# The networks of each variant in HSURE_SPHERE_VARIANTS (default "44"; e.g.
+# "44 matched"), measured on the same spheres: 44 is the recipe as it is
+# (runs/, pred-*.h5); 88 the same recipe with every length doubled, as the
+# accuracy benchmark's lever of that name (runs-88/, pred-*-88.h5); matched
+# the recipe trained on 100 scenes like the part measured, as docs/your-rig.md
+# asks of a user: configs/scenes/demo.yaml with spheres three times as likely
+# as each other shape and objects 3-9 mm tall instead of 1-6 mm
+# (train-matched.h5, runs-matched/, pred-*-matched.h5).
+variant_settings() {
   case $1 in
-    44) ;;
+    44 | matched) ;;
     88) echo "--set train.epochs=88 --set schedule.first_cycle_epochs=64 --set schedule.T_0=8" \
              "--set loss.beta_warmup_epochs=24 --set train.snapshots=[64,72,80,88]" \
              "--set train.early_stopping_patience=88" ;;
-    *) echo "sphere.sh: unknown budget '$1' in HSURE_SPHERE_BUDGETS (44 or 88)" >&2; exit 2 ;;
+    *) echo "sphere.sh: unknown variant '$1' in HSURE_SPHERE_VARIANTS (44, 88 or matched)" >&2; exit 2 ;;
   esac
 }
-for budget in ${HSURE_SPHERE_BUDGETS:-44}; do
-  settings=$(budget_settings "$budget")
-  suffix=""
-  [ "$budget" = 44 ] || suffix="-$budget"
+if [[ " ${HSURE_SPHERE_VARIANTS:-44} " = *" matched "* ]] &&
+   ! "$DATA_EXE" inspect "$OUT/train-matched.h5" > /dev/null 2>&1; then
+  log "training set like the part on the recovered calibration"
+  "$DATA_EXE" simulate --quiet --rig "$RIG" "${QUIET[@]}" --calib "$OUT/calib.yaml" --scenes configs/scenes/demo.yaml \
+    --scene-set count=100 --scene-set seed=22 \
+    --scene-set "shape_weights={freeform: 1, sphere: 3, cylinder: 1, box_steps: 1}" \
+    --scene-set "object_height_mm=[3, 9]" --out "$OUT/train-matched.h5"
+fi
+for variant in ${HSURE_SPHERE_VARIANTS:-44}; do
+  settings=$(variant_settings "$variant")
+  suffix="" train="$OUT/train.h5"
+  [ "$variant" = 44 ] || suffix="-$variant"
+  [ "$variant" != matched ] || train="$OUT/train-matched.h5"
   runs=()
   for freq in high mid low; do
     run="$OUT/runs$suffix/$freq"
     runs+=(--run "$run")
     completed "$run" && continue
-    log "training $freq ($budget epochs)"
+    log "training $freq ($variant)"
     if [ -f "$run/checkpoints/last.pt" ]; then
-      "$TRAIN" --data "$OUT/train.h5" --freq $freq --out "$run" --quiet --resume > /dev/null
+      "$TRAIN" --data "$train" --freq $freq --out "$run" --quiet --resume > /dev/null
     else
       # shellcheck disable=SC2086  # the settings are words
-      "$TRAIN" --config configs/cpu-accuracy.yaml --data "$OUT/train.h5" --freq $freq --out "$run" --quiet \
+      "$TRAIN" --config configs/cpu-accuracy.yaml --data "$train" --freq $freq --out "$run" --quiet \
         --set train.seed=1 --set "data.input_size=[256, 256]" $settings > /dev/null
     fi
   done

@@ -65,6 +65,8 @@ def sphere_rows(out, suffix=""):
             e = np.abs(h[ok] - h_true[ok])
             cells[name] = (float(e.mean()), float((e > 1).mean()))
             cells[name + "_profile"] = (where[ok], (h - h_true)[ok])
+            if name == "net":
+                cells["mask"], cells["net_error"] = ok, (h - h_true)[ok]
         for c, f in preds.items():
             ok = sphere & (f["mask_pred"][row] > 0)
             xyz = f["xyz"][row].transpose(1, 2, 0)[ok].astype(np.float64)
@@ -102,16 +104,70 @@ def profile_table(rows):
     return "\n".join(lines)
 
 
-def budget_table(rows, longer):
-    """The same spheres through the exact calibration, measured by the recipe's networks and by networks trained
-    for twice the epochs."""
-    lines = ["| scene | radius error, 44 epochs: least squares, clipped | 88 epochs | height MAE (mm), 44 / 88 "
-             "| pixels off by > 1 mm, 44 / 88 |", "|---|---|---|---|---|"]
-    for a, b in zip(rows, longer):
-        def errs(r):
-            return f"{100 * (r['exact'][0] / r['radius'] - 1):+.2f}%, {100 * (r['exact'][3] / r['radius'] - 1):+.2f}%"
-        lines.append(f"| {a['scene']} | {errs(a)} | {errs(b)} | {a['net'][0]:.3f} / {b['net'][0]:.3f} | "
-                     f"{100 * a['net'][1]:.1f}% / {100 * b['net'][1]:.1f}% |")
+VARIANTS = [("-88", "twice the epochs (88 epochs, one 64-epoch cycle then 8-epoch cycles, snapshots 64, 72, 80, "
+                    "88, beta warm-up 24 epochs)"),
+            ("-matched", "trained on scenes like the part (configs/scenes/demo.yaml with spheres three times as "
+                         "likely as each other shape and objects 3-9 mm tall instead of 1-6 mm; 100 scenes, seed 22)")]
+
+
+def variant_table(rows, variants):
+    """The same spheres through the exact calibration, measured by the recipe's networks and by each variant's."""
+    names = ["recipe"] + [suffix[1:] for suffix, _ in variants]
+    lines = ["| scene | " + " | ".join(f"radius error, {n}: least squares, clipped" for n in names) +
+             " | height MAE (mm), " + " / ".join(names) + " | pixels off by > 1 mm, " + " / ".join(names) + " |",
+             "|---|" + "---|" * (len(names) + 2)]
+    all_rows = [rows] + [r for _, r in variants]
+    for k, r0 in enumerate(rows):
+        per = [rs[k] for rs in all_rows]
+        cells = [f"{100 * (r['exact'][0] / r['radius'] - 1):+.2f}%, {100 * (r['exact'][3] / r['radius'] - 1):+.2f}%"
+                 for r in per]
+        lines.append(f"| {r0['scene']} | " + " | ".join(cells) + " | " + " / ".join(f"{r['net'][0]:.3f}" for r in per)
+                     + " | " + " / ".join(f"{100 * r['net'][1]:.1f}%" for r in per) + " |")
+    return "\n".join(lines)
+
+
+def pixel_errors(out, rows, suffix=""):
+    """Over the spheres' fitted pixels: true height, true slope (mm per pixel), the networks' height error; and
+    the heights of the training set's pixels."""
+    truth = h5py.File(os.path.join(out, "spheres.h5"), "r")
+    train = h5py.File(os.path.join(out, "train-matched.h5" if suffix == "-matched" else "train.h5"), "r")
+    th = train["truth/height_mm"][:]
+    heights, slopes = [], []
+    for r in rows:
+        ht = truth["truth/height_mm"][r["scene"]].astype(np.float64)
+        gy, gx = np.gradient(ht)
+        heights.append(ht[r["mask"]])
+        slopes.append(np.hypot(gx, gy)[r["mask"]])
+    return (np.concatenate(heights), np.concatenate(slopes), np.concatenate([r["net_error"] for r in rows]),
+            th[np.isfinite(th)])
+
+
+def error_summary(out, rows, suffix=""):
+    """One sentence: the error above 6 mm (where the training set has few pixels) and on the steep flanks."""
+    h, g, e, th = pixel_errors(out, rows, suffix)
+    tall, steep, gross = h >= 6, g >= 0.3, np.abs(e) > 1
+    return (f"above 6 mm ({100 * tall.mean():.0f}% of the fitted pixels; {100 * (th >= 6).mean():.2f}% of the "
+            f"training set's pixels) the median error is {np.median(e[tall]):+.3f} mm; the flanks steeper than 0.3 mm "
+            f"per pixel ({100 * steep.mean():.0f}% of the pixels) hold {100 * gross[steep].sum() / max(1, gross.sum()):.0f}% "
+            f"of the pixels off by more than 1 mm ({100 * gross[steep].mean():.1f}% of them are)")
+
+
+def binned_error_table(out, rows, suffix=""):
+    """The networks' height error over the spheres' fitted pixels by the true height and by the true surface
+    slope (height change per pixel), beside where the training set's heights lie."""
+    h, g, e, th = pixel_errors(out, rows, suffix)
+    lines = ["| pixels | share of the pixels | mean error (mm) | median error (mm) | off by > 1 mm | training pixels "
+             "at this height or above |", "|---|---|---|---|---|---|"]
+    for label, unit, values, bins in (("true height", "mm", h, (0, 2, 4, 5, 6, 7, 99)),
+                                      ("slope", "mm/px", g, (0, 0.1, 0.2, 0.3, 0.5, 99))):
+        for lo, hi in zip(bins[:-1], bins[1:]):
+            b = (values >= lo) & (values < hi)
+            if not b.any():
+                continue
+            above = f"{100 * (th >= lo).mean():.2f}%" if values is h else "-"
+            name = f"{label} {lo}-{hi} {unit}" if hi < 99 else f"{label} {lo} {unit} and more"
+            lines.append(f"| {name} | {b.mean():.2f} | {e[b].mean():+.3f} | {np.median(e[b]):+.3f} | "
+                         f"{100 * (np.abs(e[b]) > 1).mean():.1f}% | {above} |")
     return "\n".join(lines)
 
 
@@ -178,36 +234,45 @@ def main():
     s.append(f"- The networks' own error: height MAE over the spheres {min(net):.2f}-{max(net):.2f} mm against "
              f"{min(psp):.3f}-{max(psp):.3f} mm for phase shifting, with up to "
              f"{100 * max(r['net'][1] for r in rows):.0f}% of a sphere's pixels off by more than 1 mm. Networks "
-             "trained on 80 images of 256 x 256 for 44 epochs are far less accurate at this rig's size than the "
-             "accuracy benchmark's (144 images of 128 x 128: a height MAE of about 0.06 mm); whether data, epochs "
-             "or this rig's finer fringes limit them is not measured here. The radius "
-             "target needs networks that measure a sphere to a few micrometres; what this page shows is that the "
-             "recovered calibration adds nothing measurable to the networks' error.\n")
+             "trained on 80 images of 256 x 256 for 44 epochs are far less accurate on these spheres than the "
+             "accuracy benchmark's on its test split (144 images of 128 x 128: a height MAE of about 0.05 mm). "
+             f"Where (the tables below): {error_summary(out, rows)}. The spheres are taller and steeper than "
+             "most of what the training scenes hold (objects 1-6 mm, one sphere in seven shapes), so the networks "
+             "measure them too flat: the apex too low, the flanks too high. The radius target needs networks that "
+             "measure a sphere to a few micrometres; what this page shows is that the recovered calibration adds "
+             "nothing measurable to the networks' error.\n")
     s.append("Where on the sphere the networks go wrong: their height error (networks minus truth, through the "
              "exact calibration) over the six spheres' fitted pixels, by the distance from the apex in the image "
              "(the highest true point) over the largest such distance. A sphere measured too flat (its radius "
              "too large) has its apex too low and its flanks too high; an error of the same sign everywhere moves "
              "the sphere instead of changing its radius.\n")
     s.append(profile_table(rows) + "\n")
-    if os.path.exists(os.path.join(out, "pred-exact-88.h5")):
-        longer = sphere_rows(out, "-88")
-        s.append("## Networks trained for twice the epochs\n")
-        s.append("The same spheres and training set, measured by networks of the same recipe with every length "
-                 "doubled (88 epochs, one 64-epoch cycle then 8-epoch cycles, snapshots 64, 72, 80, 88, beta "
-                 "warm-up 24 epochs; `HSURE_SPHERE_BUDGETS=\"44 88\"`), through the exact calibration: whether "
-                 "the budget is what limits the networks on these spheres.\n")
-        s.append(budget_table(rows, longer) + "\n")
-        mean = [np.mean([abs(r["exact"][k] / r["radius"] - 1) for r in rs]) for rs in (rows, longer) for k in (0, 3)]
-        s.append(f"- Mean |radius error|, least squares / clipped: {100 * mean[0]:.2f}% / {100 * mean[1]:.2f}% at 44 "
-                 f"epochs, {100 * mean[2]:.2f}% / {100 * mean[3]:.2f}% at 88; height MAE over the spheres "
-                 f"{np.mean([r['net'][0] for r in rows]):.3f} mm and {np.mean([r['net'][0] for r in longer]):.3f} mm "
-                 "(mean of the six).\n")
-        s.append("Where the error is at 88 epochs:\n")
-        s.append(profile_table(longer) + "\n")
+    s.append("By the true height and the surface's slope (the same pixels and networks; the last column: the share "
+             "of the training set's pixels at that height or above):\n")
+    s.append(binned_error_table(out, rows) + "\n")
+    variants = [(suffix, sphere_rows(out, suffix), label) for suffix, label in VARIANTS
+                if os.path.exists(os.path.join(out, f"pred-exact{suffix}.h5"))]
+    if variants:
+        s.append("## Other networks on the same spheres\n")
+        s.append("Measured through the exact calibration by networks of the same recipe, each changed in one way: "
+                 + "; ".join(f"**{suffix[1:]}**: {label}" for suffix, _, label in variants) +
+                 " (`HSURE_SPHERE_VARIANTS`, below).\n")
+        s.append(variant_table(rows, [(suffix, r) for suffix, r, _ in variants]) + "\n")
+        for suffix, vrows, _ in variants:
+            mean = [np.mean([abs(r["exact"][k] / r["radius"] - 1) for r in rs]) for rs in (rows, vrows) for k in (0, 3)]
+            s.append(f"- {suffix[1:]}: mean |radius error|, least squares / clipped, {100 * mean[2]:.2f}% / "
+                     f"{100 * mean[3]:.2f}% against the recipe's {100 * mean[0]:.2f}% / {100 * mean[1]:.2f}%; height "
+                     f"MAE over the spheres {np.mean([r['net'][0] for r in vrows]):.3f} mm against "
+                     f"{np.mean([r['net'][0] for r in rows]):.3f} mm (mean of the six).")
+        s.append("")
+        for suffix, vrows, _ in variants:
+            s.append(f"Where the error is, {suffix[1:]}: {error_summary(out, vrows, suffix)}.\n")
+            s.append(profile_table(vrows) + "\n")
+            s.append(binned_error_table(out, vrows, suffix) + "\n")
     s.append("## How this page is made\n")
     s.append("`bench/sphere.sh [OUT]` captures the board, calibrates, simulates the training set and the spheres, "
-             "trains the three networks (resumable: rerun it to continue; `HSURE_SPHERE_BUDGETS=\"44 88\"` also trains "
-             "and measures those of twice the epochs), measures, and runs "
+             "trains the three networks (resumable: rerun it to continue; `HSURE_SPHERE_VARIANTS=\"44 88 matched\"` also "
+             "trains and measures those of twice the epochs and those trained on scenes like the part), measures, and runs "
              "`bench/sphere_report.py OUT docs/sphere.md`. Run it alone: two heavy jobs on 2 cores slow each other "
              "several times.")
     with open(doc + ".partial", "w") as f:
