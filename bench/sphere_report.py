@@ -67,6 +67,9 @@ def sphere_rows(out, suffix=""):
             cells[name + "_profile"] = (where[ok], (h - h_true)[ok])
             if name == "net":
                 cells["mask"], cells["net_error"] = ok, (h - h_true)[ok]
+                # A fringe-order error: the absolute high-frequency phase off by more than half a fringe.
+                cells["net_order"] = (np.abs(preds["exact"]["phase_abs"][row][0] - truth["truth/phase"][scene][0])
+                                      > np.pi)[ok]
         for c, f in preds.items():
             ok = sphere & (f["mask_pred"][row] > 0)
             xyz = f["xyz"][row].transpose(1, 2, 0)[ok].astype(np.float64)
@@ -139,25 +142,27 @@ def pixel_errors(out, rows, suffix=""):
         heights.append(ht[r["mask"]])
         slopes.append(np.hypot(gx, gy)[r["mask"]])
     return (np.concatenate(heights), np.concatenate(slopes), np.concatenate([r["net_error"] for r in rows]),
-            th[np.isfinite(th)])
+            th[np.isfinite(th)], np.concatenate([r["net_order"] for r in rows]))
 
 
 def error_summary(out, rows, suffix=""):
     """One sentence: the error above 6 mm (where the training set has few pixels) and on the steep flanks."""
-    h, g, e, th = pixel_errors(out, rows, suffix)
+    h, g, e, th, order = pixel_errors(out, rows, suffix)
     tall, steep, gross = h >= 6, g >= 0.3, np.abs(e) > 1
     return (f"above 6 mm ({100 * tall.mean():.0f}% of the fitted pixels; {100 * (th >= 6).mean():.2f}% of the "
             f"training set's pixels) the median error is {np.median(e[tall]):+.3f} mm; the flanks steeper than 0.3 mm "
             f"per pixel ({100 * steep.mean():.0f}% of the pixels) hold {100 * gross[steep].sum() / max(1, gross.sum()):.0f}% "
-            f"of the pixels off by more than 1 mm ({100 * gross[steep].mean():.1f}% of them are)")
+            f"of the pixels off by more than 1 mm ({100 * gross[steep].mean():.1f}% of them are); "
+            f"{100 * (gross & order).sum() / max(1, gross.sum()):.0f}% of the pixels off by more than 1 mm are "
+            "fringe-order errors, the rest the high-frequency wrapped phase itself")
 
 
 def binned_error_table(out, rows, suffix=""):
     """The networks' height error over the spheres' fitted pixels by the true height and by the true surface
     slope (height change per pixel), beside where the training set's heights lie."""
-    h, g, e, th = pixel_errors(out, rows, suffix)
-    lines = ["| pixels | share of the pixels | mean error (mm) | median error (mm) | off by > 1 mm | training pixels "
-             "at this height or above |", "|---|---|---|---|---|---|"]
+    h, g, e, th, order = pixel_errors(out, rows, suffix)
+    lines = ["| pixels | share of the pixels | mean error (mm) | median error (mm) | off by > 1 mm | fringe-order "
+             "errors | training pixels at this height or above |", "|---|---|---|---|---|---|---|"]
     for label, unit, values, bins in (("true height", "mm", h, (0, 2, 4, 5, 6, 7, 99)),
                                       ("slope", "mm/px", g, (0, 0.1, 0.2, 0.3, 0.5, 99))):
         for lo, hi in zip(bins[:-1], bins[1:]):
@@ -167,7 +172,7 @@ def binned_error_table(out, rows, suffix=""):
             above = f"{100 * (th >= lo).mean():.2f}%" if values is h else "-"
             name = f"{label} {lo}-{hi} {unit}" if hi < 99 else f"{label} {lo} {unit} and more"
             lines.append(f"| {name} | {b.mean():.2f} | {e[b].mean():+.3f} | {np.median(e[b]):+.3f} | "
-                         f"{100 * (np.abs(e[b]) > 1).mean():.1f}% | {above} |")
+                         f"{100 * (np.abs(e[b]) > 1).mean():.1f}% | {100 * order[b].mean():.1f}% | {above} |")
     return "\n".join(lines)
 
 
