@@ -86,9 +86,7 @@ LEVERS="dropout01-high epochs88-all"
 lever_settings() {
   case $1 in
     dropout01-high) echo "--set model.dropout=0.1" ;;
-    epochs88-all) echo "--set train.epochs=88 --set schedule.first_cycle_epochs=64 --set schedule.T_0=8" \
-                       "--set loss.beta_warmup_epochs=24 --set train.snapshots=[64,72,80,88]" \
-                       "--set train.early_stopping_patience=88" ;;
+    epochs88-all) echo "$DOUBLED_EPOCHS" ;;
   esac
 }
 # The frequencies a lever changes.

@@ -203,14 +203,14 @@ ORDER_PROBABILITY_ROWS = [("ours, raw", "ours-raw"), ("ours, variance map (val)"
                           ("article recipe, variance map (val)", "article")]
 
 
+EPOCHS88 = "lever-epochs88"
 # (label, prediction, frequency the lever changes, None: all three): each lever beside ours and the article's
 # recipe on the frequencies it changes.
 LEVERS = [
     ("dropout 0.1 (model.dropout 0.1: the article's, and ours until commit bbc76ff)", "lever-dropout01", 0),
     ("twice the epochs (every length of ours doubled: 88 epochs, one 64-epoch cycle then 8-epoch cycles, "
-     "snapshots 64, 72, 80, 88, beta warm-up 24 epochs; on all three frequencies)", "lever-epochs88", None),
+     "snapshots 64, 72, 80, 88, beta warm-up 24 epochs; on all three frequencies)", EPOCHS88, None),
 ]
-EPOCHS88 = "lever-epochs88"
 
 
 def changes(f, k):

@@ -29,6 +29,8 @@ DATA_EXE="$BUILD/src/data/hsure-data"
 CALIB_EXE="$BUILD/src/calib/hsure-calib"
 TRAIN="$BUILD/src/train/hsure-train"
 INFER="$BUILD/src/infer/hsure-infer"
+# shellcheck source=bench/accuracy_data.sh
+. bench/accuracy_data.sh  # completed, DOUBLED_EPOCHS (its RIG is replaced below)
 RIG=configs/rigs/calib-256.yaml
 BOARD=configs/boards/calib-256.yaml
 QUIET=(--set radiometry.read_noise_dn=0 --set radiometry.full_well_e=1e9)
@@ -71,7 +73,6 @@ for c in recovered exact; do
   fi
 done
 
-completed() { [ -f "$1/run.json" ] && grep -q '"status": "\(completed\|early_stopped\)"' "$1/run.json"; }
 # The networks of each variant in HSURE_SPHERE_VARIANTS (default "44"; e.g.
 # "44 matched"), measured on the same spheres: 44 is the recipe as it is
 # (runs/, pred-*.h5); 88 the same recipe with every length doubled, as the
@@ -83,9 +84,7 @@ completed() { [ -f "$1/run.json" ] && grep -q '"status": "\(completed\|early_sto
 variant_settings() {
   case $1 in
     44 | matched) ;;
-    88) echo "--set train.epochs=88 --set schedule.first_cycle_epochs=64 --set schedule.T_0=8" \
-             "--set loss.beta_warmup_epochs=24 --set train.snapshots=[64,72,80,88]" \
-             "--set train.early_stopping_patience=88" ;;
+    88) echo "$DOUBLED_EPOCHS" ;;
     *) echo "sphere.sh: unknown variant '$1' in HSURE_SPHERE_VARIANTS (44, 88 or matched)" >&2; exit 2 ;;
   esac
 }

@@ -66,7 +66,9 @@ def sphere_rows(out, suffix=""):
             cells[name] = (float(e.mean()), float((e > 1).mean()))
             cells[name + "_profile"] = (where[ok], (h - h_true)[ok])
             if name == "net":
-                cells["mask"], cells["net_error"] = ok, (h - h_true)[ok]
+                gy, gx = np.gradient(h_true.astype(np.float64))
+                cells["net_height"], cells["net_slope"] = h_true[ok], np.hypot(gx, gy)[ok]
+                cells["net_error"] = (h - h_true)[ok]
                 # A fringe-order error: the absolute high-frequency phase off by more than half a fringe.
                 cells["net_order"] = (np.abs(preds["exact"]["phase_abs"][row][0] - truth["truth/phase"][scene][0])
                                       > np.pi)[ok]
@@ -130,24 +132,18 @@ def variant_table(rows, variants):
 
 
 def pixel_errors(out, rows, suffix=""):
-    """Over the spheres' fitted pixels: true height, true slope (mm per pixel), the networks' height error; and
-    the heights of the training set's pixels."""
-    truth = h5py.File(os.path.join(out, "spheres.h5"), "r")
+    """Over the spheres' fitted pixels: true height, true slope (mm per pixel), the networks' height error, whether
+    it is a fringe-order error; and the heights of the training set's pixels."""
     train = h5py.File(os.path.join(out, "train-matched.h5" if suffix == "-matched" else "train.h5"), "r")
     th = train["truth/height_mm"][:]
-    heights, slopes = [], []
-    for r in rows:
-        ht = truth["truth/height_mm"][r["scene"]].astype(np.float64)
-        gy, gx = np.gradient(ht)
-        heights.append(ht[r["mask"]])
-        slopes.append(np.hypot(gx, gy)[r["mask"]])
-    return (np.concatenate(heights), np.concatenate(slopes), np.concatenate([r["net_error"] for r in rows]),
-            th[np.isfinite(th)], np.concatenate([r["net_order"] for r in rows]))
+    h, g, e, order = (np.concatenate([r[key] for r in rows]) for key in ("net_height", "net_slope", "net_error",
+                                                                         "net_order"))
+    return h, g, e, th[np.isfinite(th)], order
 
 
-def error_summary(out, rows, suffix=""):
+def error_summary(pixels):
     """One sentence: the error above 6 mm (where the training set has few pixels) and on the steep flanks."""
-    h, g, e, th, order = pixel_errors(out, rows, suffix)
+    h, g, e, th, order = pixels
     tall, steep, gross = h >= 6, g >= 0.3, np.abs(e) > 1
     return (f"above 6 mm ({100 * tall.mean():.0f}% of the fitted pixels; {100 * (th >= 6).mean():.2f}% of the "
             f"training set's pixels) the median error is {np.median(e[tall]):+.3f} mm; the flanks steeper than 0.3 mm "
@@ -157,10 +153,10 @@ def error_summary(out, rows, suffix=""):
             "fringe-order errors, the rest the high-frequency wrapped phase itself")
 
 
-def binned_error_table(out, rows, suffix=""):
+def binned_error_table(pixels):
     """The networks' height error over the spheres' fitted pixels by the true height and by the true surface
     slope (height change per pixel), beside where the training set's heights lie."""
-    h, g, e, th, order = pixel_errors(out, rows, suffix)
+    h, g, e, th, order = pixels
     lines = ["| pixels | share of the pixels | mean error (mm) | median error (mm) | off by > 1 mm | fringe-order "
              "errors | training pixels at this height or above |", "|---|---|---|---|---|---|---|"]
     for label, unit, values, bins in (("true height", "mm", h, (0, 2, 4, 5, 6, 7, 99)),
@@ -184,6 +180,7 @@ def disc(r):
 def main():
     out, doc = sys.argv[1], sys.argv[2]
     rows = sphere_rows(out)
+    pixels = pixel_errors(out, rows)
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout.strip()
     cpu = next((line.split(":", 1)[1].strip() for line in open("/proc/cpuinfo") if line.startswith("model name")), "?")
     report = json.load(open(os.path.join(out, "calib.report.json")))
@@ -241,7 +238,7 @@ def main():
              f"{100 * max(r['net'][1] for r in rows):.0f}% of a sphere's pixels off by more than 1 mm. Networks "
              "trained on 80 images of 256 x 256 for 44 epochs are far less accurate on these spheres than the "
              "accuracy benchmark's on its test split (144 images of 128 x 128: a height MAE of about 0.05 mm). "
-             f"Where (the tables below): {error_summary(out, rows)}. The spheres are taller and steeper than "
+             f"Where (the tables below): {error_summary(pixels)}. The spheres are taller and steeper than "
              "most of what the training scenes hold (objects 1-6 mm, one sphere in seven shapes), so the networks "
              "measure them too flat: the apex too low, the flanks too high. The radius target needs networks that "
              "measure a sphere to a few micrometres; what this page shows is that the recovered calibration adds "
@@ -254,7 +251,7 @@ def main():
     s.append(profile_table(rows) + "\n")
     s.append("By the true height and the surface's slope (the same pixels and networks; the last column: the share "
              "of the training set's pixels at that height or above):\n")
-    s.append(binned_error_table(out, rows) + "\n")
+    s.append(binned_error_table(pixels) + "\n")
     variants = [(suffix, sphere_rows(out, suffix), label) for suffix, label in VARIANTS
                 if os.path.exists(os.path.join(out, f"pred-exact{suffix}.h5"))]
     if variants:
@@ -271,9 +268,10 @@ def main():
                      f"{np.mean([r['net'][0] for r in rows]):.3f} mm (mean of the six).")
         s.append("")
         for suffix, vrows, _ in variants:
-            s.append(f"Where the error is, {suffix[1:]}: {error_summary(out, vrows, suffix)}.\n")
+            vpixels = pixel_errors(out, vrows, suffix)
+            s.append(f"Where the error is, {suffix[1:]}: {error_summary(vpixels)}.\n")
             s.append(profile_table(vrows) + "\n")
-            s.append(binned_error_table(out, vrows, suffix) + "\n")
+            s.append(binned_error_table(vpixels) + "\n")
     s.append("## How this page is made\n")
     s.append("`bench/sphere.sh [OUT]` captures the board, calibrates, simulates the training set and the spheres, "
              "trains the three networks (resumable: rerun it to continue; `HSURE_SPHERE_VARIANTS=\"44 88 matched\"` also "
