@@ -18,8 +18,9 @@
 #            44 epochs, four 11-epoch cycles, beta warm-up 16 epochs
 #   levers   ours with one setting changed (on one frequency, the others
 #            from ours, or on all three): dropout 0.1 on the high frequency
-#            (the article's, and our recipe's until commit bbc76ff), and the
-#            same recipe at twice the epochs
+#            (the article's, and our recipe's until commit bbc76ff), the
+#            previous recipe's learning rates on all three, and ours with
+#            the previous log-variance rate on all three
 # Predictions: ours as an ensemble (raw and recalibrated on the val split),
 # the ensemble of its last two snapshots, each of its snapshots alone, MC
 # dropout (8 passes of the dropout-0.1 high-frequency network; ours, without
@@ -72,21 +73,24 @@ train() {  # run-dir freq seed config [--set ...]
 # dropout01-high: dropout 0.1, which our recipe dropped after the run of
 #   commit bbc76ff (does it still cost accuracy, and how wide does it make
 #   the raw variance?; the network also gives the MC dropout row);
-# epochs88-all: the same recipe at twice the epochs, every length in it
-#   doubled (88 epochs, a 64-epoch first cycle, then 8-epoch cycles,
-#   snapshots 64, 72, 80, 88, beta warm-up 24 epochs): is the budget what
-#   limits ours? On a CPU with native bf16 it costs about what 44 epochs
-#   cost in fp32.
-# The levers of the earlier runs (width 24 for half the epochs, log-variance
-# rate x10 and x1, detached-mean NLL on the high and the low frequency,
-# beta-NLL on the high and the low, logvar_init 0, uniform cycles, the flip
-# along the fringes) are kept in docs/accuracy.md; those of the demo's scale
-# in docs/accuracy-levers.md.
-LEVERS="dropout01-high epochs88-all"
+# lr5e4-all: the previous recipe's rates (until the run of commit e6ca2bf):
+#   the article's learning rate, 5e-4, with the log-variance rows 100x
+#   faster (the same 5e-2 as ours): what the higher rate buys;
+# logvar100-all: ours with the log-variance rows 100x faster than the rest
+#   (4e-1), as the previous recipe's multiplier: does the variance need its
+#   own rate to rise with the rest?
+# The levers of the earlier runs (twice the epochs on all three frequencies,
+# learning rates 1e-3, 2e-3 and 8e-3 on the high frequency, width 24 for half
+# the epochs, log-variance rate x10 and x1, detached-mean
+# NLL on the high and the low frequency, beta-NLL on the high and the low,
+# logvar_init 0, uniform cycles, the flip along the fringes) are kept in
+# docs/accuracy.md; those of the demo's scale in docs/accuracy-levers.md.
+LEVERS="dropout01-high lr5e4-all logvar100-all"
 lever_settings() {
   case $1 in
     dropout01-high) echo "--set model.dropout=0.1" ;;
-    epochs88-all) echo "$DOUBLED_EPOCHS" ;;
+    lr5e4-all) echo "--set optim.lr=5e-4 --set optim.logvar_lr_multiplier=100" ;;
+    logvar100-all) echo "--set optim.logvar_lr_multiplier=100" ;;
   esac
 }
 # The frequencies a lever changes.
@@ -181,26 +185,6 @@ for seed in $SEEDS; do
     extra="$OUT/report/s$seed-$set.mc"
     [ -f "$extra/report.json" ] || "$EVAL" --data "$data" --out "$extra" --pred "ours-mc-recal=$P/$set-ours-mc-recal.h5" \
       > /dev/null
-  done
-  # The lever of twice the epochs as a recipe of its own, so that the targets
-  # can be judged on it too: recalibrated by its own fit on the val split,
-  # its snapshots alone and its last two, each in a report joined to the seed's.
-  # shellcheck disable=SC2207  # the runs are words
-  e88=($(lever_runs "$R" epochs88-all))
-  measure "$P/lever-epochs88-val.h5" "$ID" val "${e88[@]}" --no-recalibration
-  grep -qs '"fitted_for"' "$R/lever-epochs88-high/recalibration.json" || recalibrate "$P/lever-epochs88-val.h5"
-  for set in test shifted; do
-    test_set $set
-    measure "$P/$set-lever-epochs88-recal.h5" "$data" $split "${e88[@]}"
-    preds=(--pred "lever-epochs88-recal=$P/$set-lever-epochs88-recal.h5")
-    for k in 1 2 3 4; do
-      measure "$P/$set-lever-epochs88-only$k.h5" "$data" $split "${e88[@]}" --snapshots only:$k --no-recalibration
-      preds+=(--pred "lever-epochs88-only$k=$P/$set-lever-epochs88-only$k.h5")
-    done
-    measure "$P/$set-lever-epochs88-last2.h5" "$data" $split "${e88[@]}" --snapshots 2 --no-recalibration
-    preds+=(--pred "lever-epochs88-last2=$P/$set-lever-epochs88-last2.h5")
-    extra="$OUT/report/s$seed-$set.epochs88"
-    [ -f "$extra/report.json" ] || "$EVAL" --data "$data" --out "$extra" "${preds[@]}" > /dev/null
   done
   log "seed $seed done after $(( ($(date +%s) - start_s) / 60 )) min"
 done

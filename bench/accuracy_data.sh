@@ -1,7 +1,7 @@
 # shellcheck shell=bash
 # Sourced by bench/accuracy.sh and bench/accuracy_levers.sh: the rig, the
 # scenes, the shifted test set and the steps they share, defined once (and by
-# bench/sphere.sh for `completed` and DOUBLED_EPOCHS).
+# bench/sphere.sh for `completed`).
 #   simulate_missing FILE [hsure-data simulate arguments...]
 # simulates FILE unless it is already a readable dataset; shifted_set_args
 # holds the arguments of the shifted test set: 30 scenes (seed 12) with
@@ -22,13 +22,6 @@ simulate_missing() {
   log "simulating $(basename "$file")"
   "$DATA_EXE" simulate --quiet --rig "$RIG" --scenes "$SCENES" "$@" --out "$file"
 }
-# Our recipe (configs/cpu-accuracy.yaml) with every length doubled: 88
-# epochs, a 64-epoch first cycle then 8-epoch cycles, snapshots 64, 72, 80,
-# 88, beta warm-up 24 epochs (accuracy.sh's lever epochs88-all, sphere.sh's
-# variant 88); hsure-train settings, as words.
-# shellcheck disable=SC2034  # used by the scripts that source this file
-DOUBLED_EPOCHS="--set train.epochs=88 --set schedule.first_cycle_epochs=64 --set schedule.T_0=8
-  --set loss.beta_warmup_epochs=24 --set train.snapshots=[64,72,80,88] --set train.early_stopping_patience=88"
 # Whether the run directory holds a finished training.
 completed() { [ -f "$1/run.json" ] && grep -q '"status": "\(completed\|early_stopped\)"' "$1/run.json"; }
 # One prediction file, unless it is already there (hsure-infer writes it

@@ -41,7 +41,7 @@ def recipe(out, run):
         f"{sch['T_0']}-epoch cycles"
     return (f"width {c['model']['width']}, {t['epochs']} epochs, {cycles}, snapshots "
             + ", ".join(str(e) for e in t["snapshots"]) + f", dropout {c['model']['dropout']:g}, "
-            f"beta warm-up {c['loss']['beta_warmup_epochs']} epochs")
+            f"beta warm-up {c['loss']['beta_warmup_epochs']} epochs, learning rate {c['optim']['lr']:g}")
 
 
 def load(out):
@@ -203,13 +203,14 @@ ORDER_PROBABILITY_ROWS = [("ours, raw", "ours-raw"), ("ours, variance map (val)"
                           ("article recipe, variance map (val)", "article")]
 
 
-EPOCHS88 = "lever-epochs88"
 # (label, prediction, frequency the lever changes, None: all three): each lever beside ours and the article's
 # recipe on the frequencies it changes.
 LEVERS = [
     ("dropout 0.1 (model.dropout 0.1: the article's, and ours until commit bbc76ff)", "lever-dropout01", 0),
-    ("twice the epochs (every length of ours doubled: 88 epochs, one 64-epoch cycle then 8-epoch cycles, "
-     "snapshots 64, 72, 80, 88, beta warm-up 24 epochs; on all three frequencies)", EPOCHS88, None),
+    ("the previous recipe's rates (learning rate 5e-4, the article's, with the log-variance rows 100x faster: "
+     "ours until commit e6ca2bf; on all three frequencies)", "lever-lr5e4", None),
+    ("log-variance rows 100x faster (optim.logvar_lr_multiplier 100, the previous recipe's; on all three "
+     "frequencies)", "lever-logvar100", None),
 ]
 
 
@@ -392,6 +393,90 @@ def variance_diagnosis(out, seeds):
             stats(cells["e2"], "{:.2e}"), stats(cells["data"], "{:.2e}"), stats(cells["total"], "{:.2e}"),
             stats(cells["ratio"], "{:.3f}"), stats(cells["ratio_data"], "{:.3f}"), stats(cells["median_ratio"], "{:.3f}"),
             stats(cells["spread"], "{:.2f} nats"), stats(cells["espread"], "{:.2f} nats")]) + " |")
+    return "\n".join(rows)
+
+
+def label_noise(out, seeds):
+    """What the variance learnt from: the PSP labels, not the exact phase.
+
+    Per frequency, ours' raw ensemble on the test split over the composite mask: the median squared error
+    against the exact phase and against the PSP label the networks were trained on, the median squared error of
+    the label itself (PSP against exact), the correlation of the network's error with the label's (near 0: the
+    label's noise is independent of the network's error, so its variance adds to the residual's), and the raw
+    1-sigma coverage |r| < s_phi judged against each reference."""
+    import importlib.util
+    if not all(importlib.util.find_spec(m) for m in ("h5py", "numpy")):
+        return "(h5py or numpy missing: no analysis)"
+    import h5py
+    import numpy as np
+    data = os.path.join(out, "data", "test.h5")
+    rows = ["| frequency | median e^2, against the exact phase | against the PSP label | median e^2 of the label "
+            "itself | correlation of the network's error with the label's | raw 1-sigma coverage, against the "
+            "exact phase | against the PSP label |", "|---|---|---|---|---|---|---|"]
+    with h5py.File(data, "r") as ds:
+        for k, freq in enumerate(("high", "mid", "low")):
+            cells = {c: [] for c in ("exact", "label", "own", "corr", "cov_exact", "cov_label")}
+            for pred in filter(None, (test_prediction(out, seed, "ours-raw") for seed in seeds)):
+                e, _, total, where = prediction_phase_variances(pred, data, k)
+                with h5py.File(pred, "r") as f:
+                    idx = list(f["scene_index"][:])
+                psp = ds["phase_psp"][idx][:, k].ravel()[where]
+                exact = ds["truth/phase"][idx][:, k].ravel()[where]
+                own = np.angle(np.exp(1j * (psp - exact)))
+                r = np.angle(np.exp(1j * (e - own)))  # predicted - label
+                s = np.sqrt(total)
+                cells["exact"].append(np.median(e * e))
+                cells["label"].append(np.median(r * r))
+                cells["own"].append(np.median(own * own))
+                cells["corr"].append(np.corrcoef(e, own)[0, 1])
+                cells["cov_exact"].append(np.mean(np.abs(e) < s))
+                cells["cov_label"].append(np.mean(np.abs(r) < s))
+            if cells["exact"]:
+                rows.append(f"| {freq} | " + " | ".join(stats(cells[c], fmt) for c, fmt in (
+                    ("exact", "{:.2e}"), ("label", "{:.2e}"), ("own", "{:.2e}"), ("corr", "{:.2f}"),
+                    ("cov_exact", "{:.3f}"), ("cov_label", "{:.3f}"))) + " |")
+    return "\n".join(rows)
+
+
+def spearman_reach(out, seeds, window=5):
+    """How far the rank correlation of s_phi with |e| could go, per frequency (ours' raw ensemble, test split).
+
+    Beside the head's Spearman: the Spearman that Gaussian errors drawn with the head's own s_phi would give
+    (what the contrast of the head's sigmas allows even when every sigma is exactly right), and that of a local
+    oracle, the RMS of the true error over the window x window pixels around each pixel but the pixel itself
+    (what a sigma that varies as smoothly as the error's local size could reach)."""
+    import importlib.util
+    if not all(importlib.util.find_spec(m) for m in ("h5py", "numpy", "scipy")):
+        return "(h5py, numpy or scipy missing: no analysis)"
+    import h5py
+    import numpy as np
+    from scipy import ndimage
+    from scipy.stats import spearmanr
+    data = os.path.join(out, "data", "test.h5")
+    rows = [f"| frequency | head: Spearman(s_phi, abs. error) | Gaussian errors of the head's own s_phi | local "
+            f"oracle ({window} x {window} RMS of the error, the pixel left out) |", "|---|---|---|---|"]
+    rng = np.random.default_rng(0)
+    for k, freq in enumerate(("high", "mid", "low")):
+        cells = {c: [] for c in ("head", "own", "oracle")}
+        for pred in filter(None, (test_prediction(out, seed, "ours-raw") for seed in seeds)):
+            e, _, total, where = prediction_phase_variances(pred, data, k)
+            with h5py.File(pred, "r") as f:
+                shape = f["phase_wrapped"][:, k].shape
+            e2 = np.zeros(shape).ravel()
+            inside = np.zeros(shape).ravel()
+            e2[where], inside[where] = e * e, 1.0
+            e2, inside = e2.reshape(shape), inside.reshape(shape)
+            size = (1, window, window)
+            around = ndimage.uniform_filter(e2, size, mode="constant") * window ** 2 - e2
+            count = ndimage.uniform_filter(inside, size, mode="constant") * window ** 2 - inside
+            oracle = (around / np.maximum(count, 1)).ravel()[where]
+            s = np.sqrt(total)
+            cells["head"].append(spearmanr(s, np.abs(e)).correlation)
+            cells["own"].append(spearmanr(s, np.abs(rng.normal(size=s.shape) * s)).correlation)
+            cells["oracle"].append(spearmanr(oracle, np.abs(e)).correlation)
+        if cells["head"]:
+            rows.append(f"| {freq} | " + " | ".join(stats(cells[c], "{:.3f}") for c in ("head", "own", "oracle"))
+                        + " |")
     return "\n".join(rows)
 
 
@@ -657,8 +742,8 @@ def near_edges(ds, idx, edge_px):
 
 
 EDGE_VARIANCE_ROWS = [("ours, high", "ours-raw", 0), ("ours, mid", "ours-raw", 1), ("ours, low", "ours-raw", 2),
-                      ("twice the epochs, high", EPOCHS88, 0), ("twice the epochs, mid", EPOCHS88, 1),
-                      ("twice the epochs, low", EPOCHS88, 2)]
+                      ("the previous rates, high", "lever-lr5e4", 0), ("the previous rates, mid", "lever-lr5e4", 1),
+                      ("the previous rates, low", "lever-lr5e4", 2)]
 
 
 def variance_near_edges(out, seeds, edge_px=2):
@@ -1183,8 +1268,11 @@ def main():
     nll = ("the NLL of the residual across the predicted phasor only, `loss.nll_residual: phase`, measured in "
            "[accuracy-levers.md](accuracy-levers.md)" if ours_config["loss"].get("nll_residual") == "phase"
            else "the article's joint NLL")
+    multiplier = ours_config["optim"]["logvar_lr_multiplier"]
+    logvar_lr = multiplier * ours_config["optim"]["lr"]
     s.append(f"- **ours**: `configs/cpu-accuracy.yaml` ({recipe(out, 'ours-high')}; {nll}; the "
-             "log-variance head starts at -5 and its rows learn 100x faster, `optim.logvar_lr_multiplier: 100`).")
+             f"log-variance head starts at -5 and its rows learn {multiplier:g}x faster than the rest, "
+             f"`optim.logvar_lr_multiplier: {multiplier:g}`).")
     s.append(f"- **article recipe**: `configs/cpu-demo.yaml` at the same budget ({recipe(out, 'article-high')}): "
              "the article's objective and schedule unchanged but for their length.")
     s.append("- **enhanced U-Net**: ours with `model.kind=unet` (2 outputs, MSE only), its last snapshot.")
@@ -1261,8 +1349,14 @@ def main():
              "spread over 6.9 nats is structure a variance could follow, and the spread of log s2_phi is how much "
              "of it the head does follow. With Adam (each parameter moves by about lr per step) the log-variance "
              f"bias could move by well under one nat in the ~{steps} steps of this budget at the article's rate, "
-             "which is why its rows learn 100x faster in ours.\n")
+             f"which is why its rows learn at {logvar_lr:g} in ours ({multiplier:g}x its learning rate).\n")
     s.append(variance_diagnosis(out, seeds) + "\n")
+    s.append("What the variance learnt from: the NLL fits the residual against the PSP labels, which carry their "
+             "own noise (the label floor of the accuracy tables), independent of the network's error, so the "
+             "variance it learns is that of the error against the exact phase plus the label's. The table judges "
+             "the same raw sigmas against both references: the difference in coverage is the label's noise, "
+             "largest where the network's own error is nearest the label floor (the low and mid frequencies).\n")
+    s.append(label_noise(out, seeds) + "\n")
     s.append("A fourth effect, BatchNorm's two modes: the NLL fits the variance of the network in training mode, "
              "whose BatchNorm layers normalise by the statistics of each batch of 4 images, while hsure-infer "
              "measures in eval mode, with the running statistics. The table runs the last snapshot of ours on its "
@@ -1297,7 +1391,8 @@ def main():
              "head that follows the error gives the pixels near edges a median s2_phi larger than elsewhere by "
              "about the ratio of their median e^2; one that does not spreads the tail's variance over every "
              "pixel, which widens the rest (1-sigma coverage elsewhere above 0.683), narrows the edges and lowers "
-             "the Spearman correlation. The last rows are the networks trained for twice the epochs.\n")
+             "the Spearman correlation. The last rows are the networks of the previous recipe's rates "
+             "(learning rate 5e-4, log-variance rows at 5e-2).\n")
     s.append(variance_near_edges(out, seeds) + "\n")
     s.append("Whether the features hold it: the last snapshot of ours, its log squared error regressed on the "
              "feature map its head sees (fitted on val, judged on test by Spearman against the absolute error), "
@@ -1305,6 +1400,14 @@ def main():
              "own predicted amplitude added to the features. Where the probe equals the head, the head already "
              "draws what the features hold; where an added feature lifts it, the features lack that feature.\n")
     s.append(variance_probe(out, seeds) + "\n")
+    s.append("How high a Spearman the errors allow: a Gaussian error of standard deviation sigma gives |e| a spread "
+             "of its own (its Spearman with sigma stays well below 1 even when sigma is exact), so the column of "
+             "Gaussian errors drawn with the head's own s_phi is what the head's sigmas, exactly right, would score: "
+             "where it is near the head's own Spearman, the head ranks as well as the contrast of its sigmas allows "
+             "and what it lacks is contrast. The local oracle (the error's RMS over the pixels around each pixel, "
+             "that pixel left out: nothing a network can know, but a sigma map as smooth as the error's local "
+             "size) shows how much contrast the errors have to follow.\n")
+    s.append(spearman_reach(out, seeds) + "\n")
     if earlier:
         earlier_test = load(earlier)["test"]
         earlier_commit = str(earlier_test[min(earlier_test)].get("git_commit", "?"))[:7]
@@ -1339,18 +1442,30 @@ def main():
     s.append(recalibration_probe(out, seeds) + "\n")
     s.append("## Targets (test split, every seed)\n")
     s.append(targets(reports["test"], "ours", out) + "\n")
-    if all(method(r, f"{EPOCHS88}-recal") for r in reports["test"].values()):
-        s.append("The same targets for the lever of twice the epochs on all three frequencies (its own ensemble of 4 "
-                 "snapshots, recalibrated by its own fit on the val split; not against the U-Net, which trained "
-                 "for half its epochs):\n")
-        s.append(targets(reports["test"], EPOCHS88, out, raw=EPOCHS88, recalibrated=f"{EPOCHS88}-recal",
-                         against_unet=False) + "\n")
     s.append("## What was tried and not kept\n")
     s.append("- The log-variance rows' rate (`optim.logvar_lr_multiplier`), measured on 3 seeds in the benchmark of "
              "commit a405ab8 (120 scenes, 32 epochs): 10x instead of ours 100x gave x0.99 the high-frequency "
              "wrapped MAE and x1.00 the height MAE, with a raw 1-sigma coverage of 0.943 against 0.925; the "
              "article's 1x gave x1.08 and x1.03 (worse on every seed), with a raw coverage of 0.973 and a mean "
              "r^2 / s2_total of 0.13 against 0.37. 100x kept, not run again.")
+    s.append("- Twice the epochs on all three frequencies (every length of the recipe doubled: 88 epochs, a "
+             "64-epoch first cycle then 8-epoch cycles, snapshots 64, 72, 80, 88, beta warm-up 24 epochs), "
+             "measured on 3 seeds in the benchmark of commit 178a5b3 (the recipe at the article's learning rate, "
+             "5e-4, in bf16): x0.86 / x0.74 / x0.72 the wrapped MAE high / mid / low (lower on every seed; high "
+             "5.2 / 4.9 / 5.1x the label floor against 6.3 / 5.5 / 5.8x), but x1.01 the height MAE (lower on 2 of "
+             "3), order errors 0.53 / 0.21 / 0.23% against 0.49 / 0.25 / 0.27%, Spearman low 0.25 / 0.18 / 0.24 "
+             "against 0.26 / 0.20 / 0.31, a raw 1-sigma coverage low of 0.90 / 0.91 / 0.89 against 0.90 / 0.88 / "
+             "0.86, and ENCE after the variance map 0.161 and 0.222 on two seeds (ours 0.115 and 0.112): the "
+             "budget limited the wrapped phase, not the uncertainty. Not run again at the higher learning rate: its "
+             "nine 88-epoch networks cost 29 minutes of training, which would take the benchmark past its 100 "
+             "minutes.")
+    s.append("- The learning rate, before it was raised: the high frequency's network at 1e-3, 2e-3, 4e-3 and 8e-3 "
+             "(the log-variance rows 100x faster, as then), 3 seeds each, at commit e6ca2bf on this benchmark's "
+             "data, each in an ensemble with the previous recipe's mid and low networks, judged on the test "
+             "split by the wrapped MAE high over the composite mask against the previous recipe (5e-4): x0.90 / "
+             "x0.88 / x0.92 at 1e-3, x0.81 / x0.84 / x0.86 at 2e-3, x0.81 / x0.80 / x0.83 at 4e-3 and x0.93 / "
+             "x0.80 / x0.86 at 8e-3 (seeds 1, 2, 3). 4e-3 kept; its networks at the previous log-variance rate are "
+             "the high-frequency networks of the lever logvar100-all above.")
     s.append("- The budget spent on width instead of epochs, measured on 3 seeds in the benchmark of commit bbc76ff "
              "(180 scenes, 44 epochs, the recipe with dropout 0.1): width 24 for 23 epochs instead of width 16 for "
              "44 (about the same training time) gave x1.13 the high-frequency wrapped MAE (lower on 0 of 3 seeds) "

@@ -30,7 +30,7 @@ CALIB_EXE="$BUILD/src/calib/hsure-calib"
 TRAIN="$BUILD/src/train/hsure-train"
 INFER="$BUILD/src/infer/hsure-infer"
 # shellcheck source=bench/accuracy_data.sh
-. bench/accuracy_data.sh  # completed, DOUBLED_EPOCHS (its RIG is replaced below)
+. bench/accuracy_data.sh  # completed (its RIG is replaced below)
 RIG=configs/rigs/calib-256.yaml
 BOARD=configs/boards/calib-256.yaml
 QUIET=(--set radiometry.read_noise_dn=0 --set radiometry.full_well_e=1e9)
@@ -75,8 +75,9 @@ done
 
 # The networks of each variant in HSURE_SPHERE_VARIANTS (default "44"; e.g.
 # "44 matched"), measured on the same spheres: 44 is the recipe as it is
-# (runs/, pred-*.h5); 88 the same recipe with every length doubled, as the
-# accuracy benchmark's lever of that name (runs-88/, pred-*-88.h5); matched
+# (runs/, pred-*.h5); 88 the same recipe with every length doubled: 88
+# epochs, a 64-epoch first cycle then 8-epoch cycles, snapshots 64, 72, 80,
+# 88, beta warm-up 24 epochs (runs-88/, pred-*-88.h5); matched
 # the recipe trained on 100 scenes like the part measured, as docs/your-rig.md
 # asks of a user: configs/scenes/demo.yaml with spheres three times as likely
 # as each other shape and objects 3-9 mm tall instead of 1-6 mm
@@ -84,7 +85,9 @@ done
 variant_settings() {
   case $1 in
     44 | matched) ;;
-    88) echo "$DOUBLED_EPOCHS" ;;
+    88) echo "--set train.epochs=88 --set schedule.first_cycle_epochs=64 --set schedule.T_0=8
+              --set loss.beta_warmup_epochs=24 --set train.snapshots=[64,72,80,88]
+              --set train.early_stopping_patience=88" ;;
     *) echo "sphere.sh: unknown variant '$1' in HSURE_SPHERE_VARIANTS (44, 88 or matched)" >&2; exit 2 ;;
   esac
 }

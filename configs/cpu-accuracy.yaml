@@ -1,6 +1,6 @@
 # Our CPU-scale recipe (bench/accuracy.sh measures it against the article's
 # recipe at the same budget, docs/accuracy.md): the article's network and
-# objective at 128 x 128, width 16, 44 epochs, with five changes:
+# objective at 128 x 128, width 16, 44 epochs, with six changes:
 # - the log-variance head starts at a variance near the early residuals
 #   (loss.logvar_init: -5, a standard deviation of 0.08 full-scale units)
 #   instead of near 1. Not lower: a first try at -8 (near the residual a
@@ -9,12 +9,17 @@
 #   the first epochs;
 # - one long first cycle (32 epochs) and then three short ones (4 epochs),
 #   so that all four snapshots (32, 36, 40, 44) come from a converged network;
-# - the log-variance rows of the head learn 100x faster
-#   (optim.logvar_lr_multiplier): Adam moves each parameter by about lr per
-#   step, so in the ~1,600 steps of this budget the log-variance bias could move
-#   by well under one nat, while the residual variance falls by several. With
-#   the article's rate the trained variance stayed at its initial e^-5 (10x
-#   the test residual) and nearly constant over the image.
+# - a learning rate of 4e-3 instead of the article's 5e-4: the article's
+#   rate is made for its far longer training, and in the ~1,600 steps of this
+#   budget the means are still far from converged with it (the lever
+#   lr5e4-all of bench/accuracy.sh, docs/accuracy.md);
+# - the log-variance rows of the head learn 12.5x faster than the rest
+#   (optim.logvar_lr_multiplier; at the article's rate they learnt 100x
+#   faster, the same 5e-2): Adam moves each parameter by about lr per step, so
+#   in the ~1,600 steps of this budget the log-variance bias could move by well
+#   under one nat at the article's rate, while the residual variance falls by
+#   several. With the article's rate the trained variance stayed at its
+#   initial e^-5 (10x the test residual) and nearly constant over the image.
 # - no dropout (model.dropout: 0; the article's 0.1): measured on 3 seeds in
 #   the benchmark of commit bbc76ff, dropout 0 gave x0.93 the high-frequency
 #   wrapped MAE and x0.96 the height MAE, lower on every seed, and a raw
@@ -53,10 +58,10 @@ loss:
   beta_nll_exponent: 0.5
   nll_residual: phase
 optim:
-  lr: 5.0e-4
+  lr: 4.0e-3
   weight_decay: 1.0e-4
   grad_clip_norm: 1.0
-  logvar_lr_multiplier: 100
+  logvar_lr_multiplier: 12.5
 schedule:
   T_0: 4
   T_mult: 1
