@@ -1021,13 +1021,13 @@ def verdict(oks):
     return f"holds ({held})" if oks and all(oks) else f"does not hold (holds on {held})"
 
 
-def targets(reports, recipe, out_dir=None, raw=None, recalibrated=None, against_unet=True):
+def targets(reports, recipe, out_dir=None):
     """The targets of the accuracy benchmark, per seed, for one recipe's predictions (ensemble unless stated):
-    raw and recalibrated name its two ensembles' predictions (default RECIPE-raw and RECIPE), RECIPE-onlyK its
-    snapshots alone, RECIPE-last2 the ensemble of its last two and RECIPE-FREQUENCY its runs."""
+    RECIPE-raw and RECIPE its raw and recalibrated ensembles, RECIPE-onlyK its snapshots alone, RECIPE-last2 the
+    ensemble of its last two and RECIPE-FREQUENCY its runs."""
     rs = [r for _, r in sorted(reports.items())]
-    ens = [method(r, raw or f"{recipe}-raw") for r in rs]
-    cal = [method(r, recalibrated or recipe) for r in rs]
+    ens = [method(r, f"{recipe}-raw") for r in rs]
+    cal = [method(r, recipe) for r in rs]
     snapshots = [[method(r, f"{recipe}-only{k}") for k in range(1, 5)] for r in rs]
     floors = [r.get("label_floor") for r in rs]
     out = []
@@ -1045,7 +1045,7 @@ def targets(reports, recipe, out_dir=None, raw=None, recalibrated=None, against_
         return "; ".join("/".join(show(unc(m, f, key, kind), fmt) for f in range(3)) for m in ms)
 
     unets = [method(r, "unet") for r in rs]
-    if against_unet and all(unets):
+    if all(unets):
         ratio = [get(u, "height_mae_mm") / get(e, "height_mae_mm") for u, e in zip(unets, ens)]
         line("ensemble height MAE below the enhanced U-Net's (same data, budget, seed)", [x > 1 for x in ratio],
              "U-Net / ensemble per seed: " + ", ".join(f"{x:.2f}" for x in ratio))
