@@ -1323,10 +1323,9 @@ def main():
              "wider than any one snapshot's.\n")
     s.append(snapshot_table(reports["test"], snapshots) + "\n")
     s.append("## What each lever buys (test split)\n")
-    s.append("Each lever changes one setting of ours for one frequency's network (the other two from ours) or, "
-             "for twice the epochs, for all three, shown "
-             "beside ours and, last, the article's recipe on every frequency, with the figures of the frequency "
-             "it changes. Raw uncertainties.\n")
+    s.append("Each lever changes one setting of ours (the rates: two) for one frequency's network (the other two "
+             "from ours) or for all three, shown beside ours and, last, the article's recipe on every frequency, "
+             "with the figures of the frequency it changes. Raw uncertainties.\n")
     for k in lever_frequencies():
         s.append(lever_table(reports["test"], k) + "\n")
     s.append("Against ours, seed by seed (ratio of the means over seeds; below 1: the row's setting does better than ours):\n")

@@ -11,8 +11,15 @@
 #   so that all four snapshots (32, 36, 40, 44) come from a converged network;
 # - a learning rate of 4e-3 instead of the article's 5e-4: the article's
 #   rate is made for its far longer training, and in the ~1,600 steps of this
-#   budget the means are still far from converged with it (the lever
-#   lr5e4-all of bench/accuracy.sh, docs/accuracy.md);
+#   budget the means are still far from converged with it. Measured by
+#   bench/accuracy.sh on 3 seeds (docs/accuracy.md, commit 3ff8c24): the
+#   previous rates (5e-4, log-variance rows at 5e-2) gave x1.25 / x1.40 /
+#   x1.16 the wrapped MAE high / mid / low, x1.35 the height MAE and x1.35
+#   the order errors (the height and the order errors worse on every seed);
+#   the mid and low frequencies' raw variance is wider at 4e-3 (raw 1-sigma
+#   coverage 0.88 / 0.92 against 0.78 / 0.88): their errors fell more than
+#   the variance learnt from the noisy labels. 1e-3, 2e-3 and 8e-3 on the
+#   high frequency gave less (docs/accuracy.md, "What was tried");
 # - the log-variance rows of the head learn 12.5x faster than the rest
 #   (optim.logvar_lr_multiplier; at the article's rate they learnt 100x
 #   faster, the same 5e-2): Adam moves each parameter by about lr per step, so
@@ -20,6 +27,8 @@
 #   under one nat at the article's rate, while the residual variance falls by
 #   several. With the article's rate the trained variance stayed at its
 #   initial e^-5 (10x the test residual) and nearly constant over the image.
+#   100x at 4e-3 (4e-1) gave x1.45 the height MAE and x1.54 the order errors
+#   (lower on 1 of 3 seeds each), with the same wrapped MAE.
 # - no dropout (model.dropout: 0; the article's 0.1): measured on 3 seeds in
 #   the benchmark of commit bbc76ff, dropout 0 gave x0.93 the high-frequency
 #   wrapped MAE and x0.96 the height MAE, lower on every seed, and a raw
