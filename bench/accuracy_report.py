@@ -356,6 +356,13 @@ def test_prediction(out, seed, name):
     return path if os.path.exists(path) else None
 
 
+def missing(*modules):
+    """The page's note where a Python module an analysis needs is not installed, else None."""
+    import importlib.util
+    gone = [m for m in modules if not importlib.util.find_spec(m)]
+    return f"({', '.join(gone)} missing: no analysis)" if gone else None
+
+
 def variance_diagnosis(out, seeds):
     """Where the raw phase variance stands against the error it should predict, per frequency.
 
@@ -364,9 +371,8 @@ def variance_diagnosis(out, seeds):
     the variance is calibrated; below 1: too wide), the median of e2 / s2_phi (0.455 for Gaussian errors of the
     stated variance; far below it with a mean near 1: heavy tails), and the 5-95% spread of log s2_phi beside
     that of log e2 (a variance that tracks the error must spread too)."""
-    import importlib.util
-    if not all(importlib.util.find_spec(m) for m in ("h5py", "numpy")):
-        return "(h5py or numpy missing: no diagnosis)"
+    if note := missing("h5py", "numpy"):
+        return note
     import numpy as np
     data = os.path.join(out, "data", "test.h5")
     rows = ["| network, frequency | median e^2 | median s2_phi, data | median s2_phi, total | mean e^2 / s2_phi, "
@@ -404,9 +410,8 @@ def label_noise(out, seeds):
     the label itself (PSP against exact), the correlation of the network's error with the label's (near 0: the
     label's noise is independent of the network's error, so its variance adds to the residual's), and the raw
     1-sigma coverage |r| < s_phi judged against each reference."""
-    import importlib.util
-    if not all(importlib.util.find_spec(m) for m in ("h5py", "numpy")):
-        return "(h5py or numpy missing: no analysis)"
+    if note := missing("h5py", "numpy"):
+        return note
     import h5py
     import numpy as np
     data = os.path.join(out, "data", "test.h5")
@@ -445,9 +450,8 @@ def spearman_reach(out, seeds, window=5):
     (what the contrast of the head's sigmas allows even when every sigma is exactly right), and that of a local
     oracle, the RMS of the true error over the window x window pixels around each pixel but the pixel itself
     (what a sigma that varies as smoothly as the error's local size could reach)."""
-    import importlib.util
-    if not all(importlib.util.find_spec(m) for m in ("h5py", "numpy", "scipy")):
-        return "(h5py, numpy or scipy missing: no analysis)"
+    if note := missing("h5py", "numpy", "scipy"):
+        return note
     import h5py
     import numpy as np
     from scipy import ndimage
@@ -753,9 +757,8 @@ def variance_near_edges(out, seeds, edge_px=2):
     pixels within edge_px of an edge, their share of the summed squared wrapped error, the ratio near / elsewhere
     of the median e^2 and of the median s2_phi (total; equal ratios: the variance follows the error's rise), and
     the raw 1-sigma coverage |e| < s_phi near edges and elsewhere."""
-    import importlib.util
-    if not all(importlib.util.find_spec(m) for m in ("h5py", "numpy", "scipy")):
-        return "(h5py, numpy or scipy missing: no analysis)"
+    if note := missing("h5py", "numpy", "scipy"):
+        return note
     import h5py
     import numpy as np
     data = os.path.join(out, "data", "test.h5")
@@ -789,9 +792,8 @@ def order_error_location(out, seeds, edge_px=2):
 
     From the predictions on the test split (final order errors: |absolute phase - truth| > pi at the
     high frequency; the mid column: the same at the mid frequency, an error of the low-to-mid step)."""
-    import importlib.util
-    if not all(importlib.util.find_spec(m) for m in ("h5py", "numpy", "scipy")):
-        return "(h5py, numpy or scipy missing: no analysis)"
+    if note := missing("h5py", "numpy", "scipy"):
+        return note
     import h5py
     import numpy as np
     ds = h5py.File(os.path.join(out, "data", "test.h5"), "r")
