@@ -1445,10 +1445,11 @@ def main():
     s.append(targets(reports["test"], "ours", out) + "\n")
     s.append("## What was tried and not kept\n")
     s.append("- The log-variance rows' rate (`optim.logvar_lr_multiplier`), measured on 3 seeds in the benchmark of "
-             "commit a405ab8 (120 scenes, 32 epochs): 10x instead of ours 100x gave x0.99 the high-frequency "
-             "wrapped MAE and x1.00 the height MAE, with a raw 1-sigma coverage of 0.943 against 0.925; the "
-             "article's 1x gave x1.08 and x1.03 (worse on every seed), with a raw coverage of 0.973 and a mean "
-             "r^2 / s2_total of 0.13 against 0.37. 100x kept, not run again.")
+             "commit a405ab8 (120 scenes, 32 epochs): 10x instead of the recipe's 100x of then gave x0.99 the "
+             "high-frequency wrapped MAE and x1.00 the height MAE, with a raw 1-sigma coverage of 0.943 against "
+             "0.925; the article's 1x gave x1.08 and x1.03 (worse on every seed), with a raw coverage of 0.973 and "
+             "a mean r^2 / s2_total of 0.13 against 0.37. 100x kept then, at the article's learning rate; at the "
+             "8x higher rate of today 12.5x gives those rows the same 5e-2.")
     s.append("- Twice the epochs on all three frequencies (every length of the recipe doubled: 88 epochs, a "
              "64-epoch first cycle then 8-epoch cycles, snapshots 64, 72, 80, 88, beta warm-up 24 epochs), "
              "measured on 3 seeds in the benchmark of commit 178a5b3 (the recipe at the article's learning rate, "
