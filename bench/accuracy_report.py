@@ -419,7 +419,7 @@ def label_noise(out, seeds):
             "itself | correlation of the network's error with the label's | raw 1-sigma coverage, against the "
             "exact phase | against the PSP label |", "|---|---|---|---|---|---|---|"]
     with h5py.File(data, "r") as ds:
-        for k, freq in enumerate(("high", "mid", "low")):
+        for k, freq in enumerate(FREQS):
             cells = {c: [] for c in ("exact", "label", "own", "corr", "cov_exact", "cov_label")}
             for pred in filter(None, (test_prediction(out, seed, "ours-raw") for seed in seeds)):
                 e, _, total, where = prediction_phase_variances(pred, data, k)
@@ -460,7 +460,7 @@ def spearman_reach(out, seeds, window=5):
     rows = [f"| frequency | head: Spearman(s_phi, abs. error) | Gaussian errors of the head's own s_phi | local "
             f"oracle ({window} x {window} RMS of the error, the pixel left out) |", "|---|---|---|---|"]
     rng = np.random.default_rng(0)
-    for k, freq in enumerate(("high", "mid", "low")):
+    for k, freq in enumerate(FREQS):
         cells = {c: [] for c in ("head", "own", "oracle")}
         for pred in filter(None, (test_prediction(out, seed, "ours-raw") for seed in seeds)):
             e, _, total, where = prediction_phase_variances(pred, data, k)
