@@ -51,6 +51,14 @@ ID="$OUT/data/test.h5"
 SHIFTED="$OUT/data/shifted.h5"
 simulate_missing "$ID" --scene-set count=180 --scene-set seed=11
 simulate_missing "$SHIFTED" "${shifted_set_args[@]}"
+# The recalibration set: scenes of the training data's generator that no
+# network trains on, only to fit the recalibration. Not the val split's 18:
+# the low frequency's errors are correlated over a scene, so its coverage
+# on 18 scenes is uncertain by several times the targets' width
+# (docs/accuracy.md, "How many scenes a recalibration needs").
+RECAL="$OUT/data/recal.h5"
+simulate_missing "$RECAL" --scene-set count=120 --scene-set seed=13
+"$DATA_EXE" inspect --json "$RECAL" > "$OUT/data/recal.inspect.json"
 "$DATA_EXE" inspect --json "$ID" > "$OUT/data/test.inspect.json"
 "$DATA_EXE" inspect --json "$SHIFTED" > "$OUT/data/shifted.inspect.json"
 
@@ -110,8 +118,13 @@ test_set() {
   data=$ID split=test
   if [ "$1" = shifted ]; then data=$SHIFTED split=all; fi
 }
-recalibrate() {  # val-prediction  (writes recalibration.json into its runs)
-  "$EVAL" --data "$ID" --pred "val=$1" --fit-recalibration val > /dev/null
+recalibrate() {  # prediction-on-the-recalibration-set  (writes recalibration.json into its runs)
+  "$EVAL" --data "$RECAL" --pred "recal=$1" --fit-recalibration recal > /dev/null
+}
+# Whether a run's recalibration.json holds a fit on the recalibration set
+# made with the height-step model (earlier fits: on the val split, or without it).
+fitted() {  # run-dir prediction-name
+  grep -qs "\"fitted_on\": \"[^\"]*/$2\"" "$1/recalibration.json" && grep -qs '"height_step"' "$1/recalibration.json"
 }
 
 for seed in $SEEDS; do
@@ -134,15 +147,18 @@ for seed in $SEEDS; do
   unet=(--run "$R/unet-high" --run "$R/unet-mid" --run "$R/unet-low")
   article=(--run "$R/article-high" --run "$R/article-mid" --run "$R/article-low")
   log "predictions of seed $seed"
-  # Raw predictions first: the recalibration is fitted on the val split of each ensemble.
+  # Raw predictions first: the recalibration is fitted on the recalibration
+  # set's raw predictions of each ensemble; the val split's are read by
+  # accuracy_report.py, which fits there too to compare.
   measure "$P/ours-val.h5" "$ID" val "${ours[@]}" --no-recalibration
-  grep -qs '"fitted_for"' "$R/ours-high/recalibration.json" || recalibrate "$P/ours-val.h5"
-  measure "$P/article-val.h5" "$ID" val "${article[@]}" --no-recalibration
-  grep -qs '"fitted_for"' "$R/article-high/recalibration.json" || recalibrate "$P/article-val.h5"
+  measure "$P/recalset-ours-raw.h5" "$RECAL" all "${ours[@]}" --no-recalibration
+  fitted "$R/ours-high" recalset-ours-raw.h5 || recalibrate "$P/recalset-ours-raw.h5"
+  measure "$P/recalset-article-raw.h5" "$RECAL" all "${article[@]}" --no-recalibration
+  fitted "$R/article-high" recalset-article-raw.h5 || recalibrate "$P/recalset-article-raw.h5"
   # MC dropout's own fit (added after the first full runs), kept beside the ensemble's in the same files.
   mc=(--run "$R/lever-dropout01-high" --run "$R/ours-mid" --run "$R/ours-low" --mc-dropout 8)
-  measure "$P/ours-mc-val.h5" "$ID" val "${mc[@]}" --no-recalibration
-  grep -qs '"mc_passes": 8' "$R/lever-dropout01-high/recalibration.json" || recalibrate "$P/ours-mc-val.h5"
+  measure "$P/recalset-ours-mc.h5" "$RECAL" all "${mc[@]}" --no-recalibration
+  fitted "$R/lever-dropout01-high" recalset-ours-mc.h5 || recalibrate "$P/recalset-ours-mc.h5"
   for set in test shifted; do
     test_set $set
     measure "$P/$set-ours.h5" "$data" $split "${ours[@]}"

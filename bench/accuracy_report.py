@@ -147,14 +147,14 @@ def accuracy_table(reports):
 
 UNC_ROWS = [
     ("ours ensemble, raw", "ours-raw", "phi"),
-    ("ours ensemble, variance map (val)", "ours", "phi"),
-    ("ours ensemble, recalibrated intervals (val)", "ours", "phi_interval_recalibrated"),
+    ("ours ensemble, recalibrated", "ours", "phi"),
+    ("ours ensemble, recalibrated intervals", "ours", "phi_interval_recalibrated"),
     ("ours MC dropout, raw", "ours-mc", "phi"),
-    ("ours MC dropout, variance map (val)", "ours-mc-recal", "phi"),
-    ("ours MC dropout, recalibrated intervals (val)", "ours-mc-recal", "phi_interval_recalibrated"),
+    ("ours MC dropout, recalibrated", "ours-mc-recal", "phi"),
+    ("ours MC dropout, recalibrated intervals", "ours-mc-recal", "phi_interval_recalibrated"),
     ("article ensemble, raw", "article-raw", "phi"),
-    ("article ensemble, variance map (val)", "article", "phi"),
-    ("article ensemble, recalibrated intervals (val)", "article", "phi_interval_recalibrated"),
+    ("article ensemble, recalibrated", "article", "phi"),
+    ("article ensemble, recalibrated intervals", "article", "phi_interval_recalibrated"),
 ]
 
 
@@ -197,10 +197,10 @@ def order_probability_table(reports, rows):
     return "\n".join(lines) if len(lines) > 2 else ""
 
 
-ORDER_PROBABILITY_ROWS = [("ours, raw", "ours-raw"), ("ours, variance map (val)", "ours"),
-                          ("ours MC dropout, raw", "ours-mc"), ("ours MC dropout, variance map (val)", "ours-mc-recal"),
+ORDER_PROBABILITY_ROWS = [("ours, raw", "ours-raw"), ("ours, recalibrated", "ours"),
+                          ("ours MC dropout, raw", "ours-mc"), ("ours MC dropout, recalibrated", "ours-mc-recal"),
                           ("article recipe, raw", "article-raw"),
-                          ("article recipe, variance map (val)", "article")]
+                          ("article recipe, recalibrated", "article")]
 
 
 # (label, prediction, frequency the lever changes, None: all three): each lever beside ours and the article's
@@ -872,8 +872,12 @@ def wrapped_second_moment(s2):
     import numpy as np
     k = np.arange(1, 40, dtype=np.float64)
     s2 = np.asarray(s2, dtype=np.float64)
-    out = np.pi ** 2 / 3 + 4 * (np.exp(-np.multiply.outer(s2, k ** 2) / 2) * ((-1.0) ** k / k ** 2)).sum(-1)
-    return np.where(s2 < 1e-3, s2, out)  # the series cancels to rounding error for tiny s2
+    # Below 0.05 the mass beyond +-pi (exp(-pi^2 / (2 s2)) < 1e-42) leaves the moment s2, while the series
+    # would need hundreds of terms to converge.
+    out = s2.copy()
+    big = s2 >= 0.05
+    out[big] = np.pi ** 2 / 3 + 4 * (np.exp(-np.multiply.outer(s2[big], k ** 2) / 2) * ((-1.0) ** k / k ** 2)).sum(-1)
+    return out
 
 
 def wrapped_scale(e, v):
@@ -918,35 +922,82 @@ def apply_map(m, v):
 
 
 MAP_BINS = (1, 10, 20, 40)
+STEP_WINDOWS = (3, 5, 7)
+
+
+def height_step(h, m, window):
+    """hsure's height step g (fpp::height_step_mm), written again here: per pixel the largest |height
+    difference| between two 4-neighbours both in the mask m, over the window x window neighbourhood; h and m
+    stacks of images."""
+    import numpy as np
+    from scipy.ndimage import maximum_filter
+    step = np.zeros(h.shape, np.float32)
+    for axis in (1, 2):
+        a, b = [slice(None)] * 3, [slice(None)] * 3
+        a[axis], b[axis] = slice(None, -1), slice(1, None)
+        a, b = tuple(a), tuple(b)
+        with np.errstate(invalid="ignore"):
+            d = np.abs(h[a] - h[b])
+        d = np.where(m[a] & m[b] & np.isfinite(d), d, 0)
+        step[a] = np.maximum(step[a], d)
+        step[b] = np.maximum(step[b], d)
+    return maximum_filter(step, size=(1, window, window), mode="constant", cval=0)
+
+
+def fit_height_step(e, v, g):
+    """The height-step model by maximum likelihood, fitted here with scipy's BFGS (hsure-eval: Newton steps):
+    (a, b, c, g0) of log s2' = a + b log v + c log(g + g0), g0 the median g."""
+    import numpy as np
+    from scipy.optimize import minimize
+    g0 = np.sort(g)[len(g) // 2]
+    g0 = g0 if g0 > 0 else g.mean()
+    x = np.stack([np.ones_like(v), np.log(v), np.log(g + g0)], 1)
+    r2 = e ** 2
+    w = minimize(lambda w: np.mean(r2 * np.exp(-(x @ w)) + x @ w), np.array([np.log(np.mean(r2 / v)), 1.0, 0.0]),
+                 jac=lambda w: x.T @ (1 - r2 * np.exp(-(x @ w))) / len(r2), method="BFGS").x
+    return w, g0
+
+
+def apply_height_step(model, v, g):
+    import numpy as np
+    w, g0 = model
+    t = w[0] + w[1] * np.log(v) + w[2] * np.log(g + g0)
+    return np.exp(np.clip(t, np.log(1e-30), np.log(1e4)))
 
 
 def recalibration_probe(out, seeds):
-    """Variants of the variance recalibration, fitted on the val split and judged on the test split: ENCE,
-    1-/2-sigma coverage and the excess kurtosis of r / sigma of ours from its raw predictions.
+    """Variants of the variance recalibration, fitted on the recalibration set and judged on the test split: Spearman,
+    ENCE, 1-/2-sigma coverage and the excess kurtosis of r / sigma of ours from its raw predictions.
 
     scale: one scale for every pixel by the maximum likelihood, c with mean(r^2 / m(c s2)) = 1 (m the
     wrapped second moment), sigma = sqrt(m(c s2)); what hsure-eval fitted before variance maps. power: s2' =
     c (s2 / g)^b (g the geometric mean of s2 on val), c and b by maximum likelihood (the NLL is convex in b; c
     then has a closed form). mapml: a 20-bin variance map whose bins take the maximum-likelihood scale. map B:
-    hsure-eval's variance map over B bins (B = 20 its default; B = 1 one scale, the ratio of the means)."""
+    the variance map over B bins on the raw variance (B = 20: hsure-eval's before the height-step model; B = 1
+    one scale, the ratio of the means). step W: the height-step model alone with a W x W window; step W + map:
+    then the 20-bin variance map (W = 5: hsure-eval's recalibration, written again here). Every variant is
+    fitted on the recalibration set, as hsure-eval's in this benchmark; the last row fits hsure-eval's on the
+    val split instead."""
     try:
         import h5py
         import numpy as np
         from scipy.optimize import minimize_scalar
+        from scipy.stats import spearmanr
     except ImportError:
         return "(h5py, numpy or scipy missing: no probe)"
-    ds = h5py.File(os.path.join(out, "data", "test.h5"), "r")
-
-    def pixels(path):
+    def pixels(path, dataset="test"):
+        ds = h5py.File(os.path.join(out, "data", f"{dataset}.h5"), "r")
         f = h5py.File(path, "r")
         idx = list(f["scene_index"][:])
         truth, mask = ds["truth/phase"][idx], ds["mask"][idx] > 0
         pw, s2 = f["phase_wrapped"][:], f["s2_phi"][:]
+        steps = {w: height_step(f["height_mm"][:], f["mask_pred"][:] > 0, w) for w in STEP_WINDOWS}
         res = []
         for i in range(3):
             e = np.angle(np.exp(1j * (pw[:, i] - truth[:, i])))
             ok = mask & np.isfinite(truth[:, i]) & (s2[:, i] > 0)
-            res.append((e[ok].astype(np.float64), s2[:, i][ok].astype(np.float64)))
+            res.append((e[ok].astype(np.float64), s2[:, i][ok].astype(np.float64),
+                        {w: g[ok].astype(np.float64) for w, g in steps.items()}))
         return res
 
     def ence(e, v, bins=10):
@@ -961,18 +1012,19 @@ def recalibration_probe(out, seeds):
         z = e / np.sqrt(v)
         return float(np.mean(z ** 4) / np.mean(z ** 2) ** 2 - 3)
 
-    variants = ["scale", "power", "mapml"] + [f"map{b}" for b in MAP_BINS]
-    metrics = ("ence", "c1", "c2", "kurt")
+    variants = (["scale", "power", "mapml"] + [f"map{b}" for b in MAP_BINS] + ["step5"] +
+                [f"step{w}map" for w in STEP_WINDOWS] + ["step5mapval"])
+    metrics = ("spearman", "ence", "c1", "c2", "kurt")
     cells = {(v, f, m): [] for v in variants for f in range(3) for m in metrics}
     exponents = {f: [] for f in range(3)}
     for seed in seeds:
-        val_path = os.path.join(out, "pred", f"s{seed}", "ours-val.h5")
-        test_path = os.path.join(out, "pred", f"s{seed}", "test-ours-raw.h5")
-        if not (os.path.exists(val_path) and os.path.exists(test_path)):
+        paths = [os.path.join(out, "pred", f"s{seed}", name) for name in
+                 ("recalset-ours-raw.h5", "ours-val.h5", "test-ours-raw.h5")]
+        if not all(os.path.exists(path) for path in paths):
             continue
-        val, test = pixels(val_path), pixels(test_path)
+        fit_set, val, test = pixels(paths[0], "recal"), pixels(paths[1]), pixels(paths[2])
         for f in range(3):
-            (ev, vv), (et, vt) = val[f], test[f]
+            (ev, vv, gv), (et, vt, gt) = fit_set[f], test[f]
             g = np.exp(np.mean(np.log(vv)))
             lv = np.log(vv / g)
             b = minimize_scalar(lambda b: np.mean(b * lv) + np.log(np.mean(ev ** 2 * np.exp(-b * lv))),
@@ -983,20 +1035,39 @@ def recalibration_probe(out, seeds):
                       "mapml": wrapped_second_moment(apply_map(variance_map(ev, vv, 20, wrapped_ml_scale), vt))}
             for bins in MAP_BINS:
                 judged[f"map{bins}"] = wrapped_second_moment(apply_map(variance_map(ev, vv, bins), vt))
+            for w in STEP_WINDOWS:
+                model = fit_height_step(ev, vv, gv[w])
+                sv, st = apply_height_step(model, vv, gv[w]), apply_height_step(model, vt, gt[w])
+                if w == 5:
+                    judged["step5"] = wrapped_second_moment(st)
+                judged[f"step{w}map"] = wrapped_second_moment(apply_map(variance_map(ev, sv, 20), st))
+            e_val, v_val, g_val = val[f]
+            model = fit_height_step(e_val, v_val, g_val[5])
+            judged["step5mapval"] = wrapped_second_moment(apply_map(
+                variance_map(e_val, apply_height_step(model, v_val, g_val[5]), 20), apply_height_step(model, vt, gt[5])))
             for variant, v in judged.items():
+                cells[(variant, f, "spearman")].append(float(spearmanr(v, np.abs(et)).correlation))
                 cells[(variant, f, "ence")].append(ence(et, v))
                 cells[(variant, f, "c1")].append(cover(et, v, 1))
                 cells[(variant, f, "c2")].append(cover(et, v, 2))
                 cells[(variant, f, "kurt")].append(kurtosis(et, v))
     if not exponents[0]:
         return "(no val and test predictions of ours)"
-    lines = ["| recalibration (fitted on val) | frequency | ENCE | 1-sigma coverage | 2-sigma coverage "
-             "| excess kurtosis of r / sigma | ENCE lower than the maximum-likelihood scale's |", "|---|---|---|---|---|---|---|"]
+    lines = ["| recalibration (fitted on the recalibration set) | frequency | Spearman | ENCE | 1-sigma coverage | 2-sigma coverage "
+             "| excess kurtosis of r / sigma | ENCE lower than the maximum-likelihood scale's |",
+             "|---|---|---|---|---|---|---|---|"]
     names = {"scale": "one scale, maximum likelihood (hsure-eval before variance maps)",
              "power": "power law c (s2/g)^b, maximum likelihood",
-             "mapml": "variance map, 20 bins, each bin's scale by maximum likelihood"}
+             "mapml": "variance map, 20 bins, each bin's scale by maximum likelihood",
+             "step5": "height-step model alone (5 x 5 window), maximum likelihood"}
     for bins in MAP_BINS:
-        names[f"map{bins}"] = (f"variance map, {bins} bins" if bins > 1 else "one scale, ratio of the means (`--recalibration-bins 1`)") + (" (hsure-eval)" if bins == 20 else "")
+        names[f"map{bins}"] = ((f"variance map, {bins} bins" if bins > 1 else
+                                "one scale, ratio of the means (`--recalibration-bins 1`)") +
+                               (" (hsure-eval before the height-step model)" if bins == 20 else ""))
+    for w in STEP_WINDOWS:
+        names[f"step{w}map"] = (f"height-step model ({w} x {w} window), then the 20-bin variance map" +
+                                (" (hsure-eval)" if w == 5 else ""))
+    names["step5mapval"] = "height-step model (5 x 5), then the 20-bin variance map, fitted on the val split"
     for variant in variants:
         for f in range(3):
             better = sum(a < b for a, b in zip(cells[(variant, f, "ence")], cells[("scale", f, "ence")]))
@@ -1004,6 +1075,81 @@ def recalibration_probe(out, seeds):
             lines.append(f"| {names[variant]}{extra} | {FREQS[f]} | " + " | ".join(
                 stats(cells[(variant, f, m)], "{:.3f}" if m != "kurt" else "{:.1f}") for m in metrics) +
                 (f" | {better} of {len(cells[('scale', f, 'ence')])} seeds |" if variant != "scale" else " | - |"))
+    return "\n".join(lines)
+
+
+def scenes_needed(out, seeds):
+    """Per frequency, how precisely a set of scenes pins a recalibration: the 1-sigma coverage of the
+    recalibrated intervals (hsure-eval's fit, from the runs' recalibration.json) scene by scene on the
+    recalibration set, its spread over the scenes and the standard error it gives the coverage of a set of 18 scenes (the
+    val split) and of the recalibration set; beside them the test split's coverage under intervals fitted
+    here, the same way, on the val split and on the recalibration set."""
+    missing_modules = missing("h5py", "numpy", "scipy")
+    if missing_modules:
+        return missing_modules
+    import h5py
+    import numpy as np
+    p1 = 0.682689492137
+    recal_inspect = os.path.join(out, "data", "recal.inspect.json")
+    if not os.path.exists(recal_inspect):
+        return "(no recalibration set)"
+    n_recal = json.load(open(recal_inspect))["scenes"]
+    cells = {(f, k): [] for f in range(3) for k in ("sd", "se18", "sen", "val", "recal", "half")}
+    def fitted_coverage(fit, judged, k):
+        """The 1-sigma interval coverage on `judged` (e, s2, g, ok) of frequency k of the recalibration fitted
+        here on `fit` (the same)."""
+        ef, vf, gf, okf = fit
+        sel = okf[:, k] & (vf[:, k] > 0)
+        mf = fit_height_step(ef[:, k][sel].astype(np.float64), vf[:, k][sel].astype(np.float64),
+                             gf[sel].astype(np.float64))
+        zf = np.quantile(np.abs(ef[:, k][sel]) / np.sqrt(apply_height_step(mf, vf[:, k][sel], gf[sel])), p1)
+        ej, vj, gj, okj = judged
+        sel = okj[:, k] & (vj[:, k] > 0)
+        return float(np.mean(np.abs(ej[:, k][sel]) <= zf * np.sqrt(apply_height_step(mf, vj[:, k][sel], gj[sel]))))
+
+    for seed in seeds:
+        pred = os.path.join(out, "pred", f"s{seed}")
+        paths = {name: os.path.join(pred, f"{name}.h5") for name in ("ours-val", "recalset-ours-raw", "test-ours-raw")}
+        if not all(os.path.exists(p) for p in paths.values()):
+            continue
+        sets = {}
+        for name, dataset in (("ours-val", "test"), ("recalset-ours-raw", "recal"), ("test-ours-raw", "test")):
+            ds = h5py.File(os.path.join(out, "data", f"{dataset}.h5"), "r")
+            f = h5py.File(paths[name], "r")
+            idx = list(f["scene_index"][:])
+            truth, mask = ds["truth/phase"][idx], ds["mask"][idx] > 0
+            g = height_step(f["height_mm"][:], f["mask_pred"][:] > 0, 5)
+            e = np.angle(np.exp(1j * (f["phase_wrapped"][:] - truth)))
+            sets[name] = (e, f["s2_phi"][:], g, mask[:, None] & np.isfinite(truth))
+        # The spread over the scenes of the larger set, the recalibration set's.
+        e, s2, g, ok = sets["recalset-ours-raw"]
+        for k, freq in enumerate(FREQS):
+            fit = json.load(open(os.path.join(out, "runs", f"s{seed}", f"ours-{freq}", "recalibration.json")))
+            fit = next(x for x in fit["fits"] if x["fitted_for"]["mc_passes"] == 0 and
+                       len(x["fitted_for"]["snapshot_files"]) == 4)
+            hs, iv = fit["height_step"], fit["interval"]
+            model = (np.array([hs["a"], hs["b"], hs["c"]]), hs["g0_mm"])
+            z1 = np.interp(p1, iv["levels"], iv["z"])
+            inside = np.abs(e[:, k]) <= z1 * np.sqrt(apply_height_step(model, s2[:, k], g))
+            okk = ok[:, k] & (s2[:, k] > 0)
+            per_scene = [inside[i][okk[i]].mean() for i in range(len(inside)) if okk[i].any()]
+            cells[(k, "sd")].append(float(np.std(per_scene)))
+            cells[(k, "se18")].append(float(np.std(per_scene) / np.sqrt(18)))
+            cells[(k, "sen")].append(float(np.std(per_scene) / np.sqrt(n_recal)))
+            recal = sets["recalset-ours-raw"]
+            cells[(k, "val")].append(fitted_coverage(sets["ours-val"], sets["test-ours-raw"], k))
+            cells[(k, "recal")].append(fitted_coverage(recal, sets["test-ours-raw"], k))
+            cells[(k, "half")].append(fitted_coverage(tuple(x[0::2] for x in recal), tuple(x[1::2] for x in recal), k))
+    if not cells[(0, "sd")]:
+        return "(no predictions on the val split, the recalibration set and the test split)"
+    lines = ["| frequency | 1-sigma coverage of the recalibrated intervals, spread over the recalibration set's "
+             f"scenes (sd) | its standard error over 18 scenes | over {n_recal} scenes | test split: intervals fitted on "
+             f"the val split (18 scenes) | fitted on the recalibration set ({n_recal} scenes) | the recalibration "
+             f"set's odd scenes ({n_recal // 2}), fitted on its even ones |",
+             "|---|---|---|---|---|---|---|"]
+    for k in range(3):
+        lines.append(f"| {FREQS[k]} | " + " | ".join(stats(cells[(k, key)], "{:.3f}")
+                                               for key in ("sd", "se18", "sen", "val", "recal", "half")) + " |")
     return "\n".join(lines)
 
 
@@ -1087,17 +1233,18 @@ def targets(reports, recipe, out_dir=None):
     fl = [wrapped(m, 0) / wrapped(fm, 0) for m, fm in zip(ens, floors)]
     line("high-frequency wrapped MAE at most 5x the PSP label floor", [x <= 5 for x in fl],
          "ratio per seed: " + ", ".join(f"{x:.1f}x" for x in fl))
-    sp = [[unc(m, f, "spearman") for f in range(3)] for m in ens]
-    line("Spearman(s_phi, |error|) >= 0.3 on every frequency", [within(x, 0.3, 1) for x in sp],
-         "per seed (high/mid/low): " + trio(ens, "spearman", "{:.2f}"))
+    for label, ms in [("the raw s_phi", ens), ("the recalibrated s_phi (height-step model and variance map)", cal)]:
+        sp = [[unc(m, f, "spearman") for f in range(3)] for m in ms]
+        line(f"Spearman(s_phi, |error|) >= 0.3 on every frequency, {label}", [within(x, 0.3, 1) for x in sp],
+             "per seed (high/mid/low): " + trio(ms, "spearman", "{:.2f}"))
     c1 = [[unc(m, f, "coverage_1sigma") for f in range(3)] for m in ens]
     line("raw 1-sigma coverage within 0.55-0.80", [within(c, 0.55, 0.80) for c in c1],
          "per seed: " + trio(ens, "coverage_1sigma", "{:.2f}"))
     c1 = [[unc(m, f, "coverage_1sigma") for f in range(3)] for m in cal]
-    line("after recalibration (variance map): 1-sigma within 0.65-0.72",
+    line("after recalibration (height-step model and variance map): 1-sigma within 0.65-0.72",
          [within(c, 0.65, 0.72) for c in c1], "per seed: " + trio(cal, "coverage_1sigma", "{:.3f}"))
     c2 = [[unc(m, f, "coverage_2sigma") for f in range(3)] for m in cal]
-    line("after recalibration (variance map): 2-sigma within 0.93-0.97",
+    line("after recalibration (height-step model and variance map): 2-sigma within 0.93-0.97",
          [within(c, 0.93, 0.97) for c in c2], "per seed: " + trio(cal, "coverage_2sigma", "{:.3f}"))
     kind = "phi_interval_recalibrated"
     i1 = [[unc(m, f, "coverage_1sigma", kind) for f in range(3)] for m in cal]
@@ -1107,7 +1254,7 @@ def targets(reports, recipe, out_dir=None):
     line("after recalibration (recalibrated intervals): 2-sigma within 0.93-0.97",
          [within(c, 0.93, 0.97) for c in i2], "per seed: " + trio(cal, "coverage_2sigma", "{:.3f}", kind))
     en = [[unc(m, f, "ence") for f in range(3)] for m in cal]
-    line("after recalibration (variance map): ENCE < 0.15", [within(e, 0, 0.15) for e in en],
+    line("after recalibration (height-step model and variance map): ENCE < 0.15", [within(e, 0, 0.15) for e in en],
          "per seed: " + trio(cal, "ence", "{:.3f}"))
     return "\n".join(["| target | verdict | figures |", "|---|---|---|"] + out)
 
@@ -1170,7 +1317,9 @@ def claims_section(out, reports):
                         for s, k in zip(sp, kept)],
          "Spearman high/mid/low: " + "; ".join("/".join(f"{x:.2f}" for x in s) for s in sp)
          + "; wrapped MAE of the pixels kept after removing the 10% most uncertain, over all: "
-         + "; ".join("/".join(f"{x:.2f}" for x in k) for k in kept))
+         + "; ".join("/".join(f"{x:.2f}" for x in k) for k in kept)
+         + "; Spearman after the recalibration (height-step model and variance map): "
+         + "; ".join("/".join(f"{unc(method(r, 'ours'), k, 'spearman'):.2f}" for k in range(3)) for r in rs))
     c1 = [[unc(method(r, "ours-raw"), k, "coverage_1sigma") for k in range(3)] for r in rs]
     line("the total uncertainty is well calibrated as the network gives it (read here: raw 1-sigma coverage "
          "within 0.55-0.80 on every frequency, the target of this benchmark)",
@@ -1204,7 +1353,7 @@ def claims_section(out, reports):
     mc_recal = [method(r, "ours-mc-recal") for r in rs]
     if all(mc_recal):
         pairs = [(unc(method(r, "ours"), 0, "nll"), unc(m, 0, "nll")) for r, m in zip(rs, mc_recal)]
-        line("... and after each is recalibrated by its own variance map fitted on the val split (high frequency: "
+        line("... and after each is recalibrated by its own fit on the recalibration set (high frequency: "
              "the NLL of the test split)", [a < b for a, b in pairs],
              "NLL, ensemble / MC dropout: " + ", ".join(f"{a:.3f} / {b:.3f}" for a, b in pairs))
     notes = []
@@ -1257,12 +1406,16 @@ def main():
              "(the sum of their epochs' seconds in metrics.jsonl; the script's own time adds the simulation, "
              "predictions and evaluations, and a resumed run sums its invocations).\n")
     s.append("## Setup\n")
+    recal_inspect = os.path.join(out, "data", "recal.inspect.json")
     s.append(f"- Dataset: {inspect['scenes']} simulated scenes of `configs/rigs/cpu-128.yaml` "
              "(`configs/scenes/demo.yaml`, seed 11), split 8:1:1; the test split has "
              f"{inspect.get('split', {}).get('test', '?')} scenes. The shifted test set: {shifted_inspect['scenes']} "
              "scenes (seed 12) with projector gamma 1.2 (training: 1.0), read noise 1.5 DN and a 4000 e- full well "
              "(0.6 DN, 8000 e-), no free-form surfaces (spheres, cylinders, stepped boxes) and objects 4-9 mm tall "
-             "(1-6 mm): never seen in training.")
+             "(1-6 mm): never seen in training."
+             + (f" The recalibration set: {json.load(open(recal_inspect))['scenes']} more scenes of the training "
+                "data's generator (seed 13), on which every recalibration of this page is fitted (why: \"How many "
+                "scenes a recalibration needs\")." if os.path.exists(recal_inspect) else ""))
     ours_config = run_config(out, "ours-high")
     snapshots = ours_config["train"]["snapshots"]
     epochs = ours_config["train"]["epochs"]
@@ -1290,17 +1443,20 @@ def main():
         s.append(accuracy_table(reports[name]) + "\n")
     s.append("## Uncertainty of the phase (test split)\n")
     s.append("Raw: the variances as the networks give them. Every phase sigma is judged against the wrapped "
-             "residual through the wrapped normal's second moment ([metrics.md](metrics.md)). Variance map: a scale "
-             "per frequency that depends on the raw variance, fitted on the validation split over 20 equal-count "
-             "bins and kept monotone (`hsure-eval --fit-recalibration`, [metrics.md](metrics.md)). Recalibrated "
-             "intervals: the same fit also stores the quantiles of |error| / s_phi (raw) on the validation split, "
-             "and an interval of probability p is +- z(p) s_phi (isotonic recalibration of centred intervals, "
-             "Kuleshov et al. 2018). The map keeps the order of the pixels' sigmas, so Spearman and AUSE are those "
-             "of the raw sigma; NLL and ENCE are those of the mapped sigma.\n")
+             "residual through the wrapped normal's second moment ([metrics.md](metrics.md)). Recalibrated: "
+             "`hsure-eval --fit-recalibration` on the recalibration set (Setup), per frequency ([metrics.md](metrics.md)): "
+             "first the height-step model, log s2' = a + b log s2_phi + c log(g + g0), g the largest height step "
+             "between neighbouring pixels of the measured height within 2 pixels (a, b, c by maximum likelihood), "
+             "so that the variance can rise at the depth edges and steep flanks where the errors gather; then the "
+             "variance map, a scale that depends on s2' over 20 equal-count bins, kept monotone. Recalibrated "
+             "intervals: the same fit also stores the quantiles of |error| / sqrt(s2') on the recalibration set, "
+             "and an interval of probability p is +- z(p) sqrt(s2') (isotonic recalibration of centred intervals, "
+             "Kuleshov et al. 2018). The height-step model reorders the pixels' sigmas (the map alone would not), "
+             "so the recalibrated rows have their own Spearman and AUSE.\n")
     for f in range(3):
         s.append(uncertainty_table(reports["test"], f) + "\n")
     if "shifted" in reports:
-        s.append("On the shifted set (ours ensemble, variance map from the in-distribution validation split):\n")
+        s.append("On the shifted set (ours ensemble, recalibration fitted on the in-distribution recalibration set):\n")
         s.append(uncertainty_table({k: v for k, v in reports["shifted"].items()}, 0) + "\n")
     order_tables = [(name, order_probability_table(reports[name], ORDER_PROBABILITY_ROWS))
                     for name in ("test", "shifted") if name in reports]
@@ -1430,10 +1586,13 @@ def main():
     s.append("## Recalibration variants (test split)\n")
     s.append("ENCE compares, in ten equal-count bins of sigma, the root mean variance with the root mean squared "
              "error: it asks the variance to be right where it is large as well as where it is small. Each variant "
-             "is fitted on val and judged on test from this run's raw predictions, computed here from the "
-             "prediction files with the fit written again in Python, so the 20-bin row also checks hsure-eval's "
-             "(the variance-map rows of the uncertainty tables above). One scale can only fix the mean; a power law "
-             "lets the scale depend on sigma smoothly; the variance map fits a scale per bin of sigma. A scale "
+             "is fitted on the recalibration set (as hsure-eval's in this benchmark) and judged on test from this "
+             "run's raw predictions, computed here from the prediction files with the fit written again in Python, "
+             "so the row marked hsure-eval also checks the C++ (the recalibrated rows of the uncertainty tables "
+             "above). One scale can only fix the mean; a power law lets the scale depend on sigma smoothly; the "
+             "variance map fits a scale per bin of sigma; the height-step model lets the variance rise where the "
+             "measured height steps (depth edges, steep flanks), which reorders the sigmas (hence the Spearman "
+             "column), and the variance map then calibrates it bin by bin. A scale "
              "can be fitted by the Gaussian maximum likelihood, mean(r^2 / s2) (the NLL's choice), or as the ratio "
              "of the means, mean(r^2) / mean(s2) (the mean variance equal to the mean squared error: what ENCE "
              "checks); with heavy tails they differ, and hsure-eval takes the second, per bin. The excess "
@@ -1441,6 +1600,19 @@ def main():
              "that no variance can turn into 1-sigma coverage near 0.683 (a Laplace error of the right variance, "
              "kurtosis 3, covers 0.76), which is what the recalibrated intervals are for.\n")
     s.append(recalibration_probe(out, seeds) + "\n")
+    s.append("## How many scenes a recalibration needs\n")
+    s.append("A network's phase error rises and falls together over a scene's pixels (some scenes are harder than "
+             "others), so a set of scenes pins a coverage only as well as its number of scenes allows, however "
+             "many pixels they hold. The table takes the recalibrated intervals of ours (hsure-eval's fit) scene "
+             "by scene on the recalibration set: the spread of their 1-sigma coverage over the scenes, and the "
+             "standard error that spread gives the coverage of a set of scenes. Where it "
+             "is comparable with the width of the target (0.65-0.72), 18 scenes (the val split) cannot calibrate "
+             "that frequency, which is why this benchmark fits its recalibration on a recalibration set of its "
+             "own: scenes of the training data's generator that no network trained on. The next two columns fit "
+             "the same recalibration here on each set and judge it on the test split (whose own standard error "
+             "is the 18-scene column); the last fits it on half of the recalibration set and judges it on the "
+             "other half, a held-out judgement on more scenes than the test split has.\n")
+    s.append(scenes_needed(out, seeds) + "\n")
     s.append("## Targets (test split, every seed)\n")
     s.append(targets(reports["test"], "ours", out) + "\n")
     s.append("## What was tried and not kept\n")

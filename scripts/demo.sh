@@ -70,14 +70,16 @@ mc=(--run "$OUT/runs/mc-high" --run "$OUT/runs/hsunet-mid" --run "$OUT/runs/hsun
 infer "$PRED/mc-dropout.h5" "${mc[@]}" --name "MC dropout (8 passes)" --no-recalibration
 infer "$PRED/unet.h5" "${unet[@]}" --snapshots last --name "enhanced U-Net"
 [ -f "$PRED/ftp.h5" ] || "$INFER" ftp --data "$OUT/data/demo.h5" --out "$PRED/ftp.h5" --maps 2
-# Beyond the article: the ensemble's variance map fitted on the validation split, then applied.
+# Beyond the article: the ensemble's recalibration (height-step model and variance map, docs/metrics.md)
+# fitted on the validation split, then applied. A fit without "height_step" predates the model: fitted again.
 infer "$PRED/hsunet-ensemble-val.h5" "${hsu[@]}" --split val --name "HSU-Net ensemble (val)" --no-recalibration
-grep -qs '"fitted_for"' "$OUT/runs/hsunet-high/recalibration.json" || "$BUILD_DIR/src/eval/hsure-eval" --data "$OUT/data/demo.h5" \
+grep -qs '"height_step"' "$OUT/runs/hsunet-high/recalibration.json" || "$BUILD_DIR/src/eval/hsure-eval" --data "$OUT/data/demo.h5" \
   --pred "val=$PRED/hsunet-ensemble-val.h5" --fit-recalibration val
 infer "$PRED/hsunet-ensemble-recalibrated.h5" "${hsu[@]}" --name "HSU-Net ensemble, recalibrated" --maps 2
 # MC dropout recalibrated the same way, by a fit of its own (kept beside the ensemble's in the mid and low runs).
 infer "$PRED/mc-dropout-val.h5" "${mc[@]}" --split val --name "MC dropout (val)" --no-recalibration
-grep -qs '"mc_passes": 8' "$OUT/runs/mc-high/recalibration.json" || "$BUILD_DIR/src/eval/hsure-eval" \
+{ grep -qs '"mc_passes": 8' "$OUT/runs/mc-high/recalibration.json" &&
+  grep -qs '"height_step"' "$OUT/runs/mc-high/recalibration.json"; } || "$BUILD_DIR/src/eval/hsure-eval" \
   --data "$OUT/data/demo.h5" --pred "val=$PRED/mc-dropout-val.h5" --fit-recalibration val
 infer "$PRED/mc-dropout-recalibrated.h5" "${mc[@]}" --name "MC dropout (8 passes), recalibrated"
 

@@ -184,6 +184,27 @@ TEST(Infer, FrameStatisticsMatchAFloat64Reference) {
     EXPECT_NEAR(r.freq[0].phase_wrapped.at<float>(k), std::atan2(mN, mD), 1e-5);
   }
   EXPECT_GT(between_knots, H * W / 2);  // the interpolation, not only the constant ends, is what is checked
+
+  // With a height-step model before the map: s2' = model(raw, g) with g from
+  // the measured height, then the map's scale at s2'; the order-error
+  // probability and s_height follow the recalibrated s2_phi.
+  MeasureOptions mo2 = mo;
+  const fpp::HeightStepModel model{0.2, 0.9, 0.4, 0.05};
+  mo2.height_step_recalibration = {model, fpp::HeightStepModel{}};
+  const FrameResult r2 = measure_frame(mn, md, ln, ld, set, calib, mo2);
+  const cv::Mat step = fpp::height_step_mm(r2.height_mm, r2.mask_pred);
+  EXPECT_GT(cv::countNonZero(step), 0);
+  const FrameResult raw_frame = measure_frame(mn, md, ln, ld, set, calib, MeasureOptions{});
+  for (int k = 0; k < H * W; ++k) {
+    const double raw = raw_frame.freq[0].s2_phi.at<float>(k), v = model.apply(raw, step.at<float>(k));
+    const double want = v * mo.variance_recalibration[0].scale_at(v);
+    EXPECT_NEAR(r2.freq[0].s2_phi.at<float>(k) / want, 1.0, 1e-4) << k;
+    EXPECT_NEAR(r2.freq[0].s2_total_n.at<float>(k) / raw_frame.freq[0].s2_total_n.at<float>(k), want / raw,
+                1e-4 * want / raw);
+    EXPECT_EQ(r2.freq[1].s2_phi.at<float>(k), raw_frame.freq[1].s2_phi.at<float>(k));
+    const float sh = r2.s_height_mm.at<float>(k), sh_raw = raw_frame.s_height_mm.at<float>(k);
+    if (std::isfinite(sh_raw)) EXPECT_NEAR(sh / sh_raw, std::sqrt(want / raw), 1e-4 * std::sqrt(want / raw)) << k;
+  }
 }
 
 TEST(Infer, MismatchedRunsAreRefused) {

@@ -229,14 +229,22 @@ TEST(InferCli, InferThenEvaluateATinyTrainedModel) {
   ASSERT_EQ(ensemble.snapshot_files.size(), 2u);
   const fpp::VarianceMap map = infer::read_variance_map((kDir / "run-high").string(), ensemble);
   EXPECT_FALSE(map.identity());
-  // Measured with it: each pixel's s2_phi is the raw one times the map's scale there.
+  const fpp::HeightStepModel model =
+      infer::height_step_model_of(*infer::recalibration_for((kDir / "run-high").string(), ensemble));
+  EXPECT_FALSE(model.identity());
+  // Measured with it: each pixel's s2_phi is the raw one under the
+  // height-step model (of the height measured there), times the map's scale
+  // at that.
   const std::string val_recal = (kDir / "val-recalibrated.h5").string();
   ASSERT_EQ(run(kInfer + " measure" + runs + " --data " + ds + " --split val --out " + val_recal).code, 0);
   {
     const infer::PredictionReader raw(val), recal(val_recal);
-    const cv::Mat a = raw.map("/s2_phi", 0, 0), b = recal.map("/s2_phi", 0, 0);
-    for (int k = 0; k < static_cast<int>(a.total()); ++k)
-      EXPECT_NEAR(b.at<float>(k), a.at<float>(k) * map.scale_at(a.at<float>(k)), 1e-5 * b.at<float>(k)) << k;
+    const cv::Mat a = raw.map("/s2_phi", 0, 0), b = recal.map("/s2_phi", 0, 0),
+                  step = fpp::height_step_mm(recal.map("/height_mm", 0), recal.mask(0));
+    for (int k = 0; k < static_cast<int>(a.total()); ++k) {
+      const double v = model.apply(a.at<float>(k), step.at<float>(k));
+      EXPECT_NEAR(b.at<float>(k), v * map.scale_at(v), 1e-5 * b.at<float>(k)) << k;
+    }
   }
   // Fitted again on the recalibrated prediction: the same map, since the fit
   // recomputes the raw variance.
@@ -300,10 +308,15 @@ TEST(InferCli, InferThenEvaluateATinyTrainedModel) {
     ASSERT_EQ(r.code, 0) << r.output;
     EXPECT_EQ(r.output.find("not applied"), std::string::npos) << r.output;
     {
+      const fpp::HeightStepModel single_model =
+          infer::height_step_model_of(*infer::recalibration_for((kDir / "run-high").string(), last));
       const infer::PredictionReader raw(single_raw), recal(single_recal);
-      const cv::Mat a = raw.map("/s2_phi", 0, 0), b = recal.map("/s2_phi", 0, 0);
-      for (int k = 0; k < static_cast<int>(a.total()); ++k)
-        EXPECT_NEAR(b.at<float>(k), a.at<float>(k) * single_map.scale_at(a.at<float>(k)), 1e-5 * b.at<float>(k)) << k;
+      const cv::Mat a = raw.map("/s2_phi", 0, 0), b = recal.map("/s2_phi", 0, 0),
+                    step = fpp::height_step_mm(recal.map("/height_mm", 0), recal.mask(0));
+      for (int k = 0; k < static_cast<int>(a.total()); ++k) {
+        const double v = single_model.apply(a.at<float>(k), step.at<float>(k));
+        EXPECT_NEAR(b.at<float>(k), v * single_map.scale_at(v), 1e-5 * b.at<float>(k)) << k;
+      }
     }
     const std::string both = (kDir / "report-both").string();
     ASSERT_EQ(run(kEval + " --data " + ds + " --pred ensemble=" + val_recal + " --pred single=" + single_recal +

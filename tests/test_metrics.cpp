@@ -251,6 +251,69 @@ TEST(Metrics, VarianceMapIsExactOnKnownSets) {
   EXPECT_THROW(fit_variance_map(flat, s2, 0), hsure::Error);
 }
 
+TEST(Metrics, HeightStepModelIsExactWhereEveryResidualIsItsVariance) {
+  // r^2 = exp(a + b log s2 + c log(g + g0)) at every pixel: the NLL's gradient
+  // mean((1 - r^2 exp(-t)) x) is then zero at the true (a, b, c), its only
+  // minimum, whatever the sets of s2 and g.
+  const double a = -0.7, b = 0.6, c = 0.9;
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> u(0, 1);
+  const int n = 501;
+  std::vector<double> s2(n), g(n), r(n);
+  for (int i = 0; i < n; ++i) {
+    s2[i] = std::exp(-9 + 6 * u(rng));
+    g[i] = u(rng) < 0.3 ? 0.0 : 4 * u(rng) * u(rng);
+  }
+  std::vector<double> sorted = g;
+  std::sort(sorted.begin(), sorted.end());
+  const double g0 = sorted[n / 2];
+  for (int i = 0; i < n; ++i)
+    r[i] = (i % 2 ? -1 : 1) * std::exp(0.5 * (a + b * std::log(s2[i]) + c * std::log(g[i] + g0)));
+  const fpp::HeightStepModel m = fit_height_step_model(r, s2, g);
+  EXPECT_DOUBLE_EQ(m.g0_mm, g0);
+  EXPECT_NEAR(m.a, a, 1e-8);
+  EXPECT_NEAR(m.b, b, 1e-8);
+  EXPECT_NEAR(m.c, c, 1e-8);
+  for (int i = 0; i < n; i += 50) EXPECT_NEAR(m.apply(s2[i], g[i]) / (r[i] * r[i]), 1.0, 1e-7);
+  // Every g the same: no height-step term, and (a, b) still exact.
+  std::vector<double> flat(n, 0.5), r_flat(n);
+  for (int i = 0; i < n; ++i) r_flat[i] = std::exp(0.5 * (a + b * std::log(s2[i])));
+  const fpp::HeightStepModel mf = fit_height_step_model(r_flat, s2, flat);
+  EXPECT_EQ(mf.c, 0.0);
+  EXPECT_NEAR(mf.a, a, 1e-8);
+  EXPECT_NEAR(mf.b, b, 1e-8);
+  EXPECT_THROW(fit_height_step_model(std::vector<double>(n, 0.0), s2, g), hsure::Error);
+  EXPECT_THROW(fit_height_step_model(r, s2, std::vector<double>(n - 1, 1.0)), hsure::Error);
+  std::vector<double> negative = g;
+  negative[3] = -1;
+  EXPECT_THROW(fit_height_step_model(r, s2, negative), hsure::Error);
+}
+
+TEST(Metrics, HeightStepModelRecoversTheVarianceOfGaussianResiduals) {
+  // Residuals drawn from the model itself: the fit converges on its
+  // parameters as the sample grows (200,000 pixels: standard errors of about
+  // 0.015 for a, which shares much with b since log s2 is far from 0, and
+  // 0.003-0.006 for b and c; the bounds are 4 of them).
+  const double a = 0.4, b = 0.8, c = 1.2;
+  std::mt19937 rng(9);
+  std::uniform_real_distribution<double> u(0, 1);
+  std::normal_distribution<double> z(0, 1);
+  const int n = 200000;
+  std::vector<double> s2(n), g(n), r(n);
+  for (int i = 0; i < n; ++i) {
+    s2[i] = std::exp(-8 + 5 * u(rng));
+    g[i] = 3 * u(rng) * u(rng) * u(rng);
+  }
+  std::vector<double> sorted = g;
+  std::nth_element(sorted.begin(), sorted.begin() + n / 2, sorted.end());
+  const double g0 = sorted[n / 2];
+  for (int i = 0; i < n; ++i) r[i] = z(rng) * std::exp(0.5 * (a + b * std::log(s2[i]) + c * std::log(g[i] + g0)));
+  const fpp::HeightStepModel m = fit_height_step_model(r, s2, g);
+  EXPECT_NEAR(m.a, a, 0.06);
+  EXPECT_NEAR(m.b, b, 0.015);
+  EXPECT_NEAR(m.c, c, 0.025);
+}
+
 TEST(Metrics, EventProbabilityOnAHandComputedSet) {
   // Events at p = 0.35 and 0.8, none at 0.1 and 0.4: of the four (event,
   // non-event) pairs the event has the higher p in three.

@@ -1,6 +1,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
 #include <random>
 
 #include "fpp/uncertainty.h"
@@ -86,4 +87,49 @@ TEST(Uncertainty, PhaseVarianceIsFiniteAtTheOrigin) {
   const cv::Mat z = cv::Mat::zeros(1, 1, CV_32F), v = cv::Mat::ones(1, 1, CV_32F);
   const cv::Mat s = phase_variance(z, z, v, v);
   EXPECT_TRUE(std::isfinite(s.at<float>(0)));
+}
+
+TEST(Uncertainty, HeightStepIsTheLargestNeighbourStepWithinTheWindow) {
+  // A plane at 1 mm with a 2 mm step between columns 7 and 8, a 0.5 mm
+  // step between rows 3 and 4 on the left, and a hole at (10, 2) whose
+  // 4 mm value must not count (outside the mask).
+  const int H = 12, W = 14;
+  cv::Mat h(H, W, CV_32F, cv::Scalar(1.0f)), mask(H, W, CV_8U, cv::Scalar(1));
+  for (int y = 0; y < H; ++y)
+    for (int x = 0; x < W; ++x) {
+      if (x >= 8) h.at<float>(y, x) = 3.0f;
+      if (x < 8 && y >= 4) h.at<float>(y, x) = 1.5f;
+    }
+  h.at<float>(10, 2) = 5.0f;
+  mask.at<uchar>(10, 2) = 0;
+  h.at<float>(0, 0) = std::numeric_limits<float>::quiet_NaN();  // inside the mask but not finite: no pair
+  mask.at<uchar>(0, 0) = 1;
+  const cv::Mat g = height_step_mm(h, mask);
+  ASSERT_EQ(g.type(), CV_32F);
+  for (int y = 0; y < H; ++y)
+    for (int x = 0; x < W; ++x) {
+      // Within 2 px (the 5 x 5 window) of the column step: its 2 mm (rows 0-3) or 1.5 mm (rows 4+).
+      double want = 0;
+      const bool near_column = x >= 7 - 2 && x <= 8 + 2, near_row = y >= 3 - 2 && y <= 4 + 2 && x <= 7 + 2;
+      if (near_row) want = 0.5;
+      if (near_column) want = std::max(want, y <= 3 + 2 ? 2.0 : 1.5);
+      EXPECT_FLOAT_EQ(g.at<float>(y, x), static_cast<float>(want)) << y << "," << x;
+    }
+  // A window of 1 is the pixel's own largest step.
+  const cv::Mat g1 = height_step_mm(h, mask, 1);
+  EXPECT_FLOAT_EQ(g1.at<float>(0, 7), 2.0f);
+  EXPECT_FLOAT_EQ(g1.at<float>(0, 6), 0.0f);
+  EXPECT_THROW(height_step_mm(h, mask, 4), Error);
+  EXPECT_THROW(height_step_mm(h, cv::Mat(H, W, CV_32F), 5), Error);
+}
+
+TEST(Uncertainty, HeightStepModelAgainstItsFormula) {
+  const HeightStepModel m{0.3, 0.8, 0.5, 0.2};
+  EXPECT_NO_THROW(m.Check());
+  EXPECT_NEAR(m.apply(1e-3, 1.3), std::exp(0.3 + 0.8 * std::log(1e-3) + 0.5 * std::log(1.5)), 1e-15);
+  EXPECT_EQ(HeightStepModel{}.apply(2e-3, 7.0), 2e-3);                       // the identity
+  EXPECT_EQ(m.apply(0.0, 1.0), 0.0);                                         // kept as it is
+  EXPECT_NEAR(HeightStepModel({0, 1, 1e3, 1}).apply(1e-3, 1e3), 1e4, 1e-6);  // held at 1e4
+  EXPECT_THROW((HeightStepModel{0, 1, 0, 0}).Check(), Error);
+  EXPECT_THROW((HeightStepModel{std::nan(""), 1, 0, 1}).Check(), Error);
 }

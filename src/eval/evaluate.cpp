@@ -50,10 +50,14 @@ cv::Mat raw_phase_variance(const infer::PredictionReader& p, int row, int freq) 
 }
 
 // The interval recalibration of each frequency's run, where its
-// recalibration.json has one.
-std::vector<std::optional<IntervalRecalibration>> interval_recalibrations(const infer::PredictionReader& p,
-                                                                          std::size_t nf) {
-  std::vector<std::optional<IntervalRecalibration>> out(nf);
+// recalibration.json has one, with the height-step model whose sigma its
+// quantiles multiply.
+struct IntervalFit {
+  IntervalRecalibration interval;
+  fpp::HeightStepModel height_step;
+};
+std::vector<std::optional<IntervalFit>> interval_recalibrations(const infer::PredictionReader& p, std::size_t nf) {
+  std::vector<std::optional<IntervalFit>> out(nf);
   const auto& a = p.attributes();
   if (!a.contains("runs") || a["runs"].size() != nf) return out;
   // Quantiles fitted on another kind of prediction's sigma (the ensemble's
@@ -61,7 +65,8 @@ std::vector<std::optional<IntervalRecalibration>> interval_recalibrations(const 
   for (std::size_t i = 0; i < nf; ++i) {
     const auto fit =
         infer::recalibration_for(a["runs"][i].value("dir", ""), infer::RecalibrationFor::OfPrediction(a, i));
-    if (fit && fit->contains("interval")) out[i] = IntervalRecalibration::FromJson((*fit)["interval"]);
+    if (fit && fit->contains("interval"))
+      out[i] = IntervalFit{IntervalRecalibration::FromJson((*fit)["interval"]), infer::height_step_model_of(*fit)};
   }
   return out;
 }
@@ -105,9 +110,13 @@ nlohmann::json evaluate_one(const infer::PredictionReader& p, const data::Datase
   std::map<int, Acc> height_by_object;
   std::size_t mask_px = 0, valid_px = 0;
   // s_phi: the sigma judged against the wrapped residual (the root of the wrapped
-  // second moment of s2_phi); s_phi_raw: the root of the phase variance before
-  // any recalibration, whose multiples the recalibrated intervals are.
-  std::vector<std::vector<double>> r_phi(nf), s_phi(nf), s_phi_raw(nf), r_n(nf), s_n(nf), r_d(nf), s_d(nf);
+  // second moment of s2_phi); s_phi_base: the root of the raw phase variance
+  // under the fit's height-step model alone, whose multiples the
+  // recalibrated intervals are.
+  std::vector<std::vector<double>> r_phi(nf), s_phi(nf), s_phi_base(nf), r_n(nf), s_n(nf), r_d(nf), s_d(nf);
+  const auto intervals = interval_recalibrations(p, nf);
+  const bool steps =
+      std::any_of(intervals.begin(), intervals.end(), [](const auto& f) { return f && !f->height_step.identity(); });
   // p_order_error against the order errors of the highest frequency, which
   // is where an error anywhere in the chain ends up.
   const bool has_p_order = unc && p.has("/p_order_error");
@@ -117,6 +126,7 @@ nlohmann::json evaluate_one(const infer::PredictionReader& p, const data::Datase
     const int scene = p.scene_index(row);
     const Reference ref = reference(ds, scene);
     const cv::Mat h = p.map("/height_mm", row), po = has_p_order ? p.map("/p_order_error", row) : cv::Mat();
+    const cv::Mat step = unc && steps ? fpp::height_step_mm(h, p.mask(row)) : cv::Mat();
     std::vector<cv::Mat> pw, pa, s2, s2_raw, mn, md, sn, sd, ln, ld;
     for (std::size_t i = 0; i < nf; ++i) {
       const int fi = static_cast<int>(i);
@@ -149,7 +159,9 @@ nlohmann::json evaluate_one(const infer::PredictionReader& p, const data::Datase
             if (v > 0 && std::isfinite(v) && v_raw > 0 && std::isfinite(v_raw)) {
               r_phi[i].push_back(ew);
               s_phi[i].push_back(std::sqrt(wrapped_second_moment(v)));
-              s_phi_raw[i].push_back(std::sqrt(v_raw));
+              s_phi_base[i].push_back(std::sqrt(
+                  intervals[i] ? intervals[i]->height_step.apply(v_raw, step.empty() ? 0.0 : step.at<float>(y, x))
+                               : v_raw));
             }
             const double vn = sn[i].at<float>(y, x), vd = sd[i].at<float>(y, x);
             if (vn > 0 && vd > 0) {
@@ -187,7 +199,6 @@ nlohmann::json evaluate_one(const infer::PredictionReader& p, const data::Datase
     if (label != 255) j["height_mae_mm_by_object"][std::to_string(label)] = finite_or_null(a.mae());
   UncertaintyOptions uo;
   uo.ence_bins = ence_bins;
-  const auto intervals = interval_recalibrations(p, nf);
   for (std::size_t i = 0; i < nf; ++i) {
     nlohmann::json f = {
         {"name", fpp::FringeSet::frequency_name(i, nf)},
@@ -198,7 +209,7 @@ nlohmann::json evaluate_one(const infer::PredictionReader& p, const data::Datase
       f["uncertainty"]["phi"] = uncertainty_metrics(r_phi[i], s_phi[i], uo).to_json();
       if (intervals[i])
         f["uncertainty"]["phi_interval_recalibrated"] =
-            recalibrated_interval_metrics(*intervals[i], r_phi[i], s_phi_raw[i], uo);
+            recalibrated_interval_metrics(intervals[i]->interval, r_phi[i], s_phi_base[i], uo);
       if (r_n[i].size() >= 2) {
         f["uncertainty"]["n"] = uncertainty_metrics(r_n[i], s_n[i], uo).to_json();
         f["uncertainty"]["d"] = uncertainty_metrics(r_d[i], s_d[i], uo).to_json();
@@ -357,8 +368,9 @@ std::string format_report(const nlohmann::json& r) {
                 << cell(u["mace"], "%.3f") << " |\n";
     }
   if (!intervals.str().empty())
-    s << "\n## Recalibrated intervals (+- s_phi times the quantiles of |r_phi| / s_phi fitted on the validation "
-         "split)\n\n| method | frequency | 1-sigma cov. | 2-sigma cov. | MACE |\n|---|---|---|---|---|\n"
+    s << "\n## Recalibrated intervals (+- s' times the quantiles of |r_phi| / s' on the scenes the recalibration "
+         "was fitted on, s' the raw s_phi under its height-step model)\n\n| method | frequency | 1-sigma cov. | "
+         "2-sigma cov. | MACE |\n|---|---|---|---|---|\n"
       << intervals.str();
   std::ostringstream p_order;
   for (const auto& m : r["methods"]) {
@@ -390,11 +402,12 @@ nlohmann::json fit_recalibration(const std::string& prediction, const std::strin
   check_made_on(p, prediction, ds, data);
   check(p.has("/s2_phi"), "'" + prediction + "' has no uncertainty to recalibrate");
   const std::size_t nf = ds.info().fringes.num_frequencies();
-  // Both fits are relative to the raw variance, so a prediction made with an
+  // Every fit is relative to the raw variance, so a prediction made with an
   // earlier recalibration gives the same fit as one made without.
-  std::vector<std::vector<double>> residual(nf), s2_raw(nf);
+  std::vector<std::vector<double>> residual(nf), s2_raw(nf), step_mm(nf);
   for (int row = 0; row < p.size(); ++row) {
     const Reference ref = reference(ds, p.scene_index(row));
+    const cv::Mat step = fpp::height_step_mm(p.map("/height_mm", row), p.mask(row));
     for (std::size_t i = 0; i < nf; ++i) {
       const cv::Mat pw = p.map("/phase_wrapped", row, static_cast<int>(i)),
                     s2 = raw_phase_variance(p, row, static_cast<int>(i));
@@ -404,6 +417,7 @@ nlohmann::json fit_recalibration(const std::string& prediction, const std::strin
           if (!ref.mask.at<uchar>(y, x) || !std::isfinite(t) || !(v > 0) || !std::isfinite(v)) continue;
           residual[i].push_back(wrap(pw.at<float>(y, x) - t));
           s2_raw[i].push_back(v);
+          step_mm[i].push_back(step.at<float>(y, x));
         }
     }
   }
@@ -418,28 +432,38 @@ nlohmann::json fit_recalibration(const std::string& prediction, const std::strin
   for (std::size_t i = 0; i < nf; ++i) {
     const std::string name = fpp::FringeSet::frequency_name(i, nf);
     check(!residual[i].empty(), "no valid pixel to fit the recalibration of the " + name + " frequency");
+    fpp::HeightStepModel model;
     fpp::VarianceMap map;
+    std::vector<double> s2_step(s2_raw[i].size()), sigma_step(s2_raw[i].size());
     try {
-      map = fit_variance_map(residual[i], s2_raw[i], bins);
+      model = fit_height_step_model(residual[i], s2_raw[i], step_mm[i]);
+      for (std::size_t k = 0; k < s2_step.size(); ++k) {
+        s2_step[k] = model.apply(s2_raw[i][k], step_mm[i][k]);
+        sigma_step[k] = std::sqrt(s2_step[k]);
+      }
+      map = fit_variance_map(residual[i], s2_step, bins);
     } catch (const Error& e) {
       throw Error("the " + name + " frequency of '" + prediction + "': " + e.what());
     }
-    std::vector<double> sigma_raw(s2_raw[i].size());
-    std::transform(s2_raw[i].begin(), s2_raw[i].end(), sigma_raw.begin(), [](double v) { return std::sqrt(v); });
-    const nlohmann::json j = {{"variance_map", infer::variance_map_json(map)},
+    const nlohmann::json j = {{"height_step", infer::height_step_model_json(model)},
+                              {"variance_map", infer::variance_map_json(map)},
                               {"bins", bins},
                               {"fitted_on", prediction},
                               {"pixels", residual[i].size()},
                               {"definition",
-                               "s2_phi (raw) times c(s2_phi), log c piecewise linear in log s2_phi between the "
-                               "knots and constant beyond; per bin of equal pixel count c has mean(m(c s2_phi)) = "
-                               "mean(r_phi^2) over the composite mask, m the wrapped normal's second moment, "
-                               "bins pooled where c s2_phi would decrease; multiplies s2_total"},
-                              {"interval", IntervalRecalibration::Fit(residual[i], sigma_raw).to_json()},
+                               "s2' = exp(a + b log s2_phi + c log(g + g0_mm)), s2_phi raw and g the largest height "
+                               "step between 4-neighbours of the predicted mask within the window around the pixel, "
+                               "(a, b, c) of maximum Gaussian likelihood; then s2' times c(s2'), log c piecewise "
+                               "linear in log s2' between the knots and constant beyond; per bin of equal pixel "
+                               "count c has mean(m(c s2')) = mean(r_phi^2) over the composite mask, m the wrapped "
+                               "normal's second moment, bins pooled where c s2' would decrease; s2_total_n and "
+                               "s2_total_d are scaled as s2_phi"},
+                              {"interval", IntervalRecalibration::Fit(residual[i], sigma_step).to_json()},
                               {"fitted_for", infer::RecalibrationFor::OfPrediction(p.attributes(), i).to_json()},
                               {"interval_definition",
-                               "quantiles of |r_phi| / s_phi (raw) at the levels: the interval of probability p is "
-                               "+- z(p) s_phi (raw); hsure-eval reports its coverage"},
+                               "quantiles of |r_phi| / sqrt(s2') at the levels: the interval of probability p is "
+                               "+- z(p) sqrt(s2'), s2' the raw s2_phi under the height-step model; hsure-eval "
+                               "reports its coverage"},
                               {"hsure_version", version()},
                               {"git_commit", git_commit()}};
     dirs.push_back(runs[i].at("dir").get<std::string>());

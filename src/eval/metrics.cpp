@@ -1,5 +1,6 @@
 #include "eval/metrics.h"
 
+#include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -374,6 +375,78 @@ fpp::VarianceMap fit_variance_map(const std::vector<double>& residual, const std
     }
   map.Check();
   return map;
+}
+
+fpp::HeightStepModel fit_height_step_model(const std::vector<double>& residual, const std::vector<double>& s2,
+                                           const std::vector<double>& step_mm) {
+  const std::size_t n = residual.size();
+  check(n > 0 && s2.size() == n && step_mm.size() == n,
+        "fit_height_step_model needs one variance and one height step per residual");
+  for (std::size_t i = 0; i < n; ++i)
+    check(
+        s2[i] > 0 && std::isfinite(s2[i]) && step_mm[i] >= 0 && std::isfinite(step_mm[i]) && std::isfinite(residual[i]),
+        "fit_height_step_model needs finite residuals, positive variances and non-negative height steps");
+  check(std::any_of(residual.begin(), residual.end(), [](double r) { return r != 0; }),
+        "fit_height_step_model: every residual is zero, there is no variance to fit");
+  fpp::HeightStepModel m;
+  std::vector<double> sorted = step_mm;
+  std::nth_element(sorted.begin(), sorted.begin() + static_cast<std::ptrdiff_t>(n / 2), sorted.end());
+  m.g0_mm = sorted[n / 2];
+  if (!(m.g0_mm > 0)) m.g0_mm = mean(step_mm);
+  const bool with_step = m.g0_mm > 0 && *std::max_element(step_mm.begin(), step_mm.end()) >
+                                            *std::min_element(step_mm.begin(), step_mm.end());
+  if (!(m.g0_mm > 0)) m.g0_mm = 1;
+  const int k = with_step ? 3 : 2;
+  std::vector<Eigen::Vector3d> x(n);
+  std::vector<double> r2(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    x[i] = {1.0, std::log(s2[i]), with_step ? std::log(step_mm[i] + m.g0_mm) : 0.0};
+    r2[i] = residual[i] * residual[i];
+  }
+  const auto nll = [&](const Eigen::Vector3d& w) {
+    double f = 0;
+    for (std::size_t i = 0; i < n; ++i) {
+      const double t = w.dot(x[i]);
+      f += r2[i] * std::exp(-t) + t;
+    }
+    return f / static_cast<double>(n);
+  };
+  // Start at the one scale of maximum likelihood: b = 1, a = log mean(r^2 / s2).
+  double start = 0;
+  for (std::size_t i = 0; i < n; ++i) start += r2[i] / s2[i];
+  Eigen::Vector3d w(std::log(start / static_cast<double>(n)), 1.0, 0.0);
+  double f = nll(w);
+  for (int iteration = 0; iteration < 100; ++iteration) {
+    Eigen::Vector3d grad = Eigen::Vector3d::Zero();
+    Eigen::Matrix3d hess = Eigen::Matrix3d::Zero();
+    for (std::size_t i = 0; i < n; ++i) {
+      const double q = r2[i] * std::exp(-w.dot(x[i]));
+      grad += (1 - q) * x[i];
+      hess += q * x[i] * x[i].transpose();
+    }
+    grad /= static_cast<double>(n);
+    hess /= static_cast<double>(n);
+    Eigen::Vector3d step = Eigen::Vector3d::Zero();
+    step.head(k) = hess.topLeftCorner(k, k).ldlt().solve(grad.head(k));
+    const double decrease = grad.dot(step);
+    if (!(decrease > 1e-15)) break;  // at the minimum to float64 precision
+    double alpha = 1;
+    Eigen::Vector3d next = w - step;
+    double f_next = nll(next);
+    while (!(f_next <= f - 1e-4 * alpha * decrease) && alpha > 1e-10) {
+      alpha /= 2;
+      next = w - alpha * step;
+      f_next = nll(next);
+    }
+    if (!(f_next < f)) break;
+    w = next;
+    f = f_next;
+  }
+  m.a = w[0];
+  m.b = w[1];
+  m.c = w[2];
+  m.Check();
+  return m;
 }
 
 IntervalRecalibration IntervalRecalibration::Fit(const std::vector<double>& residual, const std::vector<double>& sigma,

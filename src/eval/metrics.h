@@ -123,6 +123,18 @@ double fit_variance_scale(const std::vector<double>& residual, const std::vector
 // residuals are all zero is pooled with its neighbour.
 fpp::VarianceMap fit_variance_map(const std::vector<double>& residual, const std::vector<double>& s2, int bins);
 
+// The maximum-likelihood fit of fpp::HeightStepModel to phase residuals r
+// with raw variances s2 at height steps g (fpp::height_step_mm): g0_mm is the
+// median of g (their mean where the median is 0), and (a, b, c) minimise
+// mean(r^2 exp(-t) + t), t = a + b log s2 + c log(g + g0_mm): the Gaussian
+// NLL of r under the variance exp(t), up to constants. It is convex in
+// (a, b, c), so Newton steps with a backtracking line search reach its
+// minimum. Where every g is the same, c is not identifiable: c = 0 and only
+// (a, b) are fitted. Throws Error on mismatched sizes, a non-positive
+// variance, a negative step or residuals that are all zero.
+fpp::HeightStepModel fit_height_step_model(const std::vector<double>& residual, const std::vector<double>& s2,
+                                           const std::vector<double>& step_mm);
+
 // Inverse of the standard normal CDF (Acklam's rational approximation refined by one Halley step).
 double normal_quantile(double p);
 

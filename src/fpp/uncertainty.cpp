@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <opencv2/imgproc.hpp>
 #include <string>
 
 #include "util/error.h"
@@ -79,6 +80,42 @@ double VarianceMap::scale_at(double s2_phi_raw) const {
   const std::size_t k = std::upper_bound(s2_phi.begin(), s2_phi.end(), s2_phi_raw) - s2_phi.begin();
   const double t = std::log(s2_phi_raw / s2_phi[k - 1]) / std::log(s2_phi[k] / s2_phi[k - 1]);
   return scale[k - 1] * std::pow(scale[k] / scale[k - 1], t);
+}
+
+void HeightStepModel::Check() const {
+  check(std::isfinite(a) && std::isfinite(b) && std::isfinite(c),
+        "a height-step model's coefficients a, b, c must be finite");
+  check(std::isfinite(g0_mm) && g0_mm > 0,
+        "a height-step model's g0_mm must be positive and finite, got " + std::to_string(g0_mm));
+}
+
+double HeightStepModel::apply(double s2_phi, double g_mm) const {
+  if (identity() || !(s2_phi > 0) || !std::isfinite(s2_phi)) return s2_phi;
+  const double t = a + b * std::log(s2_phi) + c * std::log(std::max(g_mm, 0.0) + g0_mm);
+  return std::exp(std::clamp(t, std::log(1e-30), std::log(1e4)));
+}
+
+cv::Mat height_step_mm(const cv::Mat& height_mm, const cv::Mat& mask, int window) {
+  check(height_mm.type() == CV_32F && mask.type() == CV_8U && height_mm.size() == mask.size() && height_mm.dims == 2,
+        "height_step_mm needs a float32 height map and an 8-bit mask of the same size");
+  check(window >= 1 && window % 2 == 1, "height_step_mm needs an odd window, got " + std::to_string(window));
+  cv::Mat step = cv::Mat::zeros(height_mm.size(), CV_32F);
+  const auto pair = [&](int y0, int x0, int y1, int x1) {
+    if (!mask.at<uchar>(y0, x0) || !mask.at<uchar>(y1, x1)) return;
+    const float d = std::abs(height_mm.at<float>(y0, x0) - height_mm.at<float>(y1, x1));
+    if (!std::isfinite(d)) return;
+    step.at<float>(y0, x0) = std::max(step.at<float>(y0, x0), d);
+    step.at<float>(y1, x1) = std::max(step.at<float>(y1, x1), d);
+  };
+  for (int y = 0; y < step.rows; ++y)
+    for (int x = 0; x < step.cols; ++x) {
+      if (x + 1 < step.cols) pair(y, x, y, x + 1);
+      if (y + 1 < step.rows) pair(y, x, y + 1, x);
+    }
+  // The maximum over the window; outside the image contributes nothing.
+  cv::Mat out;
+  cv::dilate(step, out, cv::getStructuringElement(cv::MORPH_RECT, {window, window}));
+  return out;
 }
 
 }  // namespace hsure::fpp

@@ -41,4 +41,38 @@ struct VarianceMap {
   bool identity() const { return s2_phi.empty(); }
 };
 
+// The height-step term of the recalibration (docs/metrics.md): a network's
+// phase errors gather at depth discontinuities and steep flanks, which its
+// own variance head follows only in part, so the recalibration lets the
+// variance depend on how much the measured height steps near the pixel:
+//
+//     log s2_phi' = a + b log s2_phi + c log(g + g0_mm)
+//
+// with g = height_step_mm(...) at the pixel and g0_mm the median g of the
+// pixels it was fitted on (so the unit of g drops out: a moves instead).
+// hsure-eval fits (a, b, c) by maximum likelihood (eval::fit_height_step_model)
+// before the variance map, which then maps s2_phi'. a = 0, b = 1, c = 0 is
+// the identity.
+struct HeightStepModel {
+  double a = 0, b = 1, c = 0, g0_mm = 1;
+
+  // Throws Error naming what is wrong (a non-finite coefficient, g0_mm <= 0).
+  void Check() const;
+  bool identity() const { return a == 0 && b == 1 && c == 0; }
+  // s2_phi' of a raw s2_phi at height step g_mm; a non-positive or
+  // non-finite s2_phi is returned as it is. log s2_phi' is held within
+  // [log 1e-30, log 1e4] so that a far extrapolation stays finite in float32.
+  double apply(double s2_phi, double g_mm) const;
+};
+
+// The window of height_step_mm: 5 x 5 pixels, two pixels either side,
+// chosen on the benchmark's validation split (docs/accuracy.md).
+constexpr int kHeightStepWindow = 5;
+
+// g: per pixel the largest |height difference| between two 4-neighbours
+// that are both in `mask`, over the window x window neighbourhood of the
+// pixel (0 where the neighbourhood holds no such pair). height_mm CV_32F,
+// mask CV_8U of the same size; window odd and >= 1.
+cv::Mat height_step_mm(const cv::Mat& height_mm, const cv::Mat& mask, int window = kHeightStepWindow);
+
 }  // namespace hsure::fpp

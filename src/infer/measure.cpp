@@ -18,8 +18,11 @@ const float kNan = std::numeric_limits<float>::quiet_NaN();
 using Clock = std::chrono::steady_clock;
 double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
 
-void finish(FrameResult& r, const std::vector<cv::Mat>& amplitude, const fpp::FringeSet& fringes,
-            const fpp::Calibration& calib, const MeasureOptions& o, StageTimes* times) {
+// Unwraps, triangulates and masks; returns dh/dPhi of the highest
+// frequency's absolute phase (empty where nothing triangulates), from which
+// the caller propagates s2_phi into s_height_mm.
+cv::Mat finish(FrameResult& r, const std::vector<cv::Mat>& amplitude, const fpp::FringeSet& fringes,
+               const fpp::Calibration& calib, const MeasureOptions& o, StageTimes* times) {
   auto t0 = Clock::now();
   const cv::Size size = amplitude[0].size();
   cv::Mat amp_ok(size, CV_8U, cv::Scalar(255));
@@ -48,24 +51,52 @@ void finish(FrameResult& r, const std::vector<cv::Mat>& amplitude, const fpp::Fr
       if (times) times->triangulation += since(t0);
     }
   } stop{times, t0};
-  if (cv::countNonZero(t.valid) == 0) return;
+  if (cv::countNonZero(t.valid) == 0) return {};
   const fpp::TriangulationResult tri = fpp::triangulate(calib, t.absolute[0], t.valid);
-  // dh/dPhi by a central difference of the triangulation.
-  const double d = 1e-3;
-  const fpp::TriangulationResult hi = fpp::triangulate(calib, t.absolute[0] + d, t.valid),
-                                 lo = fpp::triangulate(calib, t.absolute[0] - d, t.valid);
   r.height_mm = tri.height_mm;
   r.xyz = tri.xyz;
-  const cv::Mat& s2 = r.freq[0].s2_phi;
   for (int y = 0; y < size.height; ++y)
     for (int x = 0; x < size.width; ++x) {
       const float h = tri.height_mm.at<float>(y, x);
       r.mask_pred.at<uchar>(y, x) = tri.valid.at<uchar>(y, x) && h >= o.min_height_mm && h <= o.max_height_mm;
-      if (!s2.empty() && tri.valid.at<uchar>(y, x)) {
-        const double dh = (hi.height_mm.at<float>(y, x) - lo.height_mm.at<float>(y, x)) / (2 * d);
-        r.s_height_mm.at<float>(y, x) = static_cast<float>(std::abs(dh) * std::sqrt(s2.at<float>(y, x)));
-      }
     }
+  if (r.freq[0].s2_phi.empty()) return {};
+  // dh/dPhi by a central difference of the triangulation.
+  const double d = 1e-3;
+  const fpp::TriangulationResult hi = fpp::triangulate(calib, t.absolute[0] + d, t.valid),
+                                 lo = fpp::triangulate(calib, t.absolute[0] - d, t.valid);
+  cv::Mat dh_dphi(size, CV_32F, cv::Scalar(kNan));
+  for (int y = 0; y < size.height; ++y)
+    for (int x = 0; x < size.width; ++x)
+      if (tri.valid.at<uchar>(y, x))
+        dh_dphi.at<float>(y, x) =
+            static_cast<float>((hi.height_mm.at<float>(y, x) - lo.height_mm.at<float>(y, x)) / (2 * d));
+  return dh_dphi;
+}
+
+// The recalibration of every frequency's variances (the height-step model
+// on the measured height, then the variance map), scaling s2_total_n and
+// s2_total_d with s2_phi: s2_phi is linear in them.
+void recalibrate(FrameResult& r, const MeasureOptions& o) {
+  cv::Mat step;
+  for (std::size_t i = 0; i < r.freq.size(); ++i) {
+    const bool model = i < o.height_step_recalibration.size() && !o.height_step_recalibration[i].identity(),
+               map = i < o.variance_recalibration.size() && !o.variance_recalibration[i].identity();
+    if (!model && !map) continue;
+    if (model && step.empty()) step = fpp::height_step_mm(r.height_mm, r.mask_pred);
+    FrequencyMaps& f = r.freq[i];
+    for (int y = 0; y < f.s2_phi.rows; ++y)
+      for (int x = 0; x < f.s2_phi.cols; ++x) {
+        const double raw = f.s2_phi.at<float>(y, x);
+        double v = model ? o.height_step_recalibration[i].apply(raw, step.at<float>(y, x)) : raw;
+        if (map) v *= o.variance_recalibration[i].scale_at(v);
+        if (!(raw > 0) || !std::isfinite(v)) continue;
+        const auto c = static_cast<float>(v / raw);
+        f.s2_phi.at<float>(y, x) = static_cast<float>(v);
+        f.s2_total_n.at<float>(y, x) *= c;
+        f.s2_total_d.at<float>(y, x) *= c;
+      }
+  }
 }
 
 }  // namespace
@@ -78,7 +109,7 @@ FrameResult measure_frame(const std::vector<std::vector<cv::Mat>>& mu_n, const s
   const std::size_t nf = fringes.num_frequencies();
   check(mu_n.size() == nf && mu_d.size() == nf, "measure_frame needs outputs for every frequency");
   FrameResult r;
-  std::vector<cv::Mat> amplitude, s2_phi;
+  std::vector<cv::Mat> amplitude;
   for (std::size_t i = 0; i < nf; ++i) {
     std::vector<cv::Mat> lsn = ls_n.empty() ? std::vector<cv::Mat>() : ls_n[i],
                          lsd = ls_d.empty() ? std::vector<cv::Mat>() : ls_d[i];
@@ -100,17 +131,6 @@ FrameResult measure_frame(const std::vector<std::vector<cv::Mat>>& mu_n, const s
     f.s2_total_n = sn.s2_total;
     f.s2_total_d = sd.s2_total;
     f.s2_phi = fpp::phase_variance(f.mu_n, f.mu_d, f.s2_total_n, f.s2_total_d);
-    if (!o.variance_recalibration.empty() && !o.variance_recalibration[i].identity()) {
-      // s2_phi is linear in (s2_total_n, s2_total_d): scaling both by c scales it by c.
-      const fpp::VarianceMap& map = o.variance_recalibration[i];
-      for (int y = 0; y < f.s2_phi.rows; ++y)
-        for (int x = 0; x < f.s2_phi.cols; ++x) {
-          const auto c = static_cast<float>(map.scale_at(f.s2_phi.at<float>(y, x)));
-          f.s2_phi.at<float>(y, x) *= c;
-          f.s2_total_n.at<float>(y, x) *= c;
-          f.s2_total_d.at<float>(y, x) *= c;
-        }
-    }
     f.phase_wrapped = cv::Mat(f.mu_n.size(), CV_32F);
     for (int y = 0; y < f.mu_n.rows; ++y)
       for (int x = 0; x < f.mu_n.cols; ++x)
@@ -118,12 +138,22 @@ FrameResult measure_frame(const std::vector<std::vector<cv::Mat>>& mu_n, const s
     cv::Mat a;
     cv::magnitude(f.mu_n, f.mu_d, a);
     amplitude.push_back(a);
-    s2_phi.push_back(f.s2_phi);
     r.freq.push_back(f);
   }
-  r.p_order_error = fpp::order_error_probability(s2_phi, fringes);
   if (times) times->uncertainty += since(t0);
-  finish(r, amplitude, fringes, calib, o, times);
+  // The height first: the recalibration's height-step model reads it.
+  const cv::Mat dh_dphi = finish(r, amplitude, fringes, calib, o, times);
+  const auto t1 = Clock::now();
+  recalibrate(r, o);
+  std::vector<cv::Mat> s2_phi;
+  for (const auto& f : r.freq) s2_phi.push_back(f.s2_phi);
+  r.p_order_error = fpp::order_error_probability(s2_phi, fringes);
+  if (!dh_dphi.empty()) {
+    cv::Mat s_phi;
+    cv::sqrt(r.freq[0].s2_phi, s_phi);
+    r.s_height_mm = cv::abs(dh_dphi).mul(s_phi);  // NaN where dh_dphi is, as height_mm
+  }
+  if (times) times->uncertainty += since(t1);
   return r;
 }
 

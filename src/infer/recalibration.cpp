@@ -11,6 +11,31 @@ namespace hsure::infer {
 
 nlohmann::json variance_map_json(const fpp::VarianceMap& map) { return {{"s2_phi", map.s2_phi}, {"scale", map.scale}}; }
 
+nlohmann::json height_step_model_json(const fpp::HeightStepModel& model) {
+  return {{"a", model.a}, {"b", model.b}, {"c", model.c}, {"g0_mm", model.g0_mm}, {"window", fpp::kHeightStepWindow}};
+}
+
+fpp::HeightStepModel height_step_model_of(const nlohmann::json& fit) {
+  fpp::HeightStepModel m;
+  if (!fit.is_object() || !fit.contains("height_step")) return m;
+  try {
+    const auto& j = fit["height_step"];
+    m.a = j.at("a").get<double>();
+    m.b = j.at("b").get<double>();
+    m.c = j.at("c").get<double>();
+    m.g0_mm = j.at("g0_mm").get<double>();
+    check(j.at("window").get<int>() == fpp::kHeightStepWindow,
+          "its height_step window is " + j["window"].dump() + ", this version computes " +
+              std::to_string(fpp::kHeightStepWindow) + " x " + std::to_string(fpp::kHeightStepWindow) +
+              ": refit it with hsure-eval --fit-recalibration");
+  } catch (const nlohmann::json::exception& e) {
+    throw Error(std::string("a recalibration's height_step is not ours (") + e.what() +
+                "): refit it with hsure-eval --fit-recalibration, or measure with --no-recalibration");
+  }
+  m.Check();
+  return m;
+}
+
 RecalibrationFor RecalibrationFor::Of(std::vector<std::string> loaded_files, int mc_passes) {
   if (mc_passes > 0 && !loaded_files.empty()) loaded_files = {loaded_files.back()};
   return {std::move(loaded_files), mc_passes};
@@ -95,7 +120,14 @@ nlohmann::json read_recalibration_fits(const std::string& dir) {
   if (!std::filesystem::is_regular_file(path)) return nlohmann::json::array();
   nlohmann::json fits = fits_of(parse_file(path));
   check(fits.is_array(), "'" + path.string() + "': its fits are not a list" + std::string(kAdvice));
-  for (const auto& fit : fits) variance_map_of(fit, path);
+  for (const auto& fit : fits) {
+    variance_map_of(fit, path);
+    try {
+      height_step_model_of(fit);
+    } catch (const Error& e) {
+      throw Error("'" + path.string() + "': " + e.what());
+    }
+  }
   return fits;
 }
 

@@ -14,6 +14,8 @@ namespace hsure::infer {
 
 // {"s2_phi": [...], "scale": [...]}: the knots and their scales.
 nlohmann::json variance_map_json(const fpp::VarianceMap& map);
+// {"a", "b", "c", "g0_mm", "window"}.
+nlohmann::json height_step_model_json(const fpp::HeightStepModel& model);
 
 // How a run's networks made a prediction, which a recalibration fitted on it
 // holds for: the snapshots whose outputs were combined and the MC dropout
@@ -58,6 +60,11 @@ std::optional<nlohmann::json> recalibration_for(const std::string& dir, const Re
 // when there is none.
 fpp::VarianceMap read_variance_map(const std::string& dir, const RecalibrationFor& made,
                                    std::string* skipped = nullptr);
+
+// The height-step model of a fit, applied before its variance map; the
+// identity for a fit without one (written before fits had it). Throws Error
+// when it is not one of ours.
+fpp::HeightStepModel height_step_model_of(const nlohmann::json& fit);
 
 // Writes fits[i] (each naming its "fitted_for") into dirs[i]'s
 // recalibration.json beside the fits there for other kinds of prediction,

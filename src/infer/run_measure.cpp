@@ -266,7 +266,10 @@ nlohmann::json prediction_attributes(const MeasureRequest& q, const std::vector<
                           {"mc_seed", q.mc_seed},
                           {"precision", model::to_string(q.precision)},
                           {"network_path", q.mc_passes > 0 || q.eager ? "eager" : "folded"},
+                          {"height_step_recalibration", nlohmann::json::array()},
                           {"variance_recalibration", nlohmann::json::array()}};
+  for (const auto& m : src.options.height_step_recalibration)
+    attrs["height_step_recalibration"].push_back(height_step_model_json(m));
   for (const auto& m : src.options.variance_recalibration)
     attrs["variance_recalibration"].push_back(variance_map_json(m));
   if (!src.files.empty()) attrs["frames"] = src.files;
@@ -406,8 +409,10 @@ nlohmann::json run_measure(const MeasureRequest& q) {
     t["recalibration_skipped"] = nlohmann::json::array();
     for (const auto& r : runs) {
       std::string skipped;
-      src.options.variance_recalibration.push_back(
-          read_variance_map(r.dir, RecalibrationFor::Of(r.snapshot_files, q.mc_passes), &skipped));
+      const RecalibrationFor made = RecalibrationFor::Of(r.snapshot_files, q.mc_passes);
+      const auto fit = recalibration_for(r.dir, made, &skipped);
+      src.options.height_step_recalibration.push_back(fit ? height_step_model_of(*fit) : fpp::HeightStepModel{});
+      src.options.variance_recalibration.push_back(read_variance_map(r.dir, made));
       if (!skipped.empty()) t["recalibration_skipped"].push_back(skipped);
     }
   }
