@@ -1456,8 +1456,11 @@ def main():
     for f in range(3):
         s.append(uncertainty_table(reports["test"], f) + "\n")
     if "shifted" in reports:
-        s.append("On the shifted set (ours ensemble, recalibration fitted on the in-distribution recalibration set):\n")
-        s.append(uncertainty_table({k: v for k, v in reports["shifted"].items()}, 0) + "\n")
+        s.append("On the shifted set (the recalibration fitted on the in-distribution recalibration set): where the "
+                 "raw variance is too wide in distribution (the mid and low frequencies), the recalibration narrows "
+                 "it, and on the harder shifted scenes the narrowed variance is too narrow.\n")
+        for f in range(3):
+            s.append(uncertainty_table(reports["shifted"], f) + "\n")
     order_tables = [(name, order_probability_table(reports[name], ORDER_PROBABILITY_ROWS))
                     for name in ("test", "shifted") if name in reports]
     if any(table for _, table in order_tables):

@@ -65,8 +65,9 @@ struct HeightStepModel {
   double apply(double s2_phi, double g_mm) const;
 };
 
-// The window of height_step_mm: 5 x 5 pixels, two pixels either side,
-// chosen on the benchmark's validation split (docs/accuracy.md).
+// The window of height_step_mm: 5 x 5 pixels, two pixels either side (on
+// the benchmark 3 x 3 and 7 x 7 give a Spearman and an ENCE within 0.01 of
+// it, docs/accuracy.md).
 constexpr int kHeightStepWindow = 5;
 
 // g: per pixel the largest |height difference| between two 4-neighbours
