@@ -157,7 +157,7 @@ TEST(Infer, FrameStatisticsMatchAFloat64Reference) {
   calib.fringe_count = 4;
   MeasureOptions mo;
   // High: a variance map from 1.5 at s2_phi = 0.01 to 3 at 1 (log-log linear), low: none.
-  mo.variance_recalibration = {fpp::VarianceMap{{0.01, 1.0}, {1.5, 3.0}}, fpp::VarianceMap{}};
+  mo.recalibration = {{fpp::HeightStepModel{}, fpp::VarianceMap{{0.01, 1.0}, {1.5, 3.0}}}, fpp::PhaseRecalibration{}};
   const FrameResult r = measure_frame(mn, md, ln, ld, set, calib, mo);
   int between_knots = 0;
   for (int k = 0; k < H * W; ++k) {
@@ -190,14 +190,14 @@ TEST(Infer, FrameStatisticsMatchAFloat64Reference) {
   // probability and s_height follow the recalibrated s2_phi.
   MeasureOptions mo2 = mo;
   const fpp::HeightStepModel model{0.2, 0.9, 0.4, 0.05};
-  mo2.height_step_recalibration = {model, fpp::HeightStepModel{}};
+  mo2.recalibration[0].height_step = model;
   const FrameResult r2 = measure_frame(mn, md, ln, ld, set, calib, mo2);
   const cv::Mat step = fpp::height_step_mm(r2.height_mm, r2.mask_pred);
   EXPECT_GT(cv::countNonZero(step), 0);
   const FrameResult raw_frame = measure_frame(mn, md, ln, ld, set, calib, MeasureOptions{});
   for (int k = 0; k < H * W; ++k) {
     const double raw = raw_frame.freq[0].s2_phi.at<float>(k), v = model.apply(raw, step.at<float>(k));
-    const double want = v * mo.variance_recalibration[0].scale_at(v);
+    const double want = v * mo.recalibration[0].map.scale_at(v);
     EXPECT_NEAR(r2.freq[0].s2_phi.at<float>(k) / want, 1.0, 1e-4) << k;
     EXPECT_NEAR(r2.freq[0].s2_total_n.at<float>(k) / raw_frame.freq[0].s2_total_n.at<float>(k), want / raw,
                 1e-4 * want / raw);

@@ -65,6 +65,20 @@ struct HeightStepModel {
   double apply(double s2_phi, double g_mm) const;
 };
 
+// One frequency's recalibration as hsure-infer applies it: the height-step
+// model, then the variance map of the s2_phi it gives.
+struct PhaseRecalibration {
+  HeightStepModel height_step;
+  VarianceMap map;
+
+  bool identity() const { return height_step.identity() && map.identity(); }
+  // The recalibrated s2_phi of a raw s2_phi at height step g_mm.
+  double apply(double s2_phi, double g_mm) const {
+    const double v = height_step.apply(s2_phi, g_mm);
+    return v * map.scale_at(v);
+  }
+};
+
 // The window of height_step_mm: 5 x 5 pixels, two pixels either side (on
 // the benchmark 3 x 3 and 7 x 7 give a Spearman and an ENCE within 0.01 of
 // it, docs/accuracy.md).

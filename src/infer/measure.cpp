@@ -79,17 +79,16 @@ cv::Mat finish(FrameResult& r, const std::vector<cv::Mat>& amplitude, const fpp:
 // s2_total_d with s2_phi: s2_phi is linear in them.
 void recalibrate(FrameResult& r, const MeasureOptions& o) {
   cv::Mat step;
-  for (std::size_t i = 0; i < r.freq.size(); ++i) {
-    const bool model = i < o.height_step_recalibration.size() && !o.height_step_recalibration[i].identity(),
-               map = i < o.variance_recalibration.size() && !o.variance_recalibration[i].identity();
-    if (!model && !map) continue;
-    if (model && step.empty()) step = fpp::height_step_mm(r.height_mm, r.mask_pred);
+  for (std::size_t i = 0; i < r.freq.size() && i < o.recalibration.size(); ++i) {
+    const fpp::PhaseRecalibration& recal = o.recalibration[i];
+    if (recal.identity()) continue;
+    // An identity model does not read the step: 0 stands in for it.
+    if (step.empty() && !recal.height_step.identity()) step = fpp::height_step_mm(r.height_mm, r.mask_pred);
     FrequencyMaps& f = r.freq[i];
     for (int y = 0; y < f.s2_phi.rows; ++y)
       for (int x = 0; x < f.s2_phi.cols; ++x) {
         const double raw = f.s2_phi.at<float>(y, x);
-        double v = model ? o.height_step_recalibration[i].apply(raw, step.at<float>(y, x)) : raw;
-        if (map) v *= o.variance_recalibration[i].scale_at(v);
+        const double v = recal.apply(raw, step.empty() ? 0.0 : step.at<float>(y, x));
         if (!(raw > 0) || !std::isfinite(v)) continue;
         const auto c = static_cast<float>(v / raw);
         f.s2_phi.at<float>(y, x) = static_cast<float>(v);

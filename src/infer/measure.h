@@ -34,10 +34,7 @@ struct FrameResult {
 struct MeasureOptions {
   double amplitude_threshold = 0.03;  // on sqrt(mu_n^2 + mu_d^2), full-scale units
   double min_height_mm = -1e9, max_height_mm = 1e9;
-  // Per frequency (empty: none): the height-step model, then the variance
-  // map of the s2_phi it gives (docs/metrics.md).
-  std::vector<fpp::HeightStepModel> height_step_recalibration;
-  std::vector<fpp::VarianceMap> variance_recalibration;
+  std::vector<fpp::PhaseRecalibration> recalibration;  // per frequency (docs/metrics.md); empty: none
   // The amplitude mask uses every frequency (networks) or only the highest
   // (FTP, whose low-frequency sidebands cannot be isolated, docs/ftp.md).
   bool amplitude_all_frequencies = true;

@@ -149,10 +149,14 @@ std::optional<nlohmann::json> recalibration_for(const std::string& dir, const Re
   return std::nullopt;
 }
 
-fpp::VarianceMap read_variance_map(const std::string& dir, const RecalibrationFor& made, std::string* skipped) {
+fpp::PhaseRecalibration read_recalibration(const std::string& dir, const RecalibrationFor& made, std::string* skipped) {
   const auto fit = recalibration_for(dir, made, skipped);
   if (!fit) return {};
-  return variance_map_of(*fit, model::RunDirectory(dir).recalibration_json());
+  return {height_step_model_of(*fit), variance_map_of(*fit, model::RunDirectory(dir).recalibration_json())};
+}
+
+fpp::VarianceMap read_variance_map(const std::string& dir, const RecalibrationFor& made, std::string* skipped) {
+  return read_recalibration(dir, made, skipped).map;
 }
 
 void write_recalibration_fits(const std::vector<std::string>& dirs, const std::vector<nlohmann::json>& fits) {

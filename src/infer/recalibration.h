@@ -56,8 +56,11 @@ nlohmann::json read_recalibration_fits(const std::string& dir);
 std::optional<nlohmann::json> recalibration_for(const std::string& dir, const RecalibrationFor& made,
                                                 std::string* skipped = nullptr);
 
-// The variance map of recalibration_for(dir, made, skipped); the identity
-// when there is none.
+// The height-step model and variance map of recalibration_for(dir, made,
+// skipped), read once; the identity when there is none.
+fpp::PhaseRecalibration read_recalibration(const std::string& dir, const RecalibrationFor& made,
+                                           std::string* skipped = nullptr);
+// Its variance map alone.
 fpp::VarianceMap read_variance_map(const std::string& dir, const RecalibrationFor& made,
                                    std::string* skipped = nullptr);
 

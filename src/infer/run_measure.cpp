@@ -268,10 +268,10 @@ nlohmann::json prediction_attributes(const MeasureRequest& q, const std::vector<
                           {"network_path", q.mc_passes > 0 || q.eager ? "eager" : "folded"},
                           {"height_step_recalibration", nlohmann::json::array()},
                           {"variance_recalibration", nlohmann::json::array()}};
-  for (const auto& m : src.options.height_step_recalibration)
-    attrs["height_step_recalibration"].push_back(height_step_model_json(m));
-  for (const auto& m : src.options.variance_recalibration)
-    attrs["variance_recalibration"].push_back(variance_map_json(m));
+  for (const auto& m : src.options.recalibration) {
+    attrs["height_step_recalibration"].push_back(height_step_model_json(m.height_step));
+    attrs["variance_recalibration"].push_back(variance_map_json(m.map));
+  }
   if (!src.files.empty()) attrs["frames"] = src.files;
   for (const auto& r : runs)
     attrs["runs"].push_back({{"dir", fs::absolute(r.dir).string()},
@@ -409,10 +409,8 @@ nlohmann::json run_measure(const MeasureRequest& q) {
     t["recalibration_skipped"] = nlohmann::json::array();
     for (const auto& r : runs) {
       std::string skipped;
-      const RecalibrationFor made = RecalibrationFor::Of(r.snapshot_files, q.mc_passes);
-      const auto fit = recalibration_for(r.dir, made, &skipped);
-      src.options.height_step_recalibration.push_back(fit ? height_step_model_of(*fit) : fpp::HeightStepModel{});
-      src.options.variance_recalibration.push_back(read_variance_map(r.dir, made));
+      src.options.recalibration.push_back(
+          read_recalibration(r.dir, RecalibrationFor::Of(r.snapshot_files, q.mc_passes), &skipped));
       if (!skipped.empty()) t["recalibration_skipped"].push_back(skipped);
     }
   }
