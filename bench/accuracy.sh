@@ -18,9 +18,8 @@
 #            44 epochs, four 11-epoch cycles, beta warm-up 16 epochs
 #   levers   ours with one setting changed (on one frequency, the others
 #            from ours, or on all three): dropout 0.1 on the high frequency
-#            (the article's, and our recipe's until commit bbc76ff), the
-#            previous recipe's learning rates on all three, and ours with
-#            the previous log-variance rate on all three
+#            (the article's, and our recipe's until commit bbc76ff; its
+#            network also gives the MC dropout rows)
 # Predictions: ours as an ensemble (raw and recalibrated on the val split),
 # the ensemble of its last two snapshots, each of its snapshots alone, MC
 # dropout (8 passes of the dropout-0.1 high-frequency network; ours, without
@@ -81,24 +80,19 @@ train() {  # run-dir freq seed config [--set ...]
 # dropout01-high: dropout 0.1, which our recipe dropped after the run of
 #   commit bbc76ff (does it still cost accuracy, and how wide does it make
 #   the raw variance?; the network also gives the MC dropout row);
-# lr5e4-all: the previous recipe's rates (until the run of commit e6ca2bf):
-#   the article's learning rate, 5e-4, with the log-variance rows 100x
-#   faster (the same 5e-2 as ours): what the higher rate buys;
-# logvar100-all: ours with the log-variance rows 100x faster than the rest
-#   (4e-1), as the previous recipe's multiplier: does the variance need its
-#   own rate to rise with the rest?
-# The levers of the earlier runs (twice the epochs on all three frequencies,
+# The levers of the earlier runs (the previous recipe's rates and the
+# log-variance rows 100x faster, on all three frequencies: the run of commit
+# c3a8a79, dropped from the run to keep it within 100 minutes; twice the
+# epochs on all three frequencies,
 # learning rates 1e-3, 2e-3 and 8e-3 on the high frequency, width 24 for half
 # the epochs, log-variance rate x10 and x1, detached-mean
 # NLL on the high and the low frequency, beta-NLL on the high and the low,
 # logvar_init 0, uniform cycles, the flip along the fringes) are kept in
 # docs/accuracy.md; those of the demo's scale in docs/accuracy-levers.md.
-LEVERS="dropout01-high lr5e4-all logvar100-all"
+LEVERS="dropout01-high"
 lever_settings() {
   case $1 in
     dropout01-high) echo "--set model.dropout=0.1" ;;
-    lr5e4-all) echo "--set optim.lr=5e-4 --set optim.logvar_lr_multiplier=100" ;;
-    logvar100-all) echo "--set optim.logvar_lr_multiplier=100" ;;
   esac
 }
 # The frequencies a lever changes.

@@ -207,10 +207,6 @@ ORDER_PROBABILITY_ROWS = [("ours, raw", "ours-raw"), ("ours, recalibrated", "our
 # recipe on the frequencies it changes.
 LEVERS = [
     ("dropout 0.1 (model.dropout 0.1: the article's, and ours until commit bbc76ff)", "lever-dropout01", 0),
-    ("the previous recipe's rates (learning rate 5e-4, the article's, with the log-variance rows 100x faster: "
-     "ours until commit e6ca2bf; on all three frequencies)", "lever-lr5e4", None),
-    ("log-variance rows 100x faster (optim.logvar_lr_multiplier 100, the previous recipe's; on all three "
-     "frequencies)", "lever-logvar100", None),
 ]
 
 
@@ -254,23 +250,58 @@ def snapshot_rows(snapshots):
         ("MC dropout (8 passes) of the last snapshot of the dropout-0.1 network", "ours-mc")]
 
 
-def snapshot_table(reports, snapshots):
+@functools.lru_cache(maxsize=None)
+def height_split_by_order_errors(prediction, dataset):
+    """The height MAE of prediction over the pixels hsure-eval counts (the composite mask, finite absolute phase
+    and heights) without an order error at the high frequency (|absolute phase - truth| > pi), and the share of
+    the summed absolute height error that the order-error pixels hold; None where h5py or numpy is missing."""
+    if missing("h5py", "numpy"):
+        return None
+    import h5py
+    import numpy as np
+    with h5py.File(prediction, "r") as f, h5py.File(dataset, "r") as ds:
+        idx = list(f["scene_index"][:])
+        truth, height = ds["truth/height_mm"][idx], f["height_mm"][:]
+        eu = f["phase_abs"][:, 0] - ds["truth/phase"][idx][:, 0]
+        valid = (ds["mask"][idx] > 0) & np.isfinite(eu) & np.isfinite(height) & np.isfinite(truth)
+        e = np.abs(height - truth)[valid].astype(np.float64)
+        order = np.abs(eu[valid]) > np.pi
+    return e[~order].mean(), e[order].sum() / e.sum()
+
+
+def snapshot_table(reports, snapshots, out):
     """Each snapshot of ours alone beside the ensembles made of them: which snapshots an ensemble should hold."""
     lines = ["| ours, high-frequency network | wrapped MAE high (rad) | order errors (%) | height MAE (mm) "
-             "| ensemble or snapshot / best snapshot, height MAE | Spearman high | raw 1-sigma coverage high |",
-             "|---|---|---|---|---|---|---|"]
-    rs = [r for _, r in sorted(reports.items())]
+             "| ensemble or snapshot / best snapshot, height MAE | share of the height MAE on order-error pixels "
+             "| height MAE without them (mm) | ... / best snapshot's | Spearman high | raw 1-sigma coverage high |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
+    seeds = sorted(reports)
+    rs = [reports[seed] for seed in seeds]
+    data = os.path.join(out, "data", "test.h5")
+
+    def split(seed, name):
+        path = test_prediction(out, seed, name)
+        return height_split_by_order_errors(path, data) if path else None
+
     best = [best_snapshot(r, lambda m: get(m, "height_mae_mm")) for r in rs]
+    best_rest = []
+    for seed in seeds:
+        rest = [x[0] for x in (split(seed, f"ours-only{k}") for k in range(1, 5)) if x]
+        best_rest.append(min(rest) if rest else None)
     for label, name in snapshot_rows(snapshots):
         ms = [method(r, name) for r in rs]
         if not any(ms):
             continue
         rel = [get(m, "height_mae_mm") / b if m and b else None for m, b in zip(ms, best)]
+        parts = [split(seed, name) for seed in seeds]
         lines.append(f"| {label} | " + " | ".join([
             stats([wrapped(m, 0) for m in ms], "{:.4f}"),
             stats([100 * get(m, "fringe_order_error_rate") if m else None for m in ms], "{:.2f}"),
             stats([get(m, "height_mae_mm") for m in ms], "{:.4f}"),
             stats(rel, "{:.3f}"),
+            stats([x[1] if x else None for x in parts], "{:.2f}"),
+            stats([x[0] if x else None for x in parts], "{:.4f}"),
+            stats([x[0] / b if x and b else None for x, b in zip(parts, best_rest)], "{:.3f}"),
             stats([unc(m, 0, "spearman") for m in ms], "{:.3f}"),
             stats([unc(m, 0, "coverage_1sigma") for m in ms], "{:.3f}")]) + " |")
     return "\n".join(lines)
@@ -745,9 +776,7 @@ def near_edges(ds, idx, edge_px):
     return near
 
 
-EDGE_VARIANCE_ROWS = [("ours, high", "ours-raw", 0), ("ours, mid", "ours-raw", 1), ("ours, low", "ours-raw", 2),
-                      ("the previous rates, high", "lever-lr5e4", 0), ("the previous rates, mid", "lever-lr5e4", 1),
-                      ("the previous rates, low", "lever-lr5e4", 2)]
+EDGE_VARIANCE_ROWS = [("ours, high", "ours-raw", 0), ("ours, mid", "ours-raw", 1), ("ours, low", "ours-raw", 2)]
 
 
 def variance_near_edges(out, seeds, edge_px=2):
@@ -1212,6 +1241,19 @@ def targets(reports, recipe, out_dir=None):
             line(f"{claim} ({what})", [x <= 1 for x in ratio],
                  "ensemble / best snapshot per seed: " + ", ".join(f"{x:.3f}" for x in ratio))
     if out_dir:
+        data = os.path.join(out_dir, "data", "test.h5")
+        ratio = []
+        for seed in sorted(reports):
+            paths = [test_prediction(out_dir, seed, f"{recipe}-{n}") for n in ["raw"] + [f"only{k}" for k in range(1, 5)]]
+            if all(paths):
+                rest = [height_split_by_order_errors(path, data) for path in paths]
+                if all(rest):
+                    ratio.append(rest[0][0] / min(x[0] for x in rest[1:]))
+        if ratio:
+            ok = [x <= 1 for x in ratio]
+            out.append("| (not a target) ... the height MAE over the pixels without an order error (the snapshot "
+                       f"table's last columns) | no worse on {sum(ok)} of {len(ok)} seeds | ensemble / best "
+                       "snapshot per seed: " + ", ".join(f"{x:.3f}" for x in ratio) + " |")
         # The best snapshot above is picked on the test split itself, which favours it by chance (the least of
         # four correlated errors); the one a user could pick is the snapshot with the lowest validation loss.
         picks = [val_picked_snapshot(out_dir, seed, recipe) for seed, _ in sorted(reports.items())]
@@ -1482,11 +1524,17 @@ def main():
              "beats every snapshot alone). The last columns show what the ensemble does to the raw uncertainty: "
              "its variance is the mean of the snapshots' variances plus the spread of their means, so it is "
              "wider than any one snapshot's.\n")
-    s.append(snapshot_table(reports["test"], snapshots) + "\n")
+    s.append(snapshot_table(reports["test"], snapshots, out) + "\n")
+    s.append("Where the height MAE comes from: a pixel one fringe off at the high frequency is off by a whole "
+             "fringe's height, several millimetres, so the few order-error pixels (a few tenths of a percent) "
+             "hold the share of the height MAE in the sixth column, and which of four snapshots has the fewest "
+             "of them varies from seed to seed. The last columns leave those pixels out of every row: what the "
+             "ensemble's averaging does to the rest of the surface.\n")
     s.append("## What each lever buys (test split)\n")
-    s.append("Each lever changes one setting of ours (the rates: two) for one frequency's network (the other two "
-             "from ours) or for all three, shown beside ours and, last, the article's recipe on every frequency, "
-             "with the figures of the frequency it changes. Raw uncertainties.\n")
+    s.append("Each lever changes one setting of ours for one frequency's network (the other two from ours) or "
+             "for all three, shown beside ours and, last, the article's recipe on every frequency, with the "
+             "figures of the frequency it changes. Raw uncertainties. The levers measured in earlier runs of this "
+             "benchmark, and no longer run, are under \"What was tried and not kept\".\n")
     for k in lever_frequencies():
         s.append(lever_table(reports["test"], k) + "\n")
     s.append("Against ours, seed by seed (ratio of the means over seeds; below 1: the row's setting does better than ours):\n")
@@ -1551,8 +1599,7 @@ def main():
              "head that follows the error gives the pixels near edges a median s2_phi larger than elsewhere by "
              "about the ratio of their median e^2; one that does not spreads the tail's variance over every "
              "pixel, which widens the rest (1-sigma coverage elsewhere above 0.683), narrows the edges and lowers "
-             "the Spearman correlation. The last rows are the networks of the previous recipe's rates "
-             "(learning rate 5e-4, log-variance rows at 5e-2).\n")
+             "the Spearman correlation.\n")
     s.append(variance_near_edges(out, seeds) + "\n")
     s.append("Whether the features hold it: the last snapshot of ours, its log squared error regressed on the "
              "feature map its head sees (fitted on val, judged on test by Spearman against the absolute error), "
@@ -1642,7 +1689,20 @@ def main():
              "split by the wrapped MAE high over the composite mask against the previous recipe (5e-4): x0.90 / "
              "x0.88 / x0.92 at 1e-3, x0.81 / x0.84 / x0.86 at 2e-3, x0.81 / x0.80 / x0.83 at 4e-3 and x0.93 / "
              "x0.80 / x0.86 at 8e-3 (seeds 1, 2, 3). 4e-3 kept; its networks at the previous log-variance rate are "
-             "the high-frequency networks of the lever logvar100-all above.")
+             "the high-frequency networks of the lever logvar100-all (next item).")
+    s.append("- The previous recipe's rates (learning rate 5e-4, the article's, with the log-variance rows 100x "
+             "faster: ours until commit e6ca2bf) and ours with the log-variance rows 100x faster "
+             "(`optim.logvar_lr_multiplier: 100`, 4e-1), each on all three frequencies, measured on 3 seeds in the "
+             "benchmark of commit c3a8a79 (this benchmark's data, budget and recalibration set). The previous "
+             "rates: x1.25 / x1.40 / x1.16 the wrapped MAE high / mid / low (lower on 0 / 0 / 1 of 3 seeds), x1.35 "
+             "the height MAE and x1.35 the order errors (worse on every seed), a raw 1-sigma coverage mid / low of "
+             "0.78 / 0.88 against ours' 0.88 / 0.92 in that run (the errors fall faster at 4e-3 than the variance learnt from "
+             "the noisy labels), Spearman low 0.26 against 0.22; near edges its low head's median s2_phi was 1.2x "
+             "that elsewhere where the error's is 5.2x (ours 1.1x and 5.3x). The log-variance rows 100x faster: "
+             "x1.02 / x1.04 / x1.00 the wrapped MAE, x1.45 the height MAE and x1.54 the order errors (each lower "
+             "on 1 of 3 seeds), raw 1-sigma coverage 0.74 / 0.88 / 0.92 against 0.73 / 0.88 / 0.92. Both dropped "
+             "from the run after it: their 18 networks took 28 minutes of training, which took a run from a clean "
+             "start past the benchmark's 100 minutes.")
     s.append("- The budget spent on width instead of epochs, measured on 3 seeds in the benchmark of commit bbc76ff "
              "(180 scenes, 44 epochs, the recipe with dropout 0.1): width 24 for 23 epochs instead of width 16 for "
              "44 (about the same training time) gave x1.13 the high-frequency wrapped MAE (lower on 0 of 3 seeds) "
