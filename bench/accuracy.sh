@@ -9,7 +9,10 @@
 # scenes the networks never see: projector gamma 1.2 instead of 1.0, more
 # sensor noise (read noise 1.5 DN, full well 4000 e-), no free-form surfaces
 # (spheres, cylinders and stepped boxes only) and taller objects (4-9 mm
-# instead of 1-6 mm).
+# instead of 1-6 mm). Two more sets of the training data's generator that no
+# network trains on, 120 scenes each: the recalibration set, on which every
+# recalibration is fitted, and the judging set, on which the targets are
+# judged again on more scenes than the test split's 18.
 # Networks, each for seeds 1, 2, 3 (every figure is reported as the mean and
 # the range over seeds):
 #   ours     configs/cpu-accuracy.yaml, the three frequencies
@@ -57,7 +60,12 @@ simulate_missing "$SHIFTED" "${shifted_set_args[@]}"
 # (docs/accuracy.md, "How many scenes a recalibration needs").
 RECAL="$OUT/data/recal.h5"
 simulate_missing "$RECAL" --scene-set count=120 --scene-set seed=13
+# The judging set: 120 more such scenes, to judge the targets on more scenes
+# than the test split has, for the same reason.
+JUDGE="$OUT/data/judge.h5"
+simulate_missing "$JUDGE" --scene-set count=120 --scene-set seed=14
 "$DATA_EXE" inspect --json "$RECAL" > "$OUT/data/recal.inspect.json"
+"$DATA_EXE" inspect --json "$JUDGE" > "$OUT/data/judge.inspect.json"
 "$DATA_EXE" inspect --json "$ID" > "$OUT/data/test.inspect.json"
 "$DATA_EXE" inspect --json "$SHIFTED" > "$OUT/data/shifted.inspect.json"
 
@@ -107,10 +115,11 @@ lever_runs() {  # runs-dir lever
 }
 ARTICLE=(--set train.epochs=44 --set schedule.T_0=11 --set loss.beta_warmup_epochs=16
          --set "train.snapshots=[11, 22, 33, 44]" --set train.early_stopping_patience=44)
-# The dataset and split of a test set (test: the test split; shifted: all of the shifted set) into data, split.
+# The dataset and split of a test set (test: the test split; shifted, judge: all of that set) into data, split.
 test_set() {
   data=$ID split=test
   if [ "$1" = shifted ]; then data=$SHIFTED split=all; fi
+  if [ "$1" = judge ]; then data=$JUDGE split=all; fi
 }
 recalibrate() {  # prediction-on-the-recalibration-set  (writes recalibration.json into its runs)
   "$EVAL" --data "$RECAL" --pred "recal=$1" --fit-recalibration recal > /dev/null
@@ -196,6 +205,23 @@ for seed in $SEEDS; do
     [ -f "$extra/report.json" ] || "$EVAL" --data "$data" --out "$extra" --pred "ours-mc-recal=$P/$set-ours-mc-recal.h5" \
       > /dev/null
   done
+  # The judging set: ours (raw, recalibrated, each snapshot alone, the last
+  # two) and the U-Net, for the targets (added after the first full runs).
+  test_set judge
+  measure "$P/judge-ours.h5" "$data" $split "${ours[@]}"
+  measure "$P/judge-ours-raw.h5" "$data" $split "${ours[@]}" --no-recalibration
+  measure "$P/judge-ours-last2.h5" "$data" $split "${ours[@]}" --snapshots 2 --no-recalibration
+  for k in 1 2 3 4; do
+    measure "$P/judge-ours-only$k.h5" "$data" $split "${ours[@]}" --snapshots only:$k --no-recalibration
+  done
+  measure "$P/judge-unet.h5" "$data" $split "${unet[@]}" --snapshots last
+  report="$OUT/report/s$seed-judge"
+  if [ ! -f "$report/report.json" ]; then
+    preds=(--pred "ours=$P/judge-ours.h5" --pred "ours-raw=$P/judge-ours-raw.h5" --pred "ours-last2=$P/judge-ours-last2.h5"
+           --pred "unet=$P/judge-unet.h5")
+    for k in 1 2 3 4; do preds+=(--pred "ours-only$k=$P/judge-ours-only$k.h5"); done
+    "$EVAL" --data "$data" --out "$report" "${preds[@]}" > /dev/null
+  fi
   log "seed $seed done after $(( ($(date +%s) - start_s) / 60 )) min"
 done
 # One line per invocation: a resumed benchmark reports the sum.

@@ -18,6 +18,7 @@ import platform
 import re
 import subprocess
 import sys
+import time
 
 FREQS = ["high", "mid", "low"]
 
@@ -128,6 +129,8 @@ def accuracy_table(reports):
              "| height MAE (mm) | height RMSE (mm) |", "|---|---|---|---|---|---|---|---|"]
     for label, pick in ROWS:
         ms = per_seed(reports, pick)
+        if not any(ms):
+            continue
         cells = [stats([wrapped(m, f) for m in ms], "{:.4f}") for f in range(3)]
         cells.append(stats([get(m, "unwrapped_phase_mae_rad") for m in ms], "{:.4f}"))
         cells.append(stats([100 * get(m, "fringe_order_error_rate") if get(m, "fringe_order_error_rate") is not None
@@ -894,34 +897,72 @@ def budget_label(out):
 
 
 def wrapped_second_moment(s2):
-    """E[wrap(e)^2] for e ~ N(0, s2) wrapped to (-pi, pi]: pi^2/3 + 4 sum_k (-1)^k exp(-k^2 s2 / 2) / k^2.
+    """E[wrap(e)^2] for e ~ N(0, s2) wrapped to (-pi, pi], as hsure-eval computes it (eval::wrapped_second_moment):
+    below s2 = 1 the sum over the images n = -2..2 of the integral over (-pi, pi] of theta^2 phi(theta + 2 pi n),
+    above it the series pi^2/3 + 4 sum_{k <= 12} (-1)^k exp(-k^2 s2 / 2) / k^2.
 
     Equal to s2 while s2 << 1 and tends to pi^2 / 3 (a uniform phase) as s2 grows: the variance a wrapped
     residual can have."""
     import numpy as np
-    k = np.arange(1, 40, dtype=np.float64)
+    from scipy.special import erfc
     s2 = np.asarray(s2, dtype=np.float64)
-    # Below 0.05 the mass beyond +-pi (exp(-pi^2 / (2 s2)) < 1e-42) leaves the moment s2, while the series
-    # would need hundreds of terms to converge.
+    # Below 0.05 the mass beyond +-pi (exp(-pi^2 / (2 s2)) < 1e-42) leaves the moment s2.
     out = s2.copy()
-    big = s2 >= 0.05
-    out[big] = np.pi ** 2 / 3 + 4 * (np.exp(-np.multiply.outer(s2[big], k ** 2) / 2) * ((-1.0) ** k / k ** 2)).sum(-1)
+    mid = (s2 >= 0.05) & (s2 < 1)
+    if mid.any():
+        v = s2[mid]
+        sigma = np.sqrt(v)
+        m = np.zeros_like(v)
+        for n in range(-2, 3):
+            c = 2 * np.pi * n
+            lo, hi = (c - np.pi) / sigma, (c + np.pi) / sigma
+            mass = 0.5 * (erfc(lo / np.sqrt(2)) - erfc(hi / np.sqrt(2))) if n > 0 else \
+                0.5 * (erfc(-hi / np.sqrt(2)) - erfc(-lo / np.sqrt(2))) if n < 0 else \
+                1 - 0.5 * (erfc(-lo / np.sqrt(2)) + erfc(hi / np.sqrt(2)))
+            pl, pu = np.exp(-0.5 * lo * lo) / np.sqrt(2 * np.pi), np.exp(-0.5 * hi * hi) / np.sqrt(2 * np.pi)
+            m += v * (mass - (hi * pu - lo * pl)) - 2 * sigma * c * (pl - pu) + c * c * mass
+        out[mid] = m
+    big = s2 >= 1
+    if big.any():
+        k = np.arange(1, 13, dtype=np.float64)
+        out[big] = np.pi ** 2 / 3 + 4 * (np.exp(-np.multiply.outer(s2[big], k ** 2) / 2) * ((-1.0) ** k / k ** 2)).sum(-1)
     return out
 
 
 def wrapped_scale(e, v):
-    """The scale c with mean(m(c v)) = mean(e^2) (hsure-eval's fit_variance_scale: the ratio of the means)."""
+    """The scale c with mean(m(c v)) = mean(e^2): hsure-eval's fit_variance_scale (the ratio of the means), its
+    search written again. Since m(x) <= x, the plain ratio mean(e^2) / mean(v) is a lower bound of the root,
+    doubled until it brackets it; where even a uniform phase's variance falls short, the scale at which every
+    variance is one's."""
     import numpy as np
     from scipy.optimize import brentq
-    return brentq(lambda c: np.mean(wrapped_second_moment(c * v)) - np.mean(e ** 2), 1e-6, 1e6)
+    r2 = np.mean(e ** 2)
+
+    def excess(c):
+        return np.mean(wrapped_second_moment(c * v)) - r2
+    lo = hi = r2 / np.mean(v)
+    while excess(hi) < 0:
+        if hi * v.min() >= 200:
+            return hi
+        lo, hi = hi, 2 * hi
+    return lo if hi == lo else brentq(excess, lo, hi)
 
 
 def wrapped_ml_scale(e, v):
     """The scale c with mean(e^2 / m(c v)) = 1 (the Gaussian maximum likelihood, through the wrapped moment;
-    hsure-eval's one scale before variance maps)."""
+    hsure-eval's one scale before variance maps). Since m(x) <= x, mean(e^2 / v) is a lower bound of the root,
+    doubled until it brackets it."""
     import numpy as np
     from scipy.optimize import brentq
-    return brentq(lambda c: np.mean(e ** 2 / wrapped_second_moment(c * v)) - 1, 1e-6, 1e6)
+
+    def excess(c):
+        return np.mean(e ** 2 / wrapped_second_moment(c * v)) - 1
+    lo = hi = np.mean(e ** 2 / v)
+    while excess(hi) > 0:
+        if hi * v.min() >= 200:
+            return hi
+        lo, hi = hi, 2 * hi
+    return lo if hi == lo else brentq(excess, lo, hi)
 
 
 def variance_map(e, v, bins, scale=wrapped_scale):
@@ -1415,6 +1456,7 @@ def cpu_model():
 
 
 def main():
+    start = time.monotonic()
     out, doc = sys.argv[1], sys.argv[2]
     earlier = sys.argv[3] if len(sys.argv) > 3 else None
     reports = load(out)
@@ -1441,7 +1483,9 @@ def main():
     s.append(f"Run: code `{any_report.get('git_commit', commit)}`, CPU {cpu_model()}, seeds {', '.join(map(str, seeds))}"
              + (f", {seconds / 60:.0f} min of the script ({len(runs)} invocation{'s' if len(runs) > 1 else ''}: "
                 + ", ".join(f"{x / 60:.0f}" for x in runs) + " min; networks an invocation finds completed and "
-                "unchanged by the settings are reused, not trained again)" if seconds else "") + ". "
+                "unchanged by the settings are reused, not trained again) and @REPORT_MIN@ min for this page's "
+                "tables and verdicts (`bench/accuracy_report.py`, after the last invocation): @TOTAL_MIN@ min in all"
+                if seconds else "") + ". "
              "Each cell is the mean over the seeds with the range [min, max] beside it. "
              f"Training time of every network on this page, from a clean start: {training_minutes(out):.0f} min, "
              f"in {precision_of(out)} (`precision.cpu: auto`: bf16 where the CPU has native bf16) "
@@ -1449,6 +1493,7 @@ def main():
              "predictions and evaluations, and a resumed run sums its invocations).\n")
     s.append("## Setup\n")
     recal_inspect = os.path.join(out, "data", "recal.inspect.json")
+    judge_inspect = os.path.join(out, "data", "judge.inspect.json")
     s.append(f"- Dataset: {inspect['scenes']} simulated scenes of `configs/rigs/cpu-128.yaml` "
              "(`configs/scenes/demo.yaml`, seed 11), split 8:1:1; the test split has "
              f"{inspect.get('split', {}).get('test', '?')} scenes. The shifted test set: {shifted_inspect['scenes']} "
@@ -1457,7 +1502,10 @@ def main():
              "(1-6 mm): never seen in training."
              + (f" The recalibration set: {json.load(open(recal_inspect))['scenes']} more scenes of the training "
                 "data's generator (seed 13), on which every recalibration of this page is fitted (why: \"How many "
-                "scenes a recalibration needs\")." if os.path.exists(recal_inspect) else ""))
+                "scenes a recalibration needs\")." if os.path.exists(recal_inspect) else "")
+             + (f" The judging set: {json.load(open(judge_inspect))['scenes']} more scenes of that generator (seed "
+                "14), on which the targets are judged again (\"Targets on the judging set\")."
+                if os.path.exists(judge_inspect) and "judge" in reports else ""))
     ours_config = run_config(out, "ours-high")
     snapshots = ours_config["train"]["snapshots"]
     epochs = ours_config["train"]["epochs"]
@@ -1665,6 +1713,16 @@ def main():
     s.append(scenes_needed(out, seeds) + "\n")
     s.append("## Targets (test split, every seed)\n")
     s.append(targets(reports["test"], "ours", out) + "\n")
+    if "judge" in reports:
+        n = json.load(open(judge_inspect))["scenes"] if os.path.exists(judge_inspect) else "?"
+        s.append(f"## Targets on the judging set ({n} scenes, every seed)\n")
+        s.append(f"The same targets on {n} more scenes of the training data's generator that no network trained "
+                 "on and no recalibration was fitted on: the test split's 18 scenes leave a coverage uncertain by "
+                 "about the width of the target band (\"How many scenes a recalibration needs\"), and the best of "
+                 "four snapshots on them is partly chance. The accuracy of the networks judged there first, then "
+                 "the targets (the rows that need the prediction files of the test split are left out).\n")
+        s.append(accuracy_table(reports["judge"]) + "\n")
+        s.append(targets(reports["judge"], "ours") + "\n")
     s.append("## What was tried and not kept\n")
     s.append("- The log-variance rows' rate (`optim.logvar_lr_multiplier`), measured on 3 seeds in the benchmark of "
              "commit a405ab8 (120 scenes, 32 epochs): 10x instead of the recipe's 100x of then gave x0.99 the "
@@ -1748,7 +1806,14 @@ def main():
              "6.2x the label floor against 6.5x / 5.5x / 5.9x at 144 scenes (80 scenes: 8.6x on the mean, the "
              "earlier-run table). Past 144 scenes the data no longer lowers the error at this width and "
              "number of epochs; 1.4x more training time bought nothing here.")
-    s.append("- Snapshot weighting by validation NLL: not implemented. Snapshot selection was measured instead (the "
+    s.append("- Snapshot weighting by validation NLL: not implemented, because on a validation split of this size it "
+             "is a selection. Weights in proportion to each snapshot's likelihood on val (Bayesian model averaging) "
+             "are exp(-n x mean NLL) over its n of about 290,000 pixels, and the high-frequency snapshots' mean "
+             "validation NLL differ by 0.002-0.07 nat (their metrics.jsonl), so the weights differ by "
+             "a factor of e^-460 or more: all of it goes to the snapshot of lowest validation NLL (on every seed "
+             "there also the one of lowest validation loss), which is compared with the ensemble in the targets table (\"the ensemble against the high-frequency snapshot with the "
+             "lowest validation loss\"). A softer weighting needs a temperature fitted on yet another held-out "
+             "set. Snapshot selection was measured instead (the "
              "ensemble of the last 2 snapshots, `hsure-infer measure --snapshots 2`, in the tables above): the "
              "snapshots still improve from one cycle to the next at this budget (the snapshot table: the high-frequency "
              "wrapped MAE falls from each snapshot to the next), so the earlier "
@@ -1758,7 +1823,10 @@ def main():
              "continue), predicts, evaluates each seed with `hsure-eval` into `OUT/report/s<seed>-<set>/`, and runs "
              "`bench/accuracy_report.py OUT docs/accuracy.md`. Run it alone on the machine: two heavy jobs on 2 "
              "cores slow each other several times.")
-    open(doc, "w").write("\n".join(s) + "\n")
+    report_s = time.monotonic() - start
+    page = "\n".join(s).replace("@REPORT_MIN@", f"{report_s / 60:.0f}")
+    page = page.replace("@TOTAL_MIN@", f"{((seconds or 0) + report_s) / 60:.0f}")
+    open(doc, "w").write(page + "\n")
 
 
 if __name__ == "__main__":
