@@ -1819,10 +1819,14 @@ def main():
              "wrapped MAE falls from each snapshot to the next), so the earlier "
              "ones pull an average of all four down.\n")
     s.append("## How this page is made\n")
-    s.append("`bench/accuracy.sh [OUT]` simulates the two datasets, trains every network (resumable: rerun it to "
-             "continue), predicts, evaluates each seed with `hsure-eval` into `OUT/report/s<seed>-<set>/`, and runs "
-             "`bench/accuracy_report.py OUT docs/accuracy.md`. Run it alone on the machine: two heavy jobs on 2 "
-             "cores slow each other several times.")
+    s.append("`bench/accuracy.sh [OUT]` simulates the four datasets (the training data with its val and test "
+             "splits, the shifted set, the recalibration set and the judging set), trains every network "
+             "(resumable: rerun it to continue), predicts, evaluates each seed with `hsure-eval` into "
+             "`OUT/report/s<seed>-<set>/`, and runs `bench/accuracy_report.py OUT docs/accuracy.md`. Run it alone "
+             "on the machine: two heavy jobs on 2 cores slow each other several times. Training is deterministic "
+             "for a given seed, build and CPU: the run from a clean start of commit 68d4434 reproduced the 30 "
+             "networks of the run of commit 3ff8c24 (both AMD EPYC, bf16) tensor for tensor, all 120 snapshots, "
+             "with the same losses at every epoch.")
     report_s = time.monotonic() - start
     page = "\n".join(s).replace("@REPORT_MIN@", f"{report_s / 60:.0f}")
     page = page.replace("@TOTAL_MIN@", f"{((seconds or 0) + report_s) / 60:.0f}")
