@@ -3,7 +3,8 @@
 # the CPU rig's; the CPU-sized demo dataset (simulated) and its inspection;
 # the three frequency HSU-Nets and the enhanced U-Net baseline trained with
 # configs/cpu-accuracy.yaml (our CPU-scale recipe, docs/accuracy.md); inference on the test split (HSU-Net ensemble, one
-# snapshot, MC dropout of a high-frequency network trained with dropout, the enhanced U-Net, FTP); evaluation and its figures.
+# snapshot, MC dropout of a high-frequency network trained with dropout, the enhanced U-Net, FTP), the ensemble and MC
+# dropout recalibrated by fits on a recalibration set of 120 more scenes; evaluation and its figures.
 # Each stage skips work whose outputs are already there and valid.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -24,6 +25,13 @@ if ! "$DATA" inspect "$OUT/data/demo.h5" > /dev/null 2>&1; then
   "$DATA" simulate --rig configs/rigs/cpu-128.yaml --scenes configs/scenes/demo.yaml --out "$OUT/data/demo.h5"
 fi
 "$DATA" inspect "$OUT/data/demo.h5" | tee "$OUT/data/demo.inspect.txt"
+# The recalibration set: more scenes of the same generator (another seed) that no network trains on, to fit the
+# recalibration on. Not the val split's 10: the errors rise and fall together over a scene, so a fit is as
+# precise as its number of scenes allows (docs/metrics.md, "Which scenes to fit on").
+if ! "$DATA" inspect "$OUT/data/recal.h5" > /dev/null 2>&1; then
+  "$DATA" simulate --rig configs/rigs/cpu-128.yaml --scenes configs/scenes/demo.yaml --scene-set count=120 \
+    --scene-set seed=13 --out "$OUT/data/recal.h5"
+fi
 if ! "$DATA" inspect "$OUT/data/sequence.h5" > /dev/null 2>&1; then
   "$DATA" simulate --rig configs/rigs/cpu-128.yaml --scenes configs/scenes/demo.yaml --sequence 27 \
     --out "$OUT/data/sequence.h5"
@@ -71,16 +79,27 @@ infer "$PRED/mc-dropout.h5" "${mc[@]}" --name "MC dropout (8 passes)" --no-recal
 infer "$PRED/unet.h5" "${unet[@]}" --snapshots last --name "enhanced U-Net"
 [ -f "$PRED/ftp.h5" ] || "$INFER" ftp --data "$OUT/data/demo.h5" --out "$PRED/ftp.h5" --maps 2
 # Beyond the article: the ensemble's recalibration (height-step model and variance map, docs/metrics.md)
-# fitted on the validation split, then applied. A fit without "height_step" predates the model: fitted again.
-infer "$PRED/hsunet-ensemble-val.h5" "${hsu[@]}" --split val --name "HSU-Net ensemble (val)" --no-recalibration
-grep -qs '"height_step"' "$OUT/runs/hsunet-high/recalibration.json" || "$BUILD_DIR/src/eval/hsure-eval" --data "$OUT/data/demo.h5" \
-  --pred "val=$PRED/hsunet-ensemble-val.h5" --fit-recalibration val
+# fitted on the recalibration set, then applied. A fit made elsewhere (an earlier demo's, on the val split) or
+# without "height_step" is made again, and the predictions made with it are made again too.
+unfitted() {  # run-dir prediction-on-the-recalibration-set: whether the run lacks that fit
+  ! { grep -qs "\"fitted_on\": \"[^\"]*/$(basename "$2")\"" "$1/recalibration.json" &&
+      grep -qs '"height_step"' "$1/recalibration.json"; }
+}
+fit() { "$BUILD_DIR/src/eval/hsure-eval" --data "$OUT/data/recal.h5" --pred "recal=$1" --fit-recalibration recal; }
+[ -f "$PRED/hsunet-ensemble-recal.h5" ] || "$INFER" measure --data "$OUT/data/recal.h5" --split all \
+  --out "$PRED/hsunet-ensemble-recal.h5" "${hsu[@]}" --name "HSU-Net ensemble (recalibration set)" --no-recalibration
+if unfitted "$OUT/runs/hsunet-high" "$PRED/hsunet-ensemble-recal.h5"; then
+  fit "$PRED/hsunet-ensemble-recal.h5"
+  rm -f "$PRED/hsunet-ensemble-recalibrated.h5" "$PRED/sequence.h5"
+fi
 infer "$PRED/hsunet-ensemble-recalibrated.h5" "${hsu[@]}" --name "HSU-Net ensemble, recalibrated" --maps 2
 # MC dropout recalibrated the same way, by a fit of its own (kept beside the ensemble's in the mid and low runs).
-infer "$PRED/mc-dropout-val.h5" "${mc[@]}" --split val --name "MC dropout (val)" --no-recalibration
-{ grep -qs '"mc_passes": 8' "$OUT/runs/mc-high/recalibration.json" &&
-  grep -qs '"height_step"' "$OUT/runs/mc-high/recalibration.json"; } || "$BUILD_DIR/src/eval/hsure-eval" \
-  --data "$OUT/data/demo.h5" --pred "val=$PRED/mc-dropout-val.h5" --fit-recalibration val
+[ -f "$PRED/mc-dropout-recal.h5" ] || "$INFER" measure --data "$OUT/data/recal.h5" --split all \
+  --out "$PRED/mc-dropout-recal.h5" "${mc[@]}" --name "MC dropout (recalibration set)" --no-recalibration
+if unfitted "$OUT/runs/mc-high" "$PRED/mc-dropout-recal.h5"; then
+  fit "$PRED/mc-dropout-recal.h5"
+  rm -f "$PRED/mc-dropout-recalibrated.h5"
+fi
 infer "$PRED/mc-dropout-recalibrated.h5" "${mc[@]}" --name "MC dropout (8 passes), recalibrated"
 
 "$BUILD_DIR/src/eval/hsure-eval" --data "$OUT/data/demo.h5" --out "$OUT/report" \
