@@ -22,7 +22,8 @@
 #   levers   ours with one setting changed (on one frequency, the others
 #            from ours, or on all three): dropout 0.1 on the high frequency
 #            (the article's, and our recipe's until commit bbc76ff; its
-#            network also gives the MC dropout rows)
+#            network also gives the MC dropout rows) and 1.5x the epochs on
+#            the high frequency
 # Predictions: ours as an ensemble (raw and recalibrated on the val split),
 # the ensemble of its last two snapshots, each of its snapshots alone, MC
 # dropout (8 passes of the dropout-0.1 high-frequency network; ours, without
@@ -97,10 +98,15 @@ train() {  # run-dir freq seed config [--set ...]
 # NLL on the high and the low frequency, beta-NLL on the high and the low,
 # logvar_init 0, uniform cycles, the flip along the fringes) are kept in
 # docs/accuracy.md; those of the demo's scale in docs/accuracy-levers.md.
-LEVERS="dropout01-high"
+# epochs66-high: 1.5x the epochs on the high frequency (a 54-epoch first
+#   cycle, then the same three 4-epoch cycles): does the budget limit the
+#   high-frequency wrapped MAE at today's learning rate?
+LEVERS="dropout01-high epochs66-high"
 lever_settings() {
   case $1 in
     dropout01-high) echo "--set model.dropout=0.1" ;;
+    epochs66-high) echo "--set train.epochs=66 --set schedule.first_cycle_epochs=54 --set train.snapshots=[54,58,62,66]
+                         --set train.early_stopping_patience=66" ;;
   esac
 }
 # The frequencies a lever changes.
@@ -215,11 +221,16 @@ for seed in $SEEDS; do
     measure "$P/judge-ours-only$k.h5" "$data" $split "${ours[@]}" --snapshots only:$k --no-recalibration
   done
   measure "$P/judge-unet.h5" "$data" $split "${unet[@]}" --snapshots last
+  for lever in $LEVERS; do
+    # shellcheck disable=SC2046  # the runs are words
+    measure "$P/judge-lever-${lever%-*}.h5" "$data" $split $(lever_runs "$R" $lever) --no-recalibration
+  done
   report="$OUT/report/s$seed-judge"
   if [ ! -f "$report/report.json" ]; then
     preds=(--pred "ours=$P/judge-ours.h5" --pred "ours-raw=$P/judge-ours-raw.h5" --pred "ours-last2=$P/judge-ours-last2.h5"
            --pred "unet=$P/judge-unet.h5")
     for k in 1 2 3 4; do preds+=(--pred "ours-only$k=$P/judge-ours-only$k.h5"); done
+    for lever in $LEVERS; do preds+=(--pred "lever-${lever%-*}=$P/judge-lever-${lever%-*}.h5"); done
     "$EVAL" --data "$data" --out "$report" "${preds[@]}" > /dev/null
   fi
   log "seed $seed done after $(( ($(date +%s) - start_s) / 60 )) min"

@@ -121,6 +121,8 @@ ROWS = [
     ("ours, ensemble (4 snapshots)", lambda r: method(r, "ours-raw")),
     ("ours, ensemble of the last 2 snapshots", lambda r: method(r, "ours-last2")),
     ("MC dropout (8 passes; high: ours with dropout 0.1, mid and low: ours)", lambda r: method(r, "ours-mc")),
+    ("ours with 66 epochs on the high frequency (the lever epochs66-high), ensemble",
+     lambda r: method(r, "lever-epochs66")),
 ]
 
 
@@ -210,6 +212,8 @@ ORDER_PROBABILITY_ROWS = [("ours, raw", "ours-raw"), ("ours, recalibrated", "our
 # recipe on the frequencies it changes.
 LEVERS = [
     ("dropout 0.1 (model.dropout 0.1: the article's, and ours until commit bbc76ff)", "lever-dropout01", 0),
+    ("66 epochs instead of 44 (a 54-epoch first cycle, then the same three 4-epoch cycles; snapshots 54, 58, 62, "
+     "66: 1.5x the training time)", "lever-epochs66", 0),
 ]
 
 
@@ -1316,6 +1320,12 @@ def targets(reports, recipe, out_dir=None):
     fl = [wrapped(m, 0) / wrapped(fm, 0) for m, fm in zip(ens, floors)]
     line("high-frequency wrapped MAE at most 5x the PSP label floor", [x <= 5 for x in fl],
          "ratio per seed: " + ", ".join(f"{x:.1f}x" for x in fl))
+    longer = [method(r, "lever-epochs66") for r in rs]
+    if all(longer):
+        fl = [wrapped(m, 0) / wrapped(fm, 0) for m, fm in zip(longer, floors)]
+        out.append("| (not a target) ... with 1.5x the epochs on the high frequency (the lever epochs66-high) | "
+                   f"at most 5x on {sum(x <= 5 for x in fl)} of {len(fl)} seeds | ratio per seed: "
+                   + ", ".join(f"{x:.1f}x" for x in fl) + " |")
     for label, ms in [("the raw s_phi", ens), ("the recalibrated s_phi (height-step model and variance map)", cal)]:
         sp = [[unc(m, f, "spearman") for f in range(3)] for m in ms]
         line(f"Spearman(s_phi, |error|) >= 0.3 on every frequency, {label}", [within(x, 0.3, 1) for x in sp],
