@@ -24,12 +24,13 @@
 #            (the article's, and our recipe's until commit bbc76ff; its
 #            network also gives the MC dropout rows) and 1.5x the epochs on
 #            the high frequency
-# Predictions: ours as an ensemble (raw and recalibrated on the val split),
-# the ensemble of its last two snapshots, each of its snapshots alone, MC
-# dropout (8 passes of the dropout-0.1 high-frequency network; ours, without
-# dropout, for mid and low; raw and recalibrated on the val split), the U-Net, the
-# article recipe's ensemble (raw and recalibrated), FTP; on the test split
-# and on the shifted set. Then bench/accuracy_report.py writes docs/accuracy.md
+# Predictions: ours as an ensemble (raw and recalibrated on the
+# recalibration set), the ensemble of its last two snapshots, each of its
+# snapshots alone, MC dropout (8 passes of the dropout-0.1 high-frequency
+# network; ours, without dropout, for mid and low; raw and recalibrated),
+# the U-Net, the article recipe's ensemble (raw and recalibrated), the
+# levers, FTP; on the test split and on the shifted set; ours, its
+# snapshots, the U-Net and the levers on the judging set. Then bench/accuracy_report.py writes docs/accuracy.md
 # (with HSURE_ACCURACY_EARLIER=DIR, the OUT of an earlier run at a smaller
 # budget, its figures beside this run's: of this script, or of
 # bench/accuracy_levers.sh, the same recipe on the demo's 80 training scenes).
