@@ -227,7 +227,7 @@ TEST(InferCli, InferThenEvaluateATinyTrainedModel) {
   const infer::RecalibrationFor ensemble =
       infer::RecalibrationFor::OfPrediction(infer::PredictionReader(val).attributes(), 0);
   ASSERT_EQ(ensemble.snapshot_files.size(), 2u);
-  const fpp::VarianceMap map = infer::read_variance_map((kDir / "run-high").string(), ensemble);
+  const fpp::VarianceMap map = infer::read_recalibration((kDir / "run-high").string(), ensemble).map;
   EXPECT_FALSE(map.identity());
   const fpp::HeightStepModel model =
       infer::height_step_model_of(*infer::recalibration_for((kDir / "run-high").string(), ensemble));
@@ -249,7 +249,7 @@ TEST(InferCli, InferThenEvaluateATinyTrainedModel) {
   // Fitted again on the recalibrated prediction: the same map, since the fit
   // recomputes the raw variance.
   ASSERT_EQ(run(kEval + " --data " + ds + " --pred val=" + val_recal + " --fit-recalibration val").code, 0);
-  const fpp::VarianceMap refit = infer::read_variance_map((kDir / "run-high").string(), ensemble);
+  const fpp::VarianceMap refit = infer::read_recalibration((kDir / "run-high").string(), ensemble).map;
   ASSERT_EQ(refit.scale.size(), map.scale.size());
   for (std::size_t k = 0; k < map.scale.size(); ++k) {
     EXPECT_DOUBLE_EQ(refit.s2_phi[k], map.s2_phi[k]);
@@ -272,9 +272,9 @@ TEST(InferCli, InferThenEvaluateATinyTrainedModel) {
         << r.output;
     EXPECT_TRUE(same_datasets(single_raw, single, "s2_phi"));
     std::string skipped;
-    EXPECT_TRUE(infer::read_variance_map((kDir / "run-high").string(),
-                                         infer::RecalibrationFor::Of({ensemble.snapshot_files.back()}, 0), &skipped)
-                    .identity());
+    EXPECT_TRUE(infer::read_recalibration((kDir / "run-high").string(),
+                                          infer::RecalibrationFor::Of({ensemble.snapshot_files.back()}, 0), &skipped)
+                    .map.identity());
     EXPECT_NE(skipped.find("the single snapshot"), std::string::npos) << skipped;
     const std::string report = (kDir / "report-kinds").string();
     ASSERT_EQ(
@@ -297,10 +297,10 @@ TEST(InferCli, InferThenEvaluateATinyTrainedModel) {
       ASSERT_EQ(r.code, 0) << r.output;
       EXPECT_EQ(infer::read_recalibration_fits((kDir / "run-high").string()).size(), 2u);
     }
-    const fpp::VarianceMap single_map = infer::read_variance_map((kDir / "run-high").string(), last);
+    const fpp::VarianceMap single_map = infer::read_recalibration((kDir / "run-high").string(), last).map;
     EXPECT_FALSE(single_map.identity());
     EXPECT_NE(single_map.scale, map.scale);
-    const fpp::VarianceMap kept = infer::read_variance_map((kDir / "run-high").string(), ensemble);
+    const fpp::VarianceMap kept = infer::read_recalibration((kDir / "run-high").string(), ensemble).map;
     EXPECT_EQ(kept.s2_phi, map.s2_phi);
     EXPECT_EQ(kept.scale, map.scale);
     const std::string single_recal = (kDir / "val-single-recalibrated.h5").string();
@@ -333,8 +333,8 @@ TEST(InferCli, InferThenEvaluateATinyTrainedModel) {
     for (const auto& fit : fits)
       if (infer::recalibration_mismatch(fit, ensemble).empty()) std::ofstream(file) << fit.dump(2) << "\n";
     EXPECT_EQ(infer::read_recalibration_fits((kDir / "run-high").string()).size(), 1u);
-    EXPECT_EQ(infer::read_variance_map((kDir / "run-high").string(), ensemble).scale, map.scale);
-    EXPECT_TRUE(infer::read_variance_map((kDir / "run-high").string(), last).identity());
+    EXPECT_EQ(infer::read_recalibration((kDir / "run-high").string(), ensemble).map.scale, map.scale);
+    EXPECT_TRUE(infer::read_recalibration((kDir / "run-high").string(), last).map.identity());
     // Written again from there: the old fit kept beside the new one.
     ASSERT_EQ(run(kEval + " --data " + ds + " --pred val=" + single_raw + " --fit-recalibration val").code, 0);
     EXPECT_EQ(infer::read_recalibration_fits((kDir / "run-high").string()).size(), 2u);

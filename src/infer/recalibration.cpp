@@ -155,10 +155,6 @@ fpp::PhaseRecalibration read_recalibration(const std::string& dir, const Recalib
   return {height_step_model_of(*fit), variance_map_of(*fit, model::RunDirectory(dir).recalibration_json())};
 }
 
-fpp::VarianceMap read_variance_map(const std::string& dir, const RecalibrationFor& made, std::string* skipped) {
-  return read_recalibration(dir, made, skipped).map;
-}
-
 void write_recalibration_fits(const std::vector<std::string>& dirs, const std::vector<nlohmann::json>& fits) {
   check(dirs.size() == fits.size(), "one recalibration fit per run directory");
   std::vector<std::pair<std::string, std::string>> files;  // path, new content

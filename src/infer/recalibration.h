@@ -60,9 +60,6 @@ std::optional<nlohmann::json> recalibration_for(const std::string& dir, const Re
 // skipped), read once; the identity when there is none.
 fpp::PhaseRecalibration read_recalibration(const std::string& dir, const RecalibrationFor& made,
                                            std::string* skipped = nullptr);
-// Its variance map alone.
-fpp::VarianceMap read_variance_map(const std::string& dir, const RecalibrationFor& made,
-                                   std::string* skipped = nullptr);
 
 // The height-step model of a fit, applied before its variance map; the
 // identity for a fit without one (written before fits had it). Throws Error
