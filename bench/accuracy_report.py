@@ -276,6 +276,18 @@ def height_split_by_order_errors(prediction, dataset):
     return e[~order].mean(), e[order].sum() / e.sum()
 
 
+def order_free_height(out, seed, name):
+    """height_split_by_order_errors of seed's test-split prediction called name, or None where it is missing."""
+    path = test_prediction(out, seed, name)
+    return height_split_by_order_errors(path, os.path.join(out, "data", "test.h5")) if path else None
+
+
+def best_order_free_snapshot(out, seed, recipe="ours"):
+    """The least height MAE without the order-error pixels over the recipe's snapshots alone (test split)."""
+    rest = [x[0] for x in (order_free_height(out, seed, f"{recipe}-only{k}") for k in range(1, 5)) if x]
+    return min(rest) if rest else None
+
+
 def snapshot_table(reports, snapshots, out):
     """Each snapshot of ours alone beside the ensembles made of them: which snapshots an ensemble should hold."""
     lines = ["| ours, high-frequency network | wrapped MAE high (rad) | order errors (%) | height MAE (mm) "
@@ -284,23 +296,14 @@ def snapshot_table(reports, snapshots, out):
              "|---|---|---|---|---|---|---|---|---|---|"]
     seeds = sorted(reports)
     rs = [reports[seed] for seed in seeds]
-    data = os.path.join(out, "data", "test.h5")
-
-    def split(seed, name):
-        path = test_prediction(out, seed, name)
-        return height_split_by_order_errors(path, data) if path else None
-
     best = [best_snapshot(r, lambda m: get(m, "height_mae_mm")) for r in rs]
-    best_rest = []
-    for seed in seeds:
-        rest = [x[0] for x in (split(seed, f"ours-only{k}") for k in range(1, 5)) if x]
-        best_rest.append(min(rest) if rest else None)
+    best_rest = [best_order_free_snapshot(out, seed) for seed in seeds]
     for label, name in snapshot_rows(snapshots):
         ms = [method(r, name) for r in rs]
         if not any(ms):
             continue
         rel = [get(m, "height_mae_mm") / b if m and b else None for m, b in zip(ms, best)]
-        parts = [split(seed, name) for seed in seeds]
+        parts = [order_free_height(out, seed, name) for seed in seeds]
         lines.append(f"| {label} | " + " | ".join([
             stats([wrapped(m, 0) for m in ms], "{:.4f}"),
             stats([100 * get(m, "fringe_order_error_rate") if m else None for m in ms], "{:.2f}"),
@@ -933,18 +936,12 @@ def wrapped_second_moment(s2):
     return out
 
 
-def wrapped_scale(e, v):
-    """The scale c with mean(m(c v)) = mean(e^2): hsure-eval's fit_variance_scale (the ratio of the means), its
-    search written again. Since m(x) <= x, the plain ratio mean(e^2) / mean(v) is a lower bound of the root,
-    doubled until it brackets it; where even a uniform phase's variance falls short, the scale at which every
-    variance is one's."""
-    import numpy as np
+def doubled_root(excess, lo, v):
+    """hsure-eval's scale search (fit_variance_scale), written again: the root of excess, increasing in the scale
+    c, from a lower bound lo, doubled until it brackets the root and then refined; where the root lies beyond
+    the scale at which every variance c v is a uniform phase's (m within 1e-40 of pi^2 / 3), that scale."""
     from scipy.optimize import brentq
-    r2 = np.mean(e ** 2)
-
-    def excess(c):
-        return np.mean(wrapped_second_moment(c * v)) - r2
-    lo = hi = r2 / np.mean(v)
+    hi = lo
     while excess(hi) < 0:
         if hi * v.min() >= 200:
             return hi
@@ -952,21 +949,19 @@ def wrapped_scale(e, v):
     return lo if hi == lo else brentq(excess, lo, hi)
 
 
+def wrapped_scale(e, v):
+    """The scale c with mean(m(c v)) = mean(e^2) (hsure-eval's fit_variance_scale: the ratio of the means). Since
+    m(x) <= x, the plain ratio mean(e^2) / mean(v) is a lower bound of the root."""
+    import numpy as np
+    r2 = np.mean(e ** 2)
+    return doubled_root(lambda c: np.mean(wrapped_second_moment(c * v)) - r2, r2 / np.mean(v), v)
+
+
 def wrapped_ml_scale(e, v):
     """The scale c with mean(e^2 / m(c v)) = 1 (the Gaussian maximum likelihood, through the wrapped moment;
-    hsure-eval's one scale before variance maps). Since m(x) <= x, mean(e^2 / v) is a lower bound of the root,
-    doubled until it brackets it."""
+    hsure-eval's one scale before variance maps). Since m(x) <= x, mean(e^2 / v) is a lower bound of the root."""
     import numpy as np
-    from scipy.optimize import brentq
-
-    def excess(c):
-        return np.mean(e ** 2 / wrapped_second_moment(c * v)) - 1
-    lo = hi = np.mean(e ** 2 / v)
-    while excess(hi) > 0:
-        if hi * v.min() >= 200:
-            return hi
-        lo, hi = hi, 2 * hi
-    return lo if hi == lo else brentq(excess, lo, hi)
+    return doubled_root(lambda c: 1 - np.mean(e ** 2 / wrapped_second_moment(c * v)), np.mean(e ** 2 / v), v)
 
 
 def variance_map(e, v, bins, scale=wrapped_scale):
@@ -1286,14 +1281,12 @@ def targets(reports, recipe, out_dir=None):
             line(f"{claim} ({what})", [x <= 1 for x in ratio],
                  "ensemble / best snapshot per seed: " + ", ".join(f"{x:.3f}" for x in ratio))
     if out_dir:
-        data = os.path.join(out_dir, "data", "test.h5")
         ratio = []
         for seed in sorted(reports):
-            paths = [test_prediction(out_dir, seed, f"{recipe}-{n}") for n in ["raw"] + [f"only{k}" for k in range(1, 5)]]
-            if all(paths):
-                rest = [height_split_by_order_errors(path, data) for path in paths]
-                if all(rest):
-                    ratio.append(rest[0][0] / min(x[0] for x in rest[1:]))
+            ens_rest = order_free_height(out_dir, seed, f"{recipe}-raw")
+            best_rest = best_order_free_snapshot(out_dir, seed, recipe)
+            if ens_rest and best_rest:
+                ratio.append(ens_rest[0] / best_rest)
         if ratio:
             ok = [x <= 1 for x in ratio]
             out.append("| (not a target) ... the height MAE over the pixels without an order error (the snapshot "
