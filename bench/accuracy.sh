@@ -15,15 +15,16 @@
 # judged again on more scenes than the test split's 18.
 # Networks, each for seeds 1, 2, 3 (every figure is reported as the mean and
 # the range over seeds):
-#   ours     configs/cpu-accuracy.yaml, the three frequencies
+#   ours     configs/cpu-accuracy.yaml, the three frequencies (the high
+#            frequency's network 64 epochs, the others 44: its per_frequency section)
 #   unet     the enhanced U-Net, same recipe, data, budget and seed
 #   article  the article's recipe (configs/cpu-demo.yaml) at the same budget:
-#            44 epochs, four 11-epoch cycles, beta warm-up 16 epochs
+#            44 epochs, four 11-epoch cycles, beta warm-up 16 epochs (the
+#            high frequency: 64 epochs, four 16-epoch cycles, warm-up 24)
 #   levers   ours with one setting changed (on one frequency, the others
 #            from ours, or on all three): dropout 0.1 on the high frequency
 #            (the article's, and our recipe's until commit bbc76ff; its
-#            network also gives the MC dropout rows) and 1.5x the epochs on
-#            the high frequency
+#            network also gives the MC dropout rows)
 # Predictions: ours as an ensemble (raw and recalibrated on the
 # recalibration set), the ensemble of its last two snapshots, each of its
 # snapshots alone, MC dropout (8 passes of the dropout-0.1 high-frequency
@@ -98,16 +99,13 @@ train() {  # run-dir freq seed config [--set ...]
 # the epochs, log-variance rate x10 and x1, detached-mean
 # NLL on the high and the low frequency, beta-NLL on the high and the low,
 # logvar_init 0, uniform cycles, the flip along the fringes) are kept in
-# docs/accuracy.md; those of the demo's scale in docs/accuracy-levers.md.
-# epochs66-high: 1.5x the epochs on the high frequency (a 54-epoch first
-#   cycle, then the same three 4-epoch cycles): does the budget limit the
-#   high-frequency wrapped MAE at today's learning rate?
-LEVERS="dropout01-high epochs66-high"
+# docs/accuracy.md; those of the demo's scale in docs/accuracy-levers.md, and
+# 1.5x the epochs on the high frequency (the lever epochs66-high of the run
+# of commit 294f043) joined the recipe.
+LEVERS="dropout01-high"
 lever_settings() {
   case $1 in
     dropout01-high) echo "--set model.dropout=0.1" ;;
-    epochs66-high) echo "--set train.epochs=66 --set schedule.first_cycle_epochs=54 --set train.snapshots=[54,58,62,66]
-                         --set train.early_stopping_patience=66" ;;
   esac
 }
 # The frequencies a lever changes.
@@ -120,8 +118,17 @@ lever_runs() {  # runs-dir lever
     else echo "--run $1/ours-$freq"; fi
   done
 }
-ARTICLE=(--set train.epochs=44 --set schedule.T_0=11 --set loss.beta_warmup_epochs=16
-         --set "train.snapshots=[11, 22, 33, 44]" --set train.early_stopping_patience=44)
+# The article's recipe at the budget of ours on each frequency: the paper's 80 epochs, 20-epoch cycles and
+# 30-epoch warm-up scaled to 44 epochs (64 on the high frequency, as ours).
+article_settings() {  # frequency
+  if [ "$1" = high ]; then
+    echo "--set train.epochs=64 --set schedule.T_0=16 --set loss.beta_warmup_epochs=24
+          --set train.snapshots=[16,32,48,64] --set train.early_stopping_patience=64"
+  else
+    echo "--set train.epochs=44 --set schedule.T_0=11 --set loss.beta_warmup_epochs=16
+          --set train.snapshots=[11,22,33,44] --set train.early_stopping_patience=44"
+  fi
+}
 # The dataset and split of a test set (test: the test split; shifted, judge: all of that set) into data, split.
 test_set() {
   data=$ID split=test
@@ -144,7 +151,8 @@ for seed in $SEEDS; do
   for freq in high mid low; do
     train "$R/ours-$freq" $freq $seed configs/cpu-accuracy.yaml
     train "$R/unet-$freq" $freq $seed configs/cpu-accuracy.yaml --set model.kind=unet
-    train "$R/article-$freq" $freq $seed configs/cpu-demo.yaml "${ARTICLE[@]}"
+    # shellcheck disable=SC2046  # the settings are words
+    train "$R/article-$freq" $freq $seed configs/cpu-demo.yaml $(article_settings $freq)
   done
   for lever in $LEVERS; do
     for freq in $(lever_frequencies $lever); do

@@ -45,6 +45,24 @@ def recipe(out, run):
             f"beta warm-up {c['loss']['beta_warmup_epochs']} epochs, learning rate {c['optim']['lr']:g}")
 
 
+def per_frequency_recipe(out, name):
+    """recipe() of a network kind's high-frequency run, and of its mid and low runs where they differ."""
+    high, rest = recipe(out, f"{name}-high"), recipe(out, f"{name}-mid")
+    return high if high == rest else f"high frequency: {high}; mid and low: {rest}"
+
+
+# Why the high frequency's networks train longer (configs/cpu-accuracy.yaml's per_frequency section), from the
+# run that measured it as a lever before it joined the recipe.
+LONGER_HIGH = (" The high frequency's longer training joined the recipe after the run of commit 294f043, where it "
+               "was a lever (66 epochs, a 54-epoch first cycle, on the high frequency only, 3 seeds): x0.89 the "
+               "high-frequency wrapped MAE and x0.92 the height MAE on the test split, lower on every seed; on the "
+               "judging set 4.9x / 4.8x / 5.4x the label floor against 5.4x / 5.3x / 6.1x, and the ensemble's "
+               "wrapped MAE high 0.998 / 0.994 / 0.996 of its best snapshot's (44 epochs: 0.993 / 1.001 / 1.058; "
+               "measured afterwards on that run's networks, `hsure-infer measure --snapshots only:k`). "
+               "The U-Net and the article recipe train as long on each frequency, so that every comparison stays at "
+               "the same budget.")
+
+
 def load(out):
     reports = {}
     extras = []
@@ -121,8 +139,6 @@ ROWS = [
     ("ours, ensemble (4 snapshots)", lambda r: method(r, "ours-raw")),
     ("ours, ensemble of the last 2 snapshots", lambda r: method(r, "ours-last2")),
     ("MC dropout (8 passes; high: ours with dropout 0.1, mid and low: ours)", lambda r: method(r, "ours-mc")),
-    ("ours with 66 epochs on the high frequency (the lever epochs66-high), ensemble",
-     lambda r: method(r, "lever-epochs66")),
 ]
 
 
@@ -212,8 +228,6 @@ ORDER_PROBABILITY_ROWS = [("ours, raw", "ours-raw"), ("ours, recalibrated", "our
 # recipe on the frequencies it changes.
 LEVERS = [
     ("dropout 0.1 (model.dropout 0.1: the article's, and ours until commit bbc76ff)", "lever-dropout01", 0),
-    ("66 epochs instead of 44 (a 54-epoch first cycle, then the same three 4-epoch cycles; snapshots 54, 58, 62, "
-     "66: 1.5x the training time)", "lever-epochs66", 0),
 ]
 
 
@@ -1313,12 +1327,6 @@ def targets(reports, recipe, out_dir=None):
     fl = [wrapped(m, 0) / wrapped(fm, 0) for m, fm in zip(ens, floors)]
     line("high-frequency wrapped MAE at most 5x the PSP label floor", [x <= 5 for x in fl],
          "ratio per seed: " + ", ".join(f"{x:.1f}x" for x in fl))
-    longer = [method(r, "lever-epochs66") for r in rs]
-    if all(longer):
-        fl = [wrapped(m, 0) / wrapped(fm, 0) for m, fm in zip(longer, floors)]
-        out.append("| (not a target) ... with 1.5x the epochs on the high frequency (the lever epochs66-high) | "
-                   f"at most 5x on {sum(x <= 5 for x in fl)} of {len(fl)} seeds | ratio per seed: "
-                   + ", ".join(f"{x:.1f}x" for x in fl) + " |")
     for label, ms in [("the raw s_phi", ens), ("the recalibrated s_phi (height-step model and variance map)", cal)]:
         sp = [[unc(m, f, "spearman") for f in range(3)] for m in ms]
         line(f"Spearman(s_phi, |error|) >= 0.3 on every frequency, {label}", [within(x, 0.3, 1) for x in sp],
@@ -1518,11 +1526,12 @@ def main():
            else "the article's joint NLL")
     multiplier = ours_config["optim"]["logvar_lr_multiplier"]
     logvar_lr = multiplier * ours_config["optim"]["lr"]
-    s.append(f"- **ours**: `configs/cpu-accuracy.yaml` ({recipe(out, 'ours-high')}; {nll}; the "
+    s.append(f"- **ours**: `configs/cpu-accuracy.yaml` ({per_frequency_recipe(out, 'ours')}; {nll}; the "
              f"log-variance head starts at -5 and its rows learn {multiplier:g}x faster than the rest, "
-             f"`optim.logvar_lr_multiplier: {multiplier:g}`).")
-    s.append(f"- **article recipe**: `configs/cpu-demo.yaml` at the same budget ({recipe(out, 'article-high')}): "
-             "the article's objective and schedule unchanged but for their length.")
+             f"`optim.logvar_lr_multiplier: {multiplier:g}`).{LONGER_HIGH}")
+    s.append(f"- **article recipe**: `configs/cpu-demo.yaml` at the same budget "
+             f"({per_frequency_recipe(out, 'article')}): the article's objective and schedule unchanged but for their "
+             "length.")
     s.append("- **enhanced U-Net**: ours with `model.kind=unet` (2 outputs, MSE only), its last snapshot.")
     s.append("- Reference: the exact simulated phase and height, over the composite mask.\n")
     s.append("## The article's claims at this scale\n")

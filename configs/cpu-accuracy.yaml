@@ -48,6 +48,17 @@
 #   on every seed, in distribution and on the shifted set; Spearman(s_phi,
 #   |error|) 0.48 / 0.44 / 0.25 against 0.39 / 0.32 / 0.20, and a raw
 #   high-frequency 1-sigma coverage of 0.72 against 0.84.
+# - the high frequency's network trains 64 epochs instead of 44 (a 52-epoch
+#   first cycle, then the same three 4-epoch cycles: per_frequency.high
+#   below; docs/training.md). Its wrapped phase carries the finest fringes
+#   and was the furthest from the label floor; measured by bench/accuracy.sh
+#   on 3 seeds at commit 294f043 (66 epochs, a 54-epoch first cycle): x0.89
+#   the high-frequency wrapped MAE and x0.92 the height MAE, lower on every
+#   seed, and on the judging set an ensemble no worse than its best snapshot
+#   in wrapped MAE on every seed (0.998 / 0.994 / 0.996 of it; at 44 epochs
+#   0.993 / 1.001 / 1.058), for 1.5x that network's training time. The mid
+#   and low frequencies' networks stay at 44: their wrapped MAE is already
+#   within 4x the label floor (2.3x and 3.8x on the judging set).
 # The NLL trains means and variances jointly, as in the article: the
 # detached-mean NLL (the means from the MSE alone), which the first benchmark
 # used, gave a 1.4x larger high-frequency wrapped MAE on every seed.
@@ -89,3 +100,7 @@ precision:
   channels_last: true
 data:
   input_size: [128, 128]
+per_frequency:
+  high:
+    train: {epochs: 64, snapshots: [52, 56, 60, 64], early_stopping_patience: 64}
+    schedule: {first_cycle_epochs: 52}

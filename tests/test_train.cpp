@@ -862,3 +862,51 @@ TEST(Config, EveryKeyTheWriterWritesIsReadBackAndDocumented) {
         EXPECT_EQ(back.at(k2), line2) << "changing " << k << " changed " << k2;
   }
 }
+
+TEST(Config, AFrequencysSectionChangesOnlyItsNetworkAndAnExplicitSetStillWins) {
+  const std::string file =
+      "train: {epochs: 10, snapshots: [5, 10]}\n"
+      "schedule: {T_0: 5}\n"
+      "per_frequency:\n"
+      "  high: {train: {epochs: 20, snapshots: [10, 20]}, schedule: {first_cycle_epochs: 10}}\n"
+      "  low: {model: {width: 8}}\n";
+  const TrainConfig high = parse_train_config(file, "f.yaml", {}, "high");
+  EXPECT_EQ(high.epochs, 20);
+  EXPECT_EQ(high.snapshots, (std::vector<int>{10, 20}));
+  EXPECT_EQ(high.first_cycle_epochs, 10);
+  EXPECT_EQ(high.T_0, 5);  // the file's, where the section is silent
+  EXPECT_EQ(high.width, TrainConfig().width);
+  const TrainConfig mid = parse_train_config(file, "f.yaml", {}, "mid");
+  EXPECT_EQ(mid.epochs, 10);
+  EXPECT_EQ(mid.first_cycle_epochs, TrainConfig().first_cycle_epochs);
+  EXPECT_EQ(parse_train_config(file, "f.yaml", {}, "low").width, 8);
+  EXPECT_EQ(to_yaml(parse_train_config(file, "f.yaml")), to_yaml(mid));
+  // The written configuration is the resolved one, with no section left.
+  EXPECT_EQ(to_yaml(high).find("per_frequency"), std::string::npos);
+  EXPECT_EQ(to_yaml(parse_train_config(to_yaml(high), "written")), to_yaml(high));
+  // A --set of a key wins over the section; --set per_frequency.* edits it.
+  const TrainConfig short_high = parse_train_config(file, "f.yaml", {"train.epochs=4", "train.snapshots=[4]"}, "high");
+  EXPECT_EQ(short_high.epochs, 4);
+  EXPECT_EQ(short_high.snapshots, (std::vector<int>{4}));
+  EXPECT_EQ(short_high.first_cycle_epochs, 10);
+  EXPECT_EQ(parse_train_config(file, "f.yaml", {"per_frequency.high.model.width=12"}, "high").width, 12);
+  EXPECT_EQ(parse_train_config(file, "f.yaml", {"per_frequency.mid.model.width=12"}, "mid").width, 12);
+  // A misspelt key under another frequency's section is refused too, with the section named.
+  try {
+    parse_train_config(file + "  mid: {train: {epoch: 3}}\n", "f.yaml", {}, "high");
+    ADD_FAILURE() << "a misspelt key under per_frequency.mid was accepted";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("per_frequency.mid"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("train.epoch"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(parse_train_config(file + "  hihg: {train: {epochs: 3}}\n", "f.yaml", {}, "high"), Error);
+  EXPECT_THROW(parse_train_config("per_frequency: [high]\n", "f.yaml", {}, "high"), Error);
+  EXPECT_THROW(parse_train_config("per_frequency: {high: 3}\n", "f.yaml", {}, "high"), Error);
+  // Our recipe: the high frequency trains longer, the others as the file says.
+  const TrainConfig recipe_high = load_train_config(HSURE_SOURCE_DIR "/configs/cpu-accuracy.yaml", {}, "high");
+  const TrainConfig recipe_mid = load_train_config(HSURE_SOURCE_DIR "/configs/cpu-accuracy.yaml", {}, "mid");
+  EXPECT_GT(recipe_high.epochs, recipe_mid.epochs);
+  EXPECT_EQ(recipe_high.snapshots.back(), recipe_high.epochs);
+  EXPECT_EQ(recipe_mid.snapshots.back(), recipe_mid.epochs);
+  EXPECT_EQ(recipe_high.lr, recipe_mid.lr);
+}

@@ -143,7 +143,7 @@ int main(int argc, char** argv) {
       config = hsure::train::parse_train_config(hsure::train::checkpoint_config(last), last, overrides);
     } else {
       hsure::check(!config_path.empty(), "--config is required unless --resume is given");
-      config = hsure::train::load_train_config(config_path, overrides);
+      config = hsure::train::load_train_config(config_path, overrides, freq);
     }
     torch::Device dev = torch::kCPU;
     if (device == "cuda" || (device == "auto" && torch::cuda::is_available())) {

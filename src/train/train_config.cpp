@@ -2,6 +2,9 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include <optional>
+#include <regex>
+
 #include "util/config.h"
 
 namespace hsure::train {
@@ -65,22 +68,81 @@ TrainConfig from_node(YAML::Node node, const std::string& name) {
   }
   return c;
 }
+
+// Copies every key of `settings` over `node`, descending into the maps both
+// hold, so that a frequency's section changes only the keys it names.
+void merge_over(YAML::Node node, const YAML::Node& settings, const std::string& where) {
+  check(settings.IsMap(), where + " must be a mapping of sections to settings (see docs/training.md)");
+  for (const auto& kv : settings) {
+    const std::string key = kv.first.as<std::string>();
+    YAML::Node target = node[key];
+    if (kv.second.IsMap() && target.IsDefined() && target.IsMap()) {
+      merge_over(target, kv.second, where + "." + key);
+    } else {
+      node[key] = YAML::Clone(kv.second);
+    }
+  }
+}
+
+// The configuration of `frequency`'s network: the file's settings, then its
+// `per_frequency.<frequency>` section over them, then the command line's
+// --set over both (an explicit --set wins; --set per_frequency.* edits the
+// section itself). Every frequency's section is read and checked, not only
+// the one in use, so a misspelt key under another frequency is refused too.
+TrainConfig resolve(YAML::Node node, const std::string& name, const std::vector<std::string>& overrides,
+                    const std::string& frequency) {
+  std::vector<std::string> later;
+  for (const auto& o : overrides) {
+    if (o.rfind("per_frequency.", 0) == 0) {
+      apply_override(node, o);
+    } else {
+      later.push_back(o);
+    }
+  }
+  YAML::Node per_frequency;
+  if (node.IsMap() && node["per_frequency"]) {
+    per_frequency = YAML::Clone(node["per_frequency"]);
+    node.remove("per_frequency");
+    check(per_frequency.IsMap(), "training config '" + name +
+                                     "': per_frequency must map frequency names (high, mid, low) to settings (see "
+                                     "docs/training.md)");
+  }
+  static const std::regex kFrequencyName("high|mid|low|f[1-9][0-9]*");
+  std::optional<TrainConfig> chosen;
+  for (const auto& kv : per_frequency) {
+    const std::string f = kv.first.as<std::string>();
+    const std::string where = "training config '" + name + "': per_frequency." + f;
+    check(std::regex_match(f, kFrequencyName),
+          where + " names no frequency: the names are high, mid and low (f1..fN for more than three)");
+    YAML::Node merged = YAML::Clone(node);
+    merge_over(merged, kv.second, where);
+    if (f == frequency) {
+      for (const auto& o : later) apply_override(merged, o);
+      chosen = from_node(merged, name + " (per_frequency." + f + ")");
+    } else {
+      from_node(merged, name + " (per_frequency." + f + ")");
+    }
+  }
+  if (chosen) return *chosen;
+  for (const auto& o : later) apply_override(node, o);
+  return from_node(node, name);
+}
 }  // namespace
 
-TrainConfig load_train_config(const std::string& path, const std::vector<std::string>& overrides) {
-  return from_node(load_yaml_with_overrides(path, overrides), path);
+TrainConfig load_train_config(const std::string& path, const std::vector<std::string>& overrides,
+                              const std::string& frequency) {
+  return resolve(load_yaml(path), path, overrides, frequency);
 }
 
 TrainConfig parse_train_config(const std::string& text, const std::string& name,
-                               const std::vector<std::string>& overrides) {
+                               const std::vector<std::string>& overrides, const std::string& frequency) {
   YAML::Node node;
   try {
     node = YAML::Load(text);
   } catch (const YAML::Exception& e) {
     throw Error("cannot parse training config '" + name + "': " + e.what());
   }
-  for (const auto& o : overrides) apply_override(node, o);
-  return from_node(node, name);
+  return resolve(node, name, overrides, frequency);
 }
 
 std::string to_yaml(const TrainConfig& c) {
