@@ -1245,6 +1245,44 @@ def val_picked_snapshot(out, seed, recipe, freq="high"):
     return 1 + min(range(len(epochs)), key=lambda k: val[epochs[k]])
 
 
+def snapshot_weighting_text(out, test, inspect):
+    """Why the snapshots are not weighted by their validation NLL, from this run's metrics.jsonl and snapshots."""
+    import yaml
+    gaps, spreads, same = [], [], []
+    for seed in sorted(test):
+        run = os.path.join(out, "runs", f"s{seed}", "ours-high")
+        epochs = yaml.safe_load(open(os.path.join(run, "config.yaml")))["train"]["snapshots"]
+        nll = {d["epoch"]: d["val_nll"] for d in epochs_of(os.path.join(run, "metrics.jsonl"))}
+        at = sorted(nll[e] for e in epochs)
+        gaps.append(at[1] - at[0])
+        spreads.append(at[-1] - at[0])
+        best_nll = 1 + min(range(len(epochs)), key=lambda k: nll[epochs[k]])
+        same.append(best_nll == val_picked_snapshot(out, seed, "ours"))
+    split = inspect.get("split", {})
+    n = split.get("val", 0) * inspect["height"] * inspect["width"] * inspect.get("mask_fraction", 1.0)
+    # How each later snapshot compares with the one before (high-frequency wrapped MAE, per seed).
+    falls, last_best = [], []
+    for r in test.values():
+        w = [wrapped(method(r, f"ours-only{k}"), 0) if method(r, f"ours-only{k}") else None for k in range(1, 5)]
+        if all(x is not None for x in w):
+            falls.append(all(b < a for a, b in zip(w, w[1:])))
+            last_best.append(w[-1] == min(w))
+    improving = (f"alone, the last snapshot has the lowest high-frequency wrapped MAE on {sum(last_best)} of "
+                 f"{len(last_best)} seeds, and it falls from each snapshot to the next on {sum(falls)} of "
+                 f"{len(falls)} (the snapshot table)")
+    return ("- Snapshot weighting by validation NLL: not implemented, because on a validation split of this size it "
+            "is a selection. Weights in proportion to each snapshot's likelihood on val (Bayesian model averaging) "
+            f"are exp(-n x mean NLL) over its n of about {n:,.0f} pixels, and the high-frequency snapshots' mean "
+            f"validation NLL differ by {min(spreads):.3f}-{max(spreads):.3f} nat between the best and the worst "
+            f"(their metrics.jsonl; the best and the next by {min(gaps):.4f} nat or more), so the weights differ by "
+            f"a factor of e^-{n * min(gaps):.0f} or more: nearly all of it goes to the snapshot of lowest validation "
+            f"NLL (on {sum(same)} of {len(same)} seeds also the one of lowest validation loss, which is compared "
+            "with the ensemble in the targets table, \"the ensemble against the high-frequency snapshot with the "
+            "lowest validation loss\"). A softer weighting needs a temperature fitted on yet another held-out set. "
+            "Snapshot selection was measured instead (the ensemble of the last 2 snapshots, `hsure-infer measure "
+            f"--snapshots 2`, in the tables above); {improving}.")
+
+
 def verdict(oks):
     """A claim or target judged per seed: it holds only if it holds on every seed; either way, on how many."""
     oks = [bool(x) for x in oks]
@@ -1818,18 +1856,7 @@ def main():
              "6.2x the label floor against 6.5x / 5.5x / 5.9x at 144 scenes (80 scenes: 8.6x on the mean, the "
              "earlier-run table). Past 144 scenes the data no longer lowers the error at this width and "
              "number of epochs; 1.4x more training time bought nothing here.")
-    s.append("- Snapshot weighting by validation NLL: not implemented, because on a validation split of this size it "
-             "is a selection. Weights in proportion to each snapshot's likelihood on val (Bayesian model averaging) "
-             "are exp(-n x mean NLL) over its n of about 290,000 pixels, and the high-frequency snapshots' mean "
-             "validation NLL differ by 0.002-0.07 nat (their metrics.jsonl), so the weights differ by "
-             "a factor of e^-460 or more: all of it goes to the snapshot of lowest validation NLL (on every seed "
-             "there also the one of lowest validation loss), which is compared with the ensemble in the targets table (\"the ensemble against the high-frequency snapshot with the "
-             "lowest validation loss\"). A softer weighting needs a temperature fitted on yet another held-out "
-             "set. Snapshot selection was measured instead (the "
-             "ensemble of the last 2 snapshots, `hsure-infer measure --snapshots 2`, in the tables above): the "
-             "snapshots still improve from one cycle to the next at this budget (the snapshot table: the high-frequency "
-             "wrapped MAE falls from each snapshot to the next), so the earlier "
-             "ones pull an average of all four down.\n")
+    s.append(snapshot_weighting_text(out, reports["test"], inspect) + "\n")
     s.append("## How this page is made\n")
     s.append("`bench/accuracy.sh [OUT]` simulates the four datasets (the training data with its val and test "
              "splits, the shifted set, the recalibration set and the judging set), trains every network "

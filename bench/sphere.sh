@@ -15,7 +15,8 @@
 # `--distortion none`, as in the test. Training set: 100 scenes of
 # configs/scenes/demo.yaml rendered on the *recovered* calibration (as a user
 # does, docs/your-rig.md), one network per frequency with
-# configs/cpu-accuracy.yaml at 256 x 256 (seed 1; 44 epochs of 80 images, about
+# configs/cpu-accuracy.yaml at 256 x 256 (seed 1; 80 training images, 44 epochs,
+# 64 for the high frequency since commit f62466d; about
 # 4 min per network on 2 cores). Measured: 6 scenes of one
 # sphere each, rendered by the true rig, imported once with the recovered and
 # once with the exact calibration. Run it alone: two heavy jobs on 2 cores

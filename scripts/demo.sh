@@ -37,6 +37,17 @@ if ! "$DATA" inspect "$OUT/data/sequence.h5" > /dev/null 2>&1; then
     --out "$OUT/data/sequence.h5"
 fi
 
+# Networks of another recipe are not this demo's: where configs/cpu-accuracy.yaml has changed since the
+# networks in $OUT/runs were trained (or they predate this record), train them again, and predict again from
+# them (the datasets stay).
+recipe_sum=$(sha256sum configs/cpu-accuracy.yaml | cut -d' ' -f1)
+if [ -d "$OUT/runs" ] && [ "$(cat "$OUT/runs/recipe.sha256" 2> /dev/null)" != "$recipe_sum" ]; then
+  echo "demo: the networks in $OUT/runs were not trained with today's configs/cpu-accuracy.yaml:" \
+    "training them again (the datasets are kept)"
+  rm -rf "$OUT/runs" "$OUT/pred"
+fi
+mkdir -p "$OUT/runs"
+echo "$recipe_sum" > "$OUT/runs/recipe.sha256"
 # A run is complete when its run.json says so.
 completed() { [ -f "$1/run.json" ] && grep -q '"status": "\(completed\|early_stopped\)"' "$1/run.json"; }
 for freq in high mid low; do
