@@ -1236,34 +1236,36 @@ def scenes_needed(out, seeds):
     return "\n".join(lines)
 
 
-def val_picked_snapshot(out, seed, recipe, freq="high"):
-    """1-based index of the run's snapshot with the lowest validation loss (metrics.jsonl at its epoch)."""
+def at_snapshots(out, seed, recipe, key, freq="high"):
+    """The run's metrics.jsonl value of key at each of its snapshots' epochs, in snapshot order."""
     import yaml
     run = os.path.join(out, "runs", f"s{seed}", f"{recipe}-{freq}")
     epochs = yaml.safe_load(open(os.path.join(run, "config.yaml")))["train"]["snapshots"]
-    val = {d["epoch"]: d["val_loss"] for d in epochs_of(os.path.join(run, "metrics.jsonl"))}
-    return 1 + min(range(len(epochs)), key=lambda k: val[epochs[k]])
+    by_epoch = {d["epoch"]: d[key] for d in epochs_of(os.path.join(run, "metrics.jsonl"))}
+    return [by_epoch[e] for e in epochs]
+
+
+def val_picked_snapshot(out, seed, recipe, freq="high"):
+    """1-based index of the run's snapshot with the lowest validation loss (metrics.jsonl at its epoch)."""
+    val = at_snapshots(out, seed, recipe, "val_loss", freq)
+    return 1 + val.index(min(val))
 
 
 def snapshot_weighting_text(out, test, inspect):
     """Why the snapshots are not weighted by their validation NLL, from this run's metrics.jsonl and snapshots."""
-    import yaml
     gaps, spreads, same = [], [], []
     for seed in sorted(test):
-        run = os.path.join(out, "runs", f"s{seed}", "ours-high")
-        epochs = yaml.safe_load(open(os.path.join(run, "config.yaml")))["train"]["snapshots"]
-        nll = {d["epoch"]: d["val_nll"] for d in epochs_of(os.path.join(run, "metrics.jsonl"))}
-        at = sorted(nll[e] for e in epochs)
+        nll = at_snapshots(out, seed, "ours", "val_nll")
+        at = sorted(nll)
         gaps.append(at[1] - at[0])
         spreads.append(at[-1] - at[0])
-        best_nll = 1 + min(range(len(epochs)), key=lambda k: nll[epochs[k]])
-        same.append(best_nll == val_picked_snapshot(out, seed, "ours"))
+        same.append(1 + nll.index(at[0]) == val_picked_snapshot(out, seed, "ours"))
     split = inspect.get("split", {})
     n = split.get("val", 0) * inspect["height"] * inspect["width"] * inspect.get("mask_fraction", 1.0)
     # How each later snapshot compares with the one before (high-frequency wrapped MAE, per seed).
     falls, last_best = [], []
     for r in test.values():
-        w = [wrapped(method(r, f"ours-only{k}"), 0) if method(r, f"ours-only{k}") else None for k in range(1, 5)]
+        w = [wrapped(method(r, f"ours-only{k}"), 0) for k in range(1, 5)]
         if all(x is not None for x in w):
             falls.append(all(b < a for a, b in zip(w, w[1:])))
             last_best.append(w[-1] == min(w))
