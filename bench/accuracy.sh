@@ -79,13 +79,17 @@ train() {  # run-dir freq seed config [--set ...]
   local resume=()
   [ -f "$run/checkpoints/last.pt" ] && resume=(--resume)
   log "training $(basename "$run")"
+  local t0
+  t0=$(date +%s)
   if ((${#resume[@]})); then
     "$TRAIN" --data "$ID" --freq "$freq" --out "$run" --quiet --resume > /dev/null
   else
     "$TRAIN" --config "$config" --data "$ID" --freq "$freq" --out "$run" --quiet --set train.seed="$seed" "$@" \
       > /dev/null
   fi
+  training_s=$((training_s + $(date +%s) - t0))
 }
+training_s=0  # this invocation's seconds in train(): the report separates them from the rest
 # Levers, each one setting of ours changed on one frequency's network (the
 # other two from ours), named NAME-FREQUENCY (FREQUENCY "all": on the three):
 # dropout01-high: dropout 0.1, which our recipe dropped after the run of
@@ -244,8 +248,10 @@ for seed in $SEEDS; do
   fi
   log "seed $seed done after $(( ($(date +%s) - start_s) / 60 )) min"
 done
-# One line per invocation: a resumed benchmark reports the sum.
+# One line per invocation: a resumed benchmark reports the sum; beside it,
+# the seconds each invocation spent training.
 echo $(( $(date +%s) - start_s )) >> "$OUT/report/seconds_per_invocation"
+echo "$training_s" >> "$OUT/report/training_seconds_per_invocation"
 # HSURE_ACCURACY_EARLIER: the OUT of an earlier run at a smaller budget, set beside this one.
 /usr/bin/python3 bench/accuracy_report.py "$OUT" docs/accuracy.md ${HSURE_ACCURACY_EARLIER:+"$HSURE_ACCURACY_EARLIER"}
 log "wrote docs/accuracy.md"

@@ -559,7 +559,31 @@ def last_snapshot(out, seed, freq):
     state = torch.jit.load(snaps[-1]).state_dict()
     net.load_state_dict({name[len("model."):]: v for name, v in state.items()
                          if name.startswith("model.") and "num_batches_tracked" not in name})
+    for k, up in enumerate(net.up):
+        net.up[k] = ShuffledUpsampling(up)
     return net, c["loss"]["logvar_min"], c["loss"]["logvar_max"]
+
+
+def ShuffledUpsampling(up):
+    """The network's ConvTranspose2d(kernel 2, stride 2) as the equal 1 x 1 convolution to 4x the channels then
+    a pixel shuffle: each 2 x 2 block of its output is a linear map of one input pixel, so the two agree to float
+    rounding, and Debian's PyTorch 1.13 runs the transposed convolution 5-8x slower than this at these sizes
+    (most of this page's time in the tables that run snapshots)."""
+    import torch
+    import torch.nn.functional as F
+
+    class Shuffled(torch.nn.Module):
+        def __init__(self):
+            super().__init__()
+            cin, cout = up.weight.shape[:2]
+            # weight (cin, cout, 2, 2) -> (cout * 4, cin, 1, 1), output channel o * 4 + 2 a + b: pixel_shuffle's order.
+            self.weight = torch.nn.Parameter(up.weight.detach().permute(1, 2, 3, 0).reshape(cout * 4, cin, 1, 1))
+            self.bias = torch.nn.Parameter(up.bias.detach().clone())
+
+        def forward(self, x):
+            return F.pixel_shuffle(F.conv2d(x, self.weight), 2) + self.bias.view(1, -1, 1, 1)
+
+    return Shuffled()
 
 
 def each_last_snapshot(out, seeds):
@@ -760,6 +784,19 @@ def training_minutes(out, recipes=None):
     for pattern in [f"{r}-*" for r in recipes] if recipes else ["*"]:
         for path in glob.glob(os.path.join(out, "runs", "s*", pattern, "metrics.jsonl")):
             total += sum(d["seconds"] for d in epochs_of(path))
+    return total / 60
+
+
+def training_wall_minutes(out):
+    """Minutes of wall time of every network's training: its train.log from the first line to the last (a
+    network resumed in a later invocation counts the time between the two as well, so this errs high)."""
+    import datetime
+    total = 0.0
+    for path in glob.glob(os.path.join(out, "runs", "s*", "*", "train.log")):
+        stamps = [datetime.datetime.strptime(line[1:24], "%Y-%m-%d %H:%M:%S.%f")
+                  for line in open(path) if line.startswith("[20")]
+        if stamps:
+            total += (stamps[-1] - stamps[0]).total_seconds()
     return total / 60
 
 
@@ -1524,6 +1561,13 @@ def main():
         if os.path.exists(path):
             runs += [int(x) for x in open(path).read().split()]
     seconds = sum(runs) if runs else None
+    # The seconds each invocation spent training (runs of bench/accuracy.sh before it was recorded have none).
+    training_path = os.path.join(out, "report", "training_seconds_per_invocation")
+    trained = ([int(x) for x in open(training_path).read().split()] if os.path.exists(training_path) else [])
+    clean_start = None
+    if runs and len(trained) == len(runs):
+        outside = sum(runs) - sum(trained)
+        clean_start = (outside / 60, training_wall_minutes(out))
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout.strip()
     any_report = reports["test"][seeds[0]]
     s = []
@@ -1535,7 +1579,12 @@ def main():
              + (f", {seconds / 60:.0f} min of the script ({len(runs)} invocation{'s' if len(runs) > 1 else ''}: "
                 + ", ".join(f"{x / 60:.0f}" for x in runs) + " min; networks an invocation finds completed and "
                 "unchanged by the settings are reused, not trained again) and @REPORT_MIN@ min for this page's "
-                "tables and verdicts (`bench/accuracy_report.py`, after the last invocation): @TOTAL_MIN@ min in all"
+                "tables and verdicts (`bench/accuracy_report.py`, after the last invocation)"
+                + (f"; from a clean start: {sum(clean_start):.0f} min of the script (its time outside training, "
+                   f"{clean_start[0]:.0f} min: simulation, predictions and evaluations, measured over its "
+                   f"invocations; plus the training of every network, {clean_start[1]:.0f} min: each network's "
+                   "train.log from its first line to its last) and @REPORT_MIN@ min for this page: @CLEAN_MIN@ min "
+                   "in all" if clean_start else ": @TOTAL_MIN@ min in all")
                 if seconds else "") + ". "
              "Each cell is the mean over the seeds with the range [min, max] beside it. "
              f"Training time of every network on this page, from a clean start: {training_minutes(out):.0f} min, "
@@ -1871,6 +1920,8 @@ def main():
     report_s = time.monotonic() - start
     page = "\n".join(s).replace("@REPORT_MIN@", f"{report_s / 60:.0f}")
     page = page.replace("@TOTAL_MIN@", f"{((seconds or 0) + report_s) / 60:.0f}")
+    if clean_start:
+        page = page.replace("@CLEAN_MIN@", f"{sum(clean_start) + report_s / 60:.0f}")
     open(doc, "w").write(page + "\n")
 
 

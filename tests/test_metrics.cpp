@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <functional>
+#include <numeric>
 #include <random>
 
 #include "eval/evaluate.h"
@@ -19,6 +21,81 @@ TEST(Metrics, CorrelationsAgainstHandComputedValues) {
   EXPECT_NEAR(spearman(x, y), pearson(x, {1, 2.5, 4.5, 2.5, 4.5}), 1e-12);
   EXPECT_NEAR(spearman({1, 2, 3}, {10, 200, 3000}), 1.0, 1e-12);
   EXPECT_NEAR(spearman({1, 2, 3}, {3, 2, 1}), -1.0, 1e-12);
+}
+
+// The metrics that walk the pixels in sorted order (ranks, reliability, ENCE
+// bins, sparsification) against their definitions computed by brute force,
+// on values with many ties, negative values and both zeros.
+TEST(Metrics, SortedMetricsMatchTheirBruteForceDefinitions) {
+  std::mt19937_64 rng(7);
+  std::uniform_int_distribution<int> level(-40, 40);
+  const int n = 1500;
+  std::vector<double> x(n), y(n), r(n), sigma(n);
+  for (int i = 0; i < n; ++i) {
+    x[i] = 0.25 * level(rng);  // ~80 distinct values: every value tied many times
+    y[i] = i % 7 == 0 ? (i % 2 ? -0.0 : 0.0) : 1e-3 * level(rng);
+    r[i] = 0.01 * level(rng);
+    sigma[i] = 0.05 + 0.01 * std::abs(level(rng));  // ties too
+  }
+  // Ranks by their definition: 1 + the number below + half the number of the others tied.
+  const auto brute_ranks = [](const std::vector<double>& v) {
+    std::vector<double> rk(v.size());
+    for (std::size_t i = 0; i < v.size(); ++i) {
+      double below = 0, tied = 0;
+      for (double w : v) {
+        below += w < v[i];
+        tied += w == v[i];
+      }
+      rk[i] = 1 + below + 0.5 * (tied - 1);
+    }
+    return rk;
+  };
+  EXPECT_NEAR(spearman(x, y), pearson(brute_ranks(x), brute_ranks(y)), 1e-12);
+  EXPECT_NEAR(spearman(y, x), spearman(x, y), 1e-12);
+
+  const auto m = uncertainty_metrics(r, sigma);
+  std::vector<double> abs_r(n);
+  for (int i = 0; i < n; ++i) abs_r[i] = std::abs(r[i]);
+  EXPECT_NEAR(m.spearman, pearson(brute_ranks(sigma), brute_ranks(abs_r)), 1e-12);
+  // Reliability: the fraction of |r| / sigma at or below each level's quantile, counted directly.
+  for (std::size_t k = 1; k + 1 < m.levels.size(); ++k) {
+    const double q = normal_quantile(0.5 * (1 + m.levels[k]));
+    int inside = 0;
+    for (int i = 0; i < n; ++i) inside += abs_r[i] / sigma[i] <= q;
+    EXPECT_DOUBLE_EQ(m.observed[k], static_cast<double>(inside) / n) << "level " << m.levels[k];
+  }
+  // The oracle's sparsification: removing the largest errors first depends
+  // only on the values removed, so it is the same for every order of ties.
+  std::vector<double> sorted = abs_r;
+  std::sort(sorted.begin(), sorted.end(), std::greater<>());
+  const double full = std::accumulate(sorted.begin(), sorted.end(), 0.0) / n;
+  for (std::size_t k = 0; k < m.fractions.size(); ++k) {
+    const auto removed = static_cast<std::size_t>(std::floor(m.fractions[k] * n));
+    const double rest = std::accumulate(sorted.begin() + static_cast<std::ptrdiff_t>(removed), sorted.end(), 0.0);
+    EXPECT_NEAR(m.oracle[k], rest / (n - removed) / full, 1e-12);
+  }
+  // ENCE where every sigma differs (no tie crosses a bin's edge): bins of the sorted sigma by hand.
+  std::vector<double> s_distinct(n);
+  for (int i = 0; i < n; ++i) s_distinct[i] = 0.05 + 1e-4 * ((i * 37) % n);
+  std::vector<int> idx(n);
+  std::iota(idx.begin(), idx.end(), 0);
+  std::sort(idx.begin(), idx.end(), [&](int a, int b) { return s_distinct[a] < s_distinct[b]; });
+  UncertaintyOptions o;
+  double ence = 0;
+  for (int b = 0; b < o.ence_bins; ++b) {
+    double mv = 0, mse = 0;
+    const int lo = n * b / o.ence_bins, hi = n * (b + 1) / o.ence_bins;
+    for (int k = lo; k < hi; ++k) {
+      mv += s_distinct[idx[k]] * s_distinct[idx[k]];
+      mse += r[idx[k]] * r[idx[k]];
+    }
+    ence += std::abs(std::sqrt(mv / (hi - lo)) - std::sqrt(mse / (hi - lo))) / std::sqrt(mv / (hi - lo));
+  }
+  EXPECT_NEAR(uncertainty_metrics(r, s_distinct, o).ence, ence / o.ence_bins, 1e-12);
+  // A residual that is not finite is refused, not sorted.
+  std::vector<double> bad = r;
+  bad[3] = NAN;
+  EXPECT_THROW(uncertainty_metrics(bad, sigma), hsure::Error);
 }
 
 TEST(Metrics, NormalQuantileIsTheInverseCdf) {

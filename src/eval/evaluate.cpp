@@ -1,10 +1,15 @@
 #include "eval/evaluate.h"
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
+#include <exception>
 #include <filesystem>
+#include <functional>
 #include <optional>
 #include <sstream>
+#include <thread>
+#include <vector>
 
 #include "data/dataset.h"
 #include "eval/metrics.h"
@@ -99,6 +104,29 @@ void check_made_on(const infer::PredictionReader& p, const std::string& file, co
     check(p.scene_index(r) >= 0 && p.scene_index(r) < ds.size(),
           "'" + file + "': frame " + std::to_string(r) + " names scene " + std::to_string(p.scene_index(r)) + " but '" +
               data + "' has " + std::to_string(ds.size()) + " scenes");
+}
+
+// Runs every task, on as many threads as the machine has cores, and
+// rethrows the first task's exception once all have finished.
+void run_side_by_side(std::vector<std::function<void()>>& tasks) {
+  const std::size_t threads = std::min<std::size_t>(tasks.size(), std::max(1u, std::thread::hardware_concurrency()));
+  std::atomic<std::size_t> next{0};
+  std::vector<std::exception_ptr> errors(tasks.size());
+  const auto work = [&] {
+    for (std::size_t k = next++; k < tasks.size(); k = next++) {
+      try {
+        tasks[k]();
+      } catch (...) {
+        errors[k] = std::current_exception();
+      }
+    }
+  };
+  std::vector<std::thread> pool;
+  for (std::size_t t = 1; t < threads; ++t) pool.emplace_back(work);
+  work();
+  for (auto& t : pool) t.join();
+  for (const auto& e : errors)
+    if (e) std::rethrow_exception(e);
 }
 
 nlohmann::json evaluate_one(const infer::PredictionReader& p, const data::DatasetReader& ds, int ence_bins) {
@@ -199,20 +227,36 @@ nlohmann::json evaluate_one(const infer::PredictionReader& p, const data::Datase
     if (label != 255) j["height_mae_mm_by_object"][std::to_string(label)] = finite_or_null(a.mae());
   UncertaintyOptions uo;
   uo.ence_bins = ence_bins;
+  // The metrics of each frequency and residual, independent of each other,
+  // computed side by side; the report is assembled in order afterwards.
+  std::vector<std::optional<UncertaintyMetrics>> phi(nf), n_metrics(nf), d_metrics(nf);
+  std::vector<nlohmann::json> phi_interval(nf);
+  std::vector<std::function<void()>> tasks;
+  for (std::size_t i = 0; i < nf; ++i) {
+    if (!unc || r_phi[i].size() < 2) continue;
+    tasks.emplace_back([&, i] { phi[i] = uncertainty_metrics(r_phi[i], s_phi[i], uo); });
+    if (r_n[i].size() >= 2) {
+      tasks.emplace_back([&, i] { n_metrics[i] = uncertainty_metrics(r_n[i], s_n[i], uo); });
+      tasks.emplace_back([&, i] { d_metrics[i] = uncertainty_metrics(r_d[i], s_d[i], uo); });
+    }
+    if (intervals[i])
+      tasks.emplace_back([&, i] {
+        phi_interval[i] = recalibrated_interval_metrics(intervals[i]->interval, r_phi[i], s_phi_base[i], uo);
+      });
+  }
+  run_side_by_side(tasks);
   for (std::size_t i = 0; i < nf; ++i) {
     nlohmann::json f = {
         {"name", fpp::FringeSet::frequency_name(i, nf)},
         {"wrapped_phase_mae_rad", finite_or_null(wrapped[i].mae())},
         {"unwrapped_phase_mae_rad", finite_or_null(unwrapped[i].mae())},
         {"fringe_order_error_rate", unwrapped[i].n ? static_cast<double>(order_err[i]) / unwrapped[i].n : 0.0}};
-    if (unc && r_phi[i].size() >= 2) {
-      f["uncertainty"]["phi"] = uncertainty_metrics(r_phi[i], s_phi[i], uo).to_json();
-      if (intervals[i])
-        f["uncertainty"]["phi_interval_recalibrated"] =
-            recalibrated_interval_metrics(intervals[i]->interval, r_phi[i], s_phi_base[i], uo);
-      if (r_n[i].size() >= 2) {
-        f["uncertainty"]["n"] = uncertainty_metrics(r_n[i], s_n[i], uo).to_json();
-        f["uncertainty"]["d"] = uncertainty_metrics(r_d[i], s_d[i], uo).to_json();
+    if (phi[i]) {
+      f["uncertainty"]["phi"] = phi[i]->to_json();
+      if (intervals[i]) f["uncertainty"]["phi_interval_recalibrated"] = phi_interval[i];
+      if (n_metrics[i]) {
+        f["uncertainty"]["n"] = n_metrics[i]->to_json();
+        f["uncertainty"]["d"] = d_metrics[i]->to_json();
       }
     }
     j["frequencies"].push_back(f);
@@ -429,24 +473,33 @@ nlohmann::json fit_recalibration(const std::string& prediction, const std::strin
   nlohmann::json out;
   std::vector<std::string> dirs;
   std::vector<nlohmann::json> fits;
+  // The frequencies' fits, independent of each other, side by side.
+  std::vector<fpp::HeightStepModel> model(nf);
+  std::vector<fpp::VarianceMap> map(nf);
+  std::vector<IntervalRecalibration> interval(nf);
+  std::vector<std::function<void()>> tasks;
   for (std::size_t i = 0; i < nf; ++i) {
     const std::string name = fpp::FringeSet::frequency_name(i, nf);
     check(!residual[i].empty(), "no valid pixel to fit the recalibration of the " + name + " frequency");
-    fpp::HeightStepModel model;
-    fpp::VarianceMap map;
-    std::vector<double> s2_step(s2_raw[i].size()), sigma_step(s2_raw[i].size());
-    try {
-      model = fit_height_step_model(residual[i], s2_raw[i], step_mm[i]);
-      for (std::size_t k = 0; k < s2_step.size(); ++k) {
-        s2_step[k] = model.apply(s2_raw[i][k], step_mm[i][k]);
-        sigma_step[k] = std::sqrt(s2_step[k]);
+    tasks.emplace_back([&, i, name] {
+      std::vector<double> s2_step(s2_raw[i].size()), sigma_step(s2_raw[i].size());
+      try {
+        model[i] = fit_height_step_model(residual[i], s2_raw[i], step_mm[i]);
+        for (std::size_t k = 0; k < s2_step.size(); ++k) {
+          s2_step[k] = model[i].apply(s2_raw[i][k], step_mm[i][k]);
+          sigma_step[k] = std::sqrt(s2_step[k]);
+        }
+        map[i] = fit_variance_map(residual[i], s2_step, bins);
+      } catch (const Error& e) {
+        throw Error("the " + name + " frequency of '" + prediction + "': " + e.what());
       }
-      map = fit_variance_map(residual[i], s2_step, bins);
-    } catch (const Error& e) {
-      throw Error("the " + name + " frequency of '" + prediction + "': " + e.what());
-    }
-    const nlohmann::json j = {{"height_step", infer::height_step_model_json(model)},
-                              {"variance_map", infer::variance_map_json(map)},
+      interval[i] = IntervalRecalibration::Fit(residual[i], sigma_step);
+    });
+  }
+  run_side_by_side(tasks);
+  for (std::size_t i = 0; i < nf; ++i) {
+    const nlohmann::json j = {{"height_step", infer::height_step_model_json(model[i])},
+                              {"variance_map", infer::variance_map_json(map[i])},
                               {"bins", bins},
                               {"fitted_on", prediction},
                               {"pixels", residual[i].size()},
@@ -458,7 +511,7 @@ nlohmann::json fit_recalibration(const std::string& prediction, const std::strin
                                "count c has mean(m(c s2')) = mean(r_phi^2) over the composite mask, m the wrapped "
                                "normal's second moment, bins pooled where c s2' would decrease; s2_total_n and "
                                "s2_total_d are scaled as s2_phi"},
-                              {"interval", IntervalRecalibration::Fit(residual[i], sigma_step).to_json()},
+                              {"interval", interval[i].to_json()},
                               {"fitted_for", infer::RecalibrationFor::OfPrediction(p.attributes(), i).to_json()},
                               {"interval_definition",
                                "quantiles of |r_phi| / sqrt(s2') at the levels: the interval of probability p is "

@@ -3,9 +3,12 @@
 #include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <cstring>
 #include <limits>
 #include <numeric>
 #include <stdexcept>
+#include <utility>
 
 #include "util/error.h"
 
@@ -14,20 +17,56 @@ namespace hsure::eval {
 namespace {
 double mean(const std::vector<double>& v) { return std::accumulate(v.begin(), v.end(), 0.0) / v.size(); }
 
-std::vector<double> ranks(const std::vector<double>& x) {
-  std::vector<std::size_t> idx(x.size());
-  std::iota(idx.begin(), idx.end(), 0);
-  std::sort(idx.begin(), idx.end(), [&](std::size_t a, std::size_t b) { return x[a] < x[b]; });
+// The indices of x in ascending order, ties in ascending index: one
+// deterministic order for every metric that walks the pixels by a key. A
+// stable LSD radix sort of the keys' bits (11 bits a pass, passes where every
+// key has the same digit skipped): at the few million pixels of an
+// evaluation, comparison sorts spend most of hsure-eval's time.
+std::vector<std::size_t> ascending_order(const std::vector<double>& x) {
+  const std::size_t n = x.size();
+  // Doubles map to unsigned integers of the same order: negative ones have
+  // every bit flipped, the others only the sign bit (NaN is refused by the callers).
+  std::vector<std::uint64_t> key(n), key_tmp(n);
+  std::vector<std::size_t> order(n), order_tmp(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    std::uint64_t b;
+    std::memcpy(&b, &x[i], sizeof b);
+    key[i] = (b >> 63) ? ~b : b | (std::uint64_t{1} << 63);
+    order[i] = i;
+  }
+  constexpr int kBits = 11;
+  constexpr std::size_t kBuckets = std::size_t{1} << kBits;
+  std::vector<std::size_t> count(kBuckets);
+  for (int shift = 0; shift < 64; shift += kBits) {
+    std::fill(count.begin(), count.end(), 0);
+    for (std::size_t i = 0; i < n; ++i) ++count[(key[i] >> shift) & (kBuckets - 1)];
+    if (n == 0 || count[(key[0] >> shift) & (kBuckets - 1)] == n) continue;
+    std::size_t sum = 0;
+    for (auto& c : count) sum += std::exchange(c, sum);
+    for (std::size_t i = 0; i < n; ++i) {
+      const std::size_t dst = count[(key[i] >> shift) & (kBuckets - 1)]++;
+      key_tmp[dst] = key[i];
+      order_tmp[dst] = order[i];
+    }
+    key.swap(key_tmp);
+    order.swap(order_tmp);
+  }
+  return order;
+}
+
+// Ranks from 1, the average rank for ties; `order` is ascending_order(x).
+std::vector<double> ranks(const std::vector<double>& x, const std::vector<std::size_t>& order) {
   std::vector<double> r(x.size());
-  for (std::size_t i = 0; i < idx.size();) {
+  for (std::size_t i = 0; i < order.size();) {
     std::size_t j = i;
-    while (j + 1 < idx.size() && x[idx[j + 1]] == x[idx[i]]) ++j;
+    while (j + 1 < order.size() && x[order[j + 1]] == x[order[i]]) ++j;
     const double avg = 0.5 * (i + j) + 1.0;
-    for (std::size_t k = i; k <= j; ++k) r[idx[k]] = avg;
+    for (std::size_t k = i; k <= j; ++k) r[order[k]] = avg;
     i = j + 1;
   }
   return r;
 }
+std::vector<double> ranks(const std::vector<double>& x) { return ranks(x, ascending_order(x)); }
 
 // Mean |r| of what remains after removing the `removed` entries that come first in `order`.
 std::vector<double> sparsification_curve(const std::vector<double>& abs_err, const std::vector<std::size_t>& order,
@@ -156,9 +195,14 @@ UncertaintyMetrics uncertainty_metrics(const std::vector<double>& r, const std::
   const std::size_t n = r.size();
   m.n = n;
   std::vector<double> abs_err(n);
-  for (std::size_t i = 0; i < n; ++i) abs_err[i] = std::abs(r[i]);
+  for (std::size_t i = 0; i < n; ++i) {
+    if (!std::isfinite(r[i])) throw Error("uncertainty_metrics: every residual must be finite");
+    abs_err[i] = std::abs(r[i]);
+  }
+  // One sort per key, shared by the Spearman ranks, the ENCE bins and the sparsification curves.
+  const std::vector<std::size_t> by_sigma = ascending_order(sigma), by_error = ascending_order(abs_err);
   m.pearson = pearson(sigma, abs_err);
-  m.spearman = spearman(sigma, abs_err);
+  m.spearman = pearson(ranks(sigma, by_sigma), ranks(abs_err, by_error));
   double nll = 0;
   std::size_t c1 = 0, c2 = 0;
   for (std::size_t i = 0; i < n; ++i) {
@@ -172,17 +216,21 @@ UncertaintyMetrics uncertainty_metrics(const std::vector<double>& r, const std::
   m.coverage_2sigma = static_cast<double>(c2) / n;
 
   // Reliability of centred intervals: expected p, observed fraction inside +- z_{(1+p)/2} sigma.
-  std::vector<double> z(n);
-  for (std::size_t i = 0; i < n; ++i) z[i] = abs_err[i] / sigma[i];
-  std::vector<double> zs = z;
-  std::sort(zs.begin(), zs.end());
+  // inside[k]: how many |r| / sigma lie at or below level k's quantile q_k
+  // (counted per pixel at its lowest such level, then summed up the levels).
+  std::vector<double> q(o.calibration_levels);
+  for (int k = 1; k <= o.calibration_levels; ++k)
+    q[k - 1] = normal_quantile(0.5 * (1 + static_cast<double>(k) / (o.calibration_levels + 1)));
+  std::vector<std::size_t> inside(q.size() + 1, 0);
+  for (std::size_t i = 0; i < n; ++i)
+    ++inside[static_cast<std::size_t>(std::lower_bound(q.begin(), q.end(), abs_err[i] / sigma[i]) - q.begin())];
+  for (std::size_t k = 1; k < inside.size(); ++k) inside[k] += inside[k - 1];
   m.levels.push_back(0.0);
   m.observed.push_back(0.0);
   double sum_abs = 0;
   for (int k = 1; k <= o.calibration_levels; ++k) {
     const double p = static_cast<double>(k) / (o.calibration_levels + 1);
-    const double q = normal_quantile(0.5 * (1 + p));
-    const double obs = static_cast<double>(std::upper_bound(zs.begin(), zs.end(), q) - zs.begin()) / n;
+    const double obs = static_cast<double>(inside[k - 1]) / n;
     m.levels.push_back(p);
     m.observed.push_back(obs);
     sum_abs += std::abs(obs - p);
@@ -196,9 +244,6 @@ UncertaintyMetrics uncertainty_metrics(const std::vector<double>& r, const std::
                              (m.levels[k] - m.levels[k - 1]);
 
   // ENCE over equal-count bins of sigma.
-  std::vector<std::size_t> by_sigma(n);
-  std::iota(by_sigma.begin(), by_sigma.end(), 0);
-  std::sort(by_sigma.begin(), by_sigma.end(), [&](std::size_t a, std::size_t b) { return sigma[a] < sigma[b]; });
   const int bins = std::max(1, std::min<int>(o.ence_bins, static_cast<int>(n)));
   double ence = 0;
   for (int b = 0; b < bins; ++b) {
@@ -214,10 +259,8 @@ UncertaintyMetrics uncertainty_metrics(const std::vector<double>& r, const std::
   m.ence = ence / bins;
 
   // Sparsification: remove the most uncertain (model) or the largest errors (oracle) first.
-  std::vector<std::size_t> model_order(by_sigma.rbegin(), by_sigma.rend()), oracle_order(n);
-  std::iota(oracle_order.begin(), oracle_order.end(), 0);
-  std::sort(oracle_order.begin(), oracle_order.end(),
-            [&](std::size_t a, std::size_t b) { return abs_err[a] > abs_err[b]; });
+  const std::vector<std::size_t> model_order(by_sigma.rbegin(), by_sigma.rend()),
+      oracle_order(by_error.rbegin(), by_error.rend());
   for (int k = 0; k < o.sparsification_steps; ++k)
     m.fractions.push_back(static_cast<double>(k) / o.sparsification_steps);
   m.sparsification = sparsification_curve(abs_err, model_order, m.fractions);
@@ -264,6 +307,9 @@ double wrapped_second_moment(double s2) {
     if (sigma == 0) return 0;
     double m = 0;
     for (int n = -2; n <= 2; ++n) {
+      // An image whose nearer end lies beyond 40 sigma adds exactly 0 in
+      // double precision (erfc and the density underflow there): skipped.
+      if (n != 0 && (2 * M_PI * std::abs(n) - M_PI) > 40 * sigma) continue;
       const double c = 2 * M_PI * n, l = (c - M_PI) / sigma, u = (c + M_PI) / sigma;
       const double mass = normal_mass(l, u), pl = normal_density(l), pu = normal_density(u);
       m += s2 * (mass - (u * pu - l * pl)) - 2 * sigma * c * (pl - pu) + c * c * mass;
@@ -322,9 +368,7 @@ fpp::VarianceMap fit_variance_map(const std::vector<double>& residual, const std
   if (residual.size() != s2.size() || residual.empty())
     throw Error("fit_variance_map needs one variance per residual and at least one of each");
   if (bins < 1) throw Error("a variance map needs at least one bin, got " + std::to_string(bins));
-  std::vector<std::size_t> order(s2.size());
-  std::iota(order.begin(), order.end(), std::size_t{0});
-  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return s2[a] < s2[b]; });
+  const std::vector<std::size_t> order = ascending_order(s2);
   std::vector<double> r_sorted(order.size()), s2_sorted(order.size());
   for (std::size_t i = 0; i < order.size(); ++i) {
     r_sorted[i] = residual[order[i]];
