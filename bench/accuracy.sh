@@ -75,6 +75,15 @@ simulate_missing "$JUDGE" --scene-set count=120 --scene-set seed=14
 train() {  # run-dir freq seed config [--set ...]
   local run=$1 freq=$2 seed=$3 config=$4
   shift 4
+  # A run of other settings than today's (a changed recipe or lever) cannot
+  # be reused, and the predictions made from it are not today's either.
+  if [ -f "$run/config.yaml" ] &&
+    settings_differ "$TRAIN" "$run" --config "$config" --data "$ID" --freq "$freq" --set train.seed="$seed" "$@"; then
+    echo "accuracy: $run was trained with other settings than today's (its config.yaml against hsure-train" \
+      "--print-config): remove it, and $OUT/pred and $OUT/report, whose predictions were made from it," \
+      "or give another OUT" >&2
+    exit 1
+  fi
   completed "$run" && return 0
   local resume=()
   [ -f "$run/checkpoints/last.pt" ] && resume=(--resume)

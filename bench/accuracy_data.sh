@@ -22,8 +22,9 @@ simulate_missing() {
   log "simulating $(basename "$file")"
   "$DATA_EXE" simulate --quiet --rig "$RIG" --scenes "$SCENES" "$@" --out "$file"
 }
-# Whether the run directory holds a finished training.
-completed() { [ -f "$1/run.json" ] && grep -q '"status": "\(completed\|early_stopped\)"' "$1/run.json"; }
+# completed and settings_differ: the state of a run directory.
+# shellcheck source=scripts/run_state.sh
+. scripts/run_state.sh
 # One prediction file, unless it is already there (hsure-infer writes it
 # under a temporary name, so one that exists is complete).
 measure() {  # output data split arguments...

@@ -37,40 +37,38 @@ if ! "$DATA" inspect "$OUT/data/sequence.h5" > /dev/null 2>&1; then
     --out "$OUT/data/sequence.h5"
 fi
 
-# Networks of another recipe are not this demo's: where configs/cpu-accuracy.yaml has changed since the
-# networks in $OUT/runs were trained (or they predate this record), train them again, and predict again from
-# them (the datasets stay).
-recipe_sum=$(sha256sum configs/cpu-accuracy.yaml | cut -d' ' -f1)
-if [ -d "$OUT/runs" ] && [ "$(cat "$OUT/runs/recipe.sha256" 2> /dev/null)" != "$recipe_sum" ]; then
-  echo "demo: the networks in $OUT/runs were not trained with today's configs/cpu-accuracy.yaml:" \
-    "training them again (the datasets are kept)"
-  rm -rf "$OUT/runs" "$OUT/pred"
-fi
+# A run is this demo's only if today's settings would start it the same way: hsure-train --print-config gives
+# the configuration a new run of the same arguments would hold (configs/cpu-accuracy.yaml, its per_frequency
+# section, the --set below), compared with the run's config.yaml. A run of other settings (an older recipe) is
+# trained again, and the predictions are made again from the runs (the datasets stay).
+TRAIN="$BUILD_DIR/src/train/hsure-train"
 mkdir -p "$OUT/runs"
-echo "$recipe_sum" > "$OUT/runs/recipe.sha256"
-# A run is complete when its run.json says so.
-completed() { [ -f "$1/run.json" ] && grep -q '"status": "\(completed\|early_stopped\)"' "$1/run.json"; }
+# shellcheck source=scripts/run_state.sh
+. scripts/run_state.sh
+train() {  # run-dir frequency --config ... [--set ...]: keeps, resumes or (re)trains the run
+  local run=$1 freq=$2
+  shift 2
+  local args=(--data "$OUT/data/demo.h5" --freq "$freq" "$@")
+  if [ -f "$run/config.yaml" ] && settings_differ "$TRAIN" "$run" "${args[@]}"; then
+    echo "demo: $run was trained with other settings than today's: training it again"
+    rm -rf "$run" "$OUT/pred"
+  fi
+  completed "$run" && return 0
+  if [ -f "$run/checkpoints/last.pt" ]; then
+    "$TRAIN" --data "$OUT/data/demo.h5" --freq "$freq" --out "$run" --resume
+  else
+    "$TRAIN" "${args[@]}" --out "$run"
+  fi
+}
 for freq in high mid low; do
   for kind in hsunet unet; do
-    run="$OUT/runs/$kind-$freq"
-    completed "$run" && continue
-    resume=()
-    [ -f "$run/checkpoints/last.pt" ] && resume=(--resume)
-    "$BUILD_DIR/src/train/hsure-train" --config configs/cpu-accuracy.yaml --data "$OUT/data/demo.h5" --freq "$freq" \
-      --out "$run" --set model.kind=$kind "${resume[@]}"
+    train "$OUT/runs/$kind-$freq" "$freq" --config configs/cpu-accuracy.yaml --set model.kind=$kind
   done
 done
 # MC dropout needs a network trained with dropout, which our recipe is not:
 # the high-frequency HSU-Net again with the article's dropout 0.1 (mid and
 # low from the recipe's, as in bench/accuracy.sh).
-if ! completed "$OUT/runs/mc-high"; then
-  if [ -f "$OUT/runs/mc-high/checkpoints/last.pt" ]; then
-    "$BUILD_DIR/src/train/hsure-train" --data "$OUT/data/demo.h5" --freq high --out "$OUT/runs/mc-high" --resume
-  else
-    "$BUILD_DIR/src/train/hsure-train" --config configs/cpu-accuracy.yaml --data "$OUT/data/demo.h5" --freq high \
-      --out "$OUT/runs/mc-high" --set model.dropout=0.1
-  fi
-fi
+train "$OUT/runs/mc-high" high --config configs/cpu-accuracy.yaml --set model.dropout=0.1
 
 INFER="$BUILD_DIR/src/infer/hsure-infer"
 PRED="$OUT/pred"

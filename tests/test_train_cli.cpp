@@ -117,6 +117,23 @@ TEST(TrainCli, TrainsAndWritesTheDocumentedRunDirectory) {
   std::ifstream cfg(out / "config.yaml");
   const std::string text((std::istreambuf_iterator<char>(cfg)), {});
   EXPECT_NE(text.find("width: 4"), std::string::npos);
+  // --print-config: what a run of the same arguments would hold, without
+  // training (the finished run in --out is left alone); another setting
+  // gives another text, and a resumed run's configuration is its own.
+  const auto printed =
+      run(kTrain + " --data " + dataset() + " --freq mid --out " + out.string() + kTiny + " --print-config");
+  ASSERT_EQ(printed.code, 0) << printed.output;
+  EXPECT_EQ(printed.output, text);
+  const auto other = run(kTrain + " --data " + dataset() + " --freq mid --out " + out.string() + kTiny +
+                         " --set train.epochs=7 --print-config");
+  ASSERT_EQ(other.code, 0) << other.output;
+  EXPECT_NE(other.output, text);
+  EXPECT_NE(other.output.find("epochs: 7"), std::string::npos) << other.output;
+  const auto resumed =
+      run(kTrain + " --data " + dataset() + " --freq mid --out " + out.string() + " --resume --print-config");
+  EXPECT_NE(resumed.code, 0);
+  EXPECT_NE(resumed.output.find("config.yaml"), std::string::npos) << resumed.output;
+  EXPECT_EQ(slurp(out / "config.yaml"), text);
 }
 
 TEST(TrainCli, KilledRunResumesToTheSameSnapshots) {

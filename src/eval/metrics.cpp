@@ -347,21 +347,42 @@ double fit_variance_scale(const std::vector<double>& residual, const std::vector
   };
   // m(x) <= x, so the linear fit mean(r^2) / mean(s2) is a lower bound of
   // the root; as c grows every m(c s2) tends to pi^2 / 3.
-  double lo = mean_r2 / mean_s2, hi = lo;
-  while (excess(hi) < 0) {
+  double lo = mean_r2 / mean_s2, hi = lo, f_lo = excess(lo), f_hi = f_lo;
+  while (f_hi < 0) {
     // Residuals as large as a uniform phase's (mean square >= pi^2/3, a
     // network that did not learn): no scale reaches them, and the answer is
     // the scale at which every variance is that of a uniform phase.
     if (hi * smallest >= kSaturatedVariance) return hi;
     lo = hi;
+    f_lo = f_hi;
     hi *= 2;
+    f_hi = excess(hi);
   }
-  // Bisection in log c to a relative 1e-12.
-  while (hi / lo > 1 + 1e-12) {
-    const double mid = std::sqrt(lo * hi);
-    (excess(mid) < 0 ? lo : hi) = mid;
+  if (hi == lo) return lo;
+  // The root in t = log c, bracketed in [t_lo, t_hi], to a relative 1e-12 in
+  // c: regula falsi with the Illinois rule (an end kept twice in a row has
+  // its value halved, so both ends close in), about ten passes over the
+  // pixels where bisection took forty.
+  double t_lo = std::log(lo), t_hi = std::log(hi);
+  int kept = 0;  // -1: t_lo moved last, +1: t_hi moved last
+  while (t_hi - t_lo > 1e-12) {
+    double t = (t_lo * f_hi - t_hi * f_lo) / (f_hi - f_lo);
+    if (!(t > t_lo && t < t_hi)) t = 0.5 * (t_lo + t_hi);
+    const double f = excess(std::exp(t));
+    if (f == 0) return std::exp(t);
+    if (f < 0) {
+      t_lo = t;
+      f_lo = f;
+      if (kept == -1) f_hi *= 0.5;
+      kept = -1;
+    } else {
+      t_hi = t;
+      f_hi = f;
+      if (kept == 1) f_lo *= 0.5;
+      kept = 1;
+    }
   }
-  return std::sqrt(lo * hi);
+  return std::exp(0.5 * (t_lo + t_hi));
 }
 
 fpp::VarianceMap fit_variance_map(const std::vector<double>& residual, const std::vector<double>& s2, int bins) {

@@ -8,6 +8,7 @@
 
 #include <algorithm>
 #include <filesystem>
+#include <iostream>
 #include <thread>
 
 #include "data/torch_dataset.h"
@@ -91,7 +92,7 @@ int main(int argc, char** argv) {
     std::vector<std::string> overrides;
     int threads = 0;
     double dist_timeout_s = 300;
-    bool resume = false, quiet = false;
+    bool resume = false, quiet = false, print_config = false;
     app.add_option("--config", config_path, "training configuration (configs/*.yaml)")->check(CLI::ExistingFile);
     app.add_option("--data", data, "dataset (.h5)")->required()->check(CLI::ExistingFile);
     app.add_option("--freq", freq, "fringe frequency to learn: high, mid or low")->required();
@@ -104,7 +105,18 @@ int main(int argc, char** argv) {
     hsure::cli::add_overrides(app, overrides, "override a configuration value, e.g. --set train.epochs=10");
     app.add_flag("--resume", resume, "continue the run in --out from checkpoints/last.pt");
     hsure::cli::add_quiet(app, quiet);
+    app.add_flag("--print-config", print_config,
+                 "print the effective configuration (--config, its per_frequency section for --freq, then --set) "
+                 "as the run's config.yaml would hold it, and exit without training");
     CLI11_PARSE(app, argc, argv);
+    if (print_config) {
+      // What a run of these arguments would write to its config.yaml: scripts
+      // compare the two to tell whether a finished run is of today's settings.
+      hsure::check(!resume, "--print-config prints a new run's configuration; a resumed run's is its config.yaml");
+      hsure::check(!config_path.empty(), "--print-config needs --config");
+      std::cout << hsure::train::to_yaml(hsure::train::load_train_config(config_path, overrides, freq));
+      return 0;
+    }
 
     const auto env = hsure::train::DistEnv::from_environment();
     auto console = std::make_shared<spdlog::sinks::stderr_color_sink_mt>();
