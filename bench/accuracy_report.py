@@ -1537,10 +1537,18 @@ def claims_section(out, reports):
 
 
 def cpu_model():
+    """The CPU's model name with its family and model numbers (a name such as "AMD EPYC" covers several
+    generations) and whether it has native bf16 (AVX-512-BF16) and AMX."""
+    info = {}
     for line in open("/proc/cpuinfo"):
-        if line.startswith("model name"):
-            return line.split(":", 1)[1].strip()
-    return platform.processor() or "unknown"
+        key, _, value = line.partition(":")
+        info.setdefault(key.strip(), value.strip())
+    if "model name" not in info:
+        return platform.processor() or "unknown"
+    flags = set(info.get("flags", "").split())
+    isa = ", ".join(name for name, flag in (("AVX-512-BF16", "avx512_bf16"), ("AMX", "amx_bf16")) if flag in flags)
+    return (f"{info['model name']} (family {info.get('cpu family', '?')}, model {info.get('model', '?')}"
+            + (f"; {isa}" if isa else "") + ")")
 
 
 def main():
