@@ -25,7 +25,9 @@ double mean(const std::vector<double>& v) { return std::accumulate(v.begin(), v.
 std::vector<std::size_t> ascending_order(const std::vector<double>& x) {
   const std::size_t n = x.size();
   // Doubles map to unsigned integers of the same order: negative ones have
-  // every bit flipped, the others only the sign bit (NaN is refused by the callers).
+  // every bit flipped, the others only the sign bit. A NaN (which
+  // uncertainty_metrics refuses; spearman does not check) sorts beyond the
+  // infinity of its sign instead of breaking the sort.
   std::vector<std::uint64_t> key(n), key_tmp(n);
   std::vector<std::size_t> order(n), order_tmp(n);
   for (std::size_t i = 0; i < n; ++i) {
