@@ -26,12 +26,14 @@
 #            (the article's, and our recipe's until commit bbc76ff; its
 #            network also gives the MC dropout rows)
 # Predictions: ours as an ensemble (raw and recalibrated on the
-# recalibration set), the ensemble of its last two snapshots, each of its
-# snapshots alone, MC dropout (8 passes of the dropout-0.1 high-frequency
-# network; ours, without dropout, for mid and low; raw and recalibrated),
-# the U-Net, the article recipe's ensemble (raw and recalibrated), the
-# levers, FTP; on the test split and on the shifted set; ours, its
-# snapshots, the U-Net and the levers on the judging set. Then bench/accuracy_report.py writes docs/accuracy.md
+# recalibration set), the ensemble of its last two snapshots, the ensemble
+# weighted by its snapshots' precision (raw; test split and judging set
+# only), each of its snapshots alone, MC dropout (8 passes of the
+# dropout-0.1 high-frequency network; ours, without dropout, for mid and
+# low; raw and recalibrated), the U-Net, the article recipe's ensemble (raw
+# and recalibrated), the levers, FTP; on the test split and on the shifted
+# set; ours, its snapshots, the U-Net and the levers on the judging set.
+# Then bench/accuracy_report.py writes docs/accuracy.md
 # (with HSURE_ACCURACY_EARLIER=DIR, the OUT of an earlier run at a smaller
 # budget, its figures beside this run's: of this script, or of
 # bench/accuracy_levers.sh, the same recipe on the demo's 80 training scenes).
@@ -77,26 +79,8 @@ train() {  # run-dir freq seed config [--set ...]
   shift 4
   # A run of other settings than today's (a changed recipe or lever) cannot
   # be reused, and the predictions made from it are not today's either.
-  if [ -f "$run/config.yaml" ] &&
-    settings_differ "$TRAIN" "$run" --config "$config" --data "$ID" --freq "$freq" --set train.seed="$seed" "$@"; then
-    echo "accuracy: $run was trained with other settings than today's (its config.yaml against hsure-train" \
-      "--print-config): remove it, and $OUT/pred and $OUT/report, whose predictions were made from it," \
-      "or give another OUT" >&2
-    exit 1
-  fi
-  completed "$run" && return 0
-  local resume=()
-  [ -f "$run/checkpoints/last.pt" ] && resume=(--resume)
-  log "training $(basename "$run")"
-  local t0
-  t0=$(date +%s)
-  if ((${#resume[@]})); then
-    "$TRAIN" --data "$ID" --freq "$freq" --out "$run" --quiet --resume > /dev/null
-  else
-    "$TRAIN" --config "$config" --data "$ID" --freq "$freq" --out "$run" --quiet --set train.seed="$seed" "$@" \
-      > /dev/null
-  fi
-  training_s=$((training_s + $(date +%s) - t0))
+  train_or_stop "$TRAIN" "$run" "$ID" "$freq" "$config" --quiet --set train.seed="$seed" "$@"
+  training_s=$((training_s + train_run_s))
 }
 training_s=0  # this invocation's seconds in train(): the report separates them from the rest
 # Levers, each one setting of ours changed on one frequency's network (the
@@ -232,6 +216,16 @@ for seed in $SEEDS; do
     extra="$OUT/report/s$seed-$set.mc"
     [ -f "$extra/report.json" ] || "$EVAL" --data "$data" --out "$extra" --pred "ours-mc-recal=$P/$set-ours-mc-recal.h5" \
       > /dev/null
+  done
+  # The snapshots weighted by their own precision (hsure-infer measure
+  # --ensemble-weights precision, raw; added after the clean run of commit c5c0c71),
+  # on the test split and the judging set, in reports of their own.
+  for set in test judge; do
+    test_set $set
+    measure "$P/$set-ours-precision.h5" "$data" $split "${ours[@]}" --ensemble-weights precision --no-recalibration
+    extra="$OUT/report/s$seed-$set.precision"
+    [ -f "$extra/report.json" ] ||
+      "$EVAL" --data "$data" --out "$extra" --pred "ours-precision=$P/$set-ours-precision.h5" > /dev/null
   done
   # The judging set: ours (raw, recalibrated, each snapshot alone, the last
   # two) and the U-Net, for the targets (added after the first full runs).

@@ -1,7 +1,7 @@
 # shellcheck shell=bash
 # Sourced by bench/accuracy.sh and bench/accuracy_levers.sh: the rig, the
 # scenes, the shifted test set and the steps they share, defined once (and by
-# bench/sphere.sh for `completed`).
+# bench/sphere.sh for `train_or_stop`).
 #   simulate_missing FILE [hsure-data simulate arguments...]
 # simulates FILE unless it is already a readable dataset; shifted_set_args
 # holds the arguments of the shifted test set: 30 scenes (seed 12) with
@@ -22,7 +22,7 @@ simulate_missing() {
   log "simulating $(basename "$file")"
   "$DATA_EXE" simulate --quiet --rig "$RIG" --scenes "$SCENES" "$@" --out "$file"
 }
-# completed and settings_differ: the state of a run directory.
+# train_run and train_or_stop: a run directory brought to a finished run of given settings.
 # shellcheck source=scripts/run_state.sh
 . scripts/run_state.sh
 # One prediction file, unless it is already there (hsure-infer writes it

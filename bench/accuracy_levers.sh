@@ -27,6 +27,9 @@
 # map fitted on the val split) and each of its snapshots alone (raw); and, unless
 # HSURE_LEVERS_UNET=0, the enhanced U-Net (ours with model.kind=unet, its
 # last snapshot; the levers leave it unchanged).
+# A run in OUT of other settings than today's (configs/cpu-accuracy.yaml has
+# changed since, or a lever's meaning) stops the script (scripts/run_state.sh):
+# its figures would not be today's recipe. Give a new OUT after such a change.
 # Run it alone: two heavy jobs on 2 cores slow each other several times.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -66,14 +69,7 @@ lever_settings() {
 train() {  # run-dir freq seed [--set ...]
   local run=$1 freq=$2 seed=$3
   shift 3
-  completed "$run" && return 0
-  log "training $(basename "$(dirname "$run")")/$(basename "$run")"
-  if [ -f "$run/checkpoints/last.pt" ]; then
-    "$TRAIN" --data "$ID" --freq "$freq" --out "$run" --quiet --resume > /dev/null
-  else
-    "$TRAIN" --config configs/cpu-accuracy.yaml --data "$ID" --freq "$freq" --out "$run" --quiet \
-      --set train.seed="$seed" "$@" > /dev/null
-  fi
+  train_or_stop "$TRAIN" "$run" "$ID" "$freq" configs/cpu-accuracy.yaml --quiet --set train.seed="$seed" "$@"
 }
 
 for seed in $SEEDS; do

@@ -137,6 +137,7 @@ ROWS = [
     ("article recipe, ensemble", lambda r: method(r, "article-raw")),
     ("ours, last snapshot alone", lambda r: method(r, "ours-only4")),
     ("ours, ensemble (4 snapshots)", lambda r: method(r, "ours-raw")),
+    ("ours, ensemble weighted by precision (`--ensemble-weights precision`)", lambda r: method(r, "ours-precision")),
     ("ours, ensemble of the last 2 snapshots", lambda r: method(r, "ours-last2")),
     ("MC dropout (8 passes; high: ours with dropout 0.1, mid and low: ours)", lambda r: method(r, "ours-mc")),
 ]
@@ -170,6 +171,7 @@ UNC_ROWS = [
     ("ours ensemble, raw", "ours-raw", "phi"),
     ("ours ensemble, recalibrated", "ours", "phi"),
     ("ours ensemble, recalibrated intervals", "ours", "phi_interval_recalibrated"),
+    ("ours ensemble weighted by precision, raw", "ours-precision", "phi"),
     ("ours MC dropout, raw", "ours-mc", "phi"),
     ("ours MC dropout, recalibrated", "ours-mc-recal", "phi"),
     ("ours MC dropout, recalibrated intervals", "ours-mc-recal", "phi_interval_recalibrated"),
@@ -184,6 +186,8 @@ def uncertainty_table(reports, f):
              "|---|---|---|---|---|---|---|---|"]
     for label, name, kind in UNC_ROWS:
         ms = per_seed(reports, lambda r: method(r, name))
+        if not any(ms):
+            continue
         if kind == "phi_interval_recalibrated":
             cells = ["(as above)", "-",
                      stats([unc(m, f, "coverage_1sigma", kind) for m in ms], "{:.3f}"),
@@ -268,6 +272,7 @@ def snapshot_rows(snapshots):
     return [(f"snapshot {k} (epoch {e}) alone", f"ours-only{k}") for k, e in enumerate(snapshots, 1)] + [
         (f"ensemble of the last 2 (epochs {snapshots[-2]}, {snapshots[-1]})", "ours-last2"),
         ("ensemble of all 4", "ours-raw"),
+        ("ensemble of all 4, weighted by precision", "ours-precision"),
         ("MC dropout (8 passes) of the last snapshot of the dropout-0.1 network", "ours-mc")]
 
 
@@ -329,6 +334,117 @@ def snapshot_table(reports, snapshots, out):
             stats([unc(m, 0, "spearman") for m in ms], "{:.3f}"),
             stats([unc(m, 0, "coverage_1sigma") for m in ms], "{:.3f}")]) + " |")
     return "\n".join(lines)
+
+
+def unwrap_chain(phase, counts):
+    """Hierarchical temporal unwrapping of wrapped phases [scenes, frequencies, H, W] (the highest fringe count
+    first, the last one period): each absolute phase from the next lower one scaled by the ratio of the fringe
+    counts, as hsure-infer does (docs/method.md section 5)."""
+    import numpy as np
+    out = [None] * len(counts)
+    out[-1] = np.mod(phase[:, -1], 2 * np.pi)
+    for k in range(len(counts) - 2, -1, -1):
+        estimate = out[k + 1] * (counts[k] / counts[k + 1])
+        out[k] = phase[:, k] + 2 * np.pi * np.round((estimate - phase[:, k]) / (2 * np.pi))
+    return np.stack(out, 1)
+
+
+def precision_weighting(out, seeds, counts, dataset):
+    """The snapshots' means combined by their own variances instead of equally, from each snapshot's prediction:
+    per pixel and channel the mixture with weights w_t proportional to 1 / s2_t (mu = sum_t w_t mu_t, s2 =
+    sum_t w_t s2_t + sum_t w_t (mu_t - mu)^2, as hsure-infer --ensemble-weights precision), then atan2, the
+    unwrapping chain (unwrap_chain, checked against the equal mean's phase_abs of hsure-infer) and s2_phi by
+    the propagation through atan2. Returns per seed each combination's wrapped MAE and raw 1-sigma coverage per
+    frequency, its high-frequency absolute phase MAE and order errors, the best single snapshot's (by that
+    MAE), and the check, over the pixels where the ensemble's phase_abs is defined."""
+    import h5py
+    import numpy as np
+    ds = h5py.File(os.path.join(out, "data", f"{dataset}.h5"), "r")
+    rows = []
+    for seed in seeds:
+        paths = [os.path.join(out, "pred", f"s{seed}", f"{dataset}-ours-{n}.h5")
+                 for n in ["raw"] + [f"only{k}" for k in range(1, 5)]]
+        if not all(os.path.exists(p) for p in paths):
+            continue
+        ensemble, alone = h5py.File(paths[0], "r"), [h5py.File(p, "r") for p in paths[1:]]
+        idx = list(ensemble["scene_index"][:])
+        truth = ds["truth/phase"][idx]
+        plain_abs = ensemble["phase_abs"][:]
+        tool_check = None
+        ok = (ds["mask"][idx] > 0) & np.isfinite(truth).all(1) & np.isfinite(plain_abs).all(1)
+        mu = {c: np.stack([f[f"mu_{c}"][:] for f in alone]) for c in "nd"}
+        s2 = {c: np.stack([f[f"s2_data_{c}"][:] for f in alone]) for c in "nd"}
+
+        def mixture(weights):
+            stats = {}
+            for c in "nd":
+                w = weights[c]
+                mean = (w * mu[c]).sum(0)
+                stats[c] = (mean, (w * s2[c]).sum(0) + (w * (mu[c] - mean) ** 2).sum(0))
+            return stats
+
+        t = len(alone)
+        combos = {"equal": mixture({c: np.full_like(s2[c], 1.0 / t) for c in "nd"}),
+                  "precision": mixture({c: (1 / s2[c]) / (1 / s2[c]).sum(0) for c in "nd"})}
+        combos.update({f"only{k + 1}": {c: (mu[c][k], s2[c][k]) for c in "nd"} for k in range(t)})
+        figures = {}
+        for name, st in combos.items():
+            (n, var_n), (d, var_d) = st["n"], st["d"]
+            wrapped_phase = np.arctan2(n, d)
+            absolute = unwrap_chain(wrapped_phase, counts)
+            every = np.broadcast_to(ok[:, None], absolute.shape)
+            if name == "equal":
+                check = float(np.abs(absolute - plain_abs)[every].max())
+            if name == "precision" and os.path.exists(tool := os.path.join(out, "pred", f"s{seed}",
+                                                                            f"{dataset}-ours-precision.h5")):
+                with h5py.File(tool, "r") as f:
+                    tool_check = float(np.abs(np.angle(np.exp(1j * (wrapped_phase - f["phase_wrapped"][:]))))[every]
+                                       .max())
+            s2_phi = propagated_phase_variance(n, d, var_n, var_d)
+            e = np.abs(absolute[:, 0] - truth[:, 0])[ok]
+            wrapped_errors = [np.abs(np.angle(np.exp(1j * (wrapped_phase[:, k] - truth[:, k]))))[ok]
+                              for k in range(len(counts))]
+            figures[name] = {"wrapped": [float(w.mean()) for w in wrapped_errors],
+                             "coverage": [float(np.mean(w <= np.sqrt(s2_phi[:, k][ok])))
+                                          for k, w in enumerate(wrapped_errors)],
+                             "unwrapped": float(e.mean()), "order": float(100 * (e > np.pi).mean())}
+        best = min((f for k, f in figures.items() if k.startswith("only")), key=lambda f: f["unwrapped"])
+        rows.append((seed, figures["equal"], figures["precision"], best, check, tool_check))
+    return rows
+
+
+def precision_weighting_table(out, seeds, counts):
+    """The table of precision_weighting on the test split and the judging set, and a line per set."""
+    if note := missing("h5py", "numpy"):
+        return note
+    lines = ["| set | combination of the 4 snapshots | wrapped MAE high (rad) | mid | low | absolute phase MAE high "
+             "(rad) | order errors (%) | absolute phase MAE / best snapshot's | raw 1-sigma coverage high | mid | "
+             "low |", "|---|---|---|---|---|---|---|---|---|---|---|"]
+    notes = []
+    for dataset, title in (("test", "test split"), ("judge", "judging set")):
+        rows = precision_weighting(out, seeds, counts, dataset)
+        if not rows:
+            continue
+        for label, pick in (("equal weights (the article's; hsure-infer)", 1), ("precision-weighted", 2),
+                            ("best snapshot alone (of 4, on this set)", 3)):
+            fs = [r[pick] for r in rows]
+            lines.append(f"| {title} | {label} | " + " | ".join(
+                [stats([f["wrapped"][k] for f in fs], "{:.4f}") for k in range(3)]
+                + [stats([f["unwrapped"] for f in fs], "{:.4f}"), stats([f["order"] for f in fs], "{:.2f}"),
+                   stats([f["unwrapped"] / r[3]["unwrapped"] for f, r in zip(fs, rows)], "{:.3f}")]
+                + [stats([f["coverage"][k] for f in fs], "{:.3f}") for k in range(3)]) + " |")
+        equal, weighted = [r[1]["unwrapped"] for r in rows], [r[2]["unwrapped"] for r in rows]
+        notes.append(f"- {title}: precision-weighted / equal weights, absolute phase MAE high "
+                     + ", ".join(f"{w / e:.3f}" for w, e in zip(weighted, equal))
+                     + f" (lower on {sum(w < e for w, e in zip(weighted, equal))} of {len(rows)} seeds); no worse "
+                     f"than the best snapshot on {sum(r[2]['unwrapped'] <= r[3]['unwrapped'] for r in rows)} of "
+                     f"{len(rows)} seeds (equal weights: {sum(r[1]['unwrapped'] <= r[3]['unwrapped'] for r in rows)})"
+                     f"; the unwrapping here against hsure-infer's, equal weights: at most "
+                     f"{max(r[4] for r in rows):.1e} rad apart"
+                     + (f"; the precision-weighted wrapped phases here against hsure-infer's "
+                        f"(`--ensemble-weights precision`): at most {max(r[5] for r in rows):.1e} rad apart"
+                        if all(r[5] is not None for r in rows) else ""))
+    return "\n".join(lines + [""] + notes) if notes else None
 
 
 def lever_reading(reports):
@@ -454,6 +570,64 @@ def variance_diagnosis(out, seeds):
             stats(cells["e2"], "{:.2e}"), stats(cells["data"], "{:.2e}"), stats(cells["total"], "{:.2e}"),
             stats(cells["ratio"], "{:.3f}"), stats(cells["ratio_data"], "{:.3f}"), stats(cells["median_ratio"], "{:.3f}"),
             stats(cells["spread"], "{:.2f} nats"), stats(cells["espread"], "{:.2f} nats")]) + " |")
+    return "\n".join(rows)
+
+
+def raw_coverage_parts(out, seeds, dataset="judge"):
+    """Where the raw 1-sigma coverage of each frequency comes from, on dataset (the judging set by default).
+
+    Per frequency, over the composite mask (the pixels of phase_variances), the share of |e| <= sigma for:
+    the ensemble's total s2_phi (its raw coverage), its data variance alone (the snapshots' mean variance,
+    without the spread of their means), each snapshot alone with its own variance, and the ensemble's total
+    scaled by the one factor that makes mean(e^2 / s2_phi) = 1 on this set itself (an oracle fitted on what it
+    judges: a mean that is exactly right, so only the shape of the errors' distribution is left). None where
+    the predictions are missing."""
+    if note := missing("h5py", "numpy"):
+        return note
+    import numpy as np
+    data = os.path.join(out, "data", f"{dataset}.h5")
+    cells = [{c: [] for c in ("total", "data", "last", "snapshots", "scaled", "scale")} for _ in range(3)]
+    for seed in seeds:
+        def path(name):
+            p = os.path.join(out, "pred", f"s{seed}", f"{dataset}-{name}.h5")
+            return p if os.path.exists(p) else None
+        ensemble, alone = path("ours-raw"), [path(f"ours-only{k}") for k in range(1, 5)]
+        if not ensemble or not all(alone):
+            continue
+        for k in range(3):
+            e, s2_data, total, _ = prediction_phase_variances(ensemble, data, k)
+            c = cells[k]
+            c["total"].append(np.mean(np.abs(e) <= np.sqrt(total)))
+            c["data"].append(np.mean(np.abs(e) <= np.sqrt(s2_data)))
+            scale = np.mean(e * e / total)
+            c["scale"].append(scale)
+            c["scaled"].append(np.mean(np.abs(e) <= np.sqrt(scale * total)))
+            for j, snapshot in enumerate(alone):
+                es, _, own, _ = prediction_phase_variances(snapshot, data, k)
+                coverage = np.mean(np.abs(es) <= np.sqrt(own))
+                c["snapshots"].append(coverage)
+                if j == len(alone) - 1:
+                    c["last"].append(coverage)
+    if not cells[0]["total"]:
+        return None
+    rows = ["| frequency | ensemble, total (the raw coverage) | ensemble, data variance alone | last snapshot alone | "
+            "each snapshot alone (all 4, every seed) | ensemble, total scaled to mean e^2 / s2_phi = 1 on this set | "
+            "that scale |", "|---|---|---|---|---|---|---|"]
+    for k, name in enumerate(FREQS):
+        c = cells[k]
+        rows.append(f"| {name} | " + " | ".join(stats(c[key], "{:.3f}") for key in (
+            "total", "data", "last", "snapshots", "scaled", "scale")) + " |")
+    rows.append("")
+    for k, name in enumerate(FREQS):
+        c = cells[k]
+        raw_in = sum(0.55 <= v <= 0.80 for v in c["total"])
+        scaled_in = sum(0.55 <= v <= 0.80 for v in c["scaled"])
+        last_in = sum(0.55 <= v <= 0.80 for v in c["last"])
+        n = len(c["total"])
+        rows.append(f"- {name}: raw coverage within 0.55-0.80 on {raw_in} of {n} seeds; the last snapshot alone on "
+                    f"{last_in} of {n}; with the mean made exact on {scaled_in} of {n}"
+                    + (" (what is left above 0.80 is the shape of the errors' distribution, which no one scale of "
+                       "these sigmas changes)" if scaled_in < n else ""))
     return "\n".join(rows)
 
 
@@ -1362,9 +1536,13 @@ def targets(reports, recipe, out_dir=None):
                    f"{'holds' if mean >= 1.2 else 'does not hold'} (on the mean) | mean U-Net / mean ensemble = "
                    f"{mean:.2f} |")
     last2 = [method(r, f"{recipe}-last2") for r in rs]
+    precision = [method(r, f"{recipe}-precision") for r in rs]
     against_snapshots = [("the ensemble no worse than its best single snapshot", ens)]
     if all(last2):
         against_snapshots.append(("... the ensemble of the last 2 snapshots instead", last2))
+    if all(precision):
+        against_snapshots.append(("... the ensemble weighted by precision instead (`--ensemble-weights precision`)",
+                                  precision))
     for claim, ms in against_snapshots:
         for what, key in [("height MAE", lambda m: get(m, "height_mae_mm")),
                           ("wrapped MAE high", lambda m: wrapped(m, 0))]:
@@ -1411,6 +1589,10 @@ def targets(reports, recipe, out_dir=None):
     c1 = [[unc(m, f, "coverage_1sigma") for f in range(3)] for m in ens]
     line("raw 1-sigma coverage within 0.55-0.80", [within(c, 0.55, 0.80) for c in c1],
          "per seed: " + trio(ens, "coverage_1sigma", "{:.2f}"))
+    if all(precision):
+        c1 = [[unc(m, f, "coverage_1sigma") for f in range(3)] for m in precision]
+        line("... the ensemble weighted by precision instead", [within(c, 0.55, 0.80) for c in c1],
+             "per seed: " + trio(precision, "coverage_1sigma", "{:.2f}"))
     c1 = [[unc(m, f, "coverage_1sigma") for f in range(3)] for m in cal]
     line("after recalibration (height-step model and variance map): 1-sigma within 0.65-0.72",
          [within(c, 0.65, 0.72) for c in c1], "per seed: " + trio(cal, "coverage_1sigma", "{:.3f}"))
@@ -1687,6 +1869,22 @@ def main():
              "hold the share of the height MAE in the sixth column, and which of four snapshots has the fewest "
              "of them varies from seed to seed. The last columns leave those pixels out of every row: what the "
              "ensemble's averaging does to the rest of the surface.\n")
+    if table := precision_weighting_table(out, seeds, inspect["fringe_counts"]):
+        s.append("Weighting the snapshots by their own precision: the article averages the four snapshots "
+                 "equally, so a snapshot that blurs an edge, and says so with a large variance there, moves the "
+                 "ensemble's phase as much as the three that do not. `hsure-infer measure --ensemble-weights "
+                 "precision` (docs/inference.md) weights each pixel's means instead by 1 / s2 of each snapshot, "
+                 "per channel. The table computes that here from the four snapshots' own raw predictions "
+                 "(`--snapshots only:k`, which this benchmark makes anyway) with the same formula, then the "
+                 "wrapped phases and the unwrapping chain, and compares it with the equal-weight ensemble and the "
+                 "best snapshot over the pixels where the ensemble's absolute phase is defined. A pixel's height "
+                 "error is its absolute phase error times the local |dh/dPhi|, so the absolute phase MAE of the "
+                 "high frequency stands in for the height MAE (which needs the triangulation: a prediction of "
+                 "hsure-infer). The rows \"weighted by precision\" of the other tables are hsure-infer's own "
+                 "predictions of it, judged by hsure-eval (height MAE included); the last figure of each line below "
+                 "compares the two computations. Ours stays the article's equal weights on this page: the "
+                 "weighting was added after the networks were trained.\n")
+        s.append(table + "\n")
     s.append("## What each lever buys (test split)\n")
     s.append("Each lever changes one setting of ours for one frequency's network (the other two from ours) or "
              "for all three, shown beside ours and, last, the article's recipe on every frequency, with the "
@@ -1716,6 +1914,19 @@ def main():
              f"bias could move by well under one nat in the ~{steps} steps of this budget at the article's rate, "
              f"which is why its rows learn at {logvar_lr:g} in ours ({multiplier:g}x its learning rate).\n")
     s.append(variance_diagnosis(out, seeds) + "\n")
+    if parts := raw_coverage_parts(out, seeds):
+        s.append("Where the raw 1-sigma coverage of each frequency comes from, on the judging set (120 scenes, "
+                 "where an 18-scene split's coverage would be uncertain by about the target's width): the "
+                 "ensemble's total s2_phi, then its data variance alone (without the spread of the snapshots' "
+                 "means: effect (2)), then each snapshot alone with its own variance (whose error is larger than "
+                 "the ensemble's, which the mean of the snapshots' variances does not shrink with), and last the "
+                 "total scaled by the one factor that makes mean(e^2 / s2_phi) = 1 on the judging set itself: an "
+                 "oracle fitted on what it judges, which leaves only the shape of the errors' distribution. Where "
+                 "that column is within 0.55-0.80 the raw coverage misses by the variance's mean alone; where it "
+                 "stays above 0.80 even with an exact mean, the errors are heavier-tailed than a Gaussian of "
+                 "their own variance (effect (3) and the kurtosis column of \"Recalibration variants\"), and only "
+                 "a variance that follows the tail pixels, or intervals from their quantiles, can bring it down.\n")
+        s.append(parts + "\n")
     s.append("What the variance learnt from: the NLL fits the residual against the PSP labels, which carry their "
              "own noise (the label floor of the accuracy tables), independent of the network's error, so the "
              "variance it learns is that of the error against the exact phase plus the label's. The table judges "

@@ -19,8 +19,10 @@
 # 64 for the high frequency since commit f62466d; about
 # 4 min per network on 2 cores). Measured: 6 scenes of one
 # sphere each, rendered by the true rig, imported once with the recovered and
-# once with the exact calibration. Run it alone: two heavy jobs on 2 cores
-# slow each other several times.
+# once with the exact calibration. A network in OUT of other settings than
+# today's stops the script (scripts/run_state.sh): give a new OUT after a
+# change of the recipe. Run it alone: two heavy jobs on 2 cores slow each
+# other several times.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/setup.sh > /dev/null
@@ -31,7 +33,7 @@ CALIB_EXE="$BUILD/src/calib/hsure-calib"
 TRAIN="$BUILD/src/train/hsure-train"
 INFER="$BUILD/src/infer/hsure-infer"
 # shellcheck source=bench/accuracy_data.sh
-. bench/accuracy_data.sh  # completed (its RIG is replaced below)
+. bench/accuracy_data.sh  # train_or_stop (its RIG is replaced below)
 RIG=configs/rigs/calib-256.yaml
 BOARD=configs/boards/calib-256.yaml
 QUIET=(--set radiometry.read_noise_dn=0 --set radiometry.full_well_e=1e9)
@@ -109,15 +111,9 @@ for variant in ${HSURE_SPHERE_VARIANTS:-44}; do
   for freq in high mid low; do
     run="$OUT/runs$suffix/$freq"
     runs+=(--run "$run")
-    completed "$run" && continue
-    log "training $freq ($variant)"
-    if [ -f "$run/checkpoints/last.pt" ]; then
-      "$TRAIN" --data "$train" --freq $freq --out "$run" --quiet --resume > /dev/null
-    else
-      # shellcheck disable=SC2086  # the settings are words
-      "$TRAIN" --config configs/cpu-accuracy.yaml --data "$train" --freq $freq --out "$run" --quiet \
-        --set train.seed=1 --set "data.input_size=[256, 256]" $settings > /dev/null
-    fi
+    # shellcheck disable=SC2086  # the settings are words
+    train_or_stop "$TRAIN" "$run" "$train" $freq configs/cpu-accuracy.yaml --quiet --set train.seed=1 \
+      --set "data.input_size=[256, 256]" $settings
   done
   for c in recovered exact; do
     [ -f "$OUT/pred-$c$suffix.h5" ] || "$INFER" measure "${runs[@]}" --data "$OUT/spheres-$c.h5" --split all \

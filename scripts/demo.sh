@@ -45,30 +45,26 @@ TRAIN="$BUILD_DIR/src/train/hsure-train"
 mkdir -p "$OUT/runs"
 # shellcheck source=scripts/run_state.sh
 . scripts/run_state.sh
-train() {  # run-dir frequency --config ... [--set ...]: keeps, resumes or (re)trains the run
-  local run=$1 freq=$2
-  shift 2
-  local args=(--data "$OUT/data/demo.h5" --freq "$freq" "$@")
-  if [ -f "$run/config.yaml" ] && settings_differ "$TRAIN" "$run" "${args[@]}"; then
-    echo "demo: $run was trained with other settings than today's: training it again"
-    rm -rf "$run" "$OUT/pred"
+train() {  # run-dir frequency [--set ...]: keeps, continues or (re)trains the run of configs/cpu-accuracy.yaml
+  local status=0
+  train_run "$TRAIN" "$1" "$OUT/data/demo.h5" "$2" configs/cpu-accuracy.yaml "${@:3}" || status=$?
+  if ((status == 3)); then
+    echo "demo: $1 was trained with other settings than today's: training it again"
+    rm -rf "$1" "$OUT/pred"
+    status=0
+    train_run "$TRAIN" "$1" "$OUT/data/demo.h5" "$2" configs/cpu-accuracy.yaml "${@:3}" || status=$?
   fi
-  completed "$run" && return 0
-  if [ -f "$run/checkpoints/last.pt" ]; then
-    "$TRAIN" --data "$OUT/data/demo.h5" --freq "$freq" --out "$run" --resume
-  else
-    "$TRAIN" "${args[@]}" --out "$run"
-  fi
+  return $status
 }
 for freq in high mid low; do
   for kind in hsunet unet; do
-    train "$OUT/runs/$kind-$freq" "$freq" --config configs/cpu-accuracy.yaml --set model.kind=$kind
+    train "$OUT/runs/$kind-$freq" "$freq" --set model.kind=$kind
   done
 done
 # MC dropout needs a network trained with dropout, which our recipe is not:
 # the high-frequency HSU-Net again with the article's dropout 0.1 (mid and
 # low from the recipe's, as in bench/accuracy.sh).
-train "$OUT/runs/mc-high" high --config configs/cpu-accuracy.yaml --set model.dropout=0.1
+train "$OUT/runs/mc-high" high --set model.dropout=0.1
 
 INFER="$BUILD_DIR/src/infer/hsure-infer"
 PRED="$OUT/pred"

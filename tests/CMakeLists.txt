@@ -96,6 +96,9 @@ endif()
 # check catches a package dropped from its list.
 add_test(NAME check_packages COMMAND ${PROJECT_SOURCE_DIR}/tests/check_packages_test.sh ${PROJECT_BINARY_DIR})
 
+# The scripts' one way to keep, continue or train a run (scripts/run_state.sh).
+add_test(NAME run_state COMMAND ${PROJECT_SOURCE_DIR}/tests/run_state_test.sh)
+
 # Dependency edges: the evaluation, the data tool and the physics tests link
 # no LibTorch (hsure-infer must, so that the check itself is seen to work),
 # and nothing outside src/train includes a training header.

@@ -8,6 +8,8 @@
 #include "scratch_dir.h"
 
 #include <yaml-cpp/yaml.h>
+#include <algorithm>
+#include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -358,6 +360,55 @@ TEST(InferCli, InferThenEvaluateATinyTrainedModel) {
     EXPECT_EQ(std::string(std::istreambuf_iterator<char>(back), {}), text);
     fs::remove(kDir / "run-mid" / "recalibration.json");
     ASSERT_EQ(run(kEval + " --data " + ds + " --pred val=" + val + " --fit-recalibration val").code, 0);
+  }
+
+  // Precision weights: each pixel's means are the two snapshots' own (their
+  // predictions alone) weighted by 1 / their variances, the file says how
+  // it was combined, and the equal-weight ensemble's fit is not applied to it.
+  {
+    const std::string precision = (kDir / "val-precision.h5").string(),
+                      precision_raw = (kDir / "val-precision-raw.h5").string();
+    r = run(kInfer + " measure" + runs + " --data " + ds + " --split val --ensemble-weights precision --out " +
+            precision);
+    ASSERT_EQ(r.code, 0) << r.output;
+    EXPECT_NE(r.output.find("this prediction is the ensemble of 2 snapshots"), std::string::npos) << r.output;
+    EXPECT_NE(r.output.find("weighted by precision"), std::string::npos) << r.output;
+    ASSERT_EQ(run(kInfer + " measure" + runs + " --data " + ds +
+                  " --split val --ensemble-weights precision --no-recalibration --out " + precision_raw)
+                  .code,
+              0);
+    EXPECT_TRUE(same_datasets(precision, precision_raw, "s2_phi"));
+    std::vector<std::string> alone;
+    for (const char* k : {"1", "2"}) {
+      alone.push_back((kDir / (std::string("val-only") + k + ".h5")).string());
+      ASSERT_EQ(run(kInfer + " measure" + runs + " --data " + ds + " --split val --snapshots only:" + k +
+                    " --no-recalibration --out " + alone.back())
+                    .code,
+                0);
+    }
+    const infer::PredictionReader p(precision), a(alone[0]), b(alone[1]);
+    EXPECT_EQ(p.attributes().value("ensemble_weights", ""), "precision");
+    EXPECT_EQ(infer::PredictionReader(val).attributes().value("ensemble_weights", ""), "equal");
+    // The two weightings differ by little on these tiny networks (similar
+    // variances), so the means must match the precision weights much more
+    // closely than the equal ones.
+    double off_precision = 0, off_equal = 0;
+    for (int f = 0; f < 3; ++f)
+      for (const char* c : {"n", "d"}) {
+        const std::string mean = std::string("/mu_") + c, variance = std::string("/s2_data_") + c;
+        const cv::Mat mu = p.map(mean, 0, f), m1 = a.map(mean, 0, f), m2 = b.map(mean, 0, f),
+                      v1 = a.map(variance, 0, f), v2 = b.map(variance, 0, f);
+        for (int k = 0; k < static_cast<int>(mu.total()); ++k) {
+          const double w1 = 1.0 / v1.at<float>(k), w2 = 1.0 / v2.at<float>(k);
+          const double weighted = (w1 * m1.at<float>(k) + w2 * m2.at<float>(k)) / (w1 + w2),
+                       equal = 0.5 * (m1.at<float>(k) + m2.at<float>(k));
+          EXPECT_NEAR(mu.at<float>(k), weighted, 1e-5) << f << c << k;
+          off_precision = std::max(off_precision, std::abs(mu.at<float>(k) - weighted));
+          off_equal = std::max(off_equal, std::abs(mu.at<float>(k) - equal));
+        }
+      }
+    EXPECT_GT(off_equal, 1e-6);
+    EXPECT_LT(off_precision, 0.1 * off_equal) << off_precision << " " << off_equal;
   }
 
   // Refusals: runs in the wrong order, a prediction from another dataset.

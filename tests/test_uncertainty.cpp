@@ -39,6 +39,62 @@ TEST(Uncertainty, EnsembleStatisticsMatchAFloat64Reference) {
   }
 }
 
+TEST(Uncertainty, PrecisionWeightedEnsembleIsTheMixtureOfItsWeights) {
+  // Against a float64 reference of the mixture with weights 1 / s2_t: its
+  // mean, the weighted mean of the variances, the weighted spread of the
+  // means. Log-variances down to the head's bound (-16) and one pixel at the
+  // baseline's -1e30 (no variance: equal weights).
+  std::mt19937 rng(5);
+  std::normal_distribution<double> g(0.0, 1.0);
+  const int T = 4, H = 5, W = 7;
+  std::vector<cv::Mat> mu, ls;
+  for (int t = 0; t < T; ++t) {
+    cv::Mat m(H, W, CV_32F), l(H, W, CV_32F);
+    for (int i = 0; i < H * W; ++i) {
+      m.at<float>(i) = static_cast<float>(0.3 + 0.1 * g(rng));
+      l.at<float>(i) = static_cast<float>(std::max(-16.0, -7.0 + 3.0 * g(rng)));
+    }
+    l.at<float>(0) = -1e30F;
+    mu.push_back(m);
+    ls.push_back(l);
+  }
+  const EnsembleStats s = ensemble(mu, ls, EnsembleWeights::kPrecision);
+  for (int i = 0; i < H * W; ++i) {
+    double sum = 0, mean = 0, data = 0, model = 0;
+    std::vector<double> w(T);
+    for (int t = 0; t < T; ++t) sum += w[t] = i == 0 ? 1.0 : std::exp(-double(ls[t].at<float>(i)));
+    for (int t = 0; t < T; ++t) {
+      w[t] /= sum;
+      mean += w[t] * mu[t].at<float>(i);
+      data += w[t] * (i == 0 ? 0.0 : std::exp(double(ls[t].at<float>(i))));
+    }
+    for (int t = 0; t < T; ++t) model += w[t] * std::pow(double(mu[t].at<float>(i)) - mean, 2);
+    EXPECT_NEAR(s.mean.at<float>(i), mean, 1e-6) << i;
+    if (i > 0) {
+      EXPECT_NEAR(s.s2_data.at<float>(i) / data, 1.0, 1e-5) << i;
+    }
+    EXPECT_NEAR(s.s2_model.at<float>(i) / model, 1.0, 1e-4) << i;
+  }
+  // Equal variances give the equal-weight ensemble; a common shift of every
+  // log-variance moves no weight; the most precise snapshot weighs most.
+  std::vector<cv::Mat> same(T, cv::Mat(H, W, CV_32F, cv::Scalar(-5.0))), shifted;
+  for (const auto& l : ls) shifted.push_back(l + 2.0);
+  const EnsembleStats eq = ensemble(mu, same), pw = ensemble(mu, same, EnsembleWeights::kPrecision),
+                      moved = ensemble(mu, shifted, EnsembleWeights::kPrecision);
+  for (int i = 1; i < H * W; ++i) {
+    EXPECT_NEAR(pw.mean.at<float>(i), eq.mean.at<float>(i), 1e-6);
+    EXPECT_NEAR(pw.s2_model.at<float>(i) / eq.s2_model.at<float>(i), 1.0, 1e-4);
+    EXPECT_NEAR(moved.mean.at<float>(i), s.mean.at<float>(i), 1e-6);
+  }
+  std::vector<cv::Mat> two_mu = {cv::Mat(1, 1, CV_64F, cv::Scalar(0.0)), cv::Mat(1, 1, CV_64F, cv::Scalar(1.0))},
+                       two_ls = {cv::Mat(1, 1, CV_64F, cv::Scalar(std::log(1e-4))),
+                                 cv::Mat(1, 1, CV_64F, cv::Scalar(std::log(3e-4)))};
+  EXPECT_NEAR(ensemble(two_mu, two_ls, EnsembleWeights::kPrecision).mean.at<double>(0), 0.25, 1e-12);
+  EXPECT_EQ(parse_ensemble_weights("precision"), EnsembleWeights::kPrecision);
+  EXPECT_EQ(to_string(parse_ensemble_weights("equal")), "equal");
+  EXPECT_THROW(parse_ensemble_weights("inverse"), Error);
+}
+
 TEST(Uncertainty, EnsembleWorksOnImageStacks) {
   const int sizes[3] = {2, 3, 4};
   std::vector<cv::Mat> mu = {cv::Mat(3, sizes, CV_64F, cv::Scalar(1.0)), cv::Mat(3, sizes, CV_64F, cv::Scalar(3.0))};
@@ -49,6 +105,13 @@ TEST(Uncertainty, EnsembleWorksOnImageStacks) {
   EXPECT_DOUBLE_EQ(s.s2_model.at<double>(1, 2, 3), 1.0);
   EXPECT_DOUBLE_EQ(s.s2_total.at<double>(0, 0, 0), 2.0);
   EXPECT_THROW(ensemble({mu[0]}, ls), Error);
+  // Precision weights on a stack: variances 1 and 3 weigh 3/4 and 1/4.
+  ls[1] = cv::Mat(3, sizes, CV_64F, cv::Scalar(std::log(3.0)));
+  const EnsembleStats p = ensemble(mu, ls, EnsembleWeights::kPrecision);
+  ASSERT_EQ(p.mean.dims, 3);
+  EXPECT_NEAR(p.mean.at<double>(1, 2, 3), 1.5, 1e-12);
+  EXPECT_NEAR(p.s2_data.at<double>(0, 1, 2), 0.75 * 1.0 + 0.25 * 3.0, 1e-12);
+  EXPECT_NEAR(p.s2_model.at<double>(1, 0, 3), 0.75 * 0.25 + 0.25 * 2.25, 1e-12);
 }
 
 TEST(Uncertainty, PropagatedPhaseVarianceMatchesMonteCarloWithin5Percent) {

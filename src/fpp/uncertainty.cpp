@@ -15,7 +15,15 @@ bool same_layout(const cv::Mat& a, const cv::Mat& b) {
 }
 }  // namespace
 
-EnsembleStats ensemble(const std::vector<cv::Mat>& mu, const std::vector<cv::Mat>& log_s2) {
+EnsembleWeights parse_ensemble_weights(const std::string& name) {
+  if (name == "equal") return EnsembleWeights::kEqual;
+  if (name == "precision") return EnsembleWeights::kPrecision;
+  throw Error("ensemble weights must be equal or precision, got '" + name + "'");
+}
+
+std::string to_string(EnsembleWeights weights) { return weights == EnsembleWeights::kEqual ? "equal" : "precision"; }
+
+EnsembleStats ensemble(const std::vector<cv::Mat>& mu, const std::vector<cv::Mat>& log_s2, EnsembleWeights weights) {
   check(!mu.empty(), "the ensemble needs at least one snapshot");
   check(mu.size() == log_s2.size(), "the ensemble got " + std::to_string(mu.size()) + " means but " +
                                         std::to_string(log_s2.size()) + " log-variances");
@@ -23,21 +31,49 @@ EnsembleStats ensemble(const std::vector<cv::Mat>& mu, const std::vector<cv::Mat
     check(same_layout(mu[t], mu[0]) && same_layout(log_s2[t], mu[0]) &&
               (mu[0].depth() == CV_32F || mu[0].depth() == CV_64F),
           "snapshot " + std::to_string(t) + " outputs differ in shape or type from snapshot 0 (float32/64 required)");
-  const double inv_t = 1.0 / static_cast<double>(mu.size());
   EnsembleStats s;
   s.mean = cv::Mat::zeros(mu[0].dims, mu[0].size.p, mu[0].type());
   s.s2_data = s.mean.clone();
   s.s2_model = s.mean.clone();
   cv::Mat tmp;
-  for (std::size_t t = 0; t < mu.size(); ++t) {
-    cv::scaleAdd(mu[t], inv_t, s.mean, s.mean);
-    cv::exp(log_s2[t], tmp);
-    cv::scaleAdd(tmp, inv_t, s.s2_data, s.s2_data);
-  }
-  for (const auto& m : mu) {
-    cv::subtract(m, s.mean, tmp);
-    cv::multiply(tmp, tmp, tmp);
-    cv::scaleAdd(tmp, inv_t, s.s2_model, s.s2_model);
+  if (weights == EnsembleWeights::kEqual) {
+    const double inv_t = 1.0 / static_cast<double>(mu.size());
+    for (std::size_t t = 0; t < mu.size(); ++t) {
+      cv::scaleAdd(mu[t], inv_t, s.mean, s.mean);
+      cv::exp(log_s2[t], tmp);
+      cv::scaleAdd(tmp, inv_t, s.s2_data, s.s2_data);
+    }
+    for (const auto& m : mu) {
+      cv::subtract(m, s.mean, tmp);
+      cv::multiply(tmp, tmp, tmp);
+      cv::scaleAdd(tmp, inv_t, s.s2_model, s.s2_model);
+    }
+  } else {
+    // w[t] = exp(min_t log_s2 - log_s2_t) / sum: the precisions relative to
+    // the largest, in (0, 1], so that they neither overflow nor vanish
+    // together (the baseline's log_s2 of -1e30 would give 1 / s2 = infinity).
+    std::vector<cv::Mat> w(mu.size());
+    cv::Mat lowest = log_s2[0].clone(), sum = s.mean.clone();
+    for (std::size_t t = 1; t < mu.size(); ++t) cv::min(lowest, log_s2[t], lowest);
+    for (std::size_t t = 0; t < mu.size(); ++t) {
+      cv::subtract(lowest, log_s2[t], w[t]);
+      cv::exp(w[t], w[t]);
+      cv::add(sum, w[t], sum);
+    }
+    for (std::size_t t = 0; t < mu.size(); ++t) {
+      cv::divide(w[t], sum, w[t]);
+      cv::multiply(mu[t], w[t], tmp);
+      cv::add(s.mean, tmp, s.mean);
+      cv::exp(log_s2[t], tmp);
+      cv::multiply(tmp, w[t], tmp);
+      cv::add(s.s2_data, tmp, s.s2_data);
+    }
+    for (std::size_t t = 0; t < mu.size(); ++t) {
+      cv::subtract(mu[t], s.mean, tmp);
+      cv::multiply(tmp, tmp, tmp);
+      cv::multiply(tmp, w[t], tmp);
+      cv::add(s.s2_model, tmp, s.s2_model);
+    }
   }
   cv::add(s.s2_data, s.s2_model, s.s2_total);
   return s;

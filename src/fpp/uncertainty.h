@@ -3,19 +3,34 @@
 // (docs/method.md section 9). Every function is element-wise over cv::Mat of any
 // shape (2D maps or n-dimensional stacks of images), float32 or float64.
 #include <opencv2/core.hpp>
+#include <string>
 #include <vector>
 
 namespace hsure::fpp {
 
 struct EnsembleStats {
-  cv::Mat mean;      // mu_bar = (1/T) sum_t mu_t
-  cv::Mat s2_data;   // (1/T) sum_t exp(log_s2_t)
-  cv::Mat s2_model;  // (1/T) sum_t (mu_t - mu_bar)^2
+  cv::Mat mean;      // mu_bar = sum_t w_t mu_t
+  cv::Mat s2_data;   // sum_t w_t exp(log_s2_t)
+  cv::Mat s2_model;  // sum_t w_t (mu_t - mu_bar)^2
   cv::Mat s2_total;  // s2_data + s2_model
 };
 
+// How the snapshots' outputs are weighted, per pixel (weights summing to 1):
+//   kEqual      w_t = 1 / T, the article's ensemble (docs/method.md section 9)
+//   kPrecision  w_t proportional to 1 / s2_t, the snapshot's own predicted
+//               precision: where one snapshot is unsure of a pixel (an edge it
+//               blurs), the others decide it. The statistics are those of the
+//               mixture with these weights, so that the total variance stays
+//               the mixture's variance. Equal variances give equal weights
+//               (the 2-output baseline, which has none, is weighted equally).
+enum class EnsembleWeights { kEqual, kPrecision };
+// "equal" or "precision"; throws Error naming the accepted values otherwise.
+EnsembleWeights parse_ensemble_weights(const std::string& name);
+std::string to_string(EnsembleWeights weights);
+
 // mu and log_s2: T >= 1 snapshot outputs of identical shape and type.
-EnsembleStats ensemble(const std::vector<cv::Mat>& mu, const std::vector<cv::Mat>& log_s2);
+EnsembleStats ensemble(const std::vector<cv::Mat>& mu, const std::vector<cv::Mat>& log_s2,
+                       EnsembleWeights weights = EnsembleWeights::kEqual);
 
 constexpr double kPhaseVarianceEps = 1e-12;
 

@@ -35,7 +35,7 @@ int main(int argc, char** argv) {
     rec->add_option("--mask", mask, "8-bit mask image, nonzero = valid");
 
     hsure::infer::MeasureRequest mq;
-    std::string snapshots = "all", precision = "fp32", device = "auto";
+    std::string snapshots = "all", precision = "fp32", device = "auto", ensemble_weights = "equal";
     bool no_recal = false;
     auto* mea = app.add_subcommand("measure", "run the three frequency networks on a dataset split");
     mea->add_option("--run", mq.runs, "run directory per frequency, high then mid then low")
@@ -55,6 +55,10 @@ int main(int argc, char** argv) {
     mea->add_option("--out", mq.out, "prediction file (.h5)")->required();
     mea->add_option("--snapshots", snapshots,
                     "all (the ensemble), last (a single snapshot), N (the last N) or only:K (the K-th snapshot alone)");
+    mea->add_option("--ensemble-weights", ensemble_weights,
+                    "how the snapshots (or MC passes) are combined per pixel: equal (the article's mean) or "
+                    "precision (each weighted by 1 / its own predicted variance)")
+        ->check(CLI::IsMember({"equal", "precision"}));
     mea->add_option("--mc-dropout", mq.mc_passes, "MC dropout: T stochastic passes of the last snapshot");
     mea->add_option("--mc-seed", mq.mc_seed, "seed of MC dropout's masks (the same seed gives the same predictions)");
     hsure::cli::add_precision(*mea, precision);
@@ -116,6 +120,7 @@ int main(int argc, char** argv) {
             "this CPU has no native bf16 arithmetic: bf16 is emulated, slower than fp32 "
             "(--precision auto chooses fp32 here)");
       mq.recalibration = !no_recal;
+      mq.ensemble_weights = hsure::fpp::parse_ensemble_weights(ensemble_weights);
       hsure::check(!mq.data.empty() || !mq.captures.frames.empty(), "measure needs --data or --frames");
       const auto t = hsure::infer::run_measure(mq);
       for (const auto& skipped : t.value("recalibration_skipped", nlohmann::json::array()))

@@ -119,7 +119,8 @@ FrameResult measure_frame(const std::vector<std::vector<cv::Mat>>& mu_n, const s
         lsd.push_back(lsn.back());
       }
     }
-    const fpp::EnsembleStats sn = fpp::ensemble(mu_n[i], lsn), sd = fpp::ensemble(mu_d[i], lsd);
+    const fpp::EnsembleStats sn = fpp::ensemble(mu_n[i], lsn, o.ensemble_weights),
+                             sd = fpp::ensemble(mu_d[i], lsd, o.ensemble_weights);
     FrequencyMaps f;
     f.mu_n = sn.mean;
     f.mu_d = sd.mean;

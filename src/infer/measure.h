@@ -35,6 +35,8 @@ struct MeasureOptions {
   double amplitude_threshold = 0.03;  // on sqrt(mu_n^2 + mu_d^2), full-scale units
   double min_height_mm = -1e9, max_height_mm = 1e9;
   std::vector<fpp::PhaseRecalibration> recalibration;  // per frequency (docs/metrics.md); empty: none
+  // How the snapshots (or MC passes) are combined (fpp::EnsembleWeights).
+  fpp::EnsembleWeights ensemble_weights = fpp::EnsembleWeights::kEqual;
   // The amplitude mask uses every frequency (networks) or only the highest
   // (FTP, whose low-frequency sidebands cannot be isolated, docs/ftp.md).
   bool amplitude_all_frequencies = true;

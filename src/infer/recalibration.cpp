@@ -36,31 +36,38 @@ fpp::HeightStepModel height_step_model_of(const nlohmann::json& fit) {
   return m;
 }
 
-RecalibrationFor RecalibrationFor::Of(std::vector<std::string> loaded_files, int mc_passes) {
+RecalibrationFor RecalibrationFor::Of(std::vector<std::string> loaded_files, int mc_passes,
+                                      fpp::EnsembleWeights weights) {
   if (mc_passes > 0 && !loaded_files.empty()) loaded_files = {loaded_files.back()};
-  return {std::move(loaded_files), mc_passes};
+  if (mc_passes == 0 && loaded_files.size() == 1) weights = fpp::EnsembleWeights::kEqual;
+  return {std::move(loaded_files), mc_passes, weights};
 }
 
 RecalibrationFor RecalibrationFor::OfPrediction(const nlohmann::json& prediction_attributes, std::size_t run) {
   const auto& runs = prediction_attributes.at("runs");
   check(run < runs.size(), "the prediction lists no run " + std::to_string(run));
-  return Of(runs[run].value("snapshot_files", std::vector<std::string>{}), prediction_attributes.value("mc_passes", 0));
+  return Of(runs[run].value("snapshot_files", std::vector<std::string>{}), prediction_attributes.value("mc_passes", 0),
+            fpp::parse_ensemble_weights(prediction_attributes.value("ensemble_weights", std::string("equal"))));
 }
 
 RecalibrationFor RecalibrationFor::FromJson(const nlohmann::json& j) {
-  return {j.at("snapshot_files").get<std::vector<std::string>>(), j.at("mc_passes").get<int>()};
+  return {j.at("snapshot_files").get<std::vector<std::string>>(), j.at("mc_passes").get<int>(),
+          fpp::parse_ensemble_weights(j.value("ensemble_weights", std::string("equal")))};
 }
 
 nlohmann::json RecalibrationFor::to_json() const {
-  return {{"snapshot_files", snapshot_files}, {"mc_passes", mc_passes}};
+  return {{"snapshot_files", snapshot_files},
+          {"mc_passes", mc_passes},
+          {"ensemble_weights", fpp::to_string(ensemble_weights)}};
 }
 
 std::string RecalibrationFor::describe() const {
   std::string files;
   for (const auto& f : snapshot_files) files += (files.empty() ? "" : ", ") + f;
-  if (mc_passes > 0) return "MC dropout, " + std::to_string(mc_passes) + " passes of " + files;
+  const std::string weighted = ensemble_weights == fpp::EnsembleWeights::kPrecision ? ", weighted by precision" : "";
+  if (mc_passes > 0) return "MC dropout, " + std::to_string(mc_passes) + " passes of " + files + weighted;
   if (snapshot_files.size() == 1) return "the single snapshot " + files;
-  return "the ensemble of " + std::to_string(snapshot_files.size()) + " snapshots (" + files + ")";
+  return "the ensemble of " + std::to_string(snapshot_files.size()) + " snapshots (" + files + ")" + weighted;
 }
 
 std::string recalibration_mismatch(const nlohmann::json& fit, const RecalibrationFor& made) {
@@ -71,8 +78,12 @@ std::string recalibration_mismatch(const nlohmann::json& fit, const Recalibratio
     fitted = RecalibrationFor::FromJson(fit["fitted_for"]);
   } catch (const nlohmann::json::exception& e) {
     return std::string("its fitted_for is not ours (") + e.what() + ")";
+  } catch (const Error& e) {
+    return std::string("its fitted_for is not ours (") + e.what() + ")";
   }
-  if (fitted.snapshot_files == made.snapshot_files && fitted.mc_passes == made.mc_passes) return "";
+  if (fitted.snapshot_files == made.snapshot_files && fitted.mc_passes == made.mc_passes &&
+      fitted.ensemble_weights == made.ensemble_weights)
+    return "";
   return "it was fitted for " + fitted.describe() + ", this prediction is " + made.describe();
 }
 

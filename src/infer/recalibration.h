@@ -18,20 +18,27 @@ nlohmann::json variance_map_json(const fpp::VarianceMap& map);
 nlohmann::json height_step_model_json(const fpp::HeightStepModel& model);
 
 // How a run's networks made a prediction, which a recalibration fitted on it
-// holds for: the snapshots whose outputs were combined and the MC dropout
-// passes. The raw variance differs between them (an ensemble's adds the
-// spread of its snapshots' means, MC dropout's that of its passes, a single
-// snapshot's neither), so a fit holds only for predictions made the same way.
+// holds for: the snapshots whose outputs were combined, the MC dropout
+// passes and how they were weighted. The raw variance differs between them
+// (an ensemble's adds the spread of its snapshots' means, MC dropout's that
+// of its passes, a single snapshot's neither; precision weights move both
+// terms), so a fit holds only for predictions made the same way.
 struct RecalibrationFor {
   std::vector<std::string> snapshot_files;  // as run.json names them
   int mc_passes = 0;
+  // One output alone is the same whatever the weights: always kEqual then.
+  fpp::EnsembleWeights ensemble_weights = fpp::EnsembleWeights::kEqual;
 
-  // From the files a measurement loaded and its MC passes (MC dropout runs
-  // the last of them only).
-  static RecalibrationFor Of(std::vector<std::string> loaded_files, int mc_passes);
-  // Run `run` of a prediction file's attributes ("runs", "mc_passes").
+  // From the files a measurement loaded, its MC passes (MC dropout runs the
+  // last of them only) and its weights.
+  static RecalibrationFor Of(std::vector<std::string> loaded_files, int mc_passes,
+                             fpp::EnsembleWeights weights = fpp::EnsembleWeights::kEqual);
+  // Run `run` of a prediction file's attributes ("runs", "mc_passes",
+  // "ensemble_weights": equal in files written before it).
   static RecalibrationFor OfPrediction(const nlohmann::json& prediction_attributes, std::size_t run);
-  // The inverse of to_json; throws nlohmann::json::exception when `j` is not one.
+  // The inverse of to_json (equal weights where a fit written before them
+  // names none); throws nlohmann::json::exception when `j` is not one, Error
+  // for unknown weights.
   static RecalibrationFor FromJson(const nlohmann::json& j);
   nlohmann::json to_json() const;
   std::string describe() const;  // e.g. "the ensemble of 4 snapshots"

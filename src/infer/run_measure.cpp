@@ -264,6 +264,7 @@ nlohmann::json prediction_attributes(const MeasureRequest& q, const std::vector<
                           {"snapshots", runs[0].snapshots.size()},
                           {"mc_passes", q.mc_passes},
                           {"mc_seed", q.mc_seed},
+                          {"ensemble_weights", fpp::to_string(q.ensemble_weights)},
                           {"precision", model::to_string(q.precision)},
                           {"network_path", q.mc_passes > 0 || q.eager ? "eager" : "folded"},
                           {"height_step_recalibration", nlohmann::json::array()},
@@ -405,12 +406,13 @@ nlohmann::json run_measure(const MeasureRequest& q) {
   t["load_runs"] = since(t0);
   Source src = q.data.empty() ? capture_source(q) : dataset_source(q);
   check_runs_fit(runs, src, q);
+  src.options.ensemble_weights = q.ensemble_weights;
   if (q.recalibration) {
     t["recalibration_skipped"] = nlohmann::json::array();
     for (const auto& r : runs) {
       std::string skipped;
       src.options.recalibration.push_back(
-          read_recalibration(r.dir, RecalibrationFor::Of(r.snapshot_files, q.mc_passes), &skipped));
+          read_recalibration(r.dir, RecalibrationFor::Of(r.snapshot_files, q.mc_passes, q.ensemble_weights), &skipped));
       if (!skipped.empty()) t["recalibration_skipped"].push_back(skipped);
     }
   }

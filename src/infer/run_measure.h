@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "fpp/uncertainty.h"
 #include "infer/ensemble.h"
 
 namespace hsure::infer {
@@ -29,6 +30,7 @@ struct MeasureRequest {
   int snapshots = kAllSnapshots;  // or the last N
   int mc_passes = 0;              // > 0: MC dropout with the last snapshot
   std::uint64_t mc_seed = 0;      // seeds MC dropout's masks: the same command gives the same file
+  fpp::EnsembleWeights ensemble_weights = fpp::EnsembleWeights::kEqual;  // how the snapshots are combined
   Precision precision = Precision::Fp32;
   bool recalibration = true;
   bool eager = false;   // the training networks instead of the folded inference copies
