@@ -1,5 +1,6 @@
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <random>
@@ -10,20 +11,32 @@
 using namespace hsure;
 using namespace hsure::fpp;
 
-TEST(Uncertainty, EnsembleStatisticsMatchAFloat64Reference) {
-  std::mt19937 rng(3);
+namespace {
+// T snapshots' outputs of H x W pixels drawn from `seed`: means 0.3 + 0.1 g and
+// log-variances max(-16, log_s2_mean + log_s2_sd g), g standard normal.
+struct Outputs {
+  std::vector<cv::Mat> mu, log_s2;
+};
+Outputs random_outputs(unsigned seed, int T, int H, int W, double log_s2_mean, double log_s2_sd) {
+  std::mt19937 rng(seed);
   std::normal_distribution<double> g(0.0, 1.0);
-  const int T = 4, H = 6, W = 5;
-  std::vector<cv::Mat> mu, ls;
+  Outputs o;
   for (int t = 0; t < T; ++t) {
     cv::Mat m(H, W, CV_32F), l(H, W, CV_32F);
     for (int i = 0; i < H * W; ++i) {
       m.at<float>(i) = static_cast<float>(0.3 + 0.1 * g(rng));
-      l.at<float>(i) = static_cast<float>(-6.0 + g(rng));
+      l.at<float>(i) = static_cast<float>(std::max(-16.0, log_s2_mean + log_s2_sd * g(rng)));
     }
-    mu.push_back(m);
-    ls.push_back(l);
+    o.mu.push_back(m);
+    o.log_s2.push_back(l);
   }
+  return o;
+}
+}  // namespace
+
+TEST(Uncertainty, EnsembleStatisticsMatchAFloat64Reference) {
+  const int T = 4, H = 6, W = 5;
+  const auto [mu, ls] = random_outputs(3, T, H, W, -6.0, 1.0);
   const EnsembleStats s = ensemble(mu, ls);
   for (int i = 0; i < H * W; ++i) {
     double mean = 0, data = 0, model = 0;
@@ -44,20 +57,9 @@ TEST(Uncertainty, PrecisionWeightedEnsembleIsTheMixtureOfItsWeights) {
   // mean, the weighted mean of the variances, the weighted spread of the
   // means. Log-variances down to the head's bound (-16) and one pixel at the
   // baseline's -1e30 (no variance: equal weights).
-  std::mt19937 rng(5);
-  std::normal_distribution<double> g(0.0, 1.0);
   const int T = 4, H = 5, W = 7;
-  std::vector<cv::Mat> mu, ls;
-  for (int t = 0; t < T; ++t) {
-    cv::Mat m(H, W, CV_32F), l(H, W, CV_32F);
-    for (int i = 0; i < H * W; ++i) {
-      m.at<float>(i) = static_cast<float>(0.3 + 0.1 * g(rng));
-      l.at<float>(i) = static_cast<float>(std::max(-16.0, -7.0 + 3.0 * g(rng)));
-    }
-    l.at<float>(0) = -1e30F;
-    mu.push_back(m);
-    ls.push_back(l);
-  }
+  auto [mu, ls] = random_outputs(5, T, H, W, -7.0, 3.0);
+  for (auto& l : ls) l.at<float>(0) = -1e30F;
   const EnsembleStats s = ensemble(mu, ls, EnsembleWeights::kPrecision);
   for (int i = 0; i < H * W; ++i) {
     double sum = 0, mean = 0, data = 0, model = 0;
