@@ -357,23 +357,25 @@ def precision_weighting(out, seeds, counts, dataset):
     the propagation through atan2. Returns per seed each combination's wrapped MAE and raw 1-sigma coverage per
     frequency, its high-frequency absolute phase MAE and order errors, the best single snapshot's (by that
     MAE), and the check, over the pixels where the ensemble's phase_abs is defined."""
+    import contextlib
     import h5py
     import numpy as np
-    ds = h5py.File(os.path.join(out, "data", f"{dataset}.h5"), "r")
     rows = []
     for seed in seeds:
-        paths = [os.path.join(out, "pred", f"s{seed}", f"{dataset}-ours-{n}.h5")
-                 for n in ["raw"] + [f"only{k}" for k in range(1, 5)]]
-        if not all(os.path.exists(p) for p in paths):
+        paths = [test_prediction(out, seed, f"ours-{n}", dataset) for n in ["raw"] + [f"only{k}" for k in range(1, 5)]]
+        if not all(paths):
             continue
-        ensemble, alone = h5py.File(paths[0], "r"), [h5py.File(p, "r") for p in paths[1:]]
-        idx = list(ensemble["scene_index"][:])
-        truth = ds["truth/phase"][idx]
-        plain_abs = ensemble["phase_abs"][:]
+        with contextlib.ExitStack() as files:
+            ds = files.enter_context(h5py.File(os.path.join(out, "data", f"{dataset}.h5"), "r"))
+            ensemble, *alone = [files.enter_context(h5py.File(p, "r")) for p in paths]
+            idx = list(ensemble["scene_index"][:])
+            truth = ds["truth/phase"][idx]
+            plain_abs = ensemble["phase_abs"][:]
+            ok = (ds["mask"][idx] > 0) & np.isfinite(truth).all(1) & np.isfinite(plain_abs).all(1)
+            mu = {c: np.stack([f[f"mu_{c}"][:] for f in alone]) for c in "nd"}
+            s2 = {c: np.stack([f[f"s2_data_{c}"][:] for f in alone]) for c in "nd"}
         tool_check = None
-        ok = (ds["mask"][idx] > 0) & np.isfinite(truth).all(1) & np.isfinite(plain_abs).all(1)
-        mu = {c: np.stack([f[f"mu_{c}"][:] for f in alone]) for c in "nd"}
-        s2 = {c: np.stack([f[f"s2_data_{c}"][:] for f in alone]) for c in "nd"}
+        tool = test_prediction(out, seed, "ours-precision", dataset)
 
         def mixture(weights):
             stats = {}
@@ -383,7 +385,7 @@ def precision_weighting(out, seeds, counts, dataset):
                 stats[c] = (mean, (w * s2[c]).sum(0) + (w * (mu[c] - mean) ** 2).sum(0))
             return stats
 
-        t = len(alone)
+        t = len(paths) - 1
         combos = {"equal": mixture({c: np.full_like(s2[c], 1.0 / t) for c in "nd"}),
                   "precision": mixture({c: (1 / s2[c]) / (1 / s2[c]).sum(0) for c in "nd"})}
         combos.update({f"only{k + 1}": {c: (mu[c][k], s2[c][k]) for c in "nd"} for k in range(t)})
@@ -395,8 +397,7 @@ def precision_weighting(out, seeds, counts, dataset):
             every = np.broadcast_to(ok[:, None], absolute.shape)
             if name == "equal":
                 check = float(np.abs(absolute - plain_abs)[every].max())
-            if name == "precision" and os.path.exists(tool := os.path.join(out, "pred", f"s{seed}",
-                                                                            f"{dataset}-ours-precision.h5")):
+            if name == "precision" and tool:
                 with h5py.File(tool, "r") as f:
                     tool_check = float(np.abs(np.angle(np.exp(1j * (wrapped_phase - f["phase_wrapped"][:]))))[every]
                                        .max())
@@ -521,9 +522,10 @@ def prediction_phase_variances(prediction, dataset, k):
         return phase_variances(f, ds, k)
 
 
-def test_prediction(out, seed, name):
-    """The path of seed's test-split prediction called name, or None where it is missing."""
-    path = os.path.join(out, "pred", f"s{seed}", f"test-{name}.h5")
+def test_prediction(out, seed, name, dataset="test"):
+    """The path of seed's prediction called name on dataset (test: the test split; shifted, judge: those sets),
+    or None where it is missing."""
+    path = os.path.join(out, "pred", f"s{seed}", f"{dataset}-{name}.h5")
     return path if os.path.exists(path) else None
 
 
@@ -584,30 +586,36 @@ def raw_coverage_parts(out, seeds, dataset="judge"):
     the predictions are missing."""
     if note := missing("h5py", "numpy"):
         return note
+    import h5py
     import numpy as np
-    data = os.path.join(out, "data", f"{dataset}.h5")
+
+    def variances(prediction):
+        # Each file read once, and not kept (prediction_phase_variances keeps what several tables read).
+        with h5py.File(prediction, "r") as f:
+            return [phase_variances(f, ds, k) for k in range(3)]
+
     cells = [{c: [] for c in ("total", "data", "last", "snapshots", "scaled", "scale")} for _ in range(3)]
-    for seed in seeds:
-        def path(name):
-            p = os.path.join(out, "pred", f"s{seed}", f"{dataset}-{name}.h5")
-            return p if os.path.exists(p) else None
-        ensemble, alone = path("ours-raw"), [path(f"ours-only{k}") for k in range(1, 5)]
-        if not ensemble or not all(alone):
-            continue
-        for k in range(3):
-            e, s2_data, total, _ = prediction_phase_variances(ensemble, data, k)
-            c = cells[k]
-            c["total"].append(np.mean(np.abs(e) <= np.sqrt(total)))
-            c["data"].append(np.mean(np.abs(e) <= np.sqrt(s2_data)))
-            scale = np.mean(e * e / total)
-            c["scale"].append(scale)
-            c["scaled"].append(np.mean(np.abs(e) <= np.sqrt(scale * total)))
-            for j, snapshot in enumerate(alone):
-                es, _, own, _ = prediction_phase_variances(snapshot, data, k)
-                coverage = np.mean(np.abs(es) <= np.sqrt(own))
-                c["snapshots"].append(coverage)
-                if j == len(alone) - 1:
-                    c["last"].append(coverage)
+    with h5py.File(os.path.join(out, "data", f"{dataset}.h5"), "r") as ds:
+        for seed in seeds:
+            ensemble = test_prediction(out, seed, "ours-raw", dataset)
+            alone = [test_prediction(out, seed, f"ours-only{k}", dataset) for k in range(1, 5)]
+            if not ensemble or not all(alone):
+                continue
+            of_ensemble, of_alone = variances(ensemble), [variances(p) for p in alone]
+            for k in range(3):
+                e, s2_data, total, _ = of_ensemble[k]
+                c = cells[k]
+                c["total"].append(np.mean(np.abs(e) <= np.sqrt(total)))
+                c["data"].append(np.mean(np.abs(e) <= np.sqrt(s2_data)))
+                scale = np.mean(e * e / total)
+                c["scale"].append(scale)
+                c["scaled"].append(np.mean(np.abs(e) <= np.sqrt(scale * total)))
+                for j, snapshot in enumerate(of_alone):
+                    es, _, own, _ = snapshot[k]
+                    coverage = np.mean(np.abs(es) <= np.sqrt(own))
+                    c["snapshots"].append(coverage)
+                    if j == len(alone) - 1:
+                        c["last"].append(coverage)
     if not cells[0]["total"]:
         return None
     rows = ["| frequency | ensemble, total (the raw coverage) | ensemble, data variance alone | last snapshot alone | "
